@@ -1,0 +1,28 @@
+"""iarc-gym: Gymnasium and PettingZoo environments for IARC Mission 7 UAV herding.
+
+Importing the package registers the environment ids with Gymnasium.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+
+from .rules import PRESETS, MissionRules, get_rules
+
+__version__ = "0.1.0"
+__all__ = ["MissionRules", "PRESETS", "get_rules", "__version__"]
+
+
+def _register() -> None:
+    ids = {
+        "iarc_gym/Mission7a-v0": dict(
+            entry_point="iarc_gym.envs.mission7a:Mission7aEnv",
+            vector_entry_point="iarc_gym.envs.vector:Mission7aVectorEnv",
+        ),
+    }
+    for env_id, kw in ids.items():
+        if env_id not in gym.registry:
+            gym.register(id=env_id, **kw)
+
+
+_register()

@@ -1,0 +1,106 @@
+"""The ``iarc-gym`` command line.
+
+iarc-gym demo [--policy greedy_touch] [--seed 0] [--rules firmware] [--out demo.mp4]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+__all__ = ["main"]
+
+
+def _write_video(frames, path: Path, fps: int) -> Path:
+    import cv2
+
+    if path.suffix.lower() == ".gif":
+        try:
+            import imageio.v2 as imageio
+        except ImportError as e:
+            raise SystemExit(
+                "writing a gif needs imageio (pip install imageio); use --out demo.mp4"
+            ) from e
+        imageio.mimsave(path, frames, duration=1.0 / fps, loop=0)
+        return path
+    h, w = frames[0].shape[:2]
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), fps, (w, h))
+    if not writer.isOpened():
+        raise SystemExit(f"OpenCV could not open a video writer for {path}")
+    for f in frames:
+        writer.write(f[:, :, ::-1])
+    writer.release()
+    return path
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    import gymnasium as gym
+    from tqdm import tqdm
+
+    import iarc_gym  # noqa: F401  (registers the ids)
+    from iarc_gym import agents
+
+    env = gym.make(
+        "iarc_gym/Mission7a-v0",
+        render_mode="rgb_array",
+        rules=args.rules,
+        uav_model=args.uav_model,
+        render_size=args.size,
+    )
+    policy = agents.make(args.policy, env)
+    obs, info = env.reset(seed=args.seed)
+    dt = env.unwrapped.batch.dt
+    every = max(1, round(1.0 / (args.fps * dt) * args.speedup))
+    frames = [env.render()]
+    steps = round(env.unwrapped.rules.time_limit / dt)
+    done = False
+    with tqdm(total=steps, desc="demo", unit="step", disable=args.quiet) as bar:
+        for i in range(steps):
+            obs, reward, terminated, truncated, info = env.step(policy(obs))
+            bar.update(1)
+            if i % every == 0:
+                frames.append(env.render())
+            if terminated or truncated:
+                done = True
+                break
+    frames.append(env.render())
+    end = "terminated" if done and terminated else "time limit" if done else "stopped"
+    print(
+        f"score {info['score']:+.0f}  herded {info['herded']}  lost {info['lost']}  "
+        f"faults {info['faults']}  touches {info['touches']}  time {info['time']:.1f} s "
+        f"({end})"
+    )
+    out = _write_video(frames, Path(args.out), args.fps)
+    print(f"video: {out} ({len(frames)} frames at {args.fps} fps)")
+    env.close()
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from iarc_gym import agents
+    from iarc_gym.rules import preset_names
+
+    ap = argparse.ArgumentParser(prog="iarc-gym", description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="command", required=True)
+    d = sub.add_parser("demo", help="run one Mission 7a episode and write a video")
+    d.add_argument("--policy", default="greedy_touch", choices=agents.names())
+    d.add_argument("--seed", type=int, default=0)
+    d.add_argument("--rules", default="firmware", choices=preset_names())
+    d.add_argument("--uav-model", default="kinematic")
+    d.add_argument("--out", default="demo.mp4", help="video file (.mp4 or .gif)")
+    d.add_argument("--fps", type=int, default=20)
+    d.add_argument("--speedup", type=float, default=4.0, help="simulated seconds per video second")
+    d.add_argument("--size", type=int, default=512, help="frame side, px")
+    d.add_argument("--quiet", action="store_true", help="no progress bar")
+    d.set_defaults(func=cmd_demo)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

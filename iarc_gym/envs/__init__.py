@@ -1,0 +1,1 @@
+"""Gymnasium faces of the suite: spaces, observations and rewards over the batched world."""

@@ -1,0 +1,1 @@
+"""Drawing world states (never changing them)."""

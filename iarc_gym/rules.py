@@ -1,0 +1,366 @@
+"""Every number of IARC Mission 7, as data.
+
+:class:`MissionRules` is a frozen dataclass whose fields are the constants of the mission
+(arena, ground-robot firmware, obstacles, scoring, UAV limits) in SI units: metres,
+seconds, radians, metres per second. The simulation kernels receive their numbers from
+it (through :meth:`MissionRules.kernel_params`) and hold no literal that a rule could
+change.
+
+Where public sources disagree (``mission7.md``), the disagreement is a field, the
+official ground-robot firmware for the iRobot Create 1 is the default, and the named
+presets below give the other readings:
+
+=============  =========================================================================
+preset         what differs from the default
+=============  =========================================================================
+``firmware``   the default: Create 1 timings (2.456 s per 180 deg), trajectory noise
+               from a wheel-speed offset uniform in [-0.032, 0.031] m/s for 850 ms
+               (about +/-12 deg), turns performed as timed spins
+``create2``    firmware v2.2 on the Create 2: 2.150 s per 180 deg, 0.235 m wheelbase
+``thesis``     chapter 4 of the thesis: every turn instant (the velocity vector is
+               rotated, equation 4.1), noise a clockwise turn of up to 20 deg
+``rules_text`` the competition's text: noise turn uniform in +/-20 deg over 850 ms
+=============  =========================================================================
+
+Frame (see ``ARCHITECTURE.md``)::
+
+            y = +10  green line of UAV 0 (north)
+        +---------------------------+
+        |                           |
+        |             ^ y           |
+  white |             |             | white
+        |             o---> x       |
+        |                           |
+        |                           |
+        +---------------------------+
+            y = -10  red line of UAV 0 (south); green line of UAV 1 in 7b
+
+Headings are counter-clockwise from +x; "clockwise" in the rules is a negative change.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+__all__ = ["MissionRules", "PRESETS", "get_rules", "preset_names"]
+
+
+@dataclass(frozen=True)
+class MissionRules:
+    """The constants of Mission 7 (``mission7.md``), SI units throughout.
+
+    Every field is validated on construction; an invalid value raises ``ValueError``
+    naming the field. Use :func:`get_rules` or :func:`dataclasses.replace` to derive a
+    variant, e.g. ``dataclasses.replace(get_rules("firmware"), max_faults=3)``.
+    """
+
+    # --- arena and mission (mission7.md, "Arena and mission") ---
+    arena_size: float = 20.0
+    """Side of the square arena, m. The edges are at +/- arena_size / 2."""
+    grid_spacing: float = 1.0
+    """Spacing of the floor grid lines, m (drawn only)."""
+    time_limit: float = 600.0
+    """Length of a run, s (10 minutes)."""
+    n_targets: int = 10
+    """Number of target ground robots."""
+    n_obstacles: int = 4
+    """Number of obstacle robots."""
+    target_start_radius: float = 1.0
+    """Targets start evenly spaced on a circle of this radius about the centre, facing
+    outward, m."""
+    obstacle_circle_radius: float = 5.0
+    """Obstacles start evenly spaced on, and drive clockwise around, a circle of this
+    radius about the centre, m."""
+
+    # --- target robot (mission7.md, "Target robot (firmware behaviour)") ---
+    target_speed: float = 0.33
+    """Forward speed of a target, m/s."""
+    target_radius: float = 0.17
+    """Body radius of a target, m."""
+    target_height: float = 0.1
+    """Height of a target's top plate (the magnetic switch) above the floor, m."""
+    noise_period: float = 5.0
+    """Trajectory noise starts every this many seconds, start to start, s."""
+    noise_duration: float = 0.85
+    """Length of one trajectory-noise interval, s."""
+    noise_wheel_offset_min: float = -0.032
+    """Lower bound of the wheel-speed offset during noise, m/s (wheels at v +/- offset)."""
+    noise_wheel_offset_max: float = 0.031
+    """Upper bound of the wheel-speed offset during noise, m/s."""
+    wheelbase: float = 0.258
+    """Distance between the drive wheels, m (Create 1); turns the offset into a yaw rate
+    2 * offset / wheelbase."""
+    noise_turn_min: float | None = None
+    """If set (with ``noise_turn_max``), the noise is a total turn uniform in
+    [noise_turn_min, noise_turn_max] rad instead of the wheel-offset model."""
+    noise_turn_max: float | None = None
+    """Upper bound of the noise turn, rad (see ``noise_turn_min``)."""
+    reverse_period: float = 20.0
+    """A timed 180 deg reversal starts every this many seconds, s."""
+    reverse_angle: float = math.pi
+    """Clockwise turn of a reversal (timed or bumper), rad."""
+    reverse_duration: float = 2.456
+    """Time a reversal spin takes, s (Create 1: 73.3 deg/s)."""
+    touch_angle: float = math.pi / 4
+    """Clockwise turn caused by a top touch, rad."""
+    touch_duration: float = 0.614
+    """Time a top-touch spin takes, s (a quarter of the reversal)."""
+    instant_turns: bool = False
+    """If true every turn (noise, reversal, touch) is applied instantly, as the thesis'
+    simulator rotates the velocity vector (equation 4.1); the durations are ignored."""
+    bumper_half_angle: float = math.pi / 2
+    """The front bumper spans +/- this angle about the heading, rad (the front half)."""
+
+    # --- obstacle robot (mission7.md, "Obstacle robot") ---
+    obstacle_speed: float = 0.33
+    """Speed of an obstacle robot along its circle, m/s."""
+    obstacle_radius: float = 0.17
+    """Body radius of an obstacle robot (and of the cylinder its pole sweeps), m."""
+    pole_height_min: float = 0.05
+    """Lower bound of an obstacle's pole height, m (drawn per obstacle at reset)."""
+    pole_height_max: float = 2.0
+    """Upper bound of an obstacle's pole height, m."""
+
+    # --- scoring and referee (mission7.md, "Arena and mission") ---
+    points_green: float = 2000.0
+    """Points for each target that leaves through the team's green line."""
+    points_other: float = -1000.0
+    """Points for each target that leaves through any other edge."""
+    exit_margin: float = 0.0
+    """A target is out of play once its centre is this far beyond an edge line, m."""
+    success_herded: int = 4
+    """Targets across the green line needed for a successful mission."""
+
+    # --- UAV rules (mission7.md, "Arena and mission" and "UAV interactions") ---
+    ceiling: float = 3.0
+    """Flying above this altitude is a fault, m."""
+    max_faults: int = 1
+    """The run ends at this many faults (obstacle or pole contacts, ceiling, leaving the
+    arena, UAV-UAV contact); the thesis ends it at the first."""
+    outside_time_allowed: float = 0.0
+    """Time the UAV may spend outside the arena before that is a fault, s."""
+    uav_start_inset: float = 1.0
+    """Each UAV starts on the floor at the middle of the edge opposite its green line,
+    this far inside the arena, m."""
+    uav_collision_height: float = 0.3
+    """Two UAVs whose bodies overlap horizontally collide when their altitudes differ by
+    less than this, m (7b)."""
+
+    # --- contact model (thesis chapter 4, "Collision Detection Block") ---
+    touch_tolerance: float = 0.05
+    """The UAV's underside touches a top plate while within this height above it, m."""
+    contact_tolerance: float = 1e-3
+    """Bodies closer than the sum of their radii plus this are in contact (bumpers), m."""
+    contact_iterations: int = 4
+    """Passes of the pairwise push-apart projection per step."""
+
+    name: str = field(default="custom", compare=False)
+    """The preset this value came from (informational)."""
+
+    def __post_init__(self) -> None:
+        positive = (
+            "arena_size",
+            "grid_spacing",
+            "time_limit",
+            "target_start_radius",
+            "obstacle_circle_radius",
+            "target_radius",
+            "target_height",
+            "noise_period",
+            "wheelbase",
+            "reverse_period",
+            "obstacle_radius",
+            "ceiling",
+        )
+        non_negative = (
+            "target_speed",
+            "noise_duration",
+            "reverse_angle",
+            "reverse_duration",
+            "touch_angle",
+            "touch_duration",
+            "obstacle_speed",
+            "pole_height_min",
+            "pole_height_max",
+            "exit_margin",
+            "outside_time_allowed",
+            "uav_start_inset",
+            "uav_collision_height",
+            "touch_tolerance",
+            "contact_tolerance",
+        )
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name == "name":
+                if not isinstance(v, str):
+                    raise TypeError(f"MissionRules.name must be a str, got {type(v).__name__}")
+                continue
+            if f.name in ("noise_turn_min", "noise_turn_max") and v is None:
+                continue
+            if isinstance(v, bool) and f.name != "instant_turns":
+                raise TypeError(f"MissionRules.{f.name} must be a number, got bool")
+            if not isinstance(v, (int, float, np.integer, np.floating)):
+                raise TypeError(f"MissionRules.{f.name} must be a number, got {type(v).__name__}")
+            if not math.isfinite(float(v)):
+                raise ValueError(f"MissionRules.{f.name} must be finite, got {v}")
+        for name in positive:
+            if getattr(self, name) <= 0:
+                raise ValueError(f"MissionRules.{name} must be > 0, got {getattr(self, name)}")
+        for name in non_negative:
+            if getattr(self, name) < 0:
+                raise ValueError(f"MissionRules.{name} must be >= 0, got {getattr(self, name)}")
+        for name in (
+            "n_targets",
+            "n_obstacles",
+            "max_faults",
+            "success_herded",
+            "contact_iterations",
+        ):
+            v = getattr(self, name)
+            if int(v) != v:
+                raise ValueError(f"MissionRules.{name} must be an integer, got {v}")
+        if self.n_targets < 1:
+            raise ValueError(f"MissionRules.n_targets must be >= 1, got {self.n_targets}")
+        if self.n_obstacles < 0:
+            raise ValueError(f"MissionRules.n_obstacles must be >= 0, got {self.n_obstacles}")
+        if self.max_faults < 1:
+            raise ValueError(f"MissionRules.max_faults must be >= 1, got {self.max_faults}")
+        if self.contact_iterations < 1:
+            raise ValueError(
+                f"MissionRules.contact_iterations must be >= 1, got {self.contact_iterations}"
+            )
+        if self.noise_wheel_offset_min > self.noise_wheel_offset_max:
+            raise ValueError(
+                "MissionRules.noise_wheel_offset_min must be <= noise_wheel_offset_max, got "
+                f"{self.noise_wheel_offset_min} > {self.noise_wheel_offset_max}"
+            )
+        if (self.noise_turn_min is None) != (self.noise_turn_max is None):
+            raise ValueError("MissionRules.noise_turn_min and noise_turn_max must be set together")
+        if self.noise_turn_min is not None and self.noise_turn_min > self.noise_turn_max:
+            raise ValueError(
+                "MissionRules.noise_turn_min must be <= noise_turn_max, got "
+                f"{self.noise_turn_min} > {self.noise_turn_max}"
+            )
+        if self.pole_height_min > self.pole_height_max:
+            raise ValueError(
+                "MissionRules.pole_height_min must be <= pole_height_max, got "
+                f"{self.pole_height_min} > {self.pole_height_max}"
+            )
+        if self.noise_duration >= self.noise_period:
+            raise ValueError(
+                "MissionRules.noise_duration must be shorter than noise_period, got "
+                f"{self.noise_duration} >= {self.noise_period}"
+            )
+        if not self.instant_turns:
+            for name in ("reverse_duration", "touch_duration"):
+                if getattr(self, name) <= 0:
+                    raise ValueError(f"MissionRules.{name} must be > 0 unless instant_turns is set")
+        if self.target_start_radius + self.target_radius >= self.arena_size / 2:
+            raise ValueError("MissionRules.target_start_radius puts targets outside the arena")
+
+    # ------------------------------------------------------------------ derived values
+    @property
+    def half_size(self) -> float:
+        """Distance from the centre to each edge line, m."""
+        return self.arena_size / 2
+
+    @property
+    def noise_turn_range(self) -> tuple[float, float]:
+        """(min, max) total heading change of one noise interval, rad (CCW positive).
+
+        Wheel-offset model: yaw rate 2 * offset / wheelbase for ``noise_duration``, so the
+        firmware's [-0.032, 0.031] m/s on a 0.258 m wheelbase gives about [-12.1, 11.7] deg.
+        """
+        if self.noise_turn_min is not None:
+            return float(self.noise_turn_min), float(self.noise_turn_max)
+        k = 2.0 * self.noise_duration / self.wheelbase
+        return k * self.noise_wheel_offset_min, k * self.noise_wheel_offset_max
+
+    @property
+    def spin_rate(self) -> float:
+        """Yaw rate of a reversal spin, rad/s (magnitude; the spin is clockwise)."""
+        if self.instant_turns:
+            return math.inf
+        return self.reverse_angle / self.reverse_duration
+
+    def replace(self, **changes) -> MissionRules:
+        """A copy with ``changes`` applied (validated); the name becomes ``custom``."""
+        changes.setdefault("name", "custom")
+        return dataclasses.replace(self, **changes)
+
+    def kernel_params(self) -> np.ndarray:
+        """These rules as a one-element numpy record for the compiled kernels.
+
+        The record's fields carry the same names as this dataclass (plus the derived
+        ``noise_turn_lo``, ``noise_turn_hi``); a kernel reads ``p.target_speed``.
+        """
+        lo, hi = self.noise_turn_range
+        values = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "name"}
+        values.pop("noise_turn_min")
+        values.pop("noise_turn_max")
+        values["noise_turn_lo"] = lo
+        values["noise_turn_hi"] = hi
+        values["half_size"] = self.half_size
+        values["instant_turns"] = 1.0 if self.instant_turns else 0.0
+        dtype = np.dtype([(k, np.float64) for k in values])
+        rec = np.zeros(1, dtype=dtype)
+        for k, v in values.items():
+            rec[0][k] = float(v)
+        return rec
+
+
+_FIRMWARE = MissionRules(name="firmware")
+
+PRESETS: dict[str, MissionRules] = {
+    "firmware": _FIRMWARE,
+    "create2": dataclasses.replace(
+        _FIRMWARE,
+        name="create2",
+        reverse_duration=2.150,
+        touch_duration=2.150 / 4,
+        wheelbase=0.235,
+    ),
+    "thesis": dataclasses.replace(
+        _FIRMWARE,
+        name="thesis",
+        instant_turns=True,
+        noise_turn_min=-math.radians(20.0),
+        noise_turn_max=0.0,
+    ),
+    "rules_text": dataclasses.replace(
+        _FIRMWARE,
+        name="rules_text",
+        noise_turn_min=-math.radians(20.0),
+        noise_turn_max=math.radians(20.0),
+    ),
+}
+"""The named rule sets; see the module docstring."""
+
+
+def preset_names() -> list[str]:
+    """Names accepted by :func:`get_rules`."""
+    return list(PRESETS)
+
+
+def get_rules(rules: str | MissionRules | None = None) -> MissionRules:
+    """Resolve a preset name, a :class:`MissionRules`, or ``None`` (the default preset).
+
+    Raises ``ValueError`` listing the valid names for an unknown preset and ``TypeError``
+    for anything else.
+    """
+    if rules is None:
+        return _FIRMWARE
+    if isinstance(rules, MissionRules):
+        return rules
+    if isinstance(rules, str):
+        try:
+            return PRESETS[rules]
+        except KeyError:
+            raise ValueError(
+                f"unknown rules preset {rules!r}; valid presets: {', '.join(PRESETS)}"
+            ) from None
+    raise TypeError(f"rules must be a preset name or a MissionRules, got {type(rules).__name__}")

@@ -1,0 +1,228 @@
+"""Contacts between the bodies of one world (thesis chapter 4, "Collision Detection Block";
+mission7.md, "Target robot" and "UAV interactions").
+
+All ground bodies are discs: targets (radius ``target_radius``), obstacle robots
+(``obstacle_radius``) and every UAV whose underside is below a target's top plate
+(``uav_radius``; a UAV standing on the floor blocks). One step of contacts:
+
+1. Push apart (:func:`separate`): ``contact_iterations`` passes of pairwise projection.
+   Two targets move half the overlap each; a target touching an obstacle or a low UAV
+   moves the whole overlap (T = (r_a + r_b - |t - o|) (t - o) / |t - o|, the thesis'
+   translation); two obstacles move half each; an obstacle touching a low UAV moves.
+2. Bumpers (:func:`bumpers`): a body within ``contact_tolerance`` of contact presses a
+   target's front bumper when it lies within ``bumper_half_angle`` of the heading,
+   i.e. cos(psi) > cos(bumper_half_angle) with cos(psi) = (o - t) . h / |o - t|
+   (equation 4.2 without its absolute value, which would count the rear half too). A
+   pressed target not already reversing starts a reversal; a pressed obstacle stops for
+   the next step.
+3. Top touches (:func:`top_touches`): UAV k touches target j while it is horizontally
+   within the sum of their radii and its underside is within ``touch_tolerance`` above
+   the top plate (the thesis: altitude equal to the target's height). A touch starts
+   the 45 deg spin when it begins; the UAV must leave the plate before the next counts.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from .targets import REVERSE, start_reverse, start_touch
+
+LOW_EPS = 1e-6
+"""A UAV whose underside is more than this below a top plate is a ground body, m."""
+
+
+@njit(cache=True, inline="always")
+def _dir(dx, dy, d):
+    """Unit vector along (dx, dy) of length d; +x when the centres coincide."""
+    if d < 1e-12:
+        return 1.0, 0.0
+    return dx / d, dy / d
+
+
+@njit(cache=True)
+def separate(b, tpos, in_play, opos, upos, uav_radius, p):
+    """Push overlapping bodies of world b apart (step 1 of the module docstring)."""
+    n = tpos.shape[1]
+    m = opos.shape[1]
+    k_uavs = upos.shape[1]
+    r_tt = 2.0 * p.target_radius
+    r_to = p.target_radius + p.obstacle_radius
+    r_tu = p.target_radius + uav_radius
+    r_oo = 2.0 * p.obstacle_radius
+    r_ou = p.obstacle_radius + uav_radius
+    low_z = p.target_height - LOW_EPS
+    for _ in range(int(p.contact_iterations)):
+        moved = False
+        for i in range(n):
+            if not in_play[b, i]:
+                continue
+            for j in range(i + 1, n):
+                if not in_play[b, j]:
+                    continue
+                dx = tpos[b, i, 0] - tpos[b, j, 0]
+                dy = tpos[b, i, 1] - tpos[b, j, 1]
+                d2 = dx * dx + dy * dy
+                if d2 < r_tt * r_tt:
+                    d = math.sqrt(d2)
+                    ux, uy = _dir(dx, dy, d)
+                    s = 0.5 * (r_tt - d)
+                    tpos[b, i, 0] += s * ux
+                    tpos[b, i, 1] += s * uy
+                    tpos[b, j, 0] -= s * ux
+                    tpos[b, j, 1] -= s * uy
+                    moved = True
+            for o in range(m):
+                dx = tpos[b, i, 0] - opos[b, o, 0]
+                dy = tpos[b, i, 1] - opos[b, o, 1]
+                d2 = dx * dx + dy * dy
+                if d2 < r_to * r_to:
+                    d = math.sqrt(d2)
+                    ux, uy = _dir(dx, dy, d)
+                    tpos[b, i, 0] += (r_to - d) * ux
+                    tpos[b, i, 1] += (r_to - d) * uy
+                    moved = True
+            for k in range(k_uavs):
+                if upos[b, k, 2] >= low_z:
+                    continue
+                dx = tpos[b, i, 0] - upos[b, k, 0]
+                dy = tpos[b, i, 1] - upos[b, k, 1]
+                d2 = dx * dx + dy * dy
+                if d2 < r_tu * r_tu:
+                    d = math.sqrt(d2)
+                    ux, uy = _dir(dx, dy, d)
+                    tpos[b, i, 0] += (r_tu - d) * ux
+                    tpos[b, i, 1] += (r_tu - d) * uy
+                    moved = True
+        for o in range(m):
+            for q in range(o + 1, m):
+                dx = opos[b, o, 0] - opos[b, q, 0]
+                dy = opos[b, o, 1] - opos[b, q, 1]
+                d2 = dx * dx + dy * dy
+                if d2 < r_oo * r_oo:
+                    d = math.sqrt(d2)
+                    ux, uy = _dir(dx, dy, d)
+                    s = 0.5 * (r_oo - d)
+                    opos[b, o, 0] += s * ux
+                    opos[b, o, 1] += s * uy
+                    opos[b, q, 0] -= s * ux
+                    opos[b, q, 1] -= s * uy
+                    moved = True
+            for k in range(k_uavs):
+                if upos[b, k, 2] >= low_z:
+                    continue
+                dx = opos[b, o, 0] - upos[b, k, 0]
+                dy = opos[b, o, 1] - upos[b, k, 1]
+                d2 = dx * dx + dy * dy
+                if d2 < r_ou * r_ou:
+                    d = math.sqrt(d2)
+                    ux, uy = _dir(dx, dy, d)
+                    opos[b, o, 0] += (r_ou - d) * ux
+                    opos[b, o, 1] += (r_ou - d) * uy
+                    moved = True
+        if not moved:
+            break
+
+
+@njit(cache=True, inline="always")
+def _in_front(px, py, heading, qx, qy, reach, cos_half):
+    """Whether point q lies within ``reach`` of p and inside p's bumper arc."""
+    dx = qx - px
+    dy = qy - py
+    d2 = dx * dx + dy * dy
+    if d2 >= reach * reach:
+        return False
+    d = math.sqrt(d2)
+    if d < 1e-12:
+        return True
+    return dx * math.cos(heading) + dy * math.sin(heading) > cos_half * d
+
+
+@njit(cache=True)
+def bumpers(
+    b, tpos, theading, tmode, tleft, trate, in_play, opos, oheading, ostopped, upos, uav_radius, p
+):
+    """Front-bumper contacts of world b (step 2 of the module docstring)."""
+    n = tpos.shape[1]
+    m = opos.shape[1]
+    k_uavs = upos.shape[1]
+    tol = p.contact_tolerance
+    cos_half = math.cos(p.bumper_half_angle)
+    r_tt = 2.0 * p.target_radius + tol
+    r_to = p.target_radius + p.obstacle_radius + tol
+    r_tu = p.target_radius + uav_radius + tol
+    r_oo = 2.0 * p.obstacle_radius + tol
+    r_ou = p.obstacle_radius + uav_radius + tol
+    low_z = p.target_height - LOW_EPS
+    for i in range(n):
+        if not in_play[b, i] or tmode[b, i] == REVERSE:
+            continue
+        x, y, h = tpos[b, i, 0], tpos[b, i, 1], theading[b, i]
+        hit = False
+        for j in range(n):
+            if (
+                j != i
+                and in_play[b, j]
+                and _in_front(x, y, h, tpos[b, j, 0], tpos[b, j, 1], r_tt, cos_half)
+            ):
+                hit = True
+                break
+        if not hit:
+            for o in range(m):
+                if _in_front(x, y, h, opos[b, o, 0], opos[b, o, 1], r_to, cos_half):
+                    hit = True
+                    break
+        if not hit:
+            for k in range(k_uavs):
+                if upos[b, k, 2] < low_z and _in_front(
+                    x, y, h, upos[b, k, 0], upos[b, k, 1], r_tu, cos_half
+                ):
+                    hit = True
+                    break
+        if hit:
+            start_reverse(b, i, theading, tmode, tleft, trate, p)
+    for o in range(m):
+        x, y, h = opos[b, o, 0], opos[b, o, 1], oheading[b, o]
+        hit = False
+        for j in range(n):
+            if in_play[b, j] and _in_front(x, y, h, tpos[b, j, 0], tpos[b, j, 1], r_to, cos_half):
+                hit = True
+                break
+        if not hit:
+            for q in range(m):
+                if q != o and _in_front(x, y, h, opos[b, q, 0], opos[b, q, 1], r_oo, cos_half):
+                    hit = True
+                    break
+        if not hit:
+            for k in range(k_uavs):
+                if upos[b, k, 2] < low_z and _in_front(
+                    x, y, h, upos[b, k, 0], upos[b, k, 1], r_ou, cos_half
+                ):
+                    hit = True
+                    break
+        ostopped[b, o] = hit
+
+
+@njit(cache=True)
+def top_touches(
+    b, tpos, theading, tmode, tleft, trate, in_play, upos, latch, touches, uav_radius, p
+):
+    """Top touches of world b (step 3 of the module docstring)."""
+    n = tpos.shape[1]
+    k_uavs = upos.shape[1]
+    reach = p.target_radius + uav_radius
+    lo = p.target_height - LOW_EPS
+    hi = p.target_height + p.touch_tolerance
+    for k in range(k_uavs):
+        z = upos[b, k, 2]
+        for j in range(n):
+            on = False
+            if in_play[b, j] and lo <= z <= hi:
+                dx = upos[b, k, 0] - tpos[b, j, 0]
+                dy = upos[b, k, 1] - tpos[b, j, 1]
+                on = dx * dx + dy * dy < reach * reach
+            if on and not latch[b, k, j]:
+                start_touch(b, j, theading, tmode, tleft, trate, p)
+                touches[b, k] += 1
+            latch[b, k, j] = on
