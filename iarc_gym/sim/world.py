@@ -8,9 +8,10 @@ by ``dt`` in one compiled call. The UAVs' motion is not simulated here: a vehicl
 
 1. targets through their state machine (:mod:`.targets`) and obstacles along their
    circle (:mod:`.obstacles`);
-2. contacts: push apart, bumpers, top touches (:mod:`.contacts`);
-3. referee: UAV faults, the clock, exits and score, the end of the run (:mod:`.referee`);
-4. the surface below each UAV for the vehicle's next step.
+2. UAV faults, judged on the positions before any push-apart (:mod:`.referee`);
+3. contacts: push apart, bumpers, top touches (:mod:`.contacts`);
+4. referee: the clock, exits and score, the end of the run (:mod:`.referee`);
+5. the surface below each UAV for the vehicle's next step.
 
 A world whose run has ended is left unchanged until it is reset.
 """
@@ -86,6 +87,21 @@ def _step_world(
             )
     for o in range(opos.shape[1]):
         advance_obstacle(b, o, opos, oheading, ostopped, dt, p)
+    uav_faults(
+        b,
+        upos,
+        opos,
+        pole,
+        obstacle_latch,
+        ceiling_latch,
+        uav_latch,
+        outside_time,
+        faults,
+        flags,
+        uav_radius,
+        dt,
+        p,
+    )
     separate(b, tpos, in_play, opos, upos, uav_radius, p)
     bumpers(
         b,
@@ -104,21 +120,6 @@ def _step_world(
     )
     top_touches(
         b, tpos, theading, tmode, tleft, trate, in_play, upos, touch_latch, touches, uav_radius, p
-    )
-    uav_faults(
-        b,
-        upos,
-        opos,
-        pole,
-        obstacle_latch,
-        ceiling_latch,
-        uav_latch,
-        outside_time,
-        faults,
-        flags,
-        uav_radius,
-        dt,
-        p,
     )
     time[b] += dt
     exits(b, tpos, in_play, exit_edge, exit_time, edge_exits, herded, lost, score, time[b], p)
