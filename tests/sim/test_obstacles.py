@@ -19,8 +19,7 @@ def test_obstacles_start_evenly_on_the_5m_circle_heading_clockwise():
         radial = p[o] / 5.0
         h = w.state.obstacle_heading[0, o]
         # heading is the clockwise tangent: radial rotated by -90 degrees
-        np.testing.assert_allclose([math.cos(h), math.sin(h)], [radial[1], -radial[0]],
-                                   atol=1e-12)
+        np.testing.assert_allclose([math.cos(h), math.sin(h)], [radial[1], -radial[0]], atol=1e-12)
 
 
 def test_obstacles_circle_clockwise_at_033_mps_on_the_5m_circle():

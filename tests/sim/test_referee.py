@@ -13,8 +13,12 @@ from iarc_gym.sim import Edge, Fault
 
 @pytest.mark.parametrize(
     "x, y, heading, edge",
-    [(0.0, 9.9, math.pi / 2, Edge.NORTH), (0.0, -9.9, -math.pi / 2, Edge.SOUTH),
-     (9.9, 0.0, 0.0, Edge.EAST), (-9.9, 0.0, math.pi, Edge.WEST)],
+    [
+        (0.0, 9.9, math.pi / 2, Edge.NORTH),
+        (0.0, -9.9, -math.pi / 2, Edge.SOUTH),
+        (9.9, 0.0, 0.0, Edge.EAST),
+        (-9.9, 0.0, math.pi, Edge.WEST),
+    ],
 )
 def test_exits_and_score(x, y, heading, edge):
     w = make_world(n_uavs=1, **quiet_rules(n_targets=2))

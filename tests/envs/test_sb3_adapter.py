@@ -1,0 +1,60 @@
+"""The Stable-Baselines3 VecEnv adapter over one batched world."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import iarc_gym  # noqa: F401
+
+pytest.importorskip("stable_baselines3")
+
+from stable_baselines3.common.vec_env import VecEnv  # noqa: E402
+
+from iarc_gym.envs.sb3 import make_sb3_vec_env  # noqa: E402
+
+
+def test_is_an_sb3_vecenv_with_sb3_autoreset():
+    venv = make_sb3_vec_env(num_envs=3, seed=0)
+    assert isinstance(venv, VecEnv)
+    obs = venv.reset()
+    assert obs.shape == (3, 115)
+    up = np.array([[0, 0, 1.0], [0, 0, 0], [0, 0, 0]], np.float32)
+    for _ in range(100):
+        obs, rew, dones, infos = venv.step(up)
+        assert rew.dtype == np.float32 and dones.dtype == np.bool_
+        if dones[0]:
+            break
+    assert dones[0] and not dones[1]
+    info = infos[0]
+    assert info["TimeLimit.truncated"] is False and info["faults"] == 1
+    term = info["terminal_observation"]
+    layout = venv.batch.layout
+    assert layout.slice(term, "uav_pos")[2] > 1.0  # above the ceiling when it ended
+    np.testing.assert_allclose(layout.slice(obs[0], "uav_pos"), [0, -0.9, 0], atol=1e-6)
+
+
+def test_seeded_adapter_matches_single_envs():
+    venv = make_sb3_vec_env(num_envs=2, seed=10)
+    obs = venv.reset()
+    single = gym.make("iarc_gym/Mission7a-v0")
+    o, _ = single.reset(seed=11)
+    np.testing.assert_array_equal(obs[1], o)
+    a = np.full((2, 3), 0.1, np.float32)
+    for _ in range(20):
+        obs, *_ = venv.step(a)
+        o, *_ = single.step(a[1])
+    np.testing.assert_array_equal(obs[1], o)
+
+
+def test_ppo_learns_a_few_steps():
+    from stable_baselines3 import PPO
+
+    venv = make_sb3_vec_env(num_envs=4, seed=0, shaping=True)
+    model = PPO(
+        "MlpPolicy", venv, n_steps=32, batch_size=64, n_epochs=1, verbose=0, device="cpu", seed=0
+    )
+    model.learn(256)
+    act, _ = model.predict(venv.reset(), deterministic=True)
+    assert act.shape == (4, 3)

@@ -1,0 +1,38 @@
+"""The top-down renderer draws a state and never changes it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from iarc_gym.envs.core import Mission7Batch
+from iarc_gym.envs.mission7a import world_state_dict
+from iarc_gym.render.topdown import render_topdown
+
+
+def test_draws_lines_robots_and_uav_without_touching_the_state():
+    batch = Mission7Batch(1, 1)
+    batch.seed(0, 0)
+    batch.reset()
+    batch.state.uav_pos[0, 0] = (3.0, 3.0, 1.0)
+    ws = world_state_dict(batch)
+    before = {k: np.array(v, copy=True) for k, v in ws.items()}
+    img = render_topdown(ws, batch.rules, batch.uav.body_radius, size=400)
+    assert img.shape == (400, 400, 3) and img.dtype == np.uint8
+    for k, v in before.items():
+        np.testing.assert_array_equal(np.asarray(ws[k]), v)
+    margin = int(0.06 * 400)
+    top = img[margin - 1 : margin + 2, 100:300]
+    bottom = img[400 - margin - 2 : 400 - margin + 1, 100:300]
+    assert (top[..., 1] > 150).any() and (top[..., 0] < 80).any()  # green line
+    assert (bottom[..., 0] > 180).any() and (bottom[..., 1] < 80).any()  # red line
+    # a target's colour appears near the centre
+    c = img[180:220, 180:220]
+    assert ((c[..., 0] > 180) & (c[..., 1] < 90)).any()
+
+
+def test_rejects_tiny_images():
+    batch = Mission7Batch(1, 1)
+    batch.reset()
+    with pytest.raises(ValueError, match="size"):
+        render_topdown(world_state_dict(batch), batch.rules, size=10)
