@@ -29,8 +29,7 @@ def quiet_rules(**changes):
 
 
 def place_target(w, j, x, y, heading, b=0):
-    w.state.target_pos[b, j] = (x, y)
-    w.state.target_heading[b, j] = heading
+    w.place_target(b, j, x, y, heading)
 
 
 def run(w, seconds, dt=0.01, record=None):

@@ -13,12 +13,13 @@ frame is turned by pi, so every side's green line is at y = +1.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from gymnasium import spaces
 from numba import njit, prange
+
+from .._jit import serial_and_parallel
 
 __all__ = ["ObsField", "ObsLayout", "mission7a_layout", "fill_mission_obs"]
 
@@ -140,15 +141,13 @@ def _clip(v, b):
     return max(-b, min(b, v))
 
 
-@njit(cache=True)
-def _fill_one(
-    i,
+def _fill_batch(
     k,
     side,
     out,
     time,
     tpos,
-    theading,
+    tdir,
     tmode,
     trev,
     in_play,
@@ -162,139 +161,51 @@ def _fill_one(
     rev_period,
     time_limit,
 ):
+    """Write UAV k's observation of every world into ``out`` (B, size), in side's frame."""
     b = POS_BOUND
     sg = -1.0 if side == 1 else 1.0
     n = tpos.shape[1]
     m = opos.shape[1]
-    c = 0
-    out[i, c] = _clip(sg * upos[i, k, 0] / half, b)
-    out[i, c + 1] = _clip(sg * upos[i, k, 1] / half, b)
-    out[i, c + 2] = _clip(upos[i, k, 2] / ceiling, b)
-    out[i, c + 3] = _clip(sg * uvel[i, k, 0] / vmax_xy, b)
-    out[i, c + 4] = _clip(sg * uvel[i, k, 1] / vmax_xy, b)
-    out[i, c + 5] = _clip(uvel[i, k, 2] / vmax_z, b)
-    c += 6
-    p_pos = c
+    p_pos = 6
     p_head = p_pos + 2 * n
     p_play = p_head + 2 * n
     p_mode = p_play + n
     p_rev = p_mode + 4 * n
-    for j in range(n):
-        if in_play[i, j]:
-            out[i, p_pos + 2 * j] = _clip(sg * tpos[i, j, 0] / half, b)
-            out[i, p_pos + 2 * j + 1] = _clip(sg * tpos[i, j, 1] / half, b)
-            out[i, p_head + 2 * j] = sg * math.cos(theading[i, j])
-            out[i, p_head + 2 * j + 1] = sg * math.sin(theading[i, j])
-            out[i, p_play + j] = 1.0
-            for q in range(4):
-                out[i, p_mode + 4 * j + q] = 1.0 if tmode[i, j] == q else 0.0
-            left = (rev_period - trev[i, j]) / rev_period
-            out[i, p_rev + j] = max(0.0, min(1.0, left))
-        else:
-            out[i, p_pos + 2 * j] = 0.0
-            out[i, p_pos + 2 * j + 1] = 0.0
-            out[i, p_head + 2 * j] = 0.0
-            out[i, p_head + 2 * j + 1] = 0.0
-            out[i, p_play + j] = 0.0
+    p_obs = p_rev + n
+    p_time = p_obs + 2 * m
+    for i in prange(out.shape[0]):
+        out[i, 0] = _clip(sg * upos[i, k, 0] / half, b)
+        out[i, 1] = _clip(sg * upos[i, k, 1] / half, b)
+        out[i, 2] = _clip(upos[i, k, 2] / ceiling, b)
+        out[i, 3] = _clip(sg * uvel[i, k, 0] / vmax_xy, b)
+        out[i, 4] = _clip(sg * uvel[i, k, 1] / vmax_xy, b)
+        out[i, 5] = _clip(uvel[i, k, 2] / vmax_z, b)
+        for j in range(n):
             for q in range(4):
                 out[i, p_mode + 4 * j + q] = 0.0
-            out[i, p_rev + j] = 0.0
-    c = p_rev + n
-    for o in range(m):
-        out[i, c + 2 * o] = _clip(sg * opos[i, o, 0] / half, b)
-        out[i, c + 2 * o + 1] = _clip(sg * opos[i, o, 1] / half, b)
-    c += 2 * m
-    out[i, c] = max(0.0, min(1.0, (time_limit - time[i]) / time_limit))
+            if in_play[i, j]:
+                out[i, p_pos + 2 * j] = _clip(sg * tpos[i, j, 0] / half, b)
+                out[i, p_pos + 2 * j + 1] = _clip(sg * tpos[i, j, 1] / half, b)
+                out[i, p_head + 2 * j] = sg * tdir[i, j, 0]
+                out[i, p_head + 2 * j + 1] = sg * tdir[i, j, 1]
+                out[i, p_play + j] = 1.0
+                out[i, p_mode + 4 * j + tmode[i, j]] = 1.0
+                left = (rev_period - trev[i, j]) / rev_period
+                out[i, p_rev + j] = max(0.0, min(1.0, left))
+            else:
+                out[i, p_pos + 2 * j] = 0.0
+                out[i, p_pos + 2 * j + 1] = 0.0
+                out[i, p_head + 2 * j] = 0.0
+                out[i, p_head + 2 * j + 1] = 0.0
+                out[i, p_play + j] = 0.0
+                out[i, p_rev + j] = 0.0
+        for o in range(m):
+            out[i, p_obs + 2 * o] = _clip(sg * opos[i, o, 0] / half, b)
+            out[i, p_obs + 2 * o + 1] = _clip(sg * opos[i, o, 1] / half, b)
+        out[i, p_time] = max(0.0, min(1.0, (time_limit - time[i]) / time_limit))
 
 
-@njit(cache=True)
-def _fill_serial(
-    k,
-    side,
-    out,
-    time,
-    tpos,
-    theading,
-    tmode,
-    trev,
-    in_play,
-    opos,
-    upos,
-    uvel,
-    half,
-    ceiling,
-    vmax_xy,
-    vmax_z,
-    rev_period,
-    time_limit,
-):
-    for i in range(out.shape[0]):
-        _fill_one(
-            i,
-            k,
-            side,
-            out,
-            time,
-            tpos,
-            theading,
-            tmode,
-            trev,
-            in_play,
-            opos,
-            upos,
-            uvel,
-            half,
-            ceiling,
-            vmax_xy,
-            vmax_z,
-            rev_period,
-            time_limit,
-        )
-
-
-@njit(cache=True, parallel=True)
-def _fill_parallel(
-    k,
-    side,
-    out,
-    time,
-    tpos,
-    theading,
-    tmode,
-    trev,
-    in_play,
-    opos,
-    upos,
-    uvel,
-    half,
-    ceiling,
-    vmax_xy,
-    vmax_z,
-    rev_period,
-    time_limit,
-):
-    for i in prange(out.shape[0]):
-        _fill_one(
-            i,
-            k,
-            side,
-            out,
-            time,
-            tpos,
-            theading,
-            tmode,
-            trev,
-            in_play,
-            opos,
-            upos,
-            uvel,
-            half,
-            ceiling,
-            vmax_xy,
-            vmax_z,
-            rev_period,
-            time_limit,
-        )
+_fill_serial, _fill_parallel = serial_and_parallel(_fill_batch)
 
 
 def fill_mission_obs(out: np.ndarray, state, k: int, side: int, rules, uav_model) -> None:
@@ -307,7 +218,7 @@ def fill_mission_obs(out: np.ndarray, state, k: int, side: int, rules, uav_model
         out,
         state.time,
         state.target_pos,
-        state.target_heading,
+        state.target_dir,
         state.target_mode,
         state.target_reverse_elapsed,
         state.target_in_play,

@@ -41,7 +41,7 @@ def _dir(dx, dy, d):
     return dx / d, dy / d
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def separate(b, tpos, in_play, opos, upos, uav_radius, p):
     """Push overlapping bodies of world b apart (step 1 of the module docstring)."""
     n = tpos.shape[1]
@@ -126,7 +126,7 @@ def separate(b, tpos, in_play, opos, upos, uav_radius, p):
 
 
 @njit(cache=True, inline="always")
-def _in_front(px, py, heading, qx, qy, reach, cos_half):
+def _in_front(px, py, hx, hy, qx, qy, reach, cos_half):
     """Whether point q lies within ``reach`` of p and inside p's bumper arc."""
     dx = qx - px
     dy = qy - py
@@ -136,13 +136,12 @@ def _in_front(px, py, heading, qx, qy, reach, cos_half):
     d = math.sqrt(d2)
     if d < 1e-12:
         return True
-    return dx * math.cos(heading) + dy * math.sin(heading) > cos_half * d
+    return dx * hx + dy * hy > cos_half * d
 
 
-@njit(cache=True)
-def bumpers(
-    b, tpos, theading, tmode, tleft, trate, in_play, opos, oheading, ostopped, upos, uav_radius, p
-):
+@njit(cache=True, inline="always")
+def bumpers(b, tpos, theading, tdir, tmode, tleft, trate, in_play, opos, oheading, ostopped,
+            upos, uav_radius, p):  # fmt: skip
     """Front-bumper contacts of world b (step 2 of the module docstring)."""
     n = tpos.shape[1]
     m = opos.shape[1]
@@ -158,56 +157,58 @@ def bumpers(
     for i in range(n):
         if not in_play[b, i] or tmode[b, i] == REVERSE:
             continue
-        x, y, h = tpos[b, i, 0], tpos[b, i, 1], theading[b, i]
+        x, y = tpos[b, i, 0], tpos[b, i, 1]
+        hx, hy = tdir[b, i, 0], tdir[b, i, 1]
         hit = False
         for j in range(n):
             if (
                 j != i
                 and in_play[b, j]
-                and _in_front(x, y, h, tpos[b, j, 0], tpos[b, j, 1], r_tt, cos_half)
+                and _in_front(x, y, hx, hy, tpos[b, j, 0], tpos[b, j, 1], r_tt, cos_half)
             ):
                 hit = True
                 break
         if not hit:
             for o in range(m):
-                if _in_front(x, y, h, opos[b, o, 0], opos[b, o, 1], r_to, cos_half):
+                if _in_front(x, y, hx, hy, opos[b, o, 0], opos[b, o, 1], r_to, cos_half):
                     hit = True
                     break
         if not hit:
             for k in range(k_uavs):
                 if upos[b, k, 2] < low_z and _in_front(
-                    x, y, h, upos[b, k, 0], upos[b, k, 1], r_tu, cos_half
+                    x, y, hx, hy, upos[b, k, 0], upos[b, k, 1], r_tu, cos_half
                 ):
                     hit = True
                     break
         if hit:
-            start_reverse(b, i, theading, tmode, tleft, trate, p)
+            start_reverse(b, i, theading, tdir, tmode, tleft, trate, p)
     for o in range(m):
-        x, y, h = opos[b, o, 0], opos[b, o, 1], oheading[b, o]
+        x, y = opos[b, o, 0], opos[b, o, 1]
+        hx, hy = math.cos(oheading[b, o]), math.sin(oheading[b, o])
         hit = False
         for j in range(n):
-            if in_play[b, j] and _in_front(x, y, h, tpos[b, j, 0], tpos[b, j, 1], r_to, cos_half):
+            if in_play[b, j] and _in_front(x, y, hx, hy, tpos[b, j, 0], tpos[b, j, 1], r_to,
+                                           cos_half):  # fmt: skip
                 hit = True
                 break
         if not hit:
             for q in range(m):
-                if q != o and _in_front(x, y, h, opos[b, q, 0], opos[b, q, 1], r_oo, cos_half):
+                if q != o and _in_front(x, y, hx, hy, opos[b, q, 0], opos[b, q, 1], r_oo, cos_half):
                     hit = True
                     break
         if not hit:
             for k in range(k_uavs):
                 if upos[b, k, 2] < low_z and _in_front(
-                    x, y, h, upos[b, k, 0], upos[b, k, 1], r_ou, cos_half
+                    x, y, hx, hy, upos[b, k, 0], upos[b, k, 1], r_ou, cos_half
                 ):
                     hit = True
                     break
         ostopped[b, o] = hit
 
 
-@njit(cache=True)
-def top_touches(
-    b, tpos, theading, tmode, tleft, trate, in_play, upos, latch, touches, uav_radius, p
-):
+@njit(cache=True, inline="always")
+def top_touches(b, tpos, theading, tdir, tmode, tleft, trate, in_play, upos, latch, touches,
+                uav_radius, p):  # fmt: skip
     """Top touches of world b (step 3 of the module docstring)."""
     n = tpos.shape[1]
     k_uavs = upos.shape[1]
@@ -223,6 +224,6 @@ def top_touches(
                 dy = upos[b, k, 1] - tpos[b, j, 1]
                 on = dx * dx + dy * dy < reach * reach
             if on and not latch[b, k, j]:
-                start_touch(b, j, theading, tmode, tleft, trate, p)
+                start_touch(b, j, theading, tdir, tmode, tleft, trate, p)
                 touches[b, k] += 1
             latch[b, k, j] = on

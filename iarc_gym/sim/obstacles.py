@@ -14,7 +14,7 @@ from numba import njit
 from .targets import _arc, wrap_angle
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def advance_obstacle(b, o, pos, heading, stopped, dt, p):
     """Advance obstacle o of world b by ``dt`` seconds along its clockwise circle."""
     if stopped[b, o]:

@@ -37,7 +37,7 @@ def _fault(b, k, bit, faults, flags):
     flags[b, k] |= bit
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def uav_faults(
     b,
     upos,
@@ -96,7 +96,7 @@ def uav_faults(
         uav_latch[b, k] = hit
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def exits(b, tpos, in_play, exit_edge, exit_time, edge_exits, herded, lost, score, t, p):
     """Remove targets of world b that crossed an edge and score them per side."""
     n = tpos.shape[1]
@@ -128,7 +128,7 @@ def exits(b, tpos, in_play, exit_edge, exit_time, edge_exits, herded, lost, scor
                 score[b, s] += p.points_other
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def uav_floor(b, upos, tpos, in_play, floor, uav_radius, p):
     """Height of the surface below each UAV of world b: a target's top plate while the UAV
     is over it and not below the plate, else the floor (0), m."""

@@ -64,6 +64,7 @@ class WorldState:
     rng_key: np.ndarray  # (B,) uint64 key of the world's counter-based random stream
     target_pos: np.ndarray  # (B, N, 2) m, world
     target_heading: np.ndarray  # (B, N) rad, CCW from +x, wrapped to [-pi, pi)
+    target_dir: np.ndarray  # (B, N, 2) unit vector (cos, sin) of target_heading
     target_mode: np.ndarray  # (B, N) int8, TargetMode
     target_maneuver_left: np.ndarray  # (B, N) s left of the current NOISE/REVERSE/TOUCH
     target_turn_rate: np.ndarray  # (B, N) rad/s of the current manoeuvre (CCW positive)
@@ -109,6 +110,7 @@ class WorldState:
             rng_key=np.zeros(b, np.uint64),
             target_pos=np.zeros((b, n, 2), f8),
             target_heading=np.zeros((b, n), f8),
+            target_dir=np.zeros((b, n, 2), f8),
             target_mode=np.zeros((b, n), np.int8),
             target_maneuver_left=np.zeros((b, n), f8),
             target_turn_rate=np.zeros((b, n), f8),

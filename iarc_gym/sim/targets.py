@@ -57,11 +57,20 @@ def _arc(x, y, h, speed, rate, t):
     return x, y, h1
 
 
+@njit(cache=True, inline="always")
+def set_heading(b, j, heading, tdir, h):
+    """Set target j's heading to ``h`` (wrapped) and its unit direction to match."""
+    h = wrap_angle(h)
+    heading[b, j] = h
+    tdir[b, j, 0] = math.cos(h)
+    tdir[b, j, 1] = math.sin(h)
+
+
 @njit(cache=True)
-def start_reverse(b, j, heading, mode, left, rate, p):
+def start_reverse(b, j, heading, tdir, mode, left, rate, p):
     """Begin a clockwise reversal of target j of world b (timed or bumper)."""
     if p.instant_turns != 0.0:
-        heading[b, j] = wrap_angle(heading[b, j] - p.reverse_angle)
+        set_heading(b, j, heading, tdir, heading[b, j] - p.reverse_angle)
         mode[b, j] = FORWARD
         left[b, j] = 0.0
         rate[b, j] = 0.0
@@ -72,10 +81,10 @@ def start_reverse(b, j, heading, mode, left, rate, p):
 
 
 @njit(cache=True)
-def start_touch(b, j, heading, mode, left, rate, p):
+def start_touch(b, j, heading, tdir, mode, left, rate, p):
     """Begin the clockwise top-touch spin of target j of world b (cuts a reversal short)."""
     if p.instant_turns != 0.0:
-        heading[b, j] = wrap_angle(heading[b, j] - p.touch_angle)
+        set_heading(b, j, heading, tdir, heading[b, j] - p.touch_angle)
         mode[b, j] = FORWARD
         left[b, j] = 0.0
         rate[b, j] = 0.0
@@ -85,12 +94,20 @@ def start_touch(b, j, heading, mode, left, rate, p):
         rate[b, j] = -p.touch_angle / p.touch_duration
 
 
-@njit(cache=True)
-def advance_target(b, j, pos, heading, mode, left, rate, noise_el, rev_el, noise_count, key, dt, p):
-    """Advance target j of world b by ``dt`` seconds through its state machine."""
+@njit(cache=True, inline="always")
+def advance_target(
+    b, j, pos, heading, tdir, mode, left, rate, noise_el, rev_el, noise_count, key, dt, p
+):
+    """Advance target j of world b by ``dt`` seconds through its state machine.
+
+    ``tdir`` (B, N, 2) holds each heading's unit vector; it is recomputed only when the
+    heading changes, so a target driving straight costs no trigonometry."""
     x = pos[b, j, 0]
     y = pos[b, j, 1]
     h = heading[b, j]
+    cx = tdir[b, j, 0]
+    cy = tdir[b, j, 1]
+    turned = False
     tau = dt
     for _ in range(_MAX_EVENTS):
         if tau <= EVENT_EPS:
@@ -99,9 +116,11 @@ def advance_target(b, j, pos, heading, mode, left, rate, noise_el, rev_el, noise
         if m == FORWARD:
             if rev_el[b, j] >= p.reverse_period - EVENT_EPS:
                 rev_el[b, j] = 0.0
-                heading[b, j] = h
-                start_reverse(b, j, heading, mode, left, rate, p)
+                set_heading(b, j, heading, tdir, h)
+                start_reverse(b, j, heading, tdir, mode, left, rate, p)
                 h = heading[b, j]
+                cx = tdir[b, j, 0]
+                cy = tdir[b, j, 1]
                 continue
             if noise_el[b, j] >= p.noise_period - EVENT_EPS:
                 noise_el[b, j] = 0.0
@@ -110,6 +129,9 @@ def advance_target(b, j, pos, heading, mode, left, rate, noise_el, rev_el, noise
                 turn = p.noise_turn_lo + (p.noise_turn_hi - p.noise_turn_lo) * u
                 if p.instant_turns != 0.0 or p.noise_duration <= 0.0:
                     h = wrap_angle(h + turn)
+                    cx = math.cos(h)
+                    cy = math.sin(h)
+                    turned = True
                 else:
                     mode[b, j] = NOISE
                     left[b, j] = p.noise_duration
@@ -117,12 +139,16 @@ def advance_target(b, j, pos, heading, mode, left, rate, noise_el, rev_el, noise
                 continue
             step = min(tau, p.reverse_period - rev_el[b, j], p.noise_period - noise_el[b, j])
             step = max(step, 0.0)
-            x += p.target_speed * step * math.cos(h)
-            y += p.target_speed * step * math.sin(h)
+            x += p.target_speed * step * cx
+            y += p.target_speed * step * cy
         else:
             step = min(tau, left[b, j])
             speed = p.target_speed if m == NOISE else 0.0
             x, y, h = _arc(x, y, h, speed, rate[b, j], step)
+            h = wrap_angle(h)
+            cx = math.cos(h)
+            cy = math.sin(h)
+            turned = True
             left[b, j] -= step
             if left[b, j] <= EVENT_EPS:
                 mode[b, j] = FORWARD
@@ -133,4 +159,7 @@ def advance_target(b, j, pos, heading, mode, left, rate, noise_el, rev_el, noise
         tau -= step
     pos[b, j, 0] = x
     pos[b, j, 1] = y
-    heading[b, j] = wrap_angle(h)
+    if turned:
+        heading[b, j] = h
+        tdir[b, j, 0] = cx
+        tdir[b, j, 1] = cy

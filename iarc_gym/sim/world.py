@@ -23,12 +23,13 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from .._jit import serial_and_parallel
 from ..rules import MissionRules, get_rules
 from .contacts import bumpers, separate, top_touches
 from .obstacles import advance_obstacle
 from .referee import exits, uav_faults, uav_floor
 from .state import WorldState
-from .targets import EVENT_EPS, FORWARD, advance_target
+from .targets import EVENT_EPS, FORWARD, advance_target, set_heading
 
 __all__ = ["World", "PARALLEL_THRESHOLD"]
 
@@ -36,312 +37,72 @@ PARALLEL_THRESHOLD = 16
 """Batches of at least this many worlds are stepped with a thread per core."""
 
 
-@njit(cache=True)
-def _step_world(
-    b,
-    dt,
-    uav_radius,
-    p,
-    time,
-    rng_key,
-    tpos,
-    theading,
-    tmode,
-    tleft,
-    trate,
-    tnoise,
-    trev,
-    tcount,
-    in_play,
-    exit_edge,
-    exit_time,
-    opos,
-    oheading,
-    ostopped,
-    pole,
-    upos,
-    floor,
-    touch_latch,
-    obstacle_latch,
-    ceiling_latch,
-    uav_latch,
-    outside_time,
-    faults,
-    flags,
-    touches,
-    edge_exits,
-    herded,
-    lost,
-    score,
-    terminated,
-    truncated,
-):
-    if terminated[b] or truncated[b]:
-        return
-    key = rng_key[b]
+# The world arrays a step reads and writes, in the order the kernels unpack them.
+STEP_FIELDS = (
+    "time", "rng_key", "target_pos", "target_heading", "target_dir", "target_mode",
+    "target_maneuver_left", "target_turn_rate", "target_noise_elapsed",
+    "target_reverse_elapsed", "target_noise_count", "target_in_play", "target_exit_edge",
+    "target_exit_time", "obstacle_pos", "obstacle_heading", "obstacle_stopped",
+    "pole_height", "uav_pos", "uav_vel", "uav_floor", "uav_touch_latch",
+    "uav_obstacle_latch", "uav_ceiling_latch", "uav_uav_latch", "uav_outside_time",
+    "uav_faults", "uav_fault_flags", "uav_touches", "edge_exits", "herded", "lost", "score",
+    "terminated", "truncated",
+)  # fmt: skip
+
+
+def _step_batch(dt, uav_radius, params, st):
+    """Advance every world of the packed state ``st`` (STEP_FIELDS) whose run has not
+    ended by dt seconds (the order of the module docstring)."""
+    (time, rng_key, tpos, theading, tdir, tmode, tleft, trate, tnoise, trev, tcount, in_play,
+     exit_edge, exit_time, opos, oheading, ostopped, pole, upos, uvel, floor, touch_latch,
+     obstacle_latch, ceiling_latch, uav_latch, outside_time, faults, flags, touches,
+     edge_exits, herded, lost, score, terminated, truncated) = st  # fmt: skip
     n = tpos.shape[1]
-    for j in range(n):
-        if in_play[b, j]:
-            advance_target(
-                b, j, tpos, theading, tmode, tleft, trate, tnoise, trev, tcount, key, dt, p
-            )
-    for o in range(opos.shape[1]):
-        advance_obstacle(b, o, opos, oheading, ostopped, dt, p)
-    uav_faults(
-        b,
-        upos,
-        opos,
-        pole,
-        obstacle_latch,
-        ceiling_latch,
-        uav_latch,
-        outside_time,
-        faults,
-        flags,
-        uav_radius,
-        dt,
-        p,
-    )
-    separate(b, tpos, in_play, opos, upos, uav_radius, p)
-    bumpers(
-        b,
-        tpos,
-        theading,
-        tmode,
-        tleft,
-        trate,
-        in_play,
-        opos,
-        oheading,
-        ostopped,
-        upos,
-        uav_radius,
-        p,
-    )
-    top_touches(
-        b, tpos, theading, tmode, tleft, trate, in_play, upos, touch_latch, touches, uav_radius, p
-    )
-    time[b] += dt
-    exits(b, tpos, in_play, exit_edge, exit_time, edge_exits, herded, lost, score, time[b], p)
-    any_in_play = False
-    for j in range(n):
-        if in_play[b, j]:
-            any_in_play = True
-            break
-    fault_end = False
-    for k in range(upos.shape[1]):
-        if faults[b, k] >= p.max_faults:
-            fault_end = True
-    terminated[b] = fault_end or not any_in_play
-    truncated[b] = (not terminated[b]) and time[b] >= p.time_limit - EVENT_EPS
-    uav_floor(b, upos, tpos, in_play, floor, uav_radius, p)
-
-
-@njit(cache=True)
-def _step_serial(
-    dt,
-    uav_radius,
-    params,
-    time,
-    rng_key,
-    tpos,
-    theading,
-    tmode,
-    tleft,
-    trate,
-    tnoise,
-    trev,
-    tcount,
-    in_play,
-    exit_edge,
-    exit_time,
-    opos,
-    oheading,
-    ostopped,
-    pole,
-    upos,
-    floor,
-    touch_latch,
-    obstacle_latch,
-    ceiling_latch,
-    uav_latch,
-    outside_time,
-    faults,
-    flags,
-    touches,
-    edge_exits,
-    herded,
-    lost,
-    score,
-    terminated,
-    truncated,
-):
-    p = params[0]
-    for b in range(time.shape[0]):
-        _step_world(
-            b,
-            dt,
-            uav_radius,
-            p,
-            time,
-            rng_key,
-            tpos,
-            theading,
-            tmode,
-            tleft,
-            trate,
-            tnoise,
-            trev,
-            tcount,
-            in_play,
-            exit_edge,
-            exit_time,
-            opos,
-            oheading,
-            ostopped,
-            pole,
-            upos,
-            floor,
-            touch_latch,
-            obstacle_latch,
-            ceiling_latch,
-            uav_latch,
-            outside_time,
-            faults,
-            flags,
-            touches,
-            edge_exits,
-            herded,
-            lost,
-            score,
-            terminated,
-            truncated,
-        )
-
-
-@njit(cache=True, parallel=True)
-def _step_parallel(
-    dt,
-    uav_radius,
-    params,
-    time,
-    rng_key,
-    tpos,
-    theading,
-    tmode,
-    tleft,
-    trate,
-    tnoise,
-    trev,
-    tcount,
-    in_play,
-    exit_edge,
-    exit_time,
-    opos,
-    oheading,
-    ostopped,
-    pole,
-    upos,
-    floor,
-    touch_latch,
-    obstacle_latch,
-    ceiling_latch,
-    uav_latch,
-    outside_time,
-    faults,
-    flags,
-    touches,
-    edge_exits,
-    herded,
-    lost,
-    score,
-    terminated,
-    truncated,
-):
     for b in prange(time.shape[0]):
-        _step_world(
-            b,
-            dt,
-            uav_radius,
-            params[0],
-            time,
-            rng_key,
-            tpos,
-            theading,
-            tmode,
-            tleft,
-            trate,
-            tnoise,
-            trev,
-            tcount,
-            in_play,
-            exit_edge,
-            exit_time,
-            opos,
-            oheading,
-            ostopped,
-            pole,
-            upos,
-            floor,
-            touch_latch,
-            obstacle_latch,
-            ceiling_latch,
-            uav_latch,
-            outside_time,
-            faults,
-            flags,
-            touches,
-            edge_exits,
-            herded,
-            lost,
-            score,
-            terminated,
-            truncated,
-        )
+        if terminated[b] or truncated[b]:
+            continue
+        p = params[0]
+        key = rng_key[b]
+        for j in range(n):
+            if in_play[b, j]:
+                advance_target(b, j, tpos, theading, tdir, tmode, tleft, trate, tnoise, trev,
+                               tcount, key, dt, p)  # fmt: skip
+        for o in range(opos.shape[1]):
+            advance_obstacle(b, o, opos, oheading, ostopped, dt, p)
+        uav_faults(b, upos, opos, pole, obstacle_latch, ceiling_latch, uav_latch,
+                   outside_time, faults, flags, uav_radius, dt, p)  # fmt: skip
+        separate(b, tpos, in_play, opos, upos, uav_radius, p)
+        bumpers(b, tpos, theading, tdir, tmode, tleft, trate, in_play, opos, oheading, ostopped,
+                upos, uav_radius, p)  # fmt: skip
+        top_touches(b, tpos, theading, tdir, tmode, tleft, trate, in_play, upos, touch_latch,
+                    touches, uav_radius, p)  # fmt: skip
+        time[b] += dt
+        exits(b, tpos, in_play, exit_edge, exit_time, edge_exits, herded, lost, score,
+              time[b], p)  # fmt: skip
+        any_in_play = False
+        for j in range(n):
+            if in_play[b, j]:
+                any_in_play = True
+                break
+        fault_end = False
+        for k in range(upos.shape[1]):
+            if faults[b, k] >= p.max_faults:
+                fault_end = True
+        terminated[b] = fault_end or not any_in_play
+        truncated[b] = (not terminated[b]) and time[b] >= p.time_limit - EVENT_EPS
+        uav_floor(b, upos, tpos, in_play, floor, uav_radius, p)
+
+
+_step_serial, _step_parallel = serial_and_parallel(_step_batch)
 
 
 @njit(cache=True)
-def _reset_worlds(
-    mask,
-    keys,
-    poles,
-    uav_radius,
-    p,
-    time,
-    rng_key,
-    tpos,
-    theading,
-    tmode,
-    tleft,
-    trate,
-    tnoise,
-    trev,
-    tcount,
-    in_play,
-    exit_edge,
-    exit_time,
-    opos,
-    oheading,
-    ostopped,
-    pole,
-    upos,
-    uvel,
-    floor,
-    touch_latch,
-    obstacle_latch,
-    ceiling_latch,
-    uav_latch,
-    outside_time,
-    faults,
-    flags,
-    touches,
-    edge_exits,
-    herded,
-    lost,
-    score,
-    terminated,
-    truncated,
-):
+def _reset_worlds(mask, keys, poles, uav_radius, p, st):
+    """Put the worlds in ``mask`` at the start of a run (mission7.md, "Arena and mission")."""
+    (time, rng_key, tpos, theading, tdir, tmode, tleft, trate, tnoise, trev, tcount, in_play,
+     exit_edge, exit_time, opos, oheading, ostopped, pole, upos, uvel, floor, touch_latch,
+     obstacle_latch, ceiling_latch, uav_latch, outside_time, faults, flags, touches,
+     edge_exits, herded, lost, score, terminated, truncated) = st  # fmt: skip
     n = tpos.shape[1]
     m = opos.shape[1]
     k_uavs = upos.shape[1]
@@ -354,7 +115,7 @@ def _reset_worlds(
             a = 2.0 * math.pi * j / n
             tpos[b, j, 0] = p.target_start_radius * math.cos(a)
             tpos[b, j, 1] = p.target_start_radius * math.sin(a)
-            theading[b, j] = (a + math.pi) % (2.0 * math.pi) - math.pi
+            set_heading(b, j, theading, tdir, a)
             tmode[b, j] = FORWARD
             tleft[b, j] = 0.0
             trate[b, j] = 0.0
@@ -432,7 +193,7 @@ class World:
         self.state = WorldState.allocate(
             int(n_worlds), self.rules.n_targets, self.rules.n_obstacles, n_uavs, extra_size
         )
-        self._step_args: tuple | None = None
+        self._packed: tuple | None = None
 
     @property
     def n_worlds(self) -> int:
@@ -442,55 +203,23 @@ class World:
     def n_uavs(self) -> int:
         return self.state.n_uavs
 
-    def _arrays(self):
-        s = self.state
-        return (
-            s.time,
-            s.rng_key,
-            s.target_pos,
-            s.target_heading,
-            s.target_mode,
-            s.target_maneuver_left,
-            s.target_turn_rate,
-            s.target_noise_elapsed,
-            s.target_reverse_elapsed,
-            s.target_noise_count,
-            s.target_in_play,
-            s.target_exit_edge,
-            s.target_exit_time,
-            s.obstacle_pos,
-            s.obstacle_heading,
-            s.obstacle_stopped,
-            s.pole_height,
-        )
+    @property
+    def packed(self) -> tuple:
+        """The state arrays in :data:`STEP_FIELDS` order (what the kernels take)."""
+        if self._packed is None:
+            self._packed = tuple(getattr(self.state, name) for name in STEP_FIELDS)
+        return self._packed
 
-    def _uav_arrays(self):
-        s = self.state
-        return (
-            s.uav_floor,
-            s.uav_touch_latch,
-            s.uav_obstacle_latch,
-            s.uav_ceiling_latch,
-            s.uav_uav_latch,
-            s.uav_outside_time,
-            s.uav_faults,
-            s.uav_fault_flags,
-            s.uav_touches,
-            s.edge_exits,
-            s.herded,
-            s.lost,
-            s.score,
-            s.terminated,
-            s.truncated,
-        )
-
-    def draw_reset(self, rng: np.random.Generator) -> tuple[int, np.ndarray]:
+    def draw_reset(self, rng: np.random.Generator) -> tuple[np.uint64, np.ndarray]:
         """The random numbers a reset of one world needs, drawn from ``rng``: the key of
-        its counter-based stream and its pole heights (m)."""
-        key = int(rng.integers(0, 2**63, dtype=np.int64))
-        poles = rng.uniform(
-            self.rules.pole_height_min, self.rules.pole_height_max, size=self.rules.n_obstacles
-        )
+        its counter-based stream and its pole heights (m, uniform in the rules' range).
+
+        One call to the generator's bit stream supplies both, so resets stay cheap."""
+        raw = rng.bit_generator.random_raw(1 + self.rules.n_obstacles)
+        key = np.uint64(raw[0])
+        u = (raw[1:] >> np.uint64(11)).astype(np.float64) * (1.0 / 9007199254740992.0)
+        lo, hi = self.rules.pole_height_min, self.rules.pole_height_max
+        poles = lo + (hi - lo) * u
         return key, poles
 
     def reset(
@@ -518,47 +247,13 @@ class World:
                 k, pl = self.draw_reset(rngs[b])
                 keys[b] = k
                 poles[b] = pl
-        s = self.state
         _reset_worlds(
             mask,
             np.asarray(keys, np.uint64),
             np.asarray(poles, np.float64),
             self.uav_radius,
             self.params[0],
-            s.time,
-            s.rng_key,
-            s.target_pos,
-            s.target_heading,
-            s.target_mode,
-            s.target_maneuver_left,
-            s.target_turn_rate,
-            s.target_noise_elapsed,
-            s.target_reverse_elapsed,
-            s.target_noise_count,
-            s.target_in_play,
-            s.target_exit_edge,
-            s.target_exit_time,
-            s.obstacle_pos,
-            s.obstacle_heading,
-            s.obstacle_stopped,
-            s.pole_height,
-            s.uav_pos,
-            s.uav_vel,
-            s.uav_floor,
-            s.uav_touch_latch,
-            s.uav_obstacle_latch,
-            s.uav_ceiling_latch,
-            s.uav_uav_latch,
-            s.uav_outside_time,
-            s.uav_faults,
-            s.uav_fault_flags,
-            s.uav_touches,
-            s.edge_exits,
-            s.herded,
-            s.lost,
-            s.score,
-            s.terminated,
-            s.truncated,
+            self.packed,
         )
 
     def step(self, dt: float) -> None:
@@ -566,10 +261,16 @@ class World:
 
         Call after the vehicle model has moved the UAVs for the same ``dt``.
         """
-        if self._step_args is None:
-            self._step_args = (*self._arrays(), self.state.uav_pos, *self._uav_arrays())
         kernel = _step_parallel if self.n_worlds >= PARALLEL_THRESHOLD else _step_serial
-        kernel(float(dt), self.uav_radius, self.params, *self._step_args)
+        kernel(float(dt), self.uav_radius, self.params, self.packed)
+
+    def place_target(self, b: int, j: int, x: float, y: float, heading: float) -> None:
+        """Put target j of world b at (x, y) m with ``heading`` rad (for scenarios and
+        tests; keeps ``target_dir`` consistent with the heading)."""
+        self.state.target_pos[b, j] = (x, y)
+        h = (float(heading) + math.pi) % (2.0 * math.pi) - math.pi
+        self.state.target_heading[b, j] = h
+        self.state.target_dir[b, j] = (math.cos(h), math.sin(h))
 
     @property
     def done(self) -> np.ndarray:

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
+from .._jit import serial_and_parallel
 from .base import UAVModel
 
 __all__ = ["KinematicParams", "KinematicUAV"]
@@ -91,20 +92,15 @@ def _step_one(b, k, pos, vel, cmd, floor, dt, decay, dv_xy, dv_z):
     vel[b, k, 2] = vz
 
 
-@njit(cache=True)
-def _step_serial(pos, vel, cmd, floor, active, dt, decay, dv_xy, dv_z):
-    for b in range(pos.shape[0]):
-        if active[b]:
-            for k in range(pos.shape[1]):
-                _step_one(b, k, pos, vel, cmd, floor, dt, decay, dv_xy, dv_z)
-
-
-@njit(cache=True, parallel=True)
-def _step_parallel(pos, vel, cmd, floor, active, dt, decay, dv_xy, dv_z):
+def _step_batch(pos, vel, cmd, floor, active, dt, decay, dv_xy, dv_z):
+    """Advance every UAV of the worlds in ``active`` by dt (module docstring)."""
     for b in prange(pos.shape[0]):
         if active[b]:
             for k in range(pos.shape[1]):
                 _step_one(b, k, pos, vel, cmd, floor, dt, decay, dv_xy, dv_z)
+
+
+_step_serial, _step_parallel = serial_and_parallel(_step_batch)
 
 
 class KinematicUAV(UAVModel):

@@ -116,11 +116,8 @@ def test_reward_is_score_change_over_1000_and_info_reports_it():
     env = gym.make(ENV_ID)
     env.reset(seed=0)
     u = env.unwrapped
-    s = u.batch.state
-    s.target_pos[0, 0] = (0.0, 9.99)
-    s.target_heading[0, 0] = math.pi / 2
-    s.target_pos[0, 1] = (9.99, 0.0)
-    s.target_heading[0, 1] = 0.0
+    u.batch.world.place_target(0, 0, 0.0, 9.99, math.pi / 2)
+    u.batch.world.place_target(0, 1, 9.99, 0.0, 0.0)
     _, r, te, tr, info = env.step(np.zeros(3, np.float32))
     assert r == pytest.approx((2000 - 1000) / 1000)
     assert info["score"] == 1000.0 and info["herded"] == 1 and info["lost"] == 1

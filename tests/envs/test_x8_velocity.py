@@ -1,0 +1,95 @@
+"""X8VelocityEnv: API checks, bad actions, hover, termination and determinism."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+from iarc_gym.envs.x8_velocity import X8VelocityEnv
+
+
+@pytest.mark.parametrize("mode", ["attitude", "rotor_speeds"])
+def test_gymnasium_check_env(mode):
+    check_env(X8VelocityEnv(action_mode=mode), skip_render_check=True)
+
+
+@pytest.mark.parametrize("mode", ["attitude", "rotor_speeds"])
+def test_sb3_check_env(mode):
+    sb3_checker = pytest.importorskip("stable_baselines3.common.env_checker")
+    sb3_checker.check_env(X8VelocityEnv(action_mode=mode), warn=True)
+
+
+@pytest.mark.parametrize(
+    "bad", [[np.nan, 0, 0, 0], [0, np.inf, 0, 0], [0, 0, 0], [[0, 0], [0, 0, 0]], "abc"]
+)
+def test_bad_actions_raise(bad):
+    env = X8VelocityEnv()
+    env.reset(seed=0)
+    before = env._observation().copy()
+    with pytest.raises(ValueError):
+        env.step(bad)
+    assert np.array_equal(env._observation(), before)
+
+
+def test_bad_arguments_raise():
+    with pytest.raises(ValueError):
+        X8VelocityEnv(action_mode="velocity")
+    with pytest.raises(ValueError):
+        X8VelocityEnv(dt=-0.1)
+    with pytest.raises(ValueError):
+        X8VelocityEnv(start_altitude=30.0)
+
+
+def test_hover_action_hovers_and_truncates():
+    env = X8VelocityEnv(episode_seconds=5.0)
+    obs, info = env.reset(seed=1)
+    env.unwrapped._vel[:] = 0.0
+    env.unwrapped._extra[0, :2] = 0.0
+    steps, term, trunc = 0, False, False
+    while not (term or trunc):
+        obs, r, term, trunc, info = env.step(env.hover_action.astype(np.float32))
+        steps += 1
+        assert {"reward_alive", "reward_tracking", "reward_control", "reward_crash"} <= set(info)
+        assert r == pytest.approx(sum(info[k] for k in info if k.startswith("reward_")))
+    assert trunc and not term and steps == 100
+    assert abs(info["pos"][2] - env.start_altitude) < 0.01
+
+
+def test_rotor_mode_flip_terminates():
+    env = X8VelocityEnv(action_mode="rotor_speeds")
+    env.reset(seed=2)
+    a = np.array([-1, 1, 1, -1], np.float32)  # left rotors full, right stopped: rolls over
+    for _ in range(100):
+        _, r, term, trunc, info = env.step(a)
+        if term:
+            break
+    assert term and info["tilted"] and info["reward_crash"] < 0
+
+
+def test_same_seed_same_episode():
+    runs = []
+    for _ in range(2):
+        env = X8VelocityEnv()
+        obs, _ = env.reset(seed=5)
+        rng = np.random.default_rng(0)
+        out = [obs]
+        for _ in range(50):
+            obs, *_ = env.step(rng.uniform(-1, 1, 4).astype(np.float32))
+            out.append(obs)
+        runs.append(np.array(out))
+    assert np.array_equal(runs[0], runs[1])
+
+
+def test_setpoint_resampled_on_schedule():
+    env = X8VelocityEnv(setpoint_period=1.0)
+    _, info = env.reset(seed=3)
+    refs = [info["v_ref"]]
+    for _ in range(40):
+        _, _, _, _, info = env.step(env.hover_action.astype(np.float32))
+        refs.append(info["v_ref"])
+    changes = sum(not np.array_equal(a, b) for a, b in zip(refs, refs[1:], strict=False))
+    assert changes == 2
+    assert all(math.hypot(v[0], v[1]) <= env.max_setpoint_xy for v in refs)
