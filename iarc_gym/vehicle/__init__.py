@@ -10,17 +10,21 @@ from collections.abc import Callable
 
 from .base import UAVModel
 from .kinematic import KinematicParams, KinematicUAV
+from .x8 import X8Model, X8Params, X8State
 
 __all__ = [
     "UAVModel",
     "KinematicUAV",
     "KinematicParams",
+    "X8Model",
+    "X8Params",
+    "X8State",
     "make_uav_model",
     "register_uav_model",
     "uav_model_names",
 ]
 
-_REGISTRY: dict[str, Callable[[], UAVModel]] = {"kinematic": KinematicUAV}
+_REGISTRY: dict[str, Callable[[], UAVModel]] = {"kinematic": KinematicUAV, "x8": X8Model}
 
 
 def register_uav_model(name: str, factory: Callable[[], UAVModel]) -> None:

@@ -246,3 +246,16 @@ def test_render_rgb_array():
     img = env.render()
     assert img.shape == (256, 256, 3) and img.dtype == np.uint8
     assert gym.make(ENV_ID).unwrapped.render() is None
+
+
+def test_success_needs_four_targets_across_the_green_line():
+    env = gym.make(ENV_ID)
+    env.reset(seed=0)
+    w = env.unwrapped.batch.world
+    for j in range(3):
+        w.place_target(0, j, -3.0 + j, 9.99, math.pi / 2)
+    _, _, _, _, info = env.step(np.zeros(3, np.float32))
+    assert info["herded"] == 3 and not info["is_success"]
+    w.place_target(0, 3, 3.0, 9.99, math.pi / 2)
+    _, r, _, _, info = env.step(np.zeros(3, np.float32))
+    assert info["herded"] == 4 and info["is_success"] and r == pytest.approx(2.0)

@@ -167,3 +167,15 @@ def test_wrap_angle():
         assert math.cos(wa) == pytest.approx(math.cos(a)) and math.sin(wa) == pytest.approx(
             math.sin(a)
         )
+
+
+def test_targets_start_evenly_on_the_1m_circle_facing_outward():
+    w = make_world()
+    p = w.state.target_pos[0]
+    np.testing.assert_allclose(np.hypot(p[:, 0], p[:, 1]), 1.0, atol=1e-12)
+    angles = np.sort(np.mod(np.arctan2(p[:, 1], p[:, 0]), 2 * np.pi))
+    np.testing.assert_allclose(np.diff(angles), 2 * np.pi / 10, atol=1e-12)
+    outward = np.arctan2(p[:, 1], p[:, 0])
+    np.testing.assert_allclose(angle_diff(w.state.target_heading[0], outward), 0.0, atol=1e-12)
+    np.testing.assert_allclose(w.state.target_dir[0], p, atol=1e-12)
+    assert np.all(w.state.target_mode[0] == TargetMode.FORWARD)
