@@ -97,7 +97,7 @@ _step_serial, _step_parallel = serial_and_parallel(_step_batch)
 
 
 @njit(cache=True)
-def _reset_worlds(mask, keys, poles, uav_radius, p, st):
+def _reset_worlds(mask, raw, uav_radius, p, st):
     """Put the worlds in ``mask`` at the start of a run (mission7.md, "Arena and mission")."""
     (time, rng_key, tpos, theading, tdir, tmode, tleft, trate, tnoise, trev, tcount, in_play,
      exit_edge, exit_time, opos, oheading, ostopped, pole, upos, uvel, floor, touch_latch,
@@ -110,7 +110,7 @@ def _reset_worlds(mask, keys, poles, uav_radius, p, st):
         if not mask[b]:
             continue
         time[b] = 0.0
-        rng_key[b] = keys[b]
+        rng_key[b] = raw[b, 0]
         for j in range(n):
             a = 2.0 * math.pi * j / n
             tpos[b, j, 0] = p.target_start_radius * math.cos(a)
@@ -131,7 +131,8 @@ def _reset_worlds(mask, keys, poles, uav_radius, p, st):
             opos[b, o, 1] = p.obstacle_circle_radius * math.sin(a)
             oheading[b, o] = (a - 0.5 * math.pi + math.pi) % (2.0 * math.pi) - math.pi
             ostopped[b, o] = False
-            pole[b, o] = poles[b, o]
+            u = np.float64(raw[b, 1 + o] >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+            pole[b, o] = p.pole_height_min + (p.pole_height_max - p.pole_height_min) * u
         for k in range(k_uavs):
             sign = -1.0 if k % 2 == 0 else 1.0
             upos[b, k, 0] = 0.0
@@ -210,51 +211,37 @@ class World:
             self._packed = tuple(getattr(self.state, name) for name in STEP_FIELDS)
         return self._packed
 
-    def draw_reset(self, rng: np.random.Generator) -> tuple[np.uint64, np.ndarray]:
-        """The random numbers a reset of one world needs, drawn from ``rng``: the key of
-        its counter-based stream and its pole heights (m, uniform in the rules' range).
-
-        One call to the generator's bit stream supplies both, so resets stay cheap."""
-        raw = rng.bit_generator.random_raw(1 + self.rules.n_obstacles)
-        key = np.uint64(raw[0])
-        u = (raw[1:] >> np.uint64(11)).astype(np.float64) * (1.0 / 9007199254740992.0)
-        lo, hi = self.rules.pole_height_min, self.rules.pole_height_max
-        poles = lo + (hi - lo) * u
-        return key, poles
+    def draw_reset(self, rng: np.random.Generator) -> np.ndarray:
+        """The random bits a reset of one world needs, drawn from ``rng`` in one call:
+        (1 + M,) uint64, the key of the world's counter-based stream, then one word per
+        obstacle for its pole height (uniform in the rules' range)."""
+        return rng.bit_generator.random_raw(1 + self.rules.n_obstacles)
 
     def reset(
         self,
         mask: np.ndarray | None = None,
         rngs: list[np.random.Generator] | None = None,
-        keys: np.ndarray | None = None,
-        poles: np.ndarray | None = None,
+        raw: np.ndarray | None = None,
     ) -> None:
         """Reset the worlds where ``mask`` is true (all when ``None``) to the start of a run.
 
         The randomness comes from ``rngs[b]`` for each reset world b (see
-        :meth:`draw_reset`), or directly from ``keys`` (B,) and ``poles`` (B, M).
+        :meth:`draw_reset`), or directly from ``raw`` (B, 1 + M) uint64.
         """
         b_all = self.n_worlds
         mask = np.ones(b_all, np.bool_) if mask is None else np.asarray(mask, np.bool_)
         if mask.shape != (b_all,):
             raise ValueError(f"mask must have shape ({b_all},), got {mask.shape}")
-        if keys is None or poles is None:
+        if raw is None:
             if rngs is None:
-                raise ValueError("reset needs either rngs or both keys and poles")
-            keys = np.zeros(b_all, np.uint64)
-            poles = np.zeros((b_all, self.rules.n_obstacles))
+                raise ValueError("reset needs either rngs or raw")
+            raw = np.zeros((b_all, 1 + self.rules.n_obstacles), np.uint64)
             for b in np.flatnonzero(mask):
-                k, pl = self.draw_reset(rngs[b])
-                keys[b] = k
-                poles[b] = pl
-        _reset_worlds(
-            mask,
-            np.asarray(keys, np.uint64),
-            np.asarray(poles, np.float64),
-            self.uav_radius,
-            self.params[0],
-            self.packed,
-        )
+                raw[b] = rngs[b].bit_generator.random_raw(1 + self.rules.n_obstacles)
+        raw = np.asarray(raw, np.uint64)
+        if raw.shape != (b_all, 1 + self.rules.n_obstacles):
+            raise ValueError(f"raw must have shape ({b_all}, {1 + self.rules.n_obstacles})")
+        _reset_worlds(mask, raw, self.uav_radius, self.params[0], self.packed)
 
     def step(self, dt: float) -> None:
         """Advance every world whose run has not ended by ``dt`` seconds.
