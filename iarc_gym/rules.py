@@ -149,6 +149,10 @@ class MissionRules:
     uav_collision_height: float = 0.3
     """Two UAVs whose bodies overlap horizontally collide when their altitudes differ by
     less than this, m (7b)."""
+    uav_collision_is_fault: bool = True
+    """If true a UAV-UAV collision is a fault of both UAVs (counted toward
+    ``max_faults``); if false it is only flagged (``Fault.UAV_COLLISION`` in
+    ``uav_fault_flags`` and ``uav_uav_latch``), for envs that penalise it instead."""
 
     # --- contact model (thesis chapter 4, "Collision Detection Block") ---
     touch_tolerance: float = 0.05
@@ -201,7 +205,7 @@ class MissionRules:
                 continue
             if f.name in ("noise_turn_min", "noise_turn_max") and v is None:
                 continue
-            if isinstance(v, bool) and f.name != "instant_turns":
+            if isinstance(v, bool) and f.name not in ("instant_turns", "uav_collision_is_fault"):
                 raise TypeError(f"MissionRules.{f.name} must be a number, got bool")
             if not isinstance(v, (int, float, np.integer, np.floating)):
                 raise TypeError(f"MissionRules.{f.name} must be a number, got {type(v).__name__}")
@@ -306,6 +310,7 @@ class MissionRules:
         values["noise_turn_hi"] = hi
         values["half_size"] = self.half_size
         values["instant_turns"] = 1.0 if self.instant_turns else 0.0
+        values["uav_collision_is_fault"] = 1.0 if self.uav_collision_is_fault else 0.0
         dtype = np.dtype([(k, np.float64) for k in values])
         rec = np.zeros(1, dtype=dtype)
         for k, v in values.items():

@@ -11,7 +11,28 @@ import numpy as np
 
 from ..rules import MissionRules
 
-__all__ = ["render_topdown"]
+__all__ = ["render_topdown", "show"]
+
+_WARNED = [False]
+
+
+def show(img: np.ndarray, title: str, wait_ms: int = 1) -> bool:
+    """Show an RGB image in an OpenCV window; False (with one warning) where OpenCV has
+    no GUI (the headless build)."""
+    cv2 = _cv2()
+    try:
+        cv2.imshow(title, img[:, :, ::-1])
+        cv2.waitKey(max(1, int(wait_ms)))
+        return True
+    except cv2.error:
+        if not _WARNED[0]:
+            import warnings
+
+            warnings.warn("render_mode='human' needs OpenCV with a GUI (opencv-python); "
+                          "this OpenCV is headless, so nothing is shown", stacklevel=3)  # fmt: skip
+            _WARNED[0] = True
+        return False
+
 
 _BG = (235, 235, 235)
 _GRID = (200, 200, 200)

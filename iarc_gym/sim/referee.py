@@ -9,7 +9,8 @@
   pole (horizontal distance below the sum of radii while the underside is below the
   pole's top, the thesis' norm(r - o) < r.radius + o.radius & r.altitude < o.height);
   above the ``ceiling``; outside the arena for longer than ``outside_time_allowed``;
-  two UAVs overlapping horizontally within ``uav_collision_height`` of each other.
+  two UAVs overlapping horizontally within ``uav_collision_height`` of each other (a
+  fault only where ``uav_collision_is_fault``; otherwise just flagged).
 - The run ends (terminated) once any UAV has ``max_faults`` faults or no target is in
   play, and is truncated at ``time_limit``.
 """
@@ -92,7 +93,10 @@ def uav_faults(
             if dx * dx + dy * dy < reach_uu * reach_uu and abs(dz) < p.uav_collision_height:
                 hit = True
         if hit and not uav_latch[b, k]:
-            _fault(b, k, UAV_COLLISION, faults, flags)
+            if p.uav_collision_is_fault != 0.0:
+                _fault(b, k, UAV_COLLISION, faults, flags)
+            else:
+                flags[b, k] |= UAV_COLLISION
         uav_latch[b, k] = hit
 
 

@@ -1,0 +1,228 @@
+"""mission7b_v0: PettingZoo conformance, mirror symmetry, collisions, determinism, bad input."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+from pettingzoo.test import (
+    api_test,
+    max_cycles_test,
+    parallel_api_test,
+    parallel_seed_test,
+    render_test,
+)
+
+from iarc_gym.multiagent import AGENTS, Mission7bMatches, mission7b_v0
+
+
+def test_parallel_api():
+    parallel_api_test(mission7b_v0.parallel_env(), num_cycles=300)
+
+
+def test_parallel_seed():
+    parallel_seed_test(lambda: mission7b_v0.parallel_env())
+
+
+def test_aec_api():
+    api_test(mission7b_v0.env(), num_cycles=200)
+
+
+def test_render():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        render_test(lambda render_mode=None: mission7b_v0.env(render_mode=render_mode))
+
+
+def test_max_cycles():
+    max_cycles_test(mission7b_v0)
+
+
+def test_metadata_agents_and_spaces():
+    env = mission7b_v0.parallel_env()
+    assert env.metadata["name"] == "mission7b_v0"
+    assert env.possible_agents == ["uav_0", "uav_1"]
+    assert env.observation_space("uav_0") is env.observation_space("uav_0")
+    obs, infos = env.reset(seed=0)
+    assert obs["uav_0"].shape == (121,) and env.state().shape == env.state_space.shape
+    np.testing.assert_array_equal(env.state(), obs["uav_0"])
+    with pytest.raises(KeyError, match="uav_0"):
+        env.observation_space("uav_2")
+
+
+def test_each_agent_sees_itself_at_the_start_of_its_own_frame():
+    env = mission7b_v0.parallel_env()
+    obs, _ = env.reset(seed=0)
+    lay = env.layout
+    for a in AGENTS:
+        np.testing.assert_allclose(lay.slice(obs[a], "uav_pos"), [0, -0.9, 0], atol=1e-6)
+        np.testing.assert_allclose(lay.slice(obs[a], "opponent_pos"), [0, 0.9, 0], atol=1e-6)
+    # the first 115 values are Mission7a-v0's layout
+    import gymnasium as gym
+
+    import iarc_gym  # noqa: F401
+
+    o7a, _ = gym.make("iarc_gym/Mission7a-v0").reset(seed=0)
+    np.testing.assert_array_equal(obs["uav_0"][:115], o7a)
+
+
+def mirror(m: Mission7bMatches) -> None:
+    """Turn world 0 by pi and swap the two UAVs, in place."""
+    s = m.batch.state
+    s.target_pos[0] *= -1
+    s.target_dir[0] *= -1
+    s.target_heading[0] = (s.target_heading[0] + 2 * math.pi) % (2 * math.pi) - math.pi
+    s.obstacle_pos[0] *= -1
+    s.obstacle_heading[0] = (s.obstacle_heading[0] + 2 * math.pi) % (2 * math.pi) - math.pi
+    for arr in (s.uav_pos, s.uav_vel):
+        arr[0] = arr[0, ::-1].copy()
+        arr[0, :, :2] *= -1
+
+
+def test_mirror_symmetry_swaps_the_observations_exactly():
+    m = Mission7bMatches(1)
+    m.seed(0, 3)
+    m.reset()
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        m.set_actions({a: rng.uniform(-0.3, 0.3, (1, 3)) for a in AGENTS})
+        m.step()
+    before = m.observe().copy()
+    mirror(m)
+    after = m.observe()
+    np.testing.assert_array_equal(after[0], before[1])
+    np.testing.assert_array_equal(after[1], before[0])
+
+
+def test_mirrored_actions_give_mirrored_motion():
+    a = Mission7bMatches(1)
+    a.seed(0, 1)
+    a.reset()
+    act = {"uav_0": np.array([[0.5, 0.2, 0.3]]), "uav_1": np.array([[0.1, -0.4, 0.2]])}
+    for _ in range(20):
+        a.set_actions(act)
+        a.step()
+    s = a.batch.state
+    # uav_1 commanded (0.1, -0.4) in its own frame: (-0.1, +0.4) in the world
+    assert s.uav_vel[0, 1, 0] < 0 and s.uav_vel[0, 1, 1] > 0
+    assert s.uav_vel[0, 0, 0] > 0 and s.uav_vel[0, 0, 1] > 0
+
+
+def collide(mode):
+    env = mission7b_v0.parallel_env(uav_collision=mode, collision_penalty=0.5)
+    env.reset(seed=0)
+    s = env.core.batch.state
+    s.uav_pos[0, 0] = (-4.0, -8.0, 1.0)
+    s.uav_pos[0, 1] = (-3.8, -8.0, 1.05)
+    return env, env.step({a: np.zeros(3, np.float32) for a in AGENTS})
+
+
+def test_uav_collision_ends_the_match_by_default():
+    env, (obs, rew, te, tr, infos) = collide("end")
+    assert all(te.values()) and env.agents == []
+    assert infos["uav_0"]["faults"] == 1 and infos["uav_1"]["uav_collision"]
+
+
+def test_uav_collision_penalty_mode_goes_on():
+    env, (obs, rew, te, tr, infos) = collide("penalty")
+    assert not any(te.values()) and env.agents == list(AGENTS)
+    assert rew["uav_0"] == pytest.approx(-0.5) and rew["uav_1"] == pytest.approx(-0.5)
+    assert infos["uav_0"]["faults"] == 0
+    _, rew, _, _, _ = env.step({a: np.zeros(3, np.float32) for a in AGENTS})
+    assert rew["uav_0"] == 0.0  # still in contact: counted once
+
+
+def test_rewards_per_side_and_zero_sum():
+    for zero_sum in (False, True):
+        env = mission7b_v0.parallel_env(zero_sum=zero_sum)
+        env.reset(seed=0)
+        w = env.core.batch.world
+        w.place_target(0, 0, 0.0, 9.99, math.pi / 2)  # uav_0's green line
+        _, rew, _, _, infos = env.step({a: np.zeros(3, np.float32) for a in AGENTS})
+        if zero_sum:
+            assert rew["uav_0"] == pytest.approx(3.0) and rew["uav_1"] == pytest.approx(-3.0)
+        else:
+            assert rew["uav_0"] == pytest.approx(2.0) and rew["uav_1"] == pytest.approx(-1.0)
+        assert infos["uav_0"]["herded"] == 1 and infos["uav_1"]["lost"] == 1
+
+
+def test_same_seed_same_match():
+    def play(seed):
+        env = mission7b_v0.parallel_env()
+        obs, _ = env.reset(seed=seed)
+        rng = np.random.default_rng(1)
+        traj = [obs["uav_0"], obs["uav_1"]]
+        for _ in range(120):  # gentle flight near the start: no fault, past the first noise
+            assert env.agents
+            a = {a: (rng.uniform(-0.05, 0.05, 3) + [0, 0, 0.1]).astype(np.float32)
+                 for a in env.agents}  # fmt: skip
+            obs, *_ = env.step(a)
+            traj += [obs["uav_0"], obs["uav_1"]]
+        return np.array(traj)
+
+    np.testing.assert_array_equal(play(4), play(4))
+    assert not np.array_equal(play(4), play(5))
+
+
+def test_bad_actions_raise_clear_errors():
+    env = mission7b_v0.parallel_env()
+    env.reset(seed=0)
+    ok = np.zeros(3, np.float32)
+    before = env.world_state()
+    with pytest.raises(ValueError, match="missing action.*uav_1"):
+        env.step({"uav_0": ok})
+    with pytest.raises(ValueError, match="unknown agent.*uav_9"):
+        env.step({"uav_0": ok, "uav_1": ok, "uav_9": ok})
+    with pytest.raises(ValueError, match="uav_1 contains NaN"):
+        env.step({"uav_0": ok, "uav_1": np.array([0, np.nan, 0])})
+    with pytest.raises(ValueError, match="shape"):
+        env.step({"uav_0": ok, "uav_1": np.zeros(5)})
+    after = env.world_state()
+    for k, v in before.items():
+        np.testing.assert_array_equal(np.asarray(after[k]), np.asarray(v))
+    with pytest.raises(TypeError, match="zero_sum"):
+        mission7b_v0.parallel_env(zerosum=True)
+    with pytest.raises(ValueError, match="end"):
+        mission7b_v0.parallel_env(uav_collision="bounce")
+
+
+def test_batched_matches_equal_single_matches():
+    n = 4
+    m = Mission7bMatches(n)
+    for i in range(n):
+        m.seed(i, 100 + i)
+    m.reset()
+    rng = np.random.default_rng(0)
+    acts = rng.uniform(-1, 1, (60, 2, n, 3)) * np.array([1, 1, 0.2])
+    for t in range(60):
+        m.set_actions({a: acts[t, k] for k, a in enumerate(AGENTS)})
+        m.step()
+    batched = m.observe().copy()
+    for i in range(n):
+        env = mission7b_v0.parallel_env()
+        env.reset(seed=100 + i)
+        for t in range(60):
+            if not env.agents:
+                break
+            obs, *_ = env.step({a: acts[t, k, i] for k, a in enumerate(AGENTS)})
+        np.testing.assert_array_equal(env.core.observe()[:, 0], batched[:, i])
+
+
+def test_supersuit_parameter_sharing_ppo_trains():
+    ss = pytest.importorskip("supersuit")
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3 import PPO
+
+    env = mission7b_v0.parallel_env(shaping=True, max_cycles=64)
+    venv = ss.pettingzoo_env_to_vec_env_v1(env)
+    venv = ss.concat_vec_envs_v1(venv, 2, num_cpus=0, base_class="stable_baselines3")
+    # SuperSuit's ConcatVecEnv has no seed(): seed torch instead of passing seed=
+    import torch
+
+    torch.manual_seed(0)
+    model = PPO("MlpPolicy", venv, n_steps=64, batch_size=64, n_epochs=1, verbose=0,
+                device="cpu")  # fmt: skip
+    model.learn(300)
+    assert model.num_timesteps >= 256
