@@ -151,7 +151,7 @@ class Mission7bParallelEnv(ParallelEnv):
 
     def _infos(self) -> dict[str, dict[str, Any]]:
         return {a: {key: val[0].item() for key, val in d.items()}
-                for a, d in zip(AGENTS, self.core.infos())}  # fmt: skip
+                for a, d in zip(AGENTS, self.core.infos(), strict=True)}  # fmt: skip
 
 
 def _batched(actions: dict[str, Any]) -> dict[str, Any]:
