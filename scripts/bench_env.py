@@ -5,7 +5,8 @@
     python scripts/bench_env.py --exits         # exits per 10-minute run with no UAV
 
 Speed mode: steps per second of Mission7a-v0 through ``gym.make`` (random actions, resets
-included) and of the native vector env at 1, 64, 1024 and 4096 worlds (env-steps per
+included), of the native vector env at 1, 64, 1024 and 4096 worlds (env-steps per
+second), and of Mission 7b matches (1 and 1024 at once, both UAVs acting; match-steps per
 second), each in a fresh process whose peak resident memory is reported. Where installed,
 the same run measures the anchors of ``ecosystem.md`` (mpe2 simple_tag, VMAS simple_tag on
 the CPU, Gymnasium CartPole-v1) and prints the ratios.
@@ -89,6 +90,32 @@ def case_vector(args) -> dict:
     return {"steps_per_s": n * args.n / el, "rss_mb": _rss_mb(), "base_rss_mb": base}
 
 
+def case_matches(args) -> dict:
+    from iarc_gym.multiagent import AGENTS, Mission7bMatches
+
+    m = Mission7bMatches(args.n, uav_model=args.uav_model)
+    for i in range(args.n):
+        m.seed(i, i)
+    m.reset()
+    bank = np.random.default_rng(0).uniform(-1, 1, (16, 2, args.n, 3))
+
+    def step(i):
+        a = bank[i & 15]
+        m.set_actions({"uav_0": a[0], "uav_1": a[1]})
+        m.step()
+        m.observe()
+        done = m.terminated | m.truncated
+        if done.any():
+            m.reset(done)
+
+    for i in range(20):
+        step(i)
+    base = _rss_mb()
+    n, el = _timed(step, args.seconds, 20)
+    assert len(AGENTS) == 2
+    return {"steps_per_s": n * args.n / el, "rss_mb": _rss_mb(), "base_rss_mb": base}
+
+
 def case_cartpole(args) -> dict:
     import gymnasium as gym
 
@@ -135,7 +162,8 @@ def case_vmas(args) -> dict:
     return {"steps_per_s": n * args.n / el, "rss_mb": _rss_mb()}
 
 
-CASES = {"single": case_single, "vector": case_vector, "cartpole": case_cartpole,
+CASES = {"single": case_single, "vector": case_vector, "matches": case_matches,
+         "cartpole": case_cartpole,
          "mpe2": case_mpe2, "vmas": case_vmas}  # fmt: skip
 
 
@@ -165,6 +193,10 @@ def speed_mode(args) -> None:
     for n in args.worlds:
         vec[n] = run_case("vector", args.seconds, n, args.uav_model)
         rows.append((f"vector env, {n} worlds", vec[n]))
+    matches = {}
+    for n in (1, 1024):
+        matches[n] = run_case("matches", args.seconds, n, args.uav_model)
+        rows.append((f"mission7b matches, {n} at once", matches[n]))
     anchors = {"cartpole": run_case("cartpole", args.seconds)}
     rows.append(("anchor: CartPole-v1 single", anchors["cartpole"]))
     if installed("mpe2"):

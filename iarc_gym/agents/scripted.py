@@ -16,9 +16,10 @@ __all__ = ["RandomPolicy", "HoverPolicy", "GreedyTouchPolicy", "GreedyTouchParam
 
 
 class RandomPolicy:
-    """Uniform random actions in [-1, 1] (a seeded ``numpy`` generator)."""
+    """Uniform random actions in [-1, 1] from a ``numpy`` generator seeded with ``seed``
+    (0 by default, so runs repeat; ``None`` for fresh entropy)."""
 
-    def __init__(self, env, seed: int | None = None) -> None:
+    def __init__(self, env, seed: int | None = 0) -> None:
         self.rng = np.random.default_rng(seed)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:

@@ -1,0 +1,219 @@
+"""Head-to-head Mission 7b matches between two policies: ``iarc-gym versus``.
+
+    iarc-gym versus --blue pfpn --red greedy_touch --episodes 100 --out results/versus
+
+Blue plays ``uav_0`` in even-numbered matches and ``uav_1`` in odd ones, so each policy
+plays each side half of the time; match i is seeded with ``seed + i``. The matches run
+in batches over one batched world. A policy is any scripted policy name
+(``iarc_gym.agents.names()``) or the path of a saved Stable-Baselines3 model (``.zip``);
+a model trained on Mission7a-v0 (115 inputs) reads the first 115 values of the Mission 7b
+observation, which are Mission7a's layout in the agent's own frame.
+
+A match is won by the side with the higher score; equal scores are a draw.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .multiagent.core import AGENTS, Mission7bMatches
+
+__all__ = ["MatchResult", "load_policy", "run_versus", "summarize"]
+
+SB3_ALGOS = ("PPO", "SAC", "TD3", "A2C", "DDPG")
+
+
+@dataclass
+class MatchResult:
+    """One match, from blue's and red's points of view."""
+
+    match: int
+    seed: int
+    blue_side: str
+    blue_score: float
+    red_score: float
+    blue_herded: int
+    red_herded: int
+    blue_lost: int
+    red_lost: int
+    blue_faults: int
+    red_faults: int
+    time: float
+    winner: str
+
+
+def load_policy(spec: str, rules=None, dt: float = 0.1, uav_model=None
+                ) -> Callable[[np.ndarray], np.ndarray]:  # fmt: skip
+    """A batched policy ``obs (n, 121) -> actions (n, 3)`` from a name or a model path."""
+    from . import agents
+
+    path = Path(spec)
+    if spec in agents.names():
+        from .envs.mission7a import Mission7aEnv
+
+        proxy = Mission7aEnv(rules=rules, dt=dt, uav_model=uav_model)
+        policy = agents.make(spec, proxy)
+        return lambda obs: np.asarray(policy(obs[:, :115]), np.float32).reshape(-1, 3)
+    if path.suffix == ".zip" or path.exists():
+        if not path.exists():
+            raise ValueError(f"no such model file: {spec}")
+        import stable_baselines3 as sb3
+
+        errors = []
+        for name in SB3_ALGOS:
+            try:
+                model = getattr(sb3, name).load(str(path), device="cpu")
+                break
+            except Exception as e:  # noqa: BLE001 - try the next algorithm
+                errors.append(f"{name}: {e}")
+        else:
+            raise ValueError(f"{spec} is not a loadable Stable-Baselines3 model ({errors[0]})")
+        width = int(np.prod(model.observation_space.shape))
+        return lambda obs: np.asarray(model.predict(obs[:, :width], deterministic=True)[0],
+                                      np.float32).reshape(-1, 3)  # fmt: skip
+    raise ValueError(f"unknown policy {spec!r}: not a policy name ({', '.join(agents.names())}) "
+                     "nor a model file")  # fmt: skip
+
+
+def run_versus(blue: str, red: str, episodes: int = 10, seed: int = 0, parallel: int = 64,
+               rules=None, dt: float = 0.1, uav_model=None, progress: bool = True
+               ) -> list[MatchResult]:  # fmt: skip
+    """Play ``episodes`` matches of ``blue`` against ``red`` (module docstring)."""
+    if episodes < 1:
+        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    if parallel < 1:
+        raise ValueError(f"parallel must be >= 1, got {parallel}")
+    pol = {"blue": load_policy(blue, rules, dt, uav_model),
+           "red": load_policy(red, rules, dt, uav_model)}  # fmt: skip
+    from tqdm import tqdm
+
+    results: list[MatchResult] = []
+    bar = tqdm(total=episodes, desc=f"{blue} vs {red}", unit="match", disable=not progress)
+    for start in range(0, episodes, parallel):
+        n = min(parallel, episodes - start)
+        m = Mission7bMatches(n, rules=rules, dt=dt, uav_model=uav_model)
+        for i in range(n):
+            m.seed(i, seed + start + i)
+        m.reset()
+        blue_side = (start + np.arange(n)) % 2  # 0: blue is uav_0
+        done = np.zeros(n, np.bool_)
+        while not done.all():
+            obs = m.observe()
+            acts = {a: np.zeros((n, 3)) for a in AGENTS}
+            for k, a in enumerate(AGENTS):
+                is_blue = blue_side == k
+                for who, sel in (("blue", is_blue), ("red", ~is_blue)):
+                    idx = np.flatnonzero(sel & ~done)
+                    if idx.size:
+                        acts[a][idx] = pol[who](obs[k, idx])
+            m.set_actions(acts)
+            m.step()
+            now = m.terminated | m.truncated
+            bar.update(int((now & ~done).sum()))
+            done = now
+        s = m.batch.state
+        for i in range(n):
+            b = int(blue_side[i])
+            r = 1 - b
+            bs, rs = float(s.score[i, b]), float(s.score[i, r])
+            results.append(MatchResult(
+                match=start + i, seed=seed + start + i, blue_side=AGENTS[b],
+                blue_score=bs, red_score=rs,
+                blue_herded=int(s.herded[i, b]), red_herded=int(s.herded[i, r]),
+                blue_lost=int(s.lost[i, b]), red_lost=int(s.lost[i, r]),
+                blue_faults=int(s.uav_faults[i, b]), red_faults=int(s.uav_faults[i, r]),
+                time=float(s.time[i]),
+                winner="blue" if bs > rs else "red" if rs > bs else "draw",
+            ))  # fmt: skip
+    bar.close()
+    return results
+
+
+def summarize(results: list[MatchResult]) -> dict:
+    """Wins, losses, draws and per-side means from blue's point of view."""
+    n = len(results)
+    out: dict = {"episodes": n}
+    out["blue_wins"] = sum(r.winner == "blue" for r in results)
+    out["red_wins"] = sum(r.winner == "red" for r in results)
+    out["draws"] = sum(r.winner == "draw" for r in results)
+    for who in ("blue", "red"):
+        for key in ("score", "herded", "lost", "faults"):
+            out[f"{who}_mean_{key}"] = float(np.mean([getattr(r, f"{who}_{key}")
+                                                      for r in results]))  # fmt: skip
+    for side in AGENTS:
+        sub = [r for r in results if r.blue_side == side]
+        if sub:
+            out[f"blue_as_{side}_mean_score"] = float(np.mean([r.blue_score for r in sub]))
+            out[f"blue_as_{side}_mean_herded"] = float(np.mean([r.blue_herded for r in sub]))
+    return out
+
+
+def write_results(results: list[MatchResult], summary: dict, prefix: str | Path) -> list[Path]:
+    """Write ``prefix.json`` (summary and matches) and ``prefix.csv`` (one row per match)."""
+    prefix = Path(prefix)
+    prefix.parent.mkdir(parents=True, exist_ok=True)
+    js = prefix.with_suffix(".json")
+    js.write_text(json.dumps({"summary": summary, "matches": [asdict(r) for r in results]},
+                             indent=2))  # fmt: skip
+    cs = prefix.with_suffix(".csv")
+    with cs.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(asdict(results[0])))
+        w.writeheader()
+        for r in results:
+            w.writerow(asdict(r))
+    return [js, cs]
+
+
+def format_summary(blue: str, red: str, s: dict) -> str:
+    lines = [
+        f"{s['episodes']} matches, sides swapped every match",
+        f"  blue ({blue}): {s['blue_wins']} wins   red ({red}): {s['red_wins']} wins   "
+        f"draws: {s['draws']}",
+        f"  {'':6s} {'mean score':>11s} {'herded':>7s} {'lost':>6s} {'faults':>7s}",
+    ]
+    for who, name in (("blue", blue), ("red", red)):
+        lines.append(
+            f"  {who:6s} {s[f'{who}_mean_score']:11.1f} {s[f'{who}_mean_herded']:7.2f} "
+            f"{s[f'{who}_mean_lost']:6.2f} {s[f'{who}_mean_faults']:7.2f}  ({name})"
+        )
+    for side in AGENTS:
+        if f"blue_as_{side}_mean_score" in s:
+            lines.append(
+                f"  blue as {side}: mean score {s[f'blue_as_{side}_mean_score']:.1f}, "
+                f"herded {s[f'blue_as_{side}_mean_herded']:.2f}"
+            )
+    return "\n".join(lines)
+
+
+def add_parser(sub) -> None:
+    """Add the ``versus`` subcommand to an argparse subparsers object."""
+    from .rules import preset_names
+
+    v = sub.add_parser("versus", help="play two policies head to head in Mission 7b")
+    v.add_argument("--blue", required=True, help="policy name or SB3 model path")
+    v.add_argument("--red", required=True, help="policy name or SB3 model path")
+    v.add_argument("--episodes", type=int, default=10)
+    v.add_argument("--seed", type=int, default=0)
+    v.add_argument("--parallel", type=int, default=64, help="matches run at once")
+    v.add_argument("--rules", default="firmware", choices=preset_names())
+    v.add_argument("--uav-model", default="kinematic")
+    v.add_argument("--out", default="versus", help="output prefix for .json and .csv")
+    v.add_argument("--quiet", action="store_true", help="no progress bar")
+    v.set_defaults(func=cmd_versus)
+
+
+def cmd_versus(args) -> int:
+    results = run_versus(args.blue, args.red, args.episodes, seed=args.seed,
+                         parallel=args.parallel, rules=args.rules, uav_model=args.uav_model,
+                         progress=not args.quiet)  # fmt: skip
+    summary = summarize(results)
+    print(format_summary(args.blue, args.red, summary))
+    for p in write_results(results, summary, args.out):
+        print(f"wrote {p}")
+    return 0

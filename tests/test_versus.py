@@ -1,0 +1,56 @@
+"""The versus runner: sides swapped, results consistent with the world, files written."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import pytest
+
+from iarc_gym.versus import load_policy, run_versus, summarize, write_results
+
+
+def test_versus_swaps_sides_and_counts_results(tmp_path):
+    res = run_versus("greedy_touch", "hover", episodes=4, seed=3, parallel=2, progress=False)
+    assert [r.blue_side for r in res] == ["uav_0", "uav_1", "uav_0", "uav_1"]
+    assert [r.seed for r in res] == [3, 4, 5, 6]
+    for r in res:
+        assert r.blue_score == 2000 * r.blue_herded - 1000 * r.blue_lost
+        assert r.winner == ("blue" if r.blue_score > r.red_score else
+                            "red" if r.red_score > r.blue_score else "draw")  # fmt: skip
+    s = summarize(res)
+    assert s["blue_wins"] + s["red_wins"] + s["draws"] == 4
+    paths = write_results(res, s, tmp_path / "out" / "v")
+    data = json.loads(paths[0].read_text())
+    assert data["summary"]["episodes"] == 4 and len(data["matches"]) == 4
+    rows = list(csv.DictReader(paths[1].open()))
+    assert len(rows) == 4 and rows[1]["blue_side"] == "uav_1"
+
+
+def test_versus_is_deterministic():
+    a = run_versus("greedy_touch", "random", episodes=2, seed=1, progress=False)
+    b = run_versus("greedy_touch", "random", episodes=2, seed=1, progress=False)
+    assert a == b
+
+
+def test_bad_policy_names_fail_clearly():
+    with pytest.raises(ValueError, match="greedy_touch"):
+        load_policy("no_such_policy")
+    with pytest.raises(ValueError, match="no such model file"):
+        load_policy("missing_model.zip")
+    with pytest.raises(ValueError, match="episodes"):
+        run_versus("hover", "hover", episodes=0)
+
+
+def test_a_saved_sb3_model_plays(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3 import PPO
+
+    from iarc_gym.envs.sb3 import make_sb3_vec_env
+
+    model = PPO("MlpPolicy", make_sb3_vec_env(2, seed=0), n_steps=16, batch_size=32,
+                n_epochs=1, device="cpu")  # fmt: skip
+    path = tmp_path / "ppo.zip"
+    model.save(path)
+    res = run_versus(str(path), "hover", episodes=2, progress=False)
+    assert len(res) == 2
