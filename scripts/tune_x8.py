@@ -5,12 +5,15 @@ script does the same for :class:`iarc_gym.vehicle.x8.X8Params`. A particle is a 
 pair (kp, kd) for the roll/pitch loop, then for the yaw loop. Its cost is the
 integral of time times absolute error (ITAE, rad s^2) of a step of the reference on the
 full nonlinear plant with motor lag, plus a penalty of 10 per unit of overshoot beyond
-2% and a penalty of 2 per unit fraction of the time the mixer spends at a rotor-speed limit.
+2% and a penalty of 2 per unit fraction of the time the mixer spends at a rotor-speed limit;
+the roll/pitch cost adds 100 per rad by which roll or pitch exceeds the pi/8 limit during a
+full-speed velocity reversal (+6 m/s, then -6 m/s), so the gains it finds keep the limit.
+The gains it prints are the committed defaults of ``X8Params``.
 
 Run ``python scripts/tune_x8.py [--particles 24] [--iters 30] [--seed 0]
-[--plot x8_steps.png]``. It prints the best gains; copy them into ``X8Params``. With
-matplotlib installed it also writes the attitude and velocity step responses of the
-tuned gains to the PNG; without it, it says so and skips the plot.
+[--plot baselines/x8/step_responses.png]``. It prints the best gains; copy them into
+``X8Params``. With matplotlib installed it also writes the attitude and velocity step
+responses of the tuned gains to the PNG; without it, it says so and skips the plot.
 """
 
 from __future__ import annotations
@@ -69,6 +72,21 @@ def velocity_step(params: X8Params, vx: float, duration: float):
     return DT * np.arange(1, n + 1), v, th
 
 
+def tilt_excess(params: X8Params) -> float:
+    """rad by which |roll| or |pitch| exceeds ``tilt_max`` while the velocity command
+    reverses from +max_speed_xy to -max_speed_xy (2 s each), from hover."""
+    m = X8Model(params)
+    pos, vel, extra = m.initial_state(1, 10.0)
+    floor = np.zeros(1)
+    worst = 0.0
+    for vx in (params.max_speed_xy, -params.max_speed_xy):
+        cmd = np.array([[vx, 0.0, 0.0]])
+        for _ in range(int(round(2.0 / DT))):
+            m.step(pos, vel, extra, cmd, floor, None, DT)
+            worst = max(worst, abs(extra[0, X8State.PHI]), abs(extra[0, X8State.THETA]))
+    return max(0.0, worst - params.tilt_max) if np.isfinite(worst) else 1e3
+
+
 def step_cost(params: X8Params, axis: str) -> float:
     """ITAE plus overshoot and saturation penalties of one attitude step (see module)."""
     size, duration = (0.3, 1.5) if axis == "roll" else (1.0, 3.0)
@@ -105,13 +123,14 @@ def main() -> None:
     ap.add_argument("--particles", type=int, default=24)
     ap.add_argument("--iters", type=int, default=30)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--plot", default="x8_steps.png")
+    ap.add_argument("--plot", default="baselines/x8/step_responses.png")
     args = ap.parse_args()
     rng = np.random.default_rng(args.seed)
     base = X8Params()
 
     def roll_cost(x):
-        return step_cost(base.replace(kp_roll_pitch=x[0], kd_roll_pitch=x[1]), "roll")
+        p = base.replace(kp_roll_pitch=x[0], kd_roll_pitch=x[1])
+        return step_cost(p, "roll") + 100.0 * tilt_excess(p)
 
     g_rp, c_rp = pso(roll_cost, [50, 10], [1500, 300], args.particles, args.iters, rng)
     tuned = base.replace(kp_roll_pitch=g_rp[0], kd_roll_pitch=g_rp[1])
@@ -150,6 +169,9 @@ def main() -> None:
     ax[2].set(title="velocity step", xlabel="t (s)")
     ax[2].legend()
     fig.tight_layout()
+    from pathlib import Path
+
+    Path(args.plot).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(args.plot, dpi=120)
     print(f"wrote {args.plot}")
 

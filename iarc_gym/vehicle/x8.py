@@ -110,17 +110,15 @@ class X8Params:
             the velocity loop about five times slower than the attitude loop (1 m/s step:
             rise to 90% in 0.9 s, 1% overshoot).
         kp_roll_pitch: (rad/s of rotor speed) per rad; kd_roll_pitch: per rad/s; PD gains
-            of the roll and pitch loops (eq. 2.21). ``scripts/tune_x8.py`` (particle
-            swarm, seed 0, on the ITAE of a 0.3 rad step of the full plant with motor lag,
-            overshoot beyond 2% penalised) found kp 1024, kd 152: a 0.3 rad step rises to
-            90% in 0.2 s with 1.8% overshoot, but reversals of a saturated velocity
-            command (reference swings of 2 tilt_max) then overshoot the tilt limit by
-            0.04 rad. kd was raised to 190 (kp rounded to 1000): no overshoot on the
-            0.3 rad step (into 5% in 0.46 s) and at most 0.016 rad beyond pi/8 on
-            reversals. With b = sqrt(2) w_h L K_F / Jxx = 0.172 (eq. 2.18) the lag-free
-            poles have natural frequency 13 rad/s and damping 1.25.
+            of the roll and pitch loops (eq. 2.21), as found by ``scripts/tune_x8.py``
+            (particle swarm, 24 particles, 30 iterations, seed 0) on the ITAE of a 0.3 rad
+            step of the full plant with motor lag, overshoot beyond 2% penalised, and
+            excursions beyond the pi/8 tilt limit during a full-speed velocity reversal
+            penalised: kp 887.5, kd 161.9. With b = sqrt(2) w_h L K_F / Jxx = 0.172
+            (eq. 2.18) the lag-free poles have natural frequency 12 rad/s and damping 1.1.
         kp_yaw, kd_yaw: the same for yaw (b = 2 w_h K_M / Jzz = 0.0166, eq. 2.20), the
-            swarm's best with kp bounded at 1500 and time at a rotor limit penalised.
+            swarm's best with kp bounded at 1500 and time at a rotor limit penalised:
+            kp 1500, kd 428.2.
         cos_tilt_floor: floor of cos(phi) cos(theta) in the collective term.
         euler_cos_min: floor of |cos(theta)| in the Euler-rate kinematics (eq. 2.10).
     """
@@ -145,10 +143,10 @@ class X8Params:
     accel_z_max: float = 4.0
     kp_vel_xy: float = 2.0
     kp_vel_z: float = 3.0
-    kp_roll_pitch: float = 1000.0
-    kd_roll_pitch: float = 190.0
+    kp_roll_pitch: float = 887.5
+    kd_roll_pitch: float = 161.9
     kp_yaw: float = 1500.0
-    kd_yaw: float = 430.0
+    kd_yaw: float = 428.2
     cos_tilt_floor: float = 0.5
     euler_cos_min: float = 1e-3
 
