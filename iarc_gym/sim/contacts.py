@@ -42,6 +42,28 @@ def _dir(dx, dy, d):
 
 
 @njit(cache=True, inline="always")
+def _push(pa, a, pb, c, b, reach, share):
+    """Move disc ``a`` of ``pa[b]`` (and, with ``share`` = 0.5, disc ``c`` of ``pb[b]``)
+    apart along the line between centres until they are ``reach`` apart; ``share`` is
+    the part of the overlap that ``a`` takes (1: only ``a`` moves). True if they
+    overlapped."""
+    dx = pa[b, a, 0] - pb[b, c, 0]
+    dy = pa[b, a, 1] - pb[b, c, 1]
+    d2 = dx * dx + dy * dy
+    if d2 >= reach * reach:
+        return False
+    d = math.sqrt(d2)
+    ux, uy = _dir(dx, dy, d)
+    s = share * (reach - d)
+    pa[b, a, 0] += s * ux
+    pa[b, a, 1] += s * uy
+    if share < 1.0:
+        pb[b, c, 0] -= (reach - d - s) * ux
+        pb[b, c, 1] -= (reach - d - s) * uy
+    return True
+
+
+@njit(cache=True, inline="always")
 def separate(b, tpos, in_play, opos, upos, uav_radius, p):
     """Push overlapping bodies of world b apart (step 1 of the module docstring)."""
     n = tpos.shape[1]
@@ -59,67 +81,20 @@ def separate(b, tpos, in_play, opos, upos, uav_radius, p):
             if not in_play[b, i]:
                 continue
             for j in range(i + 1, n):
-                if not in_play[b, j]:
-                    continue
-                dx = tpos[b, i, 0] - tpos[b, j, 0]
-                dy = tpos[b, i, 1] - tpos[b, j, 1]
-                d2 = dx * dx + dy * dy
-                if d2 < r_tt * r_tt:
-                    d = math.sqrt(d2)
-                    ux, uy = _dir(dx, dy, d)
-                    s = 0.5 * (r_tt - d)
-                    tpos[b, i, 0] += s * ux
-                    tpos[b, i, 1] += s * uy
-                    tpos[b, j, 0] -= s * ux
-                    tpos[b, j, 1] -= s * uy
+                if in_play[b, j] and _push(tpos, i, tpos, j, b, r_tt, 0.5):
                     moved = True
             for o in range(m):
-                dx = tpos[b, i, 0] - opos[b, o, 0]
-                dy = tpos[b, i, 1] - opos[b, o, 1]
-                d2 = dx * dx + dy * dy
-                if d2 < r_to * r_to:
-                    d = math.sqrt(d2)
-                    ux, uy = _dir(dx, dy, d)
-                    tpos[b, i, 0] += (r_to - d) * ux
-                    tpos[b, i, 1] += (r_to - d) * uy
+                if _push(tpos, i, opos, o, b, r_to, 1.0):
                     moved = True
             for k in range(k_uavs):
-                if upos[b, k, 2] >= low_z:
-                    continue
-                dx = tpos[b, i, 0] - upos[b, k, 0]
-                dy = tpos[b, i, 1] - upos[b, k, 1]
-                d2 = dx * dx + dy * dy
-                if d2 < r_tu * r_tu:
-                    d = math.sqrt(d2)
-                    ux, uy = _dir(dx, dy, d)
-                    tpos[b, i, 0] += (r_tu - d) * ux
-                    tpos[b, i, 1] += (r_tu - d) * uy
+                if upos[b, k, 2] < low_z and _push(tpos, i, upos, k, b, r_tu, 1.0):
                     moved = True
         for o in range(m):
             for q in range(o + 1, m):
-                dx = opos[b, o, 0] - opos[b, q, 0]
-                dy = opos[b, o, 1] - opos[b, q, 1]
-                d2 = dx * dx + dy * dy
-                if d2 < r_oo * r_oo:
-                    d = math.sqrt(d2)
-                    ux, uy = _dir(dx, dy, d)
-                    s = 0.5 * (r_oo - d)
-                    opos[b, o, 0] += s * ux
-                    opos[b, o, 1] += s * uy
-                    opos[b, q, 0] -= s * ux
-                    opos[b, q, 1] -= s * uy
+                if _push(opos, o, opos, q, b, r_oo, 0.5):
                     moved = True
             for k in range(k_uavs):
-                if upos[b, k, 2] >= low_z:
-                    continue
-                dx = opos[b, o, 0] - upos[b, k, 0]
-                dy = opos[b, o, 1] - upos[b, k, 1]
-                d2 = dx * dx + dy * dy
-                if d2 < r_ou * r_ou:
-                    d = math.sqrt(d2)
-                    ux, uy = _dir(dx, dy, d)
-                    opos[b, o, 0] += (r_ou - d) * ux
-                    opos[b, o, 1] += (r_ou - d) * uy
+                if upos[b, k, 2] < low_z and _push(opos, o, upos, k, b, r_ou, 1.0):
                     moved = True
         if not moved:
             break
