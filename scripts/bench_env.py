@@ -1,15 +1,16 @@
 """Benchmark of the Mission 7 envs (prints figures; asserts nothing).
 
     python scripts/bench_env.py                 # speed and memory, with anchors
-    python scripts/bench_env.py --uav-model x8  # the same rows with the X8 model
+    python scripts/bench_env.py --uav-model x8  # every row with the X8 model
     python scripts/bench_env.py --exits         # exits per 10-minute run with no UAV
 
 Speed mode: steps per second of Mission7a-v0 through ``gym.make`` (random actions, resets
 included), of the native vector env at 1, 64, 1024 and 4096 worlds (env-steps per
 second), and of Mission 7b matches (1 and 1024 at once, both UAVs acting; match-steps per
-second), each in a fresh process whose peak resident memory is reported. Where installed,
-the same run measures the anchors of ``ecosystem.md`` (mpe2 simple_tag, VMAS simple_tag on
-the CPU, Gymnasium CartPole-v1) and prints the ratios.
+second), each in a fresh process whose peak resident memory is reported; two more rows
+(single env and the largest vector env) use the other UAV model (``x8`` by default).
+Where installed, the same run measures the anchors of ``ecosystem.md`` (mpe2 simple_tag,
+VMAS simple_tag on the CPU, Gymnasium CartPole-v1) and prints the ratios.
 
 Exits mode: the mean number of targets that leave through the green line and through
 the other edges in a 10-minute run with no UAV, over ``--seeds`` seeded worlds per preset.
@@ -193,6 +194,12 @@ def speed_mode(args) -> None:
     for n in args.worlds:
         vec[n] = run_case("vector", args.seconds, n, args.uav_model)
         rows.append((f"vector env, {n} worlds", vec[n]))
+    other = "x8" if args.uav_model != "x8" else "kinematic"
+    if not args.no_other_model:
+        x8_single = run_case("single", args.seconds, 1, other)
+        rows.append((f"gym.make single env, uav_model={other}", x8_single))
+        x8_vec = run_case("vector", args.seconds, max(args.worlds), other)
+        rows.append((f"vector env, {max(args.worlds)} worlds, uav_model={other}", x8_vec))
     matches = {}
     for n in (1, 1024):
         matches[n] = run_case("matches", args.seconds, n, args.uav_model)
@@ -269,6 +276,8 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=4.0, help="time per speed row")
     ap.add_argument("--worlds", type=int, nargs="+", default=[1, 64, 1024, 4096])
     ap.add_argument("--uav-model", default="kinematic")
+    ap.add_argument("--no-other-model", action="store_true",
+                    help="skip the rows of the other UAV model (x8 or kinematic)")  # fmt: skip
     ap.add_argument("--quiet", action="store_true")
     ap.add_argument("--case", choices=sorted(CASES), help=argparse.SUPPRESS)
     ap.add_argument("--n", type=int, default=1, help=argparse.SUPPRESS)
