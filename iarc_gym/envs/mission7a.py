@@ -12,9 +12,86 @@ from ..rules import MissionRules
 from ..vehicle import UAVModel
 from .core import Mission7Batch, check_unknown_kwargs
 
-__all__ = ["Mission7aEnv", "world_state_dict"]
+__all__ = ["Mission7aEnv", "world_state_dict", "OBS_MODES", "PerceptionView"]
 
 OBS_FORMATS = ("flat", "dict")
+OBS_MODES = ("truth", "perception", "camera")
+"""``obs_mode``: ground-truth targets, targets from the camera's tracker, or the image."""
+
+
+def check_obs_mode(obs_mode: str, obs_format: str, camera_size, perception, degradations) -> None:
+    """Raise ``ValueError`` for an unknown ``obs_mode``, a dict camera observation, or
+    perception options given with ``obs_mode="truth"``."""
+    if obs_mode not in OBS_MODES:
+        raise ValueError(f"obs_mode must be one of {OBS_MODES}, got {obs_mode!r}")
+    if obs_mode == "camera" and obs_format != "flat":
+        raise ValueError('obs_mode="camera" gives an image; use obs_format="flat"')
+    if obs_mode == "truth" and (
+        camera_size is not None or perception is not None or degradations is not None
+    ):
+        raise ValueError(
+            'camera_size, perception and degradations need obs_mode="perception" or "camera"'
+        )
+
+
+class PerceptionView:
+    """The perception side of an env's observation for B worlds, one UAV each (all the
+    perception work of ``obs_mode != "truth"``; see :mod:`iarc_gym.perception`)."""
+
+    def __init__(
+        self,
+        batch: Mission7Batch,
+        obs_mode: str,
+        camera_size,
+        perception,
+        degradations,
+        uav_index: int = 0,
+        side: int = 0,
+        base_layout=None,
+    ) -> None:
+        from ..perception import observer as po
+
+        self.po = po
+        self.batch = batch
+        self.mode = obs_mode
+        self.k = uav_index
+        self.side = side
+        self.observers = [
+            po.PerceptionObserver(batch.rules, perception, degradations)
+            for _ in range(batch.n_worlds)
+        ]
+        self.params = self.observers[0].p
+        self.camera_size = po.check_camera_size(camera_size, self.params)
+        base = base_layout if base_layout is not None else batch.layout
+        self.layout = po.perception_layout(base, batch.rules.n_targets)
+        self.base_size = base.size
+
+    def space(self) -> spaces.Box:
+        """The image observation space (``camera`` mode): uint8 (H, W, 3) RGB."""
+        return spaces.Box(0, 255, self.po.camera_space_shape(self.camera_size), np.uint8)
+
+    def reset(self, mask: np.ndarray) -> None:
+        """Forget the tracks of the worlds in ``mask`` and re-seed their noise generators
+        from their new ``rng_key`` (drawn from the env's seeded generator)."""
+        keys = self.batch.state.rng_key
+        for i in np.flatnonzero(mask):
+            self.observers[i].reset(self.po.perception_rng(int(keys[i]), self.k))
+
+    def fill(self, i: int, base_obs: np.ndarray, dt: float, out: np.ndarray) -> np.ndarray:
+        """World i's perception observation (layout.size,) into ``out``: ``base_obs`` (the
+        truth observation) with its target fields replaced by one tracker frame ``dt`` s
+        after the last."""
+        out[: self.base_size] = base_obs
+        out[self.base_size :] = 0.0
+        frame = self.observers[i].step_from_state(self.batch.state, i, self.k, self.batch.uav, dt)
+        self.po.fill_perception_targets(out, self.layout, frame.tracks, self.batch.rules,
+                                        self.params, self.side)  # fmt: skip
+        return out
+
+    def image(self, i: int) -> np.ndarray:
+        """World i's camera image at ``camera_size``, uint8 (H, W, 3) RGB (a new array)."""
+        img = self.observers[i].image_from_state(self.batch.state, i, self.k, self.batch.uav)
+        return self.po.resize_image(img, self.camera_size)
 
 
 def world_state_dict(batch: Mission7Batch, b: int = 0, squeeze_uav: bool = True) -> dict[str, Any]:
@@ -66,8 +143,9 @@ class Mission7aEnv(gym.Env):
     raises ``ValueError`` and leaves the world unchanged.
 
     ## Observation Space
-    A finite ``Box`` of 115 float32 values (or a ``Dict`` of the same named fields with
-    ``obs_format="dict"``); ``env.unwrapped.layout.slice(obs, name)`` reads a field:
+    With ``obs_mode="truth"`` (the default), a finite ``Box`` of 115 float32 values (or a
+    ``Dict`` of the same named fields with ``obs_format="dict"``);
+    ``env.unwrapped.layout.slice(obs, name)`` reads a field:
 
     | field | shape | meaning (normalised) |
     | --- | --- | --- |
@@ -82,6 +160,17 @@ class Mission7aEnv(gym.Env):
     | `time_left` | (1,) | time left over 600 s |
 
     Positions and velocities are clipped to [-2, 2].
+
+    ``obs_mode="perception"`` (thesis chapter 5): the target fields come from the UAV's
+    downward camera through Hough-circle detection and the tracker of
+    :mod:`iarc_gym.perception`, one frame per step; slot j is track j, filled only for
+    confirmed tracks (estimated position, heading from the estimated velocity, in play 1;
+    mode and reversal time 0, which a camera does not see), and 30 values follow:
+    `target_seen` (10,), `target_age` (10,) (time unseen over 10 s) and `target_sigma`
+    (10,) (position standard deviation over 1 m), 145 in all. The UAV, obstacle and time
+    fields stay true. ``obs_mode="camera"``: the image itself, ``Box(0, 255, (H, W, 3),
+    uint8)`` RGB at ``camera_size`` (default the camera's 640 x 480). The ground truth
+    stays in ``world_state()`` and ``info``.
 
     ## Rewards
     The change of score this step divided by 1000 (+2 for a target out through the green
@@ -117,6 +206,10 @@ class Mission7aEnv(gym.Env):
     | `obs_format` | "flat" | "flat" (Box) or "dict" (Dict) |
     | `shaping` | None | None, True, or {term: weight} |
     | `render_size` | 512 | side of the rendered image, px |
+    | `obs_mode` | "truth" | "truth", "perception" or "camera" (see Observation Space) |
+    | `camera_size` | None | (w, h) of the camera observation, px (downscaled), or None |
+    | `perception` | None | an `iarc_gym.perception.PerceptionParams` (camera, detector, tracker) |
+    | `degradations` | None | {name: severity 0-5}, see `iarc_gym.perception.degrade` |
 
     ``env.unwrapped.world_state()`` returns the full state as named numpy arrays.
 
@@ -126,7 +219,8 @@ class Mission7aEnv(gym.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
-    _KWARGS = ["render_mode", "rules", "dt", "uav_model", "obs_format", "shaping", "render_size"]
+    _KWARGS = ["render_mode", "rules", "dt", "uav_model", "obs_format", "shaping", "render_size",
+               "obs_mode", "camera_size", "perception", "degradations"]  # fmt: skip
 
     def __init__(
         self,
@@ -138,6 +232,10 @@ class Mission7aEnv(gym.Env):
         obs_format: str = "flat",
         shaping: dict[str, float] | bool | None = None,
         render_size: int = 512,
+        obs_mode: str = "truth",
+        camera_size: tuple[int, int] | None = None,
+        perception=None,
+        degradations: dict[str, int] | None = None,
         **unknown: Any,
     ) -> None:
         check_unknown_kwargs("Mission7aEnv", unknown, self._KWARGS)
@@ -148,18 +246,30 @@ class Mission7aEnv(gym.Env):
             )
         if obs_format not in OBS_FORMATS:
             raise ValueError(f"obs_format must be one of {OBS_FORMATS}, got {obs_format!r}")
+        check_obs_mode(obs_mode, obs_format, camera_size, perception, degradations)
         self.render_mode = render_mode
         self.obs_format = obs_format
+        self.obs_mode = obs_mode
         self.render_size = int(render_size)
         self.batch = Mission7Batch(1, 1, rules=rules, dt=dt, uav_model=uav_model, shaping=shaping)
         self.rules = self.batch.rules
         self.layout = self.batch.layout
         self.metadata = dict(self.metadata, render_fps=round(1.0 / self.batch.dt))
         self.action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
-        self.observation_space = (
-            self.layout.box() if obs_format == "flat" else self.layout.dict_space()
-        )
-        self._obs = np.zeros((1, self.layout.size), np.float32)
+        self.perception: PerceptionView | None = None
+        if obs_mode != "truth":
+            self.perception = PerceptionView(self.batch, obs_mode, camera_size, perception,
+                                             degradations)  # fmt: skip
+            if obs_mode == "perception":
+                self.layout = self.perception.layout
+                self._pobs = np.zeros(self.layout.size, np.float32)
+        if obs_mode == "camera":
+            self.observation_space = self.perception.space()
+        else:
+            self.observation_space = (
+                self.layout.box() if obs_format == "flat" else self.layout.dict_space()
+            )
+        self._obs = np.zeros((1, self.batch.layout.size), np.float32)
         self._started = False
         self._ended = False
         self._active = np.ones(1, np.bool_)
@@ -171,7 +281,9 @@ class Mission7aEnv(gym.Env):
         self.batch.reset()
         self._started = True
         self._ended = False
-        return self._observation(), self._info()
+        if self.perception is not None:
+            self.perception.reset(self._active)
+        return self._observation(0.0), self._info()
 
     def step(self, action):
         if not self._started:
@@ -184,7 +296,7 @@ class Mission7aEnv(gym.Env):
         self._ended = bool(s.terminated[0] or s.truncated[0])
         reward = float(self.batch.reward_score[0, 0] + self.batch.reward_shaping[0, 0])
         return (
-            self._observation(),
+            self._observation(self.batch.dt),
             reward,
             bool(s.terminated[0]),
             bool(s.truncated[0]),
@@ -213,9 +325,14 @@ class Mission7aEnv(gym.Env):
         """
         return world_state_dict(self.batch, 0)
 
-    def _observation(self):
+    def _observation(self, dt: float):
+        if self.obs_mode == "camera":
+            return self.perception.image(0)
         self.batch.observe(0, out=self._obs)
-        obs = self._obs[0].copy()
+        if self.obs_mode == "perception":
+            obs = self.perception.fill(0, self._obs[0], dt, self._pobs).copy()
+        else:
+            obs = self._obs[0].copy()
         if self.obs_format == "dict":
             return {k: v.copy() for k, v in self.layout.unpack(obs).items()}
         return obs

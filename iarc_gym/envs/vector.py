@@ -20,7 +20,7 @@ from gymnasium.vector.utils import batch_space
 from ..rules import MissionRules
 from ..vehicle import UAVModel
 from .core import Mission7Batch, check_unknown_kwargs
-from .mission7a import OBS_FORMATS, world_state_dict
+from .mission7a import OBS_FORMATS, PerceptionView, check_obs_mode, world_state_dict
 
 __all__ = ["Mission7aVectorEnv", "resolve_seeds"]
 
@@ -45,7 +45,9 @@ class Mission7aVectorEnv(VectorEnv):
     for the task, spaces and arguments).
 
     Extra arguments: ``num_envs`` (N) and ``max_episode_steps`` (an optional step limit on
-    top of the 600 s truncation). ``info`` holds (N,) arrays with Gymnasium's ``_key``
+    top of the 600 s truncation). With ``obs_mode="perception"`` or ``"camera"`` each world
+    has its own camera, detector and tracker (one frame per world per step; a world's
+    tracks are forgotten when it resets). ``info`` holds (N,) arrays with Gymnasium's ``_key``
     masks. ``reset(options={"reset_mask": mask})`` resets only the worlds in ``mask``.
     """
 
@@ -65,6 +67,10 @@ class Mission7aVectorEnv(VectorEnv):
         "shaping",
         "render_size",
         "max_episode_steps",
+        "obs_mode",
+        "camera_size",
+        "perception",
+        "degradations",
     ]
 
     def __init__(
@@ -79,6 +85,10 @@ class Mission7aVectorEnv(VectorEnv):
         shaping: dict[str, float] | bool | None = None,
         render_size: int = 512,
         max_episode_steps: int | None = None,
+        obs_mode: str = "truth",
+        camera_size: tuple[int, int] | None = None,
+        perception=None,
+        degradations: dict[str, int] | None = None,
         **unknown: Any,
     ) -> None:
         check_unknown_kwargs("Mission7aVectorEnv", unknown, self._KWARGS)
@@ -93,12 +103,14 @@ class Mission7aVectorEnv(VectorEnv):
             )
         if obs_format not in OBS_FORMATS:
             raise ValueError(f"obs_format must be one of {OBS_FORMATS}, got {obs_format!r}")
+        check_obs_mode(obs_mode, obs_format, camera_size, perception, degradations)
         if max_episode_steps is not None and int(max_episode_steps) < 1:
             raise ValueError(f"max_episode_steps must be >= 1, got {max_episode_steps}")
         self.num_envs = int(num_envs)
         self.render_mode = render_mode
         self.render_size = int(render_size)
         self.obs_format = obs_format
+        self.obs_mode = obs_mode
         self.max_episode_steps = None if max_episode_steps is None else int(max_episode_steps)
         self.batch = Mission7Batch(
             self.num_envs, 1, rules=rules, dt=dt, uav_model=uav_model, shaping=shaping
@@ -107,12 +119,22 @@ class Mission7aVectorEnv(VectorEnv):
         self.layout = self.batch.layout
         self.metadata = dict(self.metadata, render_fps=round(1.0 / self.batch.dt))
         self.single_action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
-        self.single_observation_space = (
-            self.layout.box() if obs_format == "flat" else self.layout.dict_space()
-        )
+        self.perception: PerceptionView | None = None
+        if obs_mode != "truth":
+            self.perception = PerceptionView(self.batch, obs_mode, camera_size, perception,
+                                             degradations)  # fmt: skip
+            if obs_mode == "perception":
+                self.layout = self.perception.layout
+                self._pobs = np.zeros((self.num_envs, self.layout.size), np.float32)
+        if obs_mode == "camera":
+            self.single_observation_space = self.perception.space()
+        else:
+            self.single_observation_space = (
+                self.layout.box() if obs_format == "flat" else self.layout.dict_space()
+            )
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
-        self._obs = np.zeros((self.num_envs, self.layout.size), np.float32)
+        self._obs = np.zeros((self.num_envs, self.batch.layout.size), np.float32)
         self._autoreset = np.zeros(self.num_envs, np.bool_)
         self._steps = np.zeros(self.num_envs, np.int64)
         self._started = False
@@ -136,7 +158,10 @@ class Mission7aVectorEnv(VectorEnv):
         self._autoreset[mask] = False
         self._steps[mask] = 0
         self._started = True
-        return self._observation(), self._infos()
+        if self.perception is not None:
+            self.perception.reset(mask)
+        # worlds outside the mask keep their last camera frame (no time has passed)
+        return self._observation(np.where(mask, 0.0, np.nan)), self._infos()
 
     def step(self, actions):
         if not self._started:
@@ -151,13 +176,16 @@ class Mission7aVectorEnv(VectorEnv):
             self.batch.reset(resetting)
             self._steps[resetting] = 0
             rewards[resetting] = 0.0
+            if self.perception is not None:
+                self.perception.reset(resetting)
         s = self.batch.state
         terminated = s.terminated.copy()
         truncated = s.truncated.copy()
         if self.max_episode_steps is not None:
             truncated |= (self._steps >= self.max_episode_steps) & ~terminated
         self._autoreset = terminated | truncated
-        return self._observation(), rewards, terminated, truncated, self._infos()
+        dt = None if self.perception is None else np.where(resetting, 0.0, self.batch.dt)
+        return self._observation(dt), rewards, terminated, truncated, self._infos()
 
     def render(self):
         if self.render_mode != "rgb_array":
@@ -178,9 +206,19 @@ class Mission7aVectorEnv(VectorEnv):
         """World ``index``'s full state (see ``Mission7aEnv.world_state``)."""
         return world_state_dict(self.batch, index)
 
-    def _observation(self):
+    def _observation(self, dt=None):
+        """The observations; ``dt`` (N,) s since each world's last camera frame (perception;
+        NaN: no new frame, the world's last perception observation is repeated)."""
+        if self.obs_mode == "camera":
+            return np.stack([self.perception.image(i) for i in range(self.num_envs)])
         self.batch.observe(0, out=self._obs)
-        obs = self._obs.copy()
+        if self.obs_mode == "perception":
+            for i in range(self.num_envs):
+                if not np.isnan(dt[i]):
+                    self.perception.fill(i, self._obs[i], float(dt[i]), self._pobs[i])
+            obs = self._pobs.copy()
+        else:
+            obs = self._obs.copy()
         if self.obs_format == "dict":
             return {k: np.ascontiguousarray(v) for k, v in self.layout.unpack(obs).items()}
         return obs

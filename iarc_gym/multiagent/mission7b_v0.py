@@ -25,7 +25,15 @@ fault (terminated), when no target is in play (terminated), at 600 s or after
 
 Arguments: ``render_mode`` (None, "rgb_array" or "human"), ``rules``, ``dt``, ``uav_model``,
 ``obs_format`` ("flat" or "dict"), ``shaping``, ``zero_sum``, ``uav_collision``,
-``collision_penalty``, ``max_cycles``, ``render_size``.
+``collision_penalty``, ``max_cycles``, ``render_size``, ``obs_mode``, ``camera_size``,
+``perception``, ``degradations``.
+
+Observation modes (thesis chapter 5), as in Mission7a-v0: ``obs_mode="truth"`` (the
+default) is the above; ``"perception"``: each UAV has its own downward camera, detector
+and tracker, the target fields come from its confirmed tracks in its own frame, and
+``target_seen``, ``target_age``, ``target_sigma`` (10 each) follow the 121 values (151 in
+all); ``"camera"``: each agent's image, ``Box(0, 255, (H, W, 3), uint8)`` RGB at
+``camera_size``. ``state()`` and ``world_state()`` stay the ground truth.
 """
 
 from __future__ import annotations
@@ -38,7 +46,7 @@ from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec
 
-from ..envs.mission7a import OBS_FORMATS, world_state_dict
+from ..envs.mission7a import OBS_FORMATS, PerceptionView, check_obs_mode, world_state_dict
 from .core import AGENTS, Mission7bMatches
 
 __all__ = ["env", "parallel_env", "raw_env", "Mission7bParallelEnv"]
@@ -51,29 +59,46 @@ class Mission7bParallelEnv(ParallelEnv):
                 "is_parallelizable": True}  # fmt: skip
 
     def __init__(self, render_mode: str | None = None, *, obs_format: str = "flat",
-                 render_size: int = 512, **kwargs: Any) -> None:  # fmt: skip
+                 render_size: int = 512, obs_mode: str = "truth",
+                 camera_size: tuple[int, int] | None = None, perception=None,
+                 degradations: dict[str, int] | None = None, **kwargs: Any) -> None:  # fmt: skip
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or one of "
                              f"{self.metadata['render_modes']}, got {render_mode!r}")  # fmt: skip
         if obs_format not in OBS_FORMATS:
             raise ValueError(f"obs_format must be one of {OBS_FORMATS}, got {obs_format!r}")
+        check_obs_mode(obs_mode, obs_format, camera_size, perception, degradations)
         try:
             self.core = Mission7bMatches(1, **kwargs)
         except TypeError as e:
-            raise TypeError(f"{e}; also: render_mode, obs_format, render_size") from None
+            raise TypeError(f"{e}; also: render_mode, obs_format, render_size, obs_mode, "
+                            "camera_size, perception, degradations") from None  # fmt: skip
         self.render_mode = render_mode
         self.render_size = int(render_size)
         self.obs_format = obs_format
+        self.obs_mode = obs_mode
         self.rules = self.core.rules
         self.layout = self.core.layout
+        self.perception: list[PerceptionView] = []
+        if obs_mode != "truth":
+            self.perception = [
+                PerceptionView(self.core.batch, obs_mode, camera_size, perception, degradations,
+                               uav_index=k, side=k, base_layout=self.core.layout)
+                for k in range(len(AGENTS))
+            ]  # fmt: skip
+            if obs_mode == "perception":
+                self.layout = self.perception[0].layout
+                self._pobs = np.zeros((len(AGENTS), self.layout.size), np.float32)
         self.metadata = dict(self.metadata, render_fps=round(1.0 / self.core.batch.dt))
         self.possible_agents = list(AGENTS)
         self.agents: list[str] = []
-        box = self.layout.box()
-        obs_space = box if obs_format == "flat" else self.layout.dict_space()
+        if obs_mode == "camera":
+            obs_space = self.perception[0].space()
+        else:
+            obs_space = self.layout.box() if obs_format == "flat" else self.layout.dict_space()
         self._obs_spaces = {a: obs_space for a in AGENTS}
         self._act_spaces = {a: spaces.Box(-1.0, 1.0, (3,), np.float32) for a in AGENTS}
-        self.state_space = box
+        self.state_space = self.core.layout.box()
         self._np_random = None
 
     def observation_space(self, agent: str) -> spaces.Space:
@@ -95,7 +120,9 @@ class Mission7bParallelEnv(ParallelEnv):
             self.core.batch.rngs[0] = self._np_random
         self.core.reset()
         self.agents = list(AGENTS)
-        obs = self._observations()
+        for view in self.perception:
+            view.reset(np.ones(1, np.bool_))
+        obs = self._observations(0.0)
         return obs, self._infos()
 
     def step(self, actions: dict[str, Any]):
@@ -103,7 +130,7 @@ class Mission7bParallelEnv(ParallelEnv):
             raise RuntimeError("the match has ended (no agents left); call reset()")
         self.core.set_actions(_batched(actions))
         self.core.step()
-        obs = self._observations()
+        obs = self._observations(self.core.batch.dt)
         te = bool(self.core.terminated[0])
         tr = bool(self.core.truncated[0]) and not te
         rewards = {a: float(self.core.rewards[0, k]) for k, a in enumerate(AGENTS)}
@@ -141,11 +168,16 @@ class Mission7bParallelEnv(ParallelEnv):
         return world_state_dict(self.core.batch, 0)
 
     # ------------------------------------------------------------------ helpers
-    def _observations(self) -> dict[str, Any]:
+    def _observations(self, dt: float) -> dict[str, Any]:
+        if self.obs_mode == "camera":
+            return {a: self.perception[k].image(0) for k, a in enumerate(AGENTS)}
         o = self.core.observe()
         out = {}
         for k, a in enumerate(AGENTS):
-            v = o[k, 0].copy()
+            if self.obs_mode == "perception":
+                v = self.perception[k].fill(0, o[k, 0], dt, self._pobs[k]).copy()
+            else:
+                v = o[k, 0].copy()
             out[a] = v if self.obs_format == "flat" else self.layout.unpack(v)
         return out
 
