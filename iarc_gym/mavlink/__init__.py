@@ -1,0 +1,54 @@
+"""Flying a real vehicle over MAVLink, and a simulated one to prove it against.
+
+- :class:`MavlinkVehicle` (:mod:`.vehicle`): the adapter, with the safety layer of
+  :mod:`.safety` on by default.
+- :class:`RealVehicleEnv` (:mod:`.real_env`): Mission 7a with the vehicle as the UAV.
+- :class:`SimVehicle` (:mod:`.sim_vehicle`): the suite's X8 behind an ArduCopter- or
+  PX4-like MAVLink interface, on UDP.
+
+pymavlink comes with the ``mavlink`` extra (``pip install 'iarc-gym[mavlink]'``); the
+names here import without it and raise an ``ImportError`` naming the extra when used.
+"""
+
+from __future__ import annotations
+
+from importlib import import_module
+
+from ._deps import MAVLINK_EXTRA_HINT
+from .frames import enu_to_ned, ned_to_enu
+from .safety import ActuationDisabled, SafetyError, SafetyEvent, SafetyParams
+
+__all__ = [
+    "MavlinkVehicle",
+    "LinkParams",
+    "Telemetry",
+    "ArmingError",
+    "CommandError",
+    "RealVehicleEnv",
+    "SimVehicle",
+    "SimVehicleParams",
+    "SafetyParams",
+    "SafetyEvent",
+    "SafetyError",
+    "ActuationDisabled",
+    "enu_to_ned",
+    "ned_to_enu",
+    "MAVLINK_EXTRA_HINT",
+]
+
+_LAZY = {
+    "MavlinkVehicle": ".vehicle",
+    "LinkParams": ".vehicle",
+    "Telemetry": ".vehicle",
+    "ArmingError": ".vehicle",
+    "CommandError": ".vehicle",
+    "RealVehicleEnv": ".real_env",
+    "SimVehicle": ".sim_vehicle",
+    "SimVehicleParams": ".sim_vehicle",
+}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        return getattr(import_module(_LAZY[name], __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

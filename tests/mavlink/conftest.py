@@ -1,0 +1,99 @@
+"""Fixtures for the MAVLink tests: simulated vehicles on free loopback ports and
+adapters connected to them, all shut down after each test."""
+
+from __future__ import annotations
+
+import pytest
+
+pytest.importorskip("pymavlink")
+
+from iarc_gym.mavlink.safety import SafetyParams  # noqa: E402
+from iarc_gym.mavlink.sim_vehicle import SimVehicle  # noqa: E402
+from iarc_gym.mavlink.vehicle import LinkParams, MavlinkVehicle  # noqa: E402
+
+TIME_SCALE = 5.0
+"""Simulated seconds per wall second in these tests."""
+
+LINK = LinkParams(connect_timeout_s=5.0, ack_timeout_s=0.5, param_timeout_s=0.5)
+"""Link parameters in vehicle seconds (scaled by TIME_SCALE when used)."""
+
+
+def pytest_configure(config):
+    config.addinivalue_line(
+        "markers", "sitl: needs a real autopilot SITL at the address in IARC_GYM_SITL_URL"
+    )
+
+
+@pytest.fixture(autouse=True)
+def no_threads_left():
+    """Every simulated vehicle and adapter thread has ended when a test is done."""
+    import threading
+
+    yield
+    names = ("sim-vehicle", "mavlink-reader")
+    left = [t.name for t in threading.enumerate() if t.name in names and t.is_alive()]
+    assert not left, f"threads still running after the test: {left}"
+
+
+@pytest.fixture(params=["arducopter", "px4"])
+def personality(request):
+    return request.param
+
+
+@pytest.fixture
+def make_sim():
+    """make_sim(personality, **kw) -> a running SimVehicle on a free loopback port."""
+    sims = []
+
+    def make(personality="arducopter", time_scale=TIME_SCALE, **kw):
+        sim = SimVehicle("udpin:127.0.0.1:0", personality=personality, time_scale=time_scale, **kw)
+        sims.append(sim)
+        return sim
+
+    yield make
+    for s in sims:
+        s.stop()
+
+
+@pytest.fixture
+def connect():
+    """connect(sim, safety=None, link=None, **kw) -> a MavlinkVehicle on ``sim``."""
+    vehicles = []
+
+    def make(sim, safety=None, link=None, allow_actuation=True, **kw):
+        v = MavlinkVehicle(
+            f"udpout:127.0.0.1:{sim.port}",
+            allow_actuation=allow_actuation,
+            link=(link or LINK).scaled(sim.time_scale),
+            safety=(safety or SafetyParams()).scaled(sim.time_scale),
+            **kw,
+        )
+        vehicles.append(v)
+        return v
+
+    yield make
+    for v in vehicles:
+        v.close()
+
+
+def wait_for(pred, timeout, vehicle=None, step=0.005):
+    """Poll ``pred()`` until true or ``timeout`` wall s (running ``vehicle.tick()``)."""
+    import time
+
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if vehicle is not None:
+            vehicle.tick()
+        if pred():
+            return True
+        time.sleep(step)
+    return bool(pred())
+
+
+def airborne(sim, connect, altitude=1.5, **kw):
+    """An adapter on ``sim`` in GUIDED/OFFBOARD, armed, at ``altitude`` m."""
+    v = connect(sim, **kw)
+    v.set_control_mode()
+    v.arm()
+    v.takeoff(altitude)
+    return v

@@ -1,0 +1,196 @@
+"""Each rule of the safety layer, alone (pure functions) and end to end."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+from conftest import TIME_SCALE, airborne, wait_for
+
+from iarc_gym.mavlink.modes import FORCE_ARM_MAGIC
+from iarc_gym.mavlink.safety import (
+    ActuationDisabled,
+    SafetyError,
+    SafetyEvent,
+    SafetyParams,
+    check_link,
+    clamp_command,
+    geofence_breach,
+    is_loopback,
+)
+from iarc_gym.mavlink.vehicle import ArmingError, MavlinkVehicle
+
+ARM = 400
+
+
+# ---------------------------------------------------------------- pure rules
+def test_clamps():
+    p = SafetyParams(max_speed_xy=2.0, max_climb_rate=1.0, max_yaw_rate=0.5, max_delta_speed=10)
+    c = clamp_command([6.0, 8.0, -5.0, 3.0], None, p)
+    assert np.hypot(c[0], c[1]) == pytest.approx(2.0)
+    assert c[0] / c[1] == pytest.approx(0.75)
+    assert c[2] == -1.0 and c[3] == 0.5
+    slow = SafetyParams(max_delta_speed=0.5, max_delta_yaw_rate=0.1)
+    c = clamp_command([2.0, 0.0, 1.0], np.zeros(4), slow)
+    np.testing.assert_allclose(c, [0.5, 0.0, 0.5, 0.0])
+    c2 = clamp_command([2.0, 0.0, 1.0], c, slow)
+    np.testing.assert_allclose(c2, [1.0, 0.0, 1.0, 0.0])
+    with pytest.raises(ValueError):
+        clamp_command([np.nan, 0, 0], None, slow)
+    with pytest.raises(ValueError):
+        clamp_command([1, 2], None, slow)
+    with pytest.raises(ValueError):
+        SafetyParams(max_speed_xy=-1.0)
+    with pytest.raises(ValueError):
+        SafetyParams().scaled(0)
+
+
+def test_geofence_function():
+    p = SafetyParams()
+    assert geofence_breach([0, 0, 1.5], p) is None
+    assert geofence_breach([10.9, -10.9, 2.9], p) is None
+    assert "outside" in geofence_breach([11.2, 0, 1], p)
+    assert "ceiling" in geofence_breach([0, 0, 3.1], p)
+
+
+def test_loopback_rules():
+    assert is_loopback("udpin:127.0.0.1:14550") and is_loopback("udpout:localhost:1")
+    assert is_loopback("tcp:127.0.0.1:5760")
+    for url in ("udpin:0.0.0.0:14550", "udpout:10.0.0.2:14550", "/dev/ttyUSB0", "COM3"):
+        assert not is_loopback(url)
+    check_link("/dev/ttyUSB0", allow_actuation=False, allow_non_loopback=False)
+    check_link("/dev/ttyUSB0", allow_actuation=True, allow_non_loopback=True)
+    with pytest.raises(TypeError):
+        is_loopback(None)
+
+
+# ---------------------------------------------------------------- end to end
+def test_non_loopback_refused():
+    for url in ("udpout:192.0.2.1:14550", "/dev/ttyUSB0", "udpin:0.0.0.0:14550"):
+        with pytest.raises(SafetyError, match="allow_non_loopback"):
+            MavlinkVehicle(url, allow_actuation=True)
+
+
+def test_no_actuation_without_flag(make_sim, connect):
+    sim = make_sim()
+    v = connect(sim, allow_actuation=False)
+    for call in (v.set_control_mode, v.arm, v.disarm, lambda: v.takeoff(1.0)):
+        with pytest.raises(ActuationDisabled):
+            call()
+    with pytest.raises(ActuationDisabled):
+        v.command_velocity([1.0, 0.0, 0.0])
+    with pytest.raises(ActuationDisabled):
+        v.set_param("GUID_TIMEOUT", 1.0)
+    assert v.get_param("GUID_TIMEOUT") == 3.0  # reading is allowed
+    assert not any(c == ARM for c, _ in sim.commands) and not sim.armed
+
+
+def test_force_arm_never_sent(make_sim, connect, personality, monkeypatch):
+    sim = make_sim(personality)
+    v = connect(sim)
+    v.set_control_mode()
+    sim.position_valid = False  # the autopilot would refuse; forcing would get past it
+    time.sleep(0.3)
+    with pytest.raises(ArmingError):
+        v.arm()  # the adapter's own check: no valid local position
+    monkeypatch.setattr(v, "preflight_problems", lambda: [])  # the adapter's checks fooled
+    with pytest.raises(ArmingError, match="refused"):
+        v.arm()  # the autopilot's check still refuses: no retry with force
+    monkeypatch.undo()
+    assert not sim.armed
+    sim.position_valid = True
+    time.sleep(0.3)
+    v.arm()
+    v.disarm()
+    arms = [p for c, p in sim.commands if c == ARM]
+    assert arms and all(int(round(p[1])) != FORCE_ARM_MAGIC for p in arms)
+
+
+def test_low_battery_blocks_arming(make_sim, connect):
+    sim = make_sim()
+    v = connect(sim)
+    v.set_control_mode()
+    sim.battery_percent = 10.0
+    assert wait_for(lambda: v.telemetry.battery_percent == 10.0, 2.0, v)
+    with pytest.raises(ArmingError, match="battery"):
+        v.arm()
+    assert not any(c == ARM for c, _ in sim.commands)
+
+
+def test_geofence_holds_then_lands(make_sim, connect, personality):
+    sim = make_sim(personality)
+    fence = SafetyParams(fence_half_size=1.0, fence_margin=0.2, fence_hold_s=1.0)
+    v = airborne(sim, connect, safety=fence)
+    end = time.monotonic() + 5.0 / TIME_SCALE
+    while v.halted is None and time.monotonic() < end:
+        v.command_velocity([1.0, 0.0, 0.0])
+        time.sleep(0.05 / TIME_SCALE)
+    assert v.halted is SafetyEvent.GEOFENCE
+    assert v.command_velocity([1.0, 0.0, 0.0]) is None  # commands no longer pass
+    assert wait_for(lambda: np.allclose(sim.last_setpoint_enu, 0.0), 0.5, v)  # hold
+    land = "LAND" if personality == "arducopter" else "AUTO.LAND"
+    assert wait_for(lambda: sim.mode == land, 2.0, v)
+    assert wait_for(lambda: not sim.armed, 10.0, v)
+    assert sim.position_enu[0] < 2.0
+    assert [e for _, e, _ in v.events] == [SafetyEvent.GEOFENCE]
+
+
+def test_ceiling_is_part_of_the_fence(make_sim, connect):
+    sim = make_sim()
+    v = airborne(sim, connect, safety=SafetyParams(fence_ceiling=2.0), altitude=1.5)
+    end = time.monotonic() + 4.0 / TIME_SCALE
+    while v.halted is None and time.monotonic() < end:
+        v.command_velocity([0.0, 0.0, 1.0])
+        time.sleep(0.05 / TIME_SCALE)
+    assert v.halted is SafetyEvent.GEOFENCE
+    assert wait_for(lambda: sim.mode == "LAND", 2.0, v)
+
+
+def test_stalled_policy_triggers_the_watchdog(make_sim, connect, personality):
+    sim = make_sim(personality)
+    v = airborne(sim, connect)
+    for _ in range(10):
+        v.command_velocity([1.0, 0.0, 0.0])
+        time.sleep(0.05 / TIME_SCALE)
+    assert sim.last_setpoint_enu[0] > 0.5
+    time.sleep(SafetyParams().watchdog_s / TIME_SCALE * 2)  # the policy stalls
+    assert v.halted is SafetyEvent.WATCHDOG
+    assert wait_for(lambda: np.allclose(sim.last_setpoint_enu, 0.0), 0.5)  # zero velocity
+    land = "LAND" if personality == "arducopter" else "AUTO.LAND"
+    assert wait_for(lambda: sim.mode == land, 2.0)
+    assert wait_for(lambda: not sim.armed, 10.0, v)
+
+
+def test_mode_taken_over_stops_commanding(make_sim, connect, personality):
+    sim = make_sim(personality)
+    v = airborne(sim, connect)
+    v.command_velocity([0.5, 0.0, 0.0])
+    sim.pilot_set_mode("LOITER" if personality == "arducopter" else "POSCTL")
+    assert wait_for(lambda: v.halted is not None, 1.0, v)
+    assert v.halted is SafetyEvent.MODE_CHANGED
+    n = sim.setpoints_received
+    for _ in range(10):
+        assert v.command_velocity([0.5, 0.0, 0.0]) is None
+        time.sleep(0.02)
+    time.sleep(0.1)
+    assert sim.setpoints_received == n  # nothing more was sent
+    assert sim.mode in ("LOITER", "POSCTL")  # and the adapter did not take it back
+
+
+def test_lost_link_is_reported_and_the_vehicle_lands(make_sim, connect, personality):
+    sim = make_sim(personality)
+    if personality == "px4":
+        sim.param_table["COM_DL_LOSS_T"] = (5, 6)
+    v = airborne(sim, connect)
+    v.command_velocity([0.0, 0.0, 0.0])
+    sim.link_up = False  # the radio goes silent both ways
+    end = time.monotonic() + 8.0 / TIME_SCALE
+    while v.halted is None and time.monotonic() < end:
+        v.command_velocity([0.0, 0.0, 0.0])  # the control loop keeps running
+        time.sleep(0.05 / TIME_SCALE)
+    assert v.halted is SafetyEvent.LINK_LOST and not v.link_ok
+    assert v.command_velocity([0.0, 0.0, 0.0]) is None
+    land = "LAND" if personality == "arducopter" else "AUTO.LAND"
+    assert wait_for(lambda: sim.mode == land, 3.0)  # the autopilot's failsafe
+    assert wait_for(lambda: not sim.armed, 10.0)

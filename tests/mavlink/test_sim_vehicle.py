@@ -1,0 +1,217 @@
+"""The simulated vehicle's MAVLink behaviour, seen by a bare pymavlink ground station."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+from conftest import TIME_SCALE, airborne, wait_for
+
+from iarc_gym.mavlink._deps import mavutil
+from iarc_gym.mavlink.modes import px4_custom_mode
+from iarc_gym.mavlink.sim_vehicle import SimVehicle
+
+ACCEPTED, TEMP_REJECTED, UNSUPPORTED, FAILED = 0, 1, 3, 4
+
+
+class Gcs:
+    """A bare pymavlink ground station on the simulated vehicle's port."""
+
+    def __init__(self, sim):
+        self.conn = mavutil().mavlink_connection(
+            f"udpout:127.0.0.1:{sim.port}", source_system=255, source_component=190
+        )
+        self.mav = self.conn.mav
+        self.seen = []  # every message received
+
+    def heartbeat(self):
+        self.mav.heartbeat_send(6, 8, 0, 0, 4)
+
+    def recv(self, kind, timeout=1.0, cond=lambda m: True):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            m = self.conn.recv_match(blocking=True, timeout=0.05)
+            if m is None:
+                continue
+            self.seen.append(m)
+            if m.get_type() == kind and cond(m):
+                return m
+        return None
+
+    def command(self, cmd, *p):
+        p = list(p) + [0.0] * (7 - len(p))
+        self.mav.command_long_send(1, 1, cmd, 0, *p)
+        return self.recv("COMMAND_ACK", cond=lambda m: m.command == cmd)
+
+    def velocity(self, vx=0.0, vy=0.0, vz=0.0):
+        self.mav.set_position_target_local_ned_send(
+            0, 1, 1, 1, 3527, 0, 0, 0, vx, vy, vz, 0, 0, 0, 0, 0
+        )
+
+
+@pytest.fixture
+def gcs():
+    made = []
+
+    def make(sim):
+        g = Gcs(sim)
+        g.heartbeat()
+        made.append(g)
+        return g
+
+    yield make
+    for g in made:
+        g.conn.close()
+
+
+def test_bad_arguments():
+    with pytest.raises(ValueError, match="personality"):
+        SimVehicle(personality="inav", start=False)
+    with pytest.raises(ValueError, match="time_scale"):
+        SimVehicle(time_scale=0, start=False)
+
+
+@pytest.mark.parametrize(
+    "personality, autopilot, custom_mode",
+    [("arducopter", 3, 0), ("px4", 12, px4_custom_mode(3))],
+)
+def test_heartbeat_encoding(make_sim, gcs, personality, autopilot, custom_mode):
+    g = gcs(make_sim(personality))
+    hb = g.recv("HEARTBEAT", 2.0)
+    assert hb.autopilot == autopilot and hb.type == 14 and hb.custom_mode == custom_mode
+    assert hb.get_srcSystem() == 1 and not hb.base_mode & 128 and hb.base_mode & 1
+
+
+def test_px4_modes_in_heartbeat(make_sim, gcs):
+    sim = make_sim("px4")
+    g = gcs(sim)
+    assert g.command(176, 1, 4, 6).result == ACCEPTED  # AUTO.LAND: main 4, sub 6
+    hb = g.recv("HEARTBEAT", 2.0, cond=lambda m: m.custom_mode != px4_custom_mode(3))
+    assert (hb.custom_mode >> 16) & 0xFF == 4 and (hb.custom_mode >> 24) & 0xFF == 6
+
+
+def test_arming_needs_a_position(make_sim, gcs, personality):
+    sim = make_sim(personality)
+    sim.position_valid = False
+    g = gcs(sim)
+    assert g.command(400, 1).result == FAILED
+    texts = [m.text for m in g.seen if m.get_type() == "STATUSTEXT"]
+    assert any("Position" in t for t in texts)
+    assert not sim.armed
+    sim.position_valid = True
+    assert g.command(400, 1).result == ACCEPTED and sim.armed
+    hb = g.recv("HEARTBEAT", 2.0, cond=lambda m: m.base_mode & 128)
+    assert hb is not None and hb.system_status == 4
+
+
+def test_px4_offboard_needs_the_stream_first(make_sim, gcs):
+    sim = make_sim("px4")
+    g = gcs(sim)
+    assert g.command(176, 1, 6).result == TEMP_REJECTED
+    end = time.monotonic() + 1.0 / TIME_SCALE * 1.5  # 1.5 s of 20 Hz setpoints
+    while time.monotonic() < end:
+        g.velocity()
+        time.sleep(0.05 / TIME_SCALE)
+    assert g.command(176, 1, 6).result == ACCEPTED and sim.mode == "OFFBOARD"
+    time.sleep(2.0 * sim.param("COM_OF_LOSS_T") / TIME_SCALE)  # stop streaming
+    assert sim.mode == "POSCTL"  # COM_OBL_RC_ACT 0: Position
+
+
+def test_guided_timeout_stops_the_vehicle(make_sim, connect):
+    sim = make_sim("arducopter")
+    v = airborne(sim, connect)
+    for _ in range(20):
+        v.command_velocity([1.0, 0.0, 0.0])
+        time.sleep(0.05 / TIME_SCALE)
+    v._in_control = False  # silence the adapter's watchdog: only the autopilot acts
+    assert sim.velocity_enu[0] > 0.8
+    time.sleep(0.5 * sim.param("GUID_TIMEOUT") / TIME_SCALE)
+    assert sim.velocity_enu[0] > 0.8  # still obeying within GUID_TIMEOUT
+    assert wait_for(lambda: abs(sim.velocity_enu[0]) < 0.1, 3.0, v)
+    assert sim.mode == "GUIDED"
+
+
+def test_takeoff_rules(make_sim, gcs):
+    sim = make_sim("arducopter")
+    g = gcs(sim)
+    assert g.command(22, 0, 0, 0, 0, 0, 0, 1.5).result == FAILED  # not armed
+    assert g.command(400, 1).result == ACCEPTED
+    assert g.command(22, 0, 0, 0, 0, 0, 0, 1.5).result == FAILED  # not in GUIDED
+    assert g.command(176, 1, 4).result == ACCEPTED
+    assert g.command(22, 0, 0, 0, 0, 0, 0, 1.5).result == ACCEPTED
+    assert wait_for(lambda: sim.position_enu[2] > 1.4, 5.0 / TIME_SCALE * 2)
+    assert g.command(400, 0).result == FAILED  # no disarm in flight
+
+
+def test_disarms_without_takeoff(make_sim, gcs):
+    sim = make_sim("arducopter")
+    sim.param_table["DISARM_DELAY"] = (2, 6)
+    g = gcs(sim)
+    assert g.command(400, 1).result == ACCEPTED
+    assert wait_for(lambda: not sim.armed, 4.0 / TIME_SCALE * 2)
+    assert "Disarming: no takeoff" in sim.statustext
+
+
+def test_telemetry_at_the_requested_interval(make_sim, gcs, personality):
+    sim = make_sim(personality)
+    g = gcs(sim)
+    assert g.command(511, 32, 1e6 / 10.0).result == ACCEPTED  # 10 Hz of vehicle time
+    assert g.command(511, 30, -1).result == ACCEPTED  # ATTITUDE off
+    g.recv("LOCAL_POSITION_NED", 1.0)
+    n, att, end = 0, 0, time.monotonic() + 1.0
+    while time.monotonic() < end:
+        m = g.conn.recv_match(blocking=True, timeout=0.05)
+        if m is not None:
+            n += m.get_type() == "LOCAL_POSITION_NED"
+            att += m.get_type() == "ATTITUDE"
+    expected = 10.0 * TIME_SCALE
+    assert 0.7 * expected < n < 1.3 * expected and att == 0
+
+
+def test_unknown_command_is_unsupported(make_sim, gcs):
+    g = gcs(make_sim())
+    assert g.command(31000).result == UNSUPPORTED
+    assert g.command(512, 148).result == ACCEPTED
+    assert any(m.get_type() == "AUTOPILOT_VERSION" for m in g.seen)  # sent before the ACK
+
+
+def test_no_failsafe_before_a_ground_station(make_sim):
+    sim = make_sim("arducopter")
+    sim.armed, sim.mode = True, "GUIDED"  # armed by a pilot, no ground station ever
+    time.sleep(1.5 * sim.param("FS_GCS_TIMEOUT") / TIME_SCALE)
+    assert sim.mode == "GUIDED"
+
+
+def test_pymavlink_ground_station_helpers(make_sim, personality):
+    """What MAVProxy-style tools call: pymavlink's own mode, arm and parameter helpers
+    (param_fetch_all, as the thesis' appendix C fetch), with the vehicle sending to a ground
+    station that listens (udpout, as SITL does)."""
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    gcs = mavutil().mavlink_connection(
+        f"udpin:127.0.0.1:{port}", source_system=255, source_component=190
+    )
+    try:
+        sim = make_sim(personality)
+        sim.stop()
+        sim.url = f"udpout:127.0.0.1:{port}"
+        sim.start()
+        assert gcs.wait_heartbeat(timeout=2.0) is not None
+        gcs.mav.heartbeat_send(6, 8, 0, 0, 4)
+        mode = "GUIDED" if personality == "arducopter" else "POSCTL"
+        assert mode in gcs.mode_mapping()
+        gcs.set_mode(mode if personality == "arducopter" else "LAND")
+        expect = "GUIDED" if personality == "arducopter" else "AUTO.LAND"
+        assert wait_for(lambda: sim.mode == expect, 2.0)
+        gcs.arducopter_arm()
+        assert wait_for(lambda: sim.armed, 2.0)
+        gcs.param_fetch_all()
+        end = time.monotonic() + 2.0
+        while len(gcs.params) < len(sim.param_table) and time.monotonic() < end:
+            gcs.recv_match(type="PARAM_VALUE", blocking=True, timeout=0.1)
+        assert set(gcs.params) == set(sim.param_table)
+    finally:
+        gcs.close()
