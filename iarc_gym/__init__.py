@@ -19,6 +19,10 @@ def _register() -> None:
             entry_point="iarc_gym.envs.mission7a:Mission7aEnv",
             vector_entry_point="iarc_gym.envs.vector:Mission7aVectorEnv",
         ),
+        "iarc_gym/Intercept-v0": dict(
+            entry_point="iarc_gym.envs.intercept:InterceptEnv",
+            vector_entry_point="iarc_gym.envs.intercept:InterceptVectorEnv",
+        ),
         "iarc_gym/X8Velocity-v0": dict(entry_point="iarc_gym.envs.x8_velocity:X8VelocityEnv"),
     }
     for env_id, kw in ids.items():

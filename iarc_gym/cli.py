@@ -1,6 +1,10 @@
 """The ``iarc-gym`` command line.
 
-iarc-gym demo [--policy greedy_touch] [--seed 0] [--rules firmware] [--out demo.mp4]
+iarc-gym demo [--policy pfpn] [--seed 0] [--rules firmware] [--out demo.mp4]
+iarc-gym reproduce-thesis [--out baselines/thesis] [--target-speed 1.5] [--quiet]
+iarc-gym versus --blue POLICY --red POLICY --episodes N [--out versus]
+iarc-gym sim-vehicle --personality arducopter --port 14550
+iarc-gym fly --connect URL --policy NAME --allow-actuation [--hil]
 """
 
 from __future__ import annotations
@@ -77,6 +81,49 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_reproduce_thesis(args: argparse.Namespace) -> int:
+    import time
+
+    from iarc_gym.agents.thesis import ThesisConfig, run_experiments, write_report
+
+    cfg = ThesisConfig(
+        target_speed=args.target_speed,
+        mc_motion=args.mc_motion,
+        n_offsets=args.offsets,
+        seed=args.seed,
+    )
+    t0 = time.perf_counter()
+    res = run_experiments(cfg, progress=not args.quiet)
+    paths = write_report(res, args.out)
+    g, mc = res["grid"], res["mc"]
+    print(f"target speed {cfg.target_speed} m/s; gains {cfg.guidance}")
+    print("grid49 time to contact (s):")
+    for law, o, t in zip(g["laws"], g["outcome"], g["time"], strict=True):
+        print(f"  {law:14s} {t:7.1f}  ({'rendezvous' if o == 1 else 'outcome ' + str(int(o))})")
+    imp = res["improvement"]
+    print(
+        f"Monte Carlo: {len(mc['outcome'])} runs in {mc['wall_s']:.1f} s; pfpn over pf: mean "
+        f"{imp.mean():.1f}% ({len(imp)} pairs where both rendezvous)"
+    )
+    print("obstacle-free time / analytic bound (mean):")
+    for law, r in res["ratios"].items():
+        print(f"  {law:14s} {r.mean() if r.size else float('nan'):.3f}")
+    print("failure scenarios:")
+    for name, f in res["failures"].items():
+        cells = ", ".join(
+            f"{law} {int(o)}"
+            for law, o in zip(
+                ("khatib", "pf", "pf_scaled", "pfpn_unscaled", "pfpn", "true_pn"),
+                f["outcome"],
+                strict=True,
+            )
+        )
+        print(f"  {name}: {cells}")
+    print("outcomes: 1 rendezvous, 2 crash, 3 obstacle, 4 timeout")
+    print(f"wrote {len(paths)} files to {args.out} in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from iarc_gym import agents
     from iarc_gym.rules import preset_names
@@ -84,7 +131,7 @@ def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="iarc-gym", description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="command", required=True)
     d = sub.add_parser("demo", help="run one Mission 7a episode and write a video")
-    d.add_argument("--policy", default="greedy_touch", choices=agents.names())
+    d.add_argument("--policy", default="pfpn", choices=agents.names())
     d.add_argument("--seed", type=int, default=0)
     d.add_argument("--rules", default="firmware", choices=preset_names())
     d.add_argument("--uav-model", default="kinematic")
@@ -94,6 +141,22 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--size", type=int, default=512, help="frame side, px")
     d.add_argument("--quiet", action="store_true", help="no progress bar")
     d.set_defaults(func=cmd_demo)
+    r = sub.add_parser(
+        "reproduce-thesis", help="run the thesis' chapter 6 experiments and write a report"
+    )
+    r.add_argument("--out", default="baselines/thesis", help="output folder")
+    r.add_argument("--target-speed", type=float, default=1.5, help="m/s")
+    r.add_argument("--mc-motion", default="constant", choices=["constant", "random", "evasive"])
+    r.add_argument("--offsets", type=int, default=50, help="UAV starts per density")
+    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--quiet", action="store_true", help="no progress bars")
+    r.set_defaults(func=cmd_reproduce_thesis)
+    from iarc_gym.versus import add_parser as add_versus
+
+    add_versus(sub)
+    from iarc_gym.mavlink.cli import add_parsers as add_mavlink
+
+    add_mavlink(sub)
     return ap
 
 

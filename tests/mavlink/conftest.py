@@ -7,12 +7,11 @@ import pytest
 
 pytest.importorskip("pymavlink")
 
+from mavlink_helpers import TIME_SCALE  # noqa: E402
+
 from iarc_gym.mavlink.safety import SafetyParams  # noqa: E402
 from iarc_gym.mavlink.sim_vehicle import SimVehicle  # noqa: E402
 from iarc_gym.mavlink.vehicle import LinkParams, MavlinkVehicle  # noqa: E402
-
-TIME_SCALE = 5.0
-"""Simulated seconds per wall second in these tests."""
 
 LINK = LinkParams(connect_timeout_s=5.0, ack_timeout_s=0.5, param_timeout_s=0.5)
 """Link parameters in vehicle seconds (scaled by TIME_SCALE when used)."""
@@ -74,26 +73,3 @@ def connect():
     yield make
     for v in vehicles:
         v.close()
-
-
-def wait_for(pred, timeout, vehicle=None, step=0.005):
-    """Poll ``pred()`` until true or ``timeout`` wall s (running ``vehicle.tick()``)."""
-    import time
-
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if vehicle is not None:
-            vehicle.tick()
-        if pred():
-            return True
-        time.sleep(step)
-    return bool(pred())
-
-
-def airborne(sim, connect, altitude=1.5, **kw):
-    """An adapter on ``sim`` in GUIDED/OFFBOARD, armed, at ``altitude`` m."""
-    v = connect(sim, **kw)
-    v.set_control_mode()
-    v.arm()
-    v.takeoff(altitude)
-    return v

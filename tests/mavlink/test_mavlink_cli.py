@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 import pytest
-from conftest import TIME_SCALE
+from mavlink_helpers import TIME_SCALE
 
 from iarc_gym.mavlink.cli import add_parsers
 

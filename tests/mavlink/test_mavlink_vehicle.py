@@ -7,7 +7,7 @@ import time
 
 import numpy as np
 import pytest
-from conftest import TIME_SCALE, airborne, wait_for
+from mavlink_helpers import TIME_SCALE, airborne, wait_for
 
 from iarc_gym.mavlink.modes import Autopilot
 from iarc_gym.mavlink.vehicle import MavlinkVehicle, rc_pwm

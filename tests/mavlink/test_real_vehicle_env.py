@@ -10,7 +10,7 @@ import time
 import gymnasium as gym
 import numpy as np
 import pytest
-from conftest import TIME_SCALE
+from mavlink_helpers import TIME_SCALE
 
 import iarc_gym  # noqa: F401
 from iarc_gym import agents

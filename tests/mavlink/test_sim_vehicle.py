@@ -5,7 +5,7 @@ from __future__ import annotations
 import time
 
 import pytest
-from conftest import TIME_SCALE, airborne, wait_for
+from mavlink_helpers import TIME_SCALE, airborne, wait_for
 
 from iarc_gym.mavlink._deps import mavutil
 from iarc_gym.mavlink.modes import px4_custom_mode

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import make_world, run
+from world_helpers import make_world, run
 
 
 def test_obstacles_start_evenly_on_the_5m_circle_heading_clockwise():

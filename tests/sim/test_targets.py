@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import angle_diff, make_world, place_target, quiet_rules, run
+from world_helpers import angle_diff, make_world, place_target, quiet_rules, run
 
 from iarc_gym.sim import TargetMode
 from iarc_gym.sim.targets import wrap_angle

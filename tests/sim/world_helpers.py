@@ -1,9 +1,8 @@
-"""Shared helpers: small hand-built worlds for the rule tests."""
+"""Helpers of the world tests: small hand-built worlds for the rule tests."""
 
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from iarc_gym.rules import get_rules
 from iarc_gym.sim import World
@@ -43,8 +42,3 @@ def run(w, seconds, dt=0.01, record=None):
 def angle_diff(a, b):
     """a - b wrapped to [-pi, pi)."""
     return (a - b + np.pi) % (2 * np.pi) - np.pi
-
-
-@pytest.fixture
-def world_factory():
-    return make_world

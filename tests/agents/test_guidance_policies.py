@@ -1,0 +1,76 @@
+"""Every registered policy on Mission7a-v0 and Intercept-v0, single and vector."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import iarc_gym  # noqa: F401
+from iarc_gym import agents
+from iarc_gym.agents.guidance import POLICY_LAWS
+from iarc_gym.sim.intercept import Outcome
+
+GUIDANCE = ("khatib", "pf", "pf_scaled", "pfpn_unscaled", "pfpn", "true_pn")
+M7 = "iarc_gym/Mission7a-v0"
+IC = "iarc_gym/Intercept-v0"
+
+
+def test_names_list_the_guidance_laws():
+    for name in GUIDANCE:
+        assert name in agents.names()
+    assert set(POLICY_LAWS) <= set(agents.names())
+
+
+@pytest.mark.parametrize("env_id", [M7, IC])
+def test_every_policy_runs_single_and_vector(env_id):
+    names = agents.names()
+    env = gym.make(env_id)
+    venv = gym.make_vec(env_id, num_envs=3, vectorization_mode="vector_entry_point")
+    for name in names:
+        pol = agents.make(name, env)
+        obs, _ = env.reset(seed=0)
+        for _ in range(5):
+            a = pol(obs)
+            assert a.shape == (3,) and env.action_space.contains(a), name
+            obs, *_ = env.step(a)
+        vpol = agents.make(name, venv)
+        vobs, _ = venv.reset(seed=0)
+        for _ in range(5):
+            a = vpol(vobs)
+            assert a.shape == (3, 3) and venv.action_space.contains(a), name
+            vobs, *_ = venv.step(a)
+    env.close()
+    venv.close()
+
+
+def test_guidance_policies_reject_other_envs_and_bad_observations():
+    env = gym.make("iarc_gym/X8Velocity-v0")
+    with pytest.raises(TypeError, match="Intercept-v0 and Mission7a-v0"):
+        agents.make("pfpn", env)
+    pol = agents.make("pfpn", gym.make(IC))
+    with pytest.raises(ValueError, match="size"):
+        pol(np.zeros(7, np.float32))
+
+
+def test_pfpn_rendezvous_in_the_open():
+    env = gym.make(IC, layout="random", density=0.0)
+    pol = agents.make("pfpn", env)
+    obs, info = env.reset(seed=0)
+    for _ in range(1000):
+        obs, r, te, tr, info = env.step(pol(obs))
+        if te or tr:
+            break
+    assert info["is_success"] and info["outcome"] == Outcome.RENDEZVOUS
+    assert info["contact_speed"] < 1.0
+
+
+def test_pfpn_touches_a_target_in_mission7a():
+    env = gym.make(M7)
+    pol = agents.make("pfpn", env)
+    obs, info = env.reset(seed=0)
+    for _ in range(600):
+        obs, r, te, tr, info = env.step(pol(obs))
+        if info["touches"] > 0 or te or tr:
+            break
+    assert info["touches"] > 0 and info["faults"] == 0

@@ -1,0 +1,100 @@
+"""The combined PF-PN law (eq. 3.30 + 3.32), the 3D artificial target (3.33), the laws by
+name and U_art."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from iarc_gym.guidance import (
+    LAWS,
+    GuidanceParams,
+    artificial_target,
+    attractive_speed,
+    pfpn,
+    reference_velocity,
+    u_art,
+)
+
+P = GuidanceParams(k_att=0.5, k_vel=1.0, k_rep=1.0, rho=2.0, speed_max=6.0)
+
+
+def test_pfpn_hand_computed_2d():
+    # LOS (0, 4), t_dot (1, 0): |v_att| = |(0.5*0 + 1, 0.5*4)| = sqrt(5); v_N = (1, 0)
+    v = pfpn([0, 0], [0, 0], [0, 4], [1, 0], params=P)
+    np.testing.assert_allclose(v, [1.0, 2.0])
+
+
+def test_attractive_speed_saturates():
+    assert attractive_speed([0, 0], [0, 100], [0, 0], P) == 6.0
+
+
+def test_pfpn_never_nan_in_degenerate_cases():
+    cases = [
+        ([0, 0, 1], [0, 0, 0], [0, 0, 1], [0, 0, 0]),  # on the target, all still
+        ([0, 0, 1], [0, 0, 0], [0, 0, 1], [9, 0, 0]),  # on a fast target
+        ([0, 0, 2], [0, 0, 0], [0, 10, 0], [40, 0, 0]),  # infeasible crossing
+    ]
+    obstacles = np.array([[0.0, 0.0], [0.0, 5.0]])
+    for r, rd, t, td in cases:
+        for law in LAWS:
+            v = reference_velocity(law, r, rd, t, td, obstacles, 1.0, None, P)
+            assert np.isfinite(v).all()
+            assert np.linalg.norm(v) <= P.speed_max + 1e-9
+
+
+def test_artificial_target_switches_at_t_rho():
+    t = np.array([0.0, 0.0, 0.1])
+    far = artificial_target([0.0, 3.0, 0.1], t, t_alt=2.0, t_rho=3.0)
+    near = artificial_target([0.0, 2.99, 0.1], t, t_alt=2.0, t_rho=3.0)
+    np.testing.assert_allclose(far, [0, 0, 2.1])
+    np.testing.assert_allclose(near, t)
+
+
+def test_3d_law_climbs_toward_the_raised_target_then_descends():
+    p = P.replace(t_alt=1.0, t_rho=2.0)
+    up = pfpn([0, 0, 0.0], [0, 0, 0], [0, 20, 0.1], [0, 0, 0], params=p)
+    down = pfpn([0, 0.5, 0.6], [0, 0, 0], [0, 0, 0.1], [0, 0, 0], params=p)
+    assert up[2] > 0 and down[2] < 0
+
+
+def test_scaled_and_unscaled_repulsion_differ_only_when_moving_away():
+    o = np.array([[1.5, 5.0]])
+    kw = dict(obstacles=o, radii=0.5, params=P)
+    approach = [0.0, 3.0]
+    assert not np.allclose(
+        pfpn([0, 4.0], approach, [0, 20], [0, 0], scaled=True, **kw),
+        pfpn([0, 4.0], [0.0, -3.0], [0, 20], [0, 0], scaled=True, **kw),
+    )
+    unscaled = pfpn([0, 4.0], [0.0, -3.0], [0, 20], [0, 0], scaled=False, **kw)
+    plain = pfpn([0, 4.0], [0.0, -3.0], [0, 20], [0, 0], obstacles=None, params=P)
+    assert not np.allclose(unscaled, plain)
+    away = pfpn([0, 6.0], [0.0, 3.0], [0, 20], [0, 0], scaled=True, **kw)
+    np.testing.assert_allclose(away, pfpn([0, 6.0], [0, 3.0], [0, 20], [0, 0], params=P))
+
+
+def test_laws_are_batched():
+    rng = np.random.default_rng(0)
+    r = rng.normal(size=(5, 3))
+    o = rng.normal(size=(5, 4, 2)) * 3
+    for law in LAWS:
+        v = reference_velocity(law, r, r * 0.1, r + 5, r * 0.2, o, 0.5, None, P)
+        one = reference_velocity(law, r[2], r[2] * 0.1, r[2] + 5, r[2] * 0.2, o[2], 0.5, None, P)
+        assert v.shape == (5, 3)
+        np.testing.assert_allclose(v[2], one)
+
+
+def test_u_art_decreases_on_a_straight_approach():
+    u = [u_art([0, y, 0.1], [0, 0, 0], [0, 20, 0.1], [0, 0, 0], params=P) for y in (0, 5, 10)]
+    assert u[0] > u[1] > u[2]
+
+
+def test_bad_input():
+    with pytest.raises(ValueError, match="unknown guidance law 'nope'; valid laws: khatib"):
+        reference_velocity("nope", [0, 0], [0, 0], [1, 1], [0, 0])
+    with pytest.raises(ValueError, match="r_dot"):
+        pfpn([0, 0], [np.inf, 0], [1, 1], [0, 0])
+    with pytest.raises(ValueError, match="k_att"):
+        GuidanceParams(k_att=-1.0)
+    with pytest.raises(ValueError, match="t_rho"):
+        GuidanceParams(t_alt=2.0, t_rho=1.0)
