@@ -3,7 +3,8 @@
 Each maps a flat observation (..., 115), single or batched, to an action (..., 3) in
 [-1, 1]. They decode the observation with the env's :class:`~iarc_gym.envs.obs.ObsLayout`
 and its scales, so they work unchanged on the single env, the vector env and the SB3
-adapter.
+adapter. On Intercept-v0, ``hover`` holds its altitude and ``greedy_touch`` pursues the
+target (the ``pf`` guidance law: pursuit at the velocity-aware attractive speed).
 """
 
 from __future__ import annotations
@@ -25,6 +26,15 @@ class RandomPolicy:
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         shape = np.shape(obs)[:-1] + (3,)
         return self.rng.uniform(-1.0, 1.0, shape).astype(np.float32)
+
+
+def _intercept_batch(env):
+    """The env's :class:`~iarc_gym.envs.intercept.InterceptBatch`, or None."""
+    from ..envs.intercept import InterceptBatch
+
+    u = getattr(env, "unwrapped", env)
+    b = getattr(getattr(u, "venv", u), "batch", None)
+    return b if isinstance(b, InterceptBatch) else None
 
 
 class _Decoder:
@@ -57,11 +67,22 @@ class HoverPolicy(_Decoder):
     """Climb to ``altitude`` m and hold position."""
 
     def __init__(self, env, altitude: float = 1.5) -> None:
-        super().__init__(env)
+        self._intercept = _intercept_batch(env)
+        if self._intercept is None:
+            super().__init__(env)
+        else:
+            self.uav = self._intercept.uav
+            self.layout = self._intercept.layout
         self.altitude = altitude
 
     def __call__(self, obs):
-        d = self.decode(np.asarray(obs, np.float32))
+        obs = np.asarray(obs, np.float32)
+        if self._intercept is not None:
+            z = self.layout.slice(obs, "uav_pos")[..., 2] * self._intercept.params.pos_scale
+            vel = np.zeros(obs.shape[:-1] + (3,))
+            vel[..., 2] = 1.5 * (self.altitude - z)
+            return self.to_action(vel)
+        d = self.decode(obs)
         vel = np.zeros(d["uav"].shape)
         vel[..., 2] = 1.5 * (self.altitude - d["uav"][..., 2])
         return self.to_action(vel)
@@ -92,10 +113,18 @@ class GreedyTouchPolicy(_Decoder):
     """
 
     def __init__(self, env, params: GreedyTouchParams | None = None) -> None:
+        self._pursuit = None
+        if _intercept_batch(env) is not None:
+            from .guidance import GuidancePolicy
+
+            self._pursuit = GuidancePolicy(env, "pf")
+            return
         super().__init__(env)
         self.p = params or GreedyTouchParams()
 
     def __call__(self, obs):
+        if self._pursuit is not None:
+            return self._pursuit(obs)
         obs = np.asarray(obs, np.float32)
         single = obs.ndim == 1
         obs2 = obs.reshape(-1, obs.shape[-1])

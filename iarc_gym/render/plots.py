@@ -1,0 +1,157 @@
+"""Plots of the thesis reproduction (matplotlib, imported lazily).
+
+Each function reads results of :func:`iarc_gym.agents.thesis.run_experiments` and writes
+small PNGs; none changes its input.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["thesis_figures"]
+
+_COLOURS = {
+    "pf": "tab:red",
+    "pf_scaled": "tab:orange",
+    "pfpn_unscaled": "tab:blue",
+    "pfpn": "tab:green",
+    "khatib": "tab:gray",
+    "true_pn": "tab:purple",
+}
+_DPI = 80
+
+
+def _plt():
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError as e:
+        raise ImportError(
+            "the thesis plots need matplotlib: pip install matplotlib "
+            "(or the package's plots extra)"
+        ) from e
+    return plt
+
+
+def _obstacles(ax, obstacles):
+    for x, y, r in np.asarray(obstacles).reshape(-1, 3):
+        ax.add_patch(_plt().Circle((x, y), r, color="0.3", alpha=0.6, lw=0))
+
+
+def _paths(ax, run, laws, only=None):
+    traj, tgt = run["traj"], run["target"]
+    for i, law in enumerate(laws):
+        if only is not None and law not in only:
+            continue
+        k = min(int(round(run["time"][i] / 0.1)), len(traj) - 1)
+        ax.plot(traj[: k + 1, i, 0], traj[: k + 1, i, 1], color=_COLOURS[law], lw=1.2,
+                label=f"{law} ({run['time'][i]:.1f} s)")  # fmt: skip
+        ax.plot(traj[k, i, 0], traj[k, i, 1], "k*", ms=6)
+    ax.plot(tgt[:, 0, 0], tgt[:, 0, 1], "k--", lw=0.8, label="target")
+
+
+def thesis_figures(res: dict, out_dir) -> list[Path]:
+    """Write the grid, Monte Carlo and failure-scenario figures; returns their paths."""
+    plt = _plt()
+    out_dir = Path(out_dir)
+    written = []
+    g = res["grid"]
+    laws = list(g["laws"])
+    four = ("pf", "pf_scaled", "pfpn_unscaled", "pfpn")
+    dt = res["config"].dt
+
+    fig, ax = plt.subplots(figsize=(6, 5.5))
+    _obstacles(ax, g["obstacles"])
+    _paths(ax, g, laws, only=four)
+    ax.set_aspect("equal")
+    ax.set_xlim(-35, 20)
+    ax.set_ylim(-3, 45)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title("grid49: the four variants (* = contact)")
+    ax.legend(fontsize=7, loc="lower left")
+    written.append(out_dir / "grid_paths.png")
+    fig.savefig(written[-1], dpi=_DPI, bbox_inches="tight")
+    plt.close(fig)
+
+    fig, axs = plt.subplots(1, 2, figsize=(9, 3.5))
+    e = g["energy"]
+    t = np.arange(e.shape[0]) * dt
+    for i, law in enumerate(laws):
+        if law in four:
+            for ax in axs:
+                ax.plot(t, e[:, i], color=_COLOURS[law], lw=1.2, label=law)
+    axs[0].set_title("U_art over time")
+    times = g["time"][[laws.index(x) for x in four]]
+    tail = max(0.0, float(np.min(times)) * 0.6)
+    end = float(np.max(times)) + 1.0
+    axs[0].set_xlim(0.0, end)
+    axs[1].set_xlim(tail, end)
+    axs[1].set_ylim(0, float(np.nanmax(e[t >= tail])) * 1.05 if (t >= tail).any() else 1)
+    axs[1].set_title("zoom on the end")
+    for ax in axs:
+        ax.set_xlabel("time (s)")
+    axs[0].set_ylabel("U_art")
+    axs[0].legend(fontsize=7)
+    written.append(out_dir / "grid_energy.png")
+    fig.savefig(written[-1], dpi=_DPI, bbox_inches="tight")
+    plt.close(fig)
+
+    mc = res["mc"]
+    n = len(mc["density"])
+    o_pf, o_pn = mc["outcome"][:n], mc["outcome"][n:]
+    t_pf, t_pn = mc["time"][:n], mc["time"][n:]
+    both = (o_pf == 1) & (o_pn == 1)
+    imp = (t_pf - t_pn) / t_pf * 100
+
+    fig, ax = plt.subplots(figsize=(4.5, 4.5))
+    ax.scatter(t_pf[both], t_pn[both], s=5, c=mc["density"][both], cmap="viridis")
+    hi = float(max(t_pf[both].max(initial=1), t_pn[both].max(initial=1)))
+    ax.plot([0, hi], [0, hi], "k-", lw=0.8)
+    ax.set_xlabel("pf time to contact (s)")
+    ax.set_ylabel("pfpn time to contact (s)")
+    ax.set_title("Monte Carlo: below the line, pfpn is faster")
+    written.append(out_dir / "mc_scatter.png")
+    fig.savefig(written[-1], dpi=_DPI, bbox_inches="tight")
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(5, 3.5))
+    ax.hist(imp[both], bins=30, color="tab:green")
+    ax.axvspan(15, 25, color="0.85", zorder=0, label="thesis: 15-25%")
+    ax.set_xlabel("(pf - pfpn) / pf x 100 (%)")
+    ax.set_ylabel("runs")
+    ax.legend(fontsize=7)
+    written.append(out_dir / "mc_improvement.png")
+    fig.savefig(written[-1], dpi=_DPI, bbox_inches="tight")
+    plt.close(fig)
+
+    dens = np.unique(mc["density"])
+    fig, ax = plt.subplots(figsize=(5, 3.5))
+    for name, tt, col in (("pf", t_pf, "tab:red"), ("pfpn", t_pn, "tab:green")):
+        means = [np.mean(tt[(mc["density"] == d) & both]) for d in dens]
+        ax.plot(dens, means, "o-", color=col, label=name)
+    ax.set_xlabel("obstacle density (1/m^2)")
+    ax.set_ylabel("mean time to contact (s)")
+    ax.legend(fontsize=7)
+    written.append(out_dir / "mc_density.png")
+    fig.savefig(written[-1], dpi=_DPI, bbox_inches="tight")
+    plt.close(fig)
+
+    fails = res["failures"]
+    fig, axs = plt.subplots(2, 3, figsize=(10, 7))
+    for ax, (name, f) in zip(axs.ravel(), fails.items(), strict=False):
+        _obstacles(ax, f["obstacles"])
+        flaws = ["khatib", "pf", "pf_scaled", "pfpn_unscaled", "pfpn", "true_pn"]
+        _paths(ax, f, flaws)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_title(name, fontsize=9)
+        ax.tick_params(labelsize=7)
+    axs.ravel()[0].legend(fontsize=6, loc="upper left")
+    written.append(out_dir / "failure_paths.png")
+    fig.savefig(written[-1], dpi=_DPI, bbox_inches="tight")
+    plt.close(fig)
+    return written
