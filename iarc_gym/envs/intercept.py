@@ -29,6 +29,7 @@ from ..sim.intercept import (
 )
 from ..vehicle import UAVModel, make_uav_model
 from .core import check_dt, check_unknown_kwargs
+from .mission7a import OBS_MODES, check_obs_mode
 from .obs import ObsField, ObsLayout
 from .vector import resolve_seeds
 
@@ -36,7 +37,9 @@ __all__ = [
     "InterceptBatch",
     "InterceptEnv",
     "InterceptVectorEnv",
+    "InterceptPerceptionView",
     "LAYOUTS",
+    "OBS_MODES",
     "Scenario",
     "intercept_layout",
     "scenario",
@@ -414,6 +417,111 @@ class InterceptBatch:
         return d
 
 
+OBSTACLE_TOP_MARGIN = 2.0
+"""Intercept's obstacles are drawn up to this far above the camera, m (they are taller
+than any flight altitude; a camera looking down sees nothing higher)."""
+
+FLOOR_MARGIN = 20.0
+"""The drawn floor reaches at least this far beyond the field on every side, m."""
+
+
+class InterceptPerceptionView:
+    """The perception side of an Intercept observation for B worlds (all the perception
+    work of ``obs_mode != "truth"``; see :mod:`iarc_gym.perception`).
+
+    Each world has a :class:`~iarc_gym.perception.PerceptionObserver` for one target of
+    ``params.target_radius`` with its plate at ``params.target_height``, on a square floor
+    the size of the field's longer side. The renderer's frame is the world's shifted by
+    the field centre (its arena centre); tracks are shifted back. Obstacles are drawn as
+    cylinders of their own radii up to :data:`OBSTACLE_TOP_MARGIN` above the camera.
+    """
+
+    def __init__(self, batch: InterceptBatch, obs_mode: str, camera_size, perception,
+                 degradations) -> None:  # fmt: skip
+        import dataclasses
+
+        from ..perception import observer as po
+        from ..rules import MissionRules
+
+        self.po = po
+        self.batch = batch
+        self.mode = obs_mode
+        x0, y0, x1, y1 = (float(v) for v in batch.scenario.field)
+        self.centre = np.array([0.5 * (x0 + x1), 0.5 * (y0 + y1)])
+        size = max(x1 - x0, y1 - y0)
+        bp = batch.params
+        self.rules = MissionRules().replace(
+            n_targets=1,
+            target_radius=bp.target_radius,
+            target_height=bp.target_height,
+            arena_size=size,
+        )
+        if perception is not None and not isinstance(perception, po.PerceptionParams):
+            raise TypeError(
+                f"perception must be a PerceptionParams, got {type(perception).__name__}"
+            )
+        pp = perception or po.PerceptionParams()
+        extent = max(pp.scene.floor_extent, 0.5 * size + FLOOR_MARGIN)
+        pp = dataclasses.replace(pp, scene=dataclasses.replace(pp.scene, floor_extent=extent))
+        self.observers = [
+            po.PerceptionObserver(self.rules, pp, degradations) for _ in range(batch.n_worlds)
+        ]
+        self.params = self.observers[0].p
+        self.camera_size = po.check_camera_size(camera_size, self.params)
+        self.layout = po.perception_layout(batch.layout, 1)
+        self.base_size = batch.layout.size
+
+    def space(self) -> spaces.Box:
+        """The image observation space (``camera`` mode): uint8 (H, W, 3) RGB."""
+        return spaces.Box(0, 255, self.po.camera_space_shape(self.camera_size), np.uint8)
+
+    def reset(self, mask: np.ndarray) -> None:
+        """Forget the tracks of the worlds in ``mask`` and re-seed their noise generators
+        from their new ``target_key`` (drawn from the env's seeded generator at reset)."""
+        keys = self.batch.state.target_key
+        for i in np.flatnonzero(mask):
+            self.observers[i].reset(self.po.perception_rng(int(keys[i]), 0))
+
+    def _scene(self, i: int):
+        """World i's camera pose and scene arguments, in the renderer's frame."""
+        s, c = self.batch.state, self.centre
+        n = int(s.n_obstacles[i])
+        uav = s.uav_pos[i, 0].copy()
+        uav[:2] -= c
+        pose = self.observers[i].camera.pose(uav, self.po.uav_euler(self.batch.uav,
+                                                                    s.uav_extra[i, 0]))  # fmt: skip
+        v = s.target_vel[i, :2]
+        speed = math.hypot(v[0], v[1])
+        tdir = (v / speed if speed > 0 else np.zeros(2))[None]
+        radius = s.obstacle_radius[i, :n]
+        top = np.full(n, max(float(uav[2]), 0.0) + OBSTACLE_TOP_MARGIN)
+        args = ((s.target_pos[i, :2] - c)[None], tdir, np.ones(1, np.bool_),
+                s.obstacle_pos[i, :n] - c, top)  # fmt: skip
+        return pose, args, s.uav_vel[i, 0], radius
+
+    def fill(self, i: int, base_obs: np.ndarray, dt: float, out: np.ndarray) -> np.ndarray:
+        """World i's perception observation (layout.size,) into ``out``: ``base_obs`` (the
+        truth observation) with its target fields replaced by one tracker frame ``dt`` s
+        after the last."""
+        out[: self.base_size] = base_obs
+        out[self.base_size :] = 0.0
+        pose, args, vel, radius = self._scene(i)
+        frame = self.observers[i].step(pose, *args, dt, vel, obstacle_radius=radius,
+                                       pole_radius=radius)  # fmt: skip
+        bp = self.batch.params
+        self.po.fill_intercept_targets(out, self.layout, frame.tracks, self.params, bp.pos_scale,
+                                       bp.vel_scale, bp.obs_bound, self.centre,
+                                       bp.target_height)  # fmt: skip
+        return out
+
+    def image(self, i: int) -> np.ndarray:
+        """World i's camera image at ``camera_size``, uint8 (H, W, 3) RGB (a new array)."""
+        pose, args, vel, radius = self._scene(i)
+        img = self.observers[i].image(pose, *args, vel, obstacle_radius=radius,
+                                      pole_radius=radius)  # fmt: skip
+        return self.po.resize_image(img, self.camera_size)
+
+
 _KWARGS = [
     "layout",
     "density",
@@ -424,6 +532,8 @@ _KWARGS = [
     "target_speed",
     "target_motion",
 ]
+
+_PERCEPTION_KWARGS = ["obs_mode", "camera_size", "perception", "degradations"]
 
 
 class InterceptEnv(gym.Env):
@@ -449,8 +559,9 @@ class InterceptEnv(gym.Env):
     the top climb rate (2 m/s). NaN or inf raises ``ValueError``.
 
     ## Observation Space
-    A finite ``Box`` of 12 + 4 K + 1 float32 (K = ``params.n_observed`` = 8: 45 values),
-    read by name with ``env.unwrapped.layout.slice(obs, name)``:
+    With ``obs_mode="truth"`` (the default), a finite ``Box`` of 12 + 4 K + 1 float32
+    (K = ``params.n_observed`` = 8: 45 values), read by name with
+    ``env.unwrapped.layout.slice(obs, name)``:
 
     | field | shape | meaning |
     | --- | --- | --- |
@@ -464,6 +575,20 @@ class InterceptEnv(gym.Env):
     | `time` | (1,) | time over time_limit |
 
     Values are clipped to [-4, 4].
+
+    ``obs_mode="perception"`` (thesis chapter 5): the target fields come from the UAV's
+    downward camera through Hough-circle detection and the tracker of
+    :mod:`iarc_gym.perception`, one frame per step; with a confirmed track, `target_pos`
+    is its estimated position (z the plate height) and `target_vel` its estimated
+    velocity (vz 0), scaled as above, else both are 0. Three values follow: `target_seen`
+    (1,) (detected in this frame), `target_age` (1,) (time unseen over 10 s, 1 without a
+    track) and `target_sigma` (1,) (position standard deviation over 1 m, 1 without a
+    track), 48 in all. The UAV, obstacle and time fields stay true. The camera sees the
+    floor with a 1 m grid, the target (as Mission7a-v0's robots) and the obstacles as
+    cylinders of their radii rising above the camera. ``obs_mode="camera"``: the image
+    itself, ``Box(0, 255, (H, W, 3), uint8)`` RGB at ``camera_size`` (default the camera's
+    640 x 480). The ground truth stays in ``world_state()``; perception draws nothing from
+    the world's generator (its noise is keyed from the world's ``target_key``).
 
     ## Rewards
     ``params.time_penalty`` x dt every step (-0.001 at dt = 0.1 s), plus
@@ -501,6 +626,10 @@ class InterceptEnv(gym.Env):
     | `uav_start` | layout's | (3,) m |
     | `target_speed` | layout's (1 m/s) | m/s |
     | `target_motion` | layout's | "constant", "random" or "evasive" |
+    | `obs_mode` | "truth" | "truth", "perception" or "camera" (see Observation Space) |
+    | `camera_size` | None | (w, h) of the camera observation, px (downscaled), or None |
+    | `perception` | None | an `iarc_gym.perception.PerceptionParams` (camera, detector, tracker) |
+    | `degradations` | None | {name: severity 0-5}, see `iarc_gym.perception.degrade` |
 
     ## Version History
     - v0: first release.
@@ -508,20 +637,42 @@ class InterceptEnv(gym.Env):
 
     metadata = {"render_modes": [], "render_fps": 10}
 
-    def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
+    def __init__(
+        self,
+        render_mode: str | None = None,
+        *,
+        obs_mode: str = "truth",
+        camera_size: tuple[int, int] | None = None,
+        perception=None,
+        degradations: dict[str, int] | None = None,
+        **kwargs: Any,
+    ) -> None:
         unknown = {k: v for k, v in kwargs.items() if k not in _KWARGS}
-        check_unknown_kwargs("InterceptEnv", unknown, ["render_mode"] + _KWARGS)
+        check_unknown_kwargs("InterceptEnv", unknown, ["render_mode"] + _KWARGS
+                             + _PERCEPTION_KWARGS)  # fmt: skip
         if render_mode is not None:
             raise ValueError(f"Intercept-v0 has no render modes, got {render_mode!r}")
+        check_obs_mode(obs_mode, "flat", camera_size, perception, degradations)
         self.render_mode = None
+        self.obs_mode = obs_mode
         self.batch = InterceptBatch(1, **kwargs)
         self.params = self.batch.params
         self.layout = self.batch.layout
         self.uav = self.batch.uav
         self.dt = self.batch.dt
         self.action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
-        self.observation_space = self.layout.box()
-        self._obs = np.zeros((1, self.layout.size), np.float32)
+        self.perception: InterceptPerceptionView | None = None
+        if obs_mode != "truth":
+            self.perception = InterceptPerceptionView(self.batch, obs_mode, camera_size,
+                                                      perception, degradations)  # fmt: skip
+            if obs_mode == "perception":
+                self.layout = self.perception.layout
+                self._pobs = np.zeros(self.layout.size, np.float32)
+        if obs_mode == "camera":
+            self.observation_space = self.perception.space()
+        else:
+            self.observation_space = self.layout.box()
+        self._obs = np.zeros((1, self.batch.layout.size), np.float32)
         self._started = False
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -529,6 +680,9 @@ class InterceptEnv(gym.Env):
         self.batch.rngs[0] = self.np_random
         self.batch.reset()
         self._started = True
+        if self.perception is not None:
+            self.perception.reset(np.ones(1, np.bool_))
+            return self._perception_observation(0.0), self._info()
         return self._observation(), self._info()
 
     def step(self, action):
@@ -541,7 +695,12 @@ class InterceptEnv(gym.Env):
         out = int(self.batch.state.outcome[0])
         terminated = out in (Outcome.RENDEZVOUS, Outcome.CRASH, Outcome.OBSTACLE)
         truncated = out == Outcome.TIMEOUT
-        return self._observation(), float(self.batch.reward[0]), terminated, truncated, self._info()
+        obs = (
+            self._observation()
+            if self.perception is None
+            else self._perception_observation(self.batch.dt)
+        )
+        return obs, float(self.batch.reward[0]), terminated, truncated, self._info()
 
     def world_state(self) -> dict[str, Any]:
         """The world's state as named numpy arrays (copies)."""
@@ -550,6 +709,14 @@ class InterceptEnv(gym.Env):
     def _observation(self):
         self.batch.observe(self._obs)
         return self._obs[0].copy()
+
+    def _perception_observation(self, dt: float):
+        """The camera image, or the truth observation with its target fields from one
+        tracker frame ``dt`` s after the last."""
+        if self.obs_mode == "camera":
+            return self.perception.image(0)
+        self.batch.observe(self._obs)
+        return self.perception.fill(0, self._obs[0], dt, self._pobs).copy()
 
     def _info(self) -> dict[str, Any]:
         info = self.batch.info_arrays()
@@ -565,32 +732,57 @@ class InterceptVectorEnv(VectorEnv):
     Auto-resets in ``AutoresetMode.NEXT_STEP`` (the step after a world's episode ends
     resets it: action ignored, reward 0, neither terminated nor truncated). World i
     seeded with s_i runs bit for bit as the single env reset with s_i. ``info`` holds
-    (N,) arrays with ``_key`` masks.
+    (N,) arrays with ``_key`` masks. With ``obs_mode="perception"`` or ``"camera"`` each
+    world has its own camera, detector and tracker (one frame per world per step); a
+    world outside a masked reset's ``reset_mask`` repeats its last perception observation.
     """
 
     metadata = {"render_modes": [], "render_fps": 10, "autoreset_mode": AutoresetMode.NEXT_STEP}
 
-    def __init__(self, num_envs: int = 1, render_mode: str | None = None, **kwargs: Any) -> None:
+    def __init__(
+        self,
+        num_envs: int = 1,
+        render_mode: str | None = None,
+        *,
+        obs_mode: str = "truth",
+        camera_size: tuple[int, int] | None = None,
+        perception=None,
+        degradations: dict[str, int] | None = None,
+        **kwargs: Any,
+    ) -> None:
         unknown = {k: v for k, v in kwargs.items() if k not in _KWARGS}
-        check_unknown_kwargs("InterceptVectorEnv", unknown, ["num_envs", "render_mode"] + _KWARGS)
+        check_unknown_kwargs("InterceptVectorEnv", unknown, ["num_envs", "render_mode"]
+                             + _KWARGS + _PERCEPTION_KWARGS)  # fmt: skip
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)):
             raise TypeError(f"num_envs must be an int, got {type(num_envs).__name__}")
         if num_envs < 1:
             raise ValueError(f"num_envs must be >= 1, got {num_envs}")
         if render_mode is not None:
             raise ValueError(f"Intercept-v0 has no render modes, got {render_mode!r}")
+        check_obs_mode(obs_mode, "flat", camera_size, perception, degradations)
         self.num_envs = int(num_envs)
         self.render_mode = None
+        self.obs_mode = obs_mode
         self.batch = InterceptBatch(self.num_envs, **kwargs)
         self.params = self.batch.params
         self.layout = self.batch.layout
         self.uav = self.batch.uav
         self.dt = self.batch.dt
         self.single_action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
-        self.single_observation_space = self.layout.box()
+        self.perception: InterceptPerceptionView | None = None
+        if obs_mode != "truth":
+            self.perception = InterceptPerceptionView(self.batch, obs_mode, camera_size,
+                                                      perception, degradations)  # fmt: skip
+            if obs_mode == "perception":
+                self.layout = self.perception.layout
+                self._pobs = np.zeros((self.num_envs, self.layout.size), np.float32)
+        if obs_mode == "camera":
+            self.single_observation_space = self.perception.space()
+        else:
+            self.single_observation_space = self.layout.box()
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
-        self._obs = np.zeros((self.num_envs, self.layout.size), np.float32)
+        self._obs = np.zeros((self.num_envs, self.batch.layout.size), np.float32)
         self._autoreset = np.zeros(self.num_envs, np.bool_)
         self._started = False
 
@@ -608,6 +800,10 @@ class InterceptVectorEnv(VectorEnv):
         self.batch.reset(mask)
         self._autoreset[mask] = False
         self._started = True
+        if self.perception is not None:
+            self.perception.reset(mask)
+            # worlds outside the mask keep their last camera frame (no time has passed)
+            return self._perception_observation(np.where(mask, 0.0, np.nan)), self._infos()
         return self._observation(), self._infos()
 
     def step(self, actions):
@@ -620,12 +816,17 @@ class InterceptVectorEnv(VectorEnv):
         if resetting.any():
             self.batch.reset(resetting)
             rewards[resetting] = 0.0
+            if self.perception is not None:
+                self.perception.reset(resetting)
         out = self.batch.state.outcome
         terminated = (
             (out == Outcome.RENDEZVOUS) | (out == Outcome.CRASH) | (out == Outcome.OBSTACLE)
         )
         truncated = out == Outcome.TIMEOUT
         self._autoreset = terminated | truncated
+        if self.perception is not None:
+            obs = self._perception_observation(np.where(resetting, 0.0, self.batch.dt))
+            return obs, rewards, terminated, truncated, self._infos()
         return self._observation(), rewards, terminated, truncated, self._infos()
 
     def world_state(self, index: int = 0) -> dict[str, Any]:
@@ -635,6 +836,18 @@ class InterceptVectorEnv(VectorEnv):
     def _observation(self):
         self.batch.observe(self._obs)
         return self._obs.copy()
+
+    def _perception_observation(self, dt: np.ndarray) -> np.ndarray:
+        """The camera images, or the truth observations with their target fields from one
+        tracker frame per world; ``dt`` (N,) s since each world's last frame (NaN: no new
+        frame, the world's last perception observation is repeated)."""
+        if self.obs_mode == "camera":
+            return np.stack([self.perception.image(i) for i in range(self.num_envs)])
+        self.batch.observe(self._obs)
+        for i in range(self.num_envs):
+            if not np.isnan(dt[i]):
+                self.perception.fill(i, self._obs[i], float(dt[i]), self._pobs[i])
+        return self._pobs.copy()
 
     def _infos(self) -> dict[str, np.ndarray]:
         out: dict[str, np.ndarray] = {}

@@ -6,9 +6,10 @@ into a memory block of tracks that keeps targets out of view for a while. A
 degrades it, detects targets and updates its tracker; :func:`fill_perception_targets`
 writes the tracks into the target fields of an observation (in the agent's own frame),
 and :func:`perception_layout` appends the per-target ``target_seen``, ``target_age`` and
-``target_sigma`` fields to any layout with Mission7a-v0's target fields. Nothing here
-depends on one env: Mission7a-v0, its vector env and mission7b_v0 use it, and so can any
-env with a :class:`~iarc_gym.sim.WorldState`.
+``target_sigma`` fields to any layout with Mission7a-v0's target fields
+(:func:`fill_intercept_targets` fills Intercept-v0's one target). Nothing here depends on
+one env: Mission7a-v0, its vector env, mission7b_v0 and Intercept-v0 use it, and so can
+any env with a :class:`~iarc_gym.sim.WorldState`.
 
 The ground truth stays in the world state; only the observation changes.
 """
@@ -38,6 +39,7 @@ __all__ = [
     "perception_layout",
     "mission7a_perception_layout",
     "fill_perception_targets",
+    "fill_intercept_targets",
     "uav_euler",
     "check_camera_size",
     "camera_space_shape",
@@ -148,11 +150,15 @@ class PerceptionObserver:
 
     # ------------------------------------------------------------------ images
     def image(self, pose: CameraPose, target_pos, target_dir, target_in_play, obstacle_pos,
-              pole_height, uav_vel=(0.0, 0.0, 0.0)) -> np.ndarray:  # fmt: skip
+              pole_height, uav_vel=(0.0, 0.0, 0.0), obstacle_radius=None,
+              pole_radius=None) -> np.ndarray:  # fmt: skip
         """The camera image (H, W, 3) uint8 RGB, degraded if degradations are on (a new
-        array when degraded, else an internal buffer overwritten by the next call)."""
+        array when degraded, else an internal buffer overwritten by the next call).
+        ``obstacle_radius`` and ``pole_radius`` (M,) m: per-obstacle radii, None for the
+        rules' and the scene's (see :meth:`SceneRenderer.render`)."""
         img = self.renderer.render(pose, target_pos, target_dir, target_in_play, obstacle_pos,
-                                   pole_height, out=self._buf)  # fmt: skip
+                                   pole_height, out=self._buf, obstacle_radius=obstacle_radius,
+                                   pole_radius=pole_radius)  # fmt: skip
         if self.degrader:
             img = self.degrader.apply(img, self.rng, self.image_velocity(pose, uav_vel))
         return img
@@ -190,10 +196,12 @@ class PerceptionObserver:
 
     # ------------------------------------------------------------------ pipeline
     def step(self, pose: CameraPose, target_pos, target_dir, target_in_play, obstacle_pos,
-             pole_height, dt: float, uav_vel=(0.0, 0.0, 0.0)) -> Frame:  # fmt: skip
-        """Render, detect and track one frame taken ``dt`` s after the previous one."""
+             pole_height, dt: float, uav_vel=(0.0, 0.0, 0.0), obstacle_radius=None,
+             pole_radius=None) -> Frame:  # fmt: skip
+        """Render, detect and track one frame taken ``dt`` s after the previous one (the
+        arguments as in :meth:`image`)."""
         img = self.image(pose, target_pos, target_dir, target_in_play, obstacle_pos, pole_height,
-                         uav_vel)  # fmt: skip
+                         uav_vel, obstacle_radius, pole_radius)  # fmt: skip
         det = self.detector.detect(img, pose)
         self.track(det, pose, dt)
         self.last = Frame(img, pose, det, self.tracker.tracks())
@@ -292,6 +300,52 @@ def fill_perception_targets(
     view["target_age"][:] = np.where(ok, age, 1.0)
     sig = np.minimum(tracks.pos_sigma[:n] / params.sigma_scale_m, 1.0)
     view["target_sigma"][:] = np.where(ok, sig, 1.0)
+
+
+def fill_intercept_targets(
+    obs: np.ndarray,
+    layout: ObsLayout,
+    tracks: TrackSet,
+    params: PerceptionParams,
+    pos_scale: float,
+    vel_scale: float,
+    bound: float,
+    offset=(0.0, 0.0),
+    plate_height: float = 0.0,
+) -> None:
+    """Overwrite the one-target fields of an Intercept-v0 observation ``obs`` (layout.size,)
+    with tracker slot 0, in place (the Intercept form of :func:`fill_perception_targets`).
+
+    With a confirmed track: ``target_pos`` (x, y, ``plate_height``) over ``pos_scale`` m,
+    x, y the estimate plus ``offset`` (m, the renderer's frame origin in the world);
+    ``target_vel`` (vx, vy, 0) over ``vel_scale`` m/s, the estimated velocity; both
+    clipped to [-bound, bound]; ``target_seen``, ``target_age``, ``target_sigma`` as in
+    :func:`perception_layout`. Without one: position and velocity 0, seen 0, age and
+    sigma 1.
+    """
+    if obs.ndim != 1 or obs.shape[0] != layout.size or not obs.flags.c_contiguous:
+        raise ValueError(f"obs must be a contiguous ({layout.size},) array, got {obs.shape}")
+    view = {name: layout.slice(obs, name) for name in layout.names}
+    pos, vel = view["target_pos"], view["target_vel"]
+    if not bool(tracks.confirmed[0]):
+        pos[:] = 0.0
+        vel[:] = 0.0
+        view["target_seen"][:] = 0.0
+        view["target_age"][:] = 1.0
+        view["target_sigma"][:] = 1.0
+        return
+    pos[0] = tracks.pos[0, 0] + offset[0]
+    pos[1] = tracks.pos[0, 1] + offset[1]
+    pos[2] = plate_height
+    pos /= pos_scale
+    vel[:2] = tracks.vel[0]
+    vel[2] = 0.0
+    vel /= vel_scale
+    np.clip(pos, -bound, bound, out=pos)
+    np.clip(vel, -bound, bound, out=vel)
+    view["target_seen"][:] = float(tracks.seen[0])
+    view["target_age"][:] = min(float(tracks.unseen_s[0]) / params.age_scale_s, 1.0)
+    view["target_sigma"][:] = min(float(tracks.pos_sigma[0]) / params.sigma_scale_m, 1.0)
 
 
 def check_camera_size(camera_size, params: PerceptionParams | None = None) -> tuple[int, int]:

@@ -4,8 +4,9 @@ What is drawn (thesis chapter 5; mission7.md "Arena and mission"): the floor wit
 grid of white tape, the green (y = +10), red (y = -10) and white (x = +/-10) edge lines; each
 target in play as a cylinder (a dark bumper ring around a white body, a red or green top
 plate, a dark heading mark) at ``rules.target_height``; each obstacle robot as a dark
-cylinder with a grey top and its white pole up to ``pole_height``. UAVs are not drawn (a
-UAV does not see itself; the other UAV of 7b is left out).
+cylinder with a grey top and its white pole up to ``pole_height`` (body and pole radii
+may be given per obstacle: a pole as wide as its body is a tall cylinder). UAVs are not
+drawn (a UAV does not see itself; the other UAV of 7b is left out).
 
 Everything is projected through :class:`~iarc_gym.perception.camera.Camera` and filled as
 polygons with sub-pixel precision (no per-frame texture warp): the floor's outline and
@@ -198,6 +199,8 @@ class SceneRenderer:
         obstacle_pos,
         pole_height,
         out: np.ndarray | None = None,
+        obstacle_radius=None,
+        pole_radius=None,
     ) -> np.ndarray:
         """The camera image (H, W, 3) uint8 RGB.
 
@@ -207,6 +210,9 @@ class SceneRenderer:
                 ``target_in_play`` (N,) bool (only those are drawn).
             obstacle_pos: (M, 2) m world; ``pole_height`` (M,) m above the floor.
             out: optional (H, W, 3) uint8 buffer to draw into.
+            obstacle_radius: (M,) body radii, m, or None for ``rules.obstacle_radius``.
+            pole_radius: (M,) pole radii, m, or None for ``SceneParams.pole_radius`` (a
+                pole as wide as its body draws a tall cylindrical obstacle).
         """
         cam, p = self.camera, self.p
         shape = (cam.height, cam.width, 3)
@@ -233,25 +239,32 @@ class SceneRenderer:
             rect[:, 1] = np.clip(rect[:, 1], y0 - 1.0, y1 + 1.0)
             self._fill_world_polygon(out, pose, rect, self._strip_colors[i])
         self._draw_robots(out, pose, fp, target_pos, target_dir, target_in_play, obstacle_pos,
-                          pole_height)  # fmt: skip
+                          pole_height, obstacle_radius, pole_radius)  # fmt: skip
         return out
 
-    def _draw_robots(self, img, pose, fp, tpos, tdir, in_play, opos, pole_h) -> None:
+    def _draw_robots(self, img, pose, fp, tpos, tdir, in_play, opos, pole_h, orad=None,
+                     prad=None) -> None:  # fmt: skip
         r = self.rules
         tpos = np.asarray(tpos, float).reshape(-1, 2)
         tdir = np.asarray(tdir, float).reshape(-1, 2)
         in_play = np.asarray(in_play, bool).reshape(-1)
         opos = np.asarray(opos, float).reshape(-1, 2)
         pole_h = np.asarray(pole_h, float).reshape(-1)
-        if not (len(tdir) == len(tpos) == len(in_play)) or len(pole_h) != len(opos):
+        m = len(opos)
+        if not (len(tdir) == len(tpos) == len(in_play)) or len(pole_h) != m:
             raise ValueError("target_pos, target_dir, target_in_play (and obstacle_pos, "
                              "pole_height) must have matching lengths")  # fmt: skip
+        orad = None if orad is None else np.broadcast_to(np.asarray(orad, float), (m,))
+        prad = None if prad is None else np.broadcast_to(np.asarray(prad, float), (m,))
         x0, x1, y0, y1 = fp
         reach = max(r.target_radius, r.obstacle_radius) + self.p.cull_margin
+        oreach = reach
+        if orad is not None:
+            oreach = np.maximum(r.target_radius, orad) + self.p.cull_margin
         with np.errstate(invalid="ignore"):
             tv = (in_play & (tpos[:, 0] > x0 - reach) & (tpos[:, 0] < x1 + reach)
                   & (tpos[:, 1] > y0 - reach) & (tpos[:, 1] < y1 + reach))  # fmt: skip
-            pad = reach + self.p.pole_reach * np.maximum(np.nan_to_num(pole_h), 0.0)
+            pad = oreach + self.p.pole_reach * np.maximum(np.nan_to_num(pole_h), 0.0)
             ov = ((opos[:, 0] > x0 - pad) & (opos[:, 0] < x1 + pad)
                   & (opos[:, 1] > y0 - pad) & (opos[:, 1] < y1 + pad))  # fmt: skip
         tj = np.flatnonzero(tv)
@@ -279,7 +292,9 @@ class SceneRenderer:
                 else:
                     self._draw_target_px(img, pts, j)
             else:
-                self._draw_obstacle(img, pose, opos[j], pole_h[j])
+                self._draw_obstacle(img, pose, opos[j], pole_h[j],
+                                    None if orad is None else float(orad[j]),
+                                    None if prad is None else float(prad[j]))  # fmt: skip
 
     def _target_pixels(self, pose, xy, d):
         """Fixed-point pixels (T, P, 2) of every drawn vertex of targets ``xy`` (T, 2), or
@@ -373,9 +388,9 @@ class SceneRenderer:
             quad[3, :2] = xy + a * fwd - w * left
             self._fill_world_polygon(img, pose, quad, p.mark_rgb)
 
-    def _draw_obstacle(self, img, pose, xy, pole_height) -> None:
+    def _draw_obstacle(self, img, pose, xy, pole_height, radius=None, pole_radius=None) -> None:
         p, r = self.p, self.rules
-        R = r.obstacle_radius
+        R = r.obstacle_radius if radius is None else radius
         h = r.target_height
         self._fill_hull(img, self._cylinder_points(pose, xy, R, 0.0, h), p.obstacle_body_rgb)
         self._disc(img, pose, xy, p.body_fraction * R, h, p.obstacle_top_rgb)
@@ -385,7 +400,13 @@ class SceneRenderer:
         # clip the pole's axis where it passes the camera's near plane
         g = pose.R_world_cam[2, 2]
         d_base = pose.to_camera(np.array([xy[0], xy[1], h]))[2]
-        lim = 2.0 * self.camera.near + p.pole_radius
+        if pole_radius is None:
+            pr = p.pole_radius
+            lim = 2.0 * self.camera.near + pr
+        else:
+            # the rim's depth spreads by the pole radius times the optical axis' horizontal part
+            pr = pole_radius
+            lim = 2.0 * self.camera.near + pr * math.sqrt(max(0.0, 1.0 - g * g))
         if d_base <= lim and (g >= 0 or d_base + g * (top - h) <= lim):
             return
         d_top = d_base + g * (top - h)
@@ -396,8 +417,7 @@ class SceneRenderer:
             z1 = h + (lim - d_base) / g
         if z1 <= z0:
             return
-        self._fill_hull(img, self._cylinder_points(pose, xy, p.pole_radius, z0, z1),
-                        p.pole_rgb)  # fmt: skip
+        self._fill_hull(img, self._cylinder_points(pose, xy, pr, z0, z1), p.pole_rgb)
 
 
 def _rect(x0, x1, y0, y1) -> np.ndarray:
