@@ -222,6 +222,23 @@ class Mission7Batch:
         """(B,) float64: the last step's reward of UAV k (score change / 1000 + shaping)."""
         return self.reward_score[:, k] + self.reward_shaping[:, k]
 
+    def info(self, b: int = 0, k: int = 0) -> dict[str, float | int | bool]:
+        """World b's info for UAV k's side as Python scalars (the keys of
+        :meth:`info_arrays`)."""
+        s = self.state
+        herded = int(s.herded[b, k])
+        return {
+            "score": float(s.score[b, k]),
+            "herded": herded,
+            "lost": int(s.lost[b, k]),
+            "faults": int(s.uav_faults[b, k]),
+            "touches": int(s.uav_touches[b, k]),
+            "time": float(s.time[b]),
+            "reward_score": float(self.reward_score[b, k]),
+            "reward_shaping": float(self.reward_shaping[b, k]),
+            "is_success": herded >= self.rules.success_herded,
+        }
+
     def info_arrays(self, k: int = 0) -> dict[str, np.ndarray]:
         """Per-world info of UAV k's side as (B,) arrays."""
         s = self.state

@@ -338,16 +338,4 @@ class Mission7aEnv(gym.Env):
         return obs
 
     def _info(self) -> dict[str, Any]:
-        s = self.batch.state
-        herded = int(s.herded[0, 0])
-        return {
-            "score": float(s.score[0, 0]),
-            "herded": herded,
-            "lost": int(s.lost[0, 0]),
-            "faults": int(s.uav_faults[0, 0]),
-            "touches": int(s.uav_touches[0, 0]),
-            "time": float(s.time[0]),
-            "reward_score": float(self.batch.reward_score[0, 0]),
-            "reward_shaping": float(self.batch.reward_shaping[0, 0]),
-            "is_success": herded >= self.rules.success_herded,
-        }
+        return self.batch.info(0, 0)
