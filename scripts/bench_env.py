@@ -92,7 +92,7 @@ def case_vector(args) -> dict:
 
 
 def case_matches(args) -> dict:
-    from iarc_gym.multiagent import AGENTS, Mission7bMatches
+    from iarc_gym.multiagent import Mission7bMatches
 
     m = Mission7bMatches(args.n, uav_model=args.uav_model)
     for i in range(args.n):
@@ -113,7 +113,6 @@ def case_matches(args) -> dict:
         step(i)
     base = _rss_mb()
     n, el = _timed(step, args.seconds, 20)
-    assert len(AGENTS) == 2
     return {"steps_per_s": n * args.n / el, "rss_mb": _rss_mb(), "base_rss_mb": base}
 
 
