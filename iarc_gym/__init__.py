@@ -23,7 +23,10 @@ def _register() -> None:
             entry_point="iarc_gym.envs.intercept:InterceptEnv",
             vector_entry_point="iarc_gym.envs.intercept:InterceptVectorEnv",
         ),
-        "iarc_gym/X8Velocity-v0": dict(entry_point="iarc_gym.envs.x8_velocity:X8VelocityEnv"),
+        "iarc_gym/X8Velocity-v0": dict(
+            entry_point="iarc_gym.envs.x8_velocity:X8VelocityEnv",
+            vector_entry_point="iarc_gym.envs.x8_velocity:X8VelocityVectorEnv",
+        ),
     }
     for env_id, kw in ids.items():
         if env_id not in gym.registry:

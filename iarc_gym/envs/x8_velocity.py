@@ -8,16 +8,220 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
 
 from ..vehicle.x8 import X8Model, X8Params, X8State, hover_speed
 
-__all__ = ["X8VelocityEnv", "ACTION_MODES"]
+__all__ = ["X8VelocityEnv", "X8VelocityVectorEnv", "X8VelocityBatch", "ACTION_MODES"]
 
 ACTION_MODES = ("attitude", "rotor_speeds")
 _OBS_SIZE = 19
 _OBS_BOUND = 10.0
 """Every observation value is clipped to +-this (only body rates or speeds far beyond
 the task reach it)."""
+
+
+_MAY_BE_ZERO = {
+    "alive_bonus",
+    "tracking_weight",
+    "control_weight",
+    "crash_penalty",
+    "max_setpoint_z",
+}
+
+_OPTIONS = dict(
+    dt=0.05,
+    episode_seconds=20.0,
+    setpoint_period=4.0,
+    max_setpoint_xy=3.0,
+    max_setpoint_z=0.5,
+    max_yaw_rate=math.pi / 2,
+    start_altitude=10.0,
+    box_half_size=100.0,
+    ceiling=20.0,
+    tilt_limit=1.0,
+    crash_speed=1.0,
+    alive_bonus=1.0,
+    tracking_weight=1.0,
+    control_weight=0.1,
+    crash_penalty=100.0,
+)
+"""The numeric options of the task and their defaults (see the env's Arguments table)."""
+
+_TERMS = ("reward_alive", "reward_tracking", "reward_control", "reward_crash")
+
+
+class X8VelocityBatch:
+    """N X8 velocity-tracking tasks stepped together (one batched X8 plant).
+
+    The single env is a batch of one and the vector env a batch of N, so the task's
+    reward, termination and setpoint logic exist once. Per-world randomness comes from
+    ``rngs[i]`` (starting state and setpoints).
+    """
+
+    def __init__(self, n: int, action_mode: str = "attitude", params: X8Params | None = None,
+                 **options: float) -> None:  # fmt: skip
+        if action_mode not in ACTION_MODES:
+            raise ValueError(f"action_mode must be one of {ACTION_MODES}, got {action_mode!r}")
+        unknown = [k for k in options if k not in _OPTIONS]
+        if unknown:
+            raise TypeError(f"unknown argument(s) {unknown}; valid: action_mode, params, "
+                            f"{', '.join(_OPTIONS)}")  # fmt: skip
+        for name, default in _OPTIONS.items():
+            v = float(options.get(name, default))
+            if not math.isfinite(v) or v < 0 or (v == 0 and name not in _MAY_BE_ZERO):
+                raise ValueError(f"{name} must be a finite number > 0 (>= 0 for weights), got {v}")
+            setattr(self, name, v)
+        if self.start_altitude >= self.ceiling:
+            raise ValueError("start_altitude must be below the ceiling")
+        self.n = int(n)
+        self.action_mode = action_mode
+        self.model = X8Model(params)
+        self.params = p = self.model.params
+        self.thrust_max = 4.0 * p.k_f * p.rotor_speed_max**2
+        if action_mode == "attitude":
+            hover_thrust = p.mass * p.gravity / self.thrust_max
+            self.hover_action = np.array([0.0, 0.0, 0.0, 2.0 * hover_thrust - 1.0])
+        else:
+            self.hover_action = np.full(4, 2.0 * hover_speed(p) / p.rotor_speed_max - 1.0)
+        n = self.n
+        self.rngs = [seeding.np_random(None)[0] for _ in range(n)]
+        self.pos = np.zeros((n, 3))
+        self.vel = np.zeros((n, 3))
+        self.extra = np.zeros((n, self.model.extra_size))
+        self.floor = np.zeros(n)
+        self.cmd = np.zeros((n, 4))
+        self.v_ref = np.zeros((n, 3))
+        self.time = np.zeros(n)
+        self.next_setpoint = np.zeros(n)
+        self.terms = {k: np.zeros(n) for k in _TERMS}
+        self.tilted = np.zeros(n, np.bool_)
+        self.crashed = np.zeros(n, np.bool_)
+        self.outside = np.zeros(n, np.bool_)
+        self.terminated = np.zeros(n, np.bool_)
+        self.truncated = np.zeros(n, np.bool_)
+
+    def _draw_setpoint(self, i: int) -> None:
+        rng = self.rngs[i]
+        r = self.max_setpoint_xy * math.sqrt(rng.random())
+        a = rng.uniform(-math.pi, math.pi)
+        vz = rng.uniform(-self.max_setpoint_z, self.max_setpoint_z)
+        self.v_ref[i] = (r * math.cos(a), r * math.sin(a), vz)
+        self.next_setpoint[i] = self.time[i] + self.setpoint_period
+
+    def reset(self, mask: np.ndarray | None = None) -> None:
+        """Put the worlds in ``mask`` (all when ``None``) at a random starting state."""
+        mask = np.ones(self.n, np.bool_) if mask is None else np.asarray(mask, np.bool_)
+        self.pos[mask] = (0.0, 0.0, self.start_altitude)
+        self.model.reset(mask, self.pos, self.vel, self.extra)
+        for i in np.flatnonzero(mask):
+            rng = self.rngs[i]
+            self.vel[i] = rng.uniform(-0.5, 0.5, 3)
+            self.extra[i, X8State.PHI : X8State.THETA + 1] = rng.uniform(-0.1, 0.1, 2)
+            psi = rng.uniform(-math.pi, math.pi)
+            self.extra[i, X8State.PSI] = psi
+            self.extra[i, X8State.PSI_TARGET] = psi
+            self.time[i] = 0.0
+            self._draw_setpoint(i)
+        for t in self.terms.values():
+            t[mask] = 0.0
+        for flag in (self.tilted, self.crashed, self.outside, self.terminated, self.truncated):
+            flag[mask] = False
+
+    def check_actions(self, actions) -> np.ndarray:
+        """Actions (N, 4) read, checked and clipped; ``ValueError`` (nothing changed) when
+        they cannot be read as N x 4 numbers or hold NaN or inf."""
+        try:
+            a = np.asarray(actions, dtype=np.float64)
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"action cannot be read as {self.n} x 4 numbers: {e}") from None
+        if a.size != 4 * self.n:
+            raise ValueError(
+                f"action has shape {a.shape}; expected ({self.n}, 4)"
+                if self.n > 1
+                else f"action has shape {a.shape}; expected (4,)"
+            )
+        a = a.reshape(self.n, 4)
+        if not np.isfinite(a).all():
+            raise ValueError(f"action contains NaN or inf: {a}; the state was not changed")
+        return np.clip(a, -1.0, 1.0)
+
+    def step(self, a: np.ndarray, active: np.ndarray) -> None:
+        """Advance the worlds in ``active`` by ``dt`` with checked actions ``a`` (N, 4)."""
+        p = self.params
+        if self.action_mode == "attitude":
+            self.cmd[:, 0] = a[:, 0] * p.tilt_max
+            self.cmd[:, 1] = a[:, 1] * p.tilt_max
+            self.cmd[:, 2] = a[:, 2] * self.max_yaw_rate
+            self.cmd[:, 3] = 0.5 * (a[:, 3] + 1.0) * self.thrust_max
+            step = self.model.step_attitude
+        else:
+            self.cmd[:] = 0.5 * (a + 1.0) * p.rotor_speed_max
+            step = self.model.step_rotor_speeds
+        vz_before = self.vel[:, 2].copy()
+        step(self.pos, self.vel, self.extra, self.cmd, self.floor, self.dt, active)
+        self.time[active] += self.dt
+        for i in np.flatnonzero(active & (self.time >= self.next_setpoint - 1e-9)):
+            self._draw_setpoint(i)
+        phi = self.extra[:, X8State.PHI]
+        theta = self.extra[:, X8State.THETA]
+        tilted = np.maximum(np.abs(phi), np.abs(theta)) > self.tilt_limit
+        crashed = (self.pos[:, 2] <= self.floor) & (vz_before < -self.crash_speed)
+        outside = (np.maximum(np.abs(self.pos[:, 0]), np.abs(self.pos[:, 1]))
+                   > self.box_half_size) | (self.pos[:, 2] > self.ceiling)  # fmt: skip
+        terminated = tilted | crashed | outside
+        truncated = ~terminated & (self.time >= self.episode_seconds - 1e-9)
+        err = np.linalg.norm(self.vel - self.v_ref, axis=1)
+        terms = {
+            "reward_alive": np.full(self.n, self.alive_bonus),
+            "reward_tracking": -self.tracking_weight * err,
+            "reward_control": -self.control_weight * np.mean((a - self.hover_action) ** 2, 1),
+            "reward_crash": np.where(terminated, -self.crash_penalty, 0.0),
+        }
+        for k, v in terms.items():
+            self.terms[k][active] = v[active]
+        for dst, src in ((self.tilted, tilted), (self.crashed, crashed),
+                         (self.outside, outside), (self.terminated, terminated),
+                         (self.truncated, truncated)):  # fmt: skip
+            dst[active] = src[active]
+
+    def reward(self) -> np.ndarray:
+        """(N,) the last step's reward: the sum of the terms."""
+        return sum(self.terms[k] for k in _TERMS)
+
+    def observe(self, out: np.ndarray | None = None) -> np.ndarray:
+        """(N, 19) float32 observations (the table of the env's docstring)."""
+        out = np.empty((self.n, _OBS_SIZE), np.float32) if out is None else out
+        e = self.extra
+        s = self.max_setpoint_xy
+        out[:, 0:3] = self.vel / s
+        out[:, 3:6] = self.v_ref / s
+        out[:, 6] = e[:, X8State.PHI]
+        out[:, 7] = e[:, X8State.THETA]
+        out[:, 8] = np.cos(e[:, X8State.PSI])
+        out[:, 9] = np.sin(e[:, X8State.PSI])
+        out[:, 10:13] = e[:, X8State.P : X8State.R + 1] / math.pi
+        out[:, 13:17] = 2.0 * e[:, X8State.W1 : X8State.W1 + 4] / self.params.rotor_speed_max - 1
+        out[:, 17] = self.pos[:, 2] / self.start_altitude
+        out[:, 18] = (self.next_setpoint - self.time) / self.setpoint_period
+        np.clip(out, -_OBS_BOUND, _OBS_BOUND, out=out)
+        return out
+
+    def info(self, i: int) -> dict[str, Any]:
+        """World i's info: the reward terms, ``v_ref``, ``speed_error``, ``time``, ``pos``
+        and the termination flags."""
+        return {
+            **{k: float(v[i]) for k, v in self.terms.items()},
+            "v_ref": self.v_ref[i].copy(),
+            "speed_error": float(np.linalg.norm(self.vel[i] - self.v_ref[i])),
+            "time": float(self.time[i]),
+            "pos": self.pos[i].copy(),
+            "tilted": bool(self.tilted[i]),
+            "crashed": bool(self.crashed[i]),
+            "outside": bool(self.outside[i]),
+        }
 
 
 class X8VelocityEnv(gym.Env):
@@ -106,197 +310,133 @@ class X8VelocityEnv(gym.Env):
     | `crash_penalty` | 100.0 | reward lost on termination |
     | `params` | `X8Params()` | the vehicle |
 
+    ## Vectorised
+    ``gym.make_vec("iarc_gym/X8Velocity-v0", num_envs=N,
+    vectorization_mode="vector_entry_point")`` gives :class:`X8VelocityVectorEnv`: N
+    vehicles in one batched X8 plant, NEXT_STEP auto-reset, world i seeded with s_i
+    running exactly as the single env seeded with s_i.
+
     ## Version History
     - v0: initial version.
     """
 
     metadata = {"render_modes": []}
 
-    def __init__(
-        self,
-        action_mode: str = "attitude",
-        dt: float = 0.05,
-        episode_seconds: float = 20.0,
-        setpoint_period: float = 4.0,
-        max_setpoint_xy: float = 3.0,
-        max_setpoint_z: float = 0.5,
-        max_yaw_rate: float = math.pi / 2,
-        start_altitude: float = 10.0,
-        box_half_size: float = 100.0,
-        ceiling: float = 20.0,
-        tilt_limit: float = 1.0,
-        crash_speed: float = 1.0,
-        alive_bonus: float = 1.0,
-        tracking_weight: float = 1.0,
-        control_weight: float = 0.1,
-        crash_penalty: float = 100.0,
-        params: X8Params | None = None,
-        render_mode: str | None = None,
-    ) -> None:
-        if action_mode not in ACTION_MODES:
-            raise ValueError(f"action_mode must be one of {ACTION_MODES}, got {action_mode!r}")
+    def __init__(self, action_mode: str = "attitude", params: X8Params | None = None,
+                 render_mode: str | None = None, **options: float) -> None:  # fmt: skip
         if render_mode is not None:
             raise ValueError("X8VelocityEnv has no render modes")
-        numbers = dict(
-            dt=dt,
-            episode_seconds=episode_seconds,
-            setpoint_period=setpoint_period,
-            max_setpoint_xy=max_setpoint_xy,
-            max_setpoint_z=max_setpoint_z,
-            max_yaw_rate=max_yaw_rate,
-            start_altitude=start_altitude,
-            box_half_size=box_half_size,
-            ceiling=ceiling,
-            tilt_limit=tilt_limit,
-            crash_speed=crash_speed,
-            alive_bonus=alive_bonus,
-            tracking_weight=tracking_weight,
-            control_weight=control_weight,
-            crash_penalty=crash_penalty,
-        )
-        for name, v in numbers.items():
-            v = float(v)
-            if not math.isfinite(v) or v < 0 or (v == 0 and name not in _MAY_BE_ZERO):
-                raise ValueError(f"{name} must be a finite number > 0 (>= 0 for weights), got {v}")
-            setattr(self, name, v)
-        if self.start_altitude >= self.ceiling:
-            raise ValueError("start_altitude must be below the ceiling")
-        self.action_mode = action_mode
+        self.batch = X8VelocityBatch(1, action_mode, params, **options)
         self.render_mode = None
-        self.model = X8Model(params)
-        self.params = self.model.params
+        self.action_mode = action_mode
+        self.model = self.batch.model
+        self.params = self.batch.params
+        self.hover_action = self.batch.hover_action
+        for name in _OPTIONS:
+            setattr(self, name, getattr(self.batch, name))
         self.metadata = dict(self.metadata, render_fps=round(1.0 / self.dt))
         self.action_space = spaces.Box(-1.0, 1.0, (4,), np.float32)
         self.observation_space = spaces.Box(-_OBS_BOUND, _OBS_BOUND, (_OBS_SIZE,), np.float32)
-        p = self.params
-        self._thrust_max = 4.0 * p.k_f * p.rotor_speed_max**2
-        w_frac = hover_speed(p) / p.rotor_speed_max
-        if action_mode == "attitude":
-            hover_thrust = p.mass * p.gravity / self._thrust_max
-            self.hover_action = np.array([0.0, 0.0, 0.0, 2.0 * hover_thrust - 1.0])
-        else:
-            self.hover_action = np.full(4, 2.0 * w_frac - 1.0)
-        self._pos = np.zeros((1, 3))
-        self._vel = np.zeros((1, 3))
-        self._extra = np.zeros((1, self.model.extra_size))
-        self._floor = np.zeros(1)
-        self._cmd = np.zeros((1, 4))
-        self.v_ref = np.zeros(3)
-        self.time = 0.0
-        self._next_setpoint = 0.0
-        self._terms: dict[str, float] = {}
+        self._vel = self.batch.vel
+        self._extra = self.batch.extra
+        self._pos = self.batch.pos
+        self._active = np.ones(1, np.bool_)
 
-    # ----------------------------------------------------------------- helpers
-    def _draw_setpoint(self) -> None:
-        rng = self.np_random
-        r = self.max_setpoint_xy * math.sqrt(rng.random())
-        a = rng.uniform(-math.pi, math.pi)
-        vz = rng.uniform(-self.max_setpoint_z, self.max_setpoint_z)
-        self.v_ref = np.array([r * math.cos(a), r * math.sin(a), vz])
-        self._next_setpoint = self.time + self.setpoint_period
+    @property
+    def v_ref(self) -> np.ndarray:
+        """The current velocity setpoint, world frame, m/s."""
+        return self.batch.v_ref[0]
+
+    @property
+    def time(self) -> float:
+        """Seconds since the reset."""
+        return float(self.batch.time[0])
 
     def _observation(self) -> np.ndarray:
-        e = self._extra[0]
-        p = self.params
-        s = self.max_setpoint_xy
-        obs = np.empty(_OBS_SIZE, np.float32)
-        obs[0:3] = self._vel[0] / s
-        obs[3:6] = self.v_ref / s
-        obs[6] = e[X8State.PHI]
-        obs[7] = e[X8State.THETA]
-        obs[8] = math.cos(e[X8State.PSI])
-        obs[9] = math.sin(e[X8State.PSI])
-        obs[10:13] = e[X8State.P : X8State.R + 1] / math.pi
-        obs[13:17] = 2.0 * e[X8State.W1 : X8State.W1 + 4] / p.rotor_speed_max - 1.0
-        obs[17] = self._pos[0, 2] / self.start_altitude
-        obs[18] = (self._next_setpoint - self.time) / self.setpoint_period
-        np.clip(obs, -_OBS_BOUND, _OBS_BOUND, out=obs)
-        return obs
+        return self.batch.observe()[0]
 
-    def _info(self) -> dict[str, Any]:
-        return {
-            **self._terms,
-            "v_ref": self.v_ref.copy(),
-            "speed_error": float(np.linalg.norm(self._vel[0] - self.v_ref)),
-            "time": self.time,
-            "pos": self._pos[0].copy(),
-        }
-
-    # ----------------------------------------------------------------- gym API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        rng = self.np_random
-        self._pos[:] = (0.0, 0.0, self.start_altitude)
-        self.model.reset(np.ones(1, np.bool_), self._pos, self._vel, self._extra)
-        self._vel[0] = rng.uniform(-0.5, 0.5, 3)
-        self._extra[0, X8State.PHI : X8State.THETA + 1] = rng.uniform(-0.1, 0.1, 2)
-        psi = rng.uniform(-math.pi, math.pi)
-        self._extra[0, X8State.PSI] = psi
-        self._extra[0, X8State.PSI_TARGET] = psi
-        self.time = 0.0
-        self._draw_setpoint()
-        self._terms = {
-            "reward_alive": 0.0,
-            "reward_tracking": 0.0,
-            "reward_control": 0.0,
-            "reward_crash": 0.0,
-        }
-        return self._observation(), self._info()
+        self.batch.rngs[0] = self.np_random
+        self.batch.reset()
+        info = self.batch.info(0)
+        for k in ("tilted", "crashed", "outside"):
+            info.pop(k)
+        return self._observation(), info
 
     def step(self, action):
-        try:
-            a = np.asarray(action, dtype=np.float64)
-        except (TypeError, ValueError) as e:
-            raise ValueError(f"action cannot be read as 4 numbers: {e}") from None
-        if a.size != 4:
-            raise ValueError(f"action has shape {a.shape}; expected (4,)")
-        a = a.reshape(4)
-        if not np.isfinite(a).all():
-            raise ValueError(f"action contains NaN or inf: {a}; the state was not changed")
-        a = np.clip(a, -1.0, 1.0)
-        p = self.params
-        if self.action_mode == "attitude":
-            self._cmd[0, 0] = a[0] * p.tilt_max
-            self._cmd[0, 1] = a[1] * p.tilt_max
-            self._cmd[0, 2] = a[2] * self.max_yaw_rate
-            self._cmd[0, 3] = 0.5 * (a[3] + 1.0) * self._thrust_max
-            step = self.model.step_attitude
-        else:
-            self._cmd[0] = 0.5 * (a + 1.0) * p.rotor_speed_max
-            step = self.model.step_rotor_speeds
-        vz_before = self._vel[0, 2]
-        step(self._pos, self._vel, self._extra, self._cmd, self._floor, self.dt)
-        self.time += self.dt
-        if self.time >= self._next_setpoint - 1e-9:
-            self._draw_setpoint()
-
-        pos, e = self._pos[0], self._extra[0]
-        tilted = max(abs(e[X8State.PHI]), abs(e[X8State.THETA])) > self.tilt_limit
-        crashed = pos[2] <= self._floor[0] and vz_before < -self.crash_speed
-        outside = max(abs(pos[0]), abs(pos[1])) > self.box_half_size or pos[2] > self.ceiling
-        terminated = bool(tilted or crashed or outside)
-        truncated = (not terminated) and self.time >= self.episode_seconds - 1e-9
-
-        err = float(np.linalg.norm(self._vel[0] - self.v_ref))
-        self._terms = {
-            "reward_alive": self.alive_bonus,
-            "reward_tracking": -self.tracking_weight * err,
-            "reward_control": -self.control_weight * float(np.mean((a - self.hover_action) ** 2)),
-            "reward_crash": -self.crash_penalty if terminated else 0.0,
-        }
-        reward = float(sum(self._terms.values()))
-        info = self._info()
-        info.update(tilted=bool(tilted), crashed=bool(crashed), outside=bool(outside))
-        return self._observation(), reward, terminated, bool(truncated), info
+        a = self.batch.check_actions(action)
+        self.batch.step(a, self._active)
+        b = self.batch
+        return (self._observation(), float(b.reward()[0]), bool(b.terminated[0]),
+                bool(b.truncated[0]), b.info(0))  # fmt: skip
 
     def render(self):
         return None
 
 
-_MAY_BE_ZERO = {
-    "alive_bonus",
-    "tracking_weight",
-    "control_weight",
-    "crash_penalty",
-    "max_setpoint_z",
-}
+class X8VelocityVectorEnv(VectorEnv):
+    """N X8VelocityEnv tasks in one batched X8 plant (NEXT_STEP auto-reset: the step after
+    a world's episode ends resets it, with reward 0 and its action ignored). Arguments are
+    those of :class:`X8VelocityEnv` plus ``num_envs``; ``info`` holds (N,) arrays."""
+
+    metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(self, num_envs: int = 1, action_mode: str = "attitude",
+                 params: X8Params | None = None, render_mode: str | None = None,
+                 **options: float) -> None:  # fmt: skip
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)):
+            raise TypeError(f"num_envs must be an int, got {type(num_envs).__name__}")
+        if num_envs < 1:
+            raise ValueError(f"num_envs must be >= 1, got {num_envs}")
+        if render_mode is not None:
+            raise ValueError("X8VelocityVectorEnv has no render modes")
+        self.num_envs = int(num_envs)
+        self.batch = X8VelocityBatch(self.num_envs, action_mode, params, **options)
+        self.render_mode = None
+        self.metadata = dict(self.metadata, render_fps=round(1.0 / self.batch.dt))
+        self.single_action_space = spaces.Box(-1.0, 1.0, (4,), np.float32)
+        self.single_observation_space = spaces.Box(-_OBS_BOUND, _OBS_BOUND, (_OBS_SIZE,),
+                                                   np.float32)  # fmt: skip
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self._autoreset = np.zeros(self.num_envs, np.bool_)
+        self._started = False
+
+    def reset(self, *, seed=None, options: dict | None = None):
+        from .vector import resolve_seeds
+
+        super().reset(seed=seed if isinstance(seed, (int, type(None))) else None)
+        if seed is not None or not self._started:
+            for i, s in enumerate(resolve_seeds(seed, self.num_envs)):
+                self.batch.rngs[i] = seeding.np_random(s)[0]
+        self.batch.reset()
+        self._autoreset[:] = False
+        self._started = True
+        return self.batch.observe(), self._infos()
+
+    def step(self, actions):
+        if not self._started:
+            raise RuntimeError("call reset() before step()")
+        a = self.batch.check_actions(actions)
+        resetting = self._autoreset.copy()
+        self.batch.step(a, ~resetting)
+        rewards = self.batch.reward().copy()
+        if resetting.any():
+            self.batch.reset(resetting)
+            rewards[resetting] = 0.0
+        terminated = self.batch.terminated.copy()
+        truncated = self.batch.truncated.copy()
+        self._autoreset = terminated | truncated
+        return self.batch.observe(), rewards, terminated, truncated, self._infos()
+
+    def _infos(self) -> dict[str, np.ndarray]:
+        b = self.batch
+        out: dict[str, np.ndarray] = {k: v.copy() for k, v in b.terms.items()}
+        out.update(v_ref=b.v_ref.copy(), time=b.time.copy(), pos=b.pos.copy(),
+                   speed_error=np.linalg.norm(b.vel - b.v_ref, axis=1),
+                   tilted=b.tilted.copy(), crashed=b.crashed.copy(),
+                   outside=b.outside.copy())  # fmt: skip
+        mask = np.ones(self.num_envs, np.bool_)
+        out.update({"_" + k: mask for k in list(out)})
+        return out

@@ -93,3 +93,44 @@ def test_setpoint_resampled_on_schedule():
     changes = sum(not np.array_equal(a, b) for a, b in zip(refs, refs[1:], strict=False))
     assert changes == 2
     assert all(math.hypot(v[0], v[1]) <= env.max_setpoint_xy for v in refs)
+
+
+def test_vector_env_equals_single_envs_and_autoresets():
+    import gymnasium as gym
+    from gymnasium.vector import AutoresetMode
+
+    import iarc_gym  # noqa: F401
+
+    n, steps = 3, 120
+    venv = gym.make_vec("iarc_gym/X8Velocity-v0", num_envs=n,
+                        vectorization_mode="vector_entry_point")  # fmt: skip
+    assert venv.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+    rng = np.random.default_rng(0)
+    acts = rng.uniform(-1, 1, (steps, n, 4)).astype(np.float32)
+    acts[:, 2] = venv.unwrapped.batch.hover_action  # world 2 hovers: a long episode
+    obs, _ = venv.reset(seed=[4, 5, 6])
+    vobs, vrew, ends = [obs], [], [steps] * n
+    for t in range(steps):
+        obs, r, te, tr, info = venv.step(acts[t])
+        assert info["reward_alive"].shape == (n,)
+        vobs.append(obs)
+        vrew.append(r)
+        for i in np.flatnonzero(te | tr):
+            ends[i] = min(ends[i], t + 1)
+    vobs, vrew = np.array(vobs), np.array(vrew)
+    assert min(ends) < steps  # random actions crash at least one vehicle
+    for i, seed in enumerate([4, 5, 6]):
+        env = X8VelocityEnv()
+        o, _ = env.reset(seed=seed)
+        assert np.array_equal(o, vobs[0, i])
+        for t in range(ends[i]):
+            o, r, *_ = env.step(acts[t, i])
+            assert np.array_equal(o, vobs[t + 1, i]) and r == vrew[t, i]
+    i = int(np.argmin(ends))
+    if ends[i] < steps:  # the step after the end resets that world: reward 0
+        assert vrew[ends[i], i] == 0.0
+
+
+def test_unknown_argument_lists_the_valid_ones():
+    with pytest.raises(TypeError, match="episode_seconds"):
+        X8VelocityEnv(episode_secs=3.0)
