@@ -18,25 +18,33 @@ __all__ = ["UAVModel"]
 
 
 class UAVModel(abc.ABC):
-    """A batched UAV plant with its controller, driven by world-frame velocity commands."""
+    """A batched UAV plant with its controller, driven by world-frame velocity commands.
+
+    A model keeps its constants in ``self.params``, a dataclass with at least
+    ``max_speed_xy``, ``max_speed_z`` and ``body_radius``; the properties below read them
+    (override them for a model whose limits come from elsewhere).
+    """
 
     name: str = "abstract"
     """Registry name (``uav_model=`` in the envs)."""
 
+    params: object
+    """The model's parameter dataclass."""
+
     @property
-    @abc.abstractmethod
     def max_speed_xy(self) -> float:
         """Largest horizontal speed a command may ask for, m/s (an action of 1 maps here)."""
+        return self.params.max_speed_xy
 
     @property
-    @abc.abstractmethod
     def max_speed_z(self) -> float:
         """Largest climb or descent rate a command may ask for, m/s."""
+        return self.params.max_speed_z
 
     @property
-    @abc.abstractmethod
     def body_radius(self) -> float:
         """Radius of the cylinder that stands for the vehicle in contacts, m."""
+        return self.params.body_radius
 
     @property
     def extra_size(self) -> int:

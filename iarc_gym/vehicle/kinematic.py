@@ -111,18 +111,6 @@ class KinematicUAV(UAVModel):
     def __init__(self, params: KinematicParams | None = None) -> None:
         self.params = params or KinematicParams()
 
-    @property
-    def max_speed_xy(self) -> float:
-        return self.params.max_speed_xy
-
-    @property
-    def max_speed_z(self) -> float:
-        return self.params.max_speed_z
-
-    @property
-    def body_radius(self) -> float:
-        return self.params.body_radius
-
     def step(self, pos, vel, extra, cmd_vel, floor, active, dt) -> None:
         p = self.params
         kernel = _step_parallel if pos.shape[0] >= 256 else _step_serial

@@ -376,18 +376,6 @@ class X8Model(UAVModel):
         self._dt_cache: dict[float, tuple[int, float, float]] = {}
 
     @property
-    def max_speed_xy(self) -> float:
-        return self.params.max_speed_xy
-
-    @property
-    def max_speed_z(self) -> float:
-        return self.params.max_speed_z
-
-    @property
-    def body_radius(self) -> float:
-        return self.params.body_radius
-
-    @property
     def extra_size(self) -> int:
         return EXTRA_SIZE
 
