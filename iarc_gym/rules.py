@@ -6,9 +6,9 @@ seconds, radians, metres per second. The simulation kernels receive their number
 it (through :meth:`MissionRules.kernel_params`) and hold no literal that a rule could
 change.
 
-Where public sources disagree (``mission7.md``), the disagreement is a field, the
-official ground-robot firmware for the iRobot Create 1 is the default, and the named
-presets below give the other readings:
+Where public sources disagree (``docs/rules.md``, "Where the sources disagree"), the
+disagreement is a field, the official ground-robot firmware for the iRobot Create 1 is
+the default, and the named presets below give the other readings:
 
 =============  =========================================================================
 preset         what differs from the default
@@ -22,7 +22,7 @@ preset         what differs from the default
 ``rules_text`` the competition's text: noise turn uniform in +/-20 deg over 850 ms
 =============  =========================================================================
 
-Frame (see ``ARCHITECTURE.md``)::
+Frame (see ``docs/architecture.md``)::
 
             y = +10  green line of UAV 0 (north)
         +---------------------------+
@@ -51,14 +51,14 @@ __all__ = ["MissionRules", "PRESETS", "get_rules", "preset_names"]
 
 @dataclass(frozen=True)
 class MissionRules:
-    """The constants of Mission 7 (``mission7.md``), SI units throughout.
+    """The constants of Mission 7 (``docs/rules.md``), SI units throughout.
 
     Every field is validated on construction; an invalid value raises ``ValueError``
     naming the field. Use :func:`get_rules` or :func:`dataclasses.replace` to derive a
     variant, e.g. ``dataclasses.replace(get_rules("firmware"), max_faults=3)``.
     """
 
-    # --- arena and mission (mission7.md, "Arena and mission") ---
+    # --- arena and mission (docs/rules.md, "Arena and mission") ---
     arena_size: float = 20.0
     """Side of the square arena, m. The edges are at +/- arena_size / 2."""
     grid_spacing: float = 1.0
@@ -76,7 +76,7 @@ class MissionRules:
     """Obstacles start evenly spaced on, and drive clockwise around, a circle of this
     radius about the centre, m."""
 
-    # --- target robot (mission7.md, "Target robot (firmware behaviour)") ---
+    # --- target robot (docs/rules.md, "Target robot") ---
     target_speed: float = 0.33
     """Forward speed of a target, m/s."""
     target_radius: float = 0.17
@@ -115,7 +115,7 @@ class MissionRules:
     bumper_half_angle: float = math.pi / 2
     """The front bumper spans +/- this angle about the heading, rad (the front half)."""
 
-    # --- obstacle robot (mission7.md, "Obstacle robot") ---
+    # --- obstacle robot (docs/rules.md, "Obstacle robot") ---
     obstacle_speed: float = 0.33
     """Speed of an obstacle robot along its circle, m/s."""
     obstacle_radius: float = 0.17
@@ -125,7 +125,7 @@ class MissionRules:
     pole_height_max: float = 2.0
     """Upper bound of an obstacle's pole height, m."""
 
-    # --- scoring and referee (mission7.md, "Arena and mission") ---
+    # --- scoring and referee (docs/rules.md, "Scoring and exits") ---
     points_green: float = 2000.0
     """Points for each target that leaves through the team's green line."""
     points_other: float = -1000.0
@@ -135,7 +135,7 @@ class MissionRules:
     success_herded: int = 4
     """Targets across the green line needed for a successful mission."""
 
-    # --- UAV rules (mission7.md, "Arena and mission" and "UAV interactions") ---
+    # --- UAV rules (docs/rules.md, "UAV faults" and "UAV interactions") ---
     ceiling: float = 3.0
     """Flying above this altitude is a fault, m."""
     max_faults: int = 1
@@ -154,7 +154,7 @@ class MissionRules:
     ``max_faults``); if false it is only flagged (``Fault.UAV_COLLISION`` in
     ``uav_fault_flags`` and ``uav_uav_latch``), for envs that penalise it instead."""
 
-    # --- contact model (thesis chapter 4, "Collision Detection Block") ---
+    # --- contact model (docs/rules.md, "Contact model"; thesis chapter 4) ---
     touch_tolerance: float = 0.05
     """The UAV's underside touches a top plate while within this height above it, m."""
     contact_tolerance: float = 1e-3

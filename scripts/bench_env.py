@@ -263,7 +263,8 @@ def exits_mode(args) -> None:
             f"{other.std():9.2f}"
         )
     print(
-        "reference (mission7.md): C simulator, firmware noise ~0.3 green / ~0.8 other; "
+        "reference (docs/rules.md, Reference figures): C simulator, firmware noise "
+        "~0.3 green / ~0.8 other; "
         "+/-20 deg noise ~0.5 / ~1.5; other simulators 1.2 / 4.5"
     )
 

@@ -1,4 +1,4 @@
-"""MissionRules: values, presets and validation (mission7.md)."""
+"""MissionRules: values, presets and validation (docs/rules.md)."""
 
 from __future__ import annotations
 

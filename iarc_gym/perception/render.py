@@ -1,6 +1,6 @@
 """The UAV camera's view of one world, drawn with OpenCV primitives after projection.
 
-What is drawn (thesis chapter 5; mission7.md "Arena and mission"): the floor with its 1 m
+What is drawn (thesis chapter 5; docs/rules.md, "Arena and mission"): the floor with its 1 m
 grid of white tape, the green (y = +10), red (y = -10) and white (x = +/-10) edge lines; each
 target in play as a cylinder (a dark bumper ring around a white body, a red or green top
 plate, a dark heading mark) at ``rules.target_height``; each obstacle robot as a dark

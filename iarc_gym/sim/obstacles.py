@@ -1,4 +1,4 @@
-"""The obstacle robot (mission7.md, "Obstacle robot").
+"""The obstacle robot (docs/rules.md, "Obstacle robot").
 
 It drives a clockwise circle of radius ``obstacle_circle_radius`` at ``obstacle_speed``
 (yaw rate -v / R) and stands still while its front bumper was pressed at the last

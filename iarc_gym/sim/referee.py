@@ -1,5 +1,5 @@
-"""The referee of one world (mission7.md, "Arena and mission"; thesis chapter 4,
-"World Model").
+"""The referee of one world (docs/rules.md, "Scoring and exits" and "UAV faults"; thesis
+chapter 4, "World Model").
 
 - Exits: a target in play whose centre is more than ``exit_margin`` beyond an edge line
   leaves play through that edge (the edge it is farthest beyond). Side s scores

@@ -16,7 +16,7 @@ __all__ = ["TargetMode", "Edge", "Fault", "WorldState", "WORLD_STATE_KEYS"]
 
 
 class TargetMode(enum.IntEnum):
-    """Behaviour of a target ground robot (the firmware's state machine, mission7.md)."""
+    """Behaviour of a target ground robot (docs/rules.md, "Target robot")."""
 
     FORWARD = 0
     """Driving straight at ``target_speed``; the only mode in which the timers are checked."""
@@ -39,7 +39,7 @@ class Edge(enum.IntEnum):
 
 
 class Fault(enum.IntFlag):
-    """Kinds of UAV fault (mission7.md, "Arena and mission"), as bits of ``uav_fault_flags``."""
+    """Kinds of UAV fault (docs/rules.md, "UAV faults"), as bits of ``uav_fault_flags``."""
 
     NONE = 0
     OBSTACLE = 1

@@ -1,4 +1,4 @@
-"""The target ground robot: the firmware's state machine (mission7.md, "Target robot").
+"""The target ground robot: the firmware's state machine (docs/rules.md, "Target robot").
 
 One compiled function advances one target of one world by ``dt``, splitting the step at
 every event, so timings are exact for any ``dt``:

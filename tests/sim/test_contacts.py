@@ -1,4 +1,5 @@
-"""Contacts: bumpers, push-apart, top touches, blocks (mission7.md; thesis chapter 4)."""
+"""Contacts: bumpers, push-apart, top touches, blocks (docs/rules.md, "UAV interactions";
+thesis chapter 4)."""
 
 from __future__ import annotations
 

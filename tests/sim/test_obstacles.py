@@ -1,4 +1,4 @@
-"""Obstacle robots (mission7.md, "Obstacle robot")."""
+"""Obstacle robots (docs/rules.md, "Obstacle robot")."""
 
 from __future__ import annotations
 

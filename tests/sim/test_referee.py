@@ -1,4 +1,4 @@
-"""The referee: exits, score, faults, the end of a run (mission7.md, "Arena and mission")."""
+"""The referee: exits, score, faults, the end of a run (docs/rules.md, "Scoring and exits")."""
 
 from __future__ import annotations
 

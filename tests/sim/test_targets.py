@@ -1,4 +1,4 @@
-"""The target robot's firmware state machine (mission7.md, "Target robot")."""
+"""The target robot's firmware state machine (docs/rules.md, "Target robot")."""
 
 from __future__ import annotations
 
