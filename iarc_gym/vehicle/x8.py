@@ -51,7 +51,7 @@ from .control import attitude_controller, velocity_controller, wrap_angle
 
 __all__ = ["X8Params", "X8Model", "X8State", "CommandMode", "hover_speed"]
 
-# ---------------------------------------------------------------- public figures (x8.md)
+# ------------------------------------------------ public figures (docs/x8.md, "Parameters")
 _MASS = 2.56
 """kg: 3DR X8+ with battery."""
 _G = 9.80665
