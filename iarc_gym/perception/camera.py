@@ -36,8 +36,8 @@ class CameraParams:
     """Intrinsics and mount of the UAV camera.
 
     Defaults: a 1/3" sensor (4.8 mm x 3.6 mm) behind a 2.8 mm lens, about 81 deg of
-    horizontal field of view, read out at 640 x 480 (perception.md; the stock camera's field
-    of view is not published, so it is a parameter).
+    horizontal field of view, read out at 640 x 480 (docs/perception.md, "Camera"; the stock
+    camera's field of view is not published, so it is a parameter).
     """
 
     hfov_deg: float = 81.0

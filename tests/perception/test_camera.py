@@ -14,7 +14,7 @@ def test_default_intrinsics_follow_the_field_of_view():
     cam = Camera()
     assert (cam.width, cam.height) == (640, 480)
     assert cam.f == pytest.approx(320.0 / math.tan(math.radians(40.5)))
-    assert cam.f == pytest.approx(375, abs=1.0)  # perception.md: f about 375 px at 640 px
+    assert cam.f == pytest.approx(375, abs=1.0)  # docs/perception.md, "Camera"
     assert (cam.cx, cam.cy) == (319.5, 239.5)
     np.testing.assert_allclose(cam.K, [[cam.f, 0, 319.5], [0, cam.f, 239.5], [0, 0, 1]])
 
