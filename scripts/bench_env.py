@@ -9,8 +9,9 @@ included), of the native vector env at 1, 64, 1024 and 4096 worlds (env-steps pe
 second), and of Mission 7b matches (1 and 1024 at once, both UAVs acting; match-steps per
 second), each in a fresh process whose peak resident memory is reported; two more rows
 (single env and the largest vector env) use the other UAV model (``x8`` by default).
-Where installed, the same run measures the anchors of ``ecosystem.md`` (mpe2 simple_tag,
-VMAS simple_tag on the CPU, Gymnasium CartPole-v1) and prints the ratios.
+Where installed, the same run measures the anchors of ``docs/ecosystem.md`` ("Reference
+speeds": mpe2 simple_tag, VMAS simple_tag on the CPU, Gymnasium CartPole-v1) and prints
+the ratios.
 
 Exits mode: the mean number of targets that leave through the green line and through
 the other edges in a 10-minute run with no UAV, over ``--seeds`` seeded worlds per preset.
