@@ -1,10 +1,10 @@
 """The one place where the suite's ENU world frame meets MAVLink's NED local frame.
 
-MAVLink's MAV_FRAME_LOCAL_NED has x north, y east, z down (mavlink.md, "Velocity control
-in guided flight"); the suite's world frame is ENU, x east, y north, z up. A vector maps
-by swapping x and y and negating z, the same map both ways. Headings: ENU yaw is counted
-counter-clockwise from east, NED yaw clockwise from north, so yaw_ned = pi/2 - yaw_enu,
-again the same map both ways; a yaw *rate* only changes sign.
+MAVLink's MAV_FRAME_LOCAL_NED has x north, y east, z down (docs/mavlink.md, "Velocity
+control in guided flight"); the suite's world frame is ENU, x east, y north, z up. A
+vector maps by swapping x and y and negating z, the same map both ways. Headings: ENU
+yaw is counted counter-clockwise from east, NED yaw clockwise from north, so
+yaw_ned = pi/2 - yaw_enu, again the same map both ways; a yaw *rate* only changes sign.
 
 Only the adapter (:mod:`.vehicle`) and the simulated vehicle's MAVLink side
 (:mod:`.sim_vehicle`) call these functions.

@@ -1,5 +1,5 @@
-"""Flight modes and heartbeat encodings of the two autopilots (mavlink.md, "State from
-the vehicle" and "Velocity control in guided flight").
+"""Flight modes and heartbeat encodings of the two autopilots (docs/mavlink.md, "State
+from the vehicle" and "Velocity control in guided flight").
 
 ArduCopter puts its mode number in HEARTBEAT.custom_mode. PX4 packs a main mode into
 bits 16-23 and a sub mode into bits 24-31 of custom_mode; DO_SET_MODE then takes the
@@ -67,7 +67,7 @@ ARDUCOPTER_MODES = {
     "LAND": 9,
     "BRAKE": 17,
 }
-"""ArduCopter mode name -> custom_mode number (GUIDED 4 and LAND 9 per mavlink.md)."""
+"""ArduCopter mode name -> custom_mode number (docs/mavlink.md, "State from the vehicle")."""
 
 PX4_MODES = {
     "MANUAL": (1, 0),
@@ -81,7 +81,7 @@ PX4_MODES = {
     "OFFBOARD": (6, 0),
     "STABILIZED": (7, 0),
 }
-"""PX4 mode name -> (main mode, sub mode) (OFFBOARD is main mode 6 per mavlink.md)."""
+"""PX4 mode name -> (main mode, sub mode) (docs/mavlink.md, "State from the vehicle")."""
 
 _CONTROL = {Autopilot.ARDUPILOT: "GUIDED", Autopilot.PX4: "OFFBOARD"}
 _LAND = {Autopilot.ARDUPILOT: "LAND", Autopilot.PX4: "AUTO.LAND"}

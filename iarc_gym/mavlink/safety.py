@@ -1,5 +1,5 @@
 """The adapter's safety layer: link checks, command clamps, geofence, watchdog
-(mavlink.md, "Safety conventions for an adapter that can move a real aircraft").
+(docs/mavlink.md, "Safety flags").
 
 Everything here is pure (no I/O): :class:`~iarc_gym.mavlink.vehicle.MavlinkVehicle`
 applies it. Commands and positions are in the arena's ENU frame, m and m/s.
@@ -66,7 +66,7 @@ class SafetyParams:
         watchdog_s: s, deadline for the next command once the policy is in control.
         watchdog_hold_s: s, zero velocity after the watchdog fires before landing.
         link_timeout_s: s without a vehicle heartbeat before the link counts as lost
-            (about 5 missed 1 Hz heartbeats, mavlink.md "Links and heartbeats").
+            (about 5 missed 1 Hz heartbeats, docs/mavlink.md, "Links and heartbeats").
         min_battery_percent: %, lowest SYS_STATUS.battery_remaining to arm.
     """
 
@@ -127,7 +127,7 @@ def is_loopback(url: str) -> bool:
 
 def check_link(url: str, allow_actuation: bool, allow_non_loopback: bool) -> None:
     """Raise :class:`SafetyError` if actuation is allowed on a link that is not loopback
-    without the second flag ``allow_non_loopback`` (mavlink.md, safety conventions)."""
+    without the second flag ``allow_non_loopback`` (docs/mavlink.md, "Safety flags")."""
     if allow_actuation and not allow_non_loopback and not is_loopback(url):
         raise SafetyError(
             f"the link {url!r} is not loopback: actuating a vehicle over it needs "

@@ -2,8 +2,8 @@
 
 :class:`SimVehicle` runs the X8 plant and its feedback-linearised controller
 (:class:`~iarc_gym.vehicle.X8Model`) in a thread and answers a ground station through
-pymavlink like an autopilot of the chosen ``personality`` (mavlink.md, "Testing without
-hardware"):
+pymavlink like an autopilot of the chosen ``personality`` (docs/mavlink.md, "Testing
+without hardware"):
 
 - ``"arducopter"``: HEARTBEAT autopilot 3, custom_mode = the mode number; GUIDED (4)
   follows velocity setpoints and stops after GUID_TIMEOUT without one; arming needs a
@@ -150,8 +150,9 @@ class SimVehicleParams:
         airborne_altitude_m: m, above this a disarm request is refused (flying).
         liftoff_climb: m/s, a PX4 offboard climb setpoint above this lifts off.
         offboard_min_rate_hz: Hz, PX4's setpoint stream must be faster than this
-            (mavlink.md: more than 2 Hz) to enter or arm in OFFBOARD, counted over the
-            last second, the newest no older than ``offboard_stream_max_gap_s``.
+            (docs/mavlink.md, "Velocity control in guided flight": more than 2 Hz) to
+            enter or arm in OFFBOARD, counted over the last second, the newest no older
+            than ``offboard_stream_max_gap_s``.
         battery_drain_pct_per_s: %/s while armed.
         battery_full_mv, battery_empty_mv: mV of the 4-cell pack at 100% and 0%.
         home_lat_deg, home_lon_deg, home_alt_m: the local origin as a GLOBAL_POSITION_INT

@@ -3,14 +3,14 @@
 :class:`MavlinkVehicle` opens any link that pymavlink's ``mavlink_connection`` takes
 (``udpin:``, ``udpout:``, ``udp:``, ``tcp:``, a serial port with ``baud``), identifies
 ArduPilot or PX4 from the heartbeat and flies in velocity control: GUIDED on ArduCopter,
-OFFBOARD on PX4 (mavlink.md, "Velocity control in guided flight").
+OFFBOARD on PX4 (docs/mavlink.md, "Velocity control in guided flight").
 
 Threads: a reader thread receives every message, keeps the latest telemetry and runs the
 safety supervisor (geofence, watchdog, mode taken over, lost link; :mod:`.safety`). The
 ground station's own HEARTBEAT is sent only by :meth:`MavlinkVehicle.tick`, which every
 call of the control loop runs (:meth:`command_velocity`, the waits of :meth:`arm`,
 :meth:`takeoff` ...): a stalled controller stops the heartbeat and looks like a lost link
-to the autopilot (mavlink.md, "Links and heartbeats").
+to the autopilot (docs/mavlink.md, "Links and heartbeats").
 
 Frames: the vehicle's LOCAL_POSITION_NED is relative to its local origin; the arena
 position is ``ned_to_enu(local) + origin_enu``, with the local axes aligned to the arena's
@@ -66,7 +66,7 @@ __all__ = [
 VELOCITY_ONLY_MASK = 0b110111000111
 """SET_POSITION_TARGET_LOCAL_NED type_mask: ignore all but vx, vy, vz (3527)."""
 VELOCITY_YAW_RATE_MASK = 1479
-"""The same, also using yaw_rate (mavlink.md)."""
+"""The same, also using yaw_rate (docs/mavlink.md, "Velocity control in guided flight")."""
 
 # MAVLink numbers used here (common.xml)
 _CMD_DO_SET_MODE = 176
@@ -103,7 +103,8 @@ class LinkParams:
         ack_timeout_s: wait for one COMMAND_ACK; ``ack_retries`` sends in all.
         param_timeout_s: wait for PARAM_VALUE answers (the thesis' ``recv_match``
             timeout, appendix C "Fetch Parameters from UAV").
-        heartbeat_period_s: the ground station's heartbeat, 1 Hz (mavlink.md).
+        heartbeat_period_s: the ground station's heartbeat, 1 Hz (docs/mavlink.md, "Links and
+            heartbeats").
         setpoint_period_s: setpoint stream period while holding or taking off on PX4
             (20 Hz; ArduCopter wants 10-20 Hz, PX4 more than 2 Hz).
         telemetry_rate_hz: LOCAL_POSITION_NED and ATTITUDE rate asked for.
@@ -614,7 +615,8 @@ class MavlinkVehicle:
 
     def set_control_mode(self) -> None:
         """Enter velocity control: GUIDED (ArduCopter) or OFFBOARD (PX4). For PX4 zero
-        setpoints stream for ``px4_prestream_s`` first and keep streaming (mavlink.md)."""
+        setpoints stream for ``px4_prestream_s`` first and keep streaming (docs/mavlink.md,
+        "Velocity control in guided flight")."""
         self._require_actuation("set_control_mode")
         if self.autopilot is Autopilot.PX4:
             self._in_stream = True
@@ -627,8 +629,9 @@ class MavlinkVehicle:
         self.set_mode(control_mode(self.autopilot))
 
     def preflight_problems(self) -> list[str]:
-        """The adapter's pre-arm checks (mavlink.md): a fresh heartbeat, a healthy
-        SYS_STATUS, a valid local position, enough battery. Returns what failed."""
+        """The adapter's pre-arm checks (docs/mavlink.md, "Safety flags"): a fresh
+        heartbeat, a healthy SYS_STATUS, a valid local position, enough battery. Returns
+        what failed."""
         tel, now = self._tel, time.monotonic()
         out = []
         if not self.link_ok:
@@ -793,7 +796,8 @@ class MavlinkVehicle:
     def request_telemetry(self) -> str:
         """Ask for LOCAL_POSITION_NED, ATTITUDE (``telemetry_rate_hz``) and SYS_STATUS
         (``status_rate_hz``) with SET_MESSAGE_INTERVAL; if the autopilot refuses or
-        ignores it, with the deprecated REQUEST_DATA_STREAM (mavlink.md). Returns
+        ignores it, with the deprecated REQUEST_DATA_STREAM (docs/mavlink.md, "State from the
+        vehicle"). Returns
         ``"message_interval"`` or ``"data_stream"``."""
         rates = {
             "LOCAL_POSITION_NED": self.link.telemetry_rate_hz,
@@ -912,7 +916,8 @@ class MavlinkVehicle:
         """The low-level option the thesis used (chapter 5): RC_CHANNELS_OVERRIDE with
         sticks in [-1, 1] (throttle in [0, 1], RCn_MIN to RCn_MAX), mapped through the
         RCn_MIN / RCn_TRIM / RCn_MAX parameters of the channels RCMAP_* names. Its effect
-        depends on the flight mode; it has no units or frame (mavlink.md). Feeds the
+        depends on the flight mode; it has no units or frame (docs/mavlink.md, "RC override").
+        Feeds the
         watchdog. Returns the 8 channel values sent (65535: ignored)."""
         self._require_actuation("rc_override")
         if self._rc is None:
