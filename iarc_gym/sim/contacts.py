@@ -9,6 +9,8 @@ All ground bodies are discs: targets (radius ``target_radius``), obstacle robots
    Two targets move half the overlap each; a target touching an obstacle or a low UAV
    moves the whole overlap (T = (r_a + r_b - |t - o|) (t - o) / |t - o|, the thesis'
    translation); two obstacles move half each; an obstacle touching a low UAV moves.
+   The obstacles are settled first; a target is then moved clear of all obstacles and
+   low UAVs at once (:func:`_project_out`), so a wedged target cannot stay in one.
 2. Bumpers (:func:`bumpers`): a body within ``contact_tolerance`` of contact presses a
    target's front bumper when it lies within ``bumper_half_angle`` of the heading,
    i.e. cos(psi) > cos(bumper_half_angle) with cos(psi) = (o - t) . h / |o - t|
@@ -63,9 +65,127 @@ def _push(pa, a, pb, c, b, reach, share):
     return True
 
 
+FREE_EPS = 1e-9
+"""A point this close to a disc's rim counts as outside it (absorbs float round-off), m."""
+
+
+@njit(cache=True, inline="always")
+def _solid(b, q, opos, upos, m, r_to, r_tu, low_z):
+    """Disc q of the bodies a target cannot move, inflated by the target's radius: the
+    obstacles (q < m), then the UAVs standing below the top plates. Returns (x, y, R,
+    present); a UAV above ``low_z`` is not present."""
+    if q < m:
+        return opos[b, q, 0], opos[b, q, 1], r_to, True
+    k = q - m
+    return upos[b, k, 0], upos[b, k, 1], r_tu, upos[b, k, 2] < low_z
+
+
+@njit(cache=True, inline="always")
+def _is_free(b, x, y, opos, upos, m, n_solid, r_to, r_tu, low_z):
+    """Whether (x, y) lies outside every solid disc (within ``FREE_EPS``)."""
+    for q in range(n_solid):
+        cx, cy, rr, on = _solid(b, q, opos, upos, m, r_to, r_tu, low_z)
+        if not on:
+            continue
+        dx = x - cx
+        dy = y - cy
+        lim = rr - FREE_EPS
+        if dx * dx + dy * dy < lim * lim:
+            return False
+    return True
+
+
+@njit(cache=True, inline="always")
+def _project_out(b, i, tpos, opos, upos, r_to, r_tu, low_z):
+    """Move target i of world b to the nearest point outside every obstacle and low UAV.
+
+    These bodies do not yield to a target, so the target alone is moved, by the shortest
+    translation that clears all of them at once. Clearing them one after the other would
+    push a target that touches two of them (a wedge) from one into the other, and a pass
+    would leave it overlapping the first. The nearest free point is the radial
+    projection out of an overlapped disc when that point is outside the others (the
+    thesis' translation T, the only case with a single contact); otherwise it is a
+    point where two inflated rims cross. True if the target moved."""
+    m = opos.shape[1]
+    n_solid = m + upos.shape[1]
+    x = tpos[b, i, 0]
+    y = tpos[b, i, 1]
+    best = math.inf
+    bx = x
+    by = y
+    deepest = -1.0
+    fx = x
+    fy = y
+    inside = False
+    for q in range(n_solid):
+        cx, cy, rr, on = _solid(b, q, opos, upos, m, r_to, r_tu, low_z)
+        if not on:
+            continue
+        dx = x - cx
+        dy = y - cy
+        d2 = dx * dx + dy * dy
+        if d2 >= rr * rr:
+            continue
+        inside = True
+        d = math.sqrt(d2)
+        ux, uy = _dir(dx, dy, d)
+        s = rr - d
+        px = x + s * ux
+        py = y + s * uy
+        if s > deepest:
+            deepest = s
+            fx = px
+            fy = py
+        if s < best and _is_free(b, px, py, opos, upos, m, n_solid, r_to, r_tu, low_z):
+            best = s
+            bx = px
+            by = py
+    if not inside:
+        return False
+    if best == math.inf:
+        # no single radial push clears every disc: the nearest free point is a crossing
+        # of two rims
+        for q in range(n_solid):
+            ax, ay, ra, on_a = _solid(b, q, opos, upos, m, r_to, r_tu, low_z)
+            if not on_a:
+                continue
+            for q2 in range(q + 1, n_solid):
+                cx, cy, rc, on_c = _solid(b, q2, opos, upos, m, r_to, r_tu, low_z)
+                if not on_c:
+                    continue
+                ex = cx - ax
+                ey = cy - ay
+                dd = math.sqrt(ex * ex + ey * ey)
+                if dd < 1e-12 or dd > ra + rc or dd < abs(ra - rc):
+                    continue
+                ex /= dd
+                ey /= dd
+                a = (ra * ra - rc * rc + dd * dd) / (2.0 * dd)
+                h = math.sqrt(max(ra * ra - a * a, 0.0))
+                for sign in (-1.0, 1.0):
+                    px = ax + a * ex - sign * h * ey
+                    py = ay + a * ey + sign * h * ex
+                    dist = math.hypot(px - x, py - y)
+                    if dist < best and _is_free(b, px, py, opos, upos, m, n_solid, r_to, r_tu,
+                                                low_z):  # fmt: skip
+                        best = dist
+                        bx = px
+                        by = py
+        if best == math.inf:  # enclosed on every side: leave the deepest overlap
+            bx = fx
+            by = fy
+    tpos[b, i, 0] = bx
+    tpos[b, i, 1] = by
+    return True
+
+
 @njit(cache=True, inline="always")
 def separate(b, tpos, in_play, opos, upos, uav_radius, p):
-    """Push overlapping bodies of world b apart (step 1 of the module docstring)."""
+    """Push overlapping bodies of world b apart (step 1 of the module docstring).
+
+    Targets move neither obstacles nor UAVs, so the obstacles are settled first (among
+    themselves and against low UAVs) and the targets after, against bodies that no longer
+    move: every target ends each pass clear of every obstacle and low UAV."""
     n = tpos.shape[1]
     m = opos.shape[1]
     k_uavs = upos.shape[1]
@@ -75,20 +195,9 @@ def separate(b, tpos, in_play, opos, upos, uav_radius, p):
     r_oo = 2.0 * p.obstacle_radius
     r_ou = p.obstacle_radius + uav_radius
     low_z = p.target_height - LOW_EPS
-    for _ in range(int(p.contact_iterations)):
+    iterations = int(p.contact_iterations)
+    for _ in range(iterations):
         moved = False
-        for i in range(n):
-            if not in_play[b, i]:
-                continue
-            for j in range(i + 1, n):
-                if in_play[b, j] and _push(tpos, i, tpos, j, b, r_tt, 0.5):
-                    moved = True
-            for o in range(m):
-                if _push(tpos, i, opos, o, b, r_to, 1.0):
-                    moved = True
-            for k in range(k_uavs):
-                if upos[b, k, 2] < low_z and _push(tpos, i, upos, k, b, r_tu, 1.0):
-                    moved = True
         for o in range(m):
             for q in range(o + 1, m):
                 if _push(opos, o, opos, q, b, r_oo, 0.5):
@@ -96,6 +205,18 @@ def separate(b, tpos, in_play, opos, upos, uav_radius, p):
             for k in range(k_uavs):
                 if upos[b, k, 2] < low_z and _push(opos, o, upos, k, b, r_ou, 1.0):
                     moved = True
+        if not moved:
+            break
+    for _ in range(iterations):
+        moved = False
+        for i in range(n):
+            if not in_play[b, i]:
+                continue
+            for j in range(i + 1, n):
+                if in_play[b, j] and _push(tpos, i, tpos, j, b, r_tt, 0.5):
+                    moved = True
+            if _project_out(b, i, tpos, opos, upos, r_to, r_tu, low_z):
+                moved = True
         if not moved:
             break
 
