@@ -18,6 +18,7 @@ A world whose run has ended is left unchanged until it is reset.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -27,7 +28,9 @@ from .._jit import serial_and_parallel
 from ..rules import MissionRules, get_rules
 from .contacts import bumpers, separate, top_touches
 from .obstacles import advance_obstacle
-from .referee import exits, uav_faults, uav_floor
+from .referee import exits
+from .referee import uav_faults as judge_uav_faults
+from .referee import uav_floor as surface_below
 from .state import WorldState
 from .targets import EVENT_EPS, FORWARD, advance_target, set_heading
 
@@ -37,29 +40,31 @@ PARALLEL_THRESHOLD = 16
 """Batches of at least this many worlds are stepped with a thread per core."""
 
 
-# The world arrays a step reads and writes, in the order the kernels unpack them.
-STEP_FIELDS = (
-    "time", "rng_key", "target_pos", "target_heading", "target_dir", "target_mode",
-    "target_maneuver_left", "target_turn_rate", "target_noise_elapsed",
-    "target_reverse_elapsed", "target_noise_count", "target_in_play", "target_exit_edge",
-    "target_exit_time", "obstacle_pos", "obstacle_heading", "obstacle_stopped",
-    "pole_height", "uav_pos", "uav_vel", "uav_floor", "uav_touch_latch",
-    "uav_obstacle_latch", "uav_ceiling_latch", "uav_uav_latch", "uav_outside_time",
-    "uav_faults", "uav_fault_flags", "uav_touches", "edge_exits", "herded", "lost", "score",
-    "terminated", "truncated",
-)  # fmt: skip
+# The world arrays a step reads and writes, in the order the kernels unpack them: every
+# WorldState field but the vehicle model's own ``uav_extra``, in declaration order. Each
+# kernel unpacks them into locals named exactly as the fields (tests/sim/test_world_step.py
+# checks both unpack statements against this tuple).
+STEP_FIELDS = tuple(f.name for f in dataclasses.fields(WorldState) if f.name != "uav_extra")
 
 
-def _step_batch(dt, uav_radius, params, st):
-    """Advance every world of the packed state ``st`` (STEP_FIELDS) whose run has not
-    ended by dt seconds (the order of the module docstring)."""
-    (time, rng_key, tpos, theading, tdir, tmode, tleft, trate, tnoise, trev, tcount, in_play,
-     exit_edge, exit_time, opos, oheading, ostopped, pole, upos, uvel, floor, touch_latch,
-     obstacle_latch, ceiling_latch, uav_latch, outside_time, faults, flags, touches,
-     edge_exits, herded, lost, score, terminated, truncated) = st  # fmt: skip
+def _step_batch(dt, uav_radius, params, active, st):
+    """Advance by dt seconds every world b of the packed state ``st`` (STEP_FIELDS) with
+    ``active[b]`` set whose run has not ended (the order of the module docstring)."""
+    (time, rng_key, target_pos, target_heading, target_dir, target_mode,
+     target_maneuver_left, target_turn_rate, target_noise_elapsed, target_reverse_elapsed,
+     target_noise_count, target_in_play, target_exit_edge, target_exit_time, obstacle_pos,
+     obstacle_heading, obstacle_stopped, pole_height, uav_pos, uav_vel, uav_floor,
+     uav_touch_latch, uav_obstacle_latch, uav_ceiling_latch, uav_uav_latch, uav_outside_time,
+     uav_faults, uav_fault_flags, uav_touches, edge_exits, herded, lost, score, terminated,
+     truncated) = st  # fmt: skip
+    # short names for the calls below
+    tpos, theading, tdir, tmode = target_pos, target_heading, target_dir, target_mode
+    tleft, trate = target_maneuver_left, target_turn_rate
+    tnoise, trev, tcount = target_noise_elapsed, target_reverse_elapsed, target_noise_count
+    in_play, opos, upos = target_in_play, obstacle_pos, uav_pos
     n = tpos.shape[1]
     for b in prange(time.shape[0]):
-        if terminated[b] or truncated[b]:
+        if not active[b] or terminated[b] or truncated[b]:
             continue
         p = params[0]
         key = rng_key[b]
@@ -68,17 +73,18 @@ def _step_batch(dt, uav_radius, params, st):
                 advance_target(b, j, tpos, theading, tdir, tmode, tleft, trate, tnoise, trev,
                                tcount, key, dt, p)  # fmt: skip
         for o in range(opos.shape[1]):
-            advance_obstacle(b, o, opos, oheading, ostopped, dt, p)
-        uav_faults(b, upos, opos, pole, obstacle_latch, ceiling_latch, uav_latch,
-                   outside_time, faults, flags, uav_radius, dt, p)  # fmt: skip
+            advance_obstacle(b, o, opos, obstacle_heading, obstacle_stopped, dt, p)
+        judge_uav_faults(b, upos, opos, pole_height, uav_obstacle_latch, uav_ceiling_latch,
+                         uav_uav_latch, uav_outside_time, uav_faults, uav_fault_flags, uav_radius,
+                         dt, p)  # fmt: skip
         separate(b, tpos, in_play, opos, upos, uav_radius, p)
-        bumpers(b, tpos, theading, tdir, tmode, tleft, trate, in_play, opos, oheading, ostopped,
-                upos, uav_radius, p)  # fmt: skip
-        top_touches(b, tpos, theading, tdir, tmode, tleft, trate, in_play, upos, touch_latch,
-                    touches, uav_radius, p)  # fmt: skip
+        bumpers(b, tpos, theading, tdir, tmode, tleft, trate, in_play, opos, obstacle_heading,
+                obstacle_stopped, upos, uav_radius, p)  # fmt: skip
+        top_touches(b, tpos, theading, tdir, tmode, tleft, trate, in_play, upos, uav_touch_latch,
+                    uav_touches, uav_radius, p)  # fmt: skip
         time[b] += dt
-        exits(b, tpos, in_play, exit_edge, exit_time, edge_exits, herded, lost, score,
-              time[b], p)  # fmt: skip
+        exits(b, tpos, in_play, target_exit_edge, target_exit_time, edge_exits, herded, lost,
+              score, time[b], p)  # fmt: skip
         any_in_play = False
         for j in range(n):
             if in_play[b, j]:
@@ -86,11 +92,11 @@ def _step_batch(dt, uav_radius, params, st):
                 break
         fault_end = False
         for k in range(upos.shape[1]):
-            if faults[b, k] >= p.max_faults:
+            if uav_faults[b, k] >= p.max_faults:
                 fault_end = True
         terminated[b] = fault_end or not any_in_play
         truncated[b] = (not terminated[b]) and time[b] >= p.time_limit - EVENT_EPS
-        uav_floor(b, upos, tpos, in_play, floor, uav_radius, p)
+        surface_below(b, upos, tpos, in_play, uav_floor, uav_radius, p)
 
 
 _step_serial, _step_parallel = serial_and_parallel(_step_batch)
@@ -99,13 +105,16 @@ _step_serial, _step_parallel = serial_and_parallel(_step_batch)
 @njit(cache=True)
 def _reset_worlds(mask, raw, uav_radius, p, st):
     """Put the worlds in ``mask`` at the start of a run (mission7.md, "Arena and mission")."""
-    (time, rng_key, tpos, theading, tdir, tmode, tleft, trate, tnoise, trev, tcount, in_play,
-     exit_edge, exit_time, opos, oheading, ostopped, pole, upos, uvel, floor, touch_latch,
-     obstacle_latch, ceiling_latch, uav_latch, outside_time, faults, flags, touches,
-     edge_exits, herded, lost, score, terminated, truncated) = st  # fmt: skip
-    n = tpos.shape[1]
-    m = opos.shape[1]
-    k_uavs = upos.shape[1]
+    (time, rng_key, target_pos, target_heading, target_dir, target_mode,
+     target_maneuver_left, target_turn_rate, target_noise_elapsed, target_reverse_elapsed,
+     target_noise_count, target_in_play, target_exit_edge, target_exit_time, obstacle_pos,
+     obstacle_heading, obstacle_stopped, pole_height, uav_pos, uav_vel, uav_floor,
+     uav_touch_latch, uav_obstacle_latch, uav_ceiling_latch, uav_uav_latch, uav_outside_time,
+     uav_faults, uav_fault_flags, uav_touches, edge_exits, herded, lost, score, terminated,
+     truncated) = st  # fmt: skip
+    n = target_pos.shape[1]
+    m = obstacle_pos.shape[1]
+    k_uavs = uav_pos.shape[1]
     for b in range(time.shape[0]):
         if not mask[b]:
             continue
@@ -113,43 +122,43 @@ def _reset_worlds(mask, raw, uav_radius, p, st):
         rng_key[b] = raw[b, 0]
         for j in range(n):
             a = 2.0 * math.pi * j / n
-            tpos[b, j, 0] = p.target_start_radius * math.cos(a)
-            tpos[b, j, 1] = p.target_start_radius * math.sin(a)
-            set_heading(b, j, theading, tdir, a)
-            tmode[b, j] = FORWARD
-            tleft[b, j] = 0.0
-            trate[b, j] = 0.0
-            tnoise[b, j] = 0.0
-            trev[b, j] = 0.0
-            tcount[b, j] = 0
-            in_play[b, j] = True
-            exit_edge[b, j] = -1
-            exit_time[b, j] = np.nan
+            target_pos[b, j, 0] = p.target_start_radius * math.cos(a)
+            target_pos[b, j, 1] = p.target_start_radius * math.sin(a)
+            set_heading(b, j, target_heading, target_dir, a)
+            target_mode[b, j] = FORWARD
+            target_maneuver_left[b, j] = 0.0
+            target_turn_rate[b, j] = 0.0
+            target_noise_elapsed[b, j] = 0.0
+            target_reverse_elapsed[b, j] = 0.0
+            target_noise_count[b, j] = 0
+            target_in_play[b, j] = True
+            target_exit_edge[b, j] = -1
+            target_exit_time[b, j] = np.nan
         for o in range(m):
             a = 2.0 * math.pi * o / m
-            opos[b, o, 0] = p.obstacle_circle_radius * math.cos(a)
-            opos[b, o, 1] = p.obstacle_circle_radius * math.sin(a)
-            oheading[b, o] = (a - 0.5 * math.pi + math.pi) % (2.0 * math.pi) - math.pi
-            ostopped[b, o] = False
+            obstacle_pos[b, o, 0] = p.obstacle_circle_radius * math.cos(a)
+            obstacle_pos[b, o, 1] = p.obstacle_circle_radius * math.sin(a)
+            obstacle_heading[b, o] = (a - 0.5 * math.pi + math.pi) % (2.0 * math.pi) - math.pi
+            obstacle_stopped[b, o] = False
             u = np.float64(raw[b, 1 + o] >> np.uint64(11)) * (1.0 / 9007199254740992.0)
-            pole[b, o] = p.pole_height_min + (p.pole_height_max - p.pole_height_min) * u
+            pole_height[b, o] = p.pole_height_min + (p.pole_height_max - p.pole_height_min) * u
         for k in range(k_uavs):
             sign = -1.0 if k % 2 == 0 else 1.0
-            upos[b, k, 0] = 0.0
-            upos[b, k, 1] = sign * (p.half_size - p.uav_start_inset)
-            upos[b, k, 2] = 0.0
+            uav_pos[b, k, 0] = 0.0
+            uav_pos[b, k, 1] = sign * (p.half_size - p.uav_start_inset)
+            uav_pos[b, k, 2] = 0.0
             for c in range(3):
-                uvel[b, k, c] = 0.0
+                uav_vel[b, k, c] = 0.0
             for j in range(n):
-                touch_latch[b, k, j] = False
+                uav_touch_latch[b, k, j] = False
             for o in range(m):
-                obstacle_latch[b, k, o] = False
-            ceiling_latch[b, k] = False
-            uav_latch[b, k] = False
-            outside_time[b, k] = 0.0
-            faults[b, k] = 0
-            flags[b, k] = 0
-            touches[b, k] = 0
+                uav_obstacle_latch[b, k, o] = False
+            uav_ceiling_latch[b, k] = False
+            uav_uav_latch[b, k] = False
+            uav_outside_time[b, k] = 0.0
+            uav_faults[b, k] = 0
+            uav_fault_flags[b, k] = 0
+            uav_touches[b, k] = 0
         for e in range(edge_exits.shape[1]):
             edge_exits[b, e] = 0
         for s in range(score.shape[1]):
@@ -158,7 +167,7 @@ def _reset_worlds(mask, raw, uav_radius, p, st):
             score[b, s] = 0.0
         terminated[b] = False
         truncated[b] = False
-        uav_floor(b, upos, tpos, in_play, floor, uav_radius, p)
+        surface_below(b, uav_pos, target_pos, target_in_play, uav_floor, uav_radius, p)
 
 
 class World:
@@ -195,6 +204,7 @@ class World:
             int(n_worlds), self.rules.n_targets, self.rules.n_obstacles, n_uavs, extra_size
         )
         self._packed: tuple | None = None
+        self._all: np.ndarray | None = None
 
     @property
     def n_worlds(self) -> int:
@@ -243,13 +253,27 @@ class World:
             raise ValueError(f"raw must have shape ({b_all}, {1 + self.rules.n_obstacles})")
         _reset_worlds(mask, raw, self.uav_radius, self.params[0], self.packed)
 
-    def step(self, dt: float) -> None:
-        """Advance every world whose run has not ended by ``dt`` seconds.
+    def step(self, dt: float, active: np.ndarray | None = None) -> None:
+        """Advance by ``dt`` seconds every world whose run has not ended and, when
+        ``active`` ((B,) bool) is given, whose ``active`` entry is true; the other worlds
+        are left exactly as they are.
 
-        Call after the vehicle model has moved the UAVs for the same ``dt``.
+        Call after the vehicle model has moved the UAVs for the same ``dt``. Raises
+        ``ValueError`` if ``active`` is not a (B,) bool array.
         """
+        if active is None:
+            if self._all is None:
+                self._all = np.ones(self.n_worlds, np.bool_)
+            active = self._all
+        else:
+            active = np.asarray(active)
+            if active.dtype != np.bool_ or active.shape != (self.n_worlds,):
+                raise ValueError(
+                    f"active must be a ({self.n_worlds},) bool array, got shape "
+                    f"{active.shape} dtype {active.dtype}"
+                )
         kernel = _step_parallel if self.n_worlds >= PARALLEL_THRESHOLD else _step_serial
-        kernel(float(dt), self.uav_radius, self.params, self.packed)
+        kernel(float(dt), self.uav_radius, self.params, active, self.packed)
 
     def place_target(self, b: int, j: int, x: float, y: float, heading: float) -> None:
         """Put target j of world b at (x, y) m with ``heading`` rad (for scenarios and
