@@ -49,6 +49,10 @@ import numpy as np
 __all__ = ["MissionRules", "PRESETS", "get_rules", "preset_names"]
 
 
+_BOOL_FIELDS = ("instant_turns", "uav_collision_is_fault")
+_INT_FIELDS = ("n_targets", "n_obstacles", "max_faults", "success_herded", "contact_iterations")
+
+
 @dataclass(frozen=True)
 class MissionRules:
     """The constants of Mission 7 (``mission7.md``), SI units throughout.
@@ -205,8 +209,14 @@ class MissionRules:
                 continue
             if f.name in ("noise_turn_min", "noise_turn_max") and v is None:
                 continue
-            if isinstance(v, bool) and f.name not in ("instant_turns", "uav_collision_is_fault"):
+            if f.name in _BOOL_FIELDS:
+                if not isinstance(v, (bool, np.bool_)):
+                    raise TypeError(f"MissionRules.{f.name} must be a bool, got {type(v).__name__}")
+                continue
+            if isinstance(v, (bool, np.bool_)):
                 raise TypeError(f"MissionRules.{f.name} must be a number, got bool")
+            if f.name in _INT_FIELDS and not isinstance(v, (int, np.integer)):
+                raise TypeError(f"MissionRules.{f.name} must be an int, got {type(v).__name__}")
             if not isinstance(v, (int, float, np.integer, np.floating)):
                 raise TypeError(f"MissionRules.{f.name} must be a number, got {type(v).__name__}")
             if not math.isfinite(float(v)):
@@ -217,16 +227,6 @@ class MissionRules:
         for name in non_negative:
             if getattr(self, name) < 0:
                 raise ValueError(f"MissionRules.{name} must be >= 0, got {getattr(self, name)}")
-        for name in (
-            "n_targets",
-            "n_obstacles",
-            "max_faults",
-            "success_herded",
-            "contact_iterations",
-        ):
-            v = getattr(self, name)
-            if int(v) != v:
-                raise ValueError(f"MissionRules.{name} must be an integer, got {v}")
         if self.n_targets < 1:
             raise ValueError(f"MissionRules.n_targets must be >= 1, got {self.n_targets}")
         if self.n_obstacles < 0:
@@ -263,8 +263,93 @@ class MissionRules:
             for name in ("reverse_duration", "touch_duration"):
                 if getattr(self, name) <= 0:
                     raise ValueError(f"MissionRules.{name} must be > 0 unless instant_turns is set")
-        if self.target_start_radius + self.target_radius >= self.arena_size / 2:
-            raise ValueError("MissionRules.target_start_radius puts targets outside the arena")
+        self._check_consistency()
+
+    def _check_consistency(self) -> None:
+        """Reject values that are valid one by one but not together (``ValueError``
+        naming every field involved)."""
+        half = self.arena_size / 2
+        n, m = self.n_targets, self.n_obstacles
+        r_t, r_o = self.target_radius, self.obstacle_radius
+        r_ts, r_oc = self.target_start_radius, self.obstacle_circle_radius
+        _require(
+            self.success_herded <= n,
+            ("success_herded", "n_targets"),
+            f"success_herded ({self.success_herded}) exceeds n_targets ({n})",
+        )
+        _require(
+            self.success_herded >= 1,
+            ("success_herded",),
+            f"success_herded must be >= 1, got {self.success_herded}",
+        )
+        _require(
+            self.grid_spacing <= self.arena_size,
+            ("grid_spacing", "arena_size"),
+            f"grid_spacing ({self.grid_spacing}) exceeds arena_size ({self.arena_size})",
+        )
+        _require(
+            0.0 < self.bumper_half_angle <= math.pi,
+            ("bumper_half_angle",),
+            f"bumper_half_angle must be in (0, pi], got {self.bumper_half_angle}",
+        )
+        _require(
+            self.ceiling > self.target_height + self.touch_tolerance,
+            ("ceiling", "target_height", "touch_tolerance"),
+            f"ceiling ({self.ceiling}) must be above the top plates' touch band "
+            f"(target_height + touch_tolerance = {self.target_height + self.touch_tolerance})",
+        )
+        if not self.instant_turns:
+            _require(
+                self.reverse_duration < self.reverse_period,
+                ("reverse_duration", "reverse_period", "instant_turns"),
+                f"reverse_duration ({self.reverse_duration}) must be shorter than "
+                f"reverse_period ({self.reverse_period}) unless instant_turns is set",
+            )
+        _require(
+            self.uav_start_inset < half,
+            ("uav_start_inset", "arena_size"),
+            f"uav_start_inset ({self.uav_start_inset}) must be less than half of arena_size "
+            f"({half}): the UAV would start at or beyond the centre",
+        )
+        _require(
+            r_ts + r_t < half,
+            ("target_start_radius", "target_radius", "arena_size"),
+            f"target_start_radius + target_radius ({r_ts + r_t}) puts targets outside the "
+            f"arena (half of arena_size: {half})",
+        )
+        if n >= 2:
+            chord = 2.0 * r_ts * math.sin(math.pi / n)
+            _require(
+                chord >= 2.0 * r_t - 1e-12,
+                ("n_targets", "target_start_radius", "target_radius"),
+                f"{n} targets of target_radius {r_t} overlap on a start circle of "
+                f"target_start_radius {r_ts} (neighbours {chord:.4g} m apart, need "
+                f"{2 * r_t:.4g})",
+            )
+        if m >= 1:
+            _require(
+                r_oc + r_o <= half,
+                ("obstacle_circle_radius", "obstacle_radius", "arena_size"),
+                f"obstacle_circle_radius + obstacle_radius ({r_oc + r_o}) puts obstacles "
+                f"outside the arena (half of arena_size: {half})",
+            )
+            _require(
+                abs(r_oc - r_ts) >= r_t + r_o - 1e-12,
+                ("obstacle_circle_radius", "target_start_radius", "obstacle_radius",
+                 "target_radius"),
+                f"obstacles on obstacle_circle_radius {r_oc} and targets on "
+                f"target_start_radius {r_ts} overlap at the start (target 0 and obstacle 0 "
+                f"share a ray: {abs(r_oc - r_ts):.4g} m apart, need {r_t + r_o:.4g})",
+            )  # fmt: skip
+        if m >= 2:
+            chord = 2.0 * r_oc * math.sin(math.pi / m)
+            _require(
+                chord >= 2.0 * r_o - 1e-12,
+                ("n_obstacles", "obstacle_circle_radius", "obstacle_radius"),
+                f"{m} obstacles of obstacle_radius {r_o} overlap on a circle of "
+                f"obstacle_circle_radius {r_oc} (neighbours {chord:.4g} m apart, need "
+                f"{2 * r_o:.4g})",
+            )
 
     # ------------------------------------------------------------------ derived values
     @property
@@ -316,6 +401,12 @@ class MissionRules:
         for k, v in values.items():
             rec[0][k] = float(v)
         return rec
+
+
+def _require(ok: bool, names: tuple[str, ...], why: str) -> None:
+    """Raise ``ValueError`` naming the MissionRules fields ``names`` unless ``ok``."""
+    if not ok:
+        raise ValueError(f"MissionRules ({', '.join(names)}): {why}")
 
 
 _FIRMWARE = MissionRules(name="firmware")

@@ -33,7 +33,9 @@ def reversing_target_beside_stopped_obstacle(uav=False):
     """A target spinning in place against stopped obstacle 0, with a second body closing
     on it from the other side: obstacle 1 driving toward it, or (``uav``) a landed UAV
     standing there and obstacle 0 pressing from behind."""
-    r = get_rules().replace(n_targets=1, n_obstacles=1 if uav else 2, max_faults=10**6)
+    r = get_rules().replace(
+        n_targets=1, success_herded=1, n_obstacles=1 if uav else 2, max_faults=10**6
+    )
     w = World(1, 1 if uav else 0, r, uav_radius=UAV_RADIUS)
     w.reset(raw=np.zeros((1, 1 + r.n_obstacles), np.uint64))
     s = w.state

@@ -13,6 +13,8 @@ UAV_RADIUS = 0.3
 def make_world(preset="firmware", n_uavs=0, n_worlds=1, seed=0, **changes):
     """A reset world; ``changes`` replace fields of the preset's rules."""
     rules = get_rules(preset)
+    if "n_targets" in changes:  # success_herded may not exceed n_targets
+        changes.setdefault("success_herded", min(rules.success_herded, changes["n_targets"]))
     if changes:
         rules = rules.replace(**changes)
     w = World(n_worlds, n_uavs, rules, uav_radius=UAV_RADIUS)
