@@ -43,6 +43,7 @@ def test_gymnasium_env_checker_passes_without_warnings():
 
 
 def test_sb3_env_checker_passes():
+    pytest.importorskip("stable_baselines3", reason="needs Stable-Baselines3 (the train extra)")
     from stable_baselines3.common.env_checker import check_env as sb3_check
 
     sb3_check(gym.make(ENV_ID), warn=True)

@@ -8,7 +8,7 @@ import pytest
 
 import iarc_gym  # noqa: F401
 
-pytest.importorskip("stable_baselines3")
+pytest.importorskip("stable_baselines3", reason="needs Stable-Baselines3 (the train extra)")
 
 from stable_baselines3.common.vec_env import VecEnv  # noqa: E402
 

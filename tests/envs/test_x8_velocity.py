@@ -18,7 +18,9 @@ def test_gymnasium_check_env(mode):
 
 @pytest.mark.parametrize("mode", ["attitude", "rotor_speeds"])
 def test_sb3_check_env(mode):
-    sb3_checker = pytest.importorskip("stable_baselines3.common.env_checker")
+    sb3_checker = pytest.importorskip(
+        "stable_baselines3.common.env_checker", reason="needs Stable-Baselines3 (the train extra)"
+    )
     sb3_checker.check_env(X8VelocityEnv(action_mode=mode), warn=True)
 
 
