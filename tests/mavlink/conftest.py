@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-pytest.importorskip("pymavlink")
+pytest.importorskip("pymavlink", reason="needs pymavlink (the mavlink or test extra)")
 
 from mavlink_helpers import TIME_SCALE  # noqa: E402
 
@@ -15,12 +15,6 @@ from iarc_gym.mavlink.vehicle import LinkParams, MavlinkVehicle  # noqa: E402
 
 LINK = LinkParams(connect_timeout_s=5.0, ack_timeout_s=0.5, param_timeout_s=0.5)
 """Link parameters in vehicle seconds (scaled by TIME_SCALE when used)."""
-
-
-def pytest_configure(config):
-    config.addinivalue_line(
-        "markers", "sitl: needs a real autopilot SITL at the address in IARC_GYM_SITL_URL"
-    )
 
 
 @pytest.fixture(autouse=True)

@@ -1,0 +1,93 @@
+"""Suite-wide hooks.
+
+With ``IARC_GYM_REQUIRE_ALL=1`` in the environment (CI sets it, with every extra
+installed) a skipped test or a skipped module is reported as a failure, so that a missing
+dependency cannot pass CI by skipping its tests. Only tests marked ``sitl`` (they need a
+real autopilot SITL, opt in through ``IARC_GYM_SITL_URL``) may still skip.
+"""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+
+REQUIRE_ALL = "IARC_GYM_REQUIRE_ALL"
+MAY_SKIP = "sitl"
+
+
+def require_all() -> bool:
+    return os.environ.get(REQUIRE_ALL, "").strip() not in ("", "0")
+
+
+def pytest_configure(config):
+    config.addinivalue_line(
+        "markers", "sitl: needs a real autopilot SITL at the address in IARC_GYM_SITL_URL"
+    )
+
+
+def pytest_report_header(config):
+    if require_all():
+        return f"{REQUIRE_ALL}=1: a skip fails, except in tests marked {MAY_SKIP}"
+    return None
+
+
+def _skip_reason(report) -> str:
+    if isinstance(report.longrepr, tuple) and len(report.longrepr) == 3:
+        return str(report.longrepr[2])
+    return str(report.longrepr)
+
+
+def _fail_skip(report, what: str) -> None:
+    report.outcome = "failed"
+    report.longrepr = (
+        f"{what} was skipped, but {REQUIRE_ALL} is set (only tests marked {MAY_SKIP!r} "
+        f"may skip): {_skip_reason(report)}"
+    )
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    outcome = yield
+    report = outcome.get_result()
+    if (
+        report.skipped
+        and not hasattr(report, "wasxfail")
+        and require_all()
+        and item.get_closest_marker(MAY_SKIP) is None
+    ):
+        _fail_skip(report, "the test")
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_make_collect_report(collector):
+    outcome = yield
+    report = outcome.get_result()
+    if report.skipped and require_all():
+        _fail_skip(report, f"collecting {collector.nodeid or collector.name}")
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """The backstop: a skip that no hook above could turn into a failure (a conftest
+    that skips its whole directory) still fails the run."""
+    if not require_all():
+        return
+    reporter = session.config.pluginmanager.get_plugin("terminalreporter")
+    if reporter is None:
+        return
+    left = [
+        r
+        for r in reporter.stats.get("skipped", [])
+        if not hasattr(r, "wasxfail") and MAY_SKIP not in getattr(r, "keywords", {})
+    ]
+    if left:
+        reporter.write("\n")
+        reporter.write_sep(
+            "=",
+            f"{REQUIRE_ALL} is set and {len(left)} skip(s) are not of tests marked "
+            f"{MAY_SKIP!r}: failing the run",
+            red=True,
+        )
+        for r in left:
+            reporter.write_line(f"  {r.nodeid or '?'}: {_skip_reason(r)}")
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED
