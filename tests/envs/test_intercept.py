@@ -21,9 +21,18 @@ def test_gymnasium_check_env():
 
 
 def test_sb3_check_env():
-    from stable_baselines3.common.env_checker import check_env as sb3_check
+    import warnings
 
-    sb3_check(gym.make(ENV_ID, layout="random"), warn=True)
+    checker = pytest.importorskip(
+        "stable_baselines3.common.env_checker",
+        reason="needs Stable-Baselines3 (the train extra)",
+    )
+    # every warning of the checker (and of Gymnasium's passive checker under gym.make) fails
+    for kw in ({"layout": "random"}, {"layout": "random", "target_motion": "random"}, {}):
+        env = gym.make(ENV_ID, **kw)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            checker.check_env(env, warn=True)
 
 
 def test_spaces_and_info():
