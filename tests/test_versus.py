@@ -43,14 +43,50 @@ def test_bad_policy_names_fail_clearly():
 
 
 def test_a_saved_sb3_model_plays(tmp_path):
-    pytest.importorskip("stable_baselines3")
+    pytest.importorskip("stable_baselines3", reason="needs Stable-Baselines3 (the train extra)")
+    import math
+
+    import numpy as np
+    import torch
     from stable_baselines3 import PPO
 
     from iarc_gym.envs.sb3 import make_sb3_vec_env
+    from iarc_gym.multiagent.core import AGENTS, Mission7bMatches
 
     model = PPO("MlpPolicy", make_sb3_vec_env(2, seed=0), n_steps=16, batch_size=32,
-                n_epochs=1, device="cpu")  # fmt: skip
+                n_epochs=1, device="cpu", seed=0)  # fmt: skip
+    # an untrained policy's mean action is about 0 (it would hover): make it fly flat out
+    # along its own +x, so that its matches end in an arena fault and hover's do not
+    with torch.no_grad():
+        model.policy.action_net.bias.copy_(torch.tensor([5.0, 0.0, 0.0]))
     path = tmp_path / "ppo.zip"
     model.save(path)
-    res = run_versus(str(path), "hover", episodes=2, progress=False)
-    assert len(res) == 2
+
+    # the loaded policy is the saved model's deterministic predict on the first 115 values
+    policy = load_policy(str(path))
+    m = Mission7bMatches(3)
+    for i in range(3):
+        m.seed(i, 10 + i)
+    m.reset()
+    for _ in range(3):
+        obs = m.observe()
+        acts = {}
+        for k, a in enumerate(AGENTS):
+            want, _ = model.predict(obs[k][:, :115], deterministic=True)
+            acts[a] = policy(obs[k])
+            assert acts[a].shape == (3, 3) and acts[a].dtype == np.float32
+            np.testing.assert_allclose(acts[a], want, rtol=0, atol=1e-6)
+            assert np.all(acts[a][:, 0] == 1.0)  # the bias saturates +x (clipped to the space)
+        m.set_actions(acts)
+        m.step()
+
+    res = run_versus(str(path), "hover", episodes=2, seed=5, progress=False)
+    assert res == run_versus(str(path), "hover", episodes=2, seed=5, progress=False)
+    assert [r.blue_side for r in res] == ["uav_0", "uav_1"] and [r.seed for r in res] == [5, 6]
+    for r in res:
+        assert math.isfinite(r.blue_score) and math.isfinite(r.red_score)
+        assert r.blue_score == 2000 * r.blue_herded - 1000 * r.blue_lost
+        assert r.red_score == 2000 * r.red_herded - 1000 * r.red_lost
+        # the model's UAV leaves the arena: a fault that ends the match early
+        assert r.blue_faults >= 1 and r.red_faults == 0
+        assert 0.0 < r.time < 60.0
