@@ -6,7 +6,14 @@ import time
 
 import numpy as np
 import pytest
-from mavlink_helpers import TIME_SCALE, airborne, wait_for
+from mavlink_helpers import (
+    TIME_SCALE,
+    airborne,
+    repeat_until,
+    stays_true,
+    wait_for,
+    wait_until,
+)
 
 from iarc_gym.mavlink.modes import FORCE_ARM_MAGIC
 from iarc_gym.mavlink.safety import (
@@ -91,7 +98,12 @@ def test_force_arm_never_sent(make_sim, connect, personality, monkeypatch):
     v = connect(sim)
     v.set_control_mode()
     sim.position_valid = False  # the autopilot would refuse; forcing would get past it
-    time.sleep(0.3)
+    no_position = "no valid local position (LOCAL_POSITION_NED)"
+    wait_until(
+        lambda: no_position in v.preflight_problems(),
+        vehicle=v,
+        what="the adapter to see the position go stale",
+    )
     with pytest.raises(ArmingError):
         v.arm()  # the adapter's own check: no valid local position
     monkeypatch.setattr(v, "preflight_problems", lambda: [])  # the adapter's checks fooled
@@ -100,7 +112,7 @@ def test_force_arm_never_sent(make_sim, connect, personality, monkeypatch):
     monkeypatch.undo()
     assert not sim.armed
     sim.position_valid = True
-    time.sleep(0.3)
+    wait_until(lambda: not v.preflight_problems(), vehicle=v, what="the pre-arm checks to pass")
     v.arm()
     v.disarm()
     arms = [p for c, p in sim.commands if c == ARM]
@@ -122,10 +134,11 @@ def test_geofence_holds_then_lands(make_sim, connect, personality):
     sim = make_sim(personality)
     fence = SafetyParams(fence_half_size=1.0, fence_margin=0.2, fence_hold_s=1.0)
     v = airborne(sim, connect, safety=fence)
-    end = time.monotonic() + 5.0 / TIME_SCALE
-    while v.halted is None and time.monotonic() < end:
-        v.command_velocity([1.0, 0.0, 0.0])
-        time.sleep(0.05 / TIME_SCALE)
+    repeat_until(
+        lambda: v.command_velocity([1.0, 0.0, 0.0]),
+        lambda: v.halted is not None,
+        what="a safety event while flying east",
+    )
     assert v.halted is SafetyEvent.GEOFENCE
     assert v.command_velocity([1.0, 0.0, 0.0]) is None  # commands no longer pass
     assert wait_for(lambda: np.allclose(sim.last_setpoint_enu, 0.0), 0.5, v)  # hold
@@ -139,10 +152,11 @@ def test_geofence_holds_then_lands(make_sim, connect, personality):
 def test_ceiling_is_part_of_the_fence(make_sim, connect):
     sim = make_sim()
     v = airborne(sim, connect, safety=SafetyParams(fence_ceiling=2.0), altitude=1.5)
-    end = time.monotonic() + 4.0 / TIME_SCALE
-    while v.halted is None and time.monotonic() < end:
-        v.command_velocity([0.0, 0.0, 1.0])
-        time.sleep(0.05 / TIME_SCALE)
+    repeat_until(
+        lambda: v.command_velocity([0.0, 0.0, 1.0]),
+        lambda: v.halted is not None,
+        what="a safety event while climbing",
+    )
     assert v.halted is SafetyEvent.GEOFENCE
     assert wait_for(lambda: sim.mode == "LAND", 2.0, v)
 
@@ -150,12 +164,17 @@ def test_ceiling_is_part_of_the_fence(make_sim, connect):
 def test_stalled_policy_triggers_the_watchdog(make_sim, connect, personality):
     sim = make_sim(personality)
     v = airborne(sim, connect)
-    for _ in range(10):
+    sent = []
+
+    def command():
+        sent.append(time.monotonic())
         v.command_velocity([1.0, 0.0, 0.0])
-        time.sleep(0.05 / TIME_SCALE)
-    assert sim.last_setpoint_enu[0] > 0.5
-    time.sleep(SafetyParams().watchdog_s / TIME_SCALE * 2)  # the policy stalls
+
+    repeat_until(command, lambda: sim.last_setpoint_enu[0] > 0.5, what="the setpoints to arrive")
+    # the policy stalls: no more commands
+    wait_until(lambda: v.halted is not None, what="the watchdog")
     assert v.halted is SafetyEvent.WATCHDOG
+    assert time.monotonic() - sent[-1] >= SafetyParams().watchdog_s / TIME_SCALE  # not early
     assert wait_for(lambda: np.allclose(sim.last_setpoint_enu, 0.0), 0.5)  # zero velocity
     land = "LAND" if personality == "arducopter" else "AUTO.LAND"
     assert wait_for(lambda: sim.mode == land, 2.0)
@@ -170,11 +189,19 @@ def test_mode_taken_over_stops_commanding(make_sim, connect, personality):
     assert wait_for(lambda: v.halted is not None, 1.0, v)
     assert v.halted is SafetyEvent.MODE_CHANGED
     n = sim.setpoints_received
-    for _ in range(10):
+
+    def refused():
         assert v.command_velocity([0.5, 0.0, 0.0]) is None
-        time.sleep(0.02)
-    time.sleep(0.1)
-    assert sim.setpoints_received == n  # nothing more was sent
+        return True
+
+    # the control loop keeps calling for 0.3 s: nothing more is sent
+    end = time.monotonic() + 0.3
+    stays_true(
+        lambda: refused() and sim.setpoints_received == n,
+        until=lambda: time.monotonic() >= end,
+        interval=0.02,
+        what="no setpoint after the takeover",
+    )
     assert sim.mode in ("LOITER", "POSCTL")  # and the adapter did not take it back
 
 
@@ -185,10 +212,12 @@ def test_lost_link_is_reported_and_the_vehicle_lands(make_sim, connect, personal
     v = airborne(sim, connect)
     v.command_velocity([0.0, 0.0, 0.0])
     sim.link_up = False  # the radio goes silent both ways
-    end = time.monotonic() + 8.0 / TIME_SCALE
-    while v.halted is None and time.monotonic() < end:
-        v.command_velocity([0.0, 0.0, 0.0])  # the control loop keeps running
-        time.sleep(0.05 / TIME_SCALE)
+    # the control loop keeps running
+    repeat_until(
+        lambda: v.command_velocity([0.0, 0.0, 0.0]),
+        lambda: v.halted is not None,
+        what="a safety event once the link is down",
+    )
     assert v.halted is SafetyEvent.LINK_LOST and not v.link_ok
     assert v.command_velocity([0.0, 0.0, 0.0]) is None
     land = "LAND" if personality == "arducopter" else "AUTO.LAND"

@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import socket
-import time
 
 import numpy as np
 import pytest
-from mavlink_helpers import TIME_SCALE, airborne, wait_for
+from mavlink_helpers import airborne, repeat_until, sim_time_after, wait_for
 
 from iarc_gym.mavlink.modes import Autopilot
 from iarc_gym.mavlink.vehicle import MavlinkVehicle, rc_pwm
@@ -31,10 +30,11 @@ def test_full_flow(make_sim, connect, personality):
     assert sim.position_enu[2] == pytest.approx(1.5, abs=0.12)
     # 1 m/s east for 4 s of vehicle time: about 3.5 m east after the step response
     start = sim.position_enu.copy()
-    end = time.monotonic() + 4.0 / TIME_SCALE
-    while time.monotonic() < end:
-        v.command_velocity([1.0, 0.0, 0.0])
-        time.sleep(0.05 / TIME_SCALE)
+    repeat_until(
+        lambda: v.command_velocity([1.0, 0.0, 0.0]),
+        sim_time_after(sim, 4.0),
+        what="4 s of vehicle time",
+    )
     moved = sim.position_enu - start
     assert 2.5 < moved[0] < 4.5 and abs(moved[1]) < 0.1 and abs(moved[2]) < 0.2
     assert v.telemetry.velocity_enu[0] == pytest.approx(1.0, abs=0.1)
@@ -116,12 +116,11 @@ def test_garbage_on_the_link_is_ignored(make_sim, connect):
     # a stray sender on the vehicle's port too
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.sendto(b"\xfe\x09\x00\x00\x00junkjunkjunk", ("127.0.0.1", sim.port))
-    time.sleep(0.1)
-    assert sim.error is None
     # both sides still answer (a cut frame may swallow the next few messages: retry)
     assert wait_for(lambda: v.get_params(["RC1_MAX"])["RC1_MAX"] == 1900, 2.0, v)
     t0 = v.telemetry.position_time
     assert wait_for(lambda: v.telemetry.position_time != t0, 1.0, v)
+    assert sim.error is None  # it has read past the garbage: it answered what came after
     v.set_control_mode()
     assert v.telemetry.mode == "GUIDED"
 

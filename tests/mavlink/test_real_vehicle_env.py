@@ -10,7 +10,7 @@ import time
 import gymnasium as gym
 import numpy as np
 import pytest
-from mavlink_helpers import TIME_SCALE
+from mavlink_helpers import TIME_SCALE, repeat_until, wait_until
 
 import iarc_gym  # noqa: F401
 from iarc_gym import agents
@@ -134,18 +134,23 @@ def test_sitl_flow():
         pytest.skip("set IARC_GYM_SITL_URL to the address of a running SITL")
     link = LinkParams(connect_timeout_s=30.0, takeoff_timeout_s=60.0, land_timeout_s=90.0)
     with MavlinkVehicle(url, allow_actuation=True, link=link, safety=SafetyParams()) as v:
-        deadline = time.monotonic() + 60.0
-        while v.preflight_problems() and time.monotonic() < deadline:
-            v.tick()
-            time.sleep(0.1)
+        wait_until(
+            lambda: not v.preflight_problems(),
+            60.0,
+            0.1,
+            vehicle=v,
+            what="the pre-arm checks to pass",
+        )
         v.set_control_mode()
         v.arm()
         v.takeoff(1.5)
         start = v.telemetry.position_enu.copy()
-        end = time.monotonic() + 3.0
-        while time.monotonic() < end:
-            v.command_velocity([0.5, 0.0, 0.0])
-            time.sleep(0.05)
-        assert v.telemetry.position_enu[0] - start[0] > 0.5
+        repeat_until(
+            lambda: v.command_velocity([0.5, 0.0, 0.0]),
+            lambda: v.telemetry.position_enu[0] - start[0] > 0.5,
+            10.0,
+            0.05,
+            what="0.5 m east at 0.5 m/s",
+        )
         v.land(wait=True)
         assert not v.telemetry.armed

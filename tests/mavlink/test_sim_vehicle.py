@@ -5,7 +5,15 @@ from __future__ import annotations
 import time
 
 import pytest
-from mavlink_helpers import TIME_SCALE, airborne, wait_for
+from mavlink_helpers import (
+    TIME_SCALE,
+    airborne,
+    repeat_until,
+    sim_time_after,
+    stays_true,
+    wait_for,
+    wait_until,
+)
 
 from iarc_gym.mavlink._deps import mavutil
 from iarc_gym.mavlink.modes import px4_custom_mode
@@ -108,25 +116,27 @@ def test_px4_offboard_needs_the_stream_first(make_sim, gcs):
     sim = make_sim("px4")
     g = gcs(sim)
     assert g.command(176, 1, 6).result == TEMP_REJECTED
-    end = time.monotonic() + 1.0 / TIME_SCALE * 1.5  # 1.5 s of 20 Hz setpoints
-    while time.monotonic() < end:
-        g.velocity()
-        time.sleep(0.05 / TIME_SCALE)
+    repeat_until(g.velocity, sim_time_after(sim, 1.5), what="1.5 s of 20 Hz setpoints")
     assert g.command(176, 1, 6).result == ACCEPTED and sim.mode == "OFFBOARD"
-    time.sleep(2.0 * sim.param("COM_OF_LOSS_T") / TIME_SCALE)  # stop streaming
-    assert sim.mode == "POSCTL"  # COM_OBL_RC_ACT 0: Position
+    # the stream stops: after COM_OF_LOSS_T, COM_OBL_RC_ACT 0 (Position)
+    wait_until(lambda: sim.mode == "POSCTL", what="the offboard-loss failsafe")
 
 
 def test_guided_timeout_stops_the_vehicle(make_sim, connect):
     sim = make_sim("arducopter")
     v = airborne(sim, connect)
-    for _ in range(20):
-        v.command_velocity([1.0, 0.0, 0.0])
-        time.sleep(0.05 / TIME_SCALE)
+    repeat_until(
+        lambda: v.command_velocity([1.0, 0.0, 0.0]),
+        sim_time_after(sim, 1.0),
+        what="1 s of 20 Hz setpoints",
+    )
     v._in_control = False  # silence the adapter's watchdog: only the autopilot acts
     assert sim.velocity_enu[0] > 0.8
-    time.sleep(0.5 * sim.param("GUID_TIMEOUT") / TIME_SCALE)
-    assert sim.velocity_enu[0] > 0.8  # still obeying within GUID_TIMEOUT
+    stays_true(
+        lambda: sim.velocity_enu[0] > 0.8,
+        until=sim_time_after(sim, 0.5 * sim.param("GUID_TIMEOUT")),
+        what="obeying the last setpoint within GUID_TIMEOUT",
+    )
     assert wait_for(lambda: abs(sim.velocity_enu[0]) < 0.1, 3.0, v)
     assert sim.mode == "GUIDED"
 
@@ -178,8 +188,11 @@ def test_unknown_command_is_unsupported(make_sim, gcs):
 def test_no_failsafe_before_a_ground_station(make_sim):
     sim = make_sim("arducopter")
     sim.armed, sim.mode = True, "GUIDED"  # armed by a pilot, no ground station ever
-    time.sleep(1.5 * sim.param("FS_GCS_TIMEOUT") / TIME_SCALE)
-    assert sim.mode == "GUIDED"
+    stays_true(
+        lambda: sim.mode == "GUIDED",
+        until=sim_time_after(sim, 1.5 * sim.param("FS_GCS_TIMEOUT")),
+        what="no GCS failsafe",
+    )
 
 
 def test_pymavlink_ground_station_helpers(make_sim, personality):
