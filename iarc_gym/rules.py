@@ -52,6 +52,15 @@ __all__ = ["MissionRules", "PRESETS", "get_rules", "preset_names"]
 _BOOL_FIELDS = ("instant_turns", "uav_collision_is_fault")
 _INT_FIELDS = ("n_targets", "n_obstacles", "max_faults", "success_herded", "contact_iterations")
 
+_INT_BOUNDS = (
+    ("n_targets", 1, 64),
+    ("n_obstacles", 0, 32),
+    ("max_faults", 1, 2**31 - 1),
+    ("contact_iterations", 1, 64),
+)
+"""Bounds of the counts, so that the world's arrays and a step's work stay bounded (the
+contact passes run ``contact_iterations`` times over every pair of bodies)."""
+
 
 @dataclass(frozen=True)
 class MissionRules:
@@ -227,16 +236,10 @@ class MissionRules:
         for name in non_negative:
             if getattr(self, name) < 0:
                 raise ValueError(f"MissionRules.{name} must be >= 0, got {getattr(self, name)}")
-        if self.n_targets < 1:
-            raise ValueError(f"MissionRules.n_targets must be >= 1, got {self.n_targets}")
-        if self.n_obstacles < 0:
-            raise ValueError(f"MissionRules.n_obstacles must be >= 0, got {self.n_obstacles}")
-        if self.max_faults < 1:
-            raise ValueError(f"MissionRules.max_faults must be >= 1, got {self.max_faults}")
-        if self.contact_iterations < 1:
-            raise ValueError(
-                f"MissionRules.contact_iterations must be >= 1, got {self.contact_iterations}"
-            )
+        for name, lo, hi in _INT_BOUNDS:
+            v = getattr(self, name)
+            if not lo <= v <= hi:
+                raise ValueError(f"MissionRules.{name} must be in [{lo}, {hi}], got {v}")
         if self.noise_wheel_offset_min > self.noise_wheel_offset_max:
             raise ValueError(
                 "MissionRules.noise_wheel_offset_min must be <= noise_wheel_offset_max, got "

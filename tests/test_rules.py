@@ -112,7 +112,10 @@ def test_every_preset_validates(name):
             ("obstacle_circle_radius", "obstacle_radius", "arena_size"),
         ),
         (dict(arena_size=10.2), ("obstacle_circle_radius", "obstacle_radius", "arena_size")),
-        (dict(n_obstacles=100), ("n_obstacles", "obstacle_circle_radius", "obstacle_radius")),
+        (
+            dict(n_obstacles=32, obstacle_radius=0.6),
+            ("n_obstacles", "obstacle_circle_radius", "obstacle_radius"),
+        ),
         (dict(target_start_radius=9.9), ("target_start_radius", "target_radius", "arena_size")),
         (dict(target_radius=0.4), ("n_targets", "target_start_radius", "target_radius")),
         (dict(n_targets=30), ("n_targets", "target_start_radius", "target_radius")),
@@ -178,3 +181,13 @@ def test_numpy_numbers_are_accepted():
         n_targets=np.int64(10), target_speed=np.float64(0.3), instant_turns=np.bool_(True)
     )
     assert r.n_targets == 10 and r.target_speed == 0.3
+
+
+BOUNDED = [("n_targets", 65), ("n_targets", 0), ("n_obstacles", 33),
+           ("contact_iterations", 10**9), ("contact_iterations", 0), ("max_faults", 0)]  # fmt: skip
+
+
+@pytest.mark.parametrize("field, value", BOUNDED)
+def test_counts_are_bounded_so_that_no_step_can_stall(field, value):
+    with pytest.raises(ValueError, match=field):
+        MissionRules().replace(**{field: value})

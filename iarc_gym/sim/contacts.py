@@ -1,5 +1,5 @@
 """Contacts between the bodies of one world (thesis chapter 4, "Collision Detection Block";
-mission7.md, "Target robot" and "UAV interactions").
+docs/rules.md, "Target robot" and "UAV interactions").
 
 All ground bodies are discs: targets (radius ``target_radius``), obstacle robots
 (``obstacle_radius``) and every UAV whose underside is below a target's top plate

@@ -104,7 +104,7 @@ _step_serial, _step_parallel = serial_and_parallel(_step_batch)
 
 @njit(cache=True)
 def _reset_worlds(mask, raw, uav_radius, p, st):
-    """Put the worlds in ``mask`` at the start of a run (mission7.md, "Arena and mission")."""
+    """Put the worlds in ``mask`` at the start of a run (docs/rules.md, "Arena and mission")."""
     (time, rng_key, target_pos, target_heading, target_dir, target_mode,
      target_maneuver_left, target_turn_rate, target_noise_elapsed, target_reverse_elapsed,
      target_noise_count, target_in_play, target_exit_edge, target_exit_time, obstacle_pos,
@@ -261,18 +261,19 @@ class World:
         Call after the vehicle model has moved the UAVs for the same ``dt``. Raises
         ``ValueError`` if ``active`` is not a (B,) bool array.
         """
+        n = self.state.time.shape[0]
         if active is None:
             if self._all is None:
-                self._all = np.ones(self.n_worlds, np.bool_)
+                self._all = np.ones(n, np.bool_)
             active = self._all
         else:
             active = np.asarray(active)
-            if active.dtype != np.bool_ or active.shape != (self.n_worlds,):
+            if active.dtype != np.bool_ or active.shape != (n,):
                 raise ValueError(
-                    f"active must be a ({self.n_worlds},) bool array, got shape "
+                    f"active must be a ({n},) bool array, got shape "
                     f"{active.shape} dtype {active.dtype}"
                 )
-        kernel = _step_parallel if self.n_worlds >= PARALLEL_THRESHOLD else _step_serial
+        kernel = _step_parallel if n >= PARALLEL_THRESHOLD else _step_serial
         kernel(float(dt), self.uav_radius, self.params, active, self.packed)
 
     def place_target(self, b: int, j: int, x: float, y: float, heading: float) -> None:

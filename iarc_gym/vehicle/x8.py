@@ -75,6 +75,11 @@ _KM_OVER_KF = 0.1 / 5.0
 """m: ratio of rotor drag torque to thrust, PX4 SIH's default 0.1 N m over 5 N."""
 
 
+MAX_RATE_HZ = 10_000.0
+"""Upper bound of the integration rate, Hz: with ``dt`` at most 1 s, a step runs at most
+this many substeps, so no option can stall a step."""
+
+
 @dataclass(frozen=True)
 class X8Params:
     """Constants of the X8 plant and controller (SI units).
@@ -157,8 +162,10 @@ class X8Params:
                 raise ValueError(f"X8Params.{f.name} must be a finite number, got {v!r}")
             if v <= 0:
                 raise ValueError(f"X8Params.{f.name} must be positive, got {v!r}")
-        if self.rate_hz < 200.0:
-            raise ValueError(f"X8Params.rate_hz must be at least 200 Hz, got {self.rate_hz}")
+        if not 200.0 <= self.rate_hz <= MAX_RATE_HZ:
+            raise ValueError(
+                f"X8Params.rate_hz must be in [200, {MAX_RATE_HZ:g}] Hz, got {self.rate_hz}"
+            )
         if self.rotor_speed_min >= self.rotor_speed_max:
             raise ValueError("X8Params.rotor_speed_min must be below rotor_speed_max")
         if hover_speed(self) >= self.rotor_speed_max:
