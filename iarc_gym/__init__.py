@@ -17,7 +17,7 @@ def _register() -> None:
     ids = {
         "iarc_gym/Mission7a-v0": dict(
             entry_point="iarc_gym.envs.mission7a:Mission7aEnv",
-            vector_entry_point="iarc_gym.envs.vector:Mission7aVectorEnv",
+            vector_entry_point="iarc_gym.envs.mission7a:Mission7aVectorEnv",
         ),
         "iarc_gym/Intercept-v0": dict(
             entry_point="iarc_gym.envs.intercept:InterceptEnv",

@@ -54,7 +54,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     )
     policy = agents.make(args.policy, env)
     obs, info = env.reset(seed=args.seed)
-    dt = env.unwrapped.batch.dt
+    dt = env.unwrapped.dt
     every = max(1, round(1.0 / (args.fps * dt) * args.speedup))
     frames = [env.render()]
     steps = round(env.unwrapped.rules.time_limit / dt)

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .multiagent.core import AGENTS, Mission7bMatches
+from .multiagent.mission7b_v0 import AGENTS, Mission7bMatches
 
 __all__ = ["MatchResult", "load_policy", "run_versus", "summarize"]
 
@@ -114,7 +114,7 @@ def run_versus(blue: str, red: str, episodes: int = 10, seed: int = 0, parallel:
                         acts[a][idx] = pol[who](obs[k, idx])
             m.set_actions(acts)
             m.step()
-            now = m.terminated | m.truncated
+            now = m.terminated() | m.truncated()
             bar.update(int((now & ~done).sum()))
             done = now
         s = m.batch.state

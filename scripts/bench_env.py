@@ -106,7 +106,7 @@ def case_matches(args) -> dict:
         m.set_actions({"uav_0": a[0], "uav_1": a[1]})
         m.step()
         m.observe()
-        done = m.terminated | m.truncated
+        done = m.terminated() | m.truncated()
         if done.any():
             m.reset(done)
 

@@ -149,14 +149,14 @@ def bench_detect(args, rules) -> dict:
 def circle_action(env, t, radius=2.5, altitude=2.5, period=40.0):
     """Velocity action that flies the UAV on a circle about the centre."""
     u = env.unwrapped
-    pos = u.batch.state.uav_pos[0, 0]
+    pos = u.task.state.uav_pos[0, 0]
     w = 2 * math.pi / period
     goal = np.array([radius * math.cos(w * t), radius * math.sin(w * t), altitude])
     ff = radius * w * np.array([-math.sin(w * t), math.cos(w * t), 0.0])
     v = ff + 1.5 * (goal - pos)
     a = np.empty(3, np.float32)
-    a[:2] = v[:2] / u.batch.uav.max_speed_xy
-    a[2] = v[2] / u.batch.uav.max_speed_z
+    a[:2] = v[:2] / u.task.uav.max_speed_xy
+    a[2] = v[2] / u.task.uav.max_speed_z
     return np.clip(a, -1, 1)
 
 
@@ -182,7 +182,7 @@ def bench_track(args, rules) -> dict:
             u = env.unwrapped
             ob = u.perception.observers[0]
             for k in range(args.track_steps):
-                _, _, te, tr, _ = env.step(circle_action(env, k * u.batch.dt))
+                _, _, te, tr, _ = env.step(circle_action(env, k * u.task.dt))
                 if te or tr:
                     break
                 if k < 30:  # reaching the circle

@@ -51,9 +51,9 @@ def test_a_saved_sb3_model_plays(tmp_path):
     from stable_baselines3 import PPO
 
     from iarc_gym.envs.sb3 import make_sb3_vec_env
-    from iarc_gym.multiagent.core import AGENTS, Mission7bMatches
+    from iarc_gym.multiagent import AGENTS, Mission7bMatches
 
-    model = PPO("MlpPolicy", make_sb3_vec_env(2, seed=0), n_steps=16, batch_size=32,
+    model = PPO("MlpPolicy", make_sb3_vec_env(num_envs=2, seed=0), n_steps=16, batch_size=32,
                 n_epochs=1, device="cpu", seed=0)  # fmt: skip
     # an untrained policy's mean action is about 0 (it would hover): make it fly flat out
     # along its own +x, so that its matches end in an arena fault and hover's do not

@@ -1,7 +1,7 @@
 """Policies by name: ``iarc_gym.agents.make(name, env)`` returns ``policy(obs) -> action``.
 
 The guidance laws (``khatib``, ``pf``, ``pf_scaled``, ``pfpn_unscaled``, ``pfpn``,
-``true_pn``, ``augmented_pn``; :mod:`iarc_gym.agents.guidance`) drive Mission7a-v0 and
+``true_pn``, ``augmented_pn``; :mod:`iarc_gym.agents.laws`) drive Mission7a-v0 and
 Intercept-v0; ``greedy_touch``, ``hover`` and ``random`` are Mission7a-v0 baselines.
 
 ``names()`` lists them, so every command-line tool can take ``--policy NAME``.
@@ -13,7 +13,7 @@ from collections.abc import Callable
 from functools import partial
 from typing import Any
 
-from .guidance import POLICY_LAWS, GuidancePolicy
+from .laws import POLICY_LAWS, GuidancePolicy
 from .scripted import GreedyTouchPolicy, HoverPolicy, RandomPolicy
 
 __all__ = ["make", "names", "register"]

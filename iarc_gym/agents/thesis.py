@@ -24,7 +24,7 @@ import numpy as np
 from ..envs.intercept import FAILURE_SCENARIOS, LAYOUTS, InterceptVectorEnv
 from ..guidance import GuidanceParams, intercept_time_bound, u_art
 from ..sim.intercept import InterceptParams, Outcome
-from .guidance import GuidancePolicy
+from .laws import GuidancePolicy
 
 __all__ = ["ThesisConfig", "run_experiments", "write_report", "THESIS_GRID_TIMES"]
 
@@ -81,7 +81,7 @@ def _run(env, laws_per_world, gp, seeds, progress=None, record=False):
     steps = int(round(env.params.time_limit / env.dt)) + 2
     for _ in range(steps):
         if record:
-            s = env.batch.state
+            s = env.task.state
             traj.append(s.uav_pos[:, 0].copy())
             targ.append(s.target_pos.copy())
             e = np.empty(n)
@@ -90,7 +90,7 @@ def _run(env, laws_per_world, gp, seeds, progress=None, record=False):
                 mask = np.arange(s.obstacle_pos.shape[1]) < m[:, None]
                 e[idx] = u_art(
                     s.uav_pos[idx, 0], s.uav_vel[idx, 0], s.target_pos[idx], s.target_vel[idx],
-                    s.obstacle_pos[idx], s.obstacle_radius[idx] + env.uav.body_radius, mask,
+                    s.obstacle_pos[idx], s.obstacle_radius[idx] + env.uav_model.body_radius, mask,
                     gp, scaled=law in ("pf_scaled", "pfpn", "true_pn"),
                 )  # fmt: skip
             energy.append(np.where(first == 0, e, np.nan))

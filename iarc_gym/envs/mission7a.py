@@ -1,118 +1,79 @@
-"""``iarc_gym/Mission7a-v0``: one UAV herds ten ground robots across the green line."""
+"""``iarc_gym/Mission7a-v0``: one UAV herds ten ground robots across the green line.
+
+:class:`Mission7Batch` is the task (B Mission 7 worlds with K UAVs, the vehicle model,
+actions, observation, reward, info); :class:`Mission7aEnv` and :class:`Mission7aVectorEnv`
+are its Gymnasium faces (:mod:`iarc_gym.envs.faces`), and Mission 7b's matches
+(:mod:`iarc_gym.multiagent.mission7b_v0`) run it with K = 2.
+"""
 
 from __future__ import annotations
 
+import math
+from collections.abc import Mapping
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ..rules import MissionRules
-from ..vehicle import UAVModel
-from .core import Mission7Batch, check_unknown_kwargs
+from ..checks import check_actions, check_dt
+from ..rules import MissionRules, get_rules
+from ..sim import World
+from ..vehicle import UAVModel, make_uav_model
+from .faces import TaskEnv, TaskVectorEnv
+from .obs import KERNEL_FIELDS, fill_mission_obs, fill_perception_targets, mission7a_layout
+from .task import SeededWorlds
 
-__all__ = ["Mission7aEnv", "world_state_dict", "OBS_MODES", "PerceptionView"]
+__all__ = ["Mission7Batch", "Mission7aEnv", "Mission7aVectorEnv", "Mission7Scene",
+           "SHAPING_TERMS", "resolve_shaping", "world_state_dict"]  # fmt: skip
 
-OBS_FORMATS = ("flat", "dict")
-OBS_MODES = ("truth", "perception", "camera")
-"""``obs_mode``: ground-truth targets, targets from the camera's tracker, or the image."""
+SHAPING_TERMS = {
+    "progress": "weight x the sum over targets in play of their displacement toward the "
+    "side's green line this step, over the half size (m / m)",
+    "proximity": "-weight x dt x the horizontal distance from the UAV to the nearest "
+    "target in play, over the arena size (per second)",
+    "fault": "-weight x the number of new faults this step",
+}
+"""Optional reward-shaping terms (``shaping={"name": weight}``); all off by default."""
+
+DEFAULT_SHAPING = {"progress": 1.0, "proximity": 0.0, "fault": 1.0}
+"""The weights ``shaping=True`` selects."""
 
 
-def check_obs_mode(obs_mode: str, obs_format: str, camera_size, perception, degradations) -> None:
-    """Raise ``ValueError`` for an unknown ``obs_mode``, a dict camera observation, or
-    perception options given with ``obs_mode="truth"``."""
-    if obs_mode not in OBS_MODES:
-        raise ValueError(f"obs_mode must be one of {OBS_MODES}, got {obs_mode!r}")
-    if obs_mode == "camera" and obs_format != "flat":
-        raise ValueError('obs_mode="camera" gives an image; use obs_format="flat"')
-    if obs_mode == "truth" and (
-        camera_size is not None or perception is not None or degradations is not None
-    ):
-        raise ValueError(
-            'camera_size, perception and degradations need obs_mode="perception" or "camera"'
+def resolve_shaping(shaping) -> dict[str, float]:
+    """``None``/``False`` (no shaping), ``True`` (:data:`DEFAULT_SHAPING`) or a mapping of
+    term name to non-negative weight."""
+    if shaping is None or shaping is False:
+        return {}
+    if shaping is True:
+        return dict(DEFAULT_SHAPING)
+    if not isinstance(shaping, Mapping):
+        raise TypeError(
+            f"shaping must be None, True or a mapping of term to weight, got "
+            f"{type(shaping).__name__}"
         )
+    out = {}
+    for name, w in shaping.items():
+        if name not in SHAPING_TERMS:
+            raise ValueError(
+                f"unknown shaping term {name!r}; valid terms: {', '.join(SHAPING_TERMS)}"
+            )
+        if isinstance(w, bool) or not isinstance(w, (int, float, np.integer, np.floating)):
+            raise TypeError(f"shaping weight for {name!r} must be a number, got {w!r}")
+        w = float(w)
+        if not math.isfinite(w) or w < 0:
+            raise ValueError(f"shaping weight for {name!r} must be finite and >= 0, got {w}")
+        out[name] = w
+    return out
 
 
-class PerceptionView:
-    """The perception side of an env's observation for B worlds, one UAV each (all the
-    perception work of ``obs_mode != "truth"``; see :mod:`iarc_gym.perception`)."""
-
-    def __init__(
-        self,
-        batch: Mission7Batch,
-        obs_mode: str,
-        camera_size,
-        perception,
-        degradations,
-        uav_index: int = 0,
-        side: int = 0,
-        base_layout=None,
-    ) -> None:
-        from ..perception import observer as po
-
-        self.po = po
-        self.batch = batch
-        self.mode = obs_mode
-        self.k = uav_index
-        self.side = side
-        self.observers = [
-            po.PerceptionObserver(batch.rules, perception, degradations)
-            for _ in range(batch.n_worlds)
-        ]
-        self.params = self.observers[0].p
-        self.camera_size = po.check_camera_size(camera_size, self.params)
-        base = base_layout if base_layout is not None else batch.layout
-        self.layout = po.perception_layout(base, batch.rules.n_targets)
-        self.base_size = base.size
-
-    def space(self) -> spaces.Box:
-        """The image observation space (``camera`` mode): uint8 (H, W, 3) RGB."""
-        return spaces.Box(0, 255, self.po.camera_space_shape(self.camera_size), np.uint8)
-
-    def reset(self, mask: np.ndarray) -> None:
-        """Forget the tracks of the worlds in ``mask`` and re-seed their noise generators
-        from their new ``rng_key`` (drawn from the env's seeded generator)."""
-        keys = self.batch.state.rng_key
-        for i in np.flatnonzero(mask):
-            self.observers[i].reset(self.po.perception_rng(int(keys[i]), self.k))
-
-    def fill(self, i: int, base_obs: np.ndarray, dt: float, out: np.ndarray) -> np.ndarray:
-        """World i's perception observation (layout.size,) into ``out``: ``base_obs`` (the
-        truth observation) with its target fields replaced by one tracker frame ``dt`` s
-        after the last."""
-        out[: self.base_size] = base_obs
-        out[self.base_size :] = 0.0
-        frame = self.observers[i].step_from_state(self.batch.state, i, self.k, self.batch.uav, dt)
-        self.po.fill_perception_targets(out, self.layout, frame.tracks, self.batch.rules,
-                                        self.params, self.side)  # fmt: skip
-        return out
-
-    def image(self, i: int) -> np.ndarray:
-        """World i's camera image at ``camera_size``, uint8 (H, W, 3) RGB (a new array)."""
-        img = self.observers[i].image_from_state(self.batch.state, i, self.k, self.batch.uav)
-        return self.po.resize_image(img, self.camera_size)
-
-
-def world_state_dict(batch: Mission7Batch, b: int = 0, squeeze_uav: bool = True) -> dict[str, Any]:
-    """Copies of world ``b``'s state as named numpy arrays (see ``Mission7aEnv.world_state``)."""
-    s = batch.state
-    d = s.world(b)
-    if squeeze_uav and batch.n_uavs == 1:
-        for name in ("uav_pos", "uav_vel", "uav_extra"):
-            d[name] = d[name][0]
-        for name in (
-            "uav_floor",
-            "uav_ceiling_latch",
-            "uav_uav_latch",
-            "uav_outside_time",
-            "uav_faults",
-            "uav_fault_flags",
-            "uav_touches",
-        ):
-            d[name] = d[name][0]
-        for name in ("uav_touch_latch", "uav_obstacle_latch"):
-            d[name] = d[name][0]
+def world_state_dict(batch: Mission7Batch, b: int = 0) -> dict[str, Any]:
+    """Copies of world ``b``'s state as named numpy arrays; with one UAV, its axis is
+    dropped (see :meth:`Mission7aEnv.world_state`)."""
+    d = batch.state.world(b)
+    if batch.n_uavs == 1:
+        for name, v in list(d.items()):
+            if name.startswith("uav_"):
+                d[name] = v[0]
         d["score"] = float(d["score"][0])
         d["herded"] = int(d["herded"][0])
         d["lost"] = int(d["lost"][0])
@@ -121,7 +82,217 @@ def world_state_dict(batch: Mission7Batch, b: int = 0, squeeze_uav: bool = True)
     return d
 
 
-class Mission7aEnv(gym.Env):
+class Mission7Scene:
+    """The camera scene of Mission 7 (:class:`~iarc_gym.envs.task.SceneAdapter`): the
+    arena, targets, obstacles and poles seen from UAV ``agent``, each agent in its own
+    goal-oriented frame (side ``agent``)."""
+
+    def __init__(self, batch: Mission7Batch) -> None:
+        self.batch = batch
+        self.rules = batch.rules
+        self.n_slots = batch.rules.n_targets
+
+    def perception_params(self, params):
+        return params
+
+    def rng_key(self, index: int) -> int:
+        return int(self.batch.state.rng_key[index])
+
+    def camera_inputs(self, i: int, agent: int) -> dict[str, Any]:
+        from ..perception import uav_euler
+
+        s = self.batch.state
+        return dict(uav_pos=s.uav_pos[i, agent], euler=uav_euler(self.batch.uav,
+                    s.uav_extra[i, agent]), uav_vel=s.uav_vel[i, agent],
+                    target_pos=s.target_pos[i], target_dir=s.target_dir[i],
+                    target_in_play=s.target_in_play[i], obstacle_pos=s.obstacle_pos[i],
+                    pole_height=s.pole_height[i])  # fmt: skip
+
+    def fill_tracks(self, out, layout, tracks, params, agent: int) -> None:
+        fill_perception_targets(out, layout, tracks, self.rules, params, side=agent)
+
+
+class Mission7Batch(SeededWorlds):
+    """B Mission 7 worlds with K UAVs and the task around them (a
+    :class:`~iarc_gym.envs.task.Task`; K = 1 for 7a, 2 for Mission 7b's matches).
+
+    Args:
+        n_worlds: B.
+        rules: preset name or :class:`~iarc_gym.rules.MissionRules`.
+        dt: env step, s, in (0, 1].
+        uav_model: name or :class:`~iarc_gym.vehicle.UAVModel`.
+        shaping: see :func:`resolve_shaping`.
+        n_uavs: K.
+    """
+
+    hidden_kwargs = ("n_uavs",)
+    render_modes = ("rgb_array",)
+
+    def __init__(self, n_worlds: int, *, rules: str | MissionRules | None = None,
+                 dt: float = 0.1, uav_model: str | UAVModel | None = None, shaping=None,
+                 n_uavs: int = 1) -> None:  # fmt: skip
+        self.rules = get_rules(rules)
+        self.dt = check_dt(dt)
+        self.uav = make_uav_model(uav_model)
+        self.shaping = resolve_shaping(shaping)
+        self.world = World(n_worlds, n_uavs, self.rules, uav_radius=self.uav.body_radius,
+                           extra_size=self.uav.extra_size)  # fmt: skip
+        self._b, self._k = self.world.n_worlds, self.world.n_uavs
+        self.state = self.world.state
+        """The :class:`~iarc_gym.sim.WorldState` (the world's arrays, SI units)."""
+        self.layout = mission7a_layout(self.rules, self.uav)
+        self._offsets = self.layout.offsets(KERNEL_FIELDS)
+        self.action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
+        self.scene = Mission7Scene(self)
+        b, k = n_worlds, n_uavs
+        self._init_rngs(b)
+        self._cmd = np.zeros((b, k, 3))
+        self._prev_score = np.zeros((b, max(k, 1)))
+        self._prev_faults = np.zeros((b, k), np.int32)
+        self._prev_ty = np.zeros((b, self.rules.n_targets))
+        self.reward_score = np.zeros((b, k))
+        self.reward_shaping = np.zeros((b, k))
+        # without shaping the reward is the score term itself
+        self._reward = np.zeros((b, k)) if self.shaping else self.reward_score
+
+    @property
+    def n_worlds(self) -> int:
+        return self._b
+
+    @property
+    def n_uavs(self) -> int:
+        return self._k
+
+    n_agents = n_uavs
+
+    def reset(self, mask: np.ndarray | None = None) -> None:
+        """Reset the worlds in ``mask`` (all when ``None``), drawing from their generators."""
+        s = self.state
+        if mask is None:
+            mask = np.ones(self.n_worlds, np.bool_)
+        self.world.reset(mask, rngs=self.rngs)
+        self.uav.reset(mask, s.uav_pos, s.uav_vel, s.uav_extra)
+        self._prev_score[mask] = s.score[mask]
+        self._prev_faults[mask] = s.uav_faults[mask]
+        self._prev_ty[mask] = s.target_pos[mask, :, 1]
+        self.reward_score[mask] = 0.0
+        self.reward_shaping[mask] = 0.0
+
+    def set_actions(self, actions) -> None:
+        """Check ``actions`` ((B, 3), or (B, K, 3) with K > 1; world-frame velocity
+        commands in [-1, 1]) and turn them into the commands of the next :meth:`step`.
+
+        ``ValueError`` for any other shape or NaN/inf; nothing is changed then. Finite
+        values outside [-1, 1] are clipped.
+        """
+        b, k = self.n_worlds, self.n_uavs
+        a = check_actions(actions, (b, 3) if k == 1 else (b, k, 3), finite=False)
+        self.uav.command_from_action(a.reshape(b, k, 3), out=self._cmd)  # NaN/inf: ValueError
+
+    def step(self, active: np.ndarray | None = None) -> None:
+        """Advance the worlds in ``active`` (all whose run has not ended when ``None``) by
+        ``dt`` with the commands of the last :meth:`set_actions`; updates the rewards.
+        The other worlds are left unchanged. (The world does not advance a world whose run
+        has ended; the faces never pass one.)"""
+        s = self.state
+        if active is None:
+            active = ~self.world.done
+        if self.shaping.get("progress"):
+            np.copyto(self._prev_ty, s.target_pos[:, :, 1])
+        self.uav.step(s.uav_pos, s.uav_vel, s.uav_extra, self._cmd, s.uav_floor, active, self.dt)
+        self.world.step(self.dt, active)
+        self._rewards(active)
+
+    def _rewards(self, active: np.ndarray) -> None:
+        s, k = self.state, self._k
+        np.multiply(s.score[:, :k] - self._prev_score[:, :k], 1e-3, out=self.reward_score)
+        self._prev_score[:] = s.score
+        shaping = self.reward_shaping
+        if self.shaping:
+            shaping[:] = 0.0
+            w = self.shaping
+            if w.get("progress"):
+                dy = s.target_pos[:, :, 1] - self._prev_ty
+                dy = np.where(s.target_in_play, dy, 0.0).sum(axis=1) / self.rules.half_size
+                for side in range(k):
+                    shaping[:, side] += w["progress"] * (dy if side == 0 else -dy)
+            if w.get("proximity"):
+                for side in range(k):
+                    d = np.hypot(
+                        s.target_pos[:, :, 0] - s.uav_pos[:, side, None, 0],
+                        s.target_pos[:, :, 1] - s.uav_pos[:, side, None, 1],
+                    )
+                    d = np.where(s.target_in_play, d, np.inf).min(axis=1)
+                    d = np.where(np.isfinite(d), d, 0.0)
+                    shaping[:, side] -= w["proximity"] * self.dt * d / self.rules.arena_size
+            if w.get("fault"):
+                shaping -= w["fault"] * (s.uav_faults - self._prev_faults)
+            shaping[~active] = 0.0
+            self._prev_faults[:] = s.uav_faults
+            np.add(self.reward_score, shaping, out=self._reward)
+
+    def observe(self, out: np.ndarray | None = None, k: int = 0,
+                side: int | None = None) -> np.ndarray:  # fmt: skip
+        """Flat observations (B, layout.size) float32 of UAV k in side's frame (its own)."""
+        if out is None:
+            out = np.empty((self.n_worlds, self.layout.size), np.float32)
+        side = k if side is None else side
+        fill_mission_obs(out, self._offsets, self.state, k, side, self.rules, self.uav)
+        return out
+
+    def rewards(self) -> np.ndarray:
+        """The last step's rewards: score change / 1000 + shaping; (B,) with one UAV, else
+        (B, K)."""
+        return self._reward[:, 0] if self._k == 1 else self._reward
+
+    def terminated(self) -> np.ndarray:
+        return self.state.terminated
+
+    def truncated(self) -> np.ndarray:
+        return self.state.truncated
+
+    def info_arrays(self, agent: int = 0) -> dict[str, np.ndarray]:
+        """Per-world info of UAV ``agent``'s side as (B,) arrays (Mission7a-v0's Info)."""
+        s, k = self.state, agent
+        return {
+            "score": s.score[:, k].copy(),
+            "herded": s.herded[:, k].copy(),
+            "lost": s.lost[:, k].copy(),
+            "faults": s.uav_faults[:, k].copy(),
+            "touches": s.uav_touches[:, k].copy(),
+            "time": s.time.copy(),
+            "reward_score": self.reward_score[:, k].copy(),
+            "reward_shaping": self.reward_shaping[:, k].copy(),
+            "is_success": s.herded[:, k] >= self.rules.success_herded,
+        }
+
+    def info(self, index: int = 0, agent: int = 0) -> dict[str, Any]:
+        """World ``index``'s :meth:`info_arrays` as Python scalars."""
+        s, b, k = self.state, index, agent
+        herded = int(s.herded[b, k])
+        return {
+            "score": float(s.score[b, k]),
+            "herded": herded,
+            "lost": int(s.lost[b, k]),
+            "faults": int(s.uav_faults[b, k]),
+            "touches": int(s.uav_touches[b, k]),
+            "time": float(s.time[b]),
+            "reward_score": float(self.reward_score[b, k]),
+            "reward_shaping": float(self.reward_shaping[b, k]),
+            "is_success": herded >= self.rules.success_herded,
+        }
+
+    def world_state(self, index: int = 0) -> dict[str, Any]:
+        return world_state_dict(self, index)
+
+    def render(self, index: int, size: int) -> np.ndarray:
+        """World ``index`` seen from above, (size, size, 3) uint8 RGB."""
+        from ..render.topdown import render_topdown
+
+        return render_topdown(self.world_state(index), self.rules, self.uav.body_radius, size=size)
+
+
+class Mission7aEnv(TaskEnv):
     """IARC Mission 7a: one UAV herds ten wandering ground robots across the green line.
 
     ## Description
@@ -218,102 +389,9 @@ class Mission7aEnv(gym.Env):
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+    task_class = Mission7Batch
 
-    _KWARGS = ["render_mode", "rules", "dt", "uav_model", "obs_format", "shaping", "render_size",
-               "obs_mode", "camera_size", "perception", "degradations"]  # fmt: skip
-
-    def __init__(
-        self,
-        render_mode: str | None = None,
-        *,
-        rules: str | MissionRules | None = None,
-        dt: float = 0.1,
-        uav_model: str | UAVModel | None = None,
-        obs_format: str = "flat",
-        shaping: dict[str, float] | bool | None = None,
-        render_size: int = 512,
-        obs_mode: str = "truth",
-        camera_size: tuple[int, int] | None = None,
-        perception=None,
-        degradations: dict[str, int] | None = None,
-        **unknown: Any,
-    ) -> None:
-        check_unknown_kwargs("Mission7aEnv", unknown, self._KWARGS)
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"render_mode must be None or one of "
-                f"{self.metadata['render_modes']}, got {render_mode!r}"
-            )
-        if obs_format not in OBS_FORMATS:
-            raise ValueError(f"obs_format must be one of {OBS_FORMATS}, got {obs_format!r}")
-        check_obs_mode(obs_mode, obs_format, camera_size, perception, degradations)
-        self.render_mode = render_mode
-        self.obs_format = obs_format
-        self.obs_mode = obs_mode
-        self.render_size = int(render_size)
-        self.batch = Mission7Batch(1, 1, rules=rules, dt=dt, uav_model=uav_model, shaping=shaping)
-        self.rules = self.batch.rules
-        self.layout = self.batch.layout
-        self.metadata = dict(self.metadata, render_fps=round(1.0 / self.batch.dt))
-        self.action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
-        self.perception: PerceptionView | None = None
-        if obs_mode != "truth":
-            self.perception = PerceptionView(self.batch, obs_mode, camera_size, perception,
-                                             degradations)  # fmt: skip
-            if obs_mode == "perception":
-                self.layout = self.perception.layout
-                self._pobs = np.zeros(self.layout.size, np.float32)
-        if obs_mode == "camera":
-            self.observation_space = self.perception.space()
-        else:
-            self.observation_space = (
-                self.layout.box() if obs_format == "flat" else self.layout.dict_space()
-            )
-        self._obs = np.zeros((1, self.batch.layout.size), np.float32)
-        self._started = False
-        self._ended = False
-        self._active = np.ones(1, np.bool_)
-
-    # ------------------------------------------------------------------ gym API
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
-        super().reset(seed=seed)
-        self.batch.rngs[0] = self.np_random
-        self.batch.reset()
-        self._started = True
-        self._ended = False
-        if self.perception is not None:
-            self.perception.reset(self._active)
-        return self._observation(0.0), self._info()
-
-    def step(self, action):
-        if not self._started:
-            raise RuntimeError("call reset() before step()")
-        if self._ended:
-            raise RuntimeError("the episode has ended; call reset()")
-        self.batch.set_actions(action, (3,))
-        self.batch.step(self._active)
-        s = self.batch.state
-        self._ended = bool(s.terminated[0] or s.truncated[0])
-        reward = float(self.batch.reward_score[0, 0] + self.batch.reward_shaping[0, 0])
-        return (
-            self._observation(self.batch.dt),
-            reward,
-            bool(s.terminated[0]),
-            bool(s.truncated[0]),
-            self._info(),
-        )
-
-    def render(self):
-        if self.render_mode != "rgb_array":
-            return None
-        from ..render.topdown import render_topdown
-
-        return render_topdown(
-            self.world_state(), self.rules, self.batch.uav.body_radius, size=self.render_size
-        )
-
-    # ------------------------------------------------------------------ helpers
-    def world_state(self) -> dict[str, Any]:
+    def world_state(self, index: int = 0) -> dict[str, Any]:
         """The world's full state as a dict of named numpy arrays (copies).
 
         Keys (SI units, world frame) include ``time`` (s), ``target_pos`` (10, 2) m,
@@ -323,19 +401,17 @@ class Mission7aEnv(gym.Env):
         ``herded``, ``lost``, ``faults``, and every other field of
         :class:`~iarc_gym.sim.WorldState` without its batch axis.
         """
-        return world_state_dict(self.batch, 0)
+        return self.task.world_state(index)
 
-    def _observation(self, dt: float):
-        if self.obs_mode == "camera":
-            return self.perception.image(0)
-        self.batch.observe(0, out=self._obs)
-        if self.obs_mode == "perception":
-            obs = self.perception.fill(0, self._obs[0], dt, self._pobs).copy()
-        else:
-            obs = self._obs[0].copy()
-        if self.obs_format == "dict":
-            return {k: v.copy() for k, v in self.layout.unpack(obs).items()}
-        return obs
 
-    def _info(self) -> dict[str, Any]:
-        return self.batch.info(0, 0)
+class Mission7aVectorEnv(TaskVectorEnv):
+    """N Mission7a-v0 worlds stepped together (see :class:`Mission7aEnv` for the task,
+    spaces and arguments; :mod:`iarc_gym.envs.faces` for ``num_envs``,
+    ``max_episode_steps``, ``autoreset_mode`` and ``reset_mask``). With
+    ``obs_mode="perception"`` or ``"camera"`` each world has its own camera, detector and
+    tracker; a world's tracks are forgotten when it resets.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10,
+                "autoreset_mode": TaskVectorEnv.metadata["autoreset_mode"]}  # fmt: skip
+    task_class = Mission7Batch

@@ -1,139 +1,68 @@
-"""Named observation layouts and the compiled kernel that fills them.
-
-An :class:`ObsLayout` is an ordered list of named fields, each with a shape, finite
-bounds and a scale; a flat observation is their concatenation. ``layout.slice(obs, name)``
-reads one field from flat observations of any leading shape, ``layout.unpack(obs)`` all
-of them as a dict (the ``obs_format="dict"`` form).
+"""The Mission 7 observation: its named layout, the compiled kernel that fills it, and
+the perception form of its target fields.
 
 Positions are divided by the arena's half size (so the edge lines are at +/-1), the
 UAV's altitude by the ceiling, velocities by the vehicle's top speeds, times by their
-periods. Each UAV sees the world in its own goal-oriented frame: for side 1 (7b) the
-frame is turned by pi, so every side's green line is at y = +1.
+periods; each field's ``scale`` turns it back into SI units (``layout.value``). Each UAV
+sees the world in its own goal-oriented frame: for side 1 (7b) the frame is turned by
+pi, so every side's green line is at y = +1. The kernel takes its field offsets from the
+layout.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
-from gymnasium import spaces
 from numba import njit, prange
 
 from .._jit import serial_and_parallel
+from ..layout import ObsField, ObsLayout
 
-__all__ = ["ObsField", "ObsLayout", "mission7a_layout", "fill_mission_obs"]
-
-
-@dataclass(frozen=True)
-class ObsField:
-    """One named field of an observation."""
-
-    name: str
-    shape: tuple[int, ...]
-    low: float
-    high: float
-    doc: str
-
-    @property
-    def size(self) -> int:
-        return int(np.prod(self.shape)) if self.shape else 1
-
-
-class ObsLayout:
-    """An ordered set of :class:`ObsField`; see the module docstring."""
-
-    def __init__(self, fields: list[ObsField]) -> None:
-        self.fields = list(fields)
-        self._slices: dict[str, tuple[slice, tuple[int, ...]]] = {}
-        start = 0
-        for f in self.fields:
-            self._slices[f.name] = (slice(start, start + f.size), f.shape)
-            start += f.size
-        self.size = start
-
-    @property
-    def names(self) -> list[str]:
-        return [f.name for f in self.fields]
-
-    def slice(self, obs: np.ndarray, name: str) -> np.ndarray:
-        """Field ``name`` of flat observations ``obs`` (..., size), shaped (..., *shape)."""
-        try:
-            sl, shape = self._slices[name]
-        except KeyError:
-            raise KeyError(
-                f"no observation field {name!r}; fields: {', '.join(self.names)}"
-            ) from None
-        obs = np.asarray(obs)
-        return obs[..., sl].reshape(obs.shape[:-1] + shape)
-
-    def unpack(self, obs: np.ndarray) -> dict[str, np.ndarray]:
-        """All fields of ``obs`` by name."""
-        return {name: self.slice(obs, name) for name in self.names}
-
-    def low(self) -> np.ndarray:
-        return np.concatenate([np.full(f.size, f.low, np.float32) for f in self.fields])
-
-    def high(self) -> np.ndarray:
-        return np.concatenate([np.full(f.size, f.high, np.float32) for f in self.fields])
-
-    def box(self) -> spaces.Box:
-        """The flat observation space."""
-        return spaces.Box(self.low(), self.high(), (self.size,), np.float32)
-
-    def dict_space(self) -> spaces.Dict:
-        """The ``obs_format="dict"`` observation space."""
-        return spaces.Dict(
-            {f.name: spaces.Box(f.low, f.high, f.shape, np.float32) for f in self.fields}
-        )
-
-    def table(self) -> str:
-        """A markdown table of the layout (for docs)."""
-        rows = ["| field | shape | bounds | meaning |", "| --- | --- | --- | --- |"]
-        for f in self.fields:
-            rows.append(f"| `{f.name}` | {f.shape} | [{f.low}, {f.high}] | {f.doc} |")
-        return "\n".join(rows)
-
+__all__ = ["POS_BOUND", "mission7a_layout", "opponent_fields", "fill_mission_obs",
+           "fill_perception_targets", "KERNEL_FIELDS"]  # fmt: skip
 
 POS_BOUND = 2.0
 """Bound of normalised positions and velocities (values are clipped to it)."""
 
+KERNEL_FIELDS = ("uav_pos", "uav_vel", "target_pos", "target_heading", "target_in_play",
+                 "target_mode", "target_reverse_in", "obstacle_pos", "time_left")  # fmt: skip
+"""The fields :func:`fill_mission_obs` writes, in the order of its offsets array."""
 
-def mission7a_layout(n_targets: int = 10, n_obstacles: int = 4) -> ObsLayout:
-    """The Mission7a-v0 observation layout (one UAV)."""
-    b = POS_BOUND
+
+def mission7a_layout(rules, uav_model) -> ObsLayout:
+    """The Mission7a-v0 observation layout (one UAV) for ``rules`` and a vehicle model."""
+    b, n, m = POS_BOUND, rules.n_targets, rules.n_obstacles
+    h, c = rules.half_size, rules.ceiling
+    vxy, vz = uav_model.max_speed_xy, uav_model.max_speed_z
     return ObsLayout(
         [
-            ObsField(
-                "uav_pos", (3,), -b, b, "UAV x, y over the half size, altitude over the ceiling"
-            ),
-            ObsField(
-                "uav_vel",
-                (3,),
-                -b,
-                b,
-                "UAV vx, vy over the top horizontal speed, vz over the top climb rate",
-            ),
-            ObsField("target_pos", (n_targets, 2), -b, b, "target x, y over the half size"),
-            ObsField("target_heading", (n_targets, 2), -1.0, 1.0, "cos and sin of the heading"),
-            ObsField("target_in_play", (n_targets,), 0.0, 1.0, "1 while in the arena"),
-            ObsField(
-                "target_mode",
-                (n_targets, 4),
-                0.0,
-                1.0,
-                "one-hot TargetMode: FORWARD, NOISE, REVERSE, TOUCH",
-            ),
-            ObsField(
-                "target_reverse_in",
-                (n_targets,),
-                0.0,
-                1.0,
-                "time to the next timed reversal over reverse_period",
-            ),
-            ObsField("obstacle_pos", (n_obstacles, 2), -b, b, "obstacle x, y over the half size"),
-            ObsField("time_left", (1,), 0.0, 1.0, "time left over time_limit"),
+            ObsField("uav_pos", (3,), -b, b,
+                     "UAV x, y over the half size, altitude over the ceiling", (h, h, c)),
+            ObsField("uav_vel", (3,), -b, b,
+                     "UAV vx, vy over the top horizontal speed, vz over the top climb rate",
+                     (vxy, vxy, vz)),
+            ObsField("target_pos", (n, 2), -b, b, "target x, y over the half size", h),
+            ObsField("target_heading", (n, 2), -1.0, 1.0, "cos and sin of the heading"),
+            ObsField("target_in_play", (n,), 0.0, 1.0, "1 while in the arena"),
+            ObsField("target_mode", (n, 4), 0.0, 1.0,
+                     "one-hot TargetMode: FORWARD, NOISE, REVERSE, TOUCH"),
+            ObsField("target_reverse_in", (n,), 0.0, 1.0,
+                     "time to the next timed reversal over reverse_period", rules.reverse_period),
+            ObsField("obstacle_pos", (m, 2), -b, b, "obstacle x, y over the half size", h),
+            ObsField("time_left", (1,), 0.0, 1.0, "time left over time_limit", rules.time_limit),
         ]
-    )
+    )  # fmt: skip
+
+
+def opponent_fields(rules, uav_model) -> list[ObsField]:
+    """The two fields Mission 7b appends: the opponent UAV's position and velocity."""
+    b, h, c = POS_BOUND, rules.half_size, rules.ceiling
+    vxy, vz = uav_model.max_speed_xy, uav_model.max_speed_z
+    return [
+        ObsField("opponent_pos", (3,), -b, b,
+                 "opponent x, y over the half size, altitude over the ceiling", (h, h, c)),
+        ObsField("opponent_vel", (3,), -b, b,
+                 "opponent vx, vy over the top speed, vz over the top climb rate", (vxy, vxy, vz)),
+    ]  # fmt: skip
 
 
 @njit(cache=True, inline="always")
@@ -141,45 +70,23 @@ def _clip(v, b):
     return max(-b, min(b, v))
 
 
-def _fill_batch(
-    k,
-    side,
-    out,
-    time,
-    tpos,
-    tdir,
-    tmode,
-    trev,
-    in_play,
-    opos,
-    upos,
-    uvel,
-    half,
-    ceiling,
-    vmax_xy,
-    vmax_z,
-    rev_period,
-    time_limit,
-):
-    """Write UAV k's observation of every world into ``out`` (B, size), in side's frame."""
-    b = POS_BOUND
+def _fill_batch(k, side, off, out, time, tpos, tdir, tmode, trev, in_play, opos, upos, uvel,
+                half, ceiling, vmax_xy, vmax_z, rev_period, time_limit, bound):  # fmt: skip
+    """Write UAV k's observation of every world into ``out`` (B, size), in side's frame;
+    ``off`` holds the offsets of :data:`KERNEL_FIELDS` in the layout."""
+    b = bound
     sg = -1.0 if side == 1 else 1.0
     n = tpos.shape[1]
     m = opos.shape[1]
-    p_pos = 6
-    p_head = p_pos + 2 * n
-    p_play = p_head + 2 * n
-    p_mode = p_play + n
-    p_rev = p_mode + 4 * n
-    p_obs = p_rev + n
-    p_time = p_obs + 2 * m
+    p_upos, p_uvel, p_pos, p_head, p_play, p_mode, p_rev, p_obs, p_time = (
+        off[0], off[1], off[2], off[3], off[4], off[5], off[6], off[7], off[8])  # fmt: skip
     for i in prange(out.shape[0]):
-        out[i, 0] = _clip(sg * upos[i, k, 0] / half, b)
-        out[i, 1] = _clip(sg * upos[i, k, 1] / half, b)
-        out[i, 2] = _clip(upos[i, k, 2] / ceiling, b)
-        out[i, 3] = _clip(sg * uvel[i, k, 0] / vmax_xy, b)
-        out[i, 4] = _clip(sg * uvel[i, k, 1] / vmax_xy, b)
-        out[i, 5] = _clip(uvel[i, k, 2] / vmax_z, b)
+        out[i, p_upos] = _clip(sg * upos[i, k, 0] / half, b)
+        out[i, p_upos + 1] = _clip(sg * upos[i, k, 1] / half, b)
+        out[i, p_upos + 2] = _clip(upos[i, k, 2] / ceiling, b)
+        out[i, p_uvel] = _clip(sg * uvel[i, k, 0] / vmax_xy, b)
+        out[i, p_uvel + 1] = _clip(sg * uvel[i, k, 1] / vmax_xy, b)
+        out[i, p_uvel + 2] = _clip(uvel[i, k, 2] / vmax_z, b)
         for j in range(n):
             for q in range(4):
                 out[i, p_mode + 4 * j + q] = 0.0
@@ -208,27 +115,49 @@ def _fill_batch(
 _fill_serial, _fill_parallel = serial_and_parallel(_fill_batch)
 
 
-def fill_mission_obs(out: np.ndarray, state, k: int, side: int, rules, uav_model) -> None:
-    """Fill ``out`` (B, layout.size) float32 with UAV k's observations (layout of
-    :func:`mission7a_layout`), seen from ``side``'s goal-oriented frame."""
+def fill_mission_obs(out: np.ndarray, offsets: np.ndarray, state, k: int, side: int, rules,
+                     uav_model) -> None:  # fmt: skip
+    """Fill ``out`` (B, size) float32 with UAV k's observations, seen from ``side``'s
+    goal-oriented frame; ``offsets`` = ``layout.offsets(KERNEL_FIELDS)``."""
     kernel = _fill_parallel if out.shape[0] >= 256 else _fill_serial
-    kernel(
-        k,
-        side,
-        out,
-        state.time,
-        state.target_pos,
-        state.target_dir,
-        state.target_mode,
-        state.target_reverse_elapsed,
-        state.target_in_play,
-        state.obstacle_pos,
-        state.uav_pos,
-        state.uav_vel,
-        rules.half_size,
-        rules.ceiling,
-        uav_model.max_speed_xy,
-        uav_model.max_speed_z,
-        rules.reverse_period,
-        rules.time_limit,
-    )
+    kernel(k, side, offsets, out, state.time, state.target_pos, state.target_dir,
+           state.target_mode, state.target_reverse_elapsed, state.target_in_play,
+           state.obstacle_pos, state.uav_pos, state.uav_vel, rules.half_size, rules.ceiling,
+           uav_model.max_speed_xy, uav_model.max_speed_z, rules.reverse_period,
+           rules.time_limit, POS_BOUND)  # fmt: skip
+
+
+def fill_perception_targets(obs: np.ndarray, layout: ObsLayout, tracks, rules, params,
+                            side: int = 0) -> None:  # fmt: skip
+    """Overwrite the target fields of one flat observation ``obs`` (layout.size,) with the
+    confirmed tracks, in side's goal-oriented frame (turned by pi for side 1), in place.
+
+    Slot j is the tracker's slot j (a track keeps its slot while it lives). Per slot:
+    ``target_pos`` the estimate over the half size, ``target_heading`` the unit direction
+    of the estimated velocity (0 below ``params.heading_min_speed``), ``target_in_play``
+    1, ``target_mode`` and ``target_reverse_in`` 0 (a camera does not see them), and
+    ``target_seen``, ``target_age``, ``target_sigma`` (see
+    :func:`~iarc_gym.envs.perception.perception_layout`). Empty slots are 0, with age and
+    sigma 1.
+    """
+    if obs.ndim != 1 or obs.shape[0] != layout.size or not obs.flags.c_contiguous:
+        raise ValueError(f"obs must be a contiguous ({layout.size},) array, got {obs.shape}")
+    n = rules.n_targets
+    sg = -1.0 if side == 1 else 1.0
+    ok = tracks.confirmed[:n]
+    pos = np.where(ok[:, None], sg * tracks.pos[:n] / rules.half_size, 0.0)
+    # slices of a contiguous 1-D array are views: writing them fills obs
+    view = {name: layout.slice(obs, name) for name in layout.names}
+    b = layout.field("target_pos").high
+    view["target_pos"][:] = np.clip(pos, -b, b)
+    speed = np.hypot(tracks.vel[:n, 0], tracks.vel[:n, 1])
+    moving = ok & (speed >= params.heading_min_speed)
+    head = sg * tracks.vel[:n] / np.where(speed > 0, speed, 1.0)[:, None]
+    view["target_heading"][:] = np.where(moving[:, None], head, 0.0)
+    view["target_in_play"][:] = ok
+    view["target_mode"][:] = 0.0
+    view["target_reverse_in"][:] = 0.0
+    view["target_seen"][:] = ok & tracks.seen[:n]
+    view["target_age"][:] = np.where(ok, np.minimum(tracks.unseen_s[:n] / params.age_scale_s, 1), 1)
+    sig = np.minimum(tracks.pos_sigma[:n] / params.sigma_scale_m, 1.0)
+    view["target_sigma"][:] = np.where(ok, sig, 1.0)

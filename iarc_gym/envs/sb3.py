@@ -1,26 +1,32 @@
-"""A Stable-Baselines3 ``VecEnv`` over one batched Mission7a world.
+"""A Stable-Baselines3 ``VecEnv`` over the native vector env of any env of the suite.
 
-SB3 does not take a Gymnasium ``VectorEnv``; :func:`make_sb3_vec_env` builds this adapter,
-which follows SB3's own auto-reset semantics: a world whose episode ends is reset in the
-same ``step_wait``; the returned observation is the new episode's first, and
-``info["terminal_observation"]`` holds the last one, with ``info["TimeLimit.truncated"]``
-true when the episode was cut by the time limit rather than terminated. To stay fast at
-thousands of worlds, only the info of a world whose episode ended is filled (with the
-keys of ``Mission7aEnv``'s info, ``is_success`` among them); the others are empty.
+SB3 does not take a Gymnasium ``VectorEnv``; :func:`make_sb3_vec_env` builds this adapter
+by env id. It follows SB3's own conventions: a world whose episode ends is reset in the
+same ``step_wait`` (the vector env runs in ``AutoresetMode.SAME_STEP``); the returned
+observation is the new episode's first, ``info["terminal_observation"]`` holds the last
+one, ``info["TimeLimit.truncated"]`` is true when the episode was cut by the time limit
+rather than terminated, and ``info["episode"]`` = ``{"r": return, "l": length, "t":
+seconds since the adapter was made}`` as SB3's ``Monitor`` writes it (so
+``model.ep_info_buffer`` and the logged ``rollout/ep_rew_mean`` work without a wrapper).
+To stay fast at thousands of worlds, only the info of a world whose episode ended is
+filled (with the env's info keys, ``is_success`` among them); the others are empty.
 
     from stable_baselines3 import PPO
     from iarc_gym.envs.sb3 import make_sb3_vec_env
-    venv = make_sb3_vec_env(num_envs=64, seed=0, shaping=True)
+    venv = make_sb3_vec_env("iarc_gym/Intercept-v0", num_envs=64, seed=0)
     PPO("MlpPolicy", venv).learn(100_000)
 """
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
+from gymnasium.vector import AutoresetMode
 
-from .vector import Mission7aVectorEnv, resolve_seeds
+from ..checks import resolve_seeds
 
 try:
     from stable_baselines3.common.vec_env.base_vec_env import VecEnv
@@ -29,25 +35,26 @@ except ImportError as e:  # pragma: no cover - exercised only without the extra
         "iarc_gym.envs.sb3 needs Stable-Baselines3: pip install 'iarc-gym[train]'"
     ) from e
 
-__all__ = ["Mission7aSB3VecEnv", "make_sb3_vec_env"]
+__all__ = ["SB3VecEnv", "make_sb3_vec_env"]
 
 
-class Mission7aSB3VecEnv(VecEnv):
-    """N Mission7a-v0 worlds as an SB3 ``VecEnv`` (module docstring); ``env_kwargs`` are
-    those of ``Mission7aEnv``."""
+class SB3VecEnv(VecEnv):
+    """A native vector env of the suite (a :class:`~iarc_gym.envs.faces.TaskVectorEnv` in
+    ``SAME_STEP`` mode) as an SB3 ``VecEnv`` (module docstring)."""
 
-    def __init__(self, num_envs: int = 8, seed: int | None = None, **env_kwargs: Any) -> None:
-        self.venv = Mission7aVectorEnv(num_envs, **env_kwargs)
-        self.render_mode = self.venv.render_mode
-        super().__init__(
-            self.venv.num_envs, self.venv.single_observation_space, self.venv.single_action_space
-        )
+    def __init__(self, venv, seed: int | None = None) -> None:
+        if getattr(venv, "autoreset_mode", None) != AutoresetMode.SAME_STEP:
+            raise ValueError("SB3VecEnv needs a vector env with autoreset_mode=SAME_STEP")
+        self.venv = venv
+        self.render_mode = venv.render_mode
+        super().__init__(venv.num_envs, venv.single_observation_space, venv.single_action_space)
+        self.layout, self.rules, self.uav_model = venv.layout, venv.rules, venv.uav_model
+        self.params, self.dt = venv.params, venv.dt
         self._pending_seed = seed
         self._actions: np.ndarray | None = None
-
-    @property
-    def batch(self):
-        return self.venv.batch
+        self._returns = np.zeros(self.num_envs)
+        self._lengths = np.zeros(self.num_envs, np.int64)
+        self._t0 = time.perf_counter()
 
     def seed(self, seed: int | None = None):
         self._pending_seed = seed
@@ -61,6 +68,8 @@ class Mission7aSB3VecEnv(VecEnv):
                 seed = list(seeds)
         obs, _ = self.venv.reset(seed=seed)
         self._pending_seed = None
+        self._returns[:] = 0.0
+        self._lengths[:] = 0
         if hasattr(self, "_reset_seeds"):
             self._reset_seeds()
         if hasattr(self, "_reset_options"):
@@ -73,31 +82,24 @@ class Mission7aSB3VecEnv(VecEnv):
     def step_wait(self):
         if self._actions is None:
             raise RuntimeError("step_async must be called before step_wait")
-        batch = self.batch
-        batch.set_actions(self._actions, (self.num_envs, 1, 3))
-        self._actions = None
-        batch.step()
-        s = batch.state
-        rewards = (batch.reward_score[:, 0] + batch.reward_shaping[:, 0]).astype(np.float32)
-        terminated = s.terminated.copy()
-        truncated = s.truncated.copy()
+        actions, self._actions = self._actions, None
+        obs, rewards, terminated, truncated, info = self.venv.step(actions)
         dones = terminated | truncated
-        obs = self.venv._observation()
+        self._returns += rewards
+        self._lengths += 1
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         if dones.any():
-            info = batch.info_arrays(0)
-            idx = np.flatnonzero(dones)
-            for i in idx:
-                infos[i].update({k: v[i].item() for k, v in info.items()})
-                if isinstance(obs, dict):
-                    infos[i]["terminal_observation"] = {k: v[i].copy() for k, v in obs.items()}
-                else:
-                    infos[i]["terminal_observation"] = obs[i].copy()
-                infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
-                infos[i]["episode_end"] = "truncated" if truncated[i] else "terminated"
-            batch.reset(dones)
-            obs = self.venv._observation()
-        return obs, rewards, dones, infos
+            final, t = info["final_info"], round(time.perf_counter() - self._t0, 6)
+            keys = [k for k in final if not k.startswith("_")]
+            for i in np.flatnonzero(dones):
+                d = infos[i]
+                d.update({k: np.asarray(final[k][i]).tolist() for k in keys})
+                d["terminal_observation"] = info["final_obs"][i]
+                d["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+                d["episode"] = {"r": float(self._returns[i]), "l": int(self._lengths[i]), "t": t}
+            self._returns[dones] = 0.0
+            self._lengths[dones] = 0
+        return obs, rewards.astype(np.float32), dones, infos
 
     def close(self) -> None:
         self.venv.close()
@@ -131,9 +133,30 @@ class Mission7aSB3VecEnv(VecEnv):
     def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
         return [False for _ in self._indices(indices)]
 
+    def world_state(self, index: int = 0) -> dict[str, Any]:
+        """World ``index``'s full state (see the env's ``world_state``)."""
+        return self.venv.world_state(index)
 
-def make_sb3_vec_env(
-    num_envs: int = 8, seed: int | None = None, **env_kwargs: Any
-) -> Mission7aSB3VecEnv:
-    """An SB3 ``VecEnv`` of ``num_envs`` Mission7a-v0 worlds over one batched world."""
-    return Mission7aSB3VecEnv(num_envs, seed=seed, **env_kwargs)
+
+def make_sb3_vec_env(env_id: str = "iarc_gym/Mission7a-v0", num_envs: int = 8,
+                     seed: int | None = None, **env_kwargs: Any) -> SB3VecEnv:  # fmt: skip
+    """An SB3 ``VecEnv`` of ``num_envs`` worlds of the env ``env_id`` (any id of the suite
+    with a native vector env), in one batch; ``env_kwargs`` are the env's arguments."""
+    if not isinstance(env_id, str):
+        raise TypeError(
+            f"env_id must be an env id such as 'iarc_gym/Mission7a-v0', got {env_id!r} "
+            "(pass num_envs by keyword)"
+        )
+    spec = gym.spec(env_id)
+    if spec.vector_entry_point is None:
+        raise ValueError(f"{env_id} has no native vector env")
+    if "autoreset_mode" in env_kwargs:
+        raise TypeError("make_sb3_vec_env sets autoreset_mode itself (SB3 resets at once)")
+    entry = spec.vector_entry_point
+    if isinstance(entry, str):
+        from gymnasium.envs.registration import load_env_creator
+
+        entry = load_env_creator(entry)
+    kwargs = {**spec.kwargs, **env_kwargs}
+    venv = entry(num_envs=num_envs, autoreset_mode=AutoresetMode.SAME_STEP, **kwargs)
+    return SB3VecEnv(venv, seed=seed)

@@ -1,82 +1,100 @@
-"""``iarc_gym/X8Velocity-v0``: fly the nonlinear X8 to track random velocity setpoints."""
+"""``iarc_gym/X8Velocity-v0``: fly the nonlinear X8 to track random velocity setpoints.
+
+:class:`X8VelocityBatch` is the task (N X8 plants in one batched model), with its named
+observation layout; :class:`X8VelocityEnv` and :class:`X8VelocityVectorEnv` are its faces.
+"""
 
 from __future__ import annotations
 
 import math
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-from gymnasium.utils import seeding
-from gymnasium.vector import AutoresetMode, VectorEnv
-from gymnasium.vector.utils import batch_space
 
+from ..checks import check_actions, check_dt, check_int, check_number
+from ..layout import ObsField, ObsLayout
 from ..vehicle.x8 import X8Model, X8Params, X8State, hover_speed
+from .faces import TaskEnv, TaskVectorEnv
+from .task import SeededWorlds
 
-__all__ = ["X8VelocityEnv", "X8VelocityVectorEnv", "X8VelocityBatch", "ACTION_MODES"]
+__all__ = ["X8VelocityEnv", "X8VelocityVectorEnv", "X8VelocityBatch", "ACTION_MODES",
+           "x8_velocity_layout"]  # fmt: skip
 
 ACTION_MODES = ("attitude", "rotor_speeds")
-_OBS_SIZE = 19
-_OBS_BOUND = 10.0
+OBS_BOUND = 10.0
 """Every observation value is clipped to +-this (only body rates or speeds far beyond
 the task reach it)."""
 
-
-_MAY_BE_ZERO = {
-    "alive_bonus",
-    "tracking_weight",
-    "control_weight",
-    "crash_penalty",
-    "max_setpoint_z",
-}
-
-_OPTIONS = dict(
-    dt=0.05,
-    episode_seconds=20.0,
-    setpoint_period=4.0,
-    max_setpoint_xy=3.0,
-    max_setpoint_z=0.5,
-    max_yaw_rate=math.pi / 2,
-    start_altitude=10.0,
-    box_half_size=100.0,
-    ceiling=20.0,
-    tilt_limit=1.0,
-    crash_speed=1.0,
-    alive_bonus=1.0,
-    tracking_weight=1.0,
-    control_weight=0.1,
-    crash_penalty=100.0,
-)
-"""The numeric options of the task and their defaults (see the env's Arguments table)."""
-
 _TERMS = ("reward_alive", "reward_tracking", "reward_control", "reward_crash")
 
+# option: (low, high, low_open); the bounds keep a step's time bounded
+_BOUNDS = dict(
+    episode_seconds=(0.0, 3600.0, True),
+    setpoint_period=(0.0, 3600.0, True),
+    max_setpoint_xy=(0.0, 20.0, True),
+    max_setpoint_z=(0.0, 10.0, False),
+    max_yaw_rate=(0.0, 10.0, True),
+    start_altitude=(0.0, 1000.0, True),
+    box_half_size=(0.0, 1e4, True),
+    ceiling=(0.0, 1e4, True),
+    tilt_limit=(0.0, math.pi, True),
+    crash_speed=(0.0, 100.0, True),
+    alive_bonus=(0.0, 1e6, False),
+    tracking_weight=(0.0, 1e6, False),
+    control_weight=(0.0, 1e6, False),
+    crash_penalty=(0.0, 1e6, False),
+)
 
-class X8VelocityBatch:
-    """N X8 velocity-tracking tasks stepped together (one batched X8 plant).
 
-    The single env is a batch of one and the vector env a batch of N, so the task's
-    reward, termination and setpoint logic exist once. Per-world randomness comes from
-    ``rngs[i]`` (starting state and setpoints).
-    """
+def x8_velocity_layout(max_setpoint_xy: float = 3.0, start_altitude: float = 10.0,
+                       setpoint_period: float = 4.0) -> ObsLayout:  # fmt: skip
+    """The X8Velocity-v0 observation layout (the table of the env's docstring)."""
+    b, v = OBS_BOUND, max_setpoint_xy
+    return ObsLayout(
+        [
+            ObsField("vel", (3,), -b, b, "velocity, world, over max_setpoint_xy", v),
+            ObsField("v_ref", (3,), -b, b, "the velocity setpoint, same scale", v),
+            ObsField("roll_pitch", (2,), -b, b, "roll, pitch, rad"),
+            ObsField("yaw", (2,), -b, b, "cos, sin of yaw"),
+            ObsField("body_rates", (3,), -b, b, "body rates p, q, r over pi rad/s", math.pi),
+            ObsField("rotor_speeds", (4,), -b, b, "rotor speeds, 2 w / w_max - 1"),
+            ObsField("altitude", (1,), -b, b, "altitude over start_altitude", start_altitude),
+            ObsField("setpoint_in", (1,), -b, b, "time to the next setpoint over setpoint_period",
+                     setpoint_period),
+        ]
+    )  # fmt: skip
 
-    def __init__(self, n: int, action_mode: str = "attitude", params: X8Params | None = None,
-                 **options: float) -> None:  # fmt: skip
+
+class X8VelocityBatch(SeededWorlds):
+    """N X8 velocity-tracking tasks stepped together (a :class:`~iarc_gym.envs.task.Task`
+    over one batched X8 plant; arguments as the env's table). Per-world randomness comes
+    from ``rngs[i]`` (starting state and setpoints)."""
+
+    n_agents = 1
+    render_modes = ()
+    scene = None
+
+    def __init__(self, n_worlds: int, *, action_mode: str = "attitude",
+                 params: X8Params | None = None, dt: float = 0.05,
+                 episode_seconds: float = 20.0, setpoint_period: float = 4.0,
+                 max_setpoint_xy: float = 3.0, max_setpoint_z: float = 0.5,
+                 max_yaw_rate: float = math.pi / 2, start_altitude: float = 10.0,
+                 box_half_size: float = 100.0, ceiling: float = 20.0, tilt_limit: float = 1.0,
+                 crash_speed: float = 1.0, alive_bonus: float = 1.0,
+                 tracking_weight: float = 1.0, control_weight: float = 0.1,
+                 crash_penalty: float = 100.0) -> None:  # fmt: skip
         if action_mode not in ACTION_MODES:
             raise ValueError(f"action_mode must be one of {ACTION_MODES}, got {action_mode!r}")
-        unknown = [k for k in options if k not in _OPTIONS]
-        if unknown:
-            raise TypeError(f"unknown argument(s) {unknown}; valid: action_mode, params, "
-                            f"{', '.join(_OPTIONS)}")  # fmt: skip
-        for name, default in _OPTIONS.items():
-            v = float(options.get(name, default))
-            if not math.isfinite(v) or v < 0 or (v == 0 and name not in _MAY_BE_ZERO):
-                raise ValueError(f"{name} must be a finite number > 0 (>= 0 for weights), got {v}")
-            setattr(self, name, v)
+        if params is not None and not isinstance(params, X8Params):
+            raise TypeError(f"params must be X8Params, got {type(params).__name__}")
+        self.dt = check_dt(dt)
+        given = dict(locals())
+        for name, (lo, hi, lo_open) in _BOUNDS.items():
+            setattr(self, name, check_number(name, given[name], lo, hi, low_open=lo_open))
         if self.start_altitude >= self.ceiling:
             raise ValueError("start_altitude must be below the ceiling")
-        self.n = int(n)
+        self.n = n = check_int("n_worlds", n_worlds, 1, 1 << 20)
         self.action_mode = action_mode
         self.model = X8Model(params)
         self.params = p = self.model.params
@@ -86,13 +104,16 @@ class X8VelocityBatch:
             self.hover_action = np.array([0.0, 0.0, 0.0, 2.0 * hover_thrust - 1.0])
         else:
             self.hover_action = np.full(4, 2.0 * hover_speed(p) / p.rotor_speed_max - 1.0)
-        n = self.n
-        self.rngs = [seeding.np_random(None)[0] for _ in range(n)]
+        self.layout = x8_velocity_layout(self.max_setpoint_xy, self.start_altitude,
+                                         self.setpoint_period)  # fmt: skip
+        self.action_space = spaces.Box(-1.0, 1.0, (4,), np.float32)
+        self._init_rngs(n)
         self.pos = np.zeros((n, 3))
         self.vel = np.zeros((n, 3))
         self.extra = np.zeros((n, self.model.extra_size))
         self.floor = np.zeros(n)
         self.cmd = np.zeros((n, 4))
+        self._a = np.zeros((n, 4))
         self.v_ref = np.zeros((n, 3))
         self.time = np.zeros(n)
         self.next_setpoint = np.zeros(n)
@@ -100,8 +121,12 @@ class X8VelocityBatch:
         self.tilted = np.zeros(n, np.bool_)
         self.crashed = np.zeros(n, np.bool_)
         self.outside = np.zeros(n, np.bool_)
-        self.terminated = np.zeros(n, np.bool_)
-        self.truncated = np.zeros(n, np.bool_)
+        self._terminated = np.zeros(n, np.bool_)
+        self._truncated = np.zeros(n, np.bool_)
+
+    @property
+    def n_worlds(self) -> int:
+        return self.n
 
     def _draw_setpoint(self, i: int) -> None:
         rng = self.rngs[i]
@@ -127,30 +152,20 @@ class X8VelocityBatch:
             self._draw_setpoint(i)
         for t in self.terms.values():
             t[mask] = 0.0
-        for flag in (self.tilted, self.crashed, self.outside, self.terminated, self.truncated):
+        for flag in (self.tilted, self.crashed, self.outside, self._terminated,
+                     self._truncated):  # fmt: skip
             flag[mask] = False
 
-    def check_actions(self, actions) -> np.ndarray:
-        """Actions (N, 4) read, checked and clipped; ``ValueError`` (nothing changed) when
-        they cannot be read as N x 4 numbers or hold NaN or inf."""
-        try:
-            a = np.asarray(actions, dtype=np.float64)
-        except (TypeError, ValueError) as e:
-            raise ValueError(f"action cannot be read as {self.n} x 4 numbers: {e}") from None
-        if a.size != 4 * self.n:
-            raise ValueError(
-                f"action has shape {a.shape}; expected ({self.n}, 4)"
-                if self.n > 1
-                else f"action has shape {a.shape}; expected (4,)"
-            )
-        a = a.reshape(self.n, 4)
-        if not np.isfinite(a).all():
-            raise ValueError(f"action contains NaN or inf: {a}; the state was not changed")
-        return np.clip(a, -1.0, 1.0)
+    def set_actions(self, actions) -> None:
+        """Check ``actions`` (N, 4) (``ValueError`` for any other shape or NaN/inf, nothing
+        changed) and keep them, clipped to [-1, 1], for the next :meth:`step`."""
+        self._a[:] = np.clip(check_actions(actions, (self.n, 4)), -1.0, 1.0)
 
-    def step(self, a: np.ndarray, active: np.ndarray) -> None:
-        """Advance the worlds in ``active`` by ``dt`` with checked actions ``a`` (N, 4)."""
-        p = self.params
+    def step(self, active: np.ndarray | None = None) -> None:
+        """Advance the worlds in ``active`` (all when None) by ``dt`` with the actions of
+        the last :meth:`set_actions`; the others are left unchanged."""
+        p, a = self.params, self._a
+        active = np.ones(self.n, np.bool_) if active is None else active
         if self.action_mode == "attitude":
             self.cmd[:, 0] = a[:, 0] * p.tilt_max
             self.cmd[:, 1] = a[:, 1] * p.tilt_max
@@ -183,48 +198,61 @@ class X8VelocityBatch:
         for k, v in terms.items():
             self.terms[k][active] = v[active]
         for dst, src in ((self.tilted, tilted), (self.crashed, crashed),
-                         (self.outside, outside), (self.terminated, terminated),
-                         (self.truncated, truncated)):  # fmt: skip
+                         (self.outside, outside), (self._terminated, terminated),
+                         (self._truncated, truncated)):  # fmt: skip
             dst[active] = src[active]
 
-    def reward(self) -> np.ndarray:
+    def rewards(self) -> np.ndarray:
         """(N,) the last step's reward: the sum of the terms."""
         return sum(self.terms[k] for k in _TERMS)
 
+    def terminated(self) -> np.ndarray:
+        return self._terminated
+
+    def truncated(self) -> np.ndarray:
+        return self._truncated
+
     def observe(self, out: np.ndarray | None = None) -> np.ndarray:
-        """(N, 19) float32 observations (the table of the env's docstring)."""
-        out = np.empty((self.n, _OBS_SIZE), np.float32) if out is None else out
-        e = self.extra
-        s = self.max_setpoint_xy
-        out[:, 0:3] = self.vel / s
-        out[:, 3:6] = self.v_ref / s
-        out[:, 6] = e[:, X8State.PHI]
-        out[:, 7] = e[:, X8State.THETA]
-        out[:, 8] = np.cos(e[:, X8State.PSI])
-        out[:, 9] = np.sin(e[:, X8State.PSI])
-        out[:, 10:13] = e[:, X8State.P : X8State.R + 1] / math.pi
-        out[:, 13:17] = 2.0 * e[:, X8State.W1 : X8State.W1 + 4] / self.params.rotor_speed_max - 1
-        out[:, 17] = self.pos[:, 2] / self.start_altitude
-        out[:, 18] = (self.next_setpoint - self.time) / self.setpoint_period
-        np.clip(out, -_OBS_BOUND, _OBS_BOUND, out=out)
+        """(N, 19) float32 observations (:func:`x8_velocity_layout`)."""
+        out = np.empty((self.n, self.layout.size), np.float32) if out is None else out
+        e, lay = self.extra, self.layout
+        w1 = int(X8State.W1)
+        fields = dict(
+            vel=self.vel / self.max_setpoint_xy,
+            v_ref=self.v_ref / self.max_setpoint_xy,
+            roll_pitch=e[:, X8State.PHI : X8State.THETA + 1],
+            yaw=np.stack([np.cos(e[:, X8State.PSI]), np.sin(e[:, X8State.PSI])], axis=1),
+            body_rates=e[:, X8State.P : X8State.R + 1] / math.pi,
+            rotor_speeds=2.0 * e[:, w1 : w1 + 4] / self.params.rotor_speed_max - 1.0,
+            altitude=self.pos[:, 2:3] / self.start_altitude,
+            setpoint_in=((self.next_setpoint - self.time) / self.setpoint_period)[:, None],
+        )
+        for name, v in fields.items():
+            o = lay.offset(name)
+            out[:, o : o + v.shape[1]] = v
+        np.clip(out, -OBS_BOUND, OBS_BOUND, out=out)
         return out
 
-    def info(self, i: int) -> dict[str, Any]:
-        """World i's info: the reward terms, ``v_ref``, ``speed_error``, ``time``, ``pos``
-        and the termination flags."""
-        return {
-            **{k: float(v[i]) for k, v in self.terms.items()},
-            "v_ref": self.v_ref[i].copy(),
-            "speed_error": float(np.linalg.norm(self.vel[i] - self.v_ref[i])),
-            "time": float(self.time[i]),
-            "pos": self.pos[i].copy(),
-            "tilted": bool(self.tilted[i]),
-            "crashed": bool(self.crashed[i]),
-            "outside": bool(self.outside[i]),
-        }
+    def info_arrays(self, agent: int = 0) -> dict[str, np.ndarray]:
+        """Per-world info: the reward terms, ``v_ref``, ``speed_error``, ``time``, ``pos``
+        and the termination flags ``tilted``, ``crashed``, ``outside``."""
+        out: dict[str, np.ndarray] = {k: v.copy() for k, v in self.terms.items()}
+        out.update(v_ref=self.v_ref.copy(), time=self.time.copy(), pos=self.pos.copy(),
+                   speed_error=np.linalg.norm(self.vel - self.v_ref, axis=1),
+                   tilted=self.tilted.copy(), crashed=self.crashed.copy(),
+                   outside=self.outside.copy())  # fmt: skip
+        return out
+
+    def world_state(self, index: int = 0) -> dict[str, Any]:
+        """World ``index``'s vehicle: ``pos`` (3,) m, ``vel`` (3,) m/s, ``extra`` (the X8's
+        attitude, body rates and rotor speeds, :class:`~iarc_gym.vehicle.X8State`),
+        ``v_ref`` (3,) m/s, ``time`` s."""
+        i = int(index)
+        return dict(pos=self.pos[i].copy(), vel=self.vel[i].copy(), extra=self.extra[i].copy(),
+                    v_ref=self.v_ref[i].copy(), time=float(self.time[i]))  # fmt: skip
 
 
-class X8VelocityEnv(gym.Env):
+class X8VelocityEnv(TaskEnv):
     """Track random world-frame velocity setpoints with the X8 plant, without crashing.
 
     ## Description
@@ -256,18 +284,20 @@ class X8VelocityEnv(gym.Env):
     3 rear left, 4 rear right.
 
     ## Observation Space
-    ``Box(-10, 10, (19,), float32)``, each value clipped to that range:
+    ``Box(-10, 10, (19,), float32)`` (or a ``Dict`` of the same fields with
+    ``obs_format="dict"``), each value clipped to that range; read a field with
+    ``env.unwrapped.layout.slice(obs, name)``:
 
-    | index | meaning |
-    | --- | --- |
-    | 0-2 | velocity, world, over ``max_setpoint_xy`` |
-    | 3-5 | the setpoint ``v_ref``, same scale |
-    | 6-7 | roll, pitch, rad |
-    | 8-9 | cos, sin of yaw |
-    | 10-12 | body rates p, q, r over pi rad/s |
-    | 13-16 | rotor speeds, 2 w / w_max - 1 |
-    | 17 | altitude over ``start_altitude`` |
-    | 18 | time to the next setpoint over ``setpoint_period`` |
+    | field | shape | meaning |
+    | --- | --- | --- |
+    | `vel` | (3,) | velocity, world, over ``max_setpoint_xy`` |
+    | `v_ref` | (3,) | the setpoint, same scale |
+    | `roll_pitch` | (2,) | roll, pitch, rad |
+    | `yaw` | (2,) | cos, sin of yaw |
+    | `body_rates` | (3,) | body rates p, q, r over pi rad/s |
+    | `rotor_speeds` | (4,) | rotor speeds, 2 w / w_max - 1 |
+    | `altitude` | (1,) | altitude over ``start_altitude`` |
+    | `setpoint_in` | (1,) | time to the next setpoint over ``setpoint_period`` |
 
     ## Rewards
     Per step, each term also in ``info``:
@@ -293,7 +323,7 @@ class X8VelocityEnv(gym.Env):
     | argument | default | meaning |
     | --- | --- | --- |
     | `action_mode` | `"attitude"` | `"attitude"` or `"rotor_speeds"` |
-    | `dt` | 0.05 | s per env step (10 plant substeps at 200 Hz) |
+    | `dt` | 0.05 | s per env step, in (0, 1] (10 plant substeps at 200 Hz) |
     | `episode_seconds` | 20.0 | s before truncation |
     | `setpoint_period` | 4.0 | s between setpoints |
     | `max_setpoint_xy` | 3.0 | m/s, horizontal setpoint radius |
@@ -320,123 +350,30 @@ class X8VelocityEnv(gym.Env):
     - v0: initial version.
     """
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": [], "render_fps": 20}
+    task_class = X8VelocityBatch
 
-    def __init__(self, action_mode: str = "attitude", params: X8Params | None = None,
-                 render_mode: str | None = None, **options: float) -> None:  # fmt: skip
-        if render_mode is not None:
-            raise ValueError("X8VelocityEnv has no render modes")
-        self.batch = X8VelocityBatch(1, action_mode, params, **options)
-        self.render_mode = None
-        self.action_mode = action_mode
-        self.model = self.batch.model
-        self.params = self.batch.params
-        self.hover_action = self.batch.hover_action
-        for name in _OPTIONS:
-            setattr(self, name, getattr(self.batch, name))
-        self.metadata = dict(self.metadata, render_fps=round(1.0 / self.dt))
-        self.action_space = spaces.Box(-1.0, 1.0, (4,), np.float32)
-        self.observation_space = spaces.Box(-_OBS_BOUND, _OBS_BOUND, (_OBS_SIZE,), np.float32)
-        self._vel = self.batch.vel
-        self._extra = self.batch.extra
-        self._pos = self.batch.pos
-        self._active = np.ones(1, np.bool_)
+    @property
+    def hover_action(self) -> np.ndarray:
+        """The action that holds the X8 in hover (thrust equal to its weight), (4,)."""
+        return self.task.hover_action.copy()
 
     @property
     def v_ref(self) -> np.ndarray:
         """The current velocity setpoint, world frame, m/s."""
-        return self.batch.v_ref[0]
+        return self.task.v_ref[0].copy()
 
     @property
     def time(self) -> float:
         """Seconds since the reset."""
-        return float(self.batch.time[0])
-
-    def _observation(self) -> np.ndarray:
-        return self.batch.observe()[0]
-
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
-        super().reset(seed=seed)
-        self.batch.rngs[0] = self.np_random
-        self.batch.reset()
-        info = self.batch.info(0)
-        for k in ("tilted", "crashed", "outside"):
-            info.pop(k)
-        return self._observation(), info
-
-    def step(self, action):
-        a = self.batch.check_actions(action)
-        self.batch.step(a, self._active)
-        b = self.batch
-        return (self._observation(), float(b.reward()[0]), bool(b.terminated[0]),
-                bool(b.truncated[0]), b.info(0))  # fmt: skip
-
-    def render(self):
-        return None
+        return float(self.task.time[0])
 
 
-class X8VelocityVectorEnv(VectorEnv):
-    """N X8VelocityEnv tasks in one batched X8 plant (NEXT_STEP auto-reset: the step after
-    a world's episode ends resets it, with reward 0 and its action ignored). Arguments are
-    those of :class:`X8VelocityEnv` plus ``num_envs``; ``info`` holds (N,) arrays."""
+class X8VelocityVectorEnv(TaskVectorEnv):
+    """N X8VelocityEnv tasks in one batched X8 plant (arguments as :class:`X8VelocityEnv`;
+    :mod:`iarc_gym.envs.faces` for ``num_envs``, ``max_episode_steps``, ``autoreset_mode``
+    and ``reset_mask``); ``info`` holds (N,) arrays."""
 
-    metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
-
-    def __init__(self, num_envs: int = 1, action_mode: str = "attitude",
-                 params: X8Params | None = None, render_mode: str | None = None,
-                 **options: float) -> None:  # fmt: skip
-        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)):
-            raise TypeError(f"num_envs must be an int, got {type(num_envs).__name__}")
-        if num_envs < 1:
-            raise ValueError(f"num_envs must be >= 1, got {num_envs}")
-        if render_mode is not None:
-            raise ValueError("X8VelocityVectorEnv has no render modes")
-        self.num_envs = int(num_envs)
-        self.batch = X8VelocityBatch(self.num_envs, action_mode, params, **options)
-        self.render_mode = None
-        self.metadata = dict(self.metadata, render_fps=round(1.0 / self.batch.dt))
-        self.single_action_space = spaces.Box(-1.0, 1.0, (4,), np.float32)
-        self.single_observation_space = spaces.Box(-_OBS_BOUND, _OBS_BOUND, (_OBS_SIZE,),
-                                                   np.float32)  # fmt: skip
-        self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
-        self._autoreset = np.zeros(self.num_envs, np.bool_)
-        self._started = False
-
-    def reset(self, *, seed=None, options: dict | None = None):
-        from .vector import resolve_seeds
-
-        super().reset(seed=seed if isinstance(seed, (int, type(None))) else None)
-        if seed is not None or not self._started:
-            for i, s in enumerate(resolve_seeds(seed, self.num_envs)):
-                self.batch.rngs[i] = seeding.np_random(s)[0]
-        self.batch.reset()
-        self._autoreset[:] = False
-        self._started = True
-        return self.batch.observe(), self._infos()
-
-    def step(self, actions):
-        if not self._started:
-            raise RuntimeError("call reset() before step()")
-        a = self.batch.check_actions(actions)
-        resetting = self._autoreset.copy()
-        self.batch.step(a, ~resetting)
-        rewards = self.batch.reward().copy()
-        if resetting.any():
-            self.batch.reset(resetting)
-            rewards[resetting] = 0.0
-        terminated = self.batch.terminated.copy()
-        truncated = self.batch.truncated.copy()
-        self._autoreset = terminated | truncated
-        return self.batch.observe(), rewards, terminated, truncated, self._infos()
-
-    def _infos(self) -> dict[str, np.ndarray]:
-        b = self.batch
-        out: dict[str, np.ndarray] = {k: v.copy() for k, v in b.terms.items()}
-        out.update(v_ref=b.v_ref.copy(), time=b.time.copy(), pos=b.pos.copy(),
-                   speed_error=np.linalg.norm(b.vel - b.v_ref, axis=1),
-                   tilted=b.tilted.copy(), crashed=b.crashed.copy(),
-                   outside=b.outside.copy())  # fmt: skip
-        mask = np.ones(self.num_envs, np.bool_)
-        out.update({"_" + k: mask for k in list(out)})
-        return out
+    metadata = {"render_modes": [], "render_fps": 20,
+                "autoreset_mode": TaskVectorEnv.metadata["autoreset_mode"]}  # fmt: skip
+    task_class = X8VelocityBatch

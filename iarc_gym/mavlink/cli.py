@@ -76,7 +76,7 @@ def cmd_fly(args: argparse.Namespace) -> int:
     try:
         obs, info = env.reset(seed=args.seed)
         print(f"{vehicle.autopilot.value}: airborne at {vehicle.telemetry.position_enu} m")
-        steps = round(args.duration / env.batch.dt)
+        steps = round(args.duration / env.dt)
         for _ in range(steps):
             obs, reward, terminated, truncated, info = env.step(policy(obs))
             if terminated or truncated:

@@ -1,6 +1,6 @@
 """``RealVehicleEnv``: Mission 7a with the real vehicle as the UAV.
 
-The env is built on the same :class:`~iarc_gym.envs.core.Mission7Batch` as
+The env is built on the same :class:`~iarc_gym.envs.mission7a.Mission7Batch` as
 ``Mission7a-v0``, with a UAV model whose step sends the command to a
 :class:`~iarc_gym.mavlink.vehicle.MavlinkVehicle`, waits out the env's ``dt`` in real
 time and reads back the vehicle's position: spaces, observations, rewards and info are
@@ -14,12 +14,10 @@ import time
 from collections.abc import Callable, Mapping
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 
-from ..envs.core import Mission7Batch
-from ..envs.mission7a import OBS_FORMATS, world_state_dict
+from ..envs.faces import TaskEnv
+from ..envs.mission7a import Mission7Batch
 from ..rules import MissionRules, get_rules
 from ..vehicle import UAVModel, make_uav_model
 from .safety import SafetyEvent
@@ -65,7 +63,7 @@ class _VehicleAsModel(UAVModel):
         self.env._fly(cmd_vel[0, 0], pos, vel, floor)
 
 
-class RealVehicleEnv(gym.Env):
+class RealVehicleEnv(TaskEnv):
     """IARC Mission 7a flown by a real vehicle over MAVLink, above real or virtual robots.
 
     ## Description
@@ -124,6 +122,7 @@ class RealVehicleEnv(gym.Env):
     """
 
     metadata = {"render_modes": [], "render_fps": 10}
+    task_class = Mission7Batch
 
     def __init__(
         self,
@@ -142,8 +141,6 @@ class RealVehicleEnv(gym.Env):
             raise TypeError(f"vehicle must be a MavlinkVehicle, got {type(vehicle).__name__}")
         if not (robots == "sim" or callable(robots)):
             raise ValueError(f"robots must be 'sim' or a callable, got {robots!r}")
-        if obs_format not in OBS_FORMATS:
-            raise ValueError(f"obs_format must be one of {OBS_FORMATS}, got {obs_format!r}")
         k = float(time_scale)
         if not (math.isfinite(k) and k > 0):
             raise ValueError(f"time_scale must be a positive number, got {time_scale!r}")
@@ -154,59 +151,45 @@ class RealVehicleEnv(gym.Env):
         self.obs_format = obs_format
         self.land_on_close = bool(land_on_close)
         self.uav = _VehicleAsModel(self, make_uav_model(uav_model))
-        self.batch = Mission7Batch(1, 1, rules=rules, dt=dt, uav_model=self.uav)
-        self.rules = self.batch.rules
-        self.layout = self.batch.layout
-        self.period_s = self.batch.dt / self.time_scale
-        self.metadata = dict(self.metadata, render_fps=round(1.0 / self.batch.dt))
-        self.action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
-        self.observation_space = (
-            self.layout.box() if obs_format == "flat" else self.layout.dict_space()
-        )
-        self._obs = np.zeros((1, self.layout.size), np.float32)
-        self._active = np.ones(1, np.bool_)
+        super().__init__(rules=rules, dt=dt, uav_model=self.uav, obs_format=obs_format)
+        self.period_s = self.dt / self.time_scale
+        self._warm_up()
         self._deadline = 0.0
         self._overrun = 0.0
         self.overruns = 0
         self.last_command: np.ndarray | None = None
         self._flown = False
-        self._started = False
-        self._ended = False
 
-    # ------------------------------------------------------------------ gym API
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
-        super().reset(seed=seed)
-        self.batch.rngs[0] = self.np_random
-        self.batch.reset()
+    def _warm_up(self) -> None:
+        """Compile (or load) the world's and the observation's kernels now, on a world of
+        the same rules with a simulated UAV, so that the first paced step after takeoff
+        does not stall the control loop (its watchdog would stop the vehicle)."""
+        twin = Mission7Batch(1, rules=self.rules, dt=self.dt)
+        twin.seed(0, 0)
+        twin.reset()
+        twin.set_actions(np.zeros((1, 3)))
+        twin.step()
+        twin.observe()
+
+    # ------------------------------------------------------------------ hooks
+    def _on_reset(self) -> None:
         v = self.vehicle
         if not v.in_control:
             v.set_control_mode()
             v.arm()
             v.takeoff(self.takeoff_altitude)
             self._flown = True
-        self._read_vehicle(self.batch.state.uav_pos, self.batch.state.uav_vel, None)
+        self._read_vehicle(self.task.state.uav_pos, self.task.state.uav_vel, None)
         self._apply_robot_source()
         self.overruns = 0
         self._overrun = 0.0
         self._deadline = time.monotonic() + self.period_s
-        self._started, self._ended = True, False
-        return self._observation(), self._info()
 
-    def step(self, action):
-        if not self._started:
-            raise RuntimeError("call reset() before step()")
-        if self._ended:
-            raise RuntimeError("the episode has ended; call reset()")
-        self.batch.set_actions(action, (3,))
-        self.batch.step(self._active)
+    def _on_step(self) -> None:
         self._apply_robot_source()
-        s = self.batch.state
-        halted = self.vehicle.halted is not None or not self.vehicle.in_control
-        terminated = bool(s.terminated[0]) or halted
-        truncated = bool(s.truncated[0]) and not terminated
-        self._ended = terminated or truncated
-        reward = float(self.batch.reward(0)[0])
-        return self._observation(), reward, terminated, truncated, self._info()
+
+    def _halted(self) -> bool:
+        return self.vehicle.halted is not None or not self.vehicle.in_control
 
     def close(self) -> None:
         """Land a vehicle the env has flown (``land_on_close``), unless a pilot took it
@@ -216,10 +199,6 @@ class RealVehicleEnv(gym.Env):
             if v.halted not in (SafetyEvent.MODE_CHANGED, SafetyEvent.LINK_LOST):
                 v.land(wait=True)
         self._flown = False
-
-    def world_state(self) -> dict[str, Any]:
-        """The world's full state as named numpy arrays (see ``Mission7aEnv.world_state``)."""
-        return world_state_dict(self.batch, 0)
 
     # ------------------------------------------------------------------ the vehicle
     def _fly(self, cmd_world: np.ndarray, pos, vel, floor) -> None:
@@ -254,8 +233,8 @@ class RealVehicleEnv(gym.Env):
     def _apply_robot_source(self) -> None:
         if self.robots == "sim":
             return
-        data = self.robots(float(self.batch.state.time[0]))
-        s, n, m = self.batch.state, self.rules.n_targets, self.rules.n_obstacles
+        data = self.robots(float(self.task.state.time[0]))
+        s, n, m = self.task.state, self.rules.n_targets, self.rules.n_obstacles
         tp = np.asarray(data["target_pos"], np.float64)
         th = np.asarray(data["target_heading"], np.float64)
         if tp.shape != (n, 2) or th.shape != (n,):
@@ -264,7 +243,7 @@ class RealVehicleEnv(gym.Env):
                 f"{tp.shape} and {th.shape}"
             )
         for j in range(n):
-            self.batch.world.place_target(0, j, tp[j, 0], tp[j, 1], th[j])
+            self.task.world.place_target(0, j, tp[j, 0], tp[j, 1], th[j])
         if "target_in_play" in data:
             s.target_in_play[0] = np.asarray(data["target_in_play"], np.bool_).reshape(n)
         if "obstacle_pos" in data:
@@ -273,18 +252,10 @@ class RealVehicleEnv(gym.Env):
                 raise ValueError(f"robots() obstacle_pos must have shape ({m}, 2)")
             s.obstacle_pos[0] = op
 
-    # ------------------------------------------------------------------ helpers
-    def _observation(self):
-        self.batch.observe(0, out=self._obs)
-        obs = self._obs[0].copy()
-        if self.obs_format == "dict":
-            return {k: v.copy() for k, v in self.layout.unpack(obs).items()}
-        return obs
-
     def _info(self) -> dict[str, Any]:
         h = self.vehicle.halted
         return {
-            **self.batch.info(0, 0),
+            **super()._info(),
             "overrun_s": self._overrun,
             "overruns": self.overruns,
             "safety_event": None if h is None else h.value,

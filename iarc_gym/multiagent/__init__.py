@@ -1,5 +1,5 @@
 """PettingZoo faces of the suite: ``from iarc_gym.multiagent import mission7b_v0``."""
 
-from .core import AGENTS, Mission7bMatches
+from .mission7b_v0 import AGENTS, Mission7bMatches
 
 __all__ = ["AGENTS", "Mission7bMatches"]

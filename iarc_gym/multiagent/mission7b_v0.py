@@ -44,12 +44,198 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
-from pettingzoo.utils.conversions import parallel_to_aec
+from pettingzoo.utils.conversions import parallel_to_aec_wrapper
+from pettingzoo.utils.wrappers import OrderEnforcingWrapper
 
-from ..envs.mission7a import OBS_FORMATS, PerceptionView, check_obs_mode, world_state_dict
-from .core import AGENTS, Mission7bMatches
+from ..checks import check_actions, check_int, check_kwargs, check_number, check_seed
+from ..envs.faces import Observation
+from ..envs.mission7a import Mission7Batch
+from ..envs.obs import POS_BOUND, mission7a_layout, opponent_fields
+from ..layout import ObsLayout
+from ..rules import MissionRules, get_rules
+from ..vehicle import UAVModel
 
-__all__ = ["env", "parallel_env", "raw_env", "Mission7bParallelEnv"]
+__all__ = ["env", "parallel_env", "raw_env", "Mission7bParallelEnv", "Mission7bMatches",
+           "AGENTS", "COLLISION_MODES", "mission7b_layout"]  # fmt: skip
+
+AGENTS = ("uav_0", "uav_1")
+"""Agent names; index k is side k (green line y = +10 for 0, y = -10 for 1)."""
+
+COLLISION_MODES = ("end", "penalty")
+"""``uav_collision="end"``: a UAV-UAV collision is a fault of both and ends the match;
+``"penalty"``: it costs each UAV ``collision_penalty`` reward and the match goes on."""
+
+
+def mission7b_layout(rules, uav_model) -> ObsLayout:
+    """Mission7a's layout (in the agent's own frame) followed by the opponent UAV.
+
+    The first fields are exactly Mission7a-v0's, so a Mission7a policy reads
+    ``obs[..., :115]``.
+    """
+    return mission7a_layout(rules, uav_model).extend(opponent_fields(rules, uav_model))
+
+
+class Mission7bMatches:
+    """N Mission 7b matches stepped together (a :class:`~iarc_gym.envs.task.Task` with two
+    agents: actions (N, 2, 3), observations (2, N, size), rewards (N, 2)).
+
+    Args:
+        num_matches: N.
+        rules, dt, uav_model, shaping: as Mission7a-v0 (shaping per side, in its frame).
+        zero_sum: if true, each agent's reward is its own minus the opponent's.
+        uav_collision: one of :data:`COLLISION_MODES`.
+        collision_penalty: reward each UAV loses per collision in ``"penalty"`` mode.
+        max_cycles: optional step limit per match (truncation), on top of 600 s.
+
+    Rewards per side: the change of that side's score / 1000: +2 for a target out
+    through its own green line, -1 for one out through any other edge (the opponent's
+    green line and the two white edges), plus shaping.
+    """
+
+    n_agents = 2
+    render_modes = ("rgb_array", "human")
+
+    def __init__(self, num_matches: int = 1, *, rules: str | MissionRules | None = None,
+                 dt: float = 0.1, uav_model: str | UAVModel | None = None, shaping=None,
+                 zero_sum: bool = False, uav_collision: str = "end",
+                 collision_penalty: float = 1.0,
+                 max_cycles: int | None = None) -> None:  # fmt: skip
+        if uav_collision not in COLLISION_MODES:
+            raise ValueError(f"uav_collision must be one of {COLLISION_MODES}, "
+                             f"got {uav_collision!r}")  # fmt: skip
+        self.collision_penalty = check_number("collision_penalty", collision_penalty, 0.0, 1e6)
+        self.max_cycles = (
+            None if max_cycles is None else check_int("max_cycles", max_cycles, 1, 1 << 40)
+        )
+        n = check_int("num_matches", num_matches, 1, 1 << 20)
+        r = get_rules(rules)
+        if uav_collision == "penalty":
+            r = r.replace(uav_collision_is_fault=False)
+        self.zero_sum = bool(zero_sum)
+        self.uav_collision = uav_collision
+        self.batch = Mission7Batch(n, rules=r, dt=dt, uav_model=uav_model, shaping=shaping,
+                                   n_uavs=2)  # fmt: skip
+        self.rules, self.uav, self.dt = self.batch.rules, self.batch.uav, self.batch.dt
+        self.layout = mission7b_layout(self.rules, self.uav)
+        self.action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
+        self.scene = self.batch.scene
+        self.num_matches = self.n_worlds = n
+        self._obs7a = np.zeros((n, self.batch.layout.size), np.float32)
+        self._obs = np.zeros((2, n, self.layout.size), np.float32)
+        self._opp = self.layout.offset("opponent_pos")
+        self._steps = np.zeros(n, np.int64)
+        self._prev_latch = np.zeros((n, 2), np.bool_)
+        self._rewards = np.zeros((n, 2))
+
+    @property
+    def rngs(self) -> list:
+        return self.batch.rngs
+
+    def seed(self, index: int, seed: int | None) -> None:
+        self.batch.seed(index, seed)
+
+    def reset(self, mask: np.ndarray | None = None) -> None:
+        mask = np.ones(self.num_matches, np.bool_) if mask is None else mask
+        self.batch.reset(mask)
+        self._steps[mask] = 0
+        self._prev_latch[mask] = False
+        self._rewards[mask] = 0.0
+
+    def check_action(self, agent: str, action) -> np.ndarray:
+        """``agent``'s action in one match, (3,) own-frame, checked: ``ValueError`` naming
+        the agent for any other shape or NaN/inf."""
+        if agent not in AGENTS:
+            raise ValueError(f"unknown agent {agent!r}; agents: {list(AGENTS)}")
+        return check_actions(action, (3,), f"action of {agent}")
+
+    def set_actions(self, actions) -> None:
+        """Check ``actions``: (N, 2, 3) own-frame actions (agent k along axis 1), or
+        ``{agent: (N, 3)}``, and turn them into world-frame commands.
+
+        ``ValueError`` naming the agent for a missing or unknown agent, another shape, or
+        NaN/inf; nothing is changed then.
+        """
+        n = self.num_matches
+        if isinstance(actions, dict):
+            unknown = [k for k in actions if k not in AGENTS]
+            if unknown:
+                raise ValueError(f"unknown agent(s) {unknown}; agents: {list(AGENTS)}")
+            missing = [a for a in AGENTS if a not in actions]
+            if missing:
+                raise ValueError(f"missing action for agent(s) {missing}")
+            a = np.stack([check_actions(actions[name], (n, 3), f"action of {name}")
+                          for name in AGENTS], axis=1)  # fmt: skip
+        else:
+            a = check_actions(actions, (n, 2, 3)).copy()
+        a[:, 1, :2] *= -1.0  # uav_1 acts in the frame turned by pi
+        self.batch.set_actions(a)
+
+    def step(self, active: np.ndarray | None = None) -> None:
+        """Advance the matches in ``active`` (all running ones when ``None``)."""
+        batch = self.batch
+        active = ~batch.world.done if active is None else active & ~batch.world.done
+        batch.step(active)
+        self._steps[active] += 1
+        r = batch.reward_score + batch.reward_shaping
+        if self.uav_collision == "penalty":
+            latch = batch.state.uav_uav_latch
+            new = latch & ~self._prev_latch
+            r = r - self.collision_penalty * new
+            self._prev_latch[:] = latch
+        if self.zero_sum:
+            r = np.stack([r[:, 0] - r[:, 1], r[:, 1] - r[:, 0]], axis=1)
+        r[~active] = 0.0
+        self._rewards[:] = r
+
+    def rewards(self) -> np.ndarray:
+        """(N, 2) the last step's reward of each agent."""
+        return self._rewards
+
+    def terminated(self) -> np.ndarray:
+        return self.batch.state.terminated.copy()
+
+    def truncated(self) -> np.ndarray:
+        tr = self.batch.state.truncated.copy()
+        if self.max_cycles is not None:
+            tr |= (self._steps >= self.max_cycles) & ~self.batch.state.terminated
+        return tr
+
+    def observe(self, out: np.ndarray | None = None) -> np.ndarray:
+        """(2, N, size) float32: each agent's observation in its own frame (into ``out``,
+        or into a buffer of the task's that the next call overwrites)."""
+        if out is None:
+            out = self._obs
+        s, h, c, o = self.batch.state, self.rules.half_size, self.rules.ceiling, self._opp
+        vxy, vz = self.uav.max_speed_xy, self.uav.max_speed_z
+        n7a = self.batch.layout.size
+        for k in range(2):
+            out[k, :, :n7a] = self.batch.observe(self._obs7a, k=k, side=k)
+            q, sg = 1 - k, (-1.0 if k == 1 else 1.0)
+            opp = out[k, :, o : o + 6]
+            opp[:, 0:2] = sg * s.uav_pos[:, q, :2] / h
+            opp[:, 2] = s.uav_pos[:, q, 2] / c
+            opp[:, 3:5] = sg * s.uav_vel[:, q, :2] / vxy
+            opp[:, 5] = s.uav_vel[:, q, 2] / vz
+            np.clip(opp, -POS_BOUND, POS_BOUND, out=opp)
+        return out
+
+    def info_arrays(self, agent: int = 0) -> dict[str, np.ndarray]:
+        """Agent ``agent``'s (N,) arrays: score, herded, lost, faults, touches, time,
+        reward terms, is_success, reward, uav_collision (the collision flag)."""
+        d = self.batch.info_arrays(agent)
+        d["reward"] = self._rewards[:, agent].copy()
+        d["uav_collision"] = (self.batch.state.uav_fault_flags[:, agent] & 8) != 0
+        return d
+
+    def infos(self) -> list[dict[str, np.ndarray]]:
+        """:meth:`info_arrays` of each agent."""
+        return [self.info_arrays(k) for k in range(2)]
+
+    def world_state(self, index: int = 0) -> dict[str, Any]:
+        return self.batch.world_state(index)
+
+    def render(self, index: int, size: int) -> np.ndarray:
+        return self.batch.render(index, size)
 
 
 class Mission7bParallelEnv(ParallelEnv):
@@ -57,49 +243,34 @@ class Mission7bParallelEnv(ParallelEnv):
 
     metadata = {"name": "mission7b_v0", "render_modes": ["rgb_array", "human"], "render_fps": 10,
                 "is_parallelizable": True}  # fmt: skip
+    _FACE = ("obs_format", "obs_mode", "camera_size", "perception", "degradations")
 
     def __init__(self, render_mode: str | None = None, *, obs_format: str = "flat",
                  render_size: int = 512, obs_mode: str = "truth",
                  camera_size: tuple[int, int] | None = None, perception=None,
                  degradations: dict[str, int] | None = None, **kwargs: Any) -> None:  # fmt: skip
+        valid = ["render_mode", "render_size", *self._FACE, *Mission7bMatches._KWARGS]
+        check_kwargs("mission7b_v0", kwargs, valid)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or one of "
                              f"{self.metadata['render_modes']}, got {render_mode!r}")  # fmt: skip
-        if obs_format not in OBS_FORMATS:
-            raise ValueError(f"obs_format must be one of {OBS_FORMATS}, got {obs_format!r}")
-        check_obs_mode(obs_mode, obs_format, camera_size, perception, degradations)
-        try:
-            self.core = Mission7bMatches(1, **kwargs)
-        except TypeError as e:
-            raise TypeError(f"{e}; also: render_mode, obs_format, render_size, obs_mode, "
-                            "camera_size, perception, degradations") from None  # fmt: skip
+        self.core = Mission7bMatches(1, **kwargs)
+        self.obs = Observation(self.core, obs_format, obs_mode, camera_size, perception,
+                               degradations)  # fmt: skip
         self.render_mode = render_mode
-        self.render_size = int(render_size)
-        self.obs_format = obs_format
-        self.obs_mode = obs_mode
-        self.rules = self.core.rules
-        self.layout = self.core.layout
-        self.perception: list[PerceptionView] = []
-        if obs_mode != "truth":
-            self.perception = [
-                PerceptionView(self.core.batch, obs_mode, camera_size, perception, degradations,
-                               uav_index=k, side=k, base_layout=self.core.layout)
-                for k in range(len(AGENTS))
-            ]  # fmt: skip
-            if obs_mode == "perception":
-                self.layout = self.perception[0].layout
-                self._pobs = np.zeros((len(AGENTS), self.layout.size), np.float32)
-        self.metadata = dict(self.metadata, render_fps=round(1.0 / self.core.batch.dt))
+        self.render_size = check_int("render_size", render_size, 16, 4096)
+        self.obs_format, self.obs_mode = obs_format, obs_mode
+        self.rules, self.uav_model, self.dt = self.core.rules, self.core.uav, self.core.dt
+        self.layout = self.obs.layout
+        self.perception = self.obs.views
+        self.metadata = dict(self.metadata, render_fps=round(1.0 / self.core.dt))
         self.possible_agents = list(AGENTS)
         self.agents: list[str] = []
-        if obs_mode == "camera":
-            obs_space = self.perception[0].space()
-        else:
-            obs_space = self.layout.box() if obs_format == "flat" else self.layout.dict_space()
-        self._obs_spaces = {a: obs_space for a in AGENTS}
+        self._obs_spaces = {a: self.obs.space for a in AGENTS}
         self._act_spaces = {a: spaces.Box(-1.0, 1.0, (3,), np.float32) for a in AGENTS}
         self.state_space = self.core.layout.box()
         self._np_random = None
+        self._one = np.ones(1, np.bool_)
 
     def observation_space(self, agent: str) -> spaces.Space:
         return self._obs_spaces[self._check_agent(agent)]
@@ -115,31 +286,31 @@ class Mission7bParallelEnv(ParallelEnv):
 
     # ------------------------------------------------------------------ API
     def reset(self, seed: int | None = None, options: dict | None = None):
+        check_seed(seed)  # options: none are used (PettingZoo's API test passes some)
         if seed is not None or self._np_random is None:
             self._np_random, _ = seeding.np_random(seed)
-            self.core.batch.rngs[0] = self._np_random
-        self.core.reset()
+            self.core.rngs[0] = self._np_random
+        self.core.reset(self._one)
+        self.obs.reset(self._one)
         self.agents = list(AGENTS)
-        for view in self.perception:
-            view.reset(np.ones(1, np.bool_))
-        obs = self._observations(0.0)
-        return obs, self._infos()
+        return self._observations(0.0), self._infos()
 
     def step(self, actions: dict[str, Any]):
         if not self.agents:
             raise RuntimeError("the match has ended (no agents left); call reset()")
-        self.core.set_actions(_batched(actions))
-        self.core.step()
-        obs = self._observations(self.core.batch.dt)
-        te = bool(self.core.terminated[0])
-        tr = bool(self.core.truncated[0]) and not te
-        rewards = {a: float(self.core.rewards[0, k]) for k, a in enumerate(AGENTS)}
-        terminations = {a: te for a in AGENTS}
-        truncations = {a: tr for a in AGENTS}
+        if not isinstance(actions, dict):
+            raise TypeError(f"actions must be a dict keyed by agent, got {type(actions).__name__}")
+        checked = {a: self.core.check_action(a, v)[None] for a, v in actions.items()}
+        self.core.set_actions(checked)
+        self.core.step(self._one)
+        obs = self._observations(self.core.dt)
+        te = bool(self.core.terminated()[0])
+        tr = bool(self.core.truncated()[0]) and not te
+        rewards = {a: float(self.core.rewards()[0, k]) for k, a in enumerate(AGENTS)}
         infos = self._infos()
         if te or tr:
             self.agents = []
-        return obs, rewards, terminations, truncations, infos
+        return obs, rewards, {a: te for a in AGENTS}, {a: tr for a in AGENTS}, infos
 
     def state(self) -> np.ndarray:
         return self.core.observe()[0, 0].copy()
@@ -150,11 +321,9 @@ class Mission7bParallelEnv(ParallelEnv):
         returns None."""
         if self.render_mode is None:
             return None
-        from ..render.topdown import render_topdown, show
+        from ..render.topdown import show
 
-        ws = world_state_dict(self.core.batch, 0)
-        img = render_topdown(ws, self.rules, self.core.batch.uav.body_radius,
-                             size=self.render_size)  # fmt: skip
+        img = self.core.render(0, self.render_size)
         if self.render_mode == "human":
             show(img, "mission7b_v0", 1000 // self.metadata["render_fps"])
             return None
@@ -165,20 +334,14 @@ class Mission7bParallelEnv(ParallelEnv):
 
     def world_state(self) -> dict[str, Any]:
         """The world's full state as named numpy arrays (world frame, UAV axis kept)."""
-        return world_state_dict(self.core.batch, 0)
+        return self.core.world_state(0)
 
     # ------------------------------------------------------------------ helpers
     def _observations(self, dt: float) -> dict[str, Any]:
-        if self.obs_mode == "camera":
-            return {a: self.perception[k].image(0) for k, a in enumerate(AGENTS)}
-        o = self.core.observe()
+        per_agent = self.obs.get(dt)
         out = {}
-        for k, a in enumerate(AGENTS):
-            if self.obs_mode == "perception":
-                v = self.perception[k].fill(0, o[k, 0], dt, self._pobs[k]).copy()
-            else:
-                v = o[k, 0].copy()
-            out[a] = v if self.obs_format == "flat" else self.layout.unpack(v)
+        for a, o in zip(AGENTS, per_agent, strict=True):
+            out[a] = {k: v[0].copy() for k, v in o.items()} if isinstance(o, dict) else o[0]
         return out
 
     def _infos(self) -> dict[str, dict[str, Any]]:
@@ -186,11 +349,20 @@ class Mission7bParallelEnv(ParallelEnv):
                 for a, d in zip(AGENTS, self.core.infos(), strict=True)}  # fmt: skip
 
 
-def _batched(actions: dict[str, Any]) -> dict[str, Any]:
-    """Single-match actions with a leading axis of one (validated by the core)."""
-    if not isinstance(actions, dict):
-        raise TypeError(f"actions must be a dict keyed by agent, got {type(actions).__name__}")
-    return {a: np.asarray(v)[None] if np.ndim(v) == 1 else v for a, v in actions.items()}
+Mission7bMatches._KWARGS = ["rules", "dt", "uav_model", "shaping", "zero_sum", "uav_collision",
+                            "collision_penalty", "max_cycles"]  # fmt: skip
+
+
+class Mission7bAEC(parallel_to_aec_wrapper):
+    """The AEC form: PettingZoo's conversion, with each action checked when its agent
+    sends it, so a bad action raises at that agent (``ValueError`` naming it) and the
+    agent may act again; nothing is stored or stepped then."""
+
+    def step(self, action):
+        agent = self.agent_selection
+        if not (self.terminations[agent] or self.truncations[agent]):
+            self.env.core.check_action(agent, action)
+        super().step(action)
 
 
 def parallel_env(**kwargs: Any) -> Mission7bParallelEnv:
@@ -198,11 +370,11 @@ def parallel_env(**kwargs: Any) -> Mission7bParallelEnv:
     return Mission7bParallelEnv(**kwargs)
 
 
-def raw_env(**kwargs: Any):
-    """The AEC form, converted from the parallel env by PettingZoo."""
-    return parallel_to_aec(parallel_env(**kwargs))
+def raw_env(**kwargs: Any) -> Mission7bAEC:
+    """The AEC form without PettingZoo's order-enforcing wrapper."""
+    return Mission7bAEC(parallel_env(**kwargs))
 
 
 def env(**kwargs: Any):
-    """The AEC form (``parallel_to_aec``, with PettingZoo's order-enforcing wrapper)."""
-    return raw_env(**kwargs)
+    """The AEC form (:class:`Mission7bAEC` in PettingZoo's order-enforcing wrapper)."""
+    return OrderEnforcingWrapper(raw_env(**kwargs))

@@ -1,17 +1,12 @@
-"""The perception pipeline of one UAV (camera, detector, tracker) and the observations it gives.
+"""The perception pipeline of one UAV: camera, detector, tracker; it returns tracks.
 
 Thesis chapter 5: the UAV sees the arena only through its downward camera; detections go
 into a memory block of tracks that keeps targets out of view for a while. A
-:class:`PerceptionObserver` renders the camera image from the world state, optionally
-degrades it, detects targets and updates its tracker; :func:`fill_perception_targets`
-writes the tracks into the target fields of an observation (in the agent's own frame),
-and :func:`perception_layout` appends the per-target ``target_seen``, ``target_age`` and
-``target_sigma`` fields to any layout with Mission7a-v0's target fields
-(:func:`fill_intercept_targets` fills Intercept-v0's one target). Nothing here depends on
-one env: Mission7a-v0, its vector env, mission7b_v0 and Intercept-v0 use it, and so can
-any env with a :class:`~iarc_gym.sim.WorldState`.
-
-The ground truth stays in the world state; only the observation changes.
+:class:`PerceptionObserver` renders the camera image of a scene (a camera pose, targets,
+obstacles and poles, in the scene's frame), optionally degrades it, detects targets and
+updates its tracker; each :class:`Frame` carries the tracks. It builds no observation:
+the envs' perception view (:mod:`iarc_gym.envs.perception`) says what the camera looks
+at and writes the tracks into an observation. The ground truth stays in the world state.
 """
 
 from __future__ import annotations
@@ -22,36 +17,23 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from ..envs.obs import ObsField, ObsLayout, mission7a_layout
 from ..rules import MissionRules
 from .camera import Camera, CameraParams, CameraPose
 from .degrade import DegradeParams, Degrader
 from .detect import CircleDetector, Detections, DetectorParams
-from .render import SceneParams, SceneRenderer, target_visibility
+from .scene import SceneParams, SceneRenderer, target_visibility
 from .track import MultiTargetTracker, TrackerParams, TrackSet
 
 __all__ = [
-    "OBS_MODES",
     "PerceptionParams",
     "PerceptionObserver",
     "Frame",
-    "PERCEPTION_FIELDS",
-    "perception_layout",
-    "mission7a_perception_layout",
-    "fill_perception_targets",
-    "fill_intercept_targets",
     "uav_euler",
     "check_camera_size",
     "camera_space_shape",
     "resize_image",
     "perception_rng",
 ]
-
-OBS_MODES = ("truth", "perception", "camera")
-"""``obs_mode`` values: the ground truth (default), targets from the tracker, the image."""
-
-PERCEPTION_FIELDS = ("target_seen", "target_age", "target_sigma")
-"""The fields :func:`perception_layout` appends, one value per target slot."""
 
 _STREAM = 0x7065_7263
 """Stream id that separates the perception generator from the world's."""
@@ -177,23 +159,6 @@ class PerceptionObserver:
         vc = pose.R_cam_world @ v
         return (-cam.f * vc[0] / depth, -cam.f * vc[1] / depth)
 
-    def pose_from_state(self, state, b: int, k: int, uav_model) -> CameraPose:
-        """The camera pose of UAV ``k`` in world ``b`` of a batched WorldState."""
-        return self.camera.pose(state.uav_pos[b, k], uav_euler(uav_model, state.uav_extra[b, k]))
-
-    def image_from_state(self, state, b: int, k: int, uav_model) -> np.ndarray:
-        """UAV ``k``'s camera image of world ``b`` (see :meth:`image`)."""
-        pose = self.pose_from_state(state, b, k, uav_model)
-        return self.image(
-            pose,
-            state.target_pos[b],
-            state.target_dir[b],
-            state.target_in_play[b],
-            state.obstacle_pos[b],
-            state.pole_height[b],
-            state.uav_vel[b, k],
-        )
-
     # ------------------------------------------------------------------ pipeline
     def step(self, pose: CameraPose, target_pos, target_dir, target_in_play, obstacle_pos,
              pole_height, dt: float, uav_vel=(0.0, 0.0, 0.0), obstacle_radius=None,
@@ -206,13 +171,6 @@ class PerceptionObserver:
         self.track(det, pose, dt)
         self.last = Frame(img, pose, det, self.tracker.tracks())
         return self.last
-
-    def step_from_state(self, state, b: int, k: int, uav_model, dt: float) -> Frame:
-        """:meth:`step` for UAV ``k`` of world ``b`` of a batched WorldState."""
-        pose = self.pose_from_state(state, b, k, uav_model)
-        return self.step(pose, state.target_pos[b], state.target_dir[b], state.target_in_play[b],
-                         state.obstacle_pos[b], state.pole_height[b], dt,
-                         state.uav_vel[b, k])  # fmt: skip
 
     def track(self, det: Detections, pose: CameraPose, dt: float) -> None:
         """Predict the tracks by ``dt`` s and update them with ``det``; a track predicted
@@ -227,125 +185,6 @@ class PerceptionObserver:
         tr = self.tracker
         full, _ = target_visibility(self.camera, pose, tr.x[:, :2], tr.alive, self.rules)
         return full
-
-
-# ---------------------------------------------------------------------- observations
-def perception_layout(base: ObsLayout, n_targets: int) -> ObsLayout:
-    """``base`` followed by the :data:`PERCEPTION_FIELDS`, (n_targets,) each in [0, 1]."""
-    return ObsLayout(
-        list(base.fields)
-        + [
-            ObsField("target_seen", (n_targets,), 0.0, 1.0, "1 if detected in this frame"),
-            ObsField(
-                "target_age",
-                (n_targets,),
-                0.0,
-                1.0,
-                "time since last seen over age_scale_s (1 for an empty slot)",
-            ),
-            ObsField(
-                "target_sigma",
-                (n_targets,),
-                0.0,
-                1.0,
-                "position standard deviation over sigma_scale_m (1 for an empty slot)",
-            ),
-        ]  # fmt: skip
-    )
-
-
-def mission7a_perception_layout(n_targets: int = 10, n_obstacles: int = 4) -> ObsLayout:
-    """Mission7a-v0's layout with ``obs_mode="perception"``: its 115 fields, the target
-    ones filled from the tracker, then ``target_seen``, ``target_age``, ``target_sigma``."""
-    return perception_layout(mission7a_layout(n_targets, n_obstacles), n_targets)
-
-
-def fill_perception_targets(
-    obs: np.ndarray,
-    layout: ObsLayout,
-    tracks: TrackSet,
-    rules: MissionRules,
-    params: PerceptionParams,
-    side: int = 0,
-) -> None:
-    """Overwrite the target fields of one flat observation ``obs`` (layout.size,) with the
-    confirmed tracks, in side's goal-oriented frame (turned by pi for side 1), in place.
-
-    Slot j is the tracker's slot j (a track keeps its slot while it lives). Per slot:
-    ``target_pos`` the estimate over the half size, ``target_heading`` the unit direction
-    of the estimated velocity (0 below ``heading_min_speed``), ``target_in_play`` 1,
-    ``target_mode`` and ``target_reverse_in`` 0 (a camera does not see them),
-    ``target_seen``, ``target_age`` and ``target_sigma`` as in :func:`perception_layout`.
-    Empty slots are 0, with age and sigma 1.
-    """
-    n = rules.n_targets
-    sg = -1.0 if side == 1 else 1.0
-    ok = tracks.confirmed[:n]
-    pos = np.where(ok[:, None], sg * tracks.pos[:n] / rules.half_size, 0.0)
-    if obs.ndim != 1 or obs.shape[0] != layout.size or not obs.flags.c_contiguous:
-        raise ValueError(f"obs must be a contiguous ({layout.size},) array, got {obs.shape}")
-    # slices of a contiguous 1-D array are views: writing them fills obs
-    view = {name: layout.slice(obs, name) for name in layout.names}
-    b = layout.fields[layout.names.index("target_pos")].high
-    view["target_pos"][:] = np.clip(pos, -b, b)
-    speed = np.hypot(tracks.vel[:n, 0], tracks.vel[:n, 1])
-    moving = ok & (speed >= params.heading_min_speed)
-    head = sg * tracks.vel[:n] / np.where(speed > 0, speed, 1.0)[:, None]
-    view["target_heading"][:] = np.where(moving[:, None], head, 0.0)
-    view["target_in_play"][:] = ok
-    view["target_mode"][:] = 0.0
-    view["target_reverse_in"][:] = 0.0
-    view["target_seen"][:] = ok & tracks.seen[:n]
-    age = np.minimum(tracks.unseen_s[:n] / params.age_scale_s, 1.0)
-    view["target_age"][:] = np.where(ok, age, 1.0)
-    sig = np.minimum(tracks.pos_sigma[:n] / params.sigma_scale_m, 1.0)
-    view["target_sigma"][:] = np.where(ok, sig, 1.0)
-
-
-def fill_intercept_targets(
-    obs: np.ndarray,
-    layout: ObsLayout,
-    tracks: TrackSet,
-    params: PerceptionParams,
-    pos_scale: float,
-    vel_scale: float,
-    bound: float,
-    offset=(0.0, 0.0),
-    plate_height: float = 0.0,
-) -> None:
-    """Overwrite the one-target fields of an Intercept-v0 observation ``obs`` (layout.size,)
-    with tracker slot 0, in place (the Intercept form of :func:`fill_perception_targets`).
-
-    With a confirmed track: ``target_pos`` (x, y, ``plate_height``) over ``pos_scale`` m,
-    x, y the estimate plus ``offset`` (m, the renderer's frame origin in the world);
-    ``target_vel`` (vx, vy, 0) over ``vel_scale`` m/s, the estimated velocity; both
-    clipped to [-bound, bound]; ``target_seen``, ``target_age``, ``target_sigma`` as in
-    :func:`perception_layout`. Without one: position and velocity 0, seen 0, age and
-    sigma 1.
-    """
-    if obs.ndim != 1 or obs.shape[0] != layout.size or not obs.flags.c_contiguous:
-        raise ValueError(f"obs must be a contiguous ({layout.size},) array, got {obs.shape}")
-    view = {name: layout.slice(obs, name) for name in layout.names}
-    pos, vel = view["target_pos"], view["target_vel"]
-    if not bool(tracks.confirmed[0]):
-        pos[:] = 0.0
-        vel[:] = 0.0
-        view["target_seen"][:] = 0.0
-        view["target_age"][:] = 1.0
-        view["target_sigma"][:] = 1.0
-        return
-    pos[0] = tracks.pos[0, 0] + offset[0]
-    pos[1] = tracks.pos[0, 1] + offset[1]
-    pos[2] = plate_height
-    pos /= pos_scale
-    vel[:2] = tracks.vel[0]
-    vel[2] = 0.0
-    vel /= vel_scale
-    np.clip(pos, -bound, bound, out=pos)
-    np.clip(vel, -bound, bound, out=vel)
-    view["target_seen"][:] = float(tracks.seen[0])
-    view["target_age"][:] = min(float(tracks.unseen_s[0]) / params.age_scale_s, 1.0)
-    view["target_sigma"][:] = min(float(tracks.pos_sigma[0]) / params.sigma_scale_m, 1.0)
 
 
 def check_camera_size(camera_size, params: PerceptionParams | None = None) -> tuple[int, int]:

@@ -39,13 +39,15 @@ from .._jit import serial_and_parallel
 from .rng import uniform01
 
 __all__ = [
+    "FAILURE_SCENARIOS",
+    "LAYOUTS",
+    "Scenario",
+    "scenario",
     "InterceptParams",
     "InterceptState",
     "Outcome",
     "TargetMotion",
     "advance",
-    "observe",
-    "obs_size",
 ]
 
 
@@ -72,6 +74,151 @@ class Outcome(enum.IntEnum):
 
 
 @dataclass(frozen=True)
+class Scenario:
+    """One Intercept layout (SI units, world frame).
+
+    Attributes:
+        obstacles: (M, 3) rows of obstacle x, y, radius, m (empty for ``random``).
+        uav_start: (3,) UAV position, m (z: its underside).
+        target_start: (2,) target x, y, m.
+        target_velocity: (2,) initial target velocity, m/s (its norm is the target speed).
+        target_motion: a :class:`~iarc_gym.sim.intercept.TargetMotion` name.
+        field: (x_lo, y_lo, x_hi, y_hi) m, the rectangle the target is kept in.
+        random_region: (x_lo, y_lo, x_hi, y_hi) m where ``random`` draws obstacles, or None.
+        radius: obstacle radius of ``random``, m; start_clearance: no drawn obstacle
+            comes closer than this to the UAV's or the target's start, m.
+        doc: what the layout tests.
+    """
+
+    obstacles: tuple = ()
+    uav_start: tuple = (0.0, 0.0, 2.0)
+    target_start: tuple = (0.0, 40.0)
+    target_velocity: tuple = (1.0, 0.0)
+    target_motion: str = "CONSTANT"
+    field: tuple = (-50.0, -50.0, 50.0, 50.0)
+    random_region: tuple | None = None
+    radius: float = 1.0
+    start_clearance: float = 4.0
+    doc: str = ""
+
+
+def _grid(xs, ys, radius=1.0):
+    return tuple((float(x), float(y), radius) for y in ys for x in xs)
+
+
+_GRID_X = range(-15, 16, 5)
+_GRID_Y = range(5, 36, 5)
+
+LAYOUTS: dict[str, Scenario] = {
+    "grid49": Scenario(
+        obstacles=_grid(_GRID_X, _GRID_Y),
+        uav_start=(0.0, 0.0, 2.0),
+        target_start=(-30.0, 40.0),
+        target_velocity=(1.0, 0.0),
+        field=(-60.0, -10.0, 60.0, 60.0),
+        doc="thesis ch. 6: 7 x 7 obstacles of radius 1 m at 5 m spacing; the target "
+        "drives west to east along the top; the UAV starts south of the grid at the origin",
+    ),
+    "random": Scenario(
+        uav_start=(0.0, 0.0, 2.0),
+        target_start=(0.0, 100.0),
+        target_velocity=(1.0, 0.0),
+        target_motion="RANDOM",
+        field=(0.0, 0.0, 100.0, 100.0),
+        random_region=(0.0, 5.0, 100.0, 95.0),
+        doc="thesis ch. 6 Monte Carlo: a 100 m x 100 m field with obstacles of radius 1 m "
+        "drawn uniformly at `density` per m^2; the target starts at the north-west corner",
+    ),
+    "los_obstacle": Scenario(
+        obstacles=((0.0, 10.0, 1.0),),
+        target_start=(0.0, 20.0),
+        target_velocity=(0.0, 0.0),
+        doc="weakness 1: an obstacle exactly on the line of sight to a still target "
+        "(attraction and repulsion cancel: a local minimum)",
+    ),
+    "u_trap": Scenario(
+        obstacles=tuple((float(x), 12.0, 1.0) for x in range(-6, 7, 2))
+        + tuple((float(sx), float(y), 1.0) for sx in (-6, 6) for y in (6, 8, 10)),
+        target_start=(0.0, 25.0),
+        target_velocity=(0.0, 0.0),
+        doc="weakness 2: a U of obstacles open toward the UAV between it and a still target",
+    ),
+    "narrow_gap": Scenario(
+        obstacles=((-1.8, 10.0, 1.0), (1.8, 10.0, 1.0)),
+        target_start=(0.0, 20.0),
+        target_velocity=(0.0, 0.0),
+        doc="weakness 3: the line of sight runs through a 1.6 m gap, narrower than 2 rho",
+    ),
+    "goal_near_obstacle": Scenario(
+        obstacles=((0.0, 21.8, 1.0),),
+        target_start=(0.0, 20.0),
+        target_velocity=(0.0, 0.0),
+        doc="weakness 4: the target stands still within rho of an obstacle",
+    ),
+    "fast_crossing": Scenario(
+        target_start=(-40.0, 20.0),
+        target_velocity=(8.0, 0.0),
+        doc="weakness 5: the target crosses the line of sight at 8 m/s, faster than the UAV",
+    ),
+    "grid_corridor": Scenario(
+        obstacles=_grid(_GRID_X, _GRID_Y),
+        uav_start=(2.5, -2.0, 2.0),
+        target_start=(2.5, 45.0),
+        target_velocity=(0.0, 0.0),
+        field=(-60.0, -10.0, 60.0, 60.0),
+        doc="weakness 6: the grid with the line of sight straight along a corridor "
+        "(both sides repel: oscillation)",
+    ),
+}
+"""The named layouts (``layout=``); a (M, 3) array of x, y, radius rows is a user layout."""
+
+FAILURE_SCENARIOS = (
+    "los_obstacle",
+    "u_trap",
+    "narrow_gap",
+    "goal_near_obstacle",
+    "fast_crossing",
+    "grid_corridor",
+)
+"""The named weaknesses of potential fields, in the order of the guidance notes."""
+
+
+def scenario(layout) -> Scenario:
+    """The :class:`Scenario` of ``layout``: a name of :data:`LAYOUTS`, a Scenario, or a
+    user layout (an (M, 3) array of obstacle x, y, radius rows, m, with grid49's starts)."""
+    if isinstance(layout, Scenario):
+        return layout
+    if isinstance(layout, str):
+        if layout not in LAYOUTS:
+            raise ValueError(
+                f"unknown layout {layout!r}; valid layouts: {', '.join(LAYOUTS)} "
+                "(or an (M, 3) array of obstacle x, y, radius)"
+            )
+        return LAYOUTS[layout]
+    try:
+        a = np.asarray(layout, np.float64)
+    except (TypeError, ValueError):
+        raise TypeError(
+            f"layout must be a name, a Scenario or an (M, 3) array, got {type(layout).__name__}"
+        ) from None
+    if a.ndim != 2 or a.shape[1] != 3:
+        raise ValueError(f"a user layout must have shape (M, 3) (x, y, radius), got {a.shape}")
+    if not np.isfinite(a).all():
+        raise ValueError("the user layout contains NaN or inf")
+    if (a[:, 2] <= 0).any():
+        raise ValueError("obstacle radii of the user layout must be > 0")
+    base = LAYOUTS["grid49"]
+    return Scenario(
+        obstacles=tuple(map(tuple, a)),
+        uav_start=base.uav_start,
+        target_start=base.target_start,
+        target_velocity=base.target_velocity,
+        field=base.field,
+        doc="user layout",
+    )
+
+
+@dataclass(frozen=True)
 class InterceptParams:
     """Constants of the Intercept world (SI units).
 
@@ -85,13 +232,9 @@ class InterceptParams:
         target_accel_max: bound of each horizontal component of the random target's
             acceleration, m/s^2 (chapter 4 model).
         time_limit: simulated time after which a run is truncated, s.
-        n_observed: number K of nearest obstacles in the observation.
-        pos_scale: positions in the observation are divided by this, m.
-        vel_scale: velocities in the observation are divided by this, m/s.
-        obs_bound: every observation value is clipped to [-obs_bound, obs_bound].
-        success_reward: reward on a rendezvous.
-        failure_reward: reward on a crash or an obstacle contact.
-        time_penalty: reward per second while running (negative: time costs), 1/s.
+
+    The observation and the reward are the env's
+    (:class:`~iarc_gym.envs.intercept.InterceptTaskParams`).
     """
 
     target_radius: float = 0.17
@@ -100,23 +243,14 @@ class InterceptParams:
     rendezvous_speed: float = 1.0
     target_accel_max: float = 0.5
     time_limit: float = 300.0
-    n_observed: int = 8
-    pos_scale: float = 100.0
-    vel_scale: float = 10.0
-    obs_bound: float = 4.0
-    success_reward: float = 10.0
-    failure_reward: float = -10.0
-    time_penalty: float = -0.01
 
     def __post_init__(self) -> None:
         for f in fields(self):
             v = getattr(self, f.name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ValueError(f"InterceptParams.{f.name} must be a finite number, got {v!r}")
-            if f.name not in ("failure_reward", "time_penalty", "success_reward") and v <= 0:
+            if v <= 0:
                 raise ValueError(f"InterceptParams.{f.name} must be > 0, got {v!r}")
-        if int(self.n_observed) != self.n_observed:
-            raise ValueError(f"InterceptParams.n_observed must be an int, got {self.n_observed}")
 
 
 class InterceptState:
@@ -312,64 +446,3 @@ def advance(
         p.target_radius, p.contact_height, p.rendezvous_speed, p.target_accel_max,
         p.time_limit,
     )  # fmt: skip
-
-
-def obs_size(n_observed: int) -> int:
-    """Length of a flat Intercept observation with K = ``n_observed``."""
-    return 12 + 4 * n_observed + 1
-
-
-def _observe_batch(out, upos, uvel, tpos, tvel, opos, orad, nobs, time, k_obs, ps, vs, tl, bnd):
-    """Fill ``out`` (B, 12 + 4K + 1): UAV pos/vel, target pos/vel, the K nearest obstacles'
-    (by surface distance) relative x, y, radius and validity, time; see the env's layout."""
-    for b in prange(out.shape[0]):
-        for q in range(3):
-            out[b, q] = max(-bnd, min(bnd, upos[b, 0, q] / ps))
-            out[b, 3 + q] = max(-bnd, min(bnd, uvel[b, 0, q] / vs))
-            out[b, 6 + q] = max(-bnd, min(bnd, tpos[b, q] / ps))
-            out[b, 9 + q] = max(-bnd, min(bnd, tvel[b, q] / vs))
-        n = nobs[b]
-        x = upos[b, 0, 0]
-        y = upos[b, 0, 1]
-        dist = np.empty(n)
-        for j in range(n):
-            dx = opos[b, j, 0] - x
-            dy = opos[b, j, 1] - y
-            dist[j] = math.sqrt(dx * dx + dy * dy) - orad[b, j]
-        p_rel = 12
-        p_rad = 12 + 2 * k_obs
-        p_val = p_rad + k_obs
-        for i in range(k_obs):
-            best = -1
-            bd = np.inf
-            for j in range(n):
-                if dist[j] < bd:
-                    bd = dist[j]
-                    best = j
-            if best >= 0:
-                dist[best] = np.inf
-                out[b, p_rel + 2 * i] = max(-bnd, min(bnd, (opos[b, best, 0] - x) / ps))
-                out[b, p_rel + 2 * i + 1] = max(-bnd, min(bnd, (opos[b, best, 1] - y) / ps))
-                out[b, p_rad + i] = orad[b, best] / ps
-                out[b, p_val + i] = 1.0
-            else:
-                out[b, p_rel + 2 * i] = 0.0
-                out[b, p_rel + 2 * i + 1] = 0.0
-                out[b, p_rad + i] = 0.0
-                out[b, p_val + i] = 0.0
-        out[b, p_val + k_obs] = max(0.0, min(1.0, time[b] / tl))
-
-
-_observe_serial, _observe_parallel = serial_and_parallel(_observe_batch)
-
-
-def observe(state: InterceptState, out: np.ndarray, p: InterceptParams) -> np.ndarray:
-    """Fill ``out`` (B, obs_size(K)) float32 with every world's observation."""
-    kernel = _observe_parallel if state.n_worlds >= 256 else _observe_serial
-    s = state
-    kernel(
-        out, s.uav_pos, s.uav_vel, s.target_pos, s.target_vel, s.obstacle_pos,
-        s.obstacle_radius, s.n_obstacles, s.time, int(p.n_observed), p.pos_scale,
-        p.vel_scale, p.time_limit, p.obs_bound,
-    )  # fmt: skip
-    return out

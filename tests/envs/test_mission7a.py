@@ -117,8 +117,8 @@ def test_reward_is_score_change_over_1000_and_info_reports_it():
     env = gym.make(ENV_ID)
     env.reset(seed=0)
     u = env.unwrapped
-    u.batch.world.place_target(0, 0, 0.0, 9.99, math.pi / 2)
-    u.batch.world.place_target(0, 1, 9.99, 0.0, 0.0)
+    u.task.world.place_target(0, 0, 0.0, 9.99, math.pi / 2)
+    u.task.world.place_target(0, 1, 9.99, 0.0, 0.0)
     _, r, te, tr, info = env.step(np.zeros(3, np.float32))
     assert r == pytest.approx((2000 - 1000) / 1000)
     assert info["score"] == 1000.0 and info["herded"] == 1 and info["lost"] == 1
@@ -130,7 +130,7 @@ def test_reward_is_score_change_over_1000_and_info_reports_it():
 def test_progress_shaping_rewards_motion_toward_the_green_line():
     env = gym.make(ENV_ID, shaping={"progress": 1.0})
     env.reset(seed=0)
-    s = env.unwrapped.batch.state
+    s = env.unwrapped.task.state
     y0 = s.target_pos[0, :, 1].copy()
     _, r, _, _, info = env.step(np.zeros(3, np.float32))
     expected = (s.target_pos[0, :, 1] - y0).sum() / 10.0
@@ -157,15 +157,15 @@ def test_kinematic_uav_respects_its_limits():
     env = gym.make(ENV_ID)
     env.reset(seed=0)
     u = env.unwrapped
-    u.batch.state.uav_pos[0, 0] = (-9.0, -9.0, 0.0)
+    u.task.state.uav_pos[0, 0] = (-9.0, -9.0, 0.0)
     speeds = []
     for _ in range(35):
         env.step(np.array([1.0, 0.0, 0.0], np.float32))
         speeds.append(np.hypot(*u.world_state()["uav_vel"][:2]))
-    assert max(speeds) <= u.batch.uav.max_speed_xy + 1e-9
+    assert max(speeds) <= u.task.uav.max_speed_xy + 1e-9
     acc = np.diff(speeds) / 0.1
-    assert acc.max() <= u.batch.uav.params.max_accel_xy + 1e-6
-    assert speeds[-1] > 0.9 * u.batch.uav.max_speed_xy
+    assert acc.max() <= u.task.uav.params.max_accel_xy + 1e-6
+    assert speeds[-1] > 0.9 * u.task.uav.max_speed_xy
 
 
 @pytest.mark.parametrize("bad", [[np.nan, 0, 0], [0, np.inf, 0], [0, 0, -np.inf]])
@@ -203,7 +203,7 @@ def test_out_of_range_actions_are_clipped():
 
 
 def test_unknown_kwargs_and_choices_list_the_valid_ones():
-    with pytest.raises(TypeError, match="rules, dt, uav_model, obs_format, shaping"):
+    with pytest.raises(TypeError, match="rules, dt, uav_model, shaping, obs_format"):
         gym.make(ENV_ID, rule="firmware")
     with pytest.raises(ValueError, match="firmware, create2, thesis, rules_text"):
         gym.make(ENV_ID, rules="fast")
@@ -220,7 +220,7 @@ def test_options_are_used():
 
     env = gym.make(ENV_ID, rules="create2", dt=0.05)
     assert env.unwrapped.rules.reverse_duration == 2.150
-    assert env.unwrapped.batch.dt == 0.05
+    assert env.unwrapped.task.dt == 0.05
     env = gym.make(ENV_ID, rules=get_rules().replace(time_limit=1.0))
     env.reset(seed=0)
     steps = 0
@@ -252,7 +252,7 @@ def test_render_rgb_array():
 def test_success_needs_four_targets_across_the_green_line():
     env = gym.make(ENV_ID)
     env.reset(seed=0)
-    w = env.unwrapped.batch.world
+    w = env.unwrapped.task.world
     for j in range(3):
         w.place_target(0, j, -3.0 + j, 9.99, math.pi / 2)
     _, _, _, _, info = env.step(np.zeros(3, np.float32))

@@ -30,10 +30,13 @@ def test_sb3_check_env(mode):
 def test_bad_actions_raise(bad):
     env = X8VelocityEnv()
     env.reset(seed=0)
-    before = env._observation().copy()
+    before = env.world_state()
     with pytest.raises(ValueError):
         env.step(bad)
-    assert np.array_equal(env._observation(), before)
+    after = env.world_state()
+    assert all(np.array_equal(after[k], v) for k, v in before.items())
+    env.step(env.hover_action.astype(np.float32))  # the env still steps
+    assert env.world_state()["time"] > before["time"]
 
 
 def test_bad_arguments_raise():
@@ -48,8 +51,9 @@ def test_bad_arguments_raise():
 def test_hover_action_hovers_and_truncates():
     env = X8VelocityEnv(episode_seconds=5.0)
     obs, info = env.reset(seed=1)
-    env.unwrapped._vel[:] = 0.0
-    env.unwrapped._extra[0, :2] = 0.0
+    task = env.unwrapped.task
+    task.vel[:] = 0.0
+    task.extra[0, :2] = 0.0
     steps, term, trunc = 0, False, False
     while not (term or trunc):
         obs, r, term, trunc, info = env.step(env.hover_action.astype(np.float32))
@@ -57,7 +61,7 @@ def test_hover_action_hovers_and_truncates():
         assert {"reward_alive", "reward_tracking", "reward_control", "reward_crash"} <= set(info)
         assert r == pytest.approx(sum(info[k] for k in info if k.startswith("reward_")))
     assert trunc and not term and steps == 100
-    assert abs(info["pos"][2] - env.start_altitude) < 0.01
+    assert abs(info["pos"][2] - task.start_altitude) < 0.01
 
 
 def test_rotor_mode_flip_terminates():
@@ -94,7 +98,7 @@ def test_setpoint_resampled_on_schedule():
         refs.append(info["v_ref"])
     changes = sum(not np.array_equal(a, b) for a, b in zip(refs, refs[1:], strict=False))
     assert changes == 2
-    assert all(math.hypot(v[0], v[1]) <= env.max_setpoint_xy for v in refs)
+    assert all(math.hypot(v[0], v[1]) <= env.unwrapped.task.max_setpoint_xy for v in refs)
 
 
 def test_vector_env_equals_single_envs_and_autoresets():
@@ -109,7 +113,7 @@ def test_vector_env_equals_single_envs_and_autoresets():
     assert venv.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
     rng = np.random.default_rng(0)
     acts = rng.uniform(-1, 1, (steps, n, 4)).astype(np.float32)
-    acts[:, 2] = venv.unwrapped.batch.hover_action  # world 2 hovers: a long episode
+    acts[:, 2] = venv.unwrapped.task.hover_action  # world 2 hovers: a long episode
     obs, _ = venv.reset(seed=[4, 5, 6])
     vobs, vrew, ends = [obs], [], [steps] * n
     for t in range(steps):

@@ -10,7 +10,8 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import iarc_gym  # noqa: F401
-from iarc_gym.envs.intercept import InterceptPerceptionView, intercept_layout
+from iarc_gym.envs.intercept import InterceptScene, intercept_layout
+from iarc_gym.envs.perception import PerceptionView
 from iarc_gym.perception import Camera, SceneRenderer
 from iarc_gym.rules import MissionRules
 
@@ -58,10 +59,11 @@ def test_layout_and_nothing_seen_far_from_the_target():
     env = gym.make(ENV_ID, obs_mode="perception")
     u = env.unwrapped
     lay = u.layout
-    base = intercept_layout(u.params.n_observed)
+    base = intercept_layout(u.task.task_params)
     assert lay.names == base.names + ["target_seen", "target_age", "target_sigma"]
     assert lay.size == base.size + 3 and env.observation_space.shape == (lay.size,)
-    assert isinstance(u.perception, InterceptPerceptionView)
+    assert isinstance(u.perception, PerceptionView)
+    assert isinstance(u.perception.scene, InterceptScene)
     obs, _ = env.reset(seed=0)  # the UAV at the origin, the target 50 m away
     assert env.observation_space.contains(obs)
     np.testing.assert_array_equal(lay.slice(obs, "target_pos"), 0.0)
@@ -76,26 +78,26 @@ def test_layout_and_nothing_seen_far_from_the_target():
 def test_target_fields_hold_the_estimate_near_the_target(layout, altitude):
     env = gym.make(ENV_ID, obs_mode="perception", layout=layout)
     u = env.unwrapped
-    s, lay, p = u.batch.state, u.layout, u.params
+    s, lay, p, tp = u.task.state, u.layout, u.params, u.task.task_params
     env.reset(seed=2)
     place_uav_near_target(s, 0, altitude)
     for _ in range(8):
         obs, *_ = env.step(follow(s, 0))
     assert env.observation_space.contains(obs)
-    est = lay.slice(obs, "target_pos") * p.pos_scale
+    est = lay.slice(obs, "target_pos") * tp.pos_scale
     assert np.hypot(*(est[:2] - s.target_pos[0, :2])) < 0.1
     assert est[2] == pytest.approx(p.target_height, abs=1e-6)
-    vel = lay.slice(obs, "target_vel") * p.vel_scale
+    vel = lay.slice(obs, "target_vel") * tp.vel_scale
     assert np.hypot(*(vel[:2] - s.target_vel[0, :2])) < 0.3
     assert lay.slice(obs, "target_seen")[0] == 1.0
     assert lay.slice(obs, "target_age")[0] == 0.0
     assert 0.0 < lay.slice(obs, "target_sigma")[0] < 0.1
     # every other field is the truth observation's
-    truth = u.batch.observe()[0]
+    truth = u.task.observe()[0]
     target = {"target_pos", "target_vel"}
-    for name in intercept_layout(p.n_observed).names:
+    for name in intercept_layout(tp).names:
         if name not in target:
-            np.testing.assert_array_equal(lay.slice(obs, name), lay.slice(truth, name))
+            np.testing.assert_array_equal(lay.slice(obs, name), u.task.layout.slice(truth, name))
 
 
 def test_camera_observation_is_uint8_rgb_at_camera_size():
@@ -112,7 +114,7 @@ def test_camera_observation_is_uint8_rgb_at_camera_size():
 
 def test_camera_sees_the_target_and_the_obstacles():
     env = gym.make(ENV_ID, obs_mode="camera")
-    s = env.unwrapped.batch.state
+    s = env.unwrapped.task.state
     env.reset(seed=0)
     floor = np.array(env.unwrapped.perception.params.scene.floor_rgb)
     place_uav_near_target(s, 0, 2.0, offset=(0.0, 0.0))
@@ -137,10 +139,10 @@ def test_vector_env_equals_single_envs(mode):
     ov, _ = venv.reset(seed=seeds)
     os_ = np.stack([e.reset(seed=sd)[0] for e, sd in zip(singles, seeds, strict=True)])
     np.testing.assert_array_equal(ov, os_)
-    vs = venv.unwrapped.batch.state
+    vs = venv.unwrapped.task.state
     for i, e in enumerate(singles):
         place_uav_near_target(vs, i, 1.5 + 0.5 * i)
-        place_uav_near_target(e.unwrapped.batch.state, 0, 1.5 + 0.5 * i)
+        place_uav_near_target(e.unwrapped.task.state, 0, 1.5 + 0.5 * i)
     for _ in range(6):
         acts = np.stack([follow(vs, i) for i in range(n)])
         ov, *_ = venv.step(acts)
@@ -156,7 +158,7 @@ def test_same_seed_same_observations_with_degradations():
     def run():
         env = gym.make(ENV_ID, obs_mode="perception", degradations={"noise": 3, "defocus": 1})
         env.reset(seed=11)
-        s = env.unwrapped.batch.state
+        s = env.unwrapped.task.state
         place_uav_near_target(s, 0, 2.0)
         return np.array([env.step(follow(s, 0))[0] for _ in range(5)])
 

@@ -10,7 +10,8 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import iarc_gym  # noqa: F401
-from iarc_gym.perception import mission7a_perception_layout
+from iarc_gym.envs.obs import mission7a_layout
+from iarc_gym.envs.perception import perception_layout
 
 ENV_ID = "iarc_gym/Mission7a-v0"
 
@@ -51,8 +52,8 @@ def test_camera_observation_is_uint8_rgb_and_downscales():
 
 def lift_to(env, xyz):
     """Put the (kinematic) UAV at ``xyz`` and hold it there with zero actions."""
-    env.unwrapped.batch.state.uav_pos[0, 0] = xyz
-    env.unwrapped.batch.state.uav_floor[0, 0] = 0.0
+    env.unwrapped.task.state.uav_pos[0, 0] = xyz
+    env.unwrapped.task.state.uav_floor[0, 0] = 0.0
 
 
 def test_perception_targets_come_from_the_tracker_and_match_the_truth():
@@ -60,7 +61,8 @@ def test_perception_targets_come_from_the_tracker_and_match_the_truth():
     u = env.unwrapped
     obs, _ = env.reset(seed=3)
     lay = u.layout
-    assert lay.size == 145 and lay.names == mission7a_perception_layout().names
+    base = mission7a_layout(u.rules, u.uav_model)
+    assert lay.size == 145 and lay.names == perception_layout(base, 10).names
     assert not lay.slice(obs, "target_in_play").any()  # on the floor at (0, -9): nothing seen
     np.testing.assert_array_equal(lay.slice(obs, "target_age"), 1.0)
     lift_to(env, (0.0, 0.0, 2.5))
@@ -78,7 +80,7 @@ def test_perception_targets_come_from_the_tracker_and_match_the_truth():
     assert np.all(seen <= lay.slice(obs, "target_in_play"))
     assert np.all(lay.slice(obs, "target_mode") == 0.0)
     # the truth observation still sits in the batch, and info keeps the true score
-    assert u.batch.layout.size == 115
+    assert u.task.layout.size == 115
     assert "score" in env.step(np.zeros(3, np.float32))[4]
 
 
@@ -187,8 +189,8 @@ def test_vector_masked_reset_keeps_the_other_worlds_tracks():
                         obs_mode="perception")  # fmt: skip
     venv.reset(seed=[1, 2])
     for i in range(2):
-        venv.unwrapped.batch.state.uav_pos[i, 0] = (0.0, 0.0, 2.5)
-        venv.unwrapped.batch.state.uav_floor[i, 0] = 0.0
+        venv.unwrapped.task.state.uav_pos[i, 0] = (0.0, 0.0, 2.5)
+        venv.unwrapped.task.state.uav_floor[i, 0] = 0.0
     for _ in range(4):
         obs, *_ = venv.step(np.zeros((2, 3), np.float32))
     tracks_before = venv.unwrapped.perception.observers[1].tracker.tracks()

@@ -5,17 +5,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from iarc_gym.envs.core import Mission7Batch
-from iarc_gym.envs.mission7a import world_state_dict
+from iarc_gym.envs.mission7a import Mission7Batch
 from iarc_gym.render.topdown import render_topdown
 
 
 def test_draws_lines_robots_and_uav_without_touching_the_state():
-    batch = Mission7Batch(1, 1)
+    batch = Mission7Batch(1)
     batch.seed(0, 0)
     batch.reset()
     batch.state.uav_pos[0, 0] = (3.0, 3.0, 1.0)
-    ws = world_state_dict(batch)
+    ws = batch.world_state(0)
     before = {k: np.array(v, copy=True) for k, v in ws.items()}
     img = render_topdown(ws, batch.rules, batch.uav.body_radius, size=400)
     assert img.shape == (400, 400, 3) and img.dtype == np.uint8
@@ -32,7 +31,7 @@ def test_draws_lines_robots_and_uav_without_touching_the_state():
 
 
 def test_rejects_tiny_images():
-    batch = Mission7Batch(1, 1)
+    batch = Mission7Batch(1)
     batch.reset()
     with pytest.raises(ValueError, match="size"):
-        render_topdown(world_state_dict(batch), batch.rules, size=10)
+        render_topdown(batch.world_state(0), batch.rules, size=10)

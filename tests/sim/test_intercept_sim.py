@@ -31,7 +31,7 @@ def _hold(b, vel):
     a[:, 0] = vel[0] / b.uav.max_speed_xy
     a[:, 1] = vel[1] / b.uav.max_speed_xy
     a[:, 2] = vel[2] / b.uav.max_speed_z
-    b.set_actions(a, (b.n_worlds, 3))
+    b.set_actions(a)
 
 
 def test_slow_contact_on_the_plate_is_a_rendezvous():
@@ -88,7 +88,7 @@ def test_random_target_is_speed_bounded_deterministic_and_differs_by_seed():
         b.seed(0, seed)
         b.seed(1, seed + 1)
         b.reset()
-        b.set_actions(np.zeros((2, 3)), (2, 3))
+        b.set_actions(np.zeros((2, 3)))
         speeds = []
         for _ in range(300):
             b.step()

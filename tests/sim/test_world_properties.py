@@ -6,7 +6,7 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from iarc_gym.envs.core import Mission7Batch
+from iarc_gym.envs.mission7a import Mission7Batch
 from iarc_gym.rules import preset_names
 
 TOL = 0.01  # m of overlap tolerated between bodies after a step
@@ -35,7 +35,7 @@ def overlaps(batch):
     low_flight=st.booleans(),
 )
 def test_random_play_keeps_the_world_consistent(seed, preset, dt, low_flight):
-    batch = Mission7Batch(3, 1, rules=preset, dt=dt)
+    batch = Mission7Batch(3, rules=preset, dt=dt)
     for i in range(3):
         batch.seed(i, seed + i)
     batch.reset()
@@ -46,7 +46,7 @@ def test_random_play_keeps_the_world_consistent(seed, preset, dt, low_flight):
         # steer toward the targets near the floor so that blocks and touches happen
         a[:, 0, :2] = np.clip(-s.uav_pos[:, 0, :2] / 5 + a[:, 0, :2] * 0.5, -1, 1)
         a[:, 0, 2] = -0.5 if low_flight else np.clip(0.5 - s.uav_pos[:, 0, 2], -1, 1)
-        batch.set_actions(a)
+        batch.set_actions(a[:, 0])
         batch.step()
         for name, arr in s.arrays().items():
             if arr.dtype.kind == "f" and name != "target_exit_time":
@@ -65,13 +65,13 @@ def test_random_play_keeps_the_world_consistent(seed, preset, dt, low_flight):
 @settings(max_examples=10, deadline=None)
 @given(seed=st.integers(0, 2**31 - 1), preset=st.sampled_from(preset_names()))
 def test_without_a_uav_timers_stay_within_their_periods(seed, preset):
-    batch = Mission7Batch(2, 1, rules=preset, dt=0.1)
+    batch = Mission7Batch(2, rules=preset, dt=0.1)
     batch.seed(0, seed)
     batch.seed(1, seed + 1)
     batch.reset()
     s = batch.state
     s.uav_pos[:, 0] = (0.0, -9.0, 2.5)  # out of the way, below the ceiling
-    batch.set_actions(np.zeros((2, 1, 3)))
+    batch.set_actions(np.zeros((2, 3)))
     for _ in range(400):
         batch.step()
         r = batch.rules

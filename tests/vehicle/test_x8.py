@@ -223,7 +223,7 @@ def test_mission7a_with_x8_runs_and_passes_check_env():
         assert np.isfinite(obs).all() and np.isfinite(r)
         if term or trunc:
             obs, _ = env.reset()
-    s = env.unwrapped.batch.state
+    s = env.unwrapped.task.state
     assert np.isfinite(s.uav_pos).all() and np.isfinite(s.uav_extra).all()
     assert (s.uav_pos[..., 2] >= s.uav_floor - 1e-12).all()
     with pytest.raises(ValueError):

@@ -8,7 +8,7 @@ import pytest
 
 import iarc_gym  # noqa: F401
 from iarc_gym import agents
-from iarc_gym.agents.guidance import POLICY_LAWS
+from iarc_gym.agents.laws import POLICY_LAWS
 from iarc_gym.sim.intercept import Outcome
 
 GUIDANCE = ("khatib", "pf", "pf_scaled", "pfpn_unscaled", "pfpn", "true_pn")

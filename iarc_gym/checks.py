@@ -1,0 +1,113 @@
+"""Checks of what users pass, shared by every layer: numbers, seeds, masks, actions.
+
+Each raises ``TypeError`` for a value of the wrong kind and ``ValueError`` for one out of
+range, with a message that names the argument; none changes anything. Bounds on options
+keep every option in the range where a step takes bounded time.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+import numpy as np
+
+__all__ = ["check_actions", "check_dt", "check_int", "check_kwargs", "check_mask",
+           "check_number", "check_seed", "resolve_seeds"]  # fmt: skip
+
+
+def check_kwargs(owner: str, given: Mapping, valid) -> None:
+    """``TypeError`` naming the keys of ``given`` not in ``valid`` and listing ``valid``."""
+    unknown = [k for k in given if k not in valid]
+    if unknown:
+        raise TypeError(
+            f"{owner} got unknown keyword argument(s) {', '.join(map(repr, unknown))}; "
+            f"valid keyword arguments: {', '.join(valid)}"
+        )
+
+
+def check_number(name: str, value, low: float, high: float, *, low_open: bool = False,
+                 integer: bool = False) -> float | int:  # fmt: skip
+    """``value`` as a float (or int) within [low, high] (``(low, high]`` with ``low_open``).
+
+    ``TypeError`` for a non-number (a string, a bool, None), ``ValueError`` out of range.
+    The bounds keep every option in the range where a step takes bounded time.
+    """
+    kinds = (int, np.integer) if integer else (int, float, np.integer, np.floating)
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, kinds):
+        what = "an int" if integer else "a number"
+        raise TypeError(f"{name} must be {what}, got {type(value).__name__} {value!r}")
+    v = int(value) if integer else float(value)
+    ok = math.isfinite(v) and (low < v if low_open else low <= v) and v <= high
+    if not ok:
+        lo = "(" if low_open else "["
+        raise ValueError(f"{name} must be in {lo}{low}, {high}], got {value!r}")
+    return v
+
+
+def check_int(name: str, value, low: int, high: int) -> int:
+    """``value`` as an int in [low, high] (see :func:`check_number`)."""
+    return int(check_number(name, value, low, high, integer=True))
+
+
+def check_dt(dt, high: float = 1.0) -> float:
+    """The env step ``dt`` in (0, ``high``] s."""
+    return float(check_number("dt", dt, 0.0, high, low_open=True))
+
+
+def check_seed(seed) -> int | None:
+    """``seed`` None or a non-negative int (a bool is no seed)."""
+    if seed is None:
+        return None
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)):
+        raise TypeError(f"seed must be an int or None, got {type(seed).__name__} {seed!r}")
+    if seed < 0:
+        raise ValueError(f"seed must be >= 0, got {seed}")
+    return int(seed)
+
+
+def resolve_seeds(seed, n: int) -> list[int | None]:
+    """Per-world seeds from None (fresh entropy), an int s (s, s + 1, ...), or a list of n."""
+    if seed is None:
+        return [None] * n
+    if isinstance(seed, (int, np.integer, bool, np.bool_)):
+        s = check_seed(seed)
+        return [s + i for i in range(n)]
+    if isinstance(seed, (str, bytes)) or not hasattr(seed, "__len__"):
+        raise TypeError(f"seed must be an int, a list of {n} ints or None, got {seed!r}")
+    seeds = list(seed)
+    if len(seeds) != n:
+        raise ValueError(f"expected {n} seeds, got {len(seeds)}")
+    return [check_seed(s) for s in seeds]
+
+
+def check_mask(mask, n: int, name: str = "reset_mask") -> np.ndarray:
+    """A (n,) bool mask; integer indices or another shape are a ``ValueError``."""
+    m = np.asarray(mask)
+    if m.dtype != np.bool_:
+        raise ValueError(
+            f"{name} must be a boolean array of shape ({n},), got dtype {m.dtype} "
+            "(integer indices are not a mask: use np.isin(np.arange(n), idx))"
+        )
+    if m.shape != (n,):
+        raise ValueError(f"{name} must have shape ({n},), got {m.shape}")
+    return m
+
+
+def check_actions(actions, shape: tuple[int, ...], who: str = "action", *,
+                  finite: bool = True) -> np.ndarray:  # fmt: skip
+    """``actions`` as float64 of exactly ``shape``, finite (unless ``finite`` is False:
+    a face that hands them on to its task, which checks the values, checks only the shape).
+
+    No reshaping: a transposed, flattened or padded batch would send actions to the wrong
+    worlds, so any other shape is a ``ValueError``, as is NaN or inf; nothing is changed.
+    """
+    try:
+        a = np.asarray(actions, dtype=np.float64)
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"{who} cannot be read as numbers of shape {shape}: {e}") from None
+    if a.shape != tuple(shape):
+        raise ValueError(f"{who} has shape {a.shape}; expected {tuple(shape)}")
+    if finite and not np.isfinite(a).all():
+        raise ValueError(f"{who} contains NaN or inf; nothing was stepped")
+    return a

@@ -1,0 +1,136 @@
+"""Named observation layouts: the one description of a flat observation vector.
+
+An :class:`ObsLayout` is an ordered list of :class:`ObsField` s, each with a shape,
+finite bounds, a scale and a meaning; a flat observation is their concatenation. It sits
+below every layer that reads or writes observations (the envs that build them, the
+perception view that fills target fields from tracks, the policies that read them), so
+that none of them holds an offset of its own:
+
+- ``layout.slice(obs, name)``: field ``name`` of observations of any leading shape;
+- ``layout.value(obs, name)``: the same field in physical units (times its scale);
+- ``layout.unpack(obs)``: every field by name (the ``obs_format="dict"`` form);
+- ``layout.offset(name)`` / ``layout.offsets(names)``: where fields start, for the
+  compiled kernels that fill observations.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from gymnasium import spaces
+
+__all__ = ["ObsField", "ObsLayout"]
+
+
+@dataclass(frozen=True)
+class ObsField:
+    """One named field of an observation.
+
+    Attributes:
+        name: the field's name.
+        shape: its shape in one observation.
+        low, high: finite bounds of every value.
+        doc: what the values mean (normalised).
+        scale: physical units per observation unit (a number, or one number per entry of
+            the last axis), so that ``value * scale`` is in SI units; 1 for unitless fields.
+    """
+
+    name: str
+    shape: tuple[int, ...]
+    low: float
+    high: float
+    doc: str
+    scale: float | tuple[float, ...] = 1.0
+
+    @property
+    def size(self) -> int:
+        return int(np.prod(self.shape)) if self.shape else 1
+
+
+class ObsLayout:
+    """An ordered set of :class:`ObsField` (module docstring)."""
+
+    def __init__(self, fields: list[ObsField]) -> None:
+        self.fields = list(fields)
+        self._slices: dict[str, tuple[slice, tuple[int, ...]]] = {}
+        self._by_name: dict[str, ObsField] = {}
+        start = 0
+        for f in self.fields:
+            if f.name in self._slices:
+                raise ValueError(f"duplicate observation field {f.name!r}")
+            if not (np.isfinite(f.low) and np.isfinite(f.high) and f.low < f.high):
+                raise ValueError(f"field {f.name!r} needs finite bounds low < high")
+            self._slices[f.name] = (slice(start, start + f.size), f.shape)
+            self._by_name[f.name] = f
+            start += f.size
+        self.size = start
+
+    def __contains__(self, name: str) -> bool:
+        return name in self._slices
+
+    @property
+    def names(self) -> list[str]:
+        return [f.name for f in self.fields]
+
+    def field(self, name: str) -> ObsField:
+        """The field ``name`` (``KeyError`` listing the fields when there is none)."""
+        try:
+            return self._by_name[name]
+        except KeyError:
+            raise KeyError(
+                f"no observation field {name!r}; fields: {', '.join(self.names)}"
+            ) from None
+
+    def offset(self, name: str) -> int:
+        """Index of the first value of field ``name`` in a flat observation."""
+        self.field(name)
+        return self._slices[name][0].start
+
+    def offsets(self, names) -> np.ndarray:
+        """(len(names),) int64: :meth:`offset` of each name (for compiled kernels)."""
+        return np.array([self.offset(n) for n in names], np.int64)
+
+    def slice(self, obs: np.ndarray, name: str) -> np.ndarray:
+        """Field ``name`` of flat observations ``obs`` (..., size), shaped (..., *shape)."""
+        self.field(name)
+        sl, shape = self._slices[name]
+        obs = np.asarray(obs)
+        if obs.shape[-1:] != (self.size,):
+            raise ValueError(f"observation has shape {obs.shape}; expected (..., {self.size})")
+        return obs[..., sl].reshape(obs.shape[:-1] + shape)
+
+    def value(self, obs: np.ndarray, name: str) -> np.ndarray:
+        """Field ``name`` of ``obs`` in physical units (float64, times its scale)."""
+        return self.slice(obs, name).astype(np.float64) * np.asarray(self.field(name).scale)
+
+    def unpack(self, obs: np.ndarray) -> dict[str, np.ndarray]:
+        """All fields of ``obs`` by name."""
+        return {name: self.slice(obs, name) for name in self.names}
+
+    def low(self) -> np.ndarray:
+        return np.concatenate([np.full(f.size, f.low, np.float32) for f in self.fields])
+
+    def high(self) -> np.ndarray:
+        return np.concatenate([np.full(f.size, f.high, np.float32) for f in self.fields])
+
+    def box(self) -> spaces.Box:
+        """The flat observation space."""
+        return spaces.Box(self.low(), self.high(), (self.size,), np.float32)
+
+    def dict_space(self) -> spaces.Dict:
+        """The ``obs_format="dict"`` observation space."""
+        return spaces.Dict(
+            {f.name: spaces.Box(f.low, f.high, f.shape, np.float32) for f in self.fields}
+        )
+
+    def extend(self, fields: list[ObsField]) -> ObsLayout:
+        """A new layout: this one's fields followed by ``fields``."""
+        return ObsLayout(self.fields + list(fields))
+
+    def table(self) -> str:
+        """A markdown table of the layout (for docs)."""
+        rows = ["| field | shape | bounds | meaning |", "| --- | --- | --- | --- |"]
+        for f in self.fields:
+            rows.append(f"| `{f.name}` | {f.shape} | [{f.low}, {f.high}] | {f.doc} |")
+        return "\n".join(rows)
