@@ -3,6 +3,7 @@
 iarc-gym demo [--policy pfpn] [--seed 0] [--rules firmware] [--out demo.mp4]
 iarc-gym reproduce-thesis [--out baselines/thesis] [--target-speed 1.5] [--quiet]
 iarc-gym versus --blue POLICY --red POLICY --episodes N [--out versus]
+iarc-gym benchmark --policies A,B --episodes N --seed-set eval --out DIR
 iarc-gym sim-vehicle --personality arducopter --port 14550
 iarc-gym fly --connect URL --policy NAME --allow-actuation [--hil]
 """
@@ -151,9 +152,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--seed", type=int, default=0)
     r.add_argument("--quiet", action="store_true", help="no progress bars")
     r.set_defaults(func=cmd_reproduce_thesis)
+    from iarc_gym.evaluation.cli import add_parser as add_benchmark
     from iarc_gym.versus import add_parser as add_versus
 
     add_versus(sub)
+    add_benchmark(sub)
     from iarc_gym.mavlink.cli import add_parsers as add_mavlink
 
     add_mavlink(sub)

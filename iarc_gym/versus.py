@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import csv
 import json
+import sys
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -208,7 +209,29 @@ def add_parser(sub) -> None:
     v.set_defaults(func=cmd_versus)
 
 
+def check_out_prefix(prefix: str | Path) -> None:
+    """``ValueError`` unless ``prefix.json`` and ``prefix.csv`` can be written (checked
+    before any match is played)."""
+    prefix = Path(prefix)
+    try:
+        prefix.parent.mkdir(parents=True, exist_ok=True)
+        probe = prefix.with_suffix(".write-test")
+        probe.write_text("")
+        probe.unlink()
+    except OSError as e:
+        raise ValueError(f"cannot write --out {prefix}: {e.strerror or e}") from None
+
+
 def cmd_versus(args) -> int:
+    try:
+        if args.episodes < 1 or args.parallel < 1:
+            raise ValueError("--episodes and --parallel must be >= 1")
+        check_out_prefix(args.out)
+        for spec in (args.blue, args.red):
+            load_policy(spec, args.rules, 0.1, args.uav_model)
+    except (ValueError, TypeError, ImportError) as e:
+        print(f"iarc-gym versus: error: {e}", file=sys.stderr)
+        return 2
     results = run_versus(args.blue, args.red, args.episodes, seed=args.seed,
                          parallel=args.parallel, rules=args.rules, uav_model=args.uav_model,
                          progress=not args.quiet)  # fmt: skip

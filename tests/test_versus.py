@@ -90,3 +90,17 @@ def test_a_saved_sb3_model_plays(tmp_path):
         # the model's UAV leaves the arena: a fault that ends the match early
         assert r.blue_faults >= 1 and r.red_faults == 0
         assert 0.0 < r.time < 60.0
+
+
+def test_versus_checks_out_and_policies_before_playing(tmp_path, capsys):
+    from iarc_gym.cli import main
+
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    args = ["versus", "--blue", "hover", "--red", "hover", "--episodes", "2", "--quiet"]
+    assert main(args + ["--out", str(blocker / "x")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cannot write" in err[0]
+    assert main(["versus", "--blue", "nope", "--red", "hover", "--out", str(tmp_path / "v")]) == 2
+    assert "unknown policy" in capsys.readouterr().err
+    assert not (tmp_path / "v.json").exists()

@@ -1,0 +1,146 @@
+"""Summaries of benchmark rows: means with bootstrap 95% intervals, paired differences.
+
+Every policy flies the same seeds, so a policy is compared with the baseline seed by seed
+(paired differences), which removes the spread between worlds from the comparison. The
+intervals are percentile bootstraps (``N_BOOT`` resamples of the episodes, from a fixed
+generator, so a summary is reproducible).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["METRICS", "summarize", "write_summary", "format_markdown", "plot"]
+
+METRICS = ("herded", "lost", "score", "faults", "touches", "time_to_4", "latency_p99_ms")
+"""The per-episode figures summarised (``time_to_4`` over the episodes that reached it)."""
+
+N_BOOT = 2000
+
+
+def _ci(x: np.ndarray, rng: np.random.Generator) -> tuple[float, float]:
+    if x.size == 0:
+        return (math.nan, math.nan)
+    if x.size == 1:
+        return (float(x[0]), float(x[0]))
+    idx = rng.integers(0, x.size, (N_BOOT, x.size))
+    means = x[idx].mean(axis=1)
+    lo, hi = np.percentile(means, [2.5, 97.5])
+    return (float(lo), float(hi))
+
+
+def summarize(rows: list[dict], baseline: str | None = None, seed: int = 0) -> dict:
+    """Per policy: the episode count, the fault rate, and each of :data:`METRICS` as
+    ``{"mean", "ci95"}``; with ``baseline``, the paired difference policy - baseline over
+    the seeds both ran, ``{"mean", "ci95", "n"}``."""
+    rng = np.random.default_rng(seed)
+    policies = list(dict.fromkeys(r["policy"] for r in rows))
+    by = {p: {int(r["seed"]): r for r in rows if r["policy"] == p} for p in policies}
+    out: dict = {"policies": {}, "baseline": baseline}
+    for p in policies:
+        eps = list(by[p].values())
+        d = {"episodes": len(eps),
+             "fault_rate": float(np.mean([float(r["faults"]) > 0 for r in eps]))}  # fmt: skip
+        for m in METRICS:
+            x = np.array([float(r[m]) for r in eps])
+            x = x[np.isfinite(x)]
+            d[m] = {"mean": float(x.mean()) if x.size else math.nan, "ci95": _ci(x, rng),
+                    "n": int(x.size)}  # fmt: skip
+        if baseline is not None and baseline in by and p != baseline:
+            common = sorted(set(by[p]) & set(by[baseline]))
+            d["vs_baseline"] = {}
+            for m in ("herded", "lost", "score", "faults"):
+                x = np.array([float(by[p][s][m]) - float(by[baseline][s][m]) for s in common])
+                d["vs_baseline"][m] = {"mean": float(x.mean()) if x.size else math.nan,
+                                       "ci95": _ci(x, rng), "n": len(common)}  # fmt: skip
+        out["policies"][p] = d
+    return out
+
+
+def _fmt(v: dict, digits: int = 2) -> str:
+    if not math.isfinite(v["mean"]):
+        return "-"
+    lo, hi = v["ci95"]
+    return f"{v['mean']:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
+
+
+def format_markdown(summary: dict, title: str = "Benchmark") -> str:
+    """The summary as markdown tables (means [95% interval])."""
+    lines = [f"# {title}", "", "Means per episode with bootstrap 95% intervals.", "",
+             "| policy | episodes | herded | other edges | score | faults | runs with a fault "
+             "| touches | time to 4 herded, s | p99 decision latency, ms |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]  # fmt: skip
+    for p, d in summary["policies"].items():
+        lines.append(
+            f"| `{p}` | {d['episodes']} | {_fmt(d['herded'])} | {_fmt(d['lost'])} | "
+            f"{_fmt(d['score'], 0)} | {_fmt(d['faults'])} | {100 * d['fault_rate']:.0f}% | "
+            f"{_fmt(d['touches'], 1)} | {_fmt(d['time_to_4'], 1)} (n={d['time_to_4']['n']}) | "
+            f"{_fmt(d['latency_p99_ms'], 3)} |"
+        )
+    base = summary.get("baseline")
+    diffs = [(p, d["vs_baseline"]) for p, d in summary["policies"].items() if "vs_baseline" in d]
+    if base and diffs:
+        lines += ["", f"Paired differences against `{base}` (same seeds):", "",
+                  "| policy | seeds | herded | other edges | score | faults |",
+                  "| --- | --- | --- | --- | --- | --- |"]  # fmt: skip
+        for p, v in diffs:
+            lines.append(
+                f"| `{p}` | {v['herded']['n']} | {_fmt(v['herded'])} | "
+                f"{_fmt(v['lost'])} | {_fmt(v['score'], 0)} | {_fmt(v['faults'])} |"
+            )
+    return "\n".join(lines) + "\n"
+
+
+def write_summary(summary: dict, out: Path, title: str = "Benchmark") -> list[Path]:
+    """``out/summary.json`` and ``out/summary.md``."""
+    out = Path(out)
+    js = out / "summary.json"
+    js.write_text(json.dumps(summary, indent=2, allow_nan=True) + "\n")
+    md = out / "summary.md"
+    md.write_text(format_markdown(summary, title))
+    return [js, md]
+
+
+def plot(rows: list[dict], out: Path, time_limit: float) -> list[Path]:
+    """``out/score.png`` (the score distribution of each policy) and ``out/herded.png``
+    (mean targets herded against time)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out)
+    policies = list(dict.fromkeys(r["policy"] for r in rows))
+    fig, ax = plt.subplots(figsize=(1.6 + 1.2 * len(policies), 4))
+    ax.boxplot([[float(r["score"]) for r in rows if r["policy"] == p] for p in policies])
+    ax.set_xticks(range(1, len(policies) + 1), policies, rotation=20)
+    ax.set_ylabel("score per run")
+    ax.set_title("Score distribution")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    paths = [out / "score.png"]
+    fig.savefig(paths[0], dpi=100)
+    plt.close(fig)
+    t = np.linspace(0.0, time_limit, 121)
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for p in policies:
+        eps = [r for r in rows if r["policy"] == p]
+        curves = []
+        for r in eps:
+            times = [float(v) for v in str(r["herded_times"]).split(";") if v]
+            curves.append(np.searchsorted(np.sort(times), t, side="right"))
+        ax.plot(t, np.mean(curves, axis=0), label=p)
+    ax.set_xlabel("time, s")
+    ax.set_ylabel("targets herded (mean)")
+    ax.set_title("Herded against time")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    paths.append(out / "herded.png")
+    fig.savefig(paths[1], dpi=100)
+    plt.close(fig)
+    return paths

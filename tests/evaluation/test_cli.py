@@ -1,0 +1,52 @@
+"""``iarc-gym benchmark`` end to end: files, resume, refusals with exit status 2."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+from iarc_gym.cli import main
+
+
+def read(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def test_benchmark_writes_rows_summary_and_plots_and_resumes(tmp_path, capsys):
+    out = tmp_path / "b"
+    args = ["benchmark", "--policies", "hover,greedy_touch", "--episodes", "2", "--seed-set",
+            "dev", "--out", str(out), "--quiet", "--batch", "2"]  # fmt: skip
+    assert main(args) == 0
+    rows = read(out / "episodes.csv")
+    assert sorted((r["policy"], r["seed"]) for r in rows) == [
+        ("greedy_touch", "0"),
+        ("greedy_touch", "1"),
+        ("hover", "0"),
+        ("hover", "1"),
+    ]
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["baseline"] == "hover" and summary["policies"]["hover"]["episodes"] == 2
+    for name in ("summary.md", "score.png", "herded.png"):
+        assert (out / name).stat().st_size > 0
+    args[4] = "3"  # one more episode each: only those run
+    assert main(args) == 0
+    again = read(out / "episodes.csv")
+    assert len(again) == 6 and again[:4] == rows
+    assert json.loads((out / "summary.json").read_text())["policies"]["hover"]["episodes"] == 3
+
+
+def test_bad_arguments_exit_2_with_one_line_before_anything_runs(tmp_path, capsys):
+    out = tmp_path / "b"
+    assert main(["benchmark", "--policies", "nope", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "unknown policy nope" in err[0]
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    assert main(["benchmark", "--policies", "hover", "--out", str(blocker / "x")]) == 2
+    assert "cannot write" in capsys.readouterr().err
+    assert main(["benchmark", "--policies", "hover", "--episodes", "1", "--seed-set", "dev",
+                 "--out", str(out), "--quiet"]) == 0  # fmt: skip
+    assert main(["benchmark", "--policies", "hover", "--episodes", "1", "--seed-set", "dev",
+                 "--rules", "thesis", "--out", str(out), "--quiet"]) == 2  # fmt: skip
+    assert "other settings" in capsys.readouterr().err
