@@ -27,6 +27,16 @@ for _law in POLICY_LAWS:
     _REGISTRY[_law] = partial(GuidancePolicy, law=_law)
 
 
+def _planner(env, **kwargs):
+    from ..planning import GreedyPlanner
+
+    return GreedyPlanner(env, **kwargs)
+
+
+_REGISTRY["planner_greedy"] = _planner
+_REGISTRY["planner"] = _planner  # the best planner of the suite: the greedy one so far
+
+
 def register(name: str, factory: Callable[..., Any]) -> None:
     """Make ``make(name, env, **kwargs)`` call ``factory(env, **kwargs)``."""
     _REGISTRY[name] = factory

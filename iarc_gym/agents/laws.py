@@ -3,7 +3,7 @@
 Each policy maps an observation of Intercept-v0 or Mission7a-v0, single (size,) or
 batched (..., size), to that env's action (..., 3) in [-1, 1]: it reads the
 observation through the env's public layout and scales
-(:class:`~iarc_gym.agents.observation.EnvView`), computes the
+(:class:`~iarc_gym.planning.observation.EnvView`), computes the
 law's reference velocity (m/s, world frame) and divides it by the UAV's top speeds.
 
 - Intercept-v0: the target is the env's target; obstacles are the K nearest of the
@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..guidance import LAWS, GuidanceParams, reference_velocity
-from .observation import INTERCEPT, EnvView, select_target
+from ..planning.observation import INTERCEPT, EnvView, select_target
 
 __all__ = ["GuidancePolicy", "Mission7aGuidanceParams", "POLICY_LAWS"]
 

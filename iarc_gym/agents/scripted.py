@@ -2,7 +2,7 @@
 
 Each maps a flat observation (..., 115), single or batched, to an action (..., 3) in
 [-1, 1]. They read the observation through the env's public layout and its scales
-(:class:`~iarc_gym.agents.observation.EnvView`), so they work unchanged on the single env,
+(:class:`~iarc_gym.planning.observation.EnvView`), so they work unchanged on the single env,
 the vector env and the SB3 adapter. On Intercept-v0, ``hover`` holds its altitude and
 ``greedy_touch`` pursues the target (the ``pf`` guidance law: pursuit at the
 velocity-aware attractive speed).
@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .observation import INTERCEPT, EnvView, select_target
+from ..planning.observation import INTERCEPT, EnvView, select_target
 
 __all__ = ["RandomPolicy", "HoverPolicy", "GreedyTouchPolicy", "GreedyTouchParams"]
 

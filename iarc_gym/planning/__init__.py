@@ -1,0 +1,12 @@
+"""Mission-level planning: which target to work on and how (touch, block, wait).
+
+Batched over worlds, reading observations only (through the env's public layout):
+:mod:`~iarc_gym.planning.predict` (what a target does if left alone, what a touch or a
+block does to it), :mod:`~iarc_gym.planning.skills` (the velocity commands of a top touch,
+a block and a wait, with obstacle, pole, arena and ceiling avoidance always on) and
+:mod:`~iarc_gym.planning.strategies` (the greedy herder).
+"""
+
+from .strategies import GreedyPlanner, PlannerParams
+
+__all__ = ["GreedyPlanner", "PlannerParams"]

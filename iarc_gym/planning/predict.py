@@ -1,0 +1,53 @@
+"""What a target does if left alone, and what a top touch or a block does to it.
+
+A target of the firmware drives straight at ``target_speed`` between events; every
+``reverse_period`` it turns by ``reverse_angle`` clockwise (``target_reverse_in`` of the
+observation is the time to the next one); each top touch turns it ``touch_angle``
+clockwise; a front-bumper contact (a block by a landed UAV) starts a reversal
+(``docs/rules.md``, "Target robot"). Headings are radians counter-clockwise from +x; the
+green line is at y = +half_size in the observing side's frame.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["off_north", "touches_needed", "exit_in"]
+
+NORTH = 0.5 * np.pi
+
+
+def off_north(heading_xy: np.ndarray) -> np.ndarray:
+    """(...,) the clockwise angle from the heading (unit vectors (..., 2)) to +y, in
+    [0, 2 pi): the turn that clockwise spins must give to point it at the green line."""
+    theta = np.arctan2(heading_xy[..., 1], heading_xy[..., 0])
+    return np.mod(theta - NORTH, 2.0 * np.pi)
+
+
+def touches_needed(off: np.ndarray, touch_angle: float, tolerance: float) -> np.ndarray:
+    """(...,) int: top touches (each ``touch_angle`` clockwise) that bring a heading
+    ``off`` rad clockwise of north within ``tolerance`` of it."""
+    k = np.ceil((off - tolerance) / touch_angle)
+    k = np.where(off <= tolerance, 0, k)
+    return np.where(2.0 * np.pi - off <= tolerance, 0, k).astype(np.int64)
+
+
+def exit_in(pos: np.ndarray, vel: np.ndarray, half: float) -> tuple[np.ndarray, np.ndarray]:
+    """Time (s) and edge a target at ``pos`` (..., 2) m moving at ``vel`` (..., 2) m/s
+    crosses the arena's boundary if it drives straight: edge 0 north (the green line),
+    1 south, 2 east, 3 west; inf and -1 when it does not move."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tx = np.where(
+            vel[..., 0] > 0,
+            (half - pos[..., 0]) / vel[..., 0],
+            np.where(vel[..., 0] < 0, (-half - pos[..., 0]) / vel[..., 0], np.inf),
+        )
+        ty = np.where(
+            vel[..., 1] > 0,
+            (half - pos[..., 1]) / vel[..., 1],
+            np.where(vel[..., 1] < 0, (-half - pos[..., 1]) / vel[..., 1], np.inf),
+        )
+    # fmt: skip
+    t = np.minimum(tx, ty)
+    edge = np.where(ty <= tx, np.where(vel[..., 1] > 0, 0, 1), np.where(vel[..., 0] > 0, 2, 3))
+    return t, np.where(np.isfinite(t), edge, -1)

@@ -1,0 +1,143 @@
+"""The skills of the herder as velocity commands (m/s, the observing side's frame).
+
+Each skill maps the UAV's and its target's state to a reference velocity, batched over
+worlds: a top touch (fly over the target, match its velocity, descend onto the plate,
+climb clear once it spins), a block (land ahead of its path, wait on the floor for its
+bumper, lift off once it reverses), a wait (hold a point at cruise height). The approach
+is the potential-field law's attractive term with the target's velocity fed forward
+(thesis eq. 3.28). :func:`safe` then filters every command: obstacle robots and their
+poles (every pole treated as tall: a horizontal clearance at any height), the arena's
+edges and the ceiling.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["SkillParams", "approach", "touch", "block", "hold", "safe"]
+
+
+@dataclass(frozen=True)
+class SkillParams:
+    """Gains and margins of the skills (m, m/s, s)."""
+
+    cruise_altitude: float = 1.0
+    """Height of the UAV's underside while it travels, above every target, m."""
+    approach_gain: float = 2.0
+    """Horizontal speed per metre of distance to the aim point, 1/s."""
+    approach_speed: float = 4.0
+    """Top horizontal speed of an approach, m/s."""
+    descend_radius: float = 0.3
+    """Horizontal distance to the plate's centre below which a touch descends, m."""
+    descend_speed: float = 1.5
+    climb_speed: float = 1.5
+    altitude_gain: float = 2.5
+    """Vertical speed per metre of altitude error, 1/s."""
+    clear_altitude: float = 0.45
+    """Height the UAV climbs to after a touch, so that the next touch is a new one, m."""
+    lead_time: float = 0.6
+    """The aim point leads a moving target by its velocity times this (up to the time to
+    get there), s."""
+    block_ahead: float = 0.75
+    """A block lands this far ahead of the target's centre along its heading, m."""
+    min_gap: float = 0.35
+    """Horizontal gap always kept between the UAV's and an obstacle's surfaces (its pole
+    taken as tall), m."""
+    watch_distance: float = 5.0
+    """Obstacles whose gap is below this are watched by the filter, m."""
+    brake_accel: float = 1.5
+    """Deceleration the filter plans with, m/s^2 (below the vehicle's bound: it lags)."""
+    gap_gain: float = 1.2
+    """Closing speed allowed per metre of gap, 1/s (near the obstacle)."""
+    repulsion_gain: float = 3.0
+    """Speed away per metre inside ``min_gap``, 1/s."""
+    arena_inset: float = 0.7
+    """The UAV's centre stays this far inside the arena's edges, m."""
+    max_altitude: float = 2.0
+    """Highest altitude the UAV commands, m (below the ceiling)."""
+
+
+def approach(uav: np.ndarray, aim: np.ndarray, aim_vel: np.ndarray, p: SkillParams) -> np.ndarray:
+    """(n, 2) horizontal velocity toward ``aim`` (n, 2) moving at ``aim_vel`` (n, 2)."""
+    rel = aim - uav[:, :2]
+    d = np.linalg.norm(rel, axis=1, keepdims=True)
+    speed = np.minimum(p.approach_gain * d, p.approach_speed)
+    return rel / np.maximum(d, 1e-9) * speed + aim_vel
+
+
+def _altitude(uav: np.ndarray, z: np.ndarray, p: SkillParams) -> np.ndarray:
+    return np.clip(p.altitude_gain * (z - uav[:, 2]), -p.descend_speed, p.climb_speed)
+
+
+def touch(uav, t_pos, t_vel, spinning, plate_height, p: SkillParams) -> np.ndarray:
+    """(n, 3) the top-touch command: aim ahead of the target, descend onto its plate when
+    over it and it drives, climb to ``clear_altitude`` above the plate while it spins."""
+    d = np.linalg.norm(t_pos - uav[:, :2], axis=1)
+    lead = np.minimum(p.lead_time, d / p.approach_speed)[:, None]
+    v = np.zeros((len(uav), 3))
+    v[:, :2] = approach(uav, t_pos + t_vel * lead, t_vel, p)
+    over = (d < p.descend_radius) & ~spinning
+    near = d < 1.0
+    z = np.where(spinning | near, plate_height + p.clear_altitude, p.cruise_altitude)
+    v[:, 2] = np.where(over, -p.descend_speed, _altitude(uav, z, p))
+    return v
+
+
+def block(uav, t_pos, t_head, reversing, p: SkillParams) -> np.ndarray:
+    """(n, 3) the block command: over the point ``block_ahead`` in front of the target,
+    down to the floor, and up again once the target reverses."""
+    spot = t_pos + p.block_ahead * t_head
+    d = np.linalg.norm(spot - uav[:, :2], axis=1)
+    v = np.zeros((len(uav), 3))
+    v[:, :2] = approach(uav, spot, np.zeros_like(spot), p)
+    down = (d < 0.25) & ~reversing
+    v[:, 2] = np.where(down, -p.descend_speed,
+                       _altitude(uav, np.full(len(uav), p.cruise_altitude), p))  # fmt: skip
+    v[down, :2] *= 0.5
+    return v
+
+
+def hold(uav, point, p: SkillParams) -> np.ndarray:
+    """(n, 3) hold ``point`` (n, 2) at cruise height."""
+    v = np.zeros((len(uav), 3))
+    v[:, :2] = approach(uav, point, np.zeros_like(point), p)
+    v[:, 2] = _altitude(uav, np.full(len(uav), p.cruise_altitude), p)
+    return v
+
+
+def safe(v, uav, obstacles, obstacle_vel, reach, half, p: SkillParams) -> np.ndarray:
+    """``v`` (n, 3) filtered. Obstacles (n, M, 2), moving at ``obstacle_vel`` (n, M, 2):
+    the speed closing on each is capped at what can still be braked, at ``brake_accel``,
+    before the gap between the surfaces (``reach``, a number or (M,): the sum of the
+    radii) shrinks to ``min_gap``; inside that gap the UAV is pushed out. The arena: the
+    same cap on the speed toward each edge, with the gap to ``half - arena_inset``. The
+    ceiling: no climb above ``max_altitude``."""
+    v = v.copy()
+    off = uav[:, None, :2] - obstacles
+    d = np.linalg.norm(off, axis=-1)
+    n_hat = off / np.maximum(d, 1e-9)[..., None]
+    gap = d - np.asarray(reach) - p.min_gap
+    for o in range(obstacles.shape[1]):
+        m = gap[:, o] < p.watch_distance
+        if not m.any():
+            continue
+        nh, g = n_hat[m, o], gap[m, o]
+        rel = v[m, :2] - obstacle_vel[m, o]
+        closing = -(rel * nh).sum(axis=1)
+        allowed = np.sqrt(2.0 * p.brake_accel * np.maximum(g, 0.0))
+        allowed = np.where(g > 0, np.minimum(allowed, p.gap_gain * g), p.repulsion_gain * g)
+        v[m, :2] += np.maximum(closing - allowed, 0.0)[:, None] * nh
+    lim = half - p.arena_inset
+    for c in range(2):
+        for sgn in (1.0, -1.0):  # the edge at sgn * half: outward speed capped like a gap
+            g = lim - sgn * uav[:, c]
+            allowed = np.where(
+                g > 0,
+                np.minimum(np.sqrt(2.0 * p.brake_accel * np.maximum(g, 0)), p.gap_gain * g),
+                p.repulsion_gain * g,
+            )
+            v[:, c] = sgn * np.minimum(sgn * v[:, c], allowed)  # fmt: skip
+    v[:, 2] = np.where(uav[:, 2] > p.max_altitude, np.minimum(v[:, 2], -0.5), v[:, 2])
+    return v

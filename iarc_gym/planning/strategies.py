@@ -1,0 +1,171 @@
+"""Strategies: which target each UAV works on, and with which skill.
+
+:class:`GreedyPlanner` decides afresh at every step from the observation alone (so it
+needs no memory and flies the single env, the vector env and the SB3 adapter alike, and
+either side of Mission 7b in its own frame). For every target in play it predicts
+(:mod:`~iarc_gym.planning.predict`) the turn that points it at the green line, the cost
+of giving that turn by top touches or by a block followed by touches, whether it will
+leave through another edge before its next reversal (urgent), and whether, once turned,
+it reaches the green line before that reversal. It works on the target of least cost:
+travel time + turn time + ``north_weight`` times its distance to the green line, less
+the bonuses for urgency, for a herd within the leg, and for being the target it already
+works on. That last one is its only memory: one index per world, forgotten when the
+world's ``time_left`` goes up (a new episode) or the batch changes size.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..sim import TargetMode
+from .observation import MISSION7, EnvView
+from .predict import exit_in, off_north, touches_needed
+from .skills import SkillParams, block, hold, safe, touch
+
+__all__ = ["GreedyPlanner", "PlannerParams"]
+
+
+@dataclass(frozen=True)
+class PlannerParams:
+    """Constants of the greedy strategy (s, m, rad)."""
+
+    skills: SkillParams = field(default_factory=SkillParams)
+    heading_tolerance: float = np.pi / 8
+    """A heading within this of north needs no turn, rad."""
+    touch_time: float = 1.3
+    """Time one top touch costs, s (descend, spin, climb)."""
+    block_time: float = 3.5
+    """Time a block costs, s (land ahead, wait for the bumper, reverse)."""
+    travel_speed: float = 3.5
+    """Speed assumed for the travel to a target, m/s."""
+    north_weight: float = 0.5
+    """Cost per metre from the target to the green line, s/m."""
+    urgent_bonus: float = 40.0
+    """Cost taken off a target about to leave through another edge, s."""
+    herd_bonus: float = 15.0
+    """Cost taken off a target that, once turned, crosses the green line before its next
+    reversal, s."""
+    reversal_guard: float = 1.5
+    """A target that reverses within this is judged by its heading after the reversal, s."""
+    block_clearance: float = 1.4
+    """A block lands only this far from every obstacle (centre to centre) and from the
+    arena's edges, m."""
+    commit_bonus: float = 8.0
+    """Cost taken off the target the UAV is already working on, s: it keeps its target
+    unless another is clearly better."""
+
+
+class GreedyPlanner:
+    """The greedy herder (module docstring) as a policy: ``policy(obs) -> action``. In
+    Mission 7b it keeps clear of the opponent as of an obstacle; give each agent its own
+    planner (the memory is per world)."""
+
+    def __init__(self, env, params: PlannerParams | None = None) -> None:
+        self.view = EnvView(env)
+        if self.view.kind != MISSION7:
+            raise TypeError(
+                "the herding planner flies Mission7a-v0 and either side of mission7b_v0"
+            )
+        self.p = params or PlannerParams()
+        self.rules = self.view.rules
+        self._target = np.zeros(0, np.int64)
+        self._time_left = np.zeros(0)
+
+    def __call__(self, obs):
+        obs = self.view.check(obs)
+        single = obs.ndim == 1
+        o = obs.reshape(-1, obs.shape[-1])
+        act = self.view.to_action(self.command(o))
+        return act[0] if single else act
+
+    def command(self, obs: np.ndarray) -> np.ndarray:
+        """(n, 3) velocity commands, m/s, for (n, size) observations."""
+        lay, ru, p, sp = self.view.layout, self.rules, self.p, self.p.skills
+        val = self.view.value
+        n = obs.shape[0]
+        uav = val(obs, "uav_pos")
+        tp = val(obs, "target_pos")
+        th = lay.slice(obs, "target_heading").astype(np.float64)
+        play = lay.slice(obs, "target_in_play") > 0.5
+        mode = np.argmax(lay.slice(obs, "target_mode"), axis=-1)
+        rev_in = val(obs, "target_reverse_in")
+        obst = val(obs, "obstacle_pos")
+        half, v_t = ru.half_size, ru.target_speed
+        moving = play & (mode <= TargetMode.NOISE)
+        t_vel = np.where(moving[..., None], v_t * th, 0.0)
+        # the heading that counts: after a reversal that comes before we could act
+        soon = moving & (rev_in < p.reversal_guard)
+        head = np.where(soon[..., None], -th, th)
+        off = off_north(head)
+        k_touch = touches_needed(off, ru.touch_angle, p.heading_tolerance)
+        k_after_block = touches_needed(np.mod(off - np.pi, 2 * np.pi), ru.touch_angle,
+                                       p.heading_tolerance)  # fmt: skip
+        cost_touch = k_touch * p.touch_time
+        cost_block = p.block_time + k_after_block * p.touch_time
+        spot = tp + sp.block_ahead * th
+        spot_ok = (
+            np.linalg.norm(spot[:, :, None] - obst[:, None], axis=-1).min(axis=-1)
+            > p.block_clearance
+        ) & (np.abs(spot).max(axis=-1) < half - p.block_clearance)
+        # fmt: skip
+        use_block = moving & spot_ok & (cost_block < cost_touch)
+        fix = np.where(use_block, cost_block, cost_touch)
+        need = play & moving & (k_touch > 0)
+        t_exit, edge = exit_in(tp, t_vel, half)
+        urgent = moving & (edge > 0) & (t_exit < np.minimum(rev_in, 15.0))
+        dist = np.linalg.norm(tp - uav[:, None, :2], axis=-1)
+        travel = dist / p.travel_speed
+        left = rev_in - travel - fix
+        herd_now = (half - tp[..., 1]) < v_t * np.maximum(left, 0.0)
+        cost = travel + fix + p.north_weight * (half - tp[..., 1])
+        cost = cost - p.urgent_bonus * urgent - p.herd_bonus * herd_now
+        cand = need | (urgent & play)
+        cost = np.where(cand, cost, np.inf)
+        idx = np.arange(n)
+        prev = self._remember(n, lay.slice(obs, "time_left")[:, 0])
+        kept = prev >= 0
+        cost[idx[kept], prev[kept]] -= p.commit_bonus
+        j = np.argmin(cost, axis=1)
+        have = np.isfinite(cost[idx, j])
+        self._target = np.where(have, j, -1)
+        cmd = np.zeros((n, 3))
+        spinning = ~moving[idx, j]
+        tj, vj, hj = tp[idx, j], t_vel[idx, j], th[idx, j]
+        blk = have & use_block[idx, j]
+        tch = have & ~blk
+        if tch.any():
+            cmd[tch] = touch(uav[tch], tj[tch], vj[tch], spinning[tch], ru.target_height, sp)
+        if blk.any():
+            rev = mode[idx, j][blk] == TargetMode.REVERSE
+            cmd[blk] = block(uav[blk], tj[blk], hj[blk], rev, sp)
+        idle = ~have
+        if idle.any():
+            w = play[idle].astype(float)
+            centre = (tp[idle] * w[..., None]).sum(1) / np.maximum(w.sum(1), 1)[:, None]
+            cmd[idle] = hold(uav[idle], np.clip(centre, -half + 2, half - 2), sp)
+        ob_vel = self._obstacle_velocity(obst)
+        body = self.view.uav_model.body_radius
+        reach = np.full(obst.shape[1], ru.obstacle_radius + body)
+        if "opponent_pos" in lay:  # Mission 7b: the other UAV is an obstacle too
+            obst = np.concatenate([obst, val(obs, "opponent_pos")[:, None, :2]], axis=1)
+            ob_vel = np.concatenate([ob_vel, val(obs, "opponent_vel")[:, None, :2]], axis=1)
+            reach = np.append(reach, 2.0 * body)
+        return safe(cmd, uav, obst, ob_vel, reach, half, sp)
+
+    def _remember(self, n: int, time_left: np.ndarray) -> np.ndarray:
+        """(n,) the target each world worked on at the last call (-1: none, or forgotten)."""
+        if self._target.shape != (n,):
+            self._target = np.full(n, -1, np.int64)
+            self._time_left = np.full(n, np.inf)
+        fresh = time_left > self._time_left
+        self._time_left = time_left.astype(np.float64)
+        return np.where(fresh, -1, self._target)
+
+    def _obstacle_velocity(self, obst: np.ndarray) -> np.ndarray:
+        """(n, M, 2) m/s: obstacles drive clockwise on their circle (docs/rules.md,
+        "Obstacle circle"), tangentially at ``obstacle_speed``."""
+        r = np.linalg.norm(obst, axis=-1, keepdims=True)
+        tangent = np.stack([obst[..., 1], -obst[..., 0]], axis=-1) / np.maximum(r, 1e-9)
+        return self.rules.obstacle_speed * tangent
