@@ -28,8 +28,13 @@ for _law in POLICY_LAWS:
 
 
 def _planner(env, **kwargs):
+    """The herding planner on Mission 7; on Intercept-v0, whose one task is the planner's
+    approach and touch, the PF-PN law that its approach follows."""
     from ..planning import GreedyPlanner
+    from ..planning.observation import INTERCEPT, EnvView
 
+    if EnvView(env).kind == INTERCEPT:
+        return GuidancePolicy(env, law="pfpn", **kwargs)
     return GreedyPlanner(env, **kwargs)
 
 

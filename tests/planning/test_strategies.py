@@ -43,8 +43,12 @@ def test_it_flies_either_side_of_mission7b():
 
 
 def test_it_refuses_an_env_it_cannot_fly():
+    from iarc_gym.planning import GreedyPlanner
+
     with pytest.raises(TypeError, match="Mission7a-v0"):
-        agents.make("planner", gym.make("iarc_gym/Intercept-v0"))
+        GreedyPlanner(gym.make("iarc_gym/Intercept-v0"))
+    with pytest.raises(TypeError, match="Mission7a-v0"):
+        agents.make("planner", gym.make("iarc_gym/X8Velocity-v0"))
 
 
 def test_no_faults_and_more_herded_than_hovering_on_development_seeds():
