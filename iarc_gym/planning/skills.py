@@ -42,6 +42,10 @@ class SkillParams:
     get there), s."""
     block_ahead: float = 0.75
     """A block lands this far ahead of the target's centre along its heading, m."""
+    block_hold: float = 1.2
+    """A UAV on the floor ahead of its target within this of the block's spot waits, m."""
+    land_altitude: float = 0.3
+    """Below this the UAV counts as landed for a block, m."""
     min_gap: float = 0.35
     """Horizontal gap always kept between the UAV's and an obstacle's surfaces (its pole
     taken as tall), m."""
@@ -85,17 +89,19 @@ def touch(uav, t_pos, t_vel, spinning, plate_height, p: SkillParams) -> np.ndarr
     return v
 
 
-def block(uav, t_pos, t_head, reversing, p: SkillParams) -> np.ndarray:
-    """(n, 3) the block command: over the point ``block_ahead`` in front of the target,
-    down to the floor, and up again once the target reverses."""
-    spot = t_pos + p.block_ahead * t_head
+def block(uav, t_pos, t_head, spot, reversing, p: SkillParams) -> np.ndarray:
+    """(n, 3) the block command: over ``spot`` (n, 2) on the target's path (heading
+    ``t_head``), down to the floor, and still there (the target comes to it: its bumper
+    starts a reversal); up again once the target reverses."""
     d = np.linalg.norm(spot - uav[:, :2], axis=1)
+    ahead = ((uav[:, :2] - t_pos) * t_head).sum(axis=1) > 0.0
+    landed = uav[:, 2] < p.land_altitude
     v = np.zeros((len(uav), 3))
     v[:, :2] = approach(uav, spot, np.zeros_like(spot), p)
-    down = (d < 0.25) & ~reversing
-    v[:, 2] = np.where(down, -p.descend_speed,
-                       _altitude(uav, np.full(len(uav), p.cruise_altitude), p))  # fmt: skip
-    v[down, :2] *= 0.5
+    v[:, 2] = _altitude(uav, np.full(len(uav), p.cruise_altitude), p)
+    wait = ~reversing & ((d < p.descend_radius) | (landed & ahead & (d < p.block_hold)))
+    v[wait, :2] = 0.0
+    v[wait, 2] = -p.descend_speed
     return v
 
 

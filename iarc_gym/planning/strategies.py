@@ -47,8 +47,11 @@ class PlannerParams:
     herd_bonus: float = 15.0
     """Cost taken off a target that, once turned, crosses the green line before its next
     reversal, s."""
-    reversal_guard: float = 1.5
-    """A target that reverses within this is judged by its heading after the reversal, s."""
+    reversal_guard: float = 1.0
+    """A target that reverses before the UAV gets to it plus this is judged by its heading
+    after the reversal, s."""
+    leg_time: float = 17.0
+    """Time a target drives straight after a timed reversal (the period less the spin), s."""
     block_clearance: float = 1.4
     """A block lands only this far from every obstacle (centre to centre) and from the
     arena's edges, m."""
@@ -96,7 +99,9 @@ class GreedyPlanner:
         moving = play & (mode <= TargetMode.NOISE)
         t_vel = np.where(moving[..., None], v_t * th, 0.0)
         # the heading that counts: after a reversal that comes before we could act
-        soon = moving & (rev_in < p.reversal_guard)
+        dist = np.linalg.norm(tp - uav[:, None, :2], axis=-1)
+        travel = dist / p.travel_speed
+        soon = moving & (rev_in < travel + p.reversal_guard)
         head = np.where(soon[..., None], -th, th)
         off = off_north(head)
         k_touch = touches_needed(off, ru.touch_angle, p.heading_tolerance)
@@ -104,7 +109,10 @@ class GreedyPlanner:
                                        p.heading_tolerance)  # fmt: skip
         cost_touch = k_touch * p.touch_time
         cost_block = p.block_time + k_after_block * p.touch_time
-        spot = tp + sp.block_ahead * th
+        # a block lands ahead of the target's path; for one that reverses first, ahead of
+        # the point where it reverses, on its path after the reversal
+        turn_at = tp + np.where(soon, v_t * rev_in, 0.0)[..., None] * th
+        spot = turn_at + sp.block_ahead * head
         spot_ok = (
             np.linalg.norm(spot[:, :, None] - obst[:, None], axis=-1).min(axis=-1)
             > p.block_clearance
@@ -115,31 +123,32 @@ class GreedyPlanner:
         need = play & moving & (k_touch > 0)
         t_exit, edge = exit_in(tp, t_vel, half)
         urgent = moving & (edge > 0) & (t_exit < np.minimum(rev_in, 15.0))
-        dist = np.linalg.norm(tp - uav[:, None, :2], axis=-1)
-        travel = dist / p.travel_speed
-        left = rev_in - travel - fix
+        left = np.where(soon, p.leg_time, rev_in) - travel - fix
         herd_now = (half - tp[..., 1]) < v_t * np.maximum(left, 0.0)
         cost = travel + fix + p.north_weight * (half - tp[..., 1])
         cost = cost - p.urgent_bonus * urgent - p.herd_bonus * herd_now
-        cand = need | (urgent & play)
-        cost = np.where(cand, cost, np.inf)
         idx = np.arange(n)
         prev = self._remember(n, lay.slice(obs, "time_left")[:, 0])
         kept = prev >= 0
+        # the target being worked on stays one while it spins (a touch, a block's reversal)
+        held = np.zeros_like(play)
+        held[idx[kept], prev[kept]] = True
+        cand = need | (urgent & play) | (held & play & ~moving)
+        cost = np.where(cand, cost, np.inf)
         cost[idx[kept], prev[kept]] -= p.commit_bonus
         j = np.argmin(cost, axis=1)
         have = np.isfinite(cost[idx, j])
         self._target = np.where(have, j, -1)
         cmd = np.zeros((n, 3))
         spinning = ~moving[idx, j]
-        tj, vj, hj = tp[idx, j], t_vel[idx, j], th[idx, j]
+        tj, vj = tp[idx, j], t_vel[idx, j]
         blk = have & use_block[idx, j]
         tch = have & ~blk
         if tch.any():
             cmd[tch] = touch(uav[tch], tj[tch], vj[tch], spinning[tch], ru.target_height, sp)
         if blk.any():
             rev = mode[idx, j][blk] == TargetMode.REVERSE
-            cmd[blk] = block(uav[blk], tj[blk], hj[blk], rev, sp)
+            cmd[blk] = block(uav[blk], tj[blk], head[idx, j][blk], spot[idx, j][blk], rev, sp)
         idle = ~have
         if idle.any():
             w = play[idle].astype(float)

@@ -46,5 +46,7 @@ def test_touch_descends_only_over_a_driving_target_and_block_lands_ahead():
     assert v[0, 2] == -P.descend_speed and v[1, 2] > -P.descend_speed  # spinning: no descent
     assert v[2, 0] < 0  # far: flies toward it
     head = np.array([[0.0, 1.0]])
-    b = block(np.array([[0.0, P.block_ahead, 1.0]]), np.zeros((1, 2)), head, np.array([False]), P)
+    spot = np.array([[0.0, P.block_ahead]])
+    b = block(np.array([[0.0, P.block_ahead, 1.0]]), np.zeros((1, 2)), head, spot,
+              np.array([False]), P)  # fmt: skip
     assert b[0, 2] == -P.descend_speed  # over the spot ahead of it: down to the floor
