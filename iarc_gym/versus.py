@@ -56,11 +56,13 @@ def load_policy(spec: str, rules=None, dt: float = 0.1, uav_model=None
 
     path = Path(spec)
     if spec in agents.names():
-        from .envs.mission7a import Mission7aEnv
+        from .multiagent.mission7b_v0 import Mission7bParallelEnv
 
-        proxy = Mission7aEnv(rules=rules, dt=dt, uav_model=uav_model)
+        # scripted policies read the 7b observation through its layout: Mission7a's
+        # fields, and the opponent's (the planner keeps clear of it)
+        proxy = Mission7bParallelEnv(rules=rules, dt=dt, uav_model=uav_model)
         policy = agents.make(spec, proxy)
-        return lambda obs: np.asarray(policy(obs[:, :115]), np.float32).reshape(-1, 3)
+        return lambda obs: np.asarray(policy(obs), np.float32).reshape(-1, 3)
     if path.suffix == ".zip" or path.exists():
         if not path.exists():
             raise ValueError(f"no such model file: {spec}")
@@ -90,8 +92,13 @@ def run_versus(blue: str, red: str, episodes: int = 10, seed: int = 0, parallel:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
     if parallel < 1:
         raise ValueError(f"parallel must be >= 1, got {parallel}")
-    pol = {"blue": load_policy(blue, rules, dt, uav_model),
-           "red": load_policy(red, rules, dt, uav_model)}  # fmt: skip
+    # one policy object per side and seat: a policy with memory keeps one per world
+    pol = {
+        (who, k): load_policy(spec, rules, dt, uav_model)
+        for who, spec in (("blue", blue), ("red", red))
+        for k in range(len(AGENTS))
+    }
+    # fmt: skip
     from tqdm import tqdm
 
     results: list[MatchResult] = []
@@ -112,7 +119,7 @@ def run_versus(blue: str, red: str, episodes: int = 10, seed: int = 0, parallel:
                 for who, sel in (("blue", is_blue), ("red", ~is_blue)):
                     idx = np.flatnonzero(sel & ~done)
                     if idx.size:
-                        acts[a][idx] = pol[who](obs[k, idx])
+                        acts[a][idx] = pol[who, k](obs[k, idx])
             m.set_actions(acts)
             m.step()
             now = m.terminated() | m.truncated()

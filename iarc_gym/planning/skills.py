@@ -57,6 +57,11 @@ class SkillParams:
     """Closing speed allowed per metre of gap, 1/s (near the obstacle)."""
     repulsion_gain: float = 3.0
     """Speed away per metre inside ``min_gap``, 1/s."""
+    lag: float = 0.4
+    """Time over which the vehicle keeps its present velocity (the kinematic model's lag),
+    s: the filter judges the gap it will have by then."""
+    filter_passes: int = 3
+    """Passes of the obstacle caps (module docstring of :func:`safe`)."""
     arena_inset: float = 0.7
     """The UAV's centre stays this far inside the arena's edges, m."""
     max_altitude: float = 2.0
@@ -113,28 +118,36 @@ def hold(uav, point, p: SkillParams) -> np.ndarray:
     return v
 
 
-def safe(v, uav, obstacles, obstacle_vel, reach, half, p: SkillParams) -> np.ndarray:
+def safe(v, uav, obstacles, obstacle_vel, reach, half, p: SkillParams,
+         uav_vel=None) -> np.ndarray:  # fmt: skip
     """``v`` (n, 3) filtered. Obstacles (n, M, 2), moving at ``obstacle_vel`` (n, M, 2):
     the speed closing on each is capped at what can still be braked, at ``brake_accel``,
     before the gap between the surfaces (``reach``, a number or (M,): the sum of the
-    radii) shrinks to ``min_gap``; inside that gap the UAV is pushed out. The arena: the
-    same cap on the speed toward each edge, with the gap to ``half - arena_inset``. The
-    ceiling: no climb above ``max_altitude``."""
+    radii) shrinks to ``min_gap``; inside that gap the UAV is pushed out. The gap is the
+    one expected after ``lag`` s at the UAV's present velocity ``uav_vel`` (n, 3), which
+    the vehicle keeps for a while whatever it is told. The caps are applied
+    ``filter_passes`` times over all obstacles, so that a push away from one does not
+    drive the UAV into another. The arena: the same cap on the speed toward each edge,
+    with the gap to ``half - arena_inset``. The ceiling: no climb above ``max_altitude``."""
     v = v.copy()
     off = uav[:, None, :2] - obstacles
     d = np.linalg.norm(off, axis=-1)
     n_hat = off / np.maximum(d, 1e-9)[..., None]
     gap = d - np.asarray(reach) - p.min_gap
-    for o in range(obstacles.shape[1]):
-        m = gap[:, o] < p.watch_distance
-        if not m.any():
-            continue
-        nh, g = n_hat[m, o], gap[m, o]
-        rel = v[m, :2] - obstacle_vel[m, o]
-        closing = -(rel * nh).sum(axis=1)
-        allowed = np.sqrt(2.0 * p.brake_accel * np.maximum(g, 0.0))
-        allowed = np.where(g > 0, np.minimum(allowed, p.gap_gain * g), p.repulsion_gain * g)
-        v[m, :2] += np.maximum(closing - allowed, 0.0)[:, None] * nh
+    if uav_vel is not None:
+        now = -((uav_vel[:, None, :2] - obstacle_vel) * n_hat).sum(axis=-1)
+        gap = gap - p.lag * np.maximum(now, 0.0)
+    allowed = np.sqrt(2.0 * p.brake_accel * np.maximum(gap, 0.0))
+    allowed = np.where(gap > 0, np.minimum(allowed, p.gap_gain * gap), p.repulsion_gain * gap)
+    watched = gap < p.watch_distance
+    for _ in range(p.filter_passes):
+        for o in range(obstacles.shape[1]):
+            m = watched[:, o]
+            if not m.any():
+                continue
+            nh = n_hat[m, o]
+            closing = -((v[m, :2] - obstacle_vel[m, o]) * nh).sum(axis=1)
+            v[m, :2] += np.maximum(closing - allowed[m, o], 0.0)[:, None] * nh
     lim = half - p.arena_inset
     for c in range(2):
         for sgn in (1.0, -1.0):  # the edge at sgn * half: outward speed capped like a gap

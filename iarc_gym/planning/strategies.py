@@ -40,7 +40,7 @@ class PlannerParams:
     """Time a block costs, s (land ahead, wait for the bumper, reverse)."""
     travel_speed: float = 3.5
     """Speed assumed for the travel to a target, m/s."""
-    north_weight: float = 0.5
+    north_weight: float = 12.0
     """Cost per metre from the target to the green line, s/m."""
     urgent_bonus: float = 40.0
     """Cost taken off a target about to leave through another edge, s."""
@@ -161,7 +161,7 @@ class GreedyPlanner:
             obst = np.concatenate([obst, val(obs, "opponent_pos")[:, None, :2]], axis=1)
             ob_vel = np.concatenate([ob_vel, val(obs, "opponent_vel")[:, None, :2]], axis=1)
             reach = np.append(reach, 2.0 * body)
-        return safe(cmd, uav, obst, ob_vel, reach, half, sp)
+        return safe(cmd, uav, obst, ob_vel, reach, half, sp, val(obs, "uav_vel"))
 
     def _remember(self, n: int, time_left: np.ndarray) -> np.ndarray:
         """(n,) the target each world worked on at the last call (-1: none, or forgotten)."""
