@@ -17,26 +17,43 @@ from pathlib import Path
 __all__ = ["main"]
 
 
-def _write_video(frames, path: Path, fps: int) -> Path:
-    import cv2
+class _VideoWriter:
+    """Frames written to ``path`` as they come (mp4 through OpenCV, gif through imageio),
+    so that a long episode holds one frame in memory at a time."""
 
-    if path.suffix.lower() == ".gif":
-        try:
-            import imageio.v2 as imageio
-        except ImportError as e:
-            raise SystemExit(
-                "writing a gif needs imageio (pip install imageio); use --out demo.mp4"
-            ) from e
-        imageio.mimsave(path, frames, duration=1.0 / fps, loop=0)
-        return path
-    h, w = frames[0].shape[:2]
-    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), fps, (w, h))
-    if not writer.isOpened():
-        raise SystemExit(f"OpenCV could not open a video writer for {path}")
-    for f in frames:
-        writer.write(f[:, :, ::-1])
-    writer.release()
-    return path
+    def __init__(self, path: Path, fps: int) -> None:
+        self.path, self.fps, self.frames = path, fps, 0
+        self._cv = self._gif = None
+        if path.suffix.lower() == ".gif":
+            try:
+                import imageio.v2 as imageio
+            except ImportError as e:
+                raise SystemExit(
+                    "writing a gif needs imageio (pip install imageio); use --out demo.mp4"
+                ) from e
+            self._gif = imageio.get_writer(path, mode="I", duration=1.0 / fps, loop=0)
+
+    def write(self, frame) -> None:
+        if self._gif is not None:
+            self._gif.append_data(frame)
+        else:
+            if self._cv is None:
+                import cv2
+
+                h, w = frame.shape[:2]
+                fourcc = cv2.VideoWriter_fourcc(*"mp4v")
+                self._cv = cv2.VideoWriter(str(self.path), fourcc, self.fps, (w, h))
+                if not self._cv.isOpened():
+                    raise SystemExit(f"OpenCV could not open a video writer for {self.path}")
+            self._cv.write(frame[:, :, ::-1])
+        self.frames += 1
+
+    def close(self) -> Path:
+        if self._gif is not None:
+            self._gif.close()
+        if self._cv is not None:
+            self._cv.release()
+        return self.path
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
@@ -57,7 +74,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
     obs, info = env.reset(seed=args.seed)
     dt = env.unwrapped.dt
     every = max(1, round(1.0 / (args.fps * dt) * args.speedup))
-    frames = [env.render()]
+    video = _VideoWriter(Path(args.out), args.fps)
+    video.write(env.render())
     steps = round(env.unwrapped.rules.time_limit / dt)
     done = False
     with tqdm(total=steps, desc="demo", unit="step", disable=args.quiet) as bar:
@@ -65,19 +83,19 @@ def cmd_demo(args: argparse.Namespace) -> int:
             obs, reward, terminated, truncated, info = env.step(policy(obs))
             bar.update(1)
             if i % every == 0:
-                frames.append(env.render())
+                video.write(env.render())
             if terminated or truncated:
                 done = True
                 break
-    frames.append(env.render())
+    video.write(env.render())
     end = "terminated" if done and terminated else "time limit" if done else "stopped"
     print(
         f"score {info['score']:+.0f}  herded {info['herded']}  lost {info['lost']}  "
         f"faults {info['faults']}  touches {info['touches']}  time {info['time']:.1f} s "
         f"({end})"
     )
-    out = _write_video(frames, Path(args.out), args.fps)
-    print(f"video: {out} ({len(frames)} frames at {args.fps} fps)")
+    out = video.close()
+    print(f"video: {out} ({video.frames} frames at {args.fps} fps)")
     env.close()
     return 0
 
@@ -132,7 +150,7 @@ def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="iarc-gym", description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="command", required=True)
     d = sub.add_parser("demo", help="run one Mission 7a episode and write a video")
-    d.add_argument("--policy", default="pfpn", choices=agents.names())
+    d.add_argument("--policy", default="planner", choices=agents.names())
     d.add_argument("--seed", type=int, default=0)
     d.add_argument("--rules", default="firmware", choices=preset_names())
     d.add_argument("--uav-model", default="kinematic")
