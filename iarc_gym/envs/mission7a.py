@@ -260,6 +260,7 @@ class Mission7Batch(SeededWorlds):
             "lost": s.lost[:, k].copy(),
             "faults": s.uav_faults[:, k].copy(),
             "touches": s.uav_touches[:, k].copy(),
+            "blocks": s.uav_blocks[:, k].copy(),
             "time": s.time.copy(),
             "reward_score": self.reward_score[:, k].copy(),
             "reward_shaping": self.reward_shaping[:, k].copy(),
@@ -276,6 +277,7 @@ class Mission7Batch(SeededWorlds):
             "lost": int(s.lost[b, k]),
             "faults": int(s.uav_faults[b, k]),
             "touches": int(s.uav_touches[b, k]),
+            "blocks": int(s.uav_blocks[b, k]),
             "time": float(s.time[b]),
             "reward_score": float(self.reward_score[b, k]),
             "reward_shaping": float(self.reward_shaping[b, k]),
@@ -364,7 +366,8 @@ class Mission7aEnv(TaskEnv):
       the env itself so that it holds for any ``dt``.
 
     ## Info
-    ``score``, ``herded``, ``lost``, ``faults``, ``touches``, ``time`` (s),
+    ``score``, ``herded``, ``lost``, ``faults``, ``touches``, ``blocks`` (reversals the
+    UAV's body started), ``time`` (s),
     ``reward_score``, ``reward_shaping``, ``is_success`` (at least 4 herded).
 
     ## Arguments

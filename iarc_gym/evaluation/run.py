@@ -47,6 +47,7 @@ class EpisodeRow:
     faults_ceiling: int
     faults_arena: int
     touches: int
+    blocks: int
     time_to_4: float
     time: float
     steps: int
@@ -75,6 +76,7 @@ def _row(policy: str, seed: int, info: dict, i: int, ws: dict, steps: int, lat: 
         faults_obstacle=int(bool(flags & Fault.OBSTACLE)),
         faults_ceiling=int(bool(flags & Fault.CEILING)),
         faults_arena=int(bool(flags & Fault.OUT_OF_ARENA)), touches=int(info["touches"][i]),
+        blocks=int(info["blocks"][i]),
         time_to_4=float(times[SUCCESS_HERDED - 1]) if len(times) >= SUCCESS_HERDED else np.nan,
         time=round(float(info["time"][i]), 6), steps=steps,
         end=end,

@@ -16,7 +16,7 @@ import numpy as np
 
 __all__ = ["METRICS", "summarize", "write_summary", "format_markdown", "plot"]
 
-METRICS = ("herded", "lost", "score", "faults", "touches", "time_to_4", "latency_p99_ms")
+METRICS = ("herded", "lost", "score", "faults", "touches", "blocks", "time_to_4", "latency_p99_ms")
 """The per-episode figures summarised (``time_to_4`` over the episodes that reached it)."""
 
 N_BOOT = 2000
@@ -72,13 +72,14 @@ def format_markdown(summary: dict, title: str = "Benchmark") -> str:
     """The summary as markdown tables (means [95% interval])."""
     lines = [f"# {title}", "", "Means per episode with bootstrap 95% intervals.", "",
              "| policy | episodes | herded | other edges | score | faults | runs with a fault "
-             "| touches | time to 4 herded, s | p99 decision latency, ms |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]  # fmt: skip
+             "| touches | blocks | time to 4 herded, s | p99 decision latency, ms |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]  # fmt: skip
     for p, d in summary["policies"].items():
         lines.append(
             f"| `{p}` | {d['episodes']} | {_fmt(d['herded'])} | {_fmt(d['lost'])} | "
             f"{_fmt(d['score'], 0)} | {_fmt(d['faults'])} | {100 * d['fault_rate']:.0f}% | "
-            f"{_fmt(d['touches'], 1)} | {_fmt(d['time_to_4'], 1)} (n={d['time_to_4']['n']}) | "
+            f"{_fmt(d['touches'], 1)} | {_fmt(d['blocks'], 1)} | "
+            f"{_fmt(d['time_to_4'], 1)} (n={d['time_to_4']['n']}) | "
             f"{_fmt(d['latency_p99_ms'], 3)} |"
         )
     base = summary.get("baseline")

@@ -237,8 +237,10 @@ def _in_front(px, py, hx, hy, qx, qy, reach, cos_half):
 
 @njit(cache=True, inline="always")
 def bumpers(b, tpos, theading, tdir, tmode, tleft, trate, in_play, opos, oheading, ostopped,
-            upos, uav_radius, p):  # fmt: skip
-    """Front-bumper contacts of world b (step 2 of the module docstring)."""
+            upos, blocks, uav_radius, p):  # fmt: skip
+    """Front-bumper contacts of world b (step 2 of the module docstring); a reversal that
+    a UAV's body started (nothing else in front of the bumper) counts a block of that UAV
+    in ``blocks`` (B, K)."""
     n = tpos.shape[1]
     m = opos.shape[1]
     k_uavs = upos.shape[1]
@@ -275,6 +277,7 @@ def bumpers(b, tpos, theading, tdir, tmode, tleft, trate, in_play, opos, oheadin
                     x, y, hx, hy, upos[b, k, 0], upos[b, k, 1], r_tu, cos_half
                 ):
                     hit = True
+                    blocks[b, k] += 1
                     break
         if hit:
             start_reverse(b, i, theading, tdir, tmode, tleft, trate, p)

@@ -90,6 +90,7 @@ class WorldState:
     uav_faults: np.ndarray  # (B, K) int32, faults so far
     uav_fault_flags: np.ndarray  # (B, K) int32, Fault bits seen so far
     uav_touches: np.ndarray  # (B, K) int32, top touches given so far
+    uav_blocks: np.ndarray  # (B, K) int32, reversals its body started (a target's bumper)
     edge_exits: np.ndarray  # (B, 4) int32, targets out through each Edge
     herded: np.ndarray  # (B, S) int32, targets out through side s's green line
     lost: np.ndarray  # (B, S) int32, targets out through any other edge
@@ -136,6 +137,7 @@ class WorldState:
             uav_faults=np.zeros((b, k), i4),
             uav_fault_flags=np.zeros((b, k), i4),
             uav_touches=np.zeros((b, k), i4),
+            uav_blocks=np.zeros((b, k), i4),
             edge_exits=np.zeros((b, 4), i4),
             herded=np.zeros((b, s), i4),
             lost=np.zeros((b, s), i4),

@@ -55,8 +55,8 @@ def _step_batch(dt, uav_radius, params, active, st):
      target_noise_count, target_in_play, target_exit_edge, target_exit_time, obstacle_pos,
      obstacle_heading, obstacle_stopped, pole_height, uav_pos, uav_vel, uav_floor,
      uav_touch_latch, uav_obstacle_latch, uav_ceiling_latch, uav_uav_latch, uav_outside_time,
-     uav_faults, uav_fault_flags, uav_touches, edge_exits, herded, lost, score, terminated,
-     truncated) = st  # fmt: skip
+     uav_faults, uav_fault_flags, uav_touches, uav_blocks, edge_exits, herded, lost, score,
+     terminated, truncated) = st  # fmt: skip
     # short names for the calls below
     tpos, theading, tdir, tmode = target_pos, target_heading, target_dir, target_mode
     tleft, trate = target_maneuver_left, target_turn_rate
@@ -79,7 +79,7 @@ def _step_batch(dt, uav_radius, params, active, st):
                          dt, p)  # fmt: skip
         separate(b, tpos, in_play, opos, upos, uav_radius, p)
         bumpers(b, tpos, theading, tdir, tmode, tleft, trate, in_play, opos, obstacle_heading,
-                obstacle_stopped, upos, uav_radius, p)  # fmt: skip
+                obstacle_stopped, upos, uav_blocks, uav_radius, p)  # fmt: skip
         top_touches(b, tpos, theading, tdir, tmode, tleft, trate, in_play, upos, uav_touch_latch,
                     uav_touches, uav_radius, p)  # fmt: skip
         time[b] += dt
@@ -110,8 +110,8 @@ def _reset_worlds(mask, raw, uav_radius, p, st):
      target_noise_count, target_in_play, target_exit_edge, target_exit_time, obstacle_pos,
      obstacle_heading, obstacle_stopped, pole_height, uav_pos, uav_vel, uav_floor,
      uav_touch_latch, uav_obstacle_latch, uav_ceiling_latch, uav_uav_latch, uav_outside_time,
-     uav_faults, uav_fault_flags, uav_touches, edge_exits, herded, lost, score, terminated,
-     truncated) = st  # fmt: skip
+     uav_faults, uav_fault_flags, uav_touches, uav_blocks, edge_exits, herded, lost, score,
+     terminated, truncated) = st  # fmt: skip
     n = target_pos.shape[1]
     m = obstacle_pos.shape[1]
     k_uavs = uav_pos.shape[1]
@@ -159,6 +159,7 @@ def _reset_worlds(mask, raw, uav_radius, p, st):
             uav_faults[b, k] = 0
             uav_fault_flags[b, k] = 0
             uav_touches[b, k] = 0
+            uav_blocks[b, k] = 0
         for e in range(edge_exits.shape[1]):
             edge_exits[b, e] = 0
         for s in range(score.shape[1]):

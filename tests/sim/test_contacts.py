@@ -183,6 +183,7 @@ def test_landed_uav_blocks_a_target_and_a_high_uav_does_not():
         put_uav(w, 0.7, 0.0, z)
         run(w, 1.5, dt=0.1)
         assert (w.state.target_mode[0, 0] == TargetMode.REVERSE) == blocked
+        assert w.state.uav_blocks[0, 0] == int(blocked)  # counted once: the spin ignores it
         if blocked:
             d = np.linalg.norm(w.state.target_pos[0, 0] - w.state.uav_pos[0, 0, :2])
             assert d >= w.rules.target_radius + UAV_RADIUS - 1e-9
@@ -194,6 +195,7 @@ def test_target_hitting_a_landed_uav_from_behind_is_pushed_not_reversed():
     put_uav(w, -0.4, 0.0, 0.0)  # behind, overlapping
     w.step(0.1)
     assert w.state.target_mode[0, 0] == TargetMode.FORWARD
+    assert w.state.uav_blocks[0, 0] == 0
     d = np.linalg.norm(w.state.target_pos[0, 0] - w.state.uav_pos[0, 0, :2])
     assert d >= w.rules.target_radius + UAV_RADIUS - 1e-9
 
