@@ -15,6 +15,7 @@ world's ``time_left`` goes up (a new episode) or the batch changes size.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -24,7 +25,12 @@ from .observation import MISSION7, EnvView
 from .predict import exit_in, off_north, touches_needed
 from .skills import SkillParams, block, hold, safe, touch
 
-__all__ = ["GreedyPlanner", "PlannerParams"]
+__all__ = ["GreedyPlanner", "PlannerParams", "SEARCH_LOOP"]
+
+SEARCH_LOOP = np.array([[0.0, 0.0], [0.4, 0.3], [0.0, 0.5], [-0.4, 0.3], [-0.4, -0.3],
+                        [0.0, -0.5], [0.4, -0.3]])  # fmt: skip
+"""Where the UAV looks for targets with the camera, over the half size (a loop around the
+centre, where the targets start and spend the most time)."""
 
 
 @dataclass(frozen=True)
@@ -55,6 +61,12 @@ class PlannerParams:
     block_clearance: float = 1.4
     """A block lands only this far from every obstacle (centre to centre) and from the
     arena's edges, m."""
+    search_altitude: float = 2.0
+    """Cruise height with the camera (``obs_mode="perception"``): its footprint grows
+    with height, m."""
+    search_dwell: float = 4.0
+    """With the camera and no target to work on, the UAV flies to the next point of
+    :data:`SEARCH_LOOP` every this many seconds, s."""
     commit_bonus: float = 8.0
     """Cost taken off the target the UAV is already working on, s: it keeps its target
     unless another is clearly better."""
@@ -73,6 +85,10 @@ class GreedyPlanner:
             )
         self.p = params or PlannerParams()
         self.rules = self.view.rules
+        self.camera = "target_seen" in self.view.layout  # obs_mode="perception"
+        if self.camera:
+            sp = dataclasses.replace(self.p.skills, cruise_altitude=self.p.search_altitude)
+            self.p = dataclasses.replace(self.p, skills=sp)
         self._target = np.zeros(0, np.int64)
         self._time_left = np.zeros(0)
 
@@ -94,6 +110,10 @@ class GreedyPlanner:
         play = lay.slice(obs, "target_in_play") > 0.5
         mode = np.argmax(lay.slice(obs, "target_mode"), axis=-1)
         rev_in = val(obs, "target_reverse_in")
+        elapsed = ru.time_limit - val(obs, "time_left")[:, :1]
+        if self.camera:  # the camera sees no timer: the shared clock runs from the start
+            rev_in = np.broadcast_to(ru.reverse_period - np.mod(elapsed, ru.reverse_period),
+                                     rev_in.shape)  # fmt: skip
         obst = val(obs, "obstacle_pos")
         half, v_t = ru.half_size, ru.target_speed
         moving = play & (mode <= TargetMode.NOISE)
@@ -151,9 +171,13 @@ class GreedyPlanner:
             cmd[blk] = block(uav[blk], tj[blk], head[idx, j][blk], spot[idx, j][blk], rev, sp)
         idle = ~have
         if idle.any():
-            w = play[idle].astype(float)
-            centre = (tp[idle] * w[..., None]).sum(1) / np.maximum(w.sum(1), 1)[:, None]
-            cmd[idle] = hold(uav[idle], np.clip(centre, -half + 2, half - 2), sp)
+            if self.camera:  # search: a loop of points over the field, one every few s
+                k = (elapsed[idle, 0] // p.search_dwell).astype(np.int64) % len(SEARCH_LOOP)
+                point = SEARCH_LOOP[k] * half
+            else:
+                w = play[idle].astype(float)
+                point = (tp[idle] * w[..., None]).sum(1) / np.maximum(w.sum(1), 1)[:, None]
+            cmd[idle] = hold(uav[idle], np.clip(point, -half + 2, half - 2), sp)
         ob_vel = self._obstacle_velocity(obst)
         body = self.view.uav_model.body_radius
         reach = np.full(obst.shape[1], ru.obstacle_radius + body)

@@ -58,3 +58,15 @@ def test_no_faults_and_more_herded_than_hovering_on_development_seeds():
     assert all(r.faults == 0 for r in plan)
     assert np.mean([r.herded for r in plan]) > np.mean([r.herded for r in hover]) + 0.5
     assert np.mean([r.score for r in plan]) > np.mean([r.score for r in hover])
+
+
+def test_with_the_camera_it_searches_at_height_and_reads_the_shared_clock():
+    env = gym.make("iarc_gym/Mission7a-v0", obs_mode="perception", camera_size=(64, 48))
+    pol = agents.make("planner", env)
+    assert pol.camera and pol.p.skills.cruise_altitude == pol.p.search_altitude
+    obs, _ = env.reset(seed=5)
+    heights = []
+    for _ in range(120):
+        obs, _, te, tr, info = env.step(pol(obs))
+        heights.append(env.unwrapped.world_state()["uav_pos"][2])
+    assert info["faults"] == 0 and max(heights) > 0.9 * pol.p.search_altitude
