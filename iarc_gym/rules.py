@@ -320,15 +320,7 @@ class MissionRules:
             f"target_start_radius + target_radius ({r_ts + r_t}) puts targets outside the "
             f"arena (half of arena_size: {half})",
         )
-        if n >= 2:
-            chord = 2.0 * r_ts * math.sin(math.pi / n)
-            _require(
-                chord >= 2.0 * r_t - 1e-12,
-                ("n_targets", "target_start_radius", "target_radius"),
-                f"{n} targets of target_radius {r_t} overlap on a start circle of "
-                f"target_start_radius {r_ts} (neighbours {chord:.4g} m apart, need "
-                f"{2 * r_t:.4g})",
-            )
+        _ring_fits(n, r_ts, r_t, ("n_targets", "target_start_radius", "target_radius"))
         if m >= 1:
             _require(
                 r_oc + r_o <= half,
@@ -344,15 +336,7 @@ class MissionRules:
                 f"target_start_radius {r_ts} overlap at the start (target 0 and obstacle 0 "
                 f"share a ray: {abs(r_oc - r_ts):.4g} m apart, need {r_t + r_o:.4g})",
             )  # fmt: skip
-        if m >= 2:
-            chord = 2.0 * r_oc * math.sin(math.pi / m)
-            _require(
-                chord >= 2.0 * r_o - 1e-12,
-                ("n_obstacles", "obstacle_circle_radius", "obstacle_radius"),
-                f"{m} obstacles of obstacle_radius {r_o} overlap on a circle of "
-                f"obstacle_circle_radius {r_oc} (neighbours {chord:.4g} m apart, need "
-                f"{2 * r_o:.4g})",
-            )
+        _ring_fits(m, r_oc, r_o, ("n_obstacles", "obstacle_circle_radius", "obstacle_radius"))
 
     # ------------------------------------------------------------------ derived values
     @property
@@ -404,6 +388,21 @@ class MissionRules:
         for k, v in values.items():
             rec[0][k] = float(v)
         return rec
+
+
+def _ring_fits(count: int, ring: float, radius: float, names: tuple[str, str, str]) -> None:
+    """``ValueError`` naming ``names`` (count, ring radius, body radius) when ``count``
+    bodies of ``radius`` m spaced evenly on a circle of ``ring`` m overlap their
+    neighbours (chord 2 ring sin(pi / count) < 2 radius)."""
+    if count < 2:
+        return
+    chord = 2.0 * ring * math.sin(math.pi / count)
+    _require(
+        chord >= 2.0 * radius - 1e-12,
+        names,
+        f"{count} bodies of {names[2]} {radius} overlap on a circle of {names[1]} {ring} "
+        f"(neighbours {chord:.4g} m apart, need {2 * radius:.4g})",
+    )
 
 
 def _require(ok: bool, names: tuple[str, ...], why: str) -> None:
