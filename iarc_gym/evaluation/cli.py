@@ -21,7 +21,7 @@ from pathlib import Path
 
 __all__ = ["add_parser", "cmd_benchmark", "UsageError"]
 
-ENVS = ("Mission7a-v0",)
+ENVS = ("Mission7a-v0", "Intercept-v0")
 
 
 class UsageError(Exception):
@@ -41,6 +41,11 @@ def add_parser(sub) -> None:
     b.add_argument("--rules", default="firmware", choices=preset_names())
     b.add_argument("--uav-model", default="kinematic")
     b.add_argument("--obs-mode", default="truth", choices=["truth", "perception"])
+    b.add_argument(
+        "--layout",
+        default="random",
+        help="Intercept-v0 only: its layout (random: the Monte Carlo field)",
+    )
     b.add_argument("--baseline", default=None, help="policy the others are compared with")
     b.add_argument("--batch", type=int, default=32, help="worlds stepped at once")
     b.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -48,8 +53,13 @@ def add_parser(sub) -> None:
 
 
 def _settings(args) -> dict:
-    return {"env": args.env, "seed_set": args.seed_set, "rules": args.rules,
-            "uav_model": args.uav_model, "obs_mode": args.obs_mode}  # fmt: skip
+    out = {"env": args.env, "seed_set": args.seed_set, "uav_model": args.uav_model,
+           "obs_mode": args.obs_mode}  # fmt: skip
+    if args.env == "Intercept-v0":
+        out["layout"] = args.layout
+    else:
+        out["rules"] = args.rules
+    return out
 
 
 def _check(args) -> tuple[list[str], list[int], Path]:
@@ -67,6 +77,11 @@ def _check(args) -> tuple[list[str], list[int], Path]:
     if args.uav_model not in uav_model_names():
         raise UsageError(f"unknown --uav-model {args.uav_model}; valid: "
                          f"{', '.join(uav_model_names())}")  # fmt: skip
+    if args.env == "Intercept-v0":
+        from ..sim.intercept import LAYOUTS
+
+        if args.layout not in LAYOUTS:
+            raise UsageError(f"unknown --layout {args.layout}; valid: {', '.join(LAYOUTS)}")
     if not 1 <= args.batch <= 4096:
         raise UsageError(f"--batch must be in [1, 4096], got {args.batch}")
     try:
@@ -93,14 +108,18 @@ def _check(args) -> tuple[list[str], list[int], Path]:
     return policies, seeds, out
 
 
-def _read_rows(path: Path) -> list[dict]:
-    from .run import ROW_FIELDS
+def _fields(env: str) -> list[str]:
+    from .run import INTERCEPT_ROW_FIELDS, ROW_FIELDS
 
+    return INTERCEPT_ROW_FIELDS if env == "Intercept-v0" else ROW_FIELDS
+
+
+def _read_rows(path: Path, fields: list[str]) -> list[dict]:
     if not path.exists():
         return []
     with path.open(newline="") as f:
         reader = csv.DictReader(f)
-        if reader.fieldnames != ROW_FIELDS:
+        if reader.fieldnames != fields:
             raise UsageError(f"{path} has other columns than a benchmark's; use another --out")
         return list(reader)
 
@@ -108,15 +127,49 @@ def _read_rows(path: Path) -> list[dict]:
 def cmd_benchmark(args) -> int:
     try:
         policies, seeds, out = _check(args)
-        done_rows = _read_rows(out / "episodes.csv")
+        done_rows = _read_rows(out / "episodes.csv", _fields(args.env))
     except UsageError as e:
         print(f"iarc-gym benchmark: error: {e}", file=sys.stderr)
         return 2
     from tqdm import tqdm
 
     from ..rules import get_rules
-    from .run import ROW_FIELDS, mission7a_episodes
-    from .summary import plot, summarize, write_summary
+    from .run import intercept_episodes, mission7a_episodes
+    from .summary import (
+        INTERCEPT_METRICS,
+        format_intercept_markdown,
+        plot,
+        plot_intercept,
+        summarize,  # fmt: skip
+        write_summary,
+    )
+
+    fields = _fields(args.env)
+    if args.env == "Intercept-v0":
+
+        def episodes(p, seeds, **kw):
+            return intercept_episodes(
+                p,
+                seeds,
+                layout=args.layout,
+                uav_model=args.uav_model,
+                obs_mode=args.obs_mode,
+                batch=args.batch,
+                **kw,
+            )
+    else:
+
+        def episodes(p, seeds, **kw):
+            return mission7a_episodes(
+                p,
+                seeds,
+                rules=args.rules,
+                uav_model=args.uav_model,
+                obs_mode=args.obs_mode,
+                batch=args.batch,
+                **kw,
+            )
+    # fmt: skip
 
     (out / "config.json").write_text(json.dumps(_settings(args), indent=2) + "\n")
     done = {(r["policy"], int(r["seed"])) for r in done_rows}
@@ -126,7 +179,7 @@ def cmd_benchmark(args) -> int:
     new = not path.exists()
     with path.open("a", newline="") as f, tqdm(total=total, desc="benchmark", unit="episode",
                                                  disable=args.quiet) as bar:  # fmt: skip
-        writer = csv.DictWriter(f, fieldnames=ROW_FIELDS)
+        writer = csv.DictWriter(f, fieldnames=fields)
         if new:
             writer.writeheader()
 
@@ -137,14 +190,24 @@ def cmd_benchmark(args) -> int:
         for p in policies:
             if todo[p]:
                 bar.set_postfix_str(p)
-                mission7a_episodes(p, todo[p], rules=args.rules, uav_model=args.uav_model,
-                                   obs_mode=args.obs_mode, batch=args.batch, on_row=on_row,
-                                   progress=bar.update)  # fmt: skip
-    rows = [r for r in _read_rows(path) if r["policy"] in policies and int(r["seed"]) in seeds]
-    summary = summarize(rows, baseline=args.baseline or policies[0])
-    summary["settings"] = _settings(args)
-    title = f"{args.env}, rules {args.rules}, {args.uav_model}, {args.obs_mode}"
-    files = write_summary(summary, out, title) + plot(rows, out, get_rules(args.rules).time_limit)
+                episodes(p, todo[p], on_row=on_row, progress=bar.update)
+    wanted = set(seeds)
+    rows = [r for r in _read_rows(path, fields) if r["policy"] in policies
+            and int(r["seed"]) in wanted]  # fmt: skip
+    base = args.baseline or policies[0]
+    if args.env == "Intercept-v0":
+        summary = summarize(rows, baseline=base, metrics=INTERCEPT_METRICS,
+                            paired=("success", "time_to_contact"))  # fmt: skip
+        summary["settings"] = _settings(args)
+        title = f"{args.env}, layout {args.layout}, {args.uav_model}, {args.obs_mode}"
+        files = write_summary(summary, out, title, format_intercept_markdown)
+        files += plot_intercept(rows, out)
+    else:
+        summary = summarize(rows, baseline=base)
+        summary["settings"] = _settings(args)
+        title = f"{args.env}, rules {args.rules}, {args.uav_model}, {args.obs_mode}"
+        files = write_summary(summary, out, title)
+        files += plot(rows, out, get_rules(args.rules).time_limit)
     if not args.quiet:
         print((out / "summary.md").read_text())
     print(f"wrote {path} and {', '.join(p.name for p in files)} in {out}")

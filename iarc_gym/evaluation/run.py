@@ -22,7 +22,8 @@ import numpy as np
 
 from ..sim import Edge, Fault
 
-__all__ = ["EpisodeRow", "ROW_FIELDS", "mission7a_episodes"]
+__all__ = ["EpisodeRow", "InterceptRow", "ROW_FIELDS", "INTERCEPT_ROW_FIELDS",
+           "mission7a_episodes", "intercept_episodes"]  # fmt: skip
 
 SUCCESS_HERDED = 4
 """The time-to figure of a row is the time at which this many targets were herded."""
@@ -69,7 +70,7 @@ def _row(policy: str, seed: int, info: dict, i: int, ws: dict, steps: int, lat: 
     flags = int(ws["uav_fault_flags"])
     out = (ws["target_exit_edge"] == int(Edge.NORTH)) & ~ws["target_in_play"]
     times = np.sort(ws["target_exit_time"][out])
-    lat_ms = np.asarray(lat) * 1e3
+    mean, p99 = _latency(lat)
     return EpisodeRow(
         policy=policy, seed=int(seed), herded=int(info["herded"][i]), lost=int(info["lost"][i]),
         score=float(info["score"][i]), faults=int(info["faults"][i]),
@@ -80,8 +81,7 @@ def _row(policy: str, seed: int, info: dict, i: int, ws: dict, steps: int, lat: 
         time_to_4=float(times[SUCCESS_HERDED - 1]) if len(times) >= SUCCESS_HERDED else np.nan,
         time=round(float(info["time"][i]), 6), steps=steps,
         end=end,
-        latency_mean_ms=float(lat_ms.mean()) if lat_ms.size else 0.0,
-        latency_p99_ms=float(np.percentile(lat_ms, 99)) if lat_ms.size else 0.0,
+        latency_mean_ms=mean, latency_p99_ms=p99,
         herded_times=";".join(f"{t:.1f}" for t in times),
     )  # fmt: skip
 
@@ -93,23 +93,60 @@ def mission7a_episodes(policy: str, seeds: Iterable[int], *, rules=None, uav_mod
                        ) -> list[EpisodeRow]:  # fmt: skip
     """Run ``policy`` (a name of :func:`iarc_gym.agents.names`) for one episode per seed
     on Mission7a-v0, ``batch`` worlds at a time; returns the rows in seed order."""
+
+    def make_row(seed, info, i, u, steps, lat, end):
+        return _row(policy, seed, info, i, u.world_state(int(i)), steps, lat, end)
+
+    return _run("iarc_gym/Mission7a-v0", policy, seeds, make_row, batch, on_row, progress,
+                rules=rules, uav_model=uav_model, obs_mode=obs_mode)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class InterceptRow:
+    """One Intercept-v0 episode of one policy (SI units; latencies in ms).
+
+    ``success`` is 1 for a rendezvous; ``outcome`` the
+    :class:`~iarc_gym.sim.intercept.Outcome` name; ``time_to_contact`` is NaN without a
+    target contact; ``min_clearance`` the smallest gap to an obstacle's surface (inf
+    without obstacles).
+    """
+
+    policy: str
+    seed: int
+    success: int
+    outcome: str
+    time_to_contact: float
+    path_length: float
+    min_clearance: float
+    time: float
+    steps: int
+    latency_mean_ms: float
+    latency_p99_ms: float
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+INTERCEPT_ROW_FIELDS = [f.name for f in fields(InterceptRow)]
+
+
+def _run(env_id: str, policy: str, seeds, make_row, batch: int, on_row, progress, **kw):
+    """One episode per seed of ``policy`` on ``env_id``, ``batch`` worlds at a time; each
+    finished episode becomes ``make_row(seed, info, i, venv, steps, latencies, end)``."""
     from .. import agents
 
     seeds = [int(s) for s in seeds]
-    rows: list[EpisodeRow] = []
+    rows: list = []
     for start in range(0, len(seeds), batch):
         chunk = seeds[start : start + batch]
         n = len(chunk)
-        venv = gym.make_vec("iarc_gym/Mission7a-v0", num_envs=n,
-                            vectorization_mode="vector_entry_point", rules=rules,
-                            uav_model=uav_model, obs_mode=obs_mode)  # fmt: skip
-        u = venv.unwrapped
+        venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kw)
         act = agents.make(policy, venv)
         obs, _ = venv.reset(seed=chunk)
         running = np.ones(n, np.bool_)
         steps = np.zeros(n, np.int64)
         lat: list[list[float]] = [[] for _ in range(n)]
-        got: dict[int, EpisodeRow] = {}
+        got: dict[int, object] = {}
         while running.any():
             t0 = time.perf_counter()
             a = act(obs)
@@ -120,8 +157,8 @@ def mission7a_episodes(policy: str, seeds: Iterable[int], *, rules=None, uav_mod
             steps[running] += 1
             for i in np.flatnonzero(running & (te | tr)):
                 end = "terminated" if te[i] else "truncated"
-                got[i] = r = _row(policy, chunk[i], info, i, u.world_state(int(i)),
-                                  int(steps[i]), lat[i], end)  # fmt: skip
+                got[i] = r = make_row(chunk[i], info, i, venv.unwrapped, int(steps[i]), lat[i],
+                                      end)  # fmt: skip
                 running[i] = False
                 if on_row is not None:
                     on_row(r)
@@ -130,3 +167,35 @@ def mission7a_episodes(policy: str, seeds: Iterable[int], *, rules=None, uav_mod
         venv.close()
         rows += [got[i] for i in range(n)]
     return rows
+
+
+def _latency(lat) -> tuple[float, float]:
+    ms = np.asarray(lat) * 1e3
+    return (float(ms.mean()), float(np.percentile(ms, 99))) if ms.size else (0.0, 0.0)
+
+
+def intercept_episodes(policy: str, seeds: Iterable[int], *, layout: str = "random",
+                       uav_model=None, obs_mode: str = "truth", batch: int = 32,
+                       on_row: Callable[[InterceptRow], None] | None = None,
+                       progress: Callable[[int], None] | None = None,
+                       ) -> list[InterceptRow]:  # fmt: skip
+    """Run ``policy`` for one Intercept-v0 episode per seed (``layout``, random target
+    motion with ``"random"``); returns the rows in seed order."""
+    from ..sim.intercept import Outcome
+
+    def make_row(seed, info, i, u, steps, lat, end):
+        mean, p99 = _latency(lat)
+        ttc = float(info["time_to_contact"][i])
+        return InterceptRow(
+            policy=policy, seed=int(seed), success=int(bool(info["is_success"][i])),
+            outcome=Outcome(int(info["outcome"][i])).name.lower(),
+            time_to_contact=ttc if np.isfinite(ttc) else np.nan,
+            path_length=round(float(info["path_length"][i]), 6),
+            min_clearance=float(info["min_clearance"][i]), time=round(float(info["time"][i]), 6),
+            steps=steps, latency_mean_ms=mean, latency_p99_ms=p99,
+        )  # fmt: skip
+
+    kw = dict(layout=layout, uav_model=uav_model, obs_mode=obs_mode)
+    if layout == "random":
+        kw["target_motion"] = "random"
+    return _run("iarc_gym/Intercept-v0", policy, seeds, make_row, batch, on_row, progress, **kw)

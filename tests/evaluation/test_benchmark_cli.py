@@ -50,3 +50,17 @@ def test_bad_arguments_exit_2_with_one_line_before_anything_runs(tmp_path, capsy
     assert main(["benchmark", "--policies", "hover", "--episodes", "1", "--seed-set", "dev",
                  "--rules", "thesis", "--out", str(out), "--quiet"]) == 2  # fmt: skip
     assert "other settings" in capsys.readouterr().err
+
+
+def test_benchmark_on_intercept(tmp_path):
+    out = tmp_path / "i"
+    assert main(["benchmark", "--env", "Intercept-v0", "--policies", "pf,pfpn", "--episodes", "2",
+                 "--seed-set", "dev", "--out", str(out), "--quiet"]) == 0  # fmt: skip
+    rows = read(out / "episodes.csv")
+    assert len(rows) == 4 and {"success", "time_to_contact"} <= set(rows[0])
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["settings"]["layout"] == "random"
+    assert "success" in summary["policies"]["pfpn"]
+    assert (out / "time_to_contact.png").stat().st_size > 0
+    assert main(["benchmark", "--env", "Intercept-v0", "--policies", "pf", "--layout", "nope",
+                 "--out", str(tmp_path / "j")]) == 2  # fmt: skip

@@ -66,3 +66,28 @@ def test_rows_are_handed_over_as_episodes_end():
 def test_an_unknown_policy_is_named():
     with pytest.raises(ValueError, match="unknown policy"):
         mission7a_episodes("nope", [1], rules=SHORT)
+
+
+def test_intercept_rows_match_the_single_env():
+    from iarc_gym.evaluation.run import INTERCEPT_ROW_FIELDS, intercept_episodes
+
+    rows = intercept_episodes("pfpn", [3, 4], batch=2)
+    assert list(rows[0].as_dict()) == INTERCEPT_ROW_FIELDS
+    for r in rows:
+        env = gym.make("iarc_gym/Intercept-v0", layout="random", target_motion="random")
+        pol = agents.make("pfpn", env)
+        obs, _ = env.reset(seed=r.seed)
+        done, steps = False, 0
+        while not done:
+            obs, _, te, tr, info = env.step(pol(obs))
+            steps += 1
+            done = te or tr
+        assert (r.success, r.steps, r.path_length) == (
+            int(info["is_success"]),
+            steps,
+            round(info["path_length"], 6),
+        )
+        assert r.outcome == ("rendezvous" if r.success else r.outcome)
+        assert (r.time_to_contact == info["time_to_contact"]) or not math.isfinite(
+            info["time_to_contact"]
+        )
