@@ -85,9 +85,11 @@ def load_policy(spec: str, rules=None, dt: float = 0.1, uav_model=None
 
 
 def run_versus(blue: str, red: str, episodes: int = 10, seed: int = 0, parallel: int = 64,
-               rules=None, dt: float = 0.1, uav_model=None, progress: bool = True
-               ) -> list[MatchResult]:  # fmt: skip
-    """Play ``episodes`` matches of ``blue`` against ``red`` (module docstring)."""
+               rules=None, dt: float = 0.1, uav_model=None, progress: bool = True,
+               on_result=None) -> list[MatchResult]:  # fmt: skip
+    """Play ``episodes`` matches of ``blue`` against ``red`` (module docstring): match i
+    on seed ``seed + i``, blue as ``uav_0`` when i is even; ``on_result`` gets each
+    :class:`MatchResult` as its batch of matches ends."""
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
     if parallel < 1:
@@ -139,6 +141,8 @@ def run_versus(blue: str, red: str, episodes: int = 10, seed: int = 0, parallel:
                 time=float(s.time[i]),
                 winner="blue" if bs > rs else "red" if rs > bs else "draw",
             ))  # fmt: skip
+            if on_result is not None:
+                on_result(results[-1])
     bar.close()
     return results
 

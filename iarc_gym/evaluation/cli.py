@@ -21,7 +21,7 @@ from pathlib import Path
 
 __all__ = ["add_parser", "cmd_benchmark", "UsageError"]
 
-ENVS = ("Mission7a-v0", "Intercept-v0")
+ENVS = ("Mission7a-v0", "Intercept-v0", "mission7b_v0")
 
 
 class UsageError(Exception):
@@ -41,6 +41,8 @@ def add_parser(sub) -> None:
     b.add_argument("--rules", default="firmware", choices=preset_names())
     b.add_argument("--uav-model", default="kinematic")
     b.add_argument("--obs-mode", default="truth", choices=["truth", "perception"])
+    b.add_argument("--opponent", default="pfpn",
+                   help="mission7b_v0 only: the policy every one plays against")  # fmt: skip
     b.add_argument(
         "--layout",
         default="random",
@@ -59,6 +61,9 @@ def _settings(args) -> dict:
         out["layout"] = args.layout
     else:
         out["rules"] = args.rules
+    if args.env == "mission7b_v0":
+        out["opponent"] = args.opponent
+        del out["obs_mode"]
     return out
 
 
@@ -77,6 +82,11 @@ def _check(args) -> tuple[list[str], list[int], Path]:
     if args.uav_model not in uav_model_names():
         raise UsageError(f"unknown --uav-model {args.uav_model}; valid: "
                          f"{', '.join(uav_model_names())}")  # fmt: skip
+    if args.env == "mission7b_v0" and args.opponent not in agents.names():
+        raise UsageError(f"unknown --opponent {args.opponent}; valid policies: "
+                         f"{', '.join(agents.names())}")  # fmt: skip
+    if args.env == "mission7b_v0" and args.obs_mode != "truth":
+        raise UsageError("mission7b_v0 is benchmarked with obs_mode truth")
     if args.env == "Intercept-v0":
         from ..sim.intercept import LAYOUTS
 
@@ -109,9 +119,11 @@ def _check(args) -> tuple[list[str], list[int], Path]:
 
 
 def _fields(env: str) -> list[str]:
-    from .run import INTERCEPT_ROW_FIELDS, ROW_FIELDS
+    from .run import INTERCEPT_ROW_FIELDS, MATCH_ROW_FIELDS, ROW_FIELDS
 
-    return INTERCEPT_ROW_FIELDS if env == "Intercept-v0" else ROW_FIELDS
+    return {"Intercept-v0": INTERCEPT_ROW_FIELDS, "mission7b_v0": MATCH_ROW_FIELDS}.get(
+        env, ROW_FIELDS
+    )
 
 
 def _read_rows(path: Path, fields: list[str]) -> list[dict]:
@@ -124,31 +136,31 @@ def _read_rows(path: Path, fields: list[str]) -> list[dict]:
         return list(reader)
 
 
-def cmd_benchmark(args) -> int:
-    try:
-        policies, seeds, out = _check(args)
-        done_rows = _read_rows(out / "episodes.csv", _fields(args.env))
-    except UsageError as e:
-        print(f"iarc-gym benchmark: error: {e}", file=sys.stderr)
-        return 2
-    from tqdm import tqdm
-
+def _runner(args):
+    """(episodes(policy, seeds, **kw), summarize kwargs, markdown formatter, plotter) of
+    ``args.env``."""
     from ..rules import get_rules
-    from .run import intercept_episodes, mission7a_episodes
-    from .summary import (
-        INTERCEPT_METRICS,
-        format_intercept_markdown,
-        plot,
-        plot_intercept,
-        summarize,  # fmt: skip
-        write_summary,
-    )
+    from . import run, summary
 
-    fields = _fields(args.env)
+    if args.env == "mission7b_v0":
+
+        def episodes(p, seeds, **kw):
+            return run.mission7b_matches(
+                p,
+                args.opponent,
+                seeds,
+                rules=args.rules,
+                uav_model=args.uav_model,
+                batch=args.batch,
+                **kw,
+            )
+
+        stats = dict(metrics=summary.MATCH_METRICS, paired=("win", "score", "herded"))
+        return episodes, stats, summary.format_match_markdown, lambda rows, out: []
     if args.env == "Intercept-v0":
 
         def episodes(p, seeds, **kw):
-            return intercept_episodes(
+            return run.intercept_episodes(
                 p,
                 seeds,
                 layout=args.layout,
@@ -157,23 +169,51 @@ def cmd_benchmark(args) -> int:
                 batch=args.batch,
                 **kw,
             )
-    else:
 
-        def episodes(p, seeds, **kw):
-            return mission7a_episodes(
-                p,
-                seeds,
-                rules=args.rules,
-                uav_model=args.uav_model,
-                obs_mode=args.obs_mode,
-                batch=args.batch,
-                **kw,
-            )
+        stats = dict(metrics=summary.INTERCEPT_METRICS, paired=("success", "time_to_contact"))
+        return episodes, stats, summary.format_intercept_markdown, summary.plot_intercept
+
+    def episodes(p, seeds, **kw):
+        return run.mission7a_episodes(
+            p,
+            seeds,
+            rules=args.rules,
+            uav_model=args.uav_model,
+            obs_mode=args.obs_mode,
+            batch=args.batch,
+            **kw,
+        )
+
+    limit = get_rules(args.rules).time_limit
+    return episodes, {}, summary.format_markdown, lambda rows, out: summary.plot(rows, out, limit)
     # fmt: skip
 
+
+def _title(args) -> str:
+    if args.env == "mission7b_v0":
+        return f"mission7b_v0 against {args.opponent}, rules {args.rules}, {args.uav_model}"
+    what = f"layout {args.layout}" if args.env == "Intercept-v0" else f"rules {args.rules}"
+    return f"{args.env}, {what}, {args.uav_model}, {args.obs_mode}"
+
+
+def cmd_benchmark(args) -> int:
+    try:
+        policies, seeds, out = _check(args)
+        fields = _fields(args.env)
+        done_rows = _read_rows(out / "episodes.csv", fields)
+    except UsageError as e:
+        print(f"iarc-gym benchmark: error: {e}", file=sys.stderr)
+        return 2
+    from tqdm import tqdm
+
+    from .summary import summarize, write_summary
+
+    episodes, stats, fmt, plot = _runner(args)
     (out / "config.json").write_text(json.dumps(_settings(args), indent=2) + "\n")
     done = {(r["policy"], int(r["seed"])) for r in done_rows}
     todo = {p: [s for s in seeds if (p, s) not in done] for p in policies}
+    if args.env == "mission7b_v0":  # a policy's matches replay whole: sides go by index
+        todo = {p: (seeds if t else []) for p, t in todo.items()}
     total = sum(len(v) for v in todo.values())
     path = out / "episodes.csv"
     new = not path.exists()
@@ -194,20 +234,9 @@ def cmd_benchmark(args) -> int:
     wanted = set(seeds)
     rows = [r for r in _read_rows(path, fields) if r["policy"] in policies
             and int(r["seed"]) in wanted]  # fmt: skip
-    base = args.baseline or policies[0]
-    if args.env == "Intercept-v0":
-        summary = summarize(rows, baseline=base, metrics=INTERCEPT_METRICS,
-                            paired=("success", "time_to_contact"))  # fmt: skip
-        summary["settings"] = _settings(args)
-        title = f"{args.env}, layout {args.layout}, {args.uav_model}, {args.obs_mode}"
-        files = write_summary(summary, out, title, format_intercept_markdown)
-        files += plot_intercept(rows, out)
-    else:
-        summary = summarize(rows, baseline=base)
-        summary["settings"] = _settings(args)
-        title = f"{args.env}, rules {args.rules}, {args.uav_model}, {args.obs_mode}"
-        files = write_summary(summary, out, title)
-        files += plot(rows, out, get_rules(args.rules).time_limit)
+    summary = summarize(rows, baseline=args.baseline or policies[0], **stats)
+    summary["settings"] = _settings(args)
+    files = write_summary(summary, out, _title(args), fmt) + plot(rows, out)
     if not args.quiet:
         print((out / "summary.md").read_text())
     print(f"wrote {path} and {', '.join(p.name for p in files)} in {out}")

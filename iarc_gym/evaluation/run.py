@@ -22,8 +22,9 @@ import numpy as np
 
 from ..sim import Edge, Fault
 
-__all__ = ["EpisodeRow", "InterceptRow", "ROW_FIELDS", "INTERCEPT_ROW_FIELDS",
-           "mission7a_episodes", "intercept_episodes"]  # fmt: skip
+__all__ = ["EpisodeRow", "InterceptRow", "MatchRow", "ROW_FIELDS", "INTERCEPT_ROW_FIELDS",
+           "MATCH_ROW_FIELDS", "mission7a_episodes", "intercept_episodes",
+           "mission7b_matches"]  # fmt: skip
 
 SUCCESS_HERDED = 4
 """The time-to figure of a row is the time at which this many targets were herded."""
@@ -199,3 +200,59 @@ def intercept_episodes(policy: str, seeds: Iterable[int], *, layout: str = "rand
     if layout == "random":
         kw["target_motion"] = "random"
     return _run("iarc_gym/Intercept-v0", policy, seeds, make_row, batch, on_row, progress, **kw)
+
+
+@dataclass(frozen=True)
+class MatchRow:
+    """One Mission 7b match of ``policy`` against ``opponent`` (sides swapped from match
+    to match): ``result`` win, loss or draw by score; ``side`` the policy's agent."""
+
+    policy: str
+    opponent: str
+    seed: int
+    side: str
+    result: str
+    win: int
+    score: float
+    opponent_score: float
+    herded: int
+    lost: int
+    faults: int
+    opponent_faults: int
+    time: float
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+MATCH_ROW_FIELDS = [f.name for f in fields(MatchRow)]
+
+
+def mission7b_matches(policy: str, opponent: str, seeds: list[int], *, rules=None,
+                      uav_model=None, batch: int = 32,
+                      on_row: Callable[[MatchRow], None] | None = None,
+                      progress: Callable[[int], None] | None = None) -> list[MatchRow]:  # fmt: skip
+    """``policy`` against ``opponent`` in Mission 7b, one match per seed of the
+    consecutive ``seeds``, ``batch`` matches at once (:func:`iarc_gym.versus.run_versus`)."""
+    from ..versus import run_versus
+
+    if seeds != list(range(seeds[0], seeds[0] + len(seeds))):
+        raise ValueError("mission7b_matches plays consecutive seeds")
+    rows: list[MatchRow] = []
+
+    def on_result(m):
+        r = MatchRow(policy=policy, opponent=opponent, seed=m.seed, side=m.blue_side,
+                     result={"blue": "win", "red": "loss"}.get(m.winner, "draw"),
+                     win=int(m.winner == "blue"), score=m.blue_score,
+                     opponent_score=m.red_score, herded=m.blue_herded, lost=m.blue_lost,
+                     faults=m.blue_faults, opponent_faults=m.red_faults,
+                     time=round(m.time, 6))  # fmt: skip
+        rows.append(r)
+        if on_row is not None:
+            on_row(r)
+        if progress is not None:
+            progress(1)
+
+    run_versus(policy, opponent, len(seeds), seed=seeds[0], parallel=batch, rules=rules,
+               uav_model=uav_model, progress=False, on_result=on_result)  # fmt: skip
+    return rows

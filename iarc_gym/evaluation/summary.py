@@ -37,6 +37,9 @@ def _ci(x: np.ndarray, rng: np.random.Generator) -> tuple[float, float]:
     return (float(lo), float(hi))
 
 
+MATCH_METRICS = ("win", "score", "opponent_score", "herded", "lost", "faults")
+"""Mission 7b's figures per match, from the policy's side."""
+
 PAIRED = ("herded", "lost", "score", "faults")
 """The figures compared seed by seed with the baseline (Mission 7)."""
 
@@ -138,6 +141,18 @@ def format_intercept_markdown(summary: dict, title: str = "Benchmark") -> str:
                 f"| `{p}` | {v['success']['n']} | {_fmt(v['success'])} | "
                 f"{_fmt(v['time_to_contact'], 1)} |"
             )
+    return "\n".join(lines) + "\n"
+
+
+def format_match_markdown(summary: dict, title: str = "Benchmark") -> str:
+    """A Mission 7b summary as markdown (means [95% interval])."""
+    lines = [f"# {title}", "", "Means per match with bootstrap 95% intervals.", "",
+             "| policy | matches | wins | score | opponent's score | herded | lost | faults |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- |"]  # fmt: skip
+    for p, d in summary["policies"].items():
+        lines.append(f"| `{p}` | {d['episodes']} | {_fmt(d['win'])} | {_fmt(d['score'], 0)} | "
+                     f"{_fmt(d['opponent_score'], 0)} | {_fmt(d['herded'])} | "
+                     f"{_fmt(d['lost'])} | {_fmt(d['faults'])} |")  # fmt: skip
     return "\n".join(lines) + "\n"
 
 

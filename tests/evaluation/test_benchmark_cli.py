@@ -64,3 +64,17 @@ def test_benchmark_on_intercept(tmp_path):
     assert (out / "time_to_contact.png").stat().st_size > 0
     assert main(["benchmark", "--env", "Intercept-v0", "--policies", "pf", "--layout", "nope",
                  "--out", str(tmp_path / "j")]) == 2  # fmt: skip
+
+
+def test_benchmark_on_mission7b_plays_matches_against_the_opponent(tmp_path):
+    out = tmp_path / "m"
+    args = ["benchmark", "--env", "mission7b_v0", "--policies", "hover", "--opponent", "hover",
+            "--episodes", "2", "--seed-set", "dev", "--out", str(out), "--quiet"]  # fmt: skip
+    assert main(args) == 0
+    rows = read(out / "episodes.csv")
+    assert [(r["seed"], r["side"]) for r in rows] == [("0", "uav_0"), ("1", "uav_1")]
+    assert all(r["opponent"] == "hover" and r["result"] in ("win", "loss", "draw") for r in rows)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["settings"]["opponent"] == "hover"
+    assert main(args) == 0 and len(read(out / "episodes.csv")) == 2  # nothing to replay
+    assert main(args[:5] + ["--opponent", "nope"] + args[7:]) == 2
