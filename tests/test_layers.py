@@ -24,7 +24,8 @@ LAYERS = [
     {"multiagent"},
     {"agents"},
     {"mavlink"},
-    {"evaluation", "versus"},
+    {"versus"},
+    {"evaluation"},
     {"cli"},
 ]
 RANK = {unit: i for i, units in enumerate(LAYERS) for unit in units}
