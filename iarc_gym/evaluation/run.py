@@ -146,19 +146,19 @@ def _run(env_id: str, policy: str, seeds, make_row, batch: int, on_row, progress
         obs, _ = venv.reset(seed=chunk)
         running = np.ones(n, np.bool_)
         steps = np.zeros(n, np.int64)
-        lat: list[list[float]] = [[] for _ in range(n)]
+        lat: list[float] = []  # per step; world i ran the first steps[i] of them
         got: dict[int, object] = {}
         while running.any():
             t0 = time.perf_counter()
             a = act(obs)
             per_world = (time.perf_counter() - t0) / n
             obs, _, te, tr, info = venv.step(a)
-            for i in np.flatnonzero(running):
-                lat[i].append(per_world)
+            lat.append(per_world)
             steps[running] += 1
             for i in np.flatnonzero(running & (te | tr)):
                 end = "terminated" if te[i] else "truncated"
-                got[i] = r = make_row(chunk[i], info, i, venv.unwrapped, int(steps[i]), lat[i],
+                got[i] = r = make_row(chunk[i], info, i, venv.unwrapped, int(steps[i]),
+                                      lat[: steps[i]],
                                       end)  # fmt: skip
                 running[i] = False
                 if on_row is not None:

@@ -88,72 +88,70 @@ def _fmt(v: dict, digits: int = 2) -> str:
     return f"{v['mean']:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
 
 
-def format_markdown(summary: dict, title: str = "Benchmark") -> str:
-    """The summary as markdown tables (means [95% interval])."""
-    lines = [f"# {title}", "", "Means per episode with bootstrap 95% intervals.", "",
-             "| policy | episodes | herded | other edges | score | faults | runs with a fault "
-             "| touches | blocks | time to 4 herded, s | p99 decision latency, ms |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]  # fmt: skip
+def _cell(d: dict, key: str, digits: int) -> str:
+    if key == "fault_rate":
+        return f"{100 * d['fault_rate']:.0f}%"
+    if key in ("time_to_4", "time_to_contact"):  # over the episodes that have one
+        return f"{_fmt(d[key], digits)} (n={d[key]['n']})"
+    return _fmt(d[key], digits)
+
+
+def _table(summary: dict, title: str, unit: str, columns, paired=()) -> str:
+    """Markdown: a row per policy of ``columns`` ((header, key, digits), means [95%
+    interval]) and, with a baseline, a row per policy of the ``paired`` differences."""
+    heads = " | ".join(h for h, _, _ in columns)
+    plural = "matches" if unit == "match" else unit + "s"
+    lines = [
+        f"# {title}",
+        "",
+        f"Means per {unit} with bootstrap 95% intervals.",
+        "",
+        f"| policy | {plural} | {heads} |",
+        "| --- | --- |" + " --- |" * len(columns),
+    ]
     for p, d in summary["policies"].items():
-        lines.append(
-            f"| `{p}` | {d['episodes']} | {_fmt(d['herded'])} | {_fmt(d['lost'])} | "
-            f"{_fmt(d['score'], 0)} | {_fmt(d['faults'])} | {100 * d['fault_rate']:.0f}% | "
-            f"{_fmt(d['touches'], 1)} | {_fmt(d['blocks'], 1)} | "
-            f"{_fmt(d['time_to_4'], 1)} (n={d['time_to_4']['n']}) | "
-            f"{_fmt(d['latency_p99_ms'], 3)} |"
-        )
-    base = summary.get("baseline")
+        cells = " | ".join(_cell(d, k, g) for _, k, g in columns)
+        lines.append(f"| `{p}` | {d['episodes']} | {cells} |")
     diffs = [(p, d["vs_baseline"]) for p, d in summary["policies"].items() if "vs_baseline" in d]
-    if base and diffs:
-        lines += ["", f"Paired differences against `{base}` (same seeds):", "",
-                  "| policy | seeds | herded | other edges | score | faults |",
-                  "| --- | --- | --- | --- | --- | --- |"]  # fmt: skip
+    if paired and summary.get("baseline") and diffs:
+        lines += ["", f"Paired differences against `{summary['baseline']}` (same seeds):", "",
+                  "| policy | seeds | " + " | ".join(h for h, _, _ in paired) + " |",
+                  "| --- | --- |" + " --- |" * len(paired)]  # fmt: skip
         for p, v in diffs:
-            lines.append(
-                f"| `{p}` | {v['herded']['n']} | {_fmt(v['herded'])} | "
-                f"{_fmt(v['lost'])} | {_fmt(v['score'], 0)} | {_fmt(v['faults'])} |"
-            )
+            n = v[paired[0][1]]["n"]
+            lines.append(f"| `{p}` | {n} | " + " | ".join(_fmt(v[k], g) for _, k, g in paired)
+                         + " |")  # fmt: skip
     return "\n".join(lines) + "\n"
+
+
+MISSION7_COLUMNS = (("herded", "herded", 2), ("other edges", "lost", 2), ("score", "score", 0),
+                    ("faults", "faults", 2), ("runs with a fault", "fault_rate", 0),
+                    ("touches", "touches", 1), ("blocks", "blocks", 1),
+                    ("time to 4 herded, s", "time_to_4", 1),
+                    ("p99 decision latency, ms", "latency_p99_ms", 3))  # fmt: skip
+
+
+def format_markdown(summary: dict, title: str = "Benchmark") -> str:
+    """A Mission7a-v0 summary as markdown tables (means [95% interval])."""
+    return _table(summary, title, "episode", MISSION7_COLUMNS, MISSION7_COLUMNS[:2]
+                  + (("score", "score", 0), ("faults", "faults", 2)))  # fmt: skip
 
 
 def format_intercept_markdown(summary: dict, title: str = "Benchmark") -> str:
     """An Intercept-v0 summary as markdown (means [95% interval])."""
-    lines = [f"# {title}", "", "Means per episode with bootstrap 95% intervals.", "",
-             "| policy | episodes | success | time to contact, s | path length, m "
-             "| smallest clearance, m | p99 decision latency, ms |",
-             "| --- | --- | --- | --- | --- | --- | --- |"]  # fmt: skip
-    for p, d in summary["policies"].items():
-        lines.append(f"| `{p}` | {d['episodes']} | {_fmt(d['success'])} | "
-                     f"{_fmt(d['time_to_contact'], 1)} (n={d['time_to_contact']['n']}) | "
-                     f"{_fmt(d['path_length'], 1)} | {_fmt(d['min_clearance'])} | "
-                     f"{_fmt(d['latency_p99_ms'], 3)} |")  # fmt: skip
-    diffs = [(p, d["vs_baseline"]) for p, d in summary["policies"].items() if "vs_baseline" in d]
-    if summary.get("baseline") and diffs:
-        lines += [
-            "",
-            f"Paired differences against `{summary['baseline']}` (same seeds):",
-            "",
-            "| policy | seeds | success | time to contact, s |",
-            "| --- | --- | --- | --- |",
-        ]
-        for p, v in diffs:  # fmt: skip
-            lines.append(
-                f"| `{p}` | {v['success']['n']} | {_fmt(v['success'])} | "
-                f"{_fmt(v['time_to_contact'], 1)} |"
-            )
-    return "\n".join(lines) + "\n"
+    cols = (("success", "success", 2), ("time to contact, s", "time_to_contact", 1),
+            ("path length, m", "path_length", 1), ("smallest clearance, m", "min_clearance", 2),
+            ("p99 decision latency, ms", "latency_p99_ms", 3))  # fmt: skip
+    return _table(
+        summary, title, "episode", cols, cols[:1] + (("time to contact, s", "time_to_contact", 1),)
+    )
 
 
 def format_match_markdown(summary: dict, title: str = "Benchmark") -> str:
     """A Mission 7b summary as markdown (means [95% interval])."""
-    lines = [f"# {title}", "", "Means per match with bootstrap 95% intervals.", "",
-             "| policy | matches | wins | score | opponent's score | herded | lost | faults |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- |"]  # fmt: skip
-    for p, d in summary["policies"].items():
-        lines.append(f"| `{p}` | {d['episodes']} | {_fmt(d['win'])} | {_fmt(d['score'], 0)} | "
-                     f"{_fmt(d['opponent_score'], 0)} | {_fmt(d['herded'])} | "
-                     f"{_fmt(d['lost'])} | {_fmt(d['faults'])} |")  # fmt: skip
-    return "\n".join(lines) + "\n"
+    cols = (("wins", "win", 2), ("score", "score", 0), ("opponent's score", "opponent_score", 0),
+            ("herded", "herded", 2), ("lost", "lost", 2), ("faults", "faults", 2))  # fmt: skip
+    return _table(summary, title, "match", cols)
 
 
 def write_summary(summary: dict, out: Path, title: str = "Benchmark", fmt=None) -> list[Path]:
