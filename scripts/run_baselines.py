@@ -19,6 +19,7 @@ CONFIGS = {
     "firmware_kinematic_truth": ["--policies", SCRIPTED],
     "firmware_x8_truth": ["--policies", "planner,hover,pfpn", "--uav-model", "x8"],
     "rules_text_kinematic_truth": ["--policies", "planner,hover,pfpn", "--rules", "rules_text"],
+    "firmware_kinematic_perception": ["--policies", "planner,hover", "--obs-mode", "perception"],
 }
 
 

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..sim import TargetMode
+from .memory import MemoryParams, TargetMemory
 from .observation import MISSION7, EnvView
 from .predict import exit_in, off_north, touches_needed
 from .skills import SkillParams, block, hold, safe, touch
@@ -61,9 +62,14 @@ class PlannerParams:
     block_clearance: float = 1.4
     """A block lands only this far from every obstacle (centre to centre) and from the
     arena's edges, m."""
-    search_altitude: float = 2.0
+    search_altitude: float = 2.5
     """Cruise height with the camera (``obs_mode="perception"``): its footprint grows
-    with height, m."""
+    with height, m (the ceiling is 3 m)."""
+    camera_clear_altitude: float = 0.9
+    """With the camera, the height above the plate the UAV climbs to after a touch, where
+    the camera's footprint keeps the spinning target in view, m."""
+    memory: MemoryParams = field(default_factory=MemoryParams)
+    """The camera's target memory (:mod:`~iarc_gym.planning.memory`)."""
     search_dwell: float = 4.0
     """With the camera and no target to work on, the UAV flies to the next point of
     :data:`SEARCH_LOOP` every this many seconds, s."""
@@ -87,8 +93,13 @@ class GreedyPlanner:
         self.rules = self.view.rules
         self.camera = "target_seen" in self.view.layout  # obs_mode="perception"
         if self.camera:
-            sp = dataclasses.replace(self.p.skills, cruise_altitude=self.p.search_altitude)
+            a = self.p.search_altitude
+            sp = dataclasses.replace(self.p.skills, cruise_altitude=a,
+                                     clear_altitude=self.p.camera_clear_altitude,
+                                     max_altitude=max(a, self.p.skills.max_altitude))  # fmt: skip
             self.p = dataclasses.replace(self.p, skills=sp)
+        body = self.view.uav_model.body_radius
+        self.memory = TargetMemory(self.rules, body, self.p.memory) if self.camera else None
         self._target = np.zeros(0, np.int64)
         self._time_left = np.zeros(0)
 
@@ -111,12 +122,17 @@ class GreedyPlanner:
         mode = np.argmax(lay.slice(obs, "target_mode"), axis=-1)
         rev_in = val(obs, "target_reverse_in")
         elapsed = ru.time_limit - val(obs, "time_left")[:, :1]
-        if self.camera:  # the camera sees no timer: the shared clock runs from the start
+        known = play
+        if self.camera:  # the camera sees no timer or mode: the memory's firmware model
             rev_in = np.broadcast_to(ru.reverse_period - np.mod(elapsed, ru.reverse_period),
                                      rev_in.shape)  # fmt: skip
+            last = self._target if self._target.shape == (n,) else None
+            tp, th, known, mode = self.memory.update(
+                elapsed[:, 0], uav, tp, th, play, lay.slice(obs, "target_seen") > 0.5, last
+            )
         obst = val(obs, "obstacle_pos")
         half, v_t = ru.half_size, ru.target_speed
-        moving = play & (mode <= TargetMode.NOISE)
+        moving = known & (mode <= TargetMode.NOISE)
         t_vel = np.where(moving[..., None], v_t * th, 0.0)
         # the heading that counts: after a reversal that comes before we could act
         dist = np.linalg.norm(tp - uav[:, None, :2], axis=-1)
@@ -139,6 +155,8 @@ class GreedyPlanner:
         ) & (np.abs(spot).max(axis=-1) < half - p.block_clearance)
         # fmt: skip
         use_block = moving & spot_ok & (cost_block < cost_touch)
+        if self.camera:  # on the floor the camera sees nothing: touches only
+            use_block[:] = False
         fix = np.where(use_block, cost_block, cost_touch)
         need = play & moving & (k_touch > 0)
         t_exit, edge = exit_in(tp, t_vel, half)
@@ -153,7 +171,7 @@ class GreedyPlanner:
         # the target being worked on stays one while it spins (a touch, a block's reversal)
         held = np.zeros_like(play)
         held[idx[kept], prev[kept]] = True
-        cand = need | (urgent & play) | (held & play & ~moving)
+        cand = need | (urgent & known) | (held & known & ~moving)
         cost = np.where(cand, cost, np.inf)
         cost[idx[kept], prev[kept]] -= p.commit_bonus
         j = np.argmin(cost, axis=1)
@@ -171,9 +189,14 @@ class GreedyPlanner:
             cmd[blk] = block(uav[blk], tj[blk], head[idx, j][blk], spot[idx, j][blk], rev, sp)
         idle = ~have
         if idle.any():
-            if self.camera:  # search: a loop of points over the field, one every few s
+            if self.camera:  # look at a track of unknown heading, else search the loop
                 k = (elapsed[idle, 0] // p.search_dwell).astype(np.int64) % len(SEARCH_LOOP)
                 point = SEARCH_LOOP[k] * half
+                unk = play[idle] & ~known[idle]
+                du = np.where(unk, dist[idle], np.inf)
+                ju = np.argmin(du, axis=1)
+                look = np.isfinite(du[np.arange(len(ju)), ju])
+                point[look] = tp[idle][look, ju[look]]
             else:
                 w = play[idle].astype(float)
                 point = (tp[idle] * w[..., None]).sum(1) / np.maximum(w.sum(1), 1)[:, None]

@@ -1,0 +1,158 @@
+"""What a herder with a camera remembers of the targets (``obs_mode="perception"``).
+
+The camera sees a few metres of the arena and nothing of a target's mode or timer; its
+tracker carries an unseen track on at constant velocity, which is wrong after each timed
+reversal and after each touch. :class:`TargetMemory` keeps, per world and track slot, a
+belief of the target's position and heading from the firmware model (docs/rules.md,
+"Ground robots"): every target drives straight at ``target_speed``; all of them reverse
+in place on the shared clock, every ``reverse_period`` s from the start, for
+``reverse_duration`` s; a top touch spins one clockwise by ``touch_angle`` in
+``touch_duration`` s; a bump into the UAV's landed body reverses it. Events it saw
+itself (its own touches and blocks, the clock) turn the belief at once; a seen track
+overwrites it once the tracker's velocity has had ``settle`` s to follow the turn. The
+random noise turns (up to ``noise_angle`` every ``noise_period`` s) are not modelled:
+the tracker measures them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..sim import TargetMode
+
+__all__ = ["MemoryParams", "TargetMemory"]
+
+
+@dataclass(frozen=True)
+class MemoryParams:
+    """Constants of the memory (s, m)."""
+
+    settle: float = 1.5
+    """After an event, a seen track's heading is trusted only this long after the turn
+    ends (the tracker's velocity lags a turn), s."""
+    bump_reach: float = 0.55
+    """A landed UAV within this of a track ahead of it has blocked it (the sum of the
+    radii and a margin), m."""
+
+
+class TargetMemory:
+    """Beliefs of n worlds x S slots (module docstring). :meth:`update` folds in one
+    observation step and returns the belief as the planner reads it."""
+
+    def __init__(self, rules, uav_radius: float, params: MemoryParams | None = None) -> None:
+        self.rules = rules
+        self.reach = rules.target_radius + uav_radius
+        self.p = params or MemoryParams()
+        self._n = -1
+
+    def _reset(self, n: int, s: int, rows: np.ndarray | None = None) -> None:
+        if rows is None or self._n != n:
+            self._n, self._s = n, s
+            self.pos = np.zeros((n, s, 2))
+            self.head = np.zeros((n, s, 2))
+            self.known = np.zeros((n, s), bool)  # heading known
+            self.settle_until = np.full((n, s), -np.inf)
+            self.spin_until = np.full((n, s), -np.inf)
+            self.on = np.zeros((n, s), bool)
+            self.period = np.zeros(n, np.int64)
+            self.time = np.zeros(n)
+            return
+        self.known[rows] = False
+        self.settle_until[rows] = -np.inf
+        self.spin_until[rows] = -np.inf
+        self.on[rows] = False
+        self.period[rows] = 0
+
+    def update(self, elapsed, uav, pos, head, play, seen, target=None):
+        """Fold in one step.
+
+        Args:
+            elapsed: (n,) s since the start of each world's run.
+            uav: (n, 3) UAV position, m (its underside's altitude).
+            pos, head: (n, S, 2) the tracks' positions, m, and unit headings (0: too slow
+                to tell).
+            play: (n, S) confirmed tracks. seen: (n, S) detected in this frame.
+            target: (n,) the slot each world's UAV works on (-1 none), for its touches.
+
+        Returns:
+            (pos (n, S, 2), head (n, S, 2), known (n, S) bool, mode (n, S) TargetMode):
+            the beliefs, and the mode the firmware model gives each target now.
+        """
+        ru, p = self.rules, self.p
+        n, s = play.shape
+        if self._n != n or self._s != s:
+            self._reset(n, s)
+        restart = elapsed < self.time - 1e-9  # a new episode in that world
+        if restart.any():
+            self._reset(n, s, restart)
+        dt = np.maximum(elapsed - self.time, 0.0)
+        self.time = elapsed.astype(np.float64)
+        t = self.time[:, None]
+        # carry every belief on: straight at target speed unless it is turning
+        phase = np.mod(self.time, ru.reverse_period)
+        reversing = (phase < ru.reverse_duration) & (self.time >= ru.reverse_period - 1e-9)
+        drives = ~reversing[:, None] & (t >= self.spin_until)
+        self.pos += np.where((drives & self.known)[..., None],
+                             ru.target_speed * dt[:, None, None] * self.head, 0.0)  # fmt: skip
+        # the shared clock: every target reverses
+        k = np.floor(self.time / ru.reverse_period).astype(np.int64)
+        flip = k > self.period
+        self.period = k
+        if flip.any():
+            self.head[flip] *= -1.0
+            self.settle_until[flip] = np.maximum(
+                self.settle_until[flip], (k[flip] * ru.reverse_period
+                                          + ru.reverse_duration + p.settle)[:, None])  # fmt: skip
+        # this UAV's own touch or block of its target
+        if target is not None:
+            self._own_events(uav, target, t)
+        # what the camera says
+        fresh = seen & play
+        trust = fresh & (t >= self.settle_until) & (np.abs(head).sum(-1) > 0)
+        self.pos = np.where(fresh[..., None], pos, self.pos)
+        self.head = np.where(trust[..., None], head, self.head)
+        self.known = (self.known | trust) & play
+        # a confirmed track the memory did not follow (new in its slot, or unseen and
+        # never known) is taken from the tracker
+        self.pos = np.where((play & ~self.known & ~fresh)[..., None], pos, self.pos)
+        h = ru.half_size
+        np.clip(self.pos, -h, h, out=self.pos)
+        mode = np.full((n, s), int(TargetMode.FORWARD))
+        mode[np.broadcast_to(reversing[:, None], (n, s))] = int(TargetMode.REVERSE)
+        mode[t < self.spin_until] = int(TargetMode.TOUCH)
+        return self.pos.copy(), self.head.copy(), self.known & play, mode
+
+    def _own_events(self, uav, target, t) -> None:
+        """Touches (the referee's rule: the underside in the plate's band, within the sum
+        of the radii, counted when contact begins; docs/rules.md, "Top touch") on any
+        belief, and a block of the target worked on (landed ahead of it, within
+        ``bump_reach``)."""
+        ru, p = self.rules, self.p
+        n = len(uav)
+        z = uav[:, 2]
+        d = np.linalg.norm(self.pos - uav[:, None, :2], axis=-1)
+        band = (z >= ru.target_height - 0.01) & (z <= ru.target_height + ru.touch_tolerance)
+        on = band[:, None] & (d < self.reach)
+        touched = on & ~self.on & (t >= self.spin_until)
+        self.on = on
+        if touched.any():
+            w, sl = np.nonzero(touched)
+            c, s_ = np.cos(-ru.touch_angle), np.sin(-ru.touch_angle)
+            hx, hy = self.head[w, sl, 0].copy(), self.head[w, sl, 1].copy()
+            self.head[w, sl, 0] = c * hx - s_ * hy
+            self.head[w, sl, 1] = s_ * hx + c * hy
+            self.spin_until[w, sl] = t[w, 0] + ru.touch_duration
+            self.settle_until[w, sl] = t[w, 0] + ru.touch_duration + p.settle
+        have = target >= 0
+        j = np.where(have, target, 0)
+        idx = np.arange(n)
+        ahead = ((uav[:, :2] - self.pos[idx, j]) * self.head[idx, j]).sum(-1) > 0
+        bumped = (have & (z < 0.05) & (d[idx, j] < p.bump_reach) & ahead & self.known[idx, j]
+                  & (t[:, 0] >= self.spin_until[idx, j]))  # fmt: skip
+        if bumped.any():
+            w, sl = idx[bumped], j[bumped]
+            self.head[w, sl] *= -1.0
+            self.spin_until[w, sl] = t[w, 0] + ru.reverse_duration
+            self.settle_until[w, sl] = t[w, 0] + ru.reverse_duration + p.settle

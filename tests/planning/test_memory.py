@@ -1,0 +1,100 @@
+"""The camera's target memory follows the firmware model (docs/rules.md, "Ground robots")."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from iarc_gym.planning.memory import MemoryParams, TargetMemory
+from iarc_gym.rules import get_rules
+from iarc_gym.sim import TargetMode
+
+RULES = get_rules("firmware")
+HIGH = np.array([[5.0, 5.0, 2.5]])  # a UAV far off and high: no events of its own
+
+
+def _seen(mem, t, pos, head, uav=HIGH, target=None):
+    pos = np.asarray(pos, float).reshape(1, 1, 2)
+    head = np.asarray(head, float).reshape(1, 1, 2)
+    one = np.ones((1, 1), bool)
+    return mem.update(np.array([t]), uav, pos, head, one, one, target)
+
+
+def _unseen(mem, t, uav=HIGH, target=None):
+    z = np.zeros((1, 1, 2))
+    return mem.update(np.array([t]), uav, z, z, np.ones((1, 1), bool), np.zeros((1, 1), bool),
+                      target)  # fmt: skip
+
+
+def test_an_unseen_target_drives_on_at_target_speed():
+    mem = TargetMemory(RULES, 0.3)
+    _seen(mem, 2.0, [1.0, 1.0], [1.0, 0.0])
+    pos, head, known, mode = _unseen(mem, 7.0)
+    np.testing.assert_allclose(pos[0, 0], [1.0 + 5.0 * RULES.target_speed, 1.0])
+    assert known[0, 0] and mode[0, 0] == TargetMode.FORWARD
+
+
+def test_every_belief_reverses_on_the_shared_clock_and_stands_while_it_turns():
+    mem = TargetMemory(RULES, 0.3)
+    _seen(mem, RULES.reverse_period - 0.1, [0.0, 0.0], [0.0, 1.0])
+    pos0, *_ = _unseen(mem, RULES.reverse_period)
+    pos, head, _, mode = _unseen(mem, RULES.reverse_period + 1.0)
+    np.testing.assert_allclose(head[0, 0], [0.0, -1.0])
+    assert mode[0, 0] == TargetMode.REVERSE
+    np.testing.assert_allclose(pos[0, 0], pos0[0, 0])  # in place while reversing
+    # the tracker's old heading is not trusted until the turn has settled
+    _, head, *_ = _seen(mem, RULES.reverse_period + 1.1, pos[0, 0], [0.0, 1.0])
+    np.testing.assert_allclose(head[0, 0], [0.0, -1.0])
+    late = RULES.reverse_period + RULES.reverse_duration + MemoryParams().settle + 0.1
+    _, head, *_ = _seen(mem, late, pos[0, 0], [1.0, 0.0])
+    np.testing.assert_allclose(head[0, 0], [1.0, 0.0])
+
+
+def test_a_top_touch_turns_the_belief_clockwise_once_per_contact():
+    mem = TargetMemory(RULES, 0.3)
+    _seen(mem, 3.0, [0.0, 0.0], [0.0, 1.0])
+    on_plate = np.array([[0.05, 0.0, RULES.target_height + 0.01]])
+    _, head, _, mode = _unseen(mem, 3.1, uav=on_plate, target=np.array([0]))
+    a = np.pi / 2 - RULES.touch_angle
+    np.testing.assert_allclose(head[0, 0], [np.cos(a), np.sin(a)], atol=1e-12)
+    assert mode[0, 0] == TargetMode.TOUCH
+    # still on the plate after the spin: the same contact, no second touch
+    _, head2, *_ = _unseen(mem, 3.1 + RULES.touch_duration + 0.1, uav=on_plate,
+                           target=np.array([0]))  # fmt: skip
+    np.testing.assert_allclose(head2[0, 0], head[0, 0])
+    # a UAV above the touch band touches nothing
+    mem2 = TargetMemory(RULES, 0.3)
+    _seen(mem2, 3.0, [0.0, 0.0], [0.0, 1.0])
+    above = np.array([[0.0, 0.0, RULES.target_height + RULES.touch_tolerance + 0.05]])
+    _, head3, *_ = _unseen(mem2, 3.1, uav=above, target=np.array([0]))
+    np.testing.assert_allclose(head3[0, 0], [0.0, 1.0])
+
+
+def test_a_landed_uav_ahead_of_its_target_reverses_it():
+    mem = TargetMemory(RULES, 0.3)
+    _seen(mem, 3.0, [0.0, 0.0], [0.0, 1.0])
+    landed_ahead = np.array([[0.0, 0.45, 0.0]])
+    _, head, _, mode = _unseen(mem, 3.1, uav=landed_ahead, target=np.array([0]))
+    np.testing.assert_allclose(head[0, 0], [0.0, -1.0])
+    assert mode[0, 0] == TargetMode.TOUCH  # turning in place
+
+
+def test_a_new_episode_forgets():
+    mem = TargetMemory(RULES, 0.3)
+    _seen(mem, 30.0, [0.0, 0.0], [0.0, 1.0])
+    pos, head, known, _ = mem.update(np.array([0.2]), HIGH, np.full((1, 1, 2), 3.0),
+                                     np.zeros((1, 1, 2)), np.ones((1, 1), bool),
+                                     np.zeros((1, 1), bool))  # fmt: skip
+    assert not known[0, 0]  # the clock went back: the old heading is forgotten
+    np.testing.assert_allclose(pos[0, 0], [3.0, 3.0])  # the tracker's position instead
+
+
+@pytest.mark.parametrize("n", [1, 4])
+def test_the_beliefs_stay_in_the_arena(n):
+    mem = TargetMemory(RULES, 0.3)
+    one = np.ones((n, 1), bool)
+    mem.update(np.full(n, 1.0), np.tile(HIGH, (n, 1)), np.full((n, 1, 2), 9.9),
+               np.tile([[[1.0, 0.0]]], (n, 1, 1)), one, one)  # fmt: skip
+    pos, *_ = mem.update(np.full(n, 15.0), np.tile(HIGH, (n, 1)), np.zeros((n, 1, 2)),
+                         np.zeros((n, 1, 2)), one, ~one)  # fmt: skip
+    assert (np.abs(pos) <= RULES.half_size).all()
