@@ -38,7 +38,22 @@ def _planner(env, **kwargs):
     return GreedyPlanner(env, **kwargs)
 
 
+def _lookahead(env, **kwargs):
+    """The look-ahead planner (:mod:`iarc_gym.planning.lookahead`), its copies built as
+    the env's own Mission 7 worlds; on Intercept-v0 the PF-PN law, as ``planner``."""
+    from ..envs.mission7a import Mission7Batch
+    from ..planning import LookaheadPlanner
+    from ..planning.observation import INTERCEPT, EnvView
+
+    if EnvView(env).kind == INTERCEPT:
+        return GuidancePolicy(env, law="pfpn")
+    u = getattr(env, "unwrapped", env)
+    rules, dt = u.rules, float(getattr(u, "dt", 0.1))
+    return LookaheadPlanner(env, lambda n: Mission7Batch(n, rules=rules, dt=dt), **kwargs)
+
+
 _REGISTRY["planner_greedy"] = _planner
+_REGISTRY["planner_lookahead"] = _lookahead
 _REGISTRY["planner"] = _planner  # the best planner of the suite: the greedy one so far
 
 

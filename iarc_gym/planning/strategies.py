@@ -110,8 +110,11 @@ class GreedyPlanner:
         act = self.view.to_action(self.command(o))
         return act[0] if single else act
 
-    def command(self, obs: np.ndarray) -> np.ndarray:
-        """(n, 3) velocity commands, m/s, for (n, size) observations."""
+    def command(self, obs: np.ndarray, force: np.ndarray | None = None) -> np.ndarray:
+        """(n, 3) velocity commands, m/s, for (n, size) observations. ``force`` (n,): a
+        target each world works on while it is a candidate (-1: the greedy choice); the
+        look-ahead planner's plans. After the call ``self.cost`` (n, N) holds each
+        candidate's cost (inf: none)."""
         lay, ru, p, sp = self.view.layout, self.rules, self.p, self.p.skills
         val = self.view.value
         n = obs.shape[0]
@@ -174,8 +177,12 @@ class GreedyPlanner:
         cand = need | (urgent & known) | (held & known & ~moving)
         cost = np.where(cand, cost, np.inf)
         cost[idx[kept], prev[kept]] -= p.commit_bonus
+        self.cost = cost.copy()
+        if force is not None:
+            f = (force >= 0) & np.isfinite(cost[idx, np.maximum(force, 0)])
+            cost[idx[f], force[f]] = -np.inf
         j = np.argmin(cost, axis=1)
-        have = np.isfinite(cost[idx, j])
+        have = cost[idx, j] < np.inf
         self._target = np.where(have, j, -1)
         cmd = np.zeros((n, 3))
         spinning = ~moving[idx, j]
