@@ -63,6 +63,11 @@ class InterceptTaskParams:
         success_reward: reward on a rendezvous.
         failure_reward: reward on a crash or an obstacle contact.
         time_penalty: reward per second while running (negative: time costs), 1/s.
+        approach_weight: weight of the potential-based approach term (gamma = 1):
+            phi = -approach_weight x the UAV's distance to the target's plate over that
+            distance at the start, 0 once the run has ended; over every run the term
+            sums to exactly ``approach_weight``: it moves reward earlier, toward the
+            target, and leaves how runs compare unchanged.
     """
 
     n_observed: int = 8
@@ -72,6 +77,7 @@ class InterceptTaskParams:
     success_reward: float = 10.0
     failure_reward: float = -10.0
     time_penalty: float = -0.01
+    approach_weight: float = 1.0
 
     def __post_init__(self) -> None:
         check_int("InterceptTaskParams.n_observed", self.n_observed, 1, 64)
@@ -80,6 +86,7 @@ class InterceptTaskParams:
                          low_open=True)  # fmt: skip
         for name in ("success_reward", "failure_reward", "time_penalty"):
             check_number(f"InterceptTaskParams.{name}", getattr(self, name), -1e6, 1e6)
+        check_number("InterceptTaskParams.approach_weight", self.approach_weight, 0.0, 1e6)
 
 
 OBS_FIELDS = ("uav_pos", "uav_vel", "target_pos", "target_vel", "obstacle_rel",
@@ -240,6 +247,12 @@ class InterceptBatch(SeededWorlds):
         self._cmd = np.zeros((b, 1, 3))
         self._prev = np.zeros((b, 3))
         self.reward = np.zeros(b)
+        self._d0 = np.ones(b)
+        self._phi = np.zeros(b)
+
+    def _distance(self) -> np.ndarray:
+        s = self.state
+        return np.linalg.norm(s.uav_pos[:, 0] - s.target_pos, axis=1)
 
     @property
     def n_worlds(self) -> int:
@@ -303,6 +316,8 @@ class InterceptBatch(SeededWorlds):
         gap = (gap - s.obstacle_radius - r).min(axis=1, initial=np.inf)
         s.min_clearance[mask] = gap[mask]
         self.reward[mask] = 0.0
+        self._d0[mask] = np.maximum(self._distance()[mask], 1e-6)
+        self._phi[mask] = -self.task_params.approach_weight
 
     def set_actions(self, actions) -> None:
         """Check ``actions`` (B, 3) and turn them into velocity commands (see
@@ -323,6 +338,11 @@ class InterceptBatch(SeededWorlds):
         r += np.where(active & (out == Outcome.RENDEZVOUS), tp.success_reward, 0.0)
         failed = (out == Outcome.CRASH) | (out == Outcome.OBSTACLE)
         r += np.where(active & failed, tp.failure_reward, 0.0)
+        if tp.approach_weight:
+            phi = np.where(out == Outcome.RUNNING,
+                           -tp.approach_weight * self._distance() / self._d0, 0.0)  # fmt: skip
+            r += np.where(active, phi - self._phi, 0.0)
+            self._phi = np.where(active, phi, self._phi)
         self.reward[:] = r
 
     def observe(self, out: np.ndarray | None = None) -> np.ndarray:
@@ -516,7 +536,16 @@ class InterceptEnv(TaskEnv):
     ## Rewards
     ``task_params.time_penalty`` x dt every step (-0.001 at dt = 0.1 s), plus
     ``success_reward`` (+10) on a rendezvous and ``failure_reward`` (-10) on a crash or
-    an obstacle contact.
+    an obstacle contact, plus the potential-based approach term
+    (``task_params.approach_weight``, default 1: the UAV's progress toward the target over
+    its starting distance; it sums to exactly 1 over every run, docs/rewards.md).
+
+    Expected returns (mean over 32 development seeds, grid49;
+    ``python scripts/reward_returns.py``):
+
+    | crash (into the nearest obstacle) | hover | random | ``pfpn`` |
+    | --- | --- | --- | --- |
+    | -9.01 | -2.00 | -8.04 | 10.73 |
 
     ## Starting State
     The layout's: UAV at rest at ``uav_start`` (grid49: the origin at 2 m altitude), the

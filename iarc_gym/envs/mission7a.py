@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
-from ..checks import check_actions, check_dt
+from ..checks import check_actions, check_dt, check_number
 from ..rules import MissionRules, get_rules
 from ..sim import World
 from ..vehicle import UAVModel, make_uav_model
@@ -27,31 +27,48 @@ __all__ = ["Mission7Batch", "Mission7aEnv", "Mission7aVectorEnv", "Mission7Scene
            "SHAPING_TERMS", "resolve_shaping", "world_state_dict"]  # fmt: skip
 
 SHAPING_TERMS = {
-    "progress": "weight x the sum over targets in play of their displacement toward the "
-    "side's green line this step, over the half size (m / m)",
-    "proximity": "-weight x dt x the horizontal distance from the UAV to the nearest "
-    "target in play, over the arena size (per second)",
-    "fault": "-weight x the number of new faults this step",
+    "fault": "-weight x the number of new faults this step (on by default)",
+    "forfeit": "-weight x the targets still in play when a fault ends the run, each "
+    "counted as lost through another edge (points_other / 1000; on by default)",
+    "progress": "potential-based: gamma x phi(s') - phi(s), phi = weight x the mean over "
+    "targets of their position toward the side's green line over the half size (a target "
+    "out of play keeps its exit position; phi = 0 once the run terminates)",
+    "proximity": "potential-based like progress, phi = -weight x the horizontal distance "
+    "from the UAV to the nearest target in play over the arena size",
+    "touch": "+weight x the number of top touches the UAV gave this step",
 }
-"""Optional reward-shaping terms (``shaping={"name": weight}``); all off by default."""
+"""The reward terms beside the score (``shaping={"name": weight}``; docs/rewards.md)."""
 
-DEFAULT_SHAPING = {"progress": 1.0, "proximity": 0.0, "fault": 1.0}
+DEFAULT_TERMS = {"fault": 1.0, "forfeit": 1.0}
+"""The terms of the default reward (``shaping=None``): a fault is never free, and a run
+ended by a fault is never worth more than any way hovering could end it."""
+
+DEFAULT_SHAPING = {"fault": 1.0, "forfeit": 1.0, "progress": 1.0}
 """The weights ``shaping=True`` selects."""
+
+SHAPING_GAMMA = 1.0
+"""Discount of the potential-based ``progress`` term unless ``shaping_gamma`` is given: 1
+makes the term telescope (its sum over a run is phi(end) - phi(start), within 2 x its
+weight), so undiscounted returns keep their order; set it to the learner's discount for
+the exact policy invariance of potential-based shaping (docs/rewards.md)."""
 
 
 def resolve_shaping(shaping) -> dict[str, float]:
-    """``None``/``False`` (no shaping), ``True`` (:data:`DEFAULT_SHAPING`) or a mapping of
-    term name to non-negative weight."""
-    if shaping is None or shaping is False:
+    """``None`` (:data:`DEFAULT_TERMS`), ``False`` (the referee's score alone: a crash
+    then costs nothing), ``True`` (:data:`DEFAULT_SHAPING`) or a mapping of term to
+    non-negative weight (``fault`` and ``forfeit`` keep their defaults unless named)."""
+    if shaping is None:
+        return dict(DEFAULT_TERMS)
+    if shaping is False:
         return {}
     if shaping is True:
         return dict(DEFAULT_SHAPING)
     if not isinstance(shaping, Mapping):
         raise TypeError(
-            f"shaping must be None, True or a mapping of term to weight, got "
+            f"shaping must be None, False, True or a mapping of term to weight, got "
             f"{type(shaping).__name__}"
         )
-    out = {}
+    out = dict(DEFAULT_TERMS)
     for name, w in shaping.items():
         if name not in SHAPING_TERMS:
             raise ValueError(
@@ -63,7 +80,7 @@ def resolve_shaping(shaping) -> dict[str, float]:
         if not math.isfinite(w) or w < 0:
             raise ValueError(f"shaping weight for {name!r} must be finite and >= 0, got {w}")
         out[name] = w
-    return out
+    return {k: v for k, v in out.items() if v > 0}
 
 
 def world_state_dict(batch: Mission7Batch, b: int = 0) -> dict[str, Any]:
@@ -122,6 +139,7 @@ class Mission7Batch(SeededWorlds):
         dt: env step, s, in (0, 1].
         uav_model: name or :class:`~iarc_gym.vehicle.UAVModel`.
         shaping: see :func:`resolve_shaping`.
+        shaping_gamma: the discount of the ``progress`` term, in (0, 1].
         n_uavs: K.
     """
 
@@ -130,11 +148,12 @@ class Mission7Batch(SeededWorlds):
 
     def __init__(self, n_worlds: int, *, rules: str | MissionRules | None = None,
                  dt: float = 0.1, uav_model: str | UAVModel | None = None, shaping=None,
-                 n_uavs: int = 1) -> None:  # fmt: skip
+                 shaping_gamma: float = SHAPING_GAMMA, n_uavs: int = 1) -> None:  # fmt: skip
         self.rules = get_rules(rules)
         self.dt = check_dt(dt)
         self.uav = make_uav_model(uav_model)
         self.shaping = resolve_shaping(shaping)
+        self.shaping_gamma = check_number("shaping_gamma", shaping_gamma, 0.0, 1.0, low_open=True)
         self.world = World(n_worlds, n_uavs, self.rules, uav_radius=self.uav.body_radius,
                            extra_size=self.uav.extra_size)  # fmt: skip
         self._b, self._k = self.world.n_worlds, self.world.n_uavs
@@ -149,7 +168,8 @@ class Mission7Batch(SeededWorlds):
         self._cmd = np.zeros((b, k, 3))
         self._prev_score = np.zeros((b, max(k, 1)))
         self._prev_faults = np.zeros((b, k), np.int32)
-        self._prev_ty = np.zeros((b, self.rules.n_targets))
+        self._prev_touches = np.zeros((b, k), np.int32)
+        self._phi = np.zeros((b, max(k, 1)))
         self.reward_score = np.zeros((b, k))
         self.reward_shaping = np.zeros((b, k))
         # without shaping the reward is the score term itself
@@ -174,7 +194,8 @@ class Mission7Batch(SeededWorlds):
         self.uav.reset(mask, s.uav_pos, s.uav_vel, s.uav_extra)
         self._prev_score[mask] = s.score[mask]
         self._prev_faults[mask] = s.uav_faults[mask]
-        self._prev_ty[mask] = s.target_pos[mask, :, 1]
+        self._prev_touches[mask] = s.uav_touches[mask]
+        self._phi[mask] = self._potential()[mask]
         self.reward_score[mask] = 0.0
         self.reward_shaping[mask] = 0.0
 
@@ -197,13 +218,32 @@ class Mission7Batch(SeededWorlds):
         s = self.state
         if active is None:
             active = ~self.world.done
-        if self.shaping.get("progress"):
-            np.copyto(self._prev_ty, s.target_pos[:, :, 1])
         self.uav.step(s.uav_pos, s.uav_vel, s.uav_extra, self._cmd, s.uav_floor, active, self.dt)
         self.world.step(self.dt, active)
         self._rewards(active)
 
+    def _potential(self) -> np.ndarray:
+        """(B, S) phi of the potential-based terms (:data:`SHAPING_TERMS`): ``progress``
+        x the mean over targets of their y (their exit position once out of play) toward
+        side s's green line over the half size, less ``proximity`` x the distance from
+        UAV s to the nearest target in play over the arena size; 0 where the run has
+        terminated."""
+        s = self.state
+        w, wp = self.shaping.get("progress", 0.0), self.shaping.get("proximity", 0.0)
+        y = s.target_pos[:, :, 1].mean(axis=1) / self.rules.half_size
+        phi = np.zeros((self._b, max(self._k, 1)))
+        for side in range(phi.shape[1]):
+            phi[:, side] = w * (y if side == 0 else -y)
+            if wp and side < self._k:
+                d = np.hypot(s.target_pos[:, :, 0] - s.uav_pos[:, side, None, 0],
+                             s.target_pos[:, :, 1] - s.uav_pos[:, side, None, 1])  # fmt: skip
+                d = np.where(s.target_in_play, d, np.inf).min(axis=1)
+                phi[:, side] -= wp * np.where(np.isfinite(d), d, 0.0) / self.rules.arena_size
+        phi[s.terminated] = 0.0
+        return phi
+
     def _rewards(self, active: np.ndarray) -> None:
+        """The score change / 1000 and the terms of :data:`SHAPING_TERMS` in use."""
         s, k = self.state, self._k
         np.multiply(s.score[:, :k] - self._prev_score[:, :k], 1e-3, out=self.reward_score)
         self._prev_score[:] = s.score
@@ -211,24 +251,23 @@ class Mission7Batch(SeededWorlds):
         if self.shaping:
             shaping[:] = 0.0
             w = self.shaping
-            if w.get("progress"):
-                dy = s.target_pos[:, :, 1] - self._prev_ty
-                dy = np.where(s.target_in_play, dy, 0.0).sum(axis=1) / self.rules.half_size
-                for side in range(k):
-                    shaping[:, side] += w["progress"] * (dy if side == 0 else -dy)
-            if w.get("proximity"):
-                for side in range(k):
-                    d = np.hypot(
-                        s.target_pos[:, :, 0] - s.uav_pos[:, side, None, 0],
-                        s.target_pos[:, :, 1] - s.uav_pos[:, side, None, 1],
-                    )
-                    d = np.where(s.target_in_play, d, np.inf).min(axis=1)
-                    d = np.where(np.isfinite(d), d, 0.0)
-                    shaping[:, side] -= w["proximity"] * self.dt * d / self.rules.arena_size
+            new_faults = s.uav_faults - self._prev_faults
             if w.get("fault"):
-                shaping -= w["fault"] * (s.uav_faults - self._prev_faults)
+                shaping -= w["fault"] * new_faults
+            if w.get("forfeit"):
+                # the side whose fault ended the run forfeits the targets in play
+                left = s.target_in_play.sum(axis=1) * (-self.rules.points_other * 1e-3)
+                ended = s.terminated[:, None] & (new_faults > 0)
+                shaping -= w["forfeit"] * np.where(ended, left[:, None], 0.0)
+            if w.get("progress") or w.get("proximity"):
+                phi = self._potential()
+                shaping += (self.shaping_gamma * phi - self._phi)[:, :k]
+                self._phi[active] = phi[active]
+            if w.get("touch"):
+                shaping += w["touch"] * (s.uav_touches - self._prev_touches)
             shaping[~active] = 0.0
             self._prev_faults[:] = s.uav_faults
+            self._prev_touches[:] = s.uav_touches
             np.add(self.reward_score, shaping, out=self._reward)
 
     def observe(self, out: np.ndarray | None = None, k: int = 0,
@@ -347,12 +386,29 @@ class Mission7aEnv(TaskEnv):
 
     ## Rewards
     The change of score this step divided by 1000 (+2 for a target out through the green
-    line, -1 for one out through another edge), plus optional shaping
-    (``shaping={"progress": w, "proximity": w, "fault": w}`` or ``shaping=True``):
-    progress is w times the targets' displacement toward the green line over 10 m,
-    proximity -w dt d / 20 m for the UAV's distance d to the nearest target, fault -w
-    per new fault. ``info["reward_score"]`` and ``info["reward_shaping"]`` report the
-    terms separately.
+    line, -1 for one out through another edge), plus the terms of ``shaping``
+    (docs/rewards.md; ``info["reward_score"]`` and ``info["reward_shaping"]`` report the
+    two parts, and ``info["score"]`` stays the referee's):
+
+    - default (``shaping=None``): ``fault`` -1 per fault, and ``forfeit``: a fault that
+      ends the run costs every target still in play as if lost (-1 each), so that
+      crashing is never worth more than any way hovering could end;
+    - ``shaping=True``: those and the potential-based ``progress`` term (gamma x phi' -
+      phi, phi the targets' mean position toward the green line over 10 m; gamma
+      ``shaping_gamma``, default 1, so that it telescopes);
+    - ``shaping={"progress": w, "proximity": w, "touch": w, "fault": w, "forfeit": w}``
+      (``proximity`` is potential-based too, ``touch`` +w per top touch; ``fault`` and
+      ``forfeit`` keep weight 1 unless given);
+    - ``shaping=False``: the score alone (a crash then costs nothing).
+
+    Expected returns (mean over 32 development seeds, 600 s;
+    ``python scripts/reward_returns.py``):
+
+    | reward | crash (up through the ceiling) | hover | random | ``planner`` |
+    | --- | --- | --- | --- | --- |
+    | default | -11.00 | -0.06 | -11.00 | 15.19 |
+    | ``shaping=True`` | -11.00 | -0.06 | -11.00 | 15.61 |
+    | ``shaping=False`` | 0.00 | -0.06 | 0.00 | 15.19 |
 
     ## Starting State
     Deterministic positions (targets on the 1 m circle, obstacles on the 5 m circle, the
@@ -378,7 +434,8 @@ class Mission7aEnv(TaskEnv):
     | `dt` | 0.1 | env step, s, in (0, 1] |
     | `uav_model` | "kinematic" | name (see `iarc_gym.vehicle.uav_model_names()`) or a UAVModel |
     | `obs_format` | "flat" | "flat" (Box) or "dict" (Dict) |
-    | `shaping` | None | None, True, or {term: weight} |
+    | `shaping` | None | None (fault costs), True, False, or {term: weight} |
+    | `shaping_gamma` | 1.0 | discount of the potential-based terms, in (0, 1] |
     | `render_size` | 512 | side of the rendered image, px |
     | `obs_mode` | "truth" | "truth", "perception" or "camera" (see Observation Space) |
     | `camera_size` | None | (w, h) of the camera observation, px (downscaled), or None |

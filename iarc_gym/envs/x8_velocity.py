@@ -42,6 +42,7 @@ _BOUNDS = dict(
     crash_speed=(0.0, 100.0, True),
     alive_bonus=(0.0, 1e6, False),
     tracking_weight=(0.0, 1e6, False),
+    tracking_scale=(0.0, 100.0, True),
     control_weight=(0.0, 1e6, False),
     crash_penalty=(0.0, 1e6, False),
 )
@@ -82,8 +83,8 @@ class X8VelocityBatch(SeededWorlds):
                  max_yaw_rate: float = math.pi / 2, start_altitude: float = 10.0,
                  box_half_size: float = 100.0, ceiling: float = 20.0, tilt_limit: float = 1.0,
                  crash_speed: float = 1.0, alive_bonus: float = 1.0,
-                 tracking_weight: float = 1.0, control_weight: float = 0.1,
-                 crash_penalty: float = 100.0) -> None:  # fmt: skip
+                 tracking_weight: float = 1.0, tracking_scale: float = 1.0,
+                 control_weight: float = 0.1, crash_penalty: float = 100.0) -> None:  # fmt: skip
         if action_mode not in ACTION_MODES:
             raise ValueError(f"action_mode must be one of {ACTION_MODES}, got {action_mode!r}")
         if params is not None and not isinstance(params, X8Params):
@@ -191,7 +192,8 @@ class X8VelocityBatch(SeededWorlds):
         err = np.linalg.norm(self.vel - self.v_ref, axis=1)
         terms = {
             "reward_alive": np.full(self.n, self.alive_bonus),
-            "reward_tracking": -self.tracking_weight * err,
+            "reward_tracking": -self.tracking_weight
+            * (1.0 - np.exp(-((err / self.tracking_scale) ** 2))),
             "reward_control": -self.control_weight * np.mean((a - self.hover_action) ** 2, 1),
             "reward_crash": np.where(terminated, -self.crash_penalty, 0.0),
         }
@@ -303,9 +305,19 @@ class X8VelocityEnv(TaskEnv):
     Per step, each term also in ``info``:
 
     - ``reward_alive``: ``+alive_bonus`` (default 1);
-    - ``reward_tracking``: ``-tracking_weight * |v - v_ref|`` (Euclidean, m/s; weight 1 s/m);
+    - ``reward_tracking``: ``-tracking_weight * (1 - exp(-(|v - v_ref| / tracking_scale)^2))``
+      (Euclidean error, m/s; weight 1, scale 1 m/s): bounded, so that with the default
+      weights a step alive at the hover action is worth more than 0 however far off the
+      setpoint, and staying up always beats crashing;
     - ``reward_control``: ``-control_weight * mean((a - a_hover)^2)`` (weight 0.1);
     - ``reward_crash``: ``-crash_penalty`` (default 100) on the step that terminates.
+
+    Expected returns (mean over 32 development seeds, default arguments;
+    ``python scripts/reward_returns.py``):
+
+    | crash (no thrust) | hover action | random | velocity PD |
+    | --- | --- | --- | --- |
+    | -100.48 | 36.66 | -99.51 | 328.59 |
 
     ## Starting State
     Position (0, 0, ``start_altitude``), velocity uniform in [-0.5, 0.5] m/s per axis,
@@ -335,7 +347,8 @@ class X8VelocityEnv(TaskEnv):
     | `tilt_limit` | 1.0 | rad |
     | `crash_speed` | 1.0 | m/s |
     | `alive_bonus` | 1.0 | reward per step alive |
-    | `tracking_weight` | 1.0 | s/m, weight of the speed error |
+    | `tracking_weight` | 1.0 | weight of the bounded tracking error |
+    | `tracking_scale` | 1.0 | m/s, error at which the tracking term is 63% of its weight |
     | `control_weight` | 0.1 | weight of the control cost |
     | `crash_penalty` | 100.0 | reward lost on termination |
     | `params` | `X8Params()` | the vehicle |

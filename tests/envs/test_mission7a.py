@@ -127,16 +127,19 @@ def test_reward_is_score_change_over_1000_and_info_reports_it():
     assert r == 0.0
 
 
-def test_progress_shaping_rewards_motion_toward_the_green_line():
-    env = gym.make(ENV_ID, shaping={"progress": 1.0})
+def test_progress_shaping_is_potential_based():
+    """gamma x phi' - phi, phi the targets' mean y over the half size (docs/rewards.md)."""
+    env = gym.make(ENV_ID, shaping={"progress": 1.0}, shaping_gamma=0.9)
     env.reset(seed=0)
     s = env.unwrapped.task.state
-    y0 = s.target_pos[0, :, 1].copy()
+    phi0 = s.target_pos[0, :, 1].mean() / 10.0
     _, r, _, _, info = env.step(np.zeros(3, np.float32))
-    expected = (s.target_pos[0, :, 1] - y0).sum() / 10.0
+    expected = 0.9 * s.target_pos[0, :, 1].mean() / 10.0 - phi0
     assert r == pytest.approx(expected) and info["reward_shaping"] == pytest.approx(expected)
-    with pytest.raises(ValueError, match="progress, proximity, fault"):
+    with pytest.raises(ValueError, match="fault, forfeit, progress, proximity, touch"):
         gym.make(ENV_ID, shaping={"speed": 1.0})
+    with pytest.raises(ValueError, match="shaping_gamma"):
+        gym.make(ENV_ID, shaping_gamma=1.5)
 
 
 def test_terminates_on_fault_and_reports_it():
@@ -203,7 +206,7 @@ def test_out_of_range_actions_are_clipped():
 
 
 def test_unknown_kwargs_and_choices_list_the_valid_ones():
-    with pytest.raises(TypeError, match="rules, dt, uav_model, shaping, obs_format"):
+    with pytest.raises(TypeError, match="rules, dt, uav_model, shaping, shaping_gamma, obs_format"):
         gym.make(ENV_ID, rule="firmware")
     with pytest.raises(ValueError, match="firmware, create2, thesis, rules_text"):
         gym.make(ENV_ID, rules="fast")
