@@ -20,7 +20,15 @@ from ..rules import MissionRules, get_rules
 from ..sim import World
 from ..vehicle import UAVModel, make_uav_model
 from .faces import TaskEnv, TaskVectorEnv
-from .obs import KERNEL_FIELDS, fill_mission_obs, fill_perception_targets, mission7a_layout
+from .obs import (
+    KERNEL_FIELDS,
+    OBS_FRAMES,
+    fill_mission_obs,
+    fill_perception_targets,
+    fill_relative_obs,
+    mission7a_layout,
+    relative_layout,
+)
 from .task import SeededWorlds
 
 __all__ = ["Mission7Batch", "Mission7aEnv", "Mission7aVectorEnv", "Mission7Scene",
@@ -140,6 +148,8 @@ class Mission7Batch(SeededWorlds):
         uav_model: name or :class:`~iarc_gym.vehicle.UAVModel`.
         shaping: see :func:`resolve_shaping`.
         shaping_gamma: the discount of the ``progress`` term, in (0, 1].
+        obs_frame: ``"goal"`` (:func:`~iarc_gym.envs.obs.mission7a_layout`) or
+            ``"relative"`` (:func:`~iarc_gym.envs.obs.relative_layout`; truth only).
         n_uavs: K.
     """
 
@@ -148,7 +158,10 @@ class Mission7Batch(SeededWorlds):
 
     def __init__(self, n_worlds: int, *, rules: str | MissionRules | None = None,
                  dt: float = 0.1, uav_model: str | UAVModel | None = None, shaping=None,
-                 shaping_gamma: float = SHAPING_GAMMA, n_uavs: int = 1) -> None:  # fmt: skip
+                 shaping_gamma: float = SHAPING_GAMMA, obs_frame: str = "goal",
+                 n_uavs: int = 1) -> None:  # fmt: skip
+        if obs_frame not in OBS_FRAMES:
+            raise ValueError(f"obs_frame must be one of {OBS_FRAMES}, got {obs_frame!r}")
         self.rules = get_rules(rules)
         self.dt = check_dt(dt)
         self.uav = make_uav_model(uav_model)
@@ -159,10 +172,15 @@ class Mission7Batch(SeededWorlds):
         self._b, self._k = self.world.n_worlds, self.world.n_uavs
         self.state = self.world.state
         """The :class:`~iarc_gym.sim.WorldState` (the world's arrays, SI units)."""
-        self.layout = mission7a_layout(self.rules, self.uav)
-        self._offsets = self.layout.offsets(KERNEL_FIELDS)
+        self.obs_frame = obs_frame
+        if obs_frame == "goal":
+            self.layout = mission7a_layout(self.rules, self.uav)
+            self._offsets = self.layout.offsets(KERNEL_FIELDS)
+        else:
+            self.layout = relative_layout(self.rules, self.uav)
         self.action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
-        self.scene = Mission7Scene(self)
+        # the camera writes its tracks into the goal frame's target fields
+        self.scene = Mission7Scene(self) if obs_frame == "goal" else None
         b, k = n_worlds, n_uavs
         self._init_rngs(b)
         self._cmd = np.zeros((b, k, 3))
@@ -276,6 +294,8 @@ class Mission7Batch(SeededWorlds):
         if out is None:
             out = np.empty((self.n_worlds, self.layout.size), np.float32)
         side = k if side is None else side
+        if self.obs_frame == "relative":
+            return fill_relative_obs(out, self.layout, self.state, k, side, self.rules, self.uav)
         fill_mission_obs(out, self._offsets, self.state, k, side, self.rules, self.uav)
         return out
 
@@ -384,6 +404,17 @@ class Mission7aEnv(TaskEnv):
     uint8)`` RGB at ``camera_size`` (default the camera's 640 x 480). The ground truth
     stays in ``world_state()`` and ``info``.
 
+    ``obs_frame="relative"`` (for learners; truth only) gives 187 values, everything
+    relative to the UAV and targets sorted nearest first (:func:`~iarc_gym.envs.obs.
+    relative_layout`): `uav_pos` (3,), `uav_vel` (3,), `time_left` (1,), then per target
+    slot `target_valid` (10,) (0 for the padding of targets out of play, which come last),
+    `target_rel` (10, 2), `target_dist` (10,), `target_vel` (10, 2) (over 0.33 m/s; 0
+    while it turns in place), `target_heading` (10, 2), `target_mode` (10, 4),
+    `target_reverse_in` (10,), `target_noise_in` (10,) (the noise timer),
+    `target_turn_left` (10,) (the turn in progress), `target_to_green` (10,), and per
+    obstacle `obstacle_rel` (4, 2), `obstacle_vel` (4, 2), `pole_height` (4,) (the pole
+    heights, over the 3 m ceiling). Scripted policies read the default ``"goal"`` frame.
+
     ## Rewards
     The change of score this step divided by 1000 (+2 for a target out through the green
     line, -1 for one out through another edge), plus the terms of ``shaping``
@@ -436,6 +467,7 @@ class Mission7aEnv(TaskEnv):
     | `obs_format` | "flat" | "flat" (Box) or "dict" (Dict) |
     | `shaping` | None | None (fault costs), True, False, or {term: weight} |
     | `shaping_gamma` | 1.0 | discount of the potential-based terms, in (0, 1] |
+    | `obs_frame` | "goal" | "goal" (the table above) or "relative" (for learners) |
     | `render_size` | 512 | side of the rendered image, px |
     | `obs_mode` | "truth" | "truth", "perception" or "camera" (see Observation Space) |
     | `camera_size` | None | (w, h) of the camera observation, px (downscaled), or None |

@@ -16,9 +16,11 @@ from numba import njit, prange
 
 from .._jit import serial_and_parallel
 from ..layout import ObsField, ObsLayout
+from ..sim import TargetMode
 
-__all__ = ["POS_BOUND", "mission7a_layout", "opponent_fields", "fill_mission_obs",
-           "fill_perception_targets", "KERNEL_FIELDS"]  # fmt: skip
+__all__ = ["OBS_FRAMES", "relative_layout", "fill_relative_obs", "POS_BOUND",
+           "mission7a_layout", "opponent_fields", "fill_mission_obs", "fill_perception_targets",
+           "KERNEL_FIELDS"]  # fmt: skip
 
 POS_BOUND = 2.0
 """Bound of normalised positions and velocities (values are clipped to it)."""
@@ -161,3 +163,103 @@ def fill_perception_targets(obs: np.ndarray, layout: ObsLayout, tracks, rules, p
     view["target_age"][:] = np.where(ok, np.minimum(tracks.unseen_s[:n] / params.age_scale_s, 1), 1)
     sig = np.minimum(tracks.pos_sigma[:n] / params.sigma_scale_m, 1.0)
     view["target_sigma"][:] = np.where(ok, sig, 1.0)
+
+
+OBS_FRAMES = ("goal", "relative")
+"""Mission 7 observation frames: ``goal`` (:func:`mission7a_layout`, the arena turned to
+the side's green line) and ``relative`` (:func:`relative_layout`, for learners)."""
+
+
+def relative_layout(rules, uav_model) -> ObsLayout:
+    """The learning-friendly Mission 7 layout (``obs_frame="relative"``): everything
+    relative to the UAV, in its side's goal frame, targets sorted nearest first (slots
+    of targets out of play last, zero-filled with ``target_valid`` 0), with what the
+    goal frame leaves out: target velocities, pole heights, the noise timer and the
+    progress of a turn in progress."""
+    b, n, m = POS_BOUND, rules.n_targets, rules.n_obstacles
+    h, c, a = rules.half_size, rules.ceiling, rules.arena_size
+    vxy, vz = uav_model.max_speed_xy, uav_model.max_speed_z
+    vt, vo = rules.target_speed, rules.obstacle_speed
+    return ObsLayout(
+        [
+            ObsField("uav_pos", (3,), -b, b,
+                     "UAV x, y over the half size, altitude over the ceiling", (h, h, c)),
+            ObsField("uav_vel", (3,), -b, b,
+                     "UAV vx, vy over the top horizontal speed, vz over the top climb rate",
+                     (vxy, vxy, vz)),
+            ObsField("time_left", (1,), 0.0, 1.0, "time left over time_limit", rules.time_limit),
+            ObsField("target_valid", (n,), 0.0, 1.0, "1 for a target in play, 0 for padding"),
+            ObsField("target_rel", (n, 2), -b, b, "target minus UAV x, y over the half size", h),
+            ObsField("target_dist", (n,), 0.0, b, "horizontal distance over the arena size", a),
+            ObsField("target_vel", (n, 2), -b, b, "target velocity over the target speed", vt),
+            ObsField("target_heading", (n, 2), -1.0, 1.0, "cos and sin of the heading"),
+            ObsField("target_mode", (n, 4), 0.0, 1.0,
+                     "one-hot TargetMode: FORWARD, NOISE, REVERSE, TOUCH"),
+            ObsField("target_reverse_in", (n,), 0.0, 1.0,
+                     "time to the next timed reversal over reverse_period", rules.reverse_period),
+            ObsField("target_noise_in", (n,), 0.0, 1.0,
+                     "time to the next noise turn over noise_period", rules.noise_period),
+            ObsField("target_turn_left", (n,), 0.0, 1.0,
+                     "time left of the turn in progress over reverse_duration (0 driving)",
+                     rules.reverse_duration),
+            ObsField("target_to_green", (n,), 0.0, b,
+                     "distance from the target to the green line over the arena size", a),
+            ObsField("obstacle_rel", (m, 2), -b, b, "obstacle minus UAV x, y over the half size",
+                     h),
+            ObsField("obstacle_vel", (m, 2), -b, b, "obstacle velocity over obstacle_speed", vo),
+            ObsField("pole_height", (m,), 0.0, 1.0, "pole height over the ceiling", c),
+        ]
+    )  # fmt: skip
+
+
+def fill_relative_obs(out: np.ndarray, layout: ObsLayout, state, k: int, side: int, rules,
+                      uav_model) -> np.ndarray:  # fmt: skip
+    """UAV k's :func:`relative_layout` observation of every world into ``out`` (B, size),
+    in side's goal frame (turned by pi for side 1)."""
+    s, b = state, POS_BOUND
+    sg = -1.0 if side == 1 else 1.0
+    h, a = rules.half_size, rules.arena_size
+    upos = s.uav_pos[:, k]
+    play = s.target_in_play
+    rel = sg * (s.target_pos - upos[:, None, :2])
+    dist = np.hypot(rel[..., 0], rel[..., 1])
+    order = np.argsort(np.where(play, dist, np.inf), axis=1, kind="stable")
+
+    def tk(x):  # targets in the order, out-of-play slots zeroed
+        x = np.take_along_axis(x, order.reshape(order.shape + (1,) * (x.ndim - 2)), axis=1)
+        v = np.take_along_axis(play, order, axis=1)
+        return np.where(v.reshape(v.shape + (1,) * (x.ndim - 2)), x, 0.0)
+
+    moving = (s.target_mode == TargetMode.FORWARD) | (s.target_mode == TargetMode.NOISE)
+    tvel = np.where(moving[..., None], sg * s.target_dir, 0.0)  # in units of target speed
+    mode = np.zeros(play.shape + (4,))
+    np.put_along_axis(mode, s.target_mode.astype(np.int64)[..., None], 1.0, axis=-1)
+    fields = {
+        "uav_pos": np.clip(np.concatenate([sg * upos[:, :2] / h, upos[:, 2:] / rules.ceiling],
+                                          axis=1), -b, b),
+        "uav_vel": np.clip(np.concatenate([sg * s.uav_vel[:, k, :2] / uav_model.max_speed_xy,
+                                           s.uav_vel[:, k, 2:] / uav_model.max_speed_z], axis=1),
+                           -b, b),
+        "time_left": np.clip(1.0 - s.time[:, None] / rules.time_limit, 0.0, 1.0),
+        "target_valid": np.take_along_axis(play, order, axis=1).astype(np.float64),
+        "target_rel": np.clip(tk(rel / h), -b, b),
+        "target_dist": np.clip(tk(dist / a), 0.0, b),
+        "target_vel": tk(tvel),
+        "target_heading": tk(sg * s.target_dir),
+        "target_mode": tk(mode),
+        "target_reverse_in": tk(np.clip(1.0 - s.target_reverse_elapsed / rules.reverse_period,
+                                        0.0, 1.0)),
+        "target_noise_in": tk(np.clip(1.0 - s.target_noise_elapsed / rules.noise_period,
+                                      0.0, 1.0)),
+        "target_turn_left": tk(np.where(moving, 0.0, np.clip(s.target_maneuver_left
+                                        / rules.reverse_duration, 0.0, 1.0))),
+        "target_to_green": tk(np.clip((h - sg * s.target_pos[..., 1]) / a, 0.0, b)),
+        "obstacle_rel": np.clip(sg * (s.obstacle_pos - upos[:, None, :2]) / h, -b, b),
+        "obstacle_vel": np.where(s.obstacle_stopped[..., None], 0.0, sg * np.stack(
+            [np.cos(s.obstacle_heading), np.sin(s.obstacle_heading)], axis=-1)),
+        "pole_height": np.clip(s.pole_height / rules.ceiling, 0.0, 1.0),
+    }  # fmt: skip
+    for name, v in fields.items():
+        o = layout.offset(name)
+        out[:, o : o + layout.field(name).size] = v.reshape(len(out), -1)
+    return out

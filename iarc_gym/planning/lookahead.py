@@ -4,14 +4,18 @@ Every ``replan`` s, :class:`LookaheadPlanner` rebuilds each world from its obser
 alone, C = K candidate plans x M noise samples times over, in one batch of the suite's
 own Mission 7 worlds (:class:`~iarc_gym.envs.mission7a.Mission7Batch`), and flies each
 copy for ``horizon`` s with the greedy planner (:mod:`~iarc_gym.planning.strategies`),
-forced onto the plan's target. A plan is one of the K targets the greedy planner ranks
-cheapest (its own choice among them). What the observation does not say is sampled per
-copy: the targets' noise timers and the random stream of their noise turns (so M copies
-of a plan see M futures), and how far a turn in progress has come. A copy is scored by
-the referee's points it gains plus the value of where it leaves the targets (heading to
-the green line, and how far up the field: :class:`LookaheadParams`); the plan of the best
-mean score is flown until the next replan (the greedy planner keeps it while it is a
-candidate). The copies fly the kinematic vehicle whatever the env's model.
+forced onto the plan's target. The round runs alongside the flight, one chunk of its
+steps per call, so that no step waits for a whole round. A plan is one of the K targets
+the greedy planner ranks cheapest (its own choice among them, and the plan being flown).
+What the observation does not say is sampled per copy: the targets' noise timers and
+the random stream of their noise turns (so M copies of a plan see M futures), and how
+far a turn in progress has come. A copy is scored by the referee's points it gains plus
+the value of where it leaves the targets (heading to the green line, and how far up the
+field: :class:`LookaheadParams`); the plan of the best mean score (the one being flown
+gets ``keep_margin``) is flown until the next round ends (the greedy planner keeps it
+while it is a candidate). The noise samples are drawn per round for the whole batch: the
+same seeds and the same batch give the same flight. The copies fly the kinematic vehicle
+whatever the env's model.
 
 It plans for Mission7a-v0 with the truth observation; with the camera, and in Mission 7b
 (whose opponent it cannot roll forward), it is the greedy planner.
@@ -94,8 +98,9 @@ class LookaheadPlanner:
         self._rng = np.random.default_rng(seed)
         self._make_rollout = rollout
         self._batch = None
+        self._round = None
         self._plan = np.zeros(0, np.int64)
-        self._next = np.zeros(0)
+        self._time_left = np.zeros(0)
 
     def __call__(self, obs):
         obs = self.view.check(obs)
@@ -105,74 +110,83 @@ class LookaheadPlanner:
         return act[0] if single else act
 
     def command(self, obs: np.ndarray) -> np.ndarray:
-        """(n, 3) velocity commands, m/s, for (n, size) observations."""
+        """(n, 3) velocity commands, m/s, for (n, size) observations.
+
+        The look-ahead runs alongside the flight: a round of copies is built from one
+        step's observations, flown ``horizon`` s in equal chunks over the calls of the next
+        ``replan`` s, and its plans take over when it ends (a world that started a new
+        run meanwhile gets none). So no call does more than one chunk of it."""
         if not self.active:
             return self.greedy.command(obs)
         n = obs.shape[0]
-        elapsed = self.rules.time_limit - self.view.value(obs, "time_left")[:, 0]
         if self._plan.shape != (n,):
             self._plan = np.full(n, -1, np.int64)
-            self._next = np.full(n, -np.inf)
-        self._next = np.where(elapsed + 1e-9 < self._next - self.p.replan, -np.inf, self._next)
+            self._round = None
+        time_left = self.view.value(obs, "time_left")[:, 0]
+        fresh = time_left > self._time_left + 1e-9 if self._time_left.shape == (n,) else True
+        self._plan = np.where(fresh, -1, self._plan)
+        self._time_left = time_left.astype(np.float64)
         cmd = self.greedy.command(obs, force=self._plan)
-        due = elapsed + 1e-9 >= self._next
-        if due.any():
-            cost = self.greedy.cost[due]
-            self._plan[due] = self._choose(obs[due], cost, self._plan[due])
-            self._next[due] = elapsed[due] + self.p.replan
-            cmd = self.greedy.command(obs, force=self._plan)
+        if self._round is None:
+            self._start(obs, self.greedy.cost)
+        self._advance()
         return cmd
 
-    def _choose(self, obs: np.ndarray, cost: np.ndarray, now: np.ndarray) -> np.ndarray:
-        """(n,) the target of the best plan of each world (-1: none worth a plan); ``now``
-        the plans being flown."""
+    def _start(self, obs: np.ndarray, cost: np.ndarray) -> None:
+        """Build a round: each world's K plans (the greedy planner's K cheapest targets,
+        with the plan being flown always among them) x M copies."""
         p = self.p
         n, n_t = cost.shape
         k = min(p.candidates, n_t)
         order = np.argsort(cost, axis=1)[:, :k]
-        # the plan being flown is always among the candidates
+        now = self._plan
         live = (now >= 0) & np.isfinite(cost[np.arange(n), np.maximum(now, 0)])
         missing = live & ~(order == now[:, None]).any(axis=1)
         order[missing, -1] = now[missing]
         ok = np.isfinite(np.take_along_axis(cost, order, axis=1))
         plans = np.where(ok, order, -1)
-        best = plans[:, 0].copy()
-        multi = ok.sum(axis=1) > 1
-        if not multi.any():
-            return best
-        w = np.flatnonzero(multi)
-        value = self._roll(obs[w], plans[w])  # (len(w), k)
-        value = np.where(plans[w] >= 0, value, -np.inf)
-        value += np.where(plans[w] == now[w, None], p.keep_margin, 0.0)
-        best[w] = plans[w, np.argmax(value, axis=1)]
-        return best
-
-    def _roll(self, obs: np.ndarray, plans: np.ndarray) -> np.ndarray:
-        """(n, K) mean value of each plan over M noise samples."""
-        p, ru = self.p, self.rules
-        n, k = plans.shape
         m = p.samples
-        copies = n * k * m
-        batch = self._rollout_batch(copies)
-        src = np.repeat(np.arange(n), k * m)
-        self._rebuild(batch, obs[src])
-        force = np.repeat(plans.reshape(-1), m)
-        roll = GreedyPlanner(_Face(batch), self.greedy.p)
-        start = batch.state.score[:, 0].copy()
-        buf = np.empty((copies, batch.layout.size), np.float32)
-        for _ in range(max(1, round(p.horizon / self.dt))):
-            o = batch.observe(buf)
-            batch.set_actions(roll.view.to_action(roll.command(o, force=force)))
+        batch = self._rollout_batch(n * k * m)
+        self._rebuild(batch, np.repeat(obs, k * m, axis=0))
+        steps = max(1, round(p.horizon / self.dt))
+        calls = max(1, round(p.replan / self.dt))
+        self._round = dict(
+            plans=plans, batch=batch, start=batch.state.score[:, 0].copy(),
+            force=np.repeat(plans.reshape(-1), m), steps=steps, chunk=-(-steps // calls),
+            planner=GreedyPlanner(_Face(batch), self.greedy.p), time_left=self._time_left.copy(),
+            buf=np.empty((batch.n_worlds, batch.layout.size), np.float32),
+        )  # fmt: skip
+
+    def _advance(self) -> None:
+        """Fly the round's copies one chunk on; at its end, adopt its plans."""
+        r = self._round
+        batch, roll = r["batch"], r["planner"]
+        for _ in range(min(r["chunk"], r["steps"])):
+            o = batch.observe(r["buf"])
+            batch.set_actions(roll.view.to_action(roll.command(o, force=r["force"])))
             batch.step()
-        s = batch.state
+        r["steps"] -= r["chunk"]
+        if r["steps"] > 0:
+            return
+        self._round = None
+        plans = r["plans"]
+        n, k = plans.shape
+        value = self._value(batch, r["start"]).reshape(n, k, self.p.samples).mean(axis=2)
+        value = np.where(plans >= 0, value, -np.inf)
+        value += np.where(plans == self._plan[:, None], self.p.keep_margin, 0.0)
+        best = plans[np.arange(n), np.argmax(value, axis=1)]
+        same_run = self._time_left <= r["time_left"] + 1e-9
+        self._plan = np.where(same_run & (plans[:, 1:] >= 0).any(axis=1), best, -1)
+
+    def _value(self, batch, start: np.ndarray) -> np.ndarray:
+        """(copies,) the points each copy gained plus the value of where it leaves the
+        targets, less its faults (:class:`LookaheadParams`)."""
+        p, ru, s = self.p, self.rules, batch.state
         h = ru.half_size
-        play = s.target_in_play
         north = np.maximum(s.target_dir[..., 1], 0.0) ** 2
         up = (s.target_pos[..., 1] + h) / (2 * h)
-        left = np.where(play, p.heading_value * north + p.progress_value * up, 0.0).sum(axis=1)
-        fault = p.fault_cost * s.uav_faults[:, 0]
-        value = s.score[:, 0] - start + left - fault
-        return value.reshape(n, k, m).mean(axis=2)
+        left = np.where(s.target_in_play, p.heading_value * north + p.progress_value * up, 0.0)
+        return s.score[:, 0] - start + left.sum(axis=1) - p.fault_cost * s.uav_faults[:, 0]
 
     def _rollout_batch(self, copies: int):
         if self._batch is None or self._batch.n_worlds != copies:
