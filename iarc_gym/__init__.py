@@ -19,6 +19,10 @@ def _register() -> None:
             entry_point="iarc_gym.envs.mission7a:Mission7aEnv",
             vector_entry_point="iarc_gym.envs.mission7a:Mission7aVectorEnv",
         ),
+        "iarc_gym/Mission7aMacro-v0": dict(
+            entry_point="iarc_gym.envs.mission7a_macro:Mission7aMacroEnv",
+            vector_entry_point="iarc_gym.envs.mission7a_macro:Mission7aMacroVectorEnv",
+        ),
         "iarc_gym/Intercept-v0": dict(
             entry_point="iarc_gym.envs.intercept:InterceptEnv",
             vector_entry_point="iarc_gym.envs.intercept:InterceptVectorEnv",

@@ -18,7 +18,7 @@ from .._jit import serial_and_parallel
 from ..layout import ObsField, ObsLayout
 from ..sim import TargetMode
 
-__all__ = ["OBS_FRAMES", "relative_layout", "fill_relative_obs", "POS_BOUND",
+__all__ = ["OBS_FRAMES", "relative_layout", "relative_order", "fill_relative_obs", "POS_BOUND",
            "mission7a_layout", "opponent_fields", "fill_mission_obs", "fill_perception_targets",
            "KERNEL_FIELDS"]  # fmt: skip
 
@@ -212,6 +212,14 @@ def relative_layout(rules, uav_model) -> ObsLayout:
     )  # fmt: skip
 
 
+def relative_order(state, k: int) -> np.ndarray:
+    """(B, N) the target indices in the order of :func:`relative_layout`'s slots: those in
+    play nearest to UAV k first (ties by index), then those out of play."""
+    rel = state.target_pos - state.uav_pos[:, k, None, :2]
+    dist = np.hypot(rel[..., 0], rel[..., 1])
+    return np.argsort(np.where(state.target_in_play, dist, np.inf), axis=1, kind="stable")
+
+
 def fill_relative_obs(out: np.ndarray, layout: ObsLayout, state, k: int, side: int, rules,
                       uav_model) -> np.ndarray:  # fmt: skip
     """UAV k's :func:`relative_layout` observation of every world into ``out`` (B, size),
@@ -223,7 +231,7 @@ def fill_relative_obs(out: np.ndarray, layout: ObsLayout, state, k: int, side: i
     play = s.target_in_play
     rel = sg * (s.target_pos - upos[:, None, :2])
     dist = np.hypot(rel[..., 0], rel[..., 1])
-    order = np.argsort(np.where(play, dist, np.inf), axis=1, kind="stable")
+    order = relative_order(s, k)
 
     def tk(x):  # targets in the order, out-of-play slots zeroed
         x = np.take_along_axis(x, order.reshape(order.shape + (1,) * (x.ndim - 2)), axis=1)

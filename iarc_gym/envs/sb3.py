@@ -127,7 +127,12 @@ class SB3VecEnv(VecEnv):
         setattr(self.venv, attr_name, value)
 
     def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs):
+        """``method_name`` of the vector env; ``action_masks`` (one row per world, what
+        sb3-contrib's MaskablePPO asks each env for) is split into its rows."""
         fn = getattr(self.venv, method_name)
+        if method_name == "action_masks":
+            masks = fn(*method_args, **method_kwargs)
+            return [masks[i] for i in self._indices(indices)]
         return [fn(*method_args, **method_kwargs) for _ in self._indices(indices)]
 
     def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:

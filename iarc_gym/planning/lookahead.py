@@ -5,7 +5,9 @@ alone, C = K candidate plans x M noise samples times over, in one batch of the s
 own Mission 7 worlds (:class:`~iarc_gym.envs.mission7a.Mission7Batch`), and flies each
 copy for ``horizon`` s with the greedy planner (:mod:`~iarc_gym.planning.strategies`),
 forced onto the plan's target. The round runs alongside the flight, one chunk of its
-steps per call, so that no step waits for a whole round. A plan is one of the K targets
+steps per call, so that no step waits for a whole round; its copies first fly the plan
+being flown for the ``replan`` s the round takes, so that each candidate starts from
+where the world will be when the round's choice is adopted. A plan is one of the K targets
 the greedy planner ranks cheapest (its own choice among them, and the plan being flown).
 What the observation does not say is sampled per copy: the targets' noise timers and
 the random stream of their noise turns (so M copies of a plan see M futures), and how
@@ -148,11 +150,14 @@ class LookaheadPlanner:
         m = p.samples
         batch = self._rollout_batch(n * k * m)
         self._rebuild(batch, np.repeat(obs, k * m, axis=0))
-        steps = max(1, round(p.horizon / self.dt))
-        calls = max(1, round(p.replan / self.dt))
+        # the copies first fly the plan being flown, for as long as the round takes, so
+        # that each candidate starts from where the real world will be when it is adopted
+        lead = max(1, round(p.replan / self.dt))
+        steps = lead + max(1, round(p.horizon / self.dt))
         self._round = dict(
             plans=plans, batch=batch, start=batch.state.score[:, 0].copy(),
-            force=np.repeat(plans.reshape(-1), m), steps=steps, chunk=-(-steps // calls),
+            force=np.repeat(plans.reshape(-1), m), steps=steps, chunk=-(-steps // lead),
+            lead=np.repeat(now, k * m), lead_steps=lead, done=0,
             planner=GreedyPlanner(_Face(batch), self.greedy.p), time_left=self._time_left.copy(),
             buf=np.empty((batch.n_worlds, batch.layout.size), np.float32),
         )  # fmt: skip
@@ -161,12 +166,13 @@ class LookaheadPlanner:
         """Fly the round's copies one chunk on; at its end, adopt its plans."""
         r = self._round
         batch, roll = r["batch"], r["planner"]
-        for _ in range(min(r["chunk"], r["steps"])):
+        for _ in range(min(r["chunk"], r["steps"] - r["done"])):
             o = batch.observe(r["buf"])
-            batch.set_actions(roll.view.to_action(roll.command(o, force=r["force"])))
+            force = r["lead"] if r["done"] < r["lead_steps"] else r["force"]
+            batch.set_actions(roll.view.to_action(roll.command(o, force=force)))
             batch.step()
-        r["steps"] -= r["chunk"]
-        if r["steps"] > 0:
+            r["done"] += 1
+        if r["done"] < r["steps"]:
             return
         self._round = None
         plans = r["plans"]

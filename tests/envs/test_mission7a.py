@@ -206,7 +206,9 @@ def test_out_of_range_actions_are_clipped():
 
 
 def test_unknown_kwargs_and_choices_list_the_valid_ones():
-    with pytest.raises(TypeError, match="rules, dt, uav_model, shaping, shaping_gamma, obs_frame, obs_format"):
+    with pytest.raises(
+        TypeError, match="rules, dt, uav_model, shaping, shaping_gamma, obs_frame, obs_format"
+    ):
         gym.make(ENV_ID, rule="firmware")
     with pytest.raises(ValueError, match="firmware, create2, thesis, rules_text"):
         gym.make(ENV_ID, rules="fast")
