@@ -5,7 +5,8 @@
 Blue plays ``uav_0`` in even-numbered matches and ``uav_1`` in odd ones, so each policy
 plays each side half of the time; match i is seeded with ``seed + i``. The matches run
 in batches over one batched world. A policy is any scripted policy name
-(``iarc_gym.agents.names()``) or the path of a saved Stable-Baselines3 model (``.zip``);
+(``iarc_gym.agents.names()``, the shipped learned ones included) or the path of a saved
+Stable-Baselines3 model (``.zip``, with ``--trust-model``: loading one can run code);
 a model trained on Mission7a-v0 (115 inputs) reads the first 115 values of the Mission 7b
 observation, which are Mission7a's layout in the agent's own frame.
 
@@ -27,8 +28,6 @@ from .multiagent.mission7b_v0 import AGENTS, Mission7bMatches
 
 __all__ = ["MatchResult", "load_policy", "run_versus", "summarize"]
 
-SB3_ALGOS = ("PPO", "SAC", "TD3", "A2C", "DDPG")
-
 
 @dataclass
 class MatchResult:
@@ -49,44 +48,32 @@ class MatchResult:
     winner: str
 
 
-def load_policy(spec: str, rules=None, dt: float = 0.1, uav_model=None
-                ) -> Callable[[np.ndarray], np.ndarray]:  # fmt: skip
-    """A batched policy ``obs (n, 121) -> actions (n, 3)`` from a name or a model path."""
+def load_policy(spec: str, rules=None, dt: float = 0.1, uav_model=None, *, trust: bool = False,
+                algo: str | None = None) -> Callable[[np.ndarray], np.ndarray]:  # fmt: skip
+    """A batched policy ``obs (n, 121) -> actions (n, 3)`` from a policy name (scripted or
+    shipped) or a model file; a file that is not shipped needs ``trust=True``, and its
+    algorithm comes from its card or ``algo`` (:mod:`iarc_gym.agents.learned`)."""
     from . import agents
+    from .agents.learned import LearnedPolicy
+    from .multiagent.mission7b_v0 import Mission7bParallelEnv
 
-    path = Path(spec)
-    if spec in agents.names():
-        from .multiagent.mission7b_v0 import Mission7bParallelEnv
-
-        # scripted policies read the 7b observation through its layout: Mission7a's
-        # fields, and the opponent's (the planner keeps clear of it)
+    if spec in agents.names() or Path(spec).is_file():
+        # policies read the 7b observation through its layout: Mission7a's fields, and the
+        # opponent's (the planner keeps clear of it); a model trained on Mission7a-v0
+        # reads the first 115 values
         proxy = Mission7bParallelEnv(rules=rules, dt=dt, uav_model=uav_model)
-        policy = agents.make(spec, proxy)
-        return lambda obs: np.asarray(policy(obs), np.float32).reshape(-1, 3)
-    if path.suffix == ".zip" or path.exists():
-        if not path.exists():
-            raise ValueError(f"no such model file: {spec}")
-        import stable_baselines3 as sb3
-
-        errors = []
-        for name in SB3_ALGOS:
-            try:
-                model = getattr(sb3, name).load(str(path), device="cpu")
-                break
-            except Exception as e:  # noqa: BLE001 - try the next algorithm
-                errors.append(f"{name}: {e}")
+        if spec in agents.names():
+            policy = agents.make(spec, proxy)
         else:
-            raise ValueError(f"{spec} is not a loadable Stable-Baselines3 model ({errors[0]})")
-        width = int(np.prod(model.observation_space.shape))
-        return lambda obs: np.asarray(model.predict(obs[:, :width], deterministic=True)[0],
-                                      np.float32).reshape(-1, 3)  # fmt: skip
+            policy = LearnedPolicy(proxy, spec, trust=trust, algo=algo)
+        return lambda obs: np.asarray(policy(obs), np.float32).reshape(-1, 3)
     raise ValueError(f"unknown policy {spec!r}: not a policy name ({', '.join(agents.names())}) "
                      "nor a model file")  # fmt: skip
 
 
 def run_versus(blue: str, red: str, episodes: int = 10, seed: int = 0, parallel: int = 64,
                rules=None, dt: float = 0.1, uav_model=None, progress: bool = True,
-               on_result=None) -> list[MatchResult]:  # fmt: skip
+               on_result=None, trust: bool = False) -> list[MatchResult]:  # fmt: skip
     """Play ``episodes`` matches of ``blue`` against ``red`` (module docstring): match i
     on seed ``seed + i``, blue as ``uav_0`` when i is even; ``on_result`` gets each
     :class:`MatchResult` as its batch of matches ends."""
@@ -96,7 +83,7 @@ def run_versus(blue: str, red: str, episodes: int = 10, seed: int = 0, parallel:
         raise ValueError(f"parallel must be >= 1, got {parallel}")
     # one policy object per side and seat: a policy with memory keeps one per world
     pol = {
-        (who, k): load_policy(spec, rules, dt, uav_model)
+        (who, k): load_policy(spec, rules, dt, uav_model, trust=trust)
         for who, spec in (("blue", blue), ("red", red))
         for k in range(len(AGENTS))
     }
@@ -217,6 +204,11 @@ def add_parser(sub) -> None:
     v.add_argument("--uav-model", default="kinematic")
     v.add_argument("--out", default="versus", help="output prefix for .json and .csv")
     v.add_argument("--quiet", action="store_true", help="no progress bar")
+    v.add_argument(
+        "--trust-model",
+        action="store_true",
+        help="load a model file that is not shipped (loading a .zip can run code)",
+    )
     v.set_defaults(func=cmd_versus)
 
 
@@ -239,13 +231,13 @@ def cmd_versus(args) -> int:
             raise ValueError("--episodes and --parallel must be >= 1")
         check_out_prefix(args.out)
         for spec in (args.blue, args.red):
-            load_policy(spec, args.rules, 0.1, args.uav_model)
+            load_policy(spec, args.rules, 0.1, args.uav_model, trust=args.trust_model)
     except (ValueError, TypeError, ImportError) as e:
         print(f"iarc-gym versus: error: {e}", file=sys.stderr)
         return 2
     results = run_versus(args.blue, args.red, args.episodes, seed=args.seed,
                          parallel=args.parallel, rules=args.rules, uav_model=args.uav_model,
-                         progress=not args.quiet)  # fmt: skip
+                         progress=not args.quiet, trust=args.trust_model)  # fmt: skip
     summary = summarize(results)
     print(format_summary(args.blue, args.red, summary))
     for p in write_results(results, summary, args.out):

@@ -36,7 +36,7 @@ def test_versus_is_deterministic():
 def test_bad_policy_names_fail_clearly():
     with pytest.raises(ValueError, match="greedy_touch"):
         load_policy("no_such_policy")
-    with pytest.raises(ValueError, match="no such model file"):
+    with pytest.raises(ValueError, match="nor a model file"):
         load_policy("missing_model.zip")
     with pytest.raises(ValueError, match="episodes"):
         run_versus("hover", "hover", episodes=0)
@@ -63,7 +63,12 @@ def test_a_saved_sb3_model_plays(tmp_path):
     model.save(path)
 
     # the loaded policy is the saved model's deterministic predict on the first 115 values
-    policy = load_policy(str(path))
+    with pytest.raises(ValueError, match="can run arbitrary code"):
+        load_policy(str(path))
+    with pytest.raises(ValueError, match="names its algorithm"):
+        load_policy(str(path), trust=True)
+    (tmp_path / "ppo.json").write_text('{"algorithm": "ppo"}')  # its card
+    policy = load_policy(str(path), trust=True)
     m = Mission7bMatches(3)
     for i in range(3):
         m.seed(i, 10 + i)
@@ -80,8 +85,8 @@ def test_a_saved_sb3_model_plays(tmp_path):
         m.set_actions(acts)
         m.step()
 
-    res = run_versus(str(path), "hover", episodes=2, seed=5, progress=False)
-    assert res == run_versus(str(path), "hover", episodes=2, seed=5, progress=False)
+    res = run_versus(str(path), "hover", episodes=2, seed=5, progress=False, trust=True)
+    assert res == run_versus(str(path), "hover", episodes=2, seed=5, progress=False, trust=True)
     assert [r.blue_side for r in res] == ["uav_0", "uav_1"] and [r.seed for r in res] == [5, 6]
     for r in res:
         assert math.isfinite(r.blue_score) and math.isfinite(r.red_score)

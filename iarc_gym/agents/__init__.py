@@ -4,7 +4,10 @@ The guidance laws (``khatib``, ``pf``, ``pf_scaled``, ``pfpn_unscaled``, ``pfpn`
 ``true_pn``, ``augmented_pn``; :mod:`iarc_gym.agents.laws`) drive Mission7a-v0 and
 Intercept-v0; ``greedy_touch``, ``hover`` and ``random`` are Mission7a-v0 baselines.
 
-``names()`` lists them, so every command-line tool can take ``--policy NAME``.
+The shipped learned policies (``iarc_gym/policies/<name>/``, :mod:`iarc_gym.agents.learned`)
+load by name too, after a hash check: ``make("ppo_intercept", env)``.
+
+``names()`` lists them all, so every command-line tool can take ``--policy NAME``.
 """
 
 from __future__ import annotations
@@ -63,12 +66,18 @@ def register(name: str, factory: Callable[..., Any]) -> None:
 
 
 def names() -> list[str]:
-    """The registered policy names."""
-    return sorted(_REGISTRY)
+    """The registered policy names and the shipped learned policies."""
+    from .learned import shipped_names
+
+    return sorted(set(_REGISTRY) | set(shipped_names()))
 
 
 def make(name: str, env, **kwargs) -> Callable:
     """The policy ``name`` for ``env`` (a single env, vector env or its unwrapped form)."""
     if name not in _REGISTRY:
+        from .learned import LearnedPolicy, shipped_names
+
+        if name in shipped_names():
+            return LearnedPolicy(env, name, **kwargs)
         raise ValueError(f"unknown policy {name!r}; valid policies: {', '.join(names())}")
     return _REGISTRY[name](env, **kwargs)

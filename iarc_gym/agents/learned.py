@@ -1,0 +1,155 @@
+"""Learned policies: Stable-Baselines3 models as ``policy(obs) -> action``, loaded safely.
+
+A saved Stable-Baselines3 model (``.zip``) holds pickled Python objects, and loading one
+runs whatever they were made to run. So:
+
+- the **shipped** policies (``iarc_gym/policies/<name>/``: ``model.zip`` and its card,
+  ``card.json``) load by name after their file's SHA-256 matches the card's;
+- **any other file** loads only with ``trust=True`` (``--trust-model`` on the command
+  line), and the error without it names the risk;
+- the algorithm comes from the card (``card.json`` beside the file, or ``<stem>.json``),
+  or from ``algo=``: never by trying one algorithm after another.
+
+The card also names the env id and keyword arguments the policy was trained with; a
+policy refuses an env whose observation has another size.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["ALGOS", "LearnedPolicy", "load_model", "shipped_names", "shipped_dir", "file_sha256"]
+
+ALGOS = {
+    "ppo": ("stable_baselines3", "PPO"),
+    "sac": ("stable_baselines3", "SAC"),
+    "td3": ("stable_baselines3", "TD3"),
+    "a2c": ("stable_baselines3", "A2C"),
+    "maskable_ppo": ("sb3_contrib", "MaskablePPO"),
+}
+"""Algorithm names of the cards, and the class each one loads with."""
+
+TRUST_HINT = (
+    "a Stable-Baselines3 .zip holds pickled Python objects and loading one can run "
+    "arbitrary code; pass trust=True (--trust-model) only for a file you made or trust"
+)
+
+
+def shipped_dir() -> Path:
+    """The folder of the shipped policies."""
+    return Path(str(resources.files("iarc_gym"))) / "policies"
+
+
+def shipped_names() -> list[str]:
+    """The names of the shipped policies (folders with a ``card.json``)."""
+    d = shipped_dir()
+    if not d.is_dir():
+        return []
+    return sorted(p.name for p in d.iterdir() if (p / "card.json").is_file())
+
+
+def file_sha256(path: Path) -> str:
+    """The SHA-256 of a file, hex."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def _algo_class(name: str):
+    if name not in ALGOS:
+        raise ValueError(f"unknown algorithm {name!r}; valid algorithms: {', '.join(ALGOS)}")
+    module, cls = ALGOS[name]
+    try:
+        mod = __import__(module, fromlist=[cls])
+    except ImportError as e:
+        raise ImportError(f"{name} needs {module}: pip install 'iarc-gym[train]' ({e})") from None
+    return getattr(mod, cls)
+
+
+def _card_of(path: Path) -> dict[str, Any] | None:
+    for c in (path.with_suffix(".json"), path.parent / "card.json"):
+        if c.is_file():
+            return json.loads(c.read_text())
+    return None
+
+
+def load_model(spec: str | Path, *, trust: bool = False, algo: str | None = None):
+    """``(model, card)`` for a shipped policy's name or a model file (module docstring).
+
+    Raises ``ValueError`` for a shipped file whose hash does not match its card, for
+    another file without ``trust=True``, and for a file whose algorithm no card or
+    ``algo`` names.
+    """
+    spec = str(spec)
+    if spec in shipped_names():
+        folder = shipped_dir() / spec
+        card = json.loads((folder / "card.json").read_text())
+        path = folder / "model.zip"
+        digest = file_sha256(path)
+        if digest != card.get("sha256"):
+            raise ValueError(
+                f"the shipped policy {spec!r} does not match its card's SHA-256 "
+                f"({digest[:12]}... != {str(card.get('sha256'))[:12]}...); refusing to load it"
+            )
+        return _algo_class(card["algorithm"]).load(str(path), device="cpu"), card
+    path = Path(spec)
+    if not path.is_file():
+        have = ", ".join(shipped_names()) or "none"
+        raise ValueError(f"unknown policy {spec!r}: not a shipped policy ({have}) nor a model file")
+    if not trust:
+        raise ValueError(f"refusing to load {spec}: {TRUST_HINT}")
+    card = _card_of(path) or {}
+    name = algo or card.get("algorithm")
+    if name is None:
+        raise ValueError(
+            f"no card beside {spec} names its algorithm; pass algo= (one of {', '.join(ALGOS)})"
+        )
+    return _algo_class(name).load(str(path), device="cpu"), dict(card, algorithm=name)
+
+
+class LearnedPolicy:
+    """A Stable-Baselines3 model as a batched policy (module docstring).
+
+    Args:
+        env: the env it flies (single, vector or SB3 adapter); its observation must have
+            the model's size.
+        spec: a shipped policy's name or a model file.
+        trust: load a file that is not shipped (see :func:`load_model`).
+        algo: the algorithm of a file without a card.
+        deterministic: the mode of the action distribution (else a sample).
+    """
+
+    def __init__(self, env, spec: str | Path, *, trust: bool = False, algo: str | None = None,
+                 deterministic: bool = True) -> None:  # fmt: skip
+        self.model, self.card = load_model(spec, trust=trust, algo=algo)
+        self.deterministic = deterministic
+        self.width = int(np.prod(self.model.observation_space.shape))
+        space = getattr(env, "single_observation_space", None) or env.observation_space
+        if callable(space):  # a PettingZoo env: each agent's space
+            space = space(env.possible_agents[0])
+        got = int(np.prod(space.shape))
+        if got < self.width:
+            raise ValueError(
+                f"{spec} reads {self.width} observation values but the env gives {got}; it was "
+                f"trained on {self.card.get('env_id', '?')} with {self.card.get('env_kwargs', {})}"
+            )
+        self._masks = getattr(getattr(env, "unwrapped", env), "action_masks", None)
+        self._maskable = self.card.get("algorithm") == "maskable_ppo"
+
+    def __call__(self, obs):
+        obs = np.asarray(obs, np.float32)
+        single = obs.ndim == 1
+        o = obs.reshape(-1, obs.shape[-1])[:, : self.width]
+        kw = {}
+        if self._maskable and self._masks is not None:
+            kw["action_masks"] = np.asarray(self._masks()).reshape(len(o), -1)
+        act, _ = self.model.predict(o, deterministic=self.deterministic, **kw)
+        return act[0] if single else act
