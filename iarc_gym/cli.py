@@ -178,6 +178,9 @@ def build_parser() -> argparse.ArgumentParser:
     from iarc_gym.mavlink.cli import add_parsers as add_mavlink
 
     add_mavlink(sub)
+    from iarc_gym.training.train import add_parser as add_train
+
+    add_train(sub)
     return ap
 
 

@@ -26,6 +26,7 @@ LAYERS = [
     {"mavlink"},
     {"versus"},
     {"evaluation"},
+    {"training"},
     {"cli"},
 ]
 RANK = {unit: i for i, units in enumerate(LAYERS) for unit in units}

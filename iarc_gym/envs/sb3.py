@@ -136,7 +136,11 @@ class SB3VecEnv(VecEnv):
         return [fn(*method_args, **method_kwargs) for _ in self._indices(indices)]
 
     def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
-        return [False for _ in self._indices(indices)]
+        """True for SB3's ``Monitor`` only: the adapter writes Monitor's ``episode``
+        statistics itself (so ``evaluate_policy`` reads whole episodes)."""
+        from stable_baselines3.common.monitor import Monitor
+
+        return [wrapper_class is Monitor for _ in self._indices(indices)]
 
     def world_state(self, index: int = 0) -> dict[str, Any]:
         """World ``index``'s full state (see the env's ``world_state``)."""

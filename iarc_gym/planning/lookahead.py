@@ -4,11 +4,12 @@ Every ``replan`` s, :class:`LookaheadPlanner` rebuilds each world from its obser
 alone, C = K candidate plans x M noise samples times over, in one batch of the suite's
 own Mission 7 worlds (:class:`~iarc_gym.envs.mission7a.Mission7Batch`), and flies each
 copy for ``horizon`` s with the greedy planner (:mod:`~iarc_gym.planning.strategies`),
-forced onto the plan's target. The round runs alongside the flight, one chunk of its
-steps per call, so that no step waits for a whole round; its copies first fly the plan
-being flown for the ``replan`` s the round takes, so that each candidate starts from
-where the world will be when the round's choice is adopted. A plan is one of the K targets
-the greedy planner ranks cheapest (its own choice among them, and the plan being flown).
+forced onto the plan's target. A round runs whole at its replan, or (``spread=True``,
+for a real vehicle's latency) alongside the flight, one chunk of its steps per call, its
+copies first flying the plan being flown for the ``replan`` s the round takes, so that
+each candidate starts from where the world will be when the round's choice is adopted.
+A plan is one of the K targets the greedy planner ranks cheapest (its own choice among
+them, and the plan being flown).
 What the observation does not say is sampled per copy: the targets' noise timers and
 the random stream of their noise turns (so M copies of a plan see M futures), and how
 far a turn in progress has come. A copy is scored by the referee's points it gains plus
@@ -53,6 +54,12 @@ class LookaheadParams:
     (times the squared cosine of its heading off north, when positive), points."""
     progress_value: float = 400.0
     """Value of a target in play per arena length up the field, points."""
+    spread: bool = False
+    """Spread each round over the calls of the next ``replan`` s, one chunk per call, its
+    copies first flying the plan being flown for that time (no call then waits for a
+    whole round: the latency a real vehicle needs); else each round runs whole at its
+    replan, from the present observation (better plans, a long call every ``replan``
+    s)."""
     keep_margin: float = 300.0
     """The plan being flown is kept unless another scores this much more, points."""
     fault_cost: float = 4000.0
@@ -101,6 +108,7 @@ class LookaheadPlanner:
         self._make_rollout = rollout
         self._batch = None
         self._round = None
+        self._calls = 0
         self._plan = np.zeros(0, np.int64)
         self._time_left = np.zeros(0)
 
@@ -112,12 +120,9 @@ class LookaheadPlanner:
         return act[0] if single else act
 
     def command(self, obs: np.ndarray) -> np.ndarray:
-        """(n, 3) velocity commands, m/s, for (n, size) observations.
-
-        The look-ahead runs alongside the flight: a round of copies is built from one
-        step's observations, flown ``horizon`` s in equal chunks over the calls of the next
-        ``replan`` s, and its plans take over when it ends (a world that started a new
-        run meanwhile gets none). So no call does more than one chunk of it."""
+        """(n, 3) velocity commands, m/s, for (n, size) observations (module docstring;
+        with ``spread`` a world that starts a new run while a round is in flight gets no
+        plan from it)."""
         if not self.active:
             return self.greedy.command(obs)
         n = obs.shape[0]
@@ -129,12 +134,19 @@ class LookaheadPlanner:
         self._plan = np.where(fresh, -1, self._plan)
         self._time_left = time_left.astype(np.float64)
         cmd = self.greedy.command(obs, force=self._plan)
-        if self._round is None:
-            self._start(obs, self.greedy.cost)
-        self._advance()
+        if self.p.spread:
+            if self._round is None:
+                self._start(obs, self.greedy.cost, lead=True)
+            self._advance()
+            return cmd
+        self._calls += 1
+        if (self._calls - 1) % max(1, round(self.p.replan / self.dt)) == 0:
+            self._start(obs, self.greedy.cost, lead=False)
+            self._advance()  # the whole round at once
+            cmd = self.greedy.command(obs, force=self._plan)
         return cmd
 
-    def _start(self, obs: np.ndarray, cost: np.ndarray) -> None:
+    def _start(self, obs: np.ndarray, cost: np.ndarray, lead: bool) -> None:
         """Build a round: each world's K plans (the greedy planner's K cheapest targets,
         with the plan being flown always among them) x M copies."""
         p = self.p
@@ -152,11 +164,13 @@ class LookaheadPlanner:
         self._rebuild(batch, np.repeat(obs, k * m, axis=0))
         # the copies first fly the plan being flown, for as long as the round takes, so
         # that each candidate starts from where the real world will be when it is adopted
-        lead = max(1, round(p.replan / self.dt))
+        calls = max(1, round(p.replan / self.dt))
+        lead = calls if lead else 0
         steps = lead + max(1, round(p.horizon / self.dt))
         self._round = dict(
             plans=plans, batch=batch, start=batch.state.score[:, 0].copy(),
-            force=np.repeat(plans.reshape(-1), m), steps=steps, chunk=-(-steps // lead),
+            force=np.repeat(plans.reshape(-1), m), steps=steps,
+            chunk=-(-steps // calls) if lead else steps,
             lead=np.repeat(now, k * m), lead_steps=lead, done=0,
             planner=GreedyPlanner(_Face(batch), self.greedy.p), time_left=self._time_left.copy(),
             buf=np.empty((batch.n_worlds, batch.layout.size), np.float32),

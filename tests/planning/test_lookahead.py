@@ -83,3 +83,35 @@ def test_with_the_camera_or_an_opponent_it_is_the_greedy_planner():
 def test_bad_params_are_named(bad):
     with pytest.raises(ValueError, match=next(iter(bad))):
         LookaheadParams(**bad)
+
+
+def test_spread_rounds_fly_one_chunk_per_call_and_whole_rounds_at_each_replan():
+    for spread in (True, False):
+        env = gym.make("iarc_gym/Mission7a-v0")
+        p = LookaheadParams(candidates=2, samples=1, horizon=2.0, replan=1.0, spread=spread)
+        pol = agents.make("planner_lookahead", env, params=p)
+        made = pol._make_rollout
+        steps = [0]
+
+        def counted(n, made=made, steps=steps):
+            batch = made(n)
+            step = batch.step
+
+            def one(active=None, step=step, steps=steps):
+                steps[0] += 1
+                step(active)
+
+            batch.step = one
+            return batch
+
+        pol._make_rollout = counted
+        obs, _ = env.reset(seed=100)
+        counts = []
+        for _ in range(40):
+            steps[0] = 0
+            obs, *_ = env.step(pol(obs))
+            counts.append(steps[0])
+        if spread:  # (10 lead + 20) steps over 10 calls: 3 a call, never a whole round
+            assert max(counts) == 3 and sum(counts) == 4 * 30
+        else:  # 20 steps at each replan (every 10 calls), none between
+            assert counts == ([20] + [0] * 9) * 4

@@ -1,0 +1,220 @@
+"""``iarc-gym train``: Stable-Baselines3 PPO, SAC and sb3-contrib's MaskablePPO on the
+suite's envs, with RL Zoo's hyperparameter files.
+
+    iarc-gym train --algo ppo --env iarc_gym/Intercept-v0 --seed 0 --out runs/ppo_intercept
+
+- hyperparameters: ``hyperparams/<algo>.yml`` (or ``--hyperparams FILE``) in RL Zoo's
+  format, one entry per env id (``n_envs``, ``n_timesteps``, ``policy``, ``policy_kwargs``
+  and the algorithm's keywords), so ``python -m rl_zoo3.train --algo ppo --env ID
+  --gym-packages iarc_gym --conf-file hyperparams/ppo.yml`` trains the same;
+- training worlds draw their seeds from ``TRAIN_SEED_BASE + 100,000 x seed`` on (never
+  the benchmark's evaluation set); evaluation during training uses development seeds
+  50,000 and up;
+- ``OUT/``: ``model.zip`` and its ``card.json`` (algorithm, env, keyword arguments,
+  hyperparameters, steps, wall time, seeds, SHA-256), ``checkpoints/``, ``eval/``
+  (``evaluations.npz``), ``tb/`` (tensorboard), ``curve.png`` (the evaluation return
+  against steps). A progress bar unless ``--quiet``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..agents.learned import file_sha256
+from ..evaluation.seeds import EVAL_SEED_BASE, SET_SIZE
+
+__all__ = ["TRAIN_SEED_BASE", "EVAL_DURING_TRAINING", "load_hyperparams", "train", "add_parser"]
+
+TRAIN_SEED_BASE = 2_000_000
+"""The first training seed (the evaluation set is 1,000,000 to 1,099,999)."""
+
+EVAL_DURING_TRAINING = 50_000
+"""The first development seed of the evaluations during training."""
+
+HYPERPARAMS_DIR = Path(__file__).resolve().parents[2] / "hyperparams"
+
+_ZOO_ONLY = ("n_envs", "n_timesteps", "policy", "policy_kwargs", "normalize", "env_wrapper",
+             "frame_stack", "callback", "vec_env_wrapper")  # fmt: skip
+
+
+def load_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> dict[str, Any]:
+    """``env_id``'s entry of an RL Zoo hyperparameter file (``hyperparams/<algo>.yml``
+    unless ``path``); ``ValueError`` if the file or the entry is missing."""
+    import yaml
+
+    path = Path(path) if path is not None else HYPERPARAMS_DIR / f"{algo}.yml"
+    if not path.is_file():
+        raise ValueError(f"no hyperparameter file {path}")
+    table = yaml.safe_load(path.read_text()) or {}
+    if env_id not in table:
+        raise ValueError(f"{path} has no entry for {env_id}; it has {', '.join(table)}")
+    return dict(table[env_id])
+
+
+def _policy_kwargs(text):
+    """RL Zoo writes ``policy_kwargs`` as a Python expression such as
+    ``"dict(net_arch=[64, 64])"``; it is evaluated with only ``dict`` and ``torch.nn``."""
+    if text is None or isinstance(text, dict):
+        return text or {}
+    import torch
+
+    return eval(str(text), {"__builtins__": {}}, {"dict": dict, "nn": torch.nn})  # noqa: S307
+
+
+def train(env_id: str, algo: str = "ppo", *, seed: int = 0, out: str | Path = "runs/run",
+          steps: int | None = None, n_envs: int | None = None,
+          env_kwargs: dict[str, Any] | None = None, hyperparams: str | Path | None = None,
+          eval_episodes: int = 16, n_evals: int = 10, progress: bool = True,
+          torch_threads: int = 1) -> Path:  # fmt: skip
+    """Train ``algo`` on ``env_id`` (module docstring); returns the model's path."""
+    if algo not in ("ppo", "sac", "maskable_ppo"):
+        raise ValueError(f"algo must be ppo, sac or maskable_ppo, got {algo!r}")
+    if not isinstance(seed, int) or not 0 <= seed < 100:
+        raise ValueError(f"seed must be an int in [0, 100), got {seed!r}")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    hp = load_hyperparams(algo, env_id, hyperparams)
+    n_envs = int(n_envs or hp.get("n_envs", 8))
+    steps = int(steps or float(hp.get("n_timesteps", 100_000)))
+    policy = hp.get("policy", "MlpPolicy")
+    kwargs = {k: v for k, v in hp.items() if k not in _ZOO_ONLY}
+    kwargs["policy_kwargs"] = _policy_kwargs(hp.get("policy_kwargs"))
+    env_kwargs = dict(env_kwargs or {})
+
+    import torch
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+
+    from ..agents.learned import _algo_class
+    from ..envs.sb3 import make_sb3_vec_env
+
+    torch.set_num_threads(torch_threads)
+    first = TRAIN_SEED_BASE + 100_000 * seed
+    assert not (EVAL_SEED_BASE <= first < EVAL_SEED_BASE + SET_SIZE)
+    venv = make_sb3_vec_env(env_id, num_envs=n_envs, seed=first, **env_kwargs)
+    eval_env = make_sb3_vec_env(env_id, num_envs=min(eval_episodes, 16),
+                                seed=EVAL_DURING_TRAINING, **env_kwargs)  # fmt: skip
+    every = max(1, steps // n_evals // n_envs)
+    if algo == "maskable_ppo":
+        from sb3_contrib.common.maskable.callbacks import MaskableEvalCallback as Eval
+    else:
+        from stable_baselines3.common.callbacks import EvalCallback as Eval
+    callbacks = CallbackList([
+        CheckpointCallback(max(1, steps // 5 // n_envs), str(out / "checkpoints"), "model"),
+        Eval(eval_env, n_eval_episodes=eval_episodes, eval_freq=every,
+             log_path=str(out / "eval"), deterministic=True, verbose=0),
+    ])  # fmt: skip
+    try:
+        import tensorboard  # noqa: F401
+
+        tb = str(out / "tb")
+    except ImportError:
+        tb = None
+    model = _algo_class(algo)(policy, venv, seed=seed, device="cpu", tensorboard_log=tb,
+                              verbose=0, **kwargs)  # fmt: skip
+    t0 = time.perf_counter()
+    model.learn(steps, callback=callbacks, progress_bar=progress)
+    wall = time.perf_counter() - t0
+    path = out / "model.zip"
+    model.save(path)
+    card = {
+        "algorithm": algo, "env_id": env_id, "env_kwargs": env_kwargs, "policy": policy,
+        "hyperparams": {k: v for k, v in hp.items()}, "n_envs": n_envs, "steps": steps,
+        "seed": seed, "train_seeds": [first, first + n_envs - 1],
+        "train_seeds_note": "each world's generator goes on from its seed at every reset",
+        "eval_during_training_seeds": [EVAL_DURING_TRAINING,
+                                       EVAL_DURING_TRAINING + min(eval_episodes, 16) - 1],
+        "wall_time_s": round(wall, 1), "cpu_count": os.cpu_count(), "torch_threads": torch_threads,
+        "python": platform.python_version(), "sha256": file_sha256(path),
+    }  # fmt: skip
+    import stable_baselines3
+
+    card["stable_baselines3"] = stable_baselines3.__version__
+    (out / "card.json").write_text(json.dumps(card, indent=2) + "\n")
+    _curve(out)
+    return path
+
+
+def _curve(out: Path) -> Path | None:
+    """``curve.png``: the evaluation return (mean and range over episodes) against steps."""
+    f = out / "eval" / "evaluations.npz"
+    if not f.is_file():
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    d = np.load(f)
+    r = d["results"]
+    fig, ax = plt.subplots(figsize=(5, 3.2), dpi=110)
+    ax.plot(d["timesteps"], r.mean(axis=1), marker="o", ms=3)
+    ax.fill_between(d["timesteps"], r.min(axis=1), r.max(axis=1), alpha=0.2)
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel("evaluation return")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    path = out / "curve.png"
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def add_parser(sub) -> None:
+    """Add the ``train`` subcommand to an argparse subparsers object."""
+    t = sub.add_parser("train", help="train a policy with Stable-Baselines3")
+    t.add_argument("--env", required=True, help="env id, e.g. iarc_gym/Intercept-v0")
+    t.add_argument("--algo", default="ppo", choices=["ppo", "sac", "maskable_ppo"])
+    t.add_argument("--seed", type=int, default=0, help="training seed, 0-99")
+    t.add_argument("--steps", type=int, default=None, help="env steps (default: the file's)")
+    t.add_argument("--n-envs", type=int, default=None, help="worlds (default: the file's)")
+    t.add_argument("--hyperparams", default=None, help="RL Zoo yml (default hyperparams/ALGO.yml)")
+    t.add_argument(
+        "--env-kwargs",
+        nargs="*",
+        default=[],
+        metavar="KEY=VALUE",
+        help="env keyword arguments, values as YAML (e.g. obs_frame=relative)",
+    )
+    t.add_argument("--eval-episodes", type=int, default=16)
+    t.add_argument("--out", required=True, help="output folder")
+    t.add_argument("--quiet", action="store_true", help="no progress bar")
+    t.set_defaults(func=cmd_train)
+
+
+def cmd_train(args) -> int:
+    import sys
+
+    import gymnasium as gym
+    import yaml
+
+    import iarc_gym  # noqa: F401  (registers the ids)
+
+    try:
+        kw = {}
+        for item in args.env_kwargs:
+            if "=" not in item:
+                raise ValueError(f"--env-kwargs takes KEY=VALUE, got {item!r}")
+            k, v = item.split("=", 1)
+            kw[k] = yaml.safe_load(v)
+        load_hyperparams(args.algo, args.env, args.hyperparams)
+        if args.steps is not None and args.steps < 1:
+            raise ValueError("--steps must be >= 1")
+        if not 0 <= args.seed < 100:
+            raise ValueError(f"--seed must be in [0, 100), got {args.seed}")
+        gym.make(args.env, **kw).close()  # bad ids and keywords fail here, clearly
+    except (ValueError, TypeError, gym.error.Error) as e:
+        print(f"iarc-gym train: error: {e}", file=sys.stderr)
+        return 2
+    path = train(args.env, args.algo, seed=args.seed, out=args.out, steps=args.steps,
+                 n_envs=args.n_envs, env_kwargs=kw, hyperparams=args.hyperparams,
+                 eval_episodes=args.eval_episodes, progress=not args.quiet)  # fmt: skip
+    card = json.loads((path.parent / "card.json").read_text())
+    print(f"wrote {path} ({card['steps']} steps in {card['wall_time_s']} s) and its card")
+    return 0
