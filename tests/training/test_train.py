@@ -1,0 +1,80 @@
+"""``iarc-gym train`` and RL Zoo with the shipped hyperparameters."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_train_writes_a_model_its_card_checkpoints_and_a_curve(tmp_path):
+    from iarc_gym.agents.learned import LearnedPolicy, file_sha256
+    from iarc_gym.cli import main
+    from iarc_gym.evaluation.seeds import is_evaluation_seed
+
+    out = tmp_path / "run"
+    rc = main(["train", "--algo", "ppo", "--env", "iarc_gym/Intercept-v0", "--steps", "4096",
+               "--n-envs", "8", "--eval-episodes", "4", "--out", str(out), "--quiet"])  # fmt: skip
+    assert rc == 0
+    card = json.loads((out / "card.json").read_text())
+    assert card["algorithm"] == "ppo" and card["env_id"] == "iarc_gym/Intercept-v0"
+    assert card["sha256"] == file_sha256(out / "model.zip") and card["steps"] == 4096
+    assert not any(is_evaluation_seed(s) for s in range(card["train_seeds"][0],
+                                                        card["train_seeds"][1] + 1))  # fmt: skip
+    assert (out / "curve.png").stat().st_size > 0 and list((out / "checkpoints").glob("*.zip"))
+    assert (out / "eval" / "evaluations.npz").is_file()
+    env = gym.make("iarc_gym/Intercept-v0")
+    pol = LearnedPolicy(env, out / "model.zip", trust=True)  # the card beside it
+    obs, _ = env.reset(seed=0)
+    assert env.action_space.contains(np.asarray(pol(obs), np.float32))
+
+
+def test_maskable_ppo_trains_the_macro_env(tmp_path):
+    pytest.importorskip("sb3_contrib")
+    from iarc_gym.cli import main
+
+    out = tmp_path / "macro"
+    rc = main(["train", "--algo", "maskable_ppo", "--env", "iarc_gym/Mission7aMacro-v0",
+               "--steps", "256", "--n-envs", "4", "--eval-episodes", "2", "--env-kwargs",
+               "n_targets=2", "time_limit=30", "--out", str(out), "--quiet"])  # fmt: skip
+    assert rc == 0
+    card = json.loads((out / "card.json").read_text())
+    assert card["env_kwargs"] == {"n_targets": 2, "time_limit": 30}
+
+
+@pytest.mark.parametrize(
+    "argv, msg",
+    [
+        (["--env", "iarc_gym/Nope-v0"], "Nope"),
+        (["--env", "iarc_gym/Intercept-v0", "--env-kwargs", "oops"], "KEY=VALUE"),
+        (["--env", "iarc_gym/Intercept-v0", "--env-kwargs", "bogus=1"], "bogus"),
+        (["--env", "iarc_gym/Intercept-v0", "--algo", "maskable_ppo"], "no entry"),
+        (["--env", "iarc_gym/Intercept-v0", "--seed", "100"], "seed"),
+    ],
+)
+def test_bad_arguments_end_with_one_line_and_exit_2(tmp_path, capsys, argv, msg):
+    from iarc_gym.cli import main
+
+    assert main(["train", *argv, "--out", str(tmp_path / "x"), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("iarc-gym train: error:") and msg in err and "\n" not in err
+
+
+def test_rl_zoo_trains_and_enjoys_with_the_shipped_hyperparameters(tmp_path):
+    pytest.importorskip("rl_zoo3")
+    common = ["--algo", "ppo", "--env", "iarc_gym/Intercept-v0", "--gym-packages", "iarc_gym",
+              "-f", str(tmp_path)]  # fmt: skip
+    subprocess.run([sys.executable, "-m", "rl_zoo3.train", *common, "--conf-file",
+                    str(ROOT / "hyperparams" / "ppo.yml"), "-n", "4096", "--eval-freq", "-1"],
+                   check=True, cwd=tmp_path, capture_output=True, timeout=300)  # fmt: skip
+    assert list(tmp_path.glob("ppo/iarc_gym-Intercept-v0_1/*.zip"))
+    subprocess.run([sys.executable, "-m", "rl_zoo3.enjoy", *common, "-n", "200", "--no-render"],
+                   check=True, cwd=tmp_path, capture_output=True, timeout=300)  # fmt: skip
