@@ -19,7 +19,8 @@ CONFIGS = {
     "firmware_kinematic_truth": ["--policies", SCRIPTED],
     "firmware_x8_truth": ["--policies", "planner,hover,pfpn", "--uav-model", "x8"],
     "rules_text_kinematic_truth": ["--policies", "planner,hover,pfpn", "--rules", "rules_text"],
-    "firmware_kinematic_perception": ["--policies", "planner,hover", "--obs-mode", "perception"],
+    # hover ignores its observation: its perception rows are its truth rows
+    "firmware_kinematic_perception": ["--policies", "planner", "--obs-mode", "perception"],
 }
 
 
@@ -30,7 +31,8 @@ def run(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default="baselines/mission7a")
     args = ap.parse_args(argv)
     for name in args.only:
-        cmd = ["benchmark", *CONFIGS[name], "--baseline", "hover", "--seed-set", "eval",
+        base = "hover" if "hover" in CONFIGS[name][1].split(",") else CONFIGS[name][1].split(",")[0]
+        cmd = ["benchmark", *CONFIGS[name], "--baseline", base, "--seed-set", "eval",
                "--episodes", str(args.episodes), "--out", f"{args.out}/{name}", "--batch", "50",
                "--quiet"]  # fmt: skip
         print(f"{name}: iarc-gym {' '.join(cmd)}", flush=True)

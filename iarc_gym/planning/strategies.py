@@ -62,9 +62,13 @@ class PlannerParams:
     block_clearance: float = 1.4
     """A block lands only this far from every obstacle (centre to centre) and from the
     arena's edges, m."""
-    search_altitude: float = 2.5
+    search_altitude: float = 2.8
     """Cruise height with the camera (``obs_mode="perception"``): its footprint grows
     with height, m (the ceiling is 3 m)."""
+    camera_travel_speed: float = 1.0
+    """With the camera, the speed assumed for the travel to a target, m/s: lower than
+    ``travel_speed``, so that the UAV prefers the targets near it, whose tracks are fresh
+    (a far track is old, and its target may be elsewhere)."""
     camera_clear_altitude: float = 0.9
     """With the camera, the height above the plate the UAV climbs to after a touch, where
     the camera's footprint keeps the spinning target in view, m."""
@@ -97,7 +101,8 @@ class GreedyPlanner:
             sp = dataclasses.replace(self.p.skills, cruise_altitude=a,
                                      clear_altitude=self.p.camera_clear_altitude,
                                      max_altitude=max(a, self.p.skills.max_altitude))  # fmt: skip
-            self.p = dataclasses.replace(self.p, skills=sp)
+            self.p = dataclasses.replace(self.p, skills=sp,
+                                         travel_speed=self.p.camera_travel_speed)  # fmt: skip
         body = self.view.uav_model.body_radius
         self.memory = TargetMemory(self.rules, body, self.p.memory) if self.camera else None
         self._target = np.zeros(0, np.int64)
