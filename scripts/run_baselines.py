@@ -14,7 +14,7 @@ import sys
 
 from iarc_gym.cli import main
 
-SCRIPTED = "planner,hover,greedy_touch,pf,pfpn,true_pn"
+SCRIPTED = "planner,planner_lookahead,no_uav,hover,greedy_touch,pf,pfpn,true_pn"
 CONFIGS = {
     "firmware_kinematic_truth": ["--policies", SCRIPTED],
     "firmware_x8_truth": ["--policies", "planner,hover,pfpn", "--uav-model", "x8"],

@@ -70,13 +70,15 @@ def _settings(args) -> dict:
 def _check(args) -> tuple[list[str], list[int], Path]:
     from .. import agents
     from ..vehicle import uav_model_names
+    from .run import NO_UAV
     from .seeds import seed_set
 
     policies = [p for p in args.policies.split(",") if p]
-    unknown = [p for p in policies if p not in agents.names()]
+    valid = agents.names() + ([NO_UAV] if args.env == "Mission7a-v0" else [])
+    unknown = [p for p in policies if p not in valid]
     if not policies or unknown:
         raise UsageError(f"unknown policy {', '.join(unknown) or '(none)'}; valid policies: "
-                         f"{', '.join(agents.names())}")  # fmt: skip
+                         f"{', '.join(valid)}")  # fmt: skip
     if args.baseline is not None and args.baseline not in policies:
         raise UsageError(f"--baseline {args.baseline} is not among --policies")
     if args.uav_model not in uav_model_names():

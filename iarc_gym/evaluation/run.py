@@ -87,13 +87,65 @@ def _row(policy: str, seed: int, info: dict, i: int, ws: dict, steps: int, lat: 
     )  # fmt: skip
 
 
+NO_UAV = "no_uav"
+"""The reference "policy" of an arena without a UAV: the targets and obstacles alone, on
+the same seeds (what the targets do by themselves)."""
+
+
+def no_uav_episodes(seeds: Iterable[int], *, rules=None, batch: int = 32,
+                    on_row: Callable[[EpisodeRow], None] | None = None,
+                    progress: Callable[[int], None] | None = None) -> list[EpisodeRow]:  # fmt: skip
+    """One 600 s run per seed of the world with no UAV (:data:`NO_UAV`), seeded as
+    Mission7a-v0 seeds its world (the same targets' noise and the same pole heights)."""
+    from gymnasium.utils import seeding
+
+    from ..rules import get_rules
+    from ..sim import World
+
+    ru = get_rules(rules)
+    seeds = [int(s) for s in seeds]
+    rows: list[EpisodeRow] = []
+    for start in range(0, len(seeds), batch):
+        chunk = seeds[start : start + batch]
+        w = World(len(chunk), 0, ru, uav_radius=0.3)
+        w.reset(rngs=[seeding.np_random(s)[0] for s in chunk])
+        steps = 0
+        while not w.done.all():
+            w.step(0.1)
+            steps += 1
+        st = w.state
+        for i, seed in enumerate(chunk):
+            out = (st.target_exit_edge[i] == int(Edge.NORTH)) & ~st.target_in_play[i]
+            times = np.sort(st.target_exit_time[i][out])
+            r = EpisodeRow(
+                policy=NO_UAV, seed=seed, herded=int(st.herded[i, 0]), lost=int(st.lost[i, 0]),
+                score=float(st.score[i, 0]), faults=0, faults_obstacle=0, faults_ceiling=0,
+                faults_arena=0, touches=0, blocks=0,
+                time_to_4=float(times[SUCCESS_HERDED - 1]) if len(times) >= SUCCESS_HERDED
+                else np.nan,
+                time=round(float(st.time[i]), 6), steps=steps,
+                end="terminated" if st.terminated[i] else "truncated",
+                latency_mean_ms=0.0, latency_p99_ms=0.0,
+                herded_times=";".join(f"{t:.1f}" for t in times),
+            )  # fmt: skip
+            rows.append(r)
+            if on_row is not None:
+                on_row(r)
+            if progress is not None:
+                progress(1)
+    return rows
+
+
 def mission7a_episodes(policy: str, seeds: Iterable[int], *, rules=None, uav_model=None,
                        obs_mode: str = "truth", batch: int = 32,
                        on_row: Callable[[EpisodeRow], None] | None = None,
                        progress: Callable[[int], None] | None = None,
                        ) -> list[EpisodeRow]:  # fmt: skip
     """Run ``policy`` (a name of :func:`iarc_gym.agents.names`) for one episode per seed
-    on Mission7a-v0, ``batch`` worlds at a time; returns the rows in seed order."""
+    on Mission7a-v0, ``batch`` worlds at a time; returns the rows in seed order.
+    :data:`NO_UAV` runs the arena without a UAV instead."""
+    if policy == NO_UAV:
+        return no_uav_episodes(seeds, rules=rules, batch=batch, on_row=on_row, progress=progress)
 
     def make_row(seed, info, i, u, steps, lat, end):
         return _row(policy, seed, info, i, u.world_state(int(i)), steps, lat, end)

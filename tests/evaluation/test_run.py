@@ -91,3 +91,26 @@ def test_intercept_rows_match_the_single_env():
         assert (r.time_to_contact == info["time_to_contact"]) or not math.isfinite(
             info["time_to_contact"]
         )
+
+
+def test_the_arena_without_a_uav_is_seeded_as_mission7a():
+    from gymnasium.utils import seeding
+
+    from iarc_gym.evaluation.run import NO_UAV, no_uav_episodes
+    from iarc_gym.rules import get_rules
+    from iarc_gym.sim import World
+
+    env = gym.make("iarc_gym/Mission7a-v0")
+    env.reset(seed=11)
+    w = World(1, 0, get_rules("firmware"), uav_radius=0.3)
+    w.reset(rngs=[seeding.np_random(11)[0]])
+    np.testing.assert_array_equal(
+        w.state.pole_height[0], env.unwrapped.world_state()["pole_height"]
+    )
+    assert w.state.rng_key[0] == env.unwrapped.world_state()["rng_key"]
+    rows = no_uav_episodes([11, 12], batch=2)
+    assert [r.policy for r in rows] == [NO_UAV, NO_UAV] and [r.seed for r in rows] == [11, 12]
+    for r in rows:
+        assert r.touches == 0 and r.faults == 0 and r.herded + r.lost <= 10
+        assert r.score == 2000 * r.herded - 1000 * r.lost
+    assert rows == no_uav_episodes([11, 12], batch=1)  # the batch does not matter
