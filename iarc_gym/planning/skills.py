@@ -66,6 +66,9 @@ class SkillParams:
     """The UAV's centre stays this far inside the arena's edges, m."""
     max_altitude: float = 2.0
     """Highest altitude the UAV commands, m (below the ceiling)."""
+    ceiling_brake: bool = False
+    """Cap the climb speed too, as the speed toward an edge, so that the UAV stops below
+    ``max_altitude`` after its lag (for a cruise close to the ceiling)."""
 
 
 def approach(uav: np.ndarray, aim: np.ndarray, aim_vel: np.ndarray, p: SkillParams) -> np.ndarray:
@@ -128,7 +131,8 @@ def safe(v, uav, obstacles, obstacle_vel, reach, half, p: SkillParams,
     the vehicle keeps for a while whatever it is told. The caps are applied
     ``filter_passes`` times over all obstacles, so that a push away from one does not
     drive the UAV into another. The arena: the same cap on the speed toward each edge,
-    with the gap to ``half - arena_inset``. The ceiling: no climb above ``max_altitude``."""
+    with the gap to ``half - arena_inset``. The ceiling: no climb above ``max_altitude``
+    (and, with ``ceiling_brake``, the climb speed capped like the speed toward an edge)."""
     v = v.copy()
     off = uav[:, None, :2] - obstacles
     d = np.linalg.norm(off, axis=-1)
@@ -158,5 +162,10 @@ def safe(v, uav, obstacles, obstacle_vel, reach, half, p: SkillParams,
                 p.repulsion_gain * g,
             )
             v[:, c] = sgn * np.minimum(sgn * v[:, c], allowed)  # fmt: skip
+    if p.ceiling_brake and uav_vel is not None:
+        g = p.max_altitude - uav[:, 2] - p.lag * np.maximum(uav_vel[:, 2], 0.0)
+        up = np.where(g > 0, np.minimum(np.sqrt(2.0 * p.brake_accel * np.maximum(g, 0.0)),
+                                        p.gap_gain * g), p.repulsion_gain * g)  # fmt: skip
+        v[:, 2] = np.minimum(v[:, 2], up)
     v[:, 2] = np.where(uav[:, 2] > p.max_altitude, np.minimum(v[:, 2], -0.5), v[:, 2])
     return v

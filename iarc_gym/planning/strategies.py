@@ -62,7 +62,7 @@ class PlannerParams:
     block_clearance: float = 1.4
     """A block lands only this far from every obstacle (centre to centre) and from the
     arena's edges, m."""
-    search_altitude: float = 2.8
+    search_altitude: float = 2.7
     """Cruise height with the camera (``obs_mode="perception"``): its footprint grows
     with height, m (the ceiling is 3 m)."""
     camera_travel_speed: float = 1.0
@@ -98,9 +98,11 @@ class GreedyPlanner:
         self.camera = "target_seen" in self.view.layout  # obs_mode="perception"
         if self.camera:
             a = self.p.search_altitude
+            top = min(a + 0.15, self.rules.ceiling - 0.1)
             sp = dataclasses.replace(self.p.skills, cruise_altitude=a,
                                      clear_altitude=self.p.camera_clear_altitude,
-                                     max_altitude=max(a, self.p.skills.max_altitude))  # fmt: skip
+                                     max_altitude=max(top, self.p.skills.max_altitude),
+                                     ceiling_brake=True)  # fmt: skip
             self.p = dataclasses.replace(self.p, skills=sp,
                                          travel_speed=self.p.camera_travel_speed)  # fmt: skip
         body = self.view.uav_model.body_radius

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from iarc_gym.planning.skills import SkillParams, block, safe, touch
+from iarc_gym.planning.skills import SkillParams, block, hold, safe, touch
 
 P = SkillParams()
 REACH = 0.47
@@ -50,3 +50,30 @@ def test_touch_descends_only_over_a_driving_target_and_block_lands_ahead():
     b = block(np.array([[0.0, P.block_ahead, 1.0]]), np.zeros((1, 2)), head, spot,
               np.array([False]), P)  # fmt: skip
     assert b[0, 2] == -P.descend_speed  # over the spot ahead of it: down to the floor
+
+
+def test_the_ceiling_brake_stops_a_climb_below_max_altitude_after_the_lag():
+    """A kinematic UAV climbing flat out toward a cruise just under the ceiling stops
+    below ``max_altitude`` when the climb is braked, and overshoots it without the brake."""
+    import dataclasses
+
+    from iarc_gym.vehicle import make_uav_model
+
+    model = make_uav_model("kinematic")
+    for brake in (True, False):
+        sp = dataclasses.replace(SkillParams(), cruise_altitude=2.7, max_altitude=2.85,
+                                 ceiling_brake=brake)  # fmt: skip
+        pos = np.array([[[0.0, 0.0, 0.1]]])
+        vel = np.zeros((1, 1, 3))
+        extra = np.zeros((1, 1, model.extra_size))
+        top = 0.0
+        for _ in range(100):
+            v = hold(pos[:, 0], np.zeros((1, 2)), sp)
+            v = safe(v, pos[:, 0], np.full((1, 1, 2), 50.0), np.zeros((1, 1, 2)), 0.5, 10.0, sp,
+                     vel[:, 0])  # fmt: skip
+            model.step(pos, vel, extra, v[:, None], np.zeros((1, 1)), np.ones(1, bool), 0.1)
+            top = max(top, pos[0, 0, 2])
+        if brake:
+            assert top < 2.85
+        else:
+            assert top > 2.85
