@@ -69,6 +69,33 @@ _MAV_TYPE_OCTOROTOR = 14
 _MAV_TYPE_GCS = 6
 _MAV_STATE_STANDBY, _MAV_STATE_ACTIVE = 3, 4
 _ACCEPTED, _TEMP_REJECTED, _DENIED, _UNSUPPORTED, _FAILED = 0, 1, 2, 3, 4
+
+RECEIVE_BUDGET_S = 0.02
+"""Wall seconds a tick may spend reading the link (a flood waits for the next ticks)."""
+
+PARAMS_PER_TICK = 8
+"""PARAM_VALUE messages sent per physics tick while answering PARAM_REQUEST_LIST."""
+
+
+def _number(x: float, what: str, unused: float | None = None) -> float:
+    """``x`` as a finite float; NaN is ``unused`` when the parameter may be left unused
+    (MAVLink's convention), else ``ValueError`` naming ``what``."""
+    x = float(x)
+    if math.isnan(x) and unused is not None:
+        return unused
+    if not math.isfinite(x):
+        raise ValueError(f"{what} is {x}")
+    return x
+
+
+def _whole(x: float, what: str, unused: int | None = None) -> int:
+    """``x`` as an int (see :func:`_number`); ``ValueError`` beyond 32 bits."""
+    v = _number(x, what, None if unused is None else float(unused))
+    if abs(v) > 2**31:
+        raise ValueError(f"{what} is {x}")
+    return int(v)
+
+
 _CMD = dict(
     NAV_LAND=21,
     NAV_TAKEOFF=22,
@@ -275,6 +302,10 @@ class SimVehicle:
         self.rc_channels: list[int] | None = None
         self.statustext: list[str] = []
         self.received_types: dict[str, int] = {}
+        self._param_queue: list[int] = []
+        self.rejected = 0
+        """Messages a handler could not act on (each answered with a STATUSTEXT)."""
+        self._parser_reset = 0
         self.conn = None
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -304,6 +335,8 @@ class SimVehicle:
             source_system=int(self.p.system_id),
             source_component=int(self.p.component_id),
         )
+        self.conn.mav.robust_parsing = True
+        self._parser_reset = self.conn.mav.expected_length
         self._stop.clear()
         self._thread = threading.Thread(target=self._run, name="sim-vehicle", daemon=True)
         self._thread.start()
@@ -313,7 +346,7 @@ class SimVehicle:
         """Stop the thread and close the link."""
         self._stop.set()
         if self._thread is not None:
-            self._thread.join(timeout=2.0)
+            self._thread.join(timeout=10.0)
             self._thread = None
         if self.conn is not None:
             self.conn.close()
@@ -380,14 +413,41 @@ class SimVehicle:
         except BaseException as e:  # kept for the tests to see
             self.error = e
 
+    def _messages(self) -> list | None:
+        """The messages of the next datagram (UDP: a datagram never continues in the next,
+        so a truncated frame is dropped with it instead of swallowing the frames that
+        follow), or of the next frame on other links; None when nothing is waiting."""
+        conn = self.conn
+        mav = conn.mav
+        if not hasattr(conn, "udp_server"):  # a stream link: frame by frame
+            try:
+                m = conn.recv_msg()
+            except Exception:
+                return []  # a frame pymavlink could not decode: dropped
+            return None if m is None else [m]
+        data = conn.recv()
+        if not data:
+            return None
+        if conn.first_byte:
+            conn.auto_mavlink_version(data)
+        try:
+            msgs = mav.parse_buffer(data) or []
+        except Exception:
+            msgs = []
+        mav.buf, mav.buf_index = bytearray(), 0  # nothing of this datagram carries on
+        mav.expected_length, mav.have_prefix_error = self._parser_reset, False
+        for m in msgs:
+            conn.post_message(m)
+        return msgs
+
     def _receive(self) -> None:
         misses = 0
+        until = time.monotonic() + RECEIVE_BUDGET_S
         for _ in range(500):
-            try:
-                m = self.conn.recv_msg()
-            except Exception:
-                m = None  # a frame pymavlink could not decode: dropped
-            if m is None:
+            if time.monotonic() > until:
+                return  # the rest waits for the next tick: the physics keeps its pace
+            msgs = self._messages()
+            if msgs is None:
                 misses += 1
                 if misses >= 2:
                     return
@@ -395,16 +455,19 @@ class SimVehicle:
             misses = 0
             if not self.link_up:
                 continue
-            t = m.get_type()
-            if t == "BAD_DATA" or t.startswith("UNKNOWN"):
-                continue
-            self.received_types[t] = self.received_types.get(t, 0) + 1
-            handler = getattr(self, "_on_" + t, None)
-            if handler is not None:
+            for m in msgs:
+                t = m.get_type()
+                if t == "BAD_DATA" or t.startswith("UNKNOWN"):
+                    continue
+                self.received_types[t] = self.received_types.get(t, 0) + 1
+                handler = getattr(self, "_on_" + t, None)
+                if handler is None:
+                    continue
                 try:
                     handler(m)
-                except (AttributeError, TypeError, ValueError, KeyError):
-                    pass  # a message we cannot read: ignored, as an autopilot would
+                except Exception as e:  # noqa: BLE001 - no packet may stop the vehicle
+                    self.rejected += 1
+                    self._text(f"{t} rejected: {type(e).__name__}")
 
     def _send(self, name: str, *args) -> None:
         if self.link_up:
@@ -429,6 +492,7 @@ class SimVehicle:
 
     def _text(self, text: str, severity: int = 4) -> None:
         self.statustext.append(text)
+        del self.statustext[:-200]  # the latest only: a flood of bad packets is bounded
         self._send("statustext", severity, text.encode()[:50])
 
     def _on_COMMAND_LONG(self, m) -> None:
@@ -436,28 +500,44 @@ class SimVehicle:
             return
         params = (m.param1, m.param2, m.param3, m.param4, m.param5, m.param6, m.param7)
         self.commands.append((int(m.command), params))
+        del self.commands[:-1000]  # the latest only
         c = int(m.command)
+        try:
+            result = self._command(c, m)
+        except (ValueError, OverflowError) as e:
+            self._text(f"command {c} denied: {e}")
+            result = _DENIED
+        self._ack(c, result, m)
+
+    def _command(self, c: int, m) -> int:
+        """The result of COMMAND_LONG ``c``; ``ValueError`` for a parameter that must be a
+        finite number and is not (NaN is "unused" only where MAVLink says so)."""
         if c == _CMD["DO_SET_MODE"]:
-            result = self._cmd_set_mode(m.param2, m.param3)
+            result = self._cmd_set_mode(
+                _whole(m.param2, "custom mode"), _whole(m.param3, "sub mode", 0)
+            )
         elif c == _CMD["ARM_DISARM"]:
-            result = self._cmd_arm(m.param1, m.param2)
+            result = self._cmd_arm(_number(m.param1, "arm"), _number(m.param2, "force", 0.0))
         elif c == _CMD["NAV_TAKEOFF"]:
             result = self._cmd_takeoff(m.param7)
         elif c == _CMD["NAV_LAND"]:
             self._enter_mode(land_mode(self.personality))
             result = _ACCEPTED
         elif c == _CMD["SET_MESSAGE_INTERVAL"]:
-            result = self._cmd_interval(int(m.param1), m.param2)
+            result = self._cmd_interval(_whole(m.param1, "message id"),
+                                        _number(m.param2, "interval"))  # fmt: skip
         elif c in (_CMD["REQUEST_MESSAGE"], _CMD["REQUEST_AUTOPILOT_CAPABILITIES"]):
-            result = self._cmd_request_message(148 if c == 520 else int(m.param1))
+            result = self._cmd_request_message(148 if c == 520 else _whole(m.param1, "message id"))
         else:
             result = _UNSUPPORTED
-        self._ack(c, result, m)
+        return result
 
     def _on_COMMAND_INT(self, m) -> None:
         self._ack(int(m.command), _UNSUPPORTED, m)
 
     def _on_SET_MODE(self, m) -> None:
+        if m.target_system not in (0, self.p.system_id):
+            return
         cm = int(m.custom_mode)
         if self.personality is Autopilot.PX4:
             r = self._cmd_set_mode((cm >> 16) & 0xFF, (cm >> 24) & 0xFF)
@@ -559,7 +639,7 @@ class SimVehicle:
             return  # PX4 does not implement it
         names = _STREAMS.get(int(m.req_stream_id), ())
         for n in names:
-            on = m.start_stop and m.req_message_rate > 0
+            on = m.start_stop and 0 < m.req_message_rate
             self._intervals[n] = 1.0 / m.req_message_rate if on else None
             self._next_due[n] = self.t
 
@@ -571,8 +651,14 @@ class SimVehicle:
             self._sp_times.popleft()
         if m.type_mask & 0b111000:
             return  # not a velocity setpoint: counted for PX4's stream only
-        v_enu, _, rate = ned_to_enu([m.vx, m.vy, m.vz], yaw=0.0, yaw_rate=m.yaw_rate)
-        if m.type_mask & (1 << 11):
+        rate_used = not m.type_mask & (1 << 11)
+        vals = (m.vx, m.vy, m.vz) + ((m.yaw_rate,) if rate_used else ())
+        if not all(math.isfinite(v) for v in vals):
+            self._text("setpoint dropped: NaN or inf velocity")
+            return
+        v_enu, _, rate = ned_to_enu([m.vx, m.vy, m.vz], yaw=0.0,
+                                    yaw_rate=m.yaw_rate if rate_used else 0.0)  # fmt: skip
+        if not rate_used:
             rate = 0.0
         self._sp = np.array([v_enu[0], v_enu[1], v_enu[2], rate])
         self._sp_time = self.t
@@ -583,8 +669,9 @@ class SimVehicle:
         self.rc_channels = [getattr(m, f"chan{i}_raw") for i in range(1, 9)]
 
     def _on_PARAM_REQUEST_LIST(self, m) -> None:
-        for i in range(len(self._param_names)):
-            self._send_param(i)
+        # sent from the telemetry loop, a few a tick, as autopilots do; a new request
+        # starts the list again (so a flood of requests costs no more than one)
+        self._param_queue = list(range(len(self._param_names)))
 
     def _on_PARAM_REQUEST_READ(self, m) -> None:
         pid = m.param_id if isinstance(m.param_id, str) else m.param_id.decode()
@@ -746,6 +833,10 @@ class SimVehicle:
         return {name: None for name in _MSG}
 
     def _telemetry(self) -> None:
+        if self._param_queue:
+            for i in self._param_queue[:PARAMS_PER_TICK]:
+                self._send_param(i)
+            del self._param_queue[:PARAMS_PER_TICK]
         if self.t >= self._next_hb:
             self._next_hb = self.t + self.p.heartbeat_period_s
             self._heartbeat()

@@ -1,0 +1,168 @@
+"""No packet stops the simulated vehicle: 100,000 packets of random bytes, truncated
+frames and every handled message with NaN, inf and extreme fields; it answers a
+heartbeat and a command afterwards."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+from iarc_gym.mavlink._deps import mavutil
+
+HANDLED = ["HEARTBEAT", "COMMAND_LONG", "COMMAND_INT", "SET_MODE", "REQUEST_DATA_STREAM",
+           "SET_POSITION_TARGET_LOCAL_NED", "RC_CHANNELS_OVERRIDE", "PARAM_REQUEST_LIST",
+           "PARAM_REQUEST_READ", "PARAM_SET", "MISSION_REQUEST_LIST"]  # fmt: skip
+FLOATS = [math.nan, math.inf, -math.inf, 0.0, -0.0, 1e38, -1e38, 1e-45, 1.0, -1.0, 400.0]
+INT_BOUNDS = {"uint8_t": (0, 255), "int8_t": (-128, 127), "uint16_t": (0, 65535),
+              "int16_t": (-32768, 32767), "uint32_t": (0, 2**32 - 1),
+              "int32_t": (-(2**31), 2**31 - 1), "uint64_t": (0, 2**64 - 1),
+              "int64_t": (-(2**63), 2**63 - 1)}  # fmt: skip
+COMMANDS = [11, 22, 21, 176, 400, 511, 512, 520, 0, 65535]  # modes, takeoff, land, arm, ...
+
+
+def _value(rng, ftype, name, system_id):
+    if ftype in ("float", "double"):
+        return (
+            FLOATS[rng.integers(len(FLOATS))] if rng.random() < 0.7 else float(rng.normal(0, 1e4))
+        )
+    lo, hi = INT_BOUNDS[ftype]
+    if name == "target_system":
+        return int(rng.choice([0, system_id, 255]))
+    if name == "command":
+        return int(rng.choice(COMMANDS))
+    edge = rng.random()
+    if edge < 0.3:
+        return lo
+    if edge < 0.6:
+        return hi
+    return int(rng.integers(lo, hi, endpoint=True, dtype=np.uint64 if lo >= 0 else np.int64))
+
+
+def _message(rng, mav, name, system_id):
+    msg_cls = getattr(__import__(type(mav).__module__, fromlist=["x"]),
+                      f"MAVLink_{name.lower()}_message")  # fmt: skip
+    args = []
+    lengths = dict(zip(msg_cls.ordered_fieldnames, msg_cls.array_lengths, strict=True))
+    for fname, ftype in zip(msg_cls.fieldnames, msg_cls.fieldtypes, strict=True):
+        alen = lengths[fname]
+        if ftype == "char":
+            n = alen or 1
+            args.append(bytes(rng.integers(0, 256, rng.integers(0, n + 1), dtype=np.uint8)))
+        elif alen:
+            args.append([_value(rng, ftype, fname, system_id) for _ in range(alen)])
+        else:
+            args.append(_value(rng, ftype, fname, system_id))
+    return getattr(mav, name.lower() + "_encode")(*args).pack(mav)
+
+
+def _packets(mav, n, seed, system_id):
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < n:
+        r = rng.random()
+        if r < 0.6:
+            out.append(_message(rng, mav, HANDLED[rng.integers(len(HANDLED))], system_id))
+        elif r < 0.75:  # a valid frame cut short, or with bytes flipped
+            f = bytearray(_message(rng, mav, HANDLED[rng.integers(len(HANDLED))], system_id))
+            if rng.random() < 0.5:
+                f = f[: rng.integers(1, len(f))]
+            else:
+                f[rng.integers(len(f))] ^= 0xFF
+            out.append(bytes(f))
+        elif r < 0.8:
+            out.append(bytes([0xFD, 0xFF]))
+        else:
+            out.append(bytes(rng.integers(0, 256, rng.integers(1, 300), dtype=np.uint8)))
+    return out
+
+
+@pytest.mark.parametrize("personality", ["arducopter", "px4"])
+def test_no_packet_stops_the_vehicle(make_sim, personality):
+    sim = make_sim(personality, time_scale=20.0)
+    gcs = mavutil().mavlink_connection(f"udpout:127.0.0.1:{sim.port}", source_system=255,
+                                       source_component=190)  # fmt: skip
+    try:
+        n = 50_000  # per personality: 100,000 in all
+        packets = _packets(gcs.mav, n, seed=1 if personality == "px4" else 0,
+                           system_id=int(sim.p.system_id))  # fmt: skip
+        before = sum(sim.received_types.values())
+        for i in range(0, n, 100):
+            for pkt in packets[i : i + 100]:
+                gcs.write(pkt)
+            time.sleep(0.003)  # the vehicle reads up to 500 a tick: let it drain
+        assert sim.error is None and sim._thread.is_alive()
+        # it still answers: a heartbeat, and an acknowledged command
+        gcs.mav.heartbeat_send(6, 8, 0, 0, 4)
+        end = time.monotonic() + 10.0
+        hb = ack = None
+        while time.monotonic() < end and (hb is None or ack is None):
+            gcs.mav.command_long_send(int(sim.p.system_id), 1, 512, 0, 0.0, 0, 0, 0, 0, 0, 0)
+            m = gcs.recv_match(blocking=True, timeout=0.1)
+            if m is None:
+                continue
+            if m.get_type() == "HEARTBEAT" and m.get_srcSystem() == int(sim.p.system_id):
+                hb = m
+            if m.get_type() == "COMMAND_ACK" and m.command == 512:
+                ack = m
+        assert hb is not None and ack is not None
+        assert sim.error is None
+        assert sum(sim.received_types.values()) - before > n // 4  # most were read
+        assert np.isfinite(sim.position_enu).all() and np.isfinite(sim.velocity_enu).all()
+        assert len(sim.statustext) <= 200
+    finally:
+        gcs.close()
+
+
+def _gcs(sim):
+    return mavutil().mavlink_connection(f"udpout:127.0.0.1:{sim.port}", source_system=255,
+                                        source_component=190)  # fmt: skip
+
+
+def _ack(gcs, command, timeout=5.0):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        m = gcs.recv_match(type="COMMAND_ACK", blocking=True, timeout=0.1)
+        if m is not None and m.command == command:
+            return m
+    return None
+
+
+def test_nan_means_unused_where_mavlink_says_so_and_denied_elsewhere(make_sim):
+    sim = make_sim("px4", time_scale=20.0)
+    gcs = _gcs(sim)
+    try:
+        gcs.mav.heartbeat_send(6, 8, 0, 0, 4)
+        # ARM with NaN in the unused force field (what MAVSDK sends): answered
+        gcs.mav.command_long_send(1, 1, 400, 0, 1.0, math.nan, math.nan, math.nan, math.nan,
+                                  math.nan, math.nan)  # fmt: skip
+        assert _ack(gcs, 400) is not None
+        # a message id of inf: denied, with a STATUSTEXT, and the vehicle goes on
+        gcs.mav.command_long_send(1, 1, 511, 0, math.inf, 1e6, 0, 0, 0, 0, 0)
+        a = _ack(gcs, 511)
+        assert a is not None and a.result == 2  # DENIED
+        assert any("511" in t for t in sim.statustext)
+        # a NaN velocity setpoint is dropped, with a STATUSTEXT
+        n = sim.setpoints_received
+        gcs.mav.set_position_target_local_ned_send(0, 1, 1, 1, 0b110111000111, 0, 0, 0,
+                                                   math.nan, 0, 0, 0, 0, 0, 0, 0)  # fmt: skip
+        end = time.monotonic() + 5.0
+        while time.monotonic() < end and not any("setpoint dropped" in t for t in sim.statustext):
+            time.sleep(0.01)
+        assert sim.setpoints_received == n and sim.error is None
+    finally:
+        gcs.close()
+
+
+def test_a_truncated_frame_does_not_swallow_the_next_datagram(make_sim):
+    sim = make_sim("arducopter", time_scale=20.0)
+    gcs = _gcs(sim)
+    try:
+        gcs.mav.heartbeat_send(6, 8, 0, 0, 4)
+        gcs.write(bytes([0xFD, 0xFF]))  # the start of a 255-byte frame that never comes
+        gcs.mav.command_long_send(1, 1, 512, 0, 0.0, 0, 0, 0, 0, 0, 0)
+        assert _ack(gcs, 512, timeout=1.0) is not None  # at once, not after 2 s
+    finally:
+        gcs.close()
