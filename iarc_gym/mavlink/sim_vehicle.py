@@ -105,6 +105,8 @@ _CMD = dict(
     REQUEST_MESSAGE=512,
     REQUEST_AUTOPILOT_CAPABILITIES=520,
 )
+_INT_COMMANDS = frozenset({21, 22, 176, 400, 511, 512, 520})
+"""The commands COMMAND_INT carries here (as COMMAND_LONG, NAV_TAKEOFF's altitude in z)."""
 _MSG = dict(SYS_STATUS=1, ATTITUDE=30, LOCAL_POSITION_NED=32, GLOBAL_POSITION_INT=33)
 _STREAMS = {0: tuple(_MSG), 2: ("SYS_STATUS",), 6: ("LOCAL_POSITION_NED", "GLOBAL_POSITION_INT")}
 _STREAMS[10] = ("ATTITUDE",)
@@ -495,8 +497,15 @@ class SimVehicle:
         del self.statustext[:-200]  # the latest only: a flood of bad packets is bounded
         self._send("statustext", severity, text.encode()[:50])
 
+    def _for_me(self, m) -> bool:
+        """The message is for this vehicle: its system and component, or a broadcast (0)."""
+        return m.target_system in (0, self.p.system_id) and getattr(m, "target_component", 0) in (
+            0,
+            self.p.component_id,
+        )
+
     def _on_COMMAND_LONG(self, m) -> None:
-        if m.target_system not in (0, self.p.system_id):
+        if not self._for_me(m):
             return
         params = (m.param1, m.param2, m.param3, m.param4, m.param5, m.param6, m.param7)
         self.commands.append((int(m.command), params))
@@ -533,10 +542,29 @@ class SimVehicle:
         return result
 
     def _on_COMMAND_INT(self, m) -> None:
-        self._ack(int(m.command), _UNSUPPORTED, m)
+        """The commands without a position as COMMAND_LONG (param1-4, then x, y as plain
+        numbers and z); NAV_TAKEOFF takes its altitude from z. The rest: UNSUPPORTED."""
+        if not self._for_me(m):
+            return
+        c = int(m.command)
+        if c not in _INT_COMMANDS:
+            self._ack(c, _UNSUPPORTED, m)
+            return
+
+        class _Long:  # COMMAND_LONG's fields for the shared dispatch
+            param1, param2, param3, param4 = m.param1, m.param2, m.param3, m.param4
+            param5, param6, param7 = float(m.x), float(m.y), m.z
+
+        self.commands.append((c, (m.param1, m.param2, m.param3, m.param4, m.x, m.y, m.z)))
+        try:
+            result = self._command(c, _Long)
+        except (ValueError, OverflowError) as e:
+            self._text(f"command {c} denied: {e}")
+            result = _DENIED
+        self._ack(c, result, m)
 
     def _on_SET_MODE(self, m) -> None:
-        if m.target_system not in (0, self.p.system_id):
+        if not self._for_me(m):
             return
         cm = int(m.custom_mode)
         if self.personality is Autopilot.PX4:
@@ -644,7 +672,7 @@ class SimVehicle:
             self._next_due[n] = self.t
 
     def _on_SET_POSITION_TARGET_LOCAL_NED(self, m) -> None:
-        if m.target_system not in (0, self.p.system_id) or m.coordinate_frame != 1:
+        if not self._for_me(m) or m.coordinate_frame != 1:
             return
         self._sp_times.append(self.t)
         while self.t - self._sp_times[0] > 1.0:

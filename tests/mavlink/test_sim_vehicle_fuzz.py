@@ -166,3 +166,24 @@ def test_a_truncated_frame_does_not_swallow_the_next_datagram(make_sim):
         assert _ack(gcs, 512, timeout=1.0) is not None  # at once, not after 2 s
     finally:
         gcs.close()
+
+
+def test_command_int_and_the_target_component(make_sim):
+    sim = make_sim("arducopter", time_scale=20.0)
+    gcs = _gcs(sim)
+    try:
+        gcs.mav.heartbeat_send(6, 8, 0, 0, 4)
+        # for another component: not executed, not answered
+        gcs.mav.command_long_send(1, 99, 512, 0, 0.0, 0, 0, 0, 0, 0, 0)
+        assert _ack(gcs, 512, timeout=0.5) is None
+        # COMMAND_INT carries the commands without a position; the others are unsupported
+        gcs.mav.command_int_send(
+            1, 1, 0, 512, 0, 0, 33.0, 0, 0, 0, 0, 0, 0.0
+        )  # GLOBAL_POSITION_INT
+        a = _ack(gcs, 512)
+        assert a is not None and a.result == 0
+        gcs.mav.command_int_send(1, 0, 0, 192, 0, 0, -1, 0, 0, 0, 0, 0, 5.0)  # DO_REPOSITION
+        a = _ack(gcs, 192)
+        assert a is not None and a.result == 3  # UNSUPPORTED
+    finally:
+        gcs.close()
