@@ -14,8 +14,10 @@ import sys
 
 from iarc_gym.cli import main
 
-SCRIPTED = ("planner,planner_lookahead,no_uav,hover,greedy_touch,khatib,pf,pf_scaled,pfpn_unscaled,"
-            "pfpn,true_pn,augmented_pn")
+SCRIPTED = (
+    "planner,planner_lookahead,no_uav,hover,greedy_touch,khatib,pf,pf_scaled,pfpn_unscaled,"
+    "pfpn,true_pn,augmented_pn"
+)
 CONFIGS = {
     "firmware_kinematic_truth": ["--policies", SCRIPTED],
     "firmware_x8_truth": ["--policies", "planner,hover,pfpn", "--uav-model", "x8"],
