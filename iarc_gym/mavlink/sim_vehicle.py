@@ -105,6 +105,10 @@ _CMD = dict(
     REQUEST_MESSAGE=512,
     REQUEST_AUTOPILOT_CAPABILITIES=520,
 )
+_SW_VERSION = {Autopilot.ARDUPILOT: (4, 5, 7), Autopilot.PX4: (1, 15, 4)}
+"""The flight software versions AUTOPILOT_VERSION reports (the releases whose behaviour
+each personality follows)."""
+
 _INT_COMMANDS = frozenset({21, 22, 176, 400, 511, 512, 520})
 """The commands COMMAND_INT carries here (as COMMAND_LONG, NAV_TAKEOFF's altitude in z)."""
 _MSG = dict(SYS_STATUS=1, ATTITUDE=30, LOCAL_POSITION_NED=32, GLOBAL_POSITION_INT=33)
@@ -600,6 +604,9 @@ class SimVehicle:
             if self.armed:
                 return _ACCEPTED
             if not force:
+                if self.personality is Autopilot.ARDUPILOT and self.mode in ("LAND", "RTL"):
+                    self._text("Arm: Mode not armable")
+                    return _FAILED
                 if not self.position_valid:
                     self._text("PreArm: Need Position Estimate")
                     return _FAILED
@@ -652,9 +659,12 @@ class SimVehicle:
 
     def _cmd_request_message(self, msg_id: int) -> int:
         if msg_id == 148:
-            caps = 4 | 128 | 256 | 8192  # PARAM_FLOAT, SET_POSITION_TARGET_LOCAL_NED,
-            # SET_POSITION_TARGET_GLOBAL_INT, MAVLINK2
-            self._send("autopilot_version", caps, 0, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, 0)
+            caps = 4 | 128 | 8192  # PARAM_FLOAT, SET_POSITION_TARGET_LOCAL_NED, MAVLINK2: what
+            # it honours (not SET_POSITION_TARGET_GLOBAL_INT)
+            major, minor, patch = _SW_VERSION[self.personality]
+            sw = (major << 24) | (minor << 16) | (patch << 8) | 255  # an official release
+            self._send("autopilot_version", caps, sw, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0,
+                       int(self.p.system_id))  # fmt: skip
             return _ACCEPTED
         names = [n for n, i in _MSG.items() if i == msg_id]
         if not names:

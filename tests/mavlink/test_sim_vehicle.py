@@ -228,3 +228,29 @@ def test_pymavlink_ground_station_helpers(make_sim, personality):
         assert set(gcs.params) == set(sim.param_table)
     finally:
         gcs.close()
+
+
+def test_arducopter_does_not_arm_in_land_or_rtl(make_sim, gcs):
+    sim = make_sim("arducopter")
+    g = gcs(sim)
+    wait_until(lambda: sim.position_valid, what="a position estimate")
+    for mode in ("LAND", "RTL"):
+        sim.pilot_set_mode(mode)
+        ack = g.command(400, 1.0)
+        assert ack is not None and ack.result == 4 and not sim.armed  # FAILED
+        assert "Arm: Mode not armable" in sim.statustext
+    sim.pilot_set_mode("GUIDED")
+    ack = g.command(400, 1.0)
+    assert ack is not None and ack.result == 0 and sim.armed
+
+
+def test_autopilot_version_reports_a_release_and_only_what_it_honours(make_sim, gcs, personality):
+    sim = make_sim(personality)
+    g = gcs(sim)
+    g.command(520, 1.0)
+    v = next((m for m in g.seen if m.get_type() == "AUTOPILOT_VERSION"), None)
+    v = v or g.recv("AUTOPILOT_VERSION")
+    assert (
+        v is not None and v.flight_sw_version >> 24 in (1, 4) and v.flight_sw_version & 0xFF == 255
+    )
+    assert v.capabilities & 128 and not v.capabilities & 256  # LOCAL_NED yes, GLOBAL_INT no
