@@ -19,8 +19,9 @@ without hardware"):
   default streams.
 
 The failsafe parameters default to landing (FS_GCS_ENABLE 5, NAV_DLL_ACT 3), the values
-docs/mavlink.md recommends, not the autopilots' factory defaults (both off). RTL lands
-where the vehicle is (there is no return indoors). RC_CHANNELS_OVERRIDE is recorded in
+docs/mavlink.md recommends, not the autopilots' factory defaults (both off). RTL climbs
+to RTL_ALT (cm; 300 here, 1500 from the factory) or RTL_RETURN_ALT (m; 3 here, 60 from
+the factory), flies home (the start point) and lands there. RC_CHANNELS_OVERRIDE is recorded in
 :attr:`SimVehicle.rc_channels` but does not fly the vehicle (no pilot modes are
 simulated). Every duration is in simulated seconds; ``time_scale`` runs the simulation
 that many times faster than the wall clock.
@@ -120,6 +121,9 @@ _SENSORS = 1 | 2 | 4 | 8 | 32 | 1024 | 2048 | 16384
 _HOLD_MODES = {"STABILIZE", "ALT_HOLD", "LOITER", "BRAKE", "POSCTL", "ALTCTL", "AUTO.LOITER"}
 _HOLD_MODES |= {"MANUAL", "STABILIZED", "ACRO"}
 _LAND_MODES = {"LAND", "RTL", "AUTO.LAND", "AUTO.RTL"}
+"""Modes that end on the floor and disarm there."""
+_RTL_MODES = {"RTL", "AUTO.RTL"}
+"""Modes that climb, fly home and land (:meth:`SimVehicle._return_home`)."""
 _PX4_OBL_ACT = {0: "POSCTL", 1: "ALTCTL", 2: "POSCTL", 3: "AUTO.RTL", 4: "AUTO.LAND"}
 _PX4_OBL_ACT[5] = "AUTO.LOITER"
 _PX4_DLL_ACT = {1: "AUTO.LOITER", 2: "AUTO.RTL", 3: "AUTO.LAND"}
@@ -141,6 +145,7 @@ def default_parameters(personality: str) -> dict[str, tuple[float, int]]:
             "FS_GCS_ENABLE": (5, _INT32),
             "FS_GCS_TIMEOUT": (5.0, r),
             "LAND_SPEED": (50, _INT32),
+            "RTL_ALT": (300, _INT32),
             "DISARM_DELAY": (10, _INT32),
             "ANGLE_MAX": (4500, _INT32),
             "RCMAP_ROLL": (1, _INT32),
@@ -156,6 +161,7 @@ def default_parameters(personality: str) -> dict[str, tuple[float, int]]:
             "NAV_DLL_ACT": (3, _INT32),
             "COM_DL_LOSS_T": (10, _INT32),
             "MPC_LAND_SPEED": (0.7, r),
+            "RTL_RETURN_ALT": (3.0, r),
             "MIS_TAKEOFF_ALT": (2.5, r),
             "COM_DISARM_LAND": (2.0, r),
             "COM_DISARM_PRFLT": (10.0, r),
@@ -202,6 +208,8 @@ class SimVehicleParams:
     takeoff_tolerance_m: float = 0.03
     hold_gain: float = 1.5
     hold_speed_max: float = 1.0
+    rtl_home_radius_m: float = 0.3
+    """RTL lands once this close to home horizontally, m."""
     land_detect_s: float = 0.5
     land_detect_speed: float = 0.1
     floor_tolerance_m: float = 1e-3
@@ -290,6 +298,7 @@ class SimVehicle:
         self.battery_percent = 100.0
         self.link_up = True
         self._hold = np.zeros(3)
+        self._rtl_phase, self._rtl_descending = 0, False
         self._takeoff_alt: float | None = None
         self._armed_since = 0.0
         self._landed_since: float | None = None
@@ -750,6 +759,7 @@ class SimVehicle:
     def _enter_mode(self, name: str) -> None:
         if name != self.mode:
             self._hold = self.position_enu
+            self._rtl_phase, self._rtl_descending = 0, False
         self.mode = name
         self._landed_since = None
 
@@ -821,12 +831,37 @@ class SimVehicle:
             self._sp = None  # timed out: stop and hold here
             self._hold = pos
             return np.zeros(4)
+        if mode in _RTL_MODES and not self._rtl_descending:
+            return self._return_home(pos, out)
         if mode in _LAND_MODES:
             if self.personality is Autopilot.ARDUPILOT:
                 speed = self.param("LAND_SPEED") / 100.0
             else:
                 speed = self.param("MPC_LAND_SPEED")
             out[2] = -speed
+        return out
+
+    def _return_home(self, pos: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """RTL as the autopilots fly it: climb to the return altitude (``RTL_ALT`` cm,
+        ``RTL_RETURN_ALT`` m) where it is, fly home at it, then land there."""
+        ardu = self.personality is Autopilot.ARDUPILOT
+        alt = self.param("RTL_ALT") / 100.0 if ardu else self.param("RTL_RETURN_ALT")
+        alt = max(alt, pos[2])  # never down before home
+        home = np.zeros(2)
+        out[:] = 0.0
+        if pos[2] < alt - self.p.takeoff_tolerance_m and self._rtl_phase == 0:
+            out[2] = min(self.p.takeoff_gain * (alt - pos[2]), self.p.takeoff_speed)
+            self._hold = np.array([pos[0], pos[1], alt])
+            return out
+        self._rtl_phase = 1
+        off = home - pos[:2]
+        d = float(np.linalg.norm(off))
+        if d > self.p.rtl_home_radius_m:
+            out[:2] = off / d * min(self.p.hold_speed_max, self.p.hold_gain * d)
+            out[2] = self.p.hold_gain * (self._hold[2] - pos[2])
+            return out
+        self._rtl_descending = True  # home: land
+        self._hold = np.array([home[0], home[1], pos[2]])
         return out
 
     def _fly(self, dt: float) -> None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 
+import numpy as np
 import pytest
 from mavlink_helpers import (
     TIME_SCALE,
@@ -254,3 +255,26 @@ def test_autopilot_version_reports_a_release_and_only_what_it_honours(make_sim, 
         v is not None and v.flight_sw_version >> 24 in (1, 4) and v.flight_sw_version & 0xFF == 255
     )
     assert v.capabilities & 128 and not v.capabilities & 256  # LOCAL_NED yes, GLOBAL_INT no
+
+
+def test_rtl_climbs_flies_home_and_lands_there(make_sim, gcs, personality):
+    sim = make_sim(personality, time_scale=20.0)
+    g = gcs(sim)
+    wait_until(lambda: sim.position_valid, what="a position estimate")
+    with sim._lock:  # airborne 4 m from home at 1 m
+        sim.armed, sim.flying = True, True
+        sim._armed_since = sim.t
+        sim._pos[0, 0] = (4.0, -3.0, 1.0)
+        sim._enter_mode("GUIDED" if personality == "arducopter" else "AUTO.LOITER")
+        sim._hold = sim.position_enu
+    sim.pilot_set_mode("RTL" if personality == "arducopter" else "AUTO.RTL")
+    top = [0.0]
+
+    def landed():
+        top[0] = max(top[0], sim.position_enu[2])
+        g.heartbeat()
+        return not sim.armed
+
+    wait_until(landed, timeout=30.0, what="the landing at home")
+    assert top[0] > 2.8  # it climbed to the return altitude first
+    assert np.linalg.norm(sim.position_enu[:2]) < 0.5 and sim.position_enu[2] < 0.1
