@@ -17,7 +17,8 @@ import numpy as np
 from gymnasium import spaces
 
 from ..checks import check_int, check_number
-from ..planning.skills import SkillParams, block, hold, safe, touch
+from ..planning.observation import velocity_to_action
+from ..planning.skills import SkillParams, block, hold, obstacle_velocity, safe, touch
 from ..rules import MissionRules, get_rules
 from ..sim import TargetMode
 from ..vehicle import UAVModel
@@ -157,7 +158,7 @@ class MacroBatch:
         steps_cap = np.maximum(1, np.round(cap / self.dt)).astype(np.int64)
         while running.any():
             cmd = self._command(kind, target, anchor)
-            inner.set_actions(self._to_action(cmd))
+            inner.set_actions(velocity_to_action(cmd, self.uav_model))
             inner.step(running)
             self._reward += np.where(running, inner.rewards(), 0.0)
             self.skill_steps += running
@@ -193,18 +194,10 @@ class MacroBatch:
         if m.any():
             cmd[m] = hold(uav[m], anchor[m], sp)
         obst = s.obstacle_pos
-        r = np.hypot(obst[..., 0], obst[..., 1])
-        tangent = np.stack([obst[..., 1], -obst[..., 0]], -1) / np.maximum(r, 1e-9)[..., None]
-        ovel = np.where(s.obstacle_stopped[..., None], 0.0, ru.obstacle_speed * tangent)
+        ovel = np.where(s.obstacle_stopped[..., None], 0.0,
+                        obstacle_velocity(obst, ru.obstacle_speed))  # fmt: skip
         reach = ru.obstacle_radius + self.uav_model.body_radius
         return safe(cmd, uav, obst, ovel, reach, ru.half_size, sp, uvel)
-
-    def _to_action(self, v: np.ndarray) -> np.ndarray:
-        u = self.uav_model
-        a = np.empty_like(v)
-        a[:, :2] = v[:, :2] / u.max_speed_xy
-        a[:, 2] = v[:, 2] / u.max_speed_z
-        return np.clip(a, -1.0, 1.0)
 
     def observe(self, out: np.ndarray | None = None) -> np.ndarray:
         return self.inner.observe(out)

@@ -30,18 +30,26 @@ KERNEL_FIELDS = ("uav_pos", "uav_vel", "target_pos", "target_heading", "target_i
 """The fields :func:`fill_mission_obs` writes, in the order of its offsets array."""
 
 
+def uav_fields(rules, uav_model) -> list[ObsField]:
+    """The UAV's own ``uav_pos`` and ``uav_vel`` fields, first in every Mission 7 layout."""
+    b, h, c = POS_BOUND, rules.half_size, rules.ceiling
+    vxy, vz = uav_model.max_speed_xy, uav_model.max_speed_z
+    return [
+        ObsField("uav_pos", (3,), -b, b,
+                 "UAV x, y over the half size, altitude over the ceiling", (h, h, c)),
+        ObsField("uav_vel", (3,), -b, b,
+                 "UAV vx, vy over the top horizontal speed, vz over the top climb rate",
+                 (vxy, vxy, vz)),
+    ]  # fmt: skip
+
+
 def mission7a_layout(rules, uav_model) -> ObsLayout:
     """The Mission7a-v0 observation layout (one UAV) for ``rules`` and a vehicle model."""
     b, n, m = POS_BOUND, rules.n_targets, rules.n_obstacles
-    h, c = rules.half_size, rules.ceiling
-    vxy, vz = uav_model.max_speed_xy, uav_model.max_speed_z
+    h = rules.half_size
     return ObsLayout(
         [
-            ObsField("uav_pos", (3,), -b, b,
-                     "UAV x, y over the half size, altitude over the ceiling", (h, h, c)),
-            ObsField("uav_vel", (3,), -b, b,
-                     "UAV vx, vy over the top horizontal speed, vz over the top climb rate",
-                     (vxy, vxy, vz)),
+            *uav_fields(rules, uav_model),
             ObsField("target_pos", (n, 2), -b, b, "target x, y over the half size", h),
             ObsField("target_heading", (n, 2), -1.0, 1.0, "cos and sin of the heading"),
             ObsField("target_in_play", (n,), 0.0, 1.0, "1 while in the arena"),
@@ -178,15 +186,10 @@ def relative_layout(rules, uav_model) -> ObsLayout:
     progress of a turn in progress."""
     b, n, m = POS_BOUND, rules.n_targets, rules.n_obstacles
     h, c, a = rules.half_size, rules.ceiling, rules.arena_size
-    vxy, vz = uav_model.max_speed_xy, uav_model.max_speed_z
     vt, vo = rules.target_speed, rules.obstacle_speed
     return ObsLayout(
         [
-            ObsField("uav_pos", (3,), -b, b,
-                     "UAV x, y over the half size, altitude over the ceiling", (h, h, c)),
-            ObsField("uav_vel", (3,), -b, b,
-                     "UAV vx, vy over the top horizontal speed, vz over the top climb rate",
-                     (vxy, vxy, vz)),
+            *uav_fields(rules, uav_model),
             ObsField("time_left", (1,), 0.0, 1.0, "time left over time_limit", rules.time_limit),
             ObsField("target_valid", (n,), 0.0, 1.0, "1 for a target in play, 0 for padding"),
             ObsField("target_rel", (n, 2), -b, b, "target minus UAV x, y over the half size", h),

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..sim import TargetMode
-from .observation import EnvView
+from .observation import EnvView, VelocityPolicy
 from .strategies import GreedyPlanner, PlannerParams
 
 __all__ = ["LookaheadParams", "LookaheadPlanner"]
@@ -83,7 +83,7 @@ class _Face:
         self.layout, self.rules, self.uav_model = batch.layout, batch.rules, batch.uav
 
 
-class LookaheadPlanner:
+class LookaheadPlanner(VelocityPolicy):
     """The look-ahead herder (module docstring) as a policy: ``policy(obs) -> action``.
 
     Args:
@@ -111,13 +111,6 @@ class LookaheadPlanner:
         self._calls = 0
         self._plan = np.zeros(0, np.int64)
         self._time_left = np.zeros(0)
-
-    def __call__(self, obs):
-        obs = self.view.check(obs)
-        single = obs.ndim == 1
-        o = obs.reshape(-1, obs.shape[-1])
-        act = self.view.to_action(self.command(o))
-        return act[0] if single else act
 
     def command(self, obs: np.ndarray) -> np.ndarray:
         """(n, 3) velocity commands, m/s, for (n, size) observations (module docstring;

@@ -11,10 +11,44 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["EnvView", "select_target", "MISSION7", "INTERCEPT"]
+__all__ = [
+    "EnvView",
+    "VelocityPolicy",
+    "velocity_to_action",
+    "select_target",
+    "MISSION7",
+    "INTERCEPT",
+]
 
 MISSION7 = "mission7"
 INTERCEPT = "intercept"
+
+
+def velocity_to_action(vel: np.ndarray, uav_model) -> np.ndarray:
+    """World-frame velocity (..., 3) m/s to a velocity action in [-1, 1] (float32): over
+    the model's top horizontal speed and climb rate."""
+    a = np.empty(vel.shape, np.float32)
+    a[..., :2] = vel[..., :2] / uav_model.max_speed_xy
+    a[..., 2] = vel[..., 2] / uav_model.max_speed_z
+    return np.clip(a, -1.0, 1.0)
+
+
+class VelocityPolicy:
+    """A policy whose ``command(obs (n, size)) -> (n, 3)`` velocities (m/s) become
+    actions: ``policy(obs)`` takes one observation or a batch (``self.view`` an
+    :class:`EnvView`)."""
+
+    view: EnvView
+
+    def __call__(self, obs):
+        obs = self.view.check(obs)
+        single = obs.ndim == 1
+        o = obs.reshape(-1, obs.shape[-1])
+        act = self.view.to_action(self.command(o))
+        return act[0] if single else act
+
+    def command(self, obs: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
 
 
 class EnvView:
@@ -55,11 +89,7 @@ class EnvView:
 
     def to_action(self, vel: np.ndarray) -> np.ndarray:
         """World-frame velocity (..., 3) m/s to an action in [-1, 1] (float32)."""
-        u = self.uav_model
-        a = np.empty(vel.shape, np.float32)
-        a[..., :2] = vel[..., :2] / u.max_speed_xy
-        a[..., 2] = vel[..., 2] / u.max_speed_z
-        return np.clip(a, -1.0, 1.0)
+        return velocity_to_action(vel, self.uav_model)
 
     def check(self, obs) -> np.ndarray:
         """``obs`` as float32 (..., size); ``ValueError`` for another size."""

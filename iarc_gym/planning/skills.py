@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["SkillParams", "approach", "touch", "block", "hold", "safe"]
+__all__ = ["SkillParams", "approach", "touch", "block", "hold", "safe", "obstacle_velocity"]
 
 
 @dataclass(frozen=True)
@@ -69,6 +69,14 @@ class SkillParams:
     ceiling_brake: bool = False
     """Cap the climb speed too, as the speed toward an edge, so that the UAV stops below
     ``max_altitude`` after its lag (for a cruise close to the ceiling)."""
+
+
+def obstacle_velocity(obst: np.ndarray, speed: float) -> np.ndarray:
+    """(..., M, 2) m/s: obstacles at ``obst`` (..., M, 2) drive clockwise on their circle
+    about the centre (docs/rules.md, "Obstacle circle"), tangentially at ``speed``."""
+    r = np.linalg.norm(obst, axis=-1, keepdims=True)
+    tangent = np.stack([obst[..., 1], -obst[..., 0]], axis=-1) / np.maximum(r, 1e-9)
+    return speed * tangent
 
 
 def approach(uav: np.ndarray, aim: np.ndarray, aim_vel: np.ndarray, p: SkillParams) -> np.ndarray:

@@ -22,9 +22,9 @@ import numpy as np
 
 from ..sim import TargetMode
 from .memory import MemoryParams, TargetMemory
-from .observation import MISSION7, EnvView
+from .observation import MISSION7, EnvView, VelocityPolicy
 from .predict import exit_in, off_north, touches_needed
-from .skills import SkillParams, block, hold, safe, touch
+from .skills import SkillParams, block, hold, obstacle_velocity, safe, touch
 
 __all__ = ["GreedyPlanner", "PlannerParams", "SEARCH_LOOP"]
 
@@ -82,7 +82,7 @@ class PlannerParams:
     unless another is clearly better."""
 
 
-class GreedyPlanner:
+class GreedyPlanner(VelocityPolicy):
     """The greedy herder (module docstring) as a policy: ``policy(obs) -> action``. In
     Mission 7b it keeps clear of the opponent as of an obstacle; give each agent its own
     planner (the memory is per world)."""
@@ -109,13 +109,6 @@ class GreedyPlanner:
         self.memory = TargetMemory(self.rules, body, self.p.memory) if self.camera else None
         self._target = np.zeros(0, np.int64)
         self._time_left = np.zeros(0)
-
-    def __call__(self, obs):
-        obs = self.view.check(obs)
-        single = obs.ndim == 1
-        o = obs.reshape(-1, obs.shape[-1])
-        act = self.view.to_action(self.command(o))
-        return act[0] if single else act
 
     def command(self, obs: np.ndarray, force: np.ndarray | None = None) -> np.ndarray:
         """(n, 3) velocity commands, m/s, for (n, size) observations. ``force`` (n,): a
@@ -215,7 +208,7 @@ class GreedyPlanner:
                 w = play[idle].astype(float)
                 point = (tp[idle] * w[..., None]).sum(1) / np.maximum(w.sum(1), 1)[:, None]
             cmd[idle] = hold(uav[idle], np.clip(point, -half + 2, half - 2), sp)
-        ob_vel = self._obstacle_velocity(obst)
+        ob_vel = obstacle_velocity(obst, ru.obstacle_speed)
         body = self.view.uav_model.body_radius
         reach = np.full(obst.shape[1], ru.obstacle_radius + body)
         if "opponent_pos" in lay:  # Mission 7b: the other UAV is an obstacle too
@@ -232,10 +225,3 @@ class GreedyPlanner:
         fresh = time_left > self._time_left
         self._time_left = time_left.astype(np.float64)
         return np.where(fresh, -1, self._target)
-
-    def _obstacle_velocity(self, obst: np.ndarray) -> np.ndarray:
-        """(n, M, 2) m/s: obstacles drive clockwise on their circle (docs/rules.md,
-        "Obstacle circle"), tangentially at ``obstacle_speed``."""
-        r = np.linalg.norm(obst, axis=-1, keepdims=True)
-        tangent = np.stack([obst[..., 1], -obst[..., 0]], axis=-1) / np.maximum(r, 1e-9)
-        return self.rules.obstacle_speed * tangent
