@@ -11,7 +11,11 @@ runs whatever they were made to run. So:
   or from ``algo=``: never by trying one algorithm after another.
 
 The card also names the env id and keyword arguments the policy was trained with; a
-policy refuses an env whose observation has another size.
+policy refuses an env whose observation has another size. A card with a ``residual``
+entry (``{"base": NAME, "scale": S}``, :mod:`iarc_gym.agents.residual`) makes the policy
+act as ``clip(base(obs) + S * model(obs))``, as it was trained; an ``obs_normalization``
+entry (``mean``, ``var``, ``clip``, ``epsilon``, the frozen statistics of SB3's
+``VecNormalize``) makes it feed the model ``clip((obs - mean) / sqrt(var + epsilon))``.
 """
 
 from __future__ import annotations
@@ -24,7 +28,15 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["ALGOS", "LearnedPolicy", "load_model", "shipped_names", "shipped_dir", "file_sha256"]
+__all__ = [
+    "ALGOS",
+    "LearnedPolicy",
+    "load_model",
+    "shipped_names",
+    "shipped_dir",
+    "shipped_card",
+    "file_sha256",
+]
 
 ALGOS = {
     "ppo": ("stable_baselines3", "PPO"),
@@ -52,6 +64,11 @@ def shipped_names() -> list[str]:
     if not d.is_dir():
         return []
     return sorted(p.name for p in d.iterdir() if (p / "card.json").is_file())
+
+
+def shipped_card(name: str) -> dict[str, Any]:
+    """The card (``card.json``) of the shipped policy ``name``."""
+    return json.loads((shipped_dir() / name / "card.json").read_text())
 
 
 def file_sha256(path: Path) -> str:
@@ -143,13 +160,38 @@ class LearnedPolicy:
             )
         self._masks = getattr(getattr(env, "unwrapped", env), "action_masks", None)
         self._maskable = self.card.get("algorithm") == "maskable_ppo"
+        self._norm = None
+        norm = self.card.get("obs_normalization")
+        if norm:
+            mean, var = np.asarray(norm["mean"], np.float64), np.asarray(norm["var"], np.float64)
+            if mean.shape != (self.width,) or var.shape != (self.width,):
+                raise ValueError(f"{spec}: its card's obs_normalization is not {self.width} wide")
+            self._norm = (mean, np.sqrt(var + float(norm["epsilon"])), float(norm["clip"]))
+        self.base = None
+        res = self.card.get("residual")
+        if res:
+            from . import make
+            from .residual import check_residual
+
+            base, self.scale = check_residual(res.get("base"), res.get("scale"))
+            self.base = make(base, env)
+            space = self.model.action_space
+            self._low, self._high = space.low, space.high
 
     def __call__(self, obs):
         obs = np.asarray(obs, np.float32)
         single = obs.ndim == 1
         o = obs.reshape(-1, obs.shape[-1])[:, : self.width]
+        if self._norm is not None:
+            mean, std, clip = self._norm
+            o = np.clip((o - mean) / std, -clip, clip).astype(np.float32)
         kw = {}
         if self._maskable and self._masks is not None:
             kw["action_masks"] = np.asarray(self._masks()).reshape(len(o), -1)
         act, _ = self.model.predict(o, deterministic=self.deterministic, **kw)
+        if self.base is not None:
+            from .residual import combine
+
+            act = combine(self.base(obs.reshape(len(o), -1)), act, self.scale, self._low,
+                          self._high)  # fmt: skip
         return act[0] if single else act
