@@ -10,7 +10,6 @@ over the worlds, one full episode each.
 from __future__ import annotations
 
 import argparse
-import math
 
 import gymnasium as gym
 import numpy as np
@@ -22,30 +21,10 @@ SEED0 = 5000
 
 
 def x8_velocity_pd(env, gain: float = 2.0):
-    """A velocity loop for X8Velocity-v0's attitude actions: the acceleration
-    ``gain * (v_ref - v)`` turned into roll, pitch and thrust by the small-angle inverse of
-    the thrust direction (thesis eq. 2.9)."""
-    u = env.unwrapped
-    task = u.task
-    lay, p = task.layout, task.params
-    thrust_max, att = task.thrust_max, math.pi / 8
+    """X8Velocity-v0's velocity loop (the ``x8_pd`` policy)."""
+    from iarc_gym.agents.scripted import X8VelocityPD, X8VelocityPDParams
 
-    def policy(obs):
-        o = np.atleast_2d(obs)
-        v = lay.value(o, "vel")
-        v_ref = lay.value(o, "v_ref")
-        c, s = lay.slice(o, "yaw")[:, 0], lay.slice(o, "yaw")[:, 1]
-        acc = gain * (v_ref - v)
-        a_t = p.gravity + acc[:, 2]
-        phi = (s * acc[:, 0] - c * acc[:, 1]) / a_t
-        theta = (c * acc[:, 0] + s * acc[:, 1]) / a_t
-        a = np.zeros((len(o), 4), np.float32)
-        a[:, 0] = np.clip(phi / att, -1, 1)
-        a[:, 1] = np.clip(theta / att, -1, 1)
-        a[:, 3] = np.clip(2 * p.mass * a_t / thrust_max - 1, -1, 1)
-        return a[0] if np.ndim(obs) == 1 else a
-
-    return policy
+    return X8VelocityPD(env, X8VelocityPDParams(gain=gain))
 
 
 def _crash(env_id, venv, n):

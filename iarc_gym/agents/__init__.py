@@ -2,10 +2,12 @@
 
 The guidance laws (``khatib``, ``pf``, ``pf_scaled``, ``pfpn_unscaled``, ``pfpn``,
 ``true_pn``, ``augmented_pn``; :mod:`iarc_gym.agents.laws`) drive Mission7a-v0 and
-Intercept-v0; ``greedy_touch``, ``hover`` and ``random`` are Mission7a-v0 baselines.
+Intercept-v0; ``greedy_touch``, ``hover`` and ``random`` are Mission7a-v0 baselines; ``x8_pd`` is
+X8Velocity-v0's velocity loop.
 
 The shipped learned policies (``iarc_gym/policies/<name>/``, :mod:`iarc_gym.agents.learned`)
-load by name too, after a hash check: ``make("ppo_intercept", env)``.
+load by name too, after a hash check: ``make("ppo_intercept", env)``; a model file
+(``make("runs/x/model.zip", env, trust=True)``) only with ``trust=True``.
 
 ``names()`` lists them all, so every command-line tool can take ``--policy NAME``.
 """
@@ -17,7 +19,7 @@ from functools import partial
 from typing import Any
 
 from .laws import POLICY_LAWS, GuidancePolicy
-from .scripted import GreedyTouchPolicy, HoverPolicy, RandomPolicy
+from .scripted import GreedyTouchPolicy, HoverPolicy, RandomPolicy, X8VelocityPD
 
 __all__ = ["make", "names", "register"]
 
@@ -25,6 +27,7 @@ _REGISTRY: dict[str, Callable[..., Any]] = {
     "greedy_touch": GreedyTouchPolicy,
     "hover": HoverPolicy,
     "random": RandomPolicy,
+    "x8_pd": X8VelocityPD,
 }
 for _law in POLICY_LAWS:
     _REGISTRY[_law] = partial(GuidancePolicy, law=_law)
@@ -60,16 +63,38 @@ _REGISTRY["planner_lookahead"] = _lookahead
 _REGISTRY["planner"] = _planner  # the best planner of the suite: the greedy one so far
 
 
-def register(name: str, factory: Callable[..., Any]) -> None:
-    """Make ``make(name, env, **kwargs)`` call ``factory(env, **kwargs)``."""
+MISSION_ENVS = ("iarc_gym/Mission7a-v0", "iarc_gym/Intercept-v0", "mission7b_v0")
+"""The envs the scripted UAV policies drive (Mission7a-v0's observation, either side of
+Mission 7b, Intercept-v0's)."""
+
+_ENVS: dict[str, tuple[str, ...]] = {
+    "x8_pd": ("iarc_gym/X8Velocity-v0",),
+    "hover": (*MISSION_ENVS, "iarc_gym/X8Velocity-v0"),
+    "random": (*MISSION_ENVS, "iarc_gym/X8Velocity-v0"),
+}
+
+
+def register(name: str, factory: Callable[..., Any], envs: tuple[str, ...] = MISSION_ENVS) -> None:
+    """Make ``make(name, env, **kwargs)`` call ``factory(env, **kwargs)``; ``envs`` are
+    the env ids it drives (for :func:`names`)."""
     _REGISTRY[name] = factory
+    _ENVS[name] = tuple(envs)
 
 
-def names() -> list[str]:
-    """The registered policy names and the shipped learned policies."""
-    from .learned import shipped_names
+def names(env_id: str | None = None) -> list[str]:
+    """The registered policy names and the shipped learned policies; with ``env_id``,
+    those that drive that env (a shipped policy: the env of its card)."""
+    from .learned import shipped_card, shipped_names
 
-    return sorted(set(_REGISTRY) | set(shipped_names()))
+    every = sorted(set(_REGISTRY) | set(shipped_names()))
+    if env_id is None:
+        return every
+    out = []
+    for n in every:
+        envs = _ENVS.get(n, MISSION_ENVS) if n in _REGISTRY else (shipped_card(n)["env_id"],)
+        if env_id in envs:
+            out.append(n)
+    return out
 
 
 def make(name: str, env, **kwargs) -> Callable:
@@ -77,7 +102,7 @@ def make(name: str, env, **kwargs) -> Callable:
     if name not in _REGISTRY:
         from .learned import LearnedPolicy, shipped_names
 
-        if name in shipped_names():
-            return LearnedPolicy(env, name, **kwargs)
+        if name in shipped_names() or str(name).endswith(".zip"):
+            return LearnedPolicy(env, name, **kwargs)  # a file needs trust=True
         raise ValueError(f"unknown policy {name!r}; valid policies: {', '.join(names())}")
     return _REGISTRY[name](env, **kwargs)

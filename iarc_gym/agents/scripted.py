@@ -16,29 +16,52 @@ import numpy as np
 
 from ..planning.observation import INTERCEPT, EnvView, select_target
 
-__all__ = ["RandomPolicy", "HoverPolicy", "GreedyTouchPolicy", "GreedyTouchParams"]
+__all__ = [
+    "RandomPolicy",
+    "HoverPolicy",
+    "GreedyTouchPolicy",
+    "GreedyTouchParams",
+    "X8VelocityPD",
+    "X8VelocityPDParams",
+]
+
+
+def _x8_task(env):
+    """The X8Velocity-v0 task under ``env`` (single, vector or SB3 adapter), or None."""
+    u = getattr(env, "unwrapped", env)
+    task = getattr(u, "task", None) or getattr(getattr(u, "venv", None), "task", None)
+    return task if task is not None and hasattr(task, "thrust_max") else None
 
 
 class RandomPolicy:
-    """Uniform random actions in [-1, 1] from a ``numpy`` generator seeded with ``seed``
-    (0 by default, so runs repeat; ``None`` for fresh entropy)."""
+    """Uniform random actions in [-1, 1] of the env's action width (3, or 4 on
+    X8Velocity-v0) from a ``numpy`` generator seeded with ``seed`` (0 by default, so runs
+    repeat; ``None`` for fresh entropy)."""
 
     def __init__(self, env, seed: int | None = 0) -> None:
         self.rng = np.random.default_rng(seed)
+        space = getattr(env, "single_action_space", None) or env.action_space
+        self.width = int(space.shape[-1])
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        shape = np.shape(obs)[:-1] + (3,)
+        shape = np.shape(obs)[:-1] + (self.width,)
         return self.rng.uniform(-1.0, 1.0, shape).astype(np.float32)
 
 
 class HoverPolicy:
-    """Climb to ``altitude`` m and hold position (on any env of the suite with a UAV)."""
+    """Climb to ``altitude`` m and hold position (on any env of the suite with a UAV); on
+    X8Velocity-v0 (attitude actions) the hover action: level, hover thrust."""
 
     def __init__(self, env, altitude: float = 1.5) -> None:
-        self.view = EnvView(env)
         self.altitude = float(altitude)
+        task = _x8_task(env)
+        self._hover = None if task is None else task.hover_action.astype(np.float32)
+        if self._hover is None:
+            self.view = EnvView(env)
 
     def __call__(self, obs):
+        if self._hover is not None:
+            return np.broadcast_to(self._hover, np.shape(obs)[:-1] + (4,)).copy()
         obs = self.view.check(obs)
         z = self.view.value(obs, "uav_pos")[..., 2]
         vel = np.zeros(obs.shape[:-1] + (3,))
@@ -117,3 +140,55 @@ class GreedyTouchPolicy:
         )
         act = self.view.to_action(vel)
         return act[0] if single else act
+
+
+@dataclass(frozen=True)
+class X8VelocityPDParams:
+    """Constants of :class:`X8VelocityPD`.
+
+    Attributes:
+        gain: velocity-error gain, 1/s (the commanded acceleration is ``gain * (v_ref -
+            v)``, m/s^2).
+        tilt_scale: the roll and pitch an action of 1 commands in X8Velocity-v0's
+            attitude mode, rad (pi/8).
+    """
+
+    gain: float = 2.0
+    tilt_scale: float = np.pi / 8
+
+
+class X8VelocityPD:
+    """A velocity loop for X8Velocity-v0's attitude actions (``action_mode="attitude"``).
+
+    The commanded acceleration a = ``gain * (v_ref - v)`` (m/s^2, world frame) becomes a
+    thrust ``m (g + a_z)`` and the roll and pitch that tilt it toward ``(a_x, a_y)``, by
+    the small-angle inverse of the thrust direction (thesis eq. 2.9) turned into the
+    body frame by the yaw: phi = (sin psi a_x - cos psi a_y) / (g + a_z), theta = (cos psi
+    a_x + sin psi a_y) / (g + a_z). Yaw rate 0. It reads only the observation.
+    """
+
+    def __init__(self, env, params: X8VelocityPDParams | None = None) -> None:
+        task = _x8_task(env)
+        if task is None:
+            u = getattr(env, "unwrapped", env)
+            raise TypeError(f"x8_pd drives X8Velocity-v0; {type(u).__name__} is another env")
+        if task.action_mode != "attitude":
+            raise ValueError(f"x8_pd needs action_mode='attitude', got {task.action_mode!r}")
+        self.layout, self.x8 = task.layout, task.params
+        self.thrust_max = float(task.thrust_max)
+        self.p = params or X8VelocityPDParams()
+
+    def __call__(self, obs):
+        o = np.asarray(obs, np.float64)
+        single = o.ndim == 1
+        o = o.reshape(-1, o.shape[-1])
+        lay, x8, p = self.layout, self.x8, self.p
+        acc = p.gain * (lay.value(o, "v_ref") - lay.value(o, "vel"))
+        yaw = lay.slice(o, "yaw")
+        c, s = yaw[:, 0], yaw[:, 1]
+        a_t = x8.gravity + acc[:, 2]
+        a = np.zeros((len(o), 4), np.float32)
+        a[:, 0] = np.clip((s * acc[:, 0] - c * acc[:, 1]) / a_t / p.tilt_scale, -1, 1)
+        a[:, 1] = np.clip((c * acc[:, 0] + s * acc[:, 1]) / a_t / p.tilt_scale, -1, 1)
+        a[:, 3] = np.clip(2 * x8.mass * a_t / self.thrust_max - 1, -1, 1)
+        return a[0] if single else a

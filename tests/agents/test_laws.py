@@ -24,7 +24,8 @@ def test_names_list_the_guidance_laws():
 
 @pytest.mark.parametrize("env_id", [M7, IC])
 def test_every_policy_runs_single_and_vector(env_id):
-    names = agents.names()
+    names = agents.names(env_id)
+    assert "x8_pd" not in names and "pfpn" in names
     env = gym.make(env_id)
     venv = gym.make_vec(env_id, num_envs=3, vectorization_mode="vector_entry_point")
     for name in names:

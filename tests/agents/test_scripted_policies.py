@@ -10,7 +10,7 @@ import iarc_gym  # noqa: F401
 from iarc_gym import agents
 
 
-@pytest.mark.parametrize("name", agents.names())
+@pytest.mark.parametrize("name", agents.names("iarc_gym/Mission7a-v0"))
 def test_every_policy_maps_observations_to_valid_actions(name):
     env = gym.make("iarc_gym/Mission7a-v0")
     policy = agents.make(name, env)
@@ -27,6 +27,18 @@ def test_every_policy_maps_observations_to_valid_actions(name):
     vobs, _ = venv.reset(seed=0)
     va = agents.make(name, venv)(vobs)
     assert va.shape == (3, 3) and np.all(np.abs(va) <= 1)
+
+
+@pytest.mark.parametrize("name", agents.names("iarc_gym/X8Velocity-v0"))
+def test_every_x8_velocity_policy_gives_attitude_actions(name):
+    env = gym.make("iarc_gym/X8Velocity-v0")
+    policy = agents.make(name, env)
+    obs, _ = env.reset(seed=0)
+    for _ in range(20):
+        a = policy(obs)
+        assert a.shape == (4,) and env.action_space.contains(np.asarray(a, np.float32))
+        obs, *_ = env.step(a)
+    assert "pfpn" not in agents.names("iarc_gym/X8Velocity-v0")
 
 
 def test_unknown_policy_lists_the_names():
