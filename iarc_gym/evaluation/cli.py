@@ -21,7 +21,7 @@ from pathlib import Path
 
 __all__ = ["add_parser", "cmd_benchmark", "UsageError"]
 
-ENVS = ("Mission7a-v0", "Intercept-v0", "mission7b_v0")
+ENVS = ("Mission7a-v0", "Intercept-v0", "mission7b_v0", "X8Velocity-v0")
 
 
 class UsageError(Exception):
@@ -33,7 +33,15 @@ def add_parser(sub) -> None:
     from ..rules import preset_names
 
     b = sub.add_parser("benchmark", help="rank policies on the evaluation seeds")
-    b.add_argument("--policies", required=True, help="comma-separated policy names")
+    b.add_argument(
+        "--policies",
+        required=True,
+        help="comma-separated policy names (or model files, with --trust-model)",
+    )
+    b.add_argument("--trust-model", action="store_true",
+                   help="load model files that are not shipped policies; a Stable-Baselines3 "
+                   ".zip holds pickled objects that can run code: only files you "
+                   "trust")  # fmt: skip
     b.add_argument("--episodes", type=int, default=100, help="episodes (seeds) per policy")
     b.add_argument("--seed-set", default="eval", help="named seed set (eval, dev)")
     b.add_argument("--out", required=True, help="output folder")
@@ -64,6 +72,8 @@ def _settings(args) -> dict:
     if args.env == "mission7b_v0":
         out["opponent"] = args.opponent
         del out["obs_mode"]
+    if args.env == "X8Velocity-v0":
+        out = {"env": args.env, "seed_set": args.seed_set}
     return out
 
 
@@ -75,7 +85,12 @@ def _check(args) -> tuple[list[str], list[int], Path]:
 
     policies = [p for p in args.policies.split(",") if p]
     valid = agents.names() + ([NO_UAV] if args.env == "Mission7a-v0" else [])
-    unknown = [p for p in policies if p not in valid]
+    files = [p for p in policies if p not in valid and p.endswith(".zip") and Path(p).is_file()]
+    if files and not args.trust_model:
+        from ..agents.learned import TRUST_HINT
+
+        raise UsageError(f"refusing to load {files[0]}: {TRUST_HINT}")
+    unknown = [p for p in policies if p not in valid and p not in files]
     if not policies or unknown:
         raise UsageError(f"unknown policy {', '.join(unknown) or '(none)'}; valid policies: "
                          f"{', '.join(valid)}")  # fmt: skip
@@ -87,6 +102,9 @@ def _check(args) -> tuple[list[str], list[int], Path]:
     if args.env == "mission7b_v0" and args.opponent not in agents.names():
         raise UsageError(f"unknown --opponent {args.opponent}; valid policies: "
                          f"{', '.join(agents.names())}")  # fmt: skip
+    if args.env == "X8Velocity-v0" and (args.obs_mode != "truth" or args.uav_model != "kinematic"
+                                        or args.rules != "firmware"):  # fmt: skip
+        raise UsageError("X8Velocity-v0 flies the X8 itself: no --rules, --uav-model or --obs-mode")
     if args.env == "mission7b_v0" and args.obs_mode != "truth":
         raise UsageError("mission7b_v0 is benchmarked with obs_mode truth")
     if args.env == "Intercept-v0":
@@ -121,11 +139,10 @@ def _check(args) -> tuple[list[str], list[int], Path]:
 
 
 def _fields(env: str) -> list[str]:
-    from .run import INTERCEPT_ROW_FIELDS, MATCH_ROW_FIELDS, ROW_FIELDS
+    from .run import INTERCEPT_ROW_FIELDS, MATCH_ROW_FIELDS, ROW_FIELDS, X8_ROW_FIELDS
 
-    return {"Intercept-v0": INTERCEPT_ROW_FIELDS, "mission7b_v0": MATCH_ROW_FIELDS}.get(
-        env, ROW_FIELDS
-    )
+    return {"Intercept-v0": INTERCEPT_ROW_FIELDS, "mission7b_v0": MATCH_ROW_FIELDS,
+            "X8Velocity-v0": X8_ROW_FIELDS}.get(env, ROW_FIELDS)  # fmt: skip
 
 
 def _read_rows(path: Path, fields: list[str]) -> list[dict]:
@@ -154,11 +171,19 @@ def _runner(args):
                 rules=args.rules,
                 uav_model=args.uav_model,
                 batch=args.batch,
+                trust=args.trust_model,
                 **kw,
             )
 
         stats = dict(metrics=summary.MATCH_METRICS, paired=("win", "score", "herded"))
         return episodes, stats, summary.format_match_markdown, lambda rows, out: []
+    if args.env == "X8Velocity-v0":
+
+        def episodes(p, seeds, **kw):
+            return run.x8_episodes(p, seeds, batch=args.batch, trust=args.trust_model, **kw)
+
+        stats = dict(metrics=summary.X8_METRICS, paired=("hover_drift", "step_error"))
+        return episodes, stats, summary.format_x8_markdown, lambda rows, out: []
     if args.env == "Intercept-v0":
 
         def episodes(p, seeds, **kw):
@@ -169,6 +194,7 @@ def _runner(args):
                 uav_model=args.uav_model,
                 obs_mode=args.obs_mode,
                 batch=args.batch,
+                trust=args.trust_model,
                 **kw,
             )
 
@@ -183,6 +209,7 @@ def _runner(args):
             uav_model=args.uav_model,
             obs_mode=args.obs_mode,
             batch=args.batch,
+            trust=args.trust_model,
             **kw,
         )
 
@@ -192,6 +219,8 @@ def _runner(args):
 
 
 def _title(args) -> str:
+    if args.env == "X8Velocity-v0":
+        return "X8Velocity-v0, attitude actions: settle 3 s, hover hold 10 s, a 1 m/s step 5 s"
     if args.env == "mission7b_v0":
         return f"mission7b_v0 against {args.opponent}, rules {args.rules}, {args.uav_model}"
     what = f"layout {args.layout}" if args.env == "Intercept-v0" else f"rules {args.rules}"
@@ -232,7 +261,12 @@ def cmd_benchmark(args) -> int:
         for p in policies:
             if todo[p]:
                 bar.set_postfix_str(p)
-                episodes(p, todo[p], on_row=on_row, progress=bar.update)
+                try:
+                    episodes(p, todo[p], on_row=on_row, progress=bar.update)
+                except (TypeError, ValueError) as e:  # a policy for another env
+                    bar.close()
+                    print(f"iarc-gym benchmark: error: {p}: {e}", file=sys.stderr)
+                    return 2
     wanted = set(seeds)
     rows = [r for r in _read_rows(path, fields) if r["policy"] in policies
             and int(r["seed"]) in wanted]  # fmt: skip

@@ -23,8 +23,8 @@ import numpy as np
 from ..sim import Edge, Fault
 
 __all__ = ["EpisodeRow", "InterceptRow", "MatchRow", "ROW_FIELDS", "INTERCEPT_ROW_FIELDS",
-           "MATCH_ROW_FIELDS", "mission7a_episodes", "intercept_episodes",
-           "mission7b_matches"]  # fmt: skip
+           "MATCH_ROW_FIELDS", "X8_ROW_FIELDS", "X8Protocol", "X8Row", "mission7a_episodes",
+           "intercept_episodes", "mission7b_matches", "x8_episodes"]  # fmt: skip
 
 SUCCESS_HERDED = 4
 """The time-to figure of a row is the time at which this many targets were herded."""
@@ -139,7 +139,7 @@ def no_uav_episodes(seeds: Iterable[int], *, rules=None, batch: int = 32,
 def mission7a_episodes(policy: str, seeds: Iterable[int], *, rules=None, uav_model=None,
                        obs_mode: str = "truth", batch: int = 32,
                        on_row: Callable[[EpisodeRow], None] | None = None,
-                       progress: Callable[[int], None] | None = None,
+                       progress: Callable[[int], None] | None = None, trust: bool = False,
                        ) -> list[EpisodeRow]:  # fmt: skip
     """Run ``policy`` (a name of :func:`iarc_gym.agents.names`) for one episode per seed
     on Mission7a-v0, ``batch`` worlds at a time; returns the rows in seed order.
@@ -151,7 +151,7 @@ def mission7a_episodes(policy: str, seeds: Iterable[int], *, rules=None, uav_mod
         return _row(policy, seed, info, i, u.world_state(int(i)), steps, lat, end)
 
     return _run("iarc_gym/Mission7a-v0", policy, seeds, make_row, batch, on_row, progress,
-                rules=rules, uav_model=uav_model, obs_mode=obs_mode)  # fmt: skip
+                trust, rules=rules, uav_model=uav_model, obs_mode=obs_mode)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -183,18 +183,21 @@ class InterceptRow:
 INTERCEPT_ROW_FIELDS = [f.name for f in fields(InterceptRow)]
 
 
-def _run(env_id: str, policy: str, seeds, make_row, batch: int, on_row, progress, **kw):
+def _run(env_id: str, policy: str, seeds, make_row, batch: int, on_row, progress,
+         trust: bool = False, **kw):  # fmt: skip
     """One episode per seed of ``policy`` on ``env_id``, ``batch`` worlds at a time; each
-    finished episode becomes ``make_row(seed, info, i, venv, steps, latencies, end)``."""
+    finished episode becomes ``make_row(seed, info, i, venv, steps, latencies, end)``.
+    ``policy`` may be a model file (``.zip``) when ``trust`` is true."""
     from .. import agents
 
+    pkw = {"trust": True} if trust and policy not in agents.names() else {}
     seeds = [int(s) for s in seeds]
     rows: list = []
     for start in range(0, len(seeds), batch):
         chunk = seeds[start : start + batch]
         n = len(chunk)
         venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kw)
-        act = agents.make(policy, venv)
+        act = agents.make(policy, venv, **pkw)
         obs, _ = venv.reset(seed=chunk)
         running = np.ones(n, np.bool_)
         steps = np.zeros(n, np.int64)
@@ -230,7 +233,7 @@ def _latency(lat) -> tuple[float, float]:
 def intercept_episodes(policy: str, seeds: Iterable[int], *, layout: str = "random",
                        uav_model=None, obs_mode: str = "truth", batch: int = 32,
                        on_row: Callable[[InterceptRow], None] | None = None,
-                       progress: Callable[[int], None] | None = None,
+                       progress: Callable[[int], None] | None = None, trust: bool = False,
                        ) -> list[InterceptRow]:  # fmt: skip
     """Run ``policy`` for one Intercept-v0 episode per seed (``layout``, random target
     motion with ``"random"``); returns the rows in seed order."""
@@ -251,7 +254,8 @@ def intercept_episodes(policy: str, seeds: Iterable[int], *, layout: str = "rand
     kw = dict(layout=layout, uav_model=uav_model, obs_mode=obs_mode)
     if layout == "random":
         kw["target_motion"] = "random"
-    return _run("iarc_gym/Intercept-v0", policy, seeds, make_row, batch, on_row, progress, **kw)
+    return _run("iarc_gym/Intercept-v0", policy, seeds, make_row, batch, on_row, progress, trust,
+                **kw)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -283,7 +287,8 @@ MATCH_ROW_FIELDS = [f.name for f in fields(MatchRow)]
 def mission7b_matches(policy: str, opponent: str, seeds: list[int], *, rules=None,
                       uav_model=None, batch: int = 32,
                       on_row: Callable[[MatchRow], None] | None = None,
-                      progress: Callable[[int], None] | None = None) -> list[MatchRow]:  # fmt: skip
+                      progress: Callable[[int], None] | None = None,
+                      trust: bool = False) -> list[MatchRow]:  # fmt: skip
     """``policy`` against ``opponent`` in Mission 7b, one match per seed of the
     consecutive ``seeds``, ``batch`` matches at once (:func:`iarc_gym.versus.run_versus`)."""
     from ..versus import run_versus
@@ -306,5 +311,131 @@ def mission7b_matches(policy: str, opponent: str, seeds: list[int], *, rules=Non
             progress(1)
 
     run_versus(policy, opponent, len(seeds), seed=seeds[0], parallel=batch, rules=rules,
-               uav_model=uav_model, progress=False, on_result=on_result)  # fmt: skip
+               uav_model=uav_model, progress=False, on_result=on_result, trust=trust)  # fmt: skip
+    return rows
+
+
+@dataclass(frozen=True)
+class X8Protocol:
+    """The X8Velocity-v0 benchmark's flight, the same for every policy and seed.
+
+    From the env's disturbed start (its seed), the setpoint is zero for ``settle`` s, then
+    zero for ``hold`` s (the hover hold: how far the X8 drifts from where it was), then a
+    step of ``step_speed`` m/s along world x for ``step`` s. Times in s.
+    """
+
+    settle: float = 3.0
+    hold: float = 10.0
+    step: float = 5.0
+    step_speed: float = 1.0
+    tail: float = 2.0
+    """the step's last seconds over which its steady error is averaged."""
+
+
+@dataclass(frozen=True)
+class X8Row:
+    """One X8Velocity-v0 flight of :class:`X8Protocol` (m, s, m/s; latencies in ms).
+
+    ``hover_drift`` is the largest distance from the position at the end of ``settle``
+    during ``hold`` (``hover_drift_xy`` and ``hover_drift_z`` its parts); ``rise_time``
+    the time from 10% to 90% of the step's speed; ``overshoot`` the peak x speed over the
+    step's speed, minus 1; ``step_error`` the mean speed error over the step's ``tail``;
+    ``failed`` 1 when the flight ended early (tilt, crash, out of the box).
+    """
+
+    policy: str
+    seed: int
+    failed: int
+    hover_drift: float
+    hover_drift_xy: float
+    hover_drift_z: float
+    rise_time: float
+    overshoot: float
+    step_error: float
+    latency_mean_ms: float
+    latency_p99_ms: float
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+X8_ROW_FIELDS = [f.name for f in fields(X8Row)]
+
+
+def x8_episodes(policy: str, seeds: Iterable[int], *, protocol: X8Protocol | None = None,
+                batch: int = 32, on_row: Callable[[X8Row], None] | None = None,
+                progress: Callable[[int], None] | None = None, trust: bool = False,
+                ) -> list[X8Row]:  # fmt: skip
+    """Fly ``policy`` through :class:`X8Protocol` on X8Velocity-v0 (attitude actions),
+    one flight per seed, ``batch`` at a time; the setpoint is the protocol's, written
+    into the task before every observation. Returns the rows in seed order."""
+    from .. import agents
+    from ..envs.x8_velocity import X8VelocityVectorEnv
+
+    pr = protocol or X8Protocol()
+    seeds = [int(s) for s in seeds]
+    pkw = {"trust": True} if trust and policy not in agents.names() else {}
+    rows: list[X8Row] = []
+    total = pr.settle + pr.hold + pr.step
+    for start in range(0, len(seeds), batch):
+        chunk = seeds[start : start + batch]
+        n = len(chunk)
+        venv = X8VelocityVectorEnv(num_envs=n, episode_seconds=total + 1.0)
+        task = venv.task
+        act = agents.make(policy, venv, **pkw)
+        venv.reset(seed=chunk)
+        dt, steps = task.dt, int(round(total / task.dt))
+        alive = np.ones(n, np.bool_)
+        anchor = task.pos.copy()
+        drift = np.zeros((n, 3))  # xy, z, 3d
+        vx, err, lat = [], [], []
+        for k in range(steps):
+            t = k * dt
+            task.v_ref[:] = 0.0
+            if t >= pr.settle + pr.hold - 1e-9:
+                task.v_ref[:, 0] = pr.step_speed
+            task.next_setpoint[:] = task.time + task.setpoint_period  # no draws
+            obs = task.observe()
+            t0 = time.perf_counter()
+            a = act(obs)
+            lat.append((time.perf_counter() - t0) / n)
+            task.set_actions(a)
+            task.step(alive)
+            alive &= ~task.terminated()
+            t1 = t + dt
+            if abs(t1 - pr.settle) < dt / 2:
+                anchor = task.pos.copy()
+            if pr.settle < t1 <= pr.settle + pr.hold + 1e-9:
+                d = task.pos - anchor
+                drift[:, 0] = np.maximum(drift[:, 0], np.hypot(d[:, 0], d[:, 1]))
+                drift[:, 1] = np.maximum(drift[:, 1], np.abs(d[:, 2]))
+                drift[:, 2] = np.maximum(drift[:, 2], np.linalg.norm(d, axis=1))
+            if t1 > pr.settle + pr.hold + 1e-9:
+                vx.append(task.vel[:, 0].copy())
+                if t1 > total - pr.tail - 1e-9:
+                    err.append(np.linalg.norm(task.vel - task.v_ref, axis=1))
+        venv.close()
+        vx, err = np.array(vx), np.array(err).mean(axis=0)
+        mean, p99 = _latency(lat)
+        for i, seed in enumerate(chunk):
+            v = vx[:, i] / pr.step_speed
+            lo, hi = np.argmax(v >= 0.1), np.argmax(v >= 0.9)
+            rise = (hi - lo) * dt if (v >= 0.9).any() and (v >= 0.1).any() else np.nan
+            failed = not alive[i]
+            nan = np.nan
+            r = X8Row(
+                policy=policy, seed=seed, failed=int(failed),
+                hover_drift=nan if failed else float(drift[i, 2]),
+                hover_drift_xy=nan if failed else float(drift[i, 0]),
+                hover_drift_z=nan if failed else float(drift[i, 1]),
+                rise_time=nan if failed else float(rise),
+                overshoot=nan if failed else float(v.max() - 1.0),
+                step_error=nan if failed else float(err[i]),
+                latency_mean_ms=mean, latency_p99_ms=p99,
+            )  # fmt: skip
+            rows.append(r)
+            if on_row is not None:
+                on_row(r)
+            if progress is not None:
+                progress(1)
     return rows

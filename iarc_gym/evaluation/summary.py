@@ -23,6 +23,11 @@ INTERCEPT_METRICS = ("success", "time_to_contact", "path_length", "min_clearance
                      "latency_p99_ms")  # fmt: skip
 """Intercept-v0's figures (``time_to_contact`` over the episodes with a contact)."""
 
+X8_METRICS = ("failed", "hover_drift", "hover_drift_xy", "hover_drift_z", "rise_time",
+              "overshoot", "step_error", "latency_p99_ms")  # fmt: skip
+"""X8Velocity-v0's figures (:class:`~iarc_gym.evaluation.run.X8Row`; over the flights
+that did not fail, ``failed`` over all)."""
+
 N_BOOT = 2000
 
 
@@ -145,6 +150,20 @@ def format_intercept_markdown(summary: dict, title: str = "Benchmark") -> str:
     return _table(
         summary, title, "episode", cols, cols[:1] + (("time to contact, s", "time_to_contact", 1),)
     )
+
+
+def format_x8_markdown(summary: dict, title: str = "Benchmark") -> str:
+    """An X8Velocity-v0 summary as markdown (means [95% interval]; drifts in cm)."""
+    for d in summary["policies"].values():
+        for k in ("hover_drift", "hover_drift_xy", "hover_drift_z"):
+            d[k + "_cm"] = {**d[k], "mean": 100 * d[k]["mean"],
+                            "ci95": tuple(100 * v for v in d[k]["ci95"])}  # fmt: skip
+    cols = (("failed", "failed", 2), ("hover drift, cm", "hover_drift_cm", 2),
+            ("horizontal, cm", "hover_drift_xy_cm", 2), ("vertical, cm", "hover_drift_z_cm", 2),
+            ("1 m/s step: 10-90% rise, s", "rise_time", 2), ("overshoot", "overshoot", 3),
+            ("steady error, m/s", "step_error", 3),
+            ("p99 decision latency, ms", "latency_p99_ms", 3))  # fmt: skip
+    return _table(summary, title, "flight", cols)
 
 
 def format_match_markdown(summary: dict, title: str = "Benchmark") -> str:

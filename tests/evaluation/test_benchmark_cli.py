@@ -78,3 +78,72 @@ def test_benchmark_on_mission7b_plays_matches_against_the_opponent(tmp_path):
     assert summary["settings"]["opponent"] == "hover"
     assert main(args) == 0 and len(read(out / "episodes.csv")) == 2  # nothing to replay
     assert main(args[:5] + ["--opponent", "nope"] + args[7:]) == 2
+
+
+def test_benchmark_on_x8_velocity_measures_the_hover_hold_and_a_step(tmp_path, capsys):
+    out = tmp_path / "x8"
+    assert (
+        main(
+            [
+                "benchmark",
+                "--env",
+                "X8Velocity-v0",
+                "--policies",
+                "x8_pd,hover",
+                "--episodes",
+                "2",
+                "--seed-set",
+                "dev",
+                "--out",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
+    rows = {r["policy"]: r for r in read(out / "episodes.csv")}
+    assert float(rows["x8_pd"]["hover_drift"]) < 0.05 < float(rows["hover"]["hover_drift"])
+    assert float(rows["x8_pd"]["step_error"]) < 0.05 < float(rows["hover"]["step_error"])
+    assert "hover drift, cm" in (out / "summary.md").read_text()
+    assert (
+        main(
+            [
+                "benchmark",
+                "--env",
+                "X8Velocity-v0",
+                "--policies",
+                "pfpn",
+                "--episodes",
+                "1",
+                "--seed-set",
+                "dev",
+                "--out",
+                str(tmp_path / "y"),
+                "--quiet",
+            ]
+        )
+        == 2
+    )
+    assert "pfpn" in capsys.readouterr().err
+    assert main(["benchmark", "--env", "X8Velocity-v0", "--policies", "x8_pd", "--rules",
+                 "thesis", "--out", str(tmp_path / "z"), "--quiet"]) == 2  # fmt: skip
+
+
+def test_a_model_file_is_benchmarked_only_with_trust_model(tmp_path, capsys):
+    import pytest
+
+    sb3 = pytest.importorskip("stable_baselines3")
+    from iarc_gym.envs.sb3 import make_sb3_vec_env
+
+    model = sb3.PPO("MlpPolicy", make_sb3_vec_env("iarc_gym/Intercept-v0", num_envs=2, seed=0),
+                    n_steps=16, batch_size=32, n_epochs=1, device="cpu", seed=0)  # fmt: skip
+    path = tmp_path / "m" / "model.zip"
+    path.parent.mkdir()
+    model.save(path)
+    (path.parent / "card.json").write_text(json.dumps({"algorithm": "ppo"}))
+    args = ["benchmark", "--env", "Intercept-v0", "--policies", f"pfpn,{path}", "--episodes",
+            "2", "--seed-set", "dev", "--out", str(tmp_path / "b"), "--quiet"]  # fmt: skip
+    assert main(args) == 2
+    assert "arbitrary code" in capsys.readouterr().err
+    assert main(args + ["--trust-model"]) == 0
+    assert {r["policy"] for r in read(tmp_path / "b" / "episodes.csv")} == {"pfpn", str(path)}
