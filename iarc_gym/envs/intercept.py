@@ -183,7 +183,8 @@ its 100 m x 100 m field; a bound so that a reset and a step take bounded time)."
 
 class InterceptBatch(SeededWorlds):
     """B Intercept worlds and the task around them (a :class:`~iarc_gym.envs.task.Task`;
-    see :class:`InterceptEnv`).
+    see :class:`InterceptEnv`). ``task_params`` may be given as a dict of
+    :class:`InterceptTaskParams` fields (as YAML and ``--env-kwargs`` write it).
 
     ``density`` (obstacles per m^2, ``random`` only) and ``uav_start`` ((3,) m) may be
     given per world ((B,) and (B, 3)).
@@ -202,6 +203,11 @@ class InterceptBatch(SeededWorlds):
         self.params = InterceptParams() if params is None else params
         if not isinstance(self.params, InterceptParams):
             raise TypeError(f"params must be InterceptParams, got {type(params).__name__}")
+        if isinstance(task_params, dict):  # e.g. from a YAML file or --env-kwargs
+            unknown = set(task_params) - {f.name for f in dataclasses.fields(InterceptTaskParams)}
+            if unknown:
+                raise ValueError(f"task_params has unknown fields {sorted(unknown)}")
+            task_params = InterceptTaskParams(**task_params)
         self.task_params = InterceptTaskParams() if task_params is None else task_params
         if not isinstance(self.task_params, InterceptTaskParams):
             raise TypeError(
