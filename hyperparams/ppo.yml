@@ -1,18 +1,30 @@
 # PPO hyperparameters in RL Zoo's format (rl_zoo3 --conf-file hyperparams/ppo.yml).
 # `iarc-gym train --algo ppo --env ID` reads the same entries.
 iarc_gym/Intercept-v0:
+  # a residual on the pfpn law (iarc_gym.agents.residual): training starts from pfpn's flight
+  env_wrapper:
+    - iarc_gym.agents.residual.ResidualAction:
+        base: pfpn
+        scale: 0.5
+  # the benchmark's field (random obstacles, a randomly turning target); time costs more
+  env_kwargs:
+    layout: random
+    target_motion: random
+    task_params:
+      time_penalty: -0.1
+  normalize: "{'norm_obs': True, 'norm_reward': False}"
   n_envs: 16
-  n_timesteps: !!float 6e5
+  n_timesteps: !!float 2e6
   policy: MlpPolicy
   n_steps: 256
   batch_size: 1024
   n_epochs: 5
   gamma: 0.995
   gae_lambda: 0.95
-  learning_rate: !!float 3e-4
+  learning_rate: !!float 1e-4
   ent_coef: 0.0
   clip_range: 0.2
-  policy_kwargs: "dict(net_arch=[128, 128])"
+  policy_kwargs: "dict(net_arch=[128, 128], log_std_init=-1.0)"
 
 iarc_gym/Mission7a-v0:
   n_envs: 16
@@ -27,13 +39,37 @@ iarc_gym/Mission7a-v0:
   policy_kwargs: "dict(net_arch=[256, 256])"
 
 iarc_gym/X8Velocity-v0:
+  # `iarc-gym train --bc x8_pd` first clones the actor from the x8_pd velocity loop
+  # (behaviour cloning with DAgger); PPO then fine-tunes it with a small step size
+  normalize: "{'norm_obs': True, 'norm_reward': False}"
   n_envs: 16
-  n_timesteps: !!float 1e6
+  n_timesteps: !!float 3e5
   policy: MlpPolicy
   n_steps: 256
   batch_size: 1024
   n_epochs: 5
   gamma: 0.99
-  learning_rate: !!float 3e-4
+  learning_rate: !!float 3e-5
   ent_coef: 0.0
-  policy_kwargs: "dict(net_arch=[128, 128])"
+  policy_kwargs: "dict(net_arch=[128, 128], log_std_init=-3.0)"
+
+mission7b_v0:
+  # self-play (iarc_gym.multiagent.sb3.SelfPlayVecEnv: one shared policy in both seats,
+  # zero-sum rewards), a residual on the planner; `iarc-gym train` only (RL Zoo trains
+  # Gymnasium ids); evaluated during training against pfpn
+  env_wrapper:
+    - iarc_gym.agents.residual.ResidualAction:
+        base: planner
+        scale: 0.3
+  n_envs: 32
+  n_timesteps: !!float 2e6
+  policy: MlpPolicy
+  n_steps: 256
+  batch_size: 2048
+  n_epochs: 5
+  gamma: 0.995
+  gae_lambda: 0.95
+  learning_rate: !!float 1e-4
+  ent_coef: 0.0
+  clip_range: 0.2
+  policy_kwargs: "dict(net_arch=[256, 256], log_std_init=-1.5)"

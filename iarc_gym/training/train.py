@@ -13,7 +13,11 @@ suite's envs, with RL Zoo's hyperparameter files.
 - ``OUT/``: ``model.zip`` and its ``card.json`` (algorithm, env, keyword arguments,
   hyperparameters, steps, wall time, seeds, SHA-256), ``checkpoints/``, ``eval/``
   (``evaluations.npz``), ``tb/`` (tensorboard), ``curve.png`` (the evaluation return
-  against steps). A progress bar unless ``--quiet``.
+  against steps). A progress bar unless ``--quiet``;
+- an ``env_wrapper`` entry naming :class:`~iarc_gym.agents.residual.ResidualAction`
+  trains a residual on a scripted policy (its card's ``residual`` entry); ``normalize``
+  normalises observations with SB3's ``VecNormalize`` and writes the final statistics
+  into the card (``obs_normalization``), which the policy applies when it loads.
 """
 
 from __future__ import annotations
@@ -41,6 +45,7 @@ EVAL_DURING_TRAINING = 50_000
 HYPERPARAMS_DIR = Path(__file__).resolve().parents[2] / "hyperparams"
 
 _ZOO_ONLY = ("n_envs", "n_timesteps", "policy", "policy_kwargs", "normalize", "env_wrapper",
+             "env_kwargs",
              "frame_stack", "callback", "vec_env_wrapper")  # fmt: skip
 
 
@@ -58,6 +63,84 @@ def load_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> 
     return dict(table[env_id])
 
 
+RESIDUAL_WRAPPER = "iarc_gym.agents.residual.ResidualAction"
+
+
+def _residual(hp: dict[str, Any]) -> dict[str, Any] | None:
+    """The ``{"base", "scale"}`` of the file's ``env_wrapper`` entry, which may name only
+    :class:`~iarc_gym.agents.residual.ResidualAction` (RL Zoo wraps each env with it;
+    ``iarc-gym train`` wraps the batched env with its vector form), or None."""
+    w = hp.get("env_wrapper")
+    if w is None:
+        return None
+    items = w if isinstance(w, list) else [w]
+    if len(items) != 1:
+        raise ValueError(f"env_wrapper may hold only {RESIDUAL_WRAPPER}, got {w!r}")
+    item = items[0]
+    name, kw = (item, {}) if isinstance(item, str) else next(iter(dict(item).items()))
+    if name != RESIDUAL_WRAPPER:
+        raise ValueError(f"env_wrapper may name only {RESIDUAL_WRAPPER}, got {name!r}")
+    from ..agents.residual import check_residual
+
+    kw = dict(kw or {})
+    unknown = set(kw) - {"base", "scale"}
+    if unknown:
+        raise ValueError(f"{RESIDUAL_WRAPPER} takes base and scale, got {sorted(unknown)}")
+    base, scale = check_residual(kw.get("base", "pfpn"), kw.get("scale", 0.5))
+    return {"base": base, "scale": scale}
+
+
+def _normalize(hp: dict[str, Any]) -> dict[str, Any] | None:
+    """VecNormalize's keywords from the file's ``normalize`` entry (RL Zoo's: ``true`` or a
+    dict as text); only observations are normalised (a reward scale would change what the
+    evaluation reports), or None."""
+    n = hp.get("normalize")
+    if not n:
+        return None
+    kw = n if isinstance(n, dict) else ({} if n is True else _policy_kwargs(n))
+    kw = {"norm_obs": True, "norm_reward": False, "clip_obs": 10.0, **kw}
+    if kw["norm_reward"] or not kw["norm_obs"]:
+        raise ValueError("normalize: iarc-gym train normalises observations only")
+    return {k: kw[k] for k in ("norm_obs", "norm_reward", "clip_obs")}
+
+
+def _obs_normalization(venv) -> dict[str, Any] | None:
+    """The frozen observation statistics of a VecNormalize, for the card (JSON, so a
+    policy loads them without unpickling anything), or None."""
+    rms = getattr(venv, "obs_rms", None)
+    if rms is None:
+        return None
+    return {"mean": [float(v) for v in rms.mean], "var": [float(v) for v in rms.var],
+            "clip": float(venv.clip_obs), "epsilon": float(venv.epsilon)}  # fmt: skip
+
+
+SELF_PLAY_ID = "mission7b_v0"
+"""The PettingZoo env that trains by self-play (:class:`~iarc_gym.multiagent.sb3.
+SelfPlayVecEnv`: ``n_envs`` matches, one shared policy in both seats; evaluated against
+``EVAL_OPPONENT`` with sides alternating)."""
+
+EVAL_OPPONENT = "pfpn"
+
+
+def _make_envs(env_id, n_envs, first, n_eval, env_kwargs):
+    """The training and evaluation SB3 VecEnvs of ``env_id``."""
+    if env_id == SELF_PLAY_ID:
+        from .. import agents
+        from ..multiagent.sb3 import SelfPlayVecEnv
+
+        def opponent(env):
+            return agents.make(EVAL_OPPONENT, env)
+
+        return (SelfPlayVecEnv(n_envs, seed=first, **env_kwargs),
+                SelfPlayVecEnv(n_eval, seed=EVAL_DURING_TRAINING, opponent=opponent,
+                               **env_kwargs))  # fmt: skip
+    from ..envs.sb3 import make_sb3_vec_env
+
+    return (make_sb3_vec_env(env_id, num_envs=n_envs, seed=first, **env_kwargs),
+            make_sb3_vec_env(env_id, num_envs=n_eval, seed=EVAL_DURING_TRAINING,
+                             **env_kwargs))  # fmt: skip
+
+
 def _policy_kwargs(text):
     """RL Zoo writes ``policy_kwargs`` as a Python expression such as
     ``"dict(net_arch=[64, 64])"``; it is evaluated with only ``dict`` and ``torch.nn``."""
@@ -72,8 +155,11 @@ def train(env_id: str, algo: str = "ppo", *, seed: int = 0, out: str | Path = "r
           steps: int | None = None, n_envs: int | None = None,
           env_kwargs: dict[str, Any] | None = None, hyperparams: str | Path | None = None,
           eval_episodes: int = 16, n_evals: int = 10, progress: bool = True,
-          torch_threads: int = 1) -> Path:  # fmt: skip
-    """Train ``algo`` on ``env_id`` (module docstring); returns the model's path."""
+          torch_threads: int = 1, bc: str | None = None,
+          bc_params=None) -> Path:  # fmt: skip
+    """Train ``algo`` on ``env_id`` (module docstring); returns the model's path. With
+    ``bc`` (an expert policy's name) the actor is first cloned from it
+    (:mod:`iarc_gym.training.imitation`, ``bc_params``), and ``steps=0`` keeps the clone."""
     if algo not in ("ppo", "sac", "maskable_ppo"):
         raise ValueError(f"algo must be ppo, sac or maskable_ppo, got {algo!r}")
     if not isinstance(seed, int) or not 0 <= seed < 100:
@@ -82,34 +168,34 @@ def train(env_id: str, algo: str = "ppo", *, seed: int = 0, out: str | Path = "r
     out.mkdir(parents=True, exist_ok=True)
     hp = load_hyperparams(algo, env_id, hyperparams)
     n_envs = int(n_envs or hp.get("n_envs", 8))
-    steps = int(steps or float(hp.get("n_timesteps", 100_000)))
+    steps = int(float(hp.get("n_timesteps", 100_000)) if steps is None else steps)
+    if steps < (0 if bc else 1):
+        raise ValueError(f"steps must be >= {0 if bc else 1}, got {steps}")
     policy = hp.get("policy", "MlpPolicy")
     kwargs = {k: v for k, v in hp.items() if k not in _ZOO_ONLY}
     kwargs["policy_kwargs"] = _policy_kwargs(hp.get("policy_kwargs"))
-    env_kwargs = dict(env_kwargs or {})
+    env_kwargs = {**dict(hp.get("env_kwargs") or {}), **dict(env_kwargs or {})}
+    residual = _residual(hp)
 
     import torch
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
 
     from ..agents.learned import _algo_class
-    from ..envs.sb3 import make_sb3_vec_env
 
     torch.set_num_threads(torch_threads)
     first = TRAIN_SEED_BASE + 100_000 * seed
     assert not (EVAL_SEED_BASE <= first < EVAL_SEED_BASE + SET_SIZE)
-    venv = make_sb3_vec_env(env_id, num_envs=n_envs, seed=first, **env_kwargs)
-    eval_env = make_sb3_vec_env(env_id, num_envs=min(eval_episodes, 16),
-                                seed=EVAL_DURING_TRAINING, **env_kwargs)  # fmt: skip
-    every = max(1, steps // n_evals // n_envs)
-    if algo == "maskable_ppo":
-        from sb3_contrib.common.maskable.callbacks import MaskableEvalCallback as Eval
-    else:
-        from stable_baselines3.common.callbacks import EvalCallback as Eval
-    callbacks = CallbackList([
-        CheckpointCallback(max(1, steps // 5 // n_envs), str(out / "checkpoints"), "model"),
-        Eval(eval_env, n_eval_episodes=eval_episodes, eval_freq=every,
-             log_path=str(out / "eval"), deterministic=True, verbose=0),
-    ])  # fmt: skip
+    venv, eval_env = _make_envs(env_id, n_envs, first, min(eval_episodes, 16), env_kwargs)
+    if residual is not None:
+        from ..agents.residual import ResidualVecEnv
+
+        venv, eval_env = ResidualVecEnv(venv, **residual), ResidualVecEnv(eval_env, **residual)
+    normalize = None if bc else _normalize(hp)  # a clone brings its own statistics
+    if normalize is not None:
+        from stable_baselines3.common.vec_env import VecNormalize
+
+        venv = VecNormalize(venv, **normalize)
+        eval_env = VecNormalize(eval_env, training=False, **normalize)
     try:
         import tensorboard  # noqa: F401
 
@@ -119,13 +205,38 @@ def train(env_id: str, algo: str = "ppo", *, seed: int = 0, out: str | Path = "r
     model = _algo_class(algo)(policy, venv, seed=seed, device="cpu", tensorboard_log=tb,
                               verbose=0, **kwargs)  # fmt: skip
     t0 = time.perf_counter()
-    model.learn(steps, callback=callbacks, progress_bar=progress)
+    imitation = None
+    if bc:
+        from stable_baselines3.common.vec_env import VecNormalize
+
+        from .imitation import behaviour_clone
+
+        venv, imitation = behaviour_clone(model, venv, bc, bc_params, seed=seed)
+        eval_env = VecNormalize(eval_env, training=False, norm_obs=True, norm_reward=False,
+                                clip_obs=venv.clip_obs)  # fmt: skip
+        eval_env.obs_rms = venv.obs_rms.copy()
+        model.set_env(venv)
+    n_slots = venv.num_envs
+    every = max(1, steps // n_evals // n_slots)
+    if algo == "maskable_ppo":
+        from sb3_contrib.common.maskable.callbacks import MaskableEvalCallback as Eval
+    else:
+        from stable_baselines3.common.callbacks import EvalCallback as Eval
+    callbacks = CallbackList([
+        CheckpointCallback(max(1, steps // 5 // n_slots), str(out / "checkpoints"), "model"),
+        Eval(eval_env, n_eval_episodes=eval_episodes, eval_freq=every,
+             log_path=str(out / "eval"), deterministic=True, verbose=0),
+    ])  # fmt: skip
+    if steps > 0:
+        model.learn(steps, callback=callbacks, progress_bar=progress)
     wall = time.perf_counter() - t0
     path = out / "model.zip"
     model.save(path)
     card = {
         "algorithm": algo, "env_id": env_id, "env_kwargs": env_kwargs, "policy": policy,
-        "hyperparams": {k: v for k, v in hp.items()}, "n_envs": n_envs, "steps": steps,
+        "hyperparams": {k: v for k, v in hp.items()}, "residual": residual,
+        "obs_normalization": _obs_normalization(venv), "imitation": imitation,
+        "n_envs": n_envs, "steps": steps,
         "seed": seed, "train_seeds": [first, first + n_envs - 1],
         "train_seeds_note": "each world's generator goes on from its seed at every reset",
         "eval_during_training_seeds": [EVAL_DURING_TRAINING,
@@ -183,6 +294,9 @@ def add_parser(sub) -> None:
         help="env keyword arguments, values as YAML (e.g. obs_frame=relative)",
     )
     t.add_argument("--eval-episodes", type=int, default=16)
+    t.add_argument("--bc", default=None, metavar="EXPERT",
+                   help="clone the actor from this policy first (behaviour cloning with "
+                   "DAgger); --steps 0 keeps the clone")  # fmt: skip
     t.add_argument("--out", required=True, help="output folder")
     t.add_argument("--quiet", action="store_true", help="no progress bar")
     t.set_defaults(func=cmd_train)
@@ -203,18 +317,31 @@ def cmd_train(args) -> int:
                 raise ValueError(f"--env-kwargs takes KEY=VALUE, got {item!r}")
             k, v = item.split("=", 1)
             kw[k] = yaml.safe_load(v)
-        load_hyperparams(args.algo, args.env, args.hyperparams)
-        if args.steps is not None and args.steps < 1:
-            raise ValueError("--steps must be >= 1")
+        _residual(load_hyperparams(args.algo, args.env, args.hyperparams))
+        if args.steps is not None and args.steps < (0 if args.bc else 1):
+            raise ValueError(f"--steps must be >= {0 if args.bc else 1}")
+        if args.bc is not None:
+            from .. import agents
+
+            if args.bc not in agents.names():
+                raise ValueError(
+                    f"unknown --bc expert {args.bc!r}; valid: {', '.join(agents.names())}"
+                )
         if not 0 <= args.seed < 100:
             raise ValueError(f"--seed must be in [0, 100), got {args.seed}")
-        gym.make(args.env, **kw).close()  # bad ids and keywords fail here, clearly
+        if args.env == SELF_PLAY_ID:
+            from ..multiagent import mission7b_v0
+
+            mission7b_v0.parallel_env(**kw).close()
+        else:
+            gym.make(args.env, **kw).close()  # bad ids and keywords fail here, clearly
     except (ValueError, TypeError, gym.error.Error) as e:
         print(f"iarc-gym train: error: {e}", file=sys.stderr)
         return 2
     path = train(args.env, args.algo, seed=args.seed, out=args.out, steps=args.steps,
                  n_envs=args.n_envs, env_kwargs=kw, hyperparams=args.hyperparams,
-                 eval_episodes=args.eval_episodes, progress=not args.quiet)  # fmt: skip
+                 eval_episodes=args.eval_episodes, progress=not args.quiet,
+                 bc=args.bc)  # fmt: skip
     card = json.loads((path.parent / "card.json").read_text())
     print(f"wrote {path} ({card['steps']} steps in {card['wall_time_s']} s) and its card")
     return 0

@@ -1,0 +1,195 @@
+"""Ship trained policies: benchmark every training seed's model beside the scripted
+baselines on the evaluation seeds, copy the chosen run into ``iarc_gym/policies/NAME/``
+with its card, and write the card's ``README.md`` and ``baselines/learned/NAME/``.
+
+    python scripts/ship_policy.py --name ppo_intercept --env Intercept-v0 \\
+        --runs runs/ppo_intercept_s0 runs/ppo_intercept_s1 runs/ppo_intercept_s2 \\
+        --baselines pfpn,planner --ship 0 --command "iarc-gym train ..."
+
+The shipped run is chosen by the caller (``--ship`` index, picked on development seeds
+beforehand); the evaluation seeds only report. Every model is benchmarked as a trusted
+file (these are the runs just trained here).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _benchmark(env, policies, episodes, out, extra):
+    cmd = [sys.executable, "-m", "iarc_gym.cli", "benchmark", "--env", env, "--policies",
+           ",".join(policies), "--episodes", str(episodes), "--seed-set", "eval", "--out",
+           str(out), "--trust-model", "--quiet", *extra]  # fmt: skip
+    subprocess.run(cmd, check=True, cwd=ROOT)
+    return json.loads((out / "summary.json").read_text())
+
+
+def _pooled(out: Path, runs: list[str], metric: str, rng) -> dict:
+    """The mean of ``metric`` over every episode of every training seed's model, with a
+    bootstrap 95% interval that resamples seeds, then episodes within them."""
+    import csv
+
+    with (out / "episodes.csv").open(newline="") as f:
+        rows = [r for r in csv.DictReader(f) if r["policy"] in runs]
+    per = [np.array([float(r[metric]) for r in rows if r["policy"] == p]) for p in runs]
+    per = [x[np.isfinite(x)] for x in per]
+    if not all(len(x) for x in per):
+        return {"mean": float("nan"), "ci95": [float("nan")] * 2}
+    boots = []
+    for _ in range(2000):
+        pick = rng.integers(0, len(per), len(per))
+        boots.append(np.mean([per[i][rng.integers(0, len(per[i]), len(per[i]))].mean()
+                              for i in pick]))  # fmt: skip
+    return {"mean": float(np.mean([x.mean() for x in per])),
+            "ci95": [float(v) for v in np.percentile(boots, [2.5, 97.5])]}  # fmt: skip
+
+
+METRICS = {
+    "Intercept-v0": [("success", "success", 2), ("time to contact, s", "time_to_contact", 1)],
+    "Mission7a-v0": [("herded", "herded", 2), ("other edges", "lost", 2), ("score", "score", 0),
+                     ("faults", "faults", 2)],
+    "Mission7aMacro-v0": [("herded", "herded", 2), ("other edges", "lost", 2),
+                          ("score", "score", 0), ("faults", "faults", 2)],
+    "mission7b_v0": [("wins", "win", 2), ("score", "score", 0), ("herded", "herded", 2),
+                     ("faults", "faults", 2)],
+    "X8Velocity-v0": [("failed", "failed", 2), ("hover drift, m", "hover_drift", 3),
+                      ("1 m/s step: rise, s", "rise_time", 2),
+                      ("steady error, m/s", "step_error", 3)],
+}  # fmt: skip
+
+
+def _cell(d, digits):
+    lo, hi = d["ci95"]
+    return f"{d['mean']:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--name", required=True)
+    ap.add_argument("--env", required=True, choices=list(METRICS))
+    ap.add_argument("--runs", nargs="+", required=True, help="training output folders")
+    ap.add_argument("--baselines", default="", help="comma-separated scripted policies")
+    ap.add_argument("--ship", type=int, default=0, help="index of the run to ship")
+    ap.add_argument("--episodes", type=int, default=100)
+    ap.add_argument("--command", required=True, help="the training command, for the card")
+    ap.add_argument("--note", default="", help="a paragraph for the card")
+    ap.add_argument("--extra", nargs="*", default=[], help="more benchmark arguments")
+    args = ap.parse_args(argv)
+
+    runs = [Path(r) for r in args.runs]
+    models = [str((r / "model.zip").resolve()) for r in runs]
+    cards = [json.loads((r / "card.json").read_text()) for r in runs]
+    base = [p for p in args.baselines.split(",") if p]
+    out = ROOT / "baselines" / "learned" / args.name
+    out.mkdir(parents=True, exist_ok=True)
+    tmp = out / "_bench"
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    summary = _benchmark(args.env, base + models, args.episodes, tmp, args.extra)
+    rng = np.random.default_rng(0)
+    cols = METRICS[args.env]
+    label = {m: f"{args.name} seed {c['seed']}" for m, c in zip(models, cards, strict=True)}
+    head = "| policy | " + " | ".join(h for h, _, _ in cols) + " |"
+    lines = [head, "| --- |" + " --- |" * len(cols)]
+    for p in base + models:
+        d = summary["policies"][p]
+        lines.append(f"| `{label.get(p, p)}` | " + " | ".join(_cell(d[k], g) for _, k, g in cols)
+                     + " |")  # fmt: skip
+    pooled = {k: _pooled(tmp, models, k, rng) for _, k, _ in cols}
+    lines.append(f"| **`{args.name}`, {len(models)} training seeds pooled** | "
+                 + " | ".join(_cell(pooled[k], g) for _, k, g in cols) + " |")  # fmt: skip
+    table = "\n".join(lines)
+    # rows with the runs' names, not this machine's paths
+    rows = (tmp / "episodes.csv").read_text()
+    for m, name in label.items():
+        rows = rows.replace(m, name.replace(" ", "_"))
+    (out / "episodes.csv").write_text(rows)
+    shutil.rmtree(tmp)
+    seeds_note = (f"{args.episodes} evaluation seeds (the `eval` set), "
+                  f"{len(models)} training seeds; intervals: bootstrap 95%, the pooled one "
+                  "resampling training seeds, then episodes")  # fmt: skip
+    (out / "summary.md").write_text(f"# `{args.name}` on {args.env}\n\n{seeds_note}.\n\n"
+                                    f"{table}\n")  # fmt: skip
+
+    ship, card = runs[args.ship], dict(cards[args.ship])
+    dest = ROOT / "iarc_gym" / "policies" / args.name
+    dest.mkdir(parents=True, exist_ok=True)
+    shutil.copy(ship / "model.zip", dest / "model.zip")
+    if (ship / "curve.png").is_file():
+        shutil.copy(ship / "curve.png", dest / "curve.png")
+    card["name"] = args.name
+    card["command"] = args.command
+    (dest / "card.json").write_text(json.dumps(card, indent=2) + "\n")
+    size = (dest / "model.zip").stat().st_size
+    hp = "\n".join(f"| `{k}` | `{v}` |" for k, v in card["hyperparams"].items())
+    extra = []
+    if card.get("residual"):
+        r = card["residual"]
+        extra.append(f"- **residual** on `{r['base']}`: the action is clip({r['base']}(obs) + "
+                     f"{r['scale']} x network(obs)) (`iarc_gym.agents.residual`)")  # fmt: skip
+    if card.get("imitation"):
+        im = card["imitation"]
+        extra.append(f"- **behaviour cloning** from `{im['expert']}` with DAgger "
+                     f"({im['params']['rounds']} rounds, {im['samples']} samples; MSE per fit "
+                     + ", ".join(f"{v:.2e}" for v in im["mse"]) + ")")  # fmt: skip
+    if card.get("obs_normalization"):
+        extra.append("- observations normalised with frozen statistics stored in `card.json`")
+    walls = ", ".join(f"{c['wall_time_s']:.0f} s" for c in cards)
+    readme = f"""# `{args.name}`
+
+{args.note}
+
+- algorithm: `{card["algorithm"]}` (Stable-Baselines3 {card.get("stable_baselines3", "")}), \
+policy `{card["policy"]}`
+- env: `{card["env_id"]}` with `{card["env_kwargs"]}`
+{chr(10).join(extra)}
+- steps: {card["steps"]:,} (reinforcement learning), {card["n_envs"]} worlds
+- wall time on {card["cpu_count"]} cores, {card["torch_threads"]} torch thread: {walls} \
+(training seeds {", ".join(str(c["seed"]) for c in cards)}); this file is seed {card["seed"]}
+- training seeds of the worlds: {card["train_seeds"][0]:,} on (never the evaluation set)
+- model: `model.zip`, {size / 1e6:.2f} MB, SHA-256 `{card["sha256"]}` (checked on load)
+
+Load it: `iarc_gym.agents.make("{args.name}", env)`, or `--policy {args.name}` /
+`--policies {args.name}` on the command line.
+
+## Benchmark
+
+`iarc-gym benchmark --env {args.env} --policies {",".join(base + [args.name])} \
+--episodes {args.episodes} --seed-set eval` ({seeds_note}; every training seed's model is
+a row; `baselines/learned/{args.name}/`):
+
+{table}
+
+## Learning curve
+
+![evaluation return against steps](curve.png)
+
+## Hyperparameters
+
+| key | value |
+| --- | --- |
+{hp}
+
+## Reproduce
+
+```bash
+{args.command}
+```
+"""
+    (dest / "README.md").write_text(readme)
+    print(f"shipped {dest} ({size / 1e6:.2f} MB)")
+    print(table)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
