@@ -181,12 +181,18 @@ MAX_DENSITY = 0.05
 its 100 m x 100 m field; a bound so that a reset and a step take bounded time)."""
 
 
+MAX_TARGET_SPEED = 100.0
+"""Largest ``target_speed``, m/s."""
+
+
 class InterceptBatch(SeededWorlds):
     """B Intercept worlds and the task around them (a :class:`~iarc_gym.envs.task.Task`;
     see :class:`InterceptEnv`).
 
-    ``density`` (obstacles per m^2, ``random`` only) and ``uav_start`` ((3,) m) may be
-    given per world ((B,) and (B, 3)).
+    ``density`` (obstacles per m^2, ``random`` only), ``uav_start`` ((3,) m) and
+    ``target_speed`` (m/s, along the layout's initial heading) may be given per world
+    ((B,), (B, 3) and (B,)). ``target_velocity0`` (B, 2) m/s holds each world's initial
+    target velocity.
     """
 
     n_agents = 1
@@ -219,11 +225,15 @@ class InterceptBatch(SeededWorlds):
         if (self.uav_start[:, 2] < 0).any():
             raise ValueError("uav_start z must be >= 0 (the floor is at z = 0)")
         v0 = np.asarray(sc.target_velocity, np.float64)
-        if target_speed is not None:
-            ts = check_number("target_speed", target_speed, 0.0, 100.0)
-            nv = np.linalg.norm(v0)
-            v0 = v0 * (ts / nv) if nv > 0 else np.array([ts, 0.0])
-        self.target_velocity0 = v0
+        nv = float(np.linalg.norm(v0))
+        if target_speed is None:
+            self.target_velocity0 = np.tile(v0, (b, 1))
+        else:
+            ts = _as_per_world("target_speed", target_speed, b)
+            if ((ts < 0) | (ts > MAX_TARGET_SPEED)).any():
+                raise ValueError(f"target_speed must be in [0, {MAX_TARGET_SPEED}] m/s")
+            heading = v0 / nv if nv > 0 else np.array([1.0, 0.0])
+            self.target_velocity0 = ts[:, None] * heading
         motion = sc.target_motion if target_motion is None else target_motion
         if not isinstance(motion, str) or motion.upper() not in TargetMotion.__members__:
             raise ValueError(
@@ -297,11 +307,11 @@ class InterceptBatch(SeededWorlds):
         s.uav_floor[mask] = 0.0
         s.target_pos[mask, :2] = sc.target_start
         s.target_pos[mask, 2] = self.params.target_height
-        s.target_vel[mask, :2] = self.target_velocity0
+        s.target_vel[mask, :2] = self.target_velocity0[mask]
         s.target_vel[mask, 2] = 0.0
         s.target_acc[mask] = 0.0
         s.target_motion[mask] = int(self.target_motion)
-        s.target_speed[mask] = float(np.linalg.norm(self.target_velocity0))
+        s.target_speed[mask] = np.linalg.norm(self.target_velocity0[mask], axis=1)
         s.field_lo[mask] = sc.field[:2]
         s.field_hi[mask] = sc.field[2:]
         s.time[mask] = 0.0
@@ -577,7 +587,7 @@ class InterceptEnv(TaskEnv):
     | `params` | InterceptParams() | the world: radii, contact thresholds, time limit |
     | `task_params` | InterceptTaskParams() | observation scales, K, rewards |
     | `uav_start` | layout's | (3,) m |
-    | `target_speed` | layout's (1 m/s) | m/s |
+    | `target_speed` | layout's (1 m/s) | m/s, along the layout's initial heading |
     | `target_motion` | layout's | "constant", "random" or "evasive" |
     | `obs_mode` | "truth" | "truth", "perception" or "camera" (see Observation Space) |
     | `camera_size` | None | (w, h) of the camera observation, px (downscaled), or None |
@@ -595,9 +605,9 @@ class InterceptEnv(TaskEnv):
 class InterceptVectorEnv(TaskVectorEnv):
     """N Intercept-v0 worlds in one batch (see :class:`InterceptEnv` for the task, spaces
     and arguments, and :mod:`iarc_gym.envs.faces` for ``num_envs``, ``max_episode_steps``,
-    ``autoreset_mode`` and ``reset_mask``); ``density`` and ``uav_start`` may be given per
-    world. With ``obs_mode="perception"`` or ``"camera"`` each world has its own camera,
-    detector and tracker.
+    ``autoreset_mode`` and ``reset_mask``); ``density``, ``uav_start`` and ``target_speed``
+    may be given per world. With ``obs_mode="perception"`` or ``"camera"`` each world has
+    its own camera, detector and tracker.
     """
 
     metadata = {"render_modes": [], "render_fps": 10,

@@ -77,6 +77,26 @@ def test_vector_env_equals_single_envs_bit_for_bit():
             assert vr[i] == r and vte[i] == te and vtr[i] == tr
 
 
+def test_target_speed_per_world_equals_single_envs():
+    speeds = [0.5, 1.5, 2.0]
+    venv = InterceptVectorEnv(3, layout="grid49", target_speed=speeds)
+    vobs, _ = venv.reset(seed=3)
+    a = np.tile(np.array([0.2, 0.4, 0.0], np.float32), (3, 1))
+    for _ in range(10):
+        vobs, *_ = venv.step(a)
+    for i, v in enumerate(speeds):
+        env = InterceptEnv(layout="grid49", target_speed=v)
+        obs, _ = env.reset(seed=3 + i)
+        for _ in range(10):
+            obs, *_ = env.step(a[i])
+        np.testing.assert_array_equal(vobs[i], obs)
+        np.testing.assert_allclose(env.unwrapped.world_state()["target_vel"][:2], [v, 0.0])
+    with pytest.raises(ValueError, match="target_speed"):
+        InterceptVectorEnv(2, target_speed=[1.0, -1.0])
+    with pytest.raises(ValueError, match="target_speed"):
+        InterceptVectorEnv(2, target_speed=[1.0, 2.0, 3.0])
+
+
 def test_vector_env_next_step_autoreset():
     venv = InterceptVectorEnv(2, layout=[[3.0, 0.0, 1.0]], uav_start=[[1.6, 0, 1.0], [-9, 0, 1.0]])
     obs0, _ = venv.reset(seed=0)
