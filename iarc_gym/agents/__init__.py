@@ -1,8 +1,9 @@
 """Policies by name: ``iarc_gym.agents.make(name, env)`` returns ``policy(obs) -> action``.
 
 The guidance laws (``khatib``, ``pf``, ``pf_scaled``, ``pfpn_unscaled``, ``pfpn``,
-``true_pn``, ``augmented_pn``; :mod:`iarc_gym.agents.laws`) drive Mission7a-v0 and
-Intercept-v0; ``greedy_touch``, ``hover`` and ``random`` are Mission7a-v0 baselines.
+``true_pn``, ``augmented_pn`` and ``pfpn_safe``, PF-PN with a safety filter;
+:mod:`iarc_gym.agents.laws`) drive Mission7a-v0 and Intercept-v0; ``greedy_touch``,
+``hover`` and ``random`` are Mission7a-v0 baselines.
 
 The shipped learned policies (``iarc_gym/policies/<name>/``, :mod:`iarc_gym.agents.learned`)
 load by name too, after a hash check: ``make("ppo_intercept", env)``.

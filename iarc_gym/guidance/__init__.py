@@ -3,7 +3,8 @@
 ``fields``: attractive and repulsive potential fields; ``navigation``: pursuit, parallel
 navigation, true and augmented proportional navigation, the intercept bound; ``pfpn``:
 the combined law, its rivals by name (:func:`reference_velocity`) and their gains
-(:class:`GuidanceParams`).
+(:class:`GuidanceParams`); ``safety``: the velocity-obstacle and braking-barrier filter of
+``pfpn_safe``, a law beyond the thesis (docs/guidance.md).
 """
 
 from __future__ import annotations
@@ -37,10 +38,12 @@ from .pfpn import (
     reference_velocity,
     u_art,
 )
+from .safety import SafetyParams, braking_barrier, safety_filter, velocity_obstacle
 
 __all__ = [
     "LAWS",
     "GuidanceParams",
+    "SafetyParams",
     "artificial_potential",
     "artificial_target",
     "attractive_field",
@@ -48,6 +51,7 @@ __all__ = [
     "attractive_potential",
     "attractive_speed",
     "augmented_proportional_navigation",
+    "braking_barrier",
     "clip_speed",
     "correlation_scale",
     "intercept_time_bound",
@@ -60,6 +64,8 @@ __all__ = [
     "reference_velocity",
     "repulsive_field",
     "repulsive_potential",
+    "safety_filter",
     "true_proportional_navigation",
     "u_art",
+    "velocity_obstacle",
 ]

@@ -13,6 +13,10 @@ obstacles) to a reference velocity (..., D) m/s, shortened to ``speed_max``:
 - ``true_pn``: true proportional navigation turning the UAV's velocity, at the
   attractive speed, + correlation-scaled repulsion.
 - ``augmented_pn``: the same with the target's acceleration term.
+- ``pfpn_safe`` (beyond the thesis; docs/guidance.md): the attractive part of ``pfpn``
+  (3.30) with the repulsive field replaced by the safety filter of
+  :mod:`iarc_gym.guidance.safety`: turned out of the obstacles' velocity obstacles at its
+  own speed, then braked where the lagging vehicle could not stop short of one.
 
 In 3D every law aims at the artificial target of eq. 3.33. The attractive part of every
 law is saturated at ``speed_max`` before the repulsion is added (otherwise a far target's
@@ -36,6 +40,7 @@ from .fields import (
     repulsive_field,
 )
 from .navigation import parallel_navigation, pursuit, true_proportional_navigation
+from .safety import SafetyParams, safety_filter
 
 __all__ = [
     "GuidanceParams",
@@ -48,7 +53,16 @@ __all__ = [
     "u_art",
 ]
 
-LAWS = ("khatib", "pf", "pf_scaled", "pfpn_unscaled", "pfpn", "true_pn", "augmented_pn")
+LAWS = (
+    "khatib",
+    "pf",
+    "pf_scaled",
+    "pfpn_unscaled",
+    "pfpn",
+    "true_pn",
+    "augmented_pn",
+    "pfpn_safe",
+)
 """Names of the laws :func:`reference_velocity` computes."""
 
 
@@ -68,7 +82,9 @@ class GuidanceParams:
         speed_max: top speed of the reference, m/s: half the kinematic UAV's 6 m/s, so
             that a vehicle limited to 4 m/s^2 can still turn away within rho when the
             repulsive field rises (at 4 m/s and more most runs of the grid end on an
-            obstacle).
+            obstacle). ``math.inf``: no cap (the vehicle's own top speed shortens the
+            command); with ``k_vel`` = 1 the attractive part of ``pfpn`` (3.30) is then
+            the field of 3.28 itself.
         t_alt: height above the target of the far-field artificial target, m (eq. 3.33).
         t_rho: distance from the target inside which the UAV aims at the target itself,
             m (eq. 3.33); it must exceed t_alt, or the UAV would hover on the switch
@@ -79,6 +95,8 @@ class GuidanceParams:
             (0.1 s + 0.4 s for the kinematic UAV), so the vehicle turns at the rate PN asks.
         speed_eps: speed, m/s, below which a velocity has no direction (correlation
             scaling then applies full repulsion; true PN starts from pursuit).
+        safety: the safety filter of ``pfpn_safe``
+            (:class:`~iarc_gym.guidance.safety.SafetyParams`).
     """
 
     k_att: float = 1.0
@@ -92,11 +110,19 @@ class GuidanceParams:
     nav_gain: float = 4.0
     pn_dt: float = 0.5
     speed_eps: float = 1e-6
+    safety: SafetyParams = SafetyParams()
 
     def __post_init__(self) -> None:
         for f in fields(self):
             v = getattr(self, f.name)
-            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+            if f.name == "safety":
+                if not isinstance(v, SafetyParams):
+                    raise TypeError(
+                        f"GuidanceParams.safety must be SafetyParams, got {type(v).__name__}"
+                    )
+                continue
+            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and not math.isnan(v)
+            ok = ok and (math.isfinite(v) or (f.name == "speed_max" and v > 0))
             if not ok or v < 0 or (v == 0 and f.name not in ("k_vel", "k_rep", "t_alt")):
                 raise ValueError(f"GuidanceParams.{f.name} must be finite and > 0, got {v!r}")
         if self.t_rho <= self.t_alt:
@@ -210,8 +236,14 @@ def reference_velocity(
     elif law in ("pf", "pf_scaled"):
         att = pursuit(r, aim, attractive_speed(r, aim, t_dot, p))
         scaled = law == "pf_scaled"
-    elif law in ("pfpn", "pfpn_unscaled"):
+    elif law in ("pfpn", "pfpn_unscaled", "pfpn_safe"):
         att = parallel_navigation(r, aim, t_dot, attractive_speed(r, aim, t_dot, p))
+        if law == "pfpn_safe":
+            v = clip_speed(att, p.speed_max)
+            if obstacles is None:
+                return v
+            return clip_speed(safety_filter(v, r, r_dot, obstacles, radii, mask, p.safety),
+                              p.speed_max)  # fmt: skip
         scaled = law == "pfpn"
     else:
         if law == "augmented_pn" and t_ddot is not None:

@@ -11,7 +11,7 @@ from iarc_gym import agents
 from iarc_gym.agents.laws import POLICY_LAWS
 from iarc_gym.sim.intercept import Outcome
 
-GUIDANCE = ("khatib", "pf", "pf_scaled", "pfpn_unscaled", "pfpn", "true_pn")
+GUIDANCE = ("khatib", "pf", "pf_scaled", "pfpn_unscaled", "pfpn", "true_pn", "pfpn_safe")
 M7 = "iarc_gym/Mission7a-v0"
 IC = "iarc_gym/Intercept-v0"
 
@@ -74,3 +74,19 @@ def test_pfpn_touches_a_target_in_mission7a():
         if info["touches"] > 0 or te or tr:
             break
     assert info["touches"] > 0 and info["faults"] == 0
+
+
+@pytest.mark.parametrize("layout", ["los_obstacle", "goal_near_obstacle"])
+def test_pfpn_safe_meets_the_target_where_pfpn_fails(layout):
+    venv = gym.make_vec(IC, num_envs=2, vectorization_mode="vector_entry_point", layout=layout)
+    pols = [agents.make(name, venv) for name in ("pfpn", "pfpn_safe")]
+    obs, _ = venv.reset(seed=0)
+    first = np.zeros(2, np.int64)
+    for _ in range(400):
+        act = np.stack([pols[i](obs[i]) for i in range(2)])
+        obs, _, te, tr, info = venv.step(act)
+        first = np.where((first == 0) & (te | tr), info["outcome"], first)
+        if (first != 0).all():
+            break
+    assert first[0] != Outcome.RENDEZVOUS  # pfpn: obstacle contact or a local minimum
+    assert first[1] == Outcome.RENDEZVOUS

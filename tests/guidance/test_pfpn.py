@@ -1,7 +1,9 @@
 """The combined PF-PN law (eq. 3.30 + 3.32), the 3D artificial target (3.33), the laws by
-name and U_art."""
+name (pfpn_safe among them) and U_art."""
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import pytest
@@ -9,11 +11,18 @@ import pytest
 from iarc_gym.guidance import (
     LAWS,
     GuidanceParams,
+    SafetyParams,
     artificial_target,
+    attractive_field_velocity,
     attractive_speed,
+    braking_barrier,
+    clip_speed,
+    parallel_navigation,
     pfpn,
     reference_velocity,
+    safety_filter,
     u_art,
+    velocity_obstacle,
 )
 
 P = GuidanceParams(k_att=0.5, k_vel=1.0, k_rep=1.0, rho=2.0, speed_max=6.0)
@@ -84,6 +93,55 @@ def test_laws_are_batched():
         np.testing.assert_allclose(v[2], one)
 
 
+def test_without_a_cap_and_with_k_vel_1_parallel_navigation_is_the_field_of_3_28():
+    # |v_att|^2 - |v_N|^2 = (k_att |LOS| + t_dot . b)^2, so 3.30 gives back 3.28 itself
+    p = GuidanceParams(k_att=0.7, k_vel=1.0, speed_max=math.inf)
+    rng = np.random.default_rng(5)
+    r, t, td = rng.normal(size=(3, 50, 2)) * np.array([5.0, 20.0, 1.0])[:, None, None]
+    los = t - r
+    ahead = 0.7 * np.linalg.norm(los, axis=-1) + (td * los).sum(-1) / np.linalg.norm(los, axis=-1)
+    assert (ahead > 0).all()
+    np.testing.assert_allclose(
+        pfpn(r, np.zeros_like(r), t, td, params=p),
+        attractive_field_velocity(r, t, td, 0.7, 1.0),
+        rtol=1e-12,
+        atol=1e-12,
+    )
+    capped = pfpn(r, np.zeros_like(r), t, td, params=p.replace(speed_max=3.0))
+    assert np.abs(np.linalg.norm(capped, axis=-1) - 3.0).max() < 1e-9
+
+
+def test_pfpn_safe_is_pfpn_attraction_through_the_safety_filter():
+    rng = np.random.default_rng(8)
+    r = rng.uniform(-2, 2, (40, 3))
+    rd = rng.normal(size=(40, 3))
+    t = rng.uniform(-20, 20, (40, 3))
+    td = rng.normal(size=(40, 3))
+    o = rng.uniform(-6, 6, (40, 5, 2))
+    p = P.replace(speed_max=3.0, safety=SafetyParams(margin=0.4))
+    aim = np.array(t)
+    att = clip_speed(parallel_navigation(r, aim, td, attractive_speed(r, aim, td, p)), 3.0)
+    want = clip_speed(safety_filter(att, r, rd, o, 0.8, None, p.safety), 3.0)
+    got = reference_velocity("pfpn_safe", r, rd, t, td, o, 0.8, None, p, aim=True)
+    np.testing.assert_array_equal(got, want)
+    free = reference_velocity("pfpn_safe", r, rd, t, td, None, None, None, p, aim=True)
+    np.testing.assert_array_equal(free, att)
+
+
+def test_pfpn_safe_turns_off_a_blocked_line_of_sight_where_pfpn_only_brakes():
+    p = GuidanceParams()
+    o = np.array([[0.0, 4.0]])
+    kw = dict(obstacles=o, radii=1.3, mask=None, params=p)
+    safe = reference_velocity("pfpn_safe", [0, 0], [0, 3.0], [0, 20], [0, 0], **kw)
+    plain = reference_velocity("pfpn", [0, 0], [0, 3.0], [0, 20], [0, 0], **kw)
+    turned, _ = velocity_obstacle([0.0, 3.0], [0, 0], o, 1.3, None, p.safety)
+    want = braking_barrier(turned, [0, 0], [0, 3.0], o, 1.3, None, p.safety)
+    np.testing.assert_array_equal(safe, want)
+    assert np.linalg.norm(turned) == pytest.approx(3.0)  # the turn keeps the speed
+    assert safe[0] < -0.5  # to the left: counter-clockwise
+    assert plain[0] == 0.0 and plain[1] < 3.0  # pfpn only slows on the line of sight
+
+
 def test_u_art_decreases_on_a_straight_approach():
     u = [u_art([0, y, 0.1], [0, 0, 0], [0, 20, 0.1], [0, 0, 0], params=P) for y in (0, 5, 10)]
     assert u[0] > u[1] > u[2]
@@ -98,3 +156,9 @@ def test_bad_input():
         GuidanceParams(k_att=-1.0)
     with pytest.raises(ValueError, match="t_rho"):
         GuidanceParams(t_alt=2.0, t_rho=1.0)
+    with pytest.raises(ValueError, match="speed_max"):
+        GuidanceParams(speed_max=math.nan)
+    with pytest.raises(ValueError, match="k_att"):
+        GuidanceParams(k_att=math.inf)
+    with pytest.raises(TypeError, match="GuidanceParams.safety"):
+        GuidanceParams(safety=0.3)
