@@ -116,13 +116,15 @@ def intercept_layout(tp: InterceptTaskParams | None = None,
 
 
 def _observe_batch(off, out, upos, uvel, tpos, tvel, opos, orad, nobs, time, k_obs, ps, vs,
-                   tl, bnd):  # fmt: skip
-    """Fill ``out`` (B, size): UAV pos/vel, target pos/vel, the K nearest obstacles' (by
-    surface distance) relative x, y, radius and validity, time; ``off`` holds the offsets
-    of :data:`OBS_FIELDS` in the layout."""
+                   tl, bnd, active):  # fmt: skip
+    """Fill the rows of ``out`` (B, size) where ``active`` (B,) holds: UAV pos/vel, target
+    pos/vel, the K nearest obstacles' (by surface distance) relative x, y, radius and
+    validity, time; ``off`` holds the offsets of :data:`OBS_FIELDS` in the layout."""
     p_upos, p_uvel, p_tpos, p_tvel, p_rel, p_rad, p_val, p_time = (
         off[0], off[1], off[2], off[3], off[4], off[5], off[6], off[7])  # fmt: skip
     for b in prange(out.shape[0]):
+        if not active[b]:
+            continue
         for q in range(3):
             out[b, p_upos + q] = max(-bnd, min(bnd, upos[b, 0, q] / ps))
             out[b, p_uvel + q] = max(-bnd, min(bnd, uvel[b, 0, q] / vs))
@@ -355,15 +357,21 @@ class InterceptBatch(SeededWorlds):
             self._phi = np.where(active, phi, self._phi)
         self.reward[:] = r
 
-    def observe(self, out: np.ndarray | None = None) -> np.ndarray:
-        """Fill ``out`` (B, layout.size) float32 with every world's observation."""
+    def observe(
+        self, out: np.ndarray | None = None, active: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Fill ``out`` (B, layout.size) float32 with every world's observation, or only
+        the rows of the worlds in ``active`` (B,) bool (the others keep their values)."""
         if out is None:
             out = np.empty((self.n_worlds, self.layout.size), np.float32)
+        if active is None:
+            active = np.ones(self.n_worlds, np.bool_)
         kernel = _observe_parallel if self.n_worlds >= 256 else _observe_serial
         s, tp = self.state, self.task_params
         kernel(self._offsets, out, s.uav_pos, s.uav_vel, s.target_pos, s.target_vel,
                s.obstacle_pos, s.obstacle_radius, s.n_obstacles, s.time, int(tp.n_observed),
-               tp.pos_scale, tp.vel_scale, self.params.time_limit, tp.obs_bound)  # fmt: skip
+               tp.pos_scale, tp.vel_scale, self.params.time_limit, tp.obs_bound,
+               np.ascontiguousarray(active, np.bool_))  # fmt: skip
         return out
 
     def rewards(self) -> np.ndarray:

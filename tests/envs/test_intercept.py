@@ -148,3 +148,14 @@ def test_bad_input():
         env.step(np.array([np.nan, 0, 0]))
     with pytest.raises(ValueError, match="shape"):
         env.step(np.zeros(4))
+
+
+def test_observe_fills_only_the_active_rows():
+    venv = InterceptVectorEnv(3, layout="random", density=0.004)
+    venv.reset(seed=2)
+    task = venv.task
+    full = task.observe()
+    out = np.full_like(full, -7.0)
+    task.observe(out, np.array([True, False, True]))
+    np.testing.assert_array_equal(out[[0, 2]], full[[0, 2]])
+    assert (out[1] == -7.0).all()
