@@ -1,7 +1,7 @@
 """The ``iarc-gym`` command line.
 
 iarc-gym demo [--policy pfpn] [--seed 0] [--rules firmware] [--out demo.mp4]
-iarc-gym reproduce-thesis [--out baselines/thesis] [--target-speed 1.5] [--quiet]
+iarc-gym reproduce-thesis [--out baselines/thesis] [--target-speed 1.5] [--seed 0] [--quiet]
 iarc-gym versus --blue POLICY --red POLICY --episodes N [--out versus]
 iarc-gym benchmark --policies A,B --episodes N --seed-set eval --out DIR
 iarc-gym sim-vehicle --personality arducopter --port 14550
@@ -103,13 +103,23 @@ def cmd_demo(args: argparse.Namespace) -> int:
 def cmd_reproduce_thesis(args: argparse.Namespace) -> int:
     import time
 
-    from iarc_gym.agents.thesis import ThesisConfig, run_experiments, write_report
+    from iarc_gym.agents.thesis import (
+        ALL_LAWS,
+        MC_LAWS,
+        PAIRS,
+        ThesisConfig,
+        run_experiments,
+        solved,
+        write_report,
+    )
 
     cfg = ThesisConfig(
         target_speed=args.target_speed,
         mc_motion=args.mc_motion,
         n_offsets=args.offsets,
         seed=args.seed,
+        sweep_every=args.sweep_every,
+        threads=args.threads,
     )
     t0 = time.perf_counter()
     res = run_experiments(cfg, progress=not args.quiet)
@@ -119,26 +129,21 @@ def cmd_reproduce_thesis(args: argparse.Namespace) -> int:
     print("grid49 time to contact (s):")
     for law, o, t in zip(g["laws"], g["outcome"], g["time"], strict=True):
         print(f"  {law:14s} {t:7.1f}  ({'rendezvous' if o == 1 else 'outcome ' + str(int(o))})")
-    imp = res["improvement"]
-    print(
-        f"Monte Carlo: {len(mc['outcome'])} runs in {mc['wall_s']:.1f} s; pfpn over pf: mean "
-        f"{imp.mean():.1f}% ({len(imp)} pairs where both rendezvous)"
-    )
+    n = len(mc["seeds"])
+    print(f"Monte Carlo: {n} worlds x {len(MC_LAWS)} laws; failures counted at the time limit")
+    for law in MC_LAWS:
+        o = mc["laws"][law]["outcome"]
+        print(f"  {law:14s} rendezvous {(o == 1).mean() * 100:5.1f}%, obstacle {(o == 3).sum()}")
+    for a, b, _ in PAIRS:
+        c = res["compare"][(a, b)]
+        print(f"  {b} over {a}: {c['gain']:.1f}% (both rendezvous: {c['gain_both']:.1f}%)")
     print("obstacle-free time / analytic bound (mean):")
     for law, r in res["ratios"].items():
         print(f"  {law:14s} {r.mean() if r.size else float('nan'):.3f}")
-    print("failure scenarios:")
-    for name, f in res["failures"].items():
-        cells = ", ".join(
-            f"{law} {int(o)}"
-            for law, o in zip(
-                ("khatib", "pf", "pf_scaled", "pfpn_unscaled", "pfpn", "true_pn"),
-                f["outcome"],
-                strict=True,
-            )
-        )
-        print(f"  {name}: {cells}")
-    print("outcomes: 1 rendezvous, 2 crash, 3 obstacle, 4 timeout")
+    print("failure scenarios solved:")
+    ok = solved(res)
+    for law in ALL_LAWS:
+        print(f"  {law:14s} {len(ok[law])} of {len(res['failures'])}: {', '.join(ok[law])}")
     print(f"wrote {len(paths)} files to {args.out} in {time.perf_counter() - t0:.1f} s")
     return 0
 
@@ -167,7 +172,14 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--target-speed", type=float, default=1.5, help="m/s")
     r.add_argument("--mc-motion", default="constant", choices=["constant", "random", "evasive"])
     r.add_argument("--offsets", type=int, default=50, help="UAV starts per density")
-    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--seed", type=int, default=0, help="base seed of the worlds")
+    r.add_argument(
+        "--sweep-every",
+        type=int,
+        default=5,
+        help="the sensitivity sweep flies every N-th start (0: no sweep)",
+    )
+    r.add_argument("--threads", type=int, default=1, help="threads of the batch kernels")
     r.add_argument("--quiet", action="store_true", help="no progress bars")
     r.set_defaults(func=cmd_reproduce_thesis)
     from iarc_gym.evaluation.cli import add_parser as add_benchmark

@@ -24,7 +24,9 @@ def test_reproduce_thesis_writes_its_report(tmp_path, capsys):
     out = tmp_path / "thesis"
     assert main(["reproduce-thesis", "--out", str(out), "--offsets", "2", "--quiet"]) == 0
     report = (out / "results.md").read_text()
-    for needle in ("Grid scenario", "Monte Carlo", "analytic intercept bound", "191.70"):
+    for needle in ("Grid scenario", "Monte Carlo", "analytic intercept bound", "191.70",
+                   "like for like", "failures counted", "Sensitivity: target speed x speed cap",
+                   "thesis' scale", "| solved |", "pfpn_safe", "world seeds 51,000"):  # fmt: skip
         assert needle in report
     for png in ("grid_paths.png", "mc_improvement.png", "mc_density.png", "grid_energy.png"):
         assert (out / png).stat().st_size > 1000

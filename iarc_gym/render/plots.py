@@ -19,6 +19,7 @@ _COLOURS = {
     "pfpn": "tab:green",
     "khatib": "tab:gray",
     "true_pn": "tab:purple",
+    "pfpn_safe": "black",
 }
 _DPI = 80
 
@@ -62,17 +63,18 @@ def thesis_figures(res: dict, out_dir) -> list[Path]:
     g = res["grid"]
     laws = list(g["laws"])
     four = ("pf", "pf_scaled", "pfpn_unscaled", "pfpn")
+    drawn = (*four, "pfpn_safe")
     dt = res["config"].dt
 
     fig, ax = plt.subplots(figsize=(6, 5.5))
     _obstacles(ax, g["obstacles"])
-    _paths(ax, g, laws, only=four)
+    _paths(ax, g, laws, only=drawn)
     ax.set_aspect("equal")
     ax.set_xlim(-35, 20)
     ax.set_ylim(-3, 45)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    ax.set_title("grid49: the four variants (* = contact)")
+    ax.set_title("grid49: the four variants and pfpn_safe (* = contact)")
     ax.legend(fontsize=7, loc="lower left")
     written.append(out_dir / "grid_paths.png")
     fig.savefig(written[-1], dpi=_DPI, bbox_inches="tight")
@@ -101,28 +103,30 @@ def thesis_figures(res: dict, out_dir) -> list[Path]:
     fig.savefig(written[-1], dpi=_DPI, bbox_inches="tight")
     plt.close(fig)
 
-    mc = res["mc"]
-    n = len(mc["density"])
-    o_pf, o_pn = mc["outcome"][:n], mc["outcome"][n:]
-    t_pf, t_pn = mc["time"][:n], mc["time"][n:]
-    both = (o_pf == 1) & (o_pn == 1)
-    imp = (t_pf - t_pn) / t_pf * 100
+    mc, lim = res["mc"], res["config"].time_limit
+    t = mc["censored"]  # {law: (n,) time to rendezvous, failures at the limit}
+    t_pf = t["pf"]
 
     fig, ax = plt.subplots(figsize=(4.5, 4.5))
-    ax.scatter(t_pf[both], t_pn[both], s=5, c=mc["density"][both], cmap="viridis")
-    hi = float(max(t_pf[both].max(initial=1), t_pn[both].max(initial=1)))
-    ax.plot([0, hi], [0, hi], "k-", lw=0.8)
+    for law, marker in (("pfpn", "o"), ("pfpn_safe", "x")):
+        ax.scatter(t_pf, t[law], s=6, marker=marker, color=_COLOURS[law], label=law, lw=0.6)
+    ax.plot([0, lim], [0, lim], "k-", lw=0.8)
     ax.set_xlabel("pf time to contact (s)")
-    ax.set_ylabel("pfpn time to contact (s)")
-    ax.set_title("Monte Carlo: below the line, pfpn is faster")
+    ax.set_ylabel("time to contact (s)")
+    ax.set_title(f"Monte Carlo (failures at {lim:.0f} s): below the line, faster than pf",
+                 fontsize=8)  # fmt: skip
+    ax.legend(fontsize=7)
     written.append(out_dir / "mc_scatter.png")
     fig.savefig(written[-1], dpi=_DPI, bbox_inches="tight")
     plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(5, 3.5))
-    ax.hist(imp[both], bins=30, color="tab:green")
+    bins = np.linspace(-50, 80, 53)
+    for law in ("pfpn", "pfpn_safe"):
+        imp = np.clip((t_pf - t[law]) / t_pf * 100, bins[0], bins[-1])
+        ax.hist(imp, bins=bins, color=_COLOURS[law], alpha=0.6, label=law)
     ax.axvspan(15, 25, color="0.85", zorder=0, label="thesis: 15-25%")
-    ax.set_xlabel("(pf - pfpn) / pf x 100 (%)")
+    ax.set_xlabel("(pf - law) / pf x 100 (%), failures counted (clipped to the axis)")
     ax.set_ylabel("runs")
     ax.legend(fontsize=7)
     written.append(out_dir / "mc_improvement.png")
@@ -131,11 +135,11 @@ def thesis_figures(res: dict, out_dir) -> list[Path]:
 
     dens = np.unique(mc["density"])
     fig, ax = plt.subplots(figsize=(5, 3.5))
-    for name, tt, col in (("pf", t_pf, "tab:red"), ("pfpn", t_pn, "tab:green")):
-        means = [np.mean(tt[(mc["density"] == d) & both]) for d in dens]
-        ax.plot(dens, means, "o-", color=col, label=name)
+    for law in t:
+        means = [np.mean(t[law][mc["density"] == d]) for d in dens]
+        ax.plot(dens, means, "o-", color=_COLOURS[law], label=law, ms=3)
     ax.set_xlabel("obstacle density (1/m^2)")
-    ax.set_ylabel("mean time to contact (s)")
+    ax.set_ylabel(f"mean time to contact (s), failures at {lim:.0f} s")
     ax.legend(fontsize=7)
     written.append(out_dir / "mc_density.png")
     fig.savefig(written[-1], dpi=_DPI, bbox_inches="tight")
@@ -145,8 +149,7 @@ def thesis_figures(res: dict, out_dir) -> list[Path]:
     fig, axs = plt.subplots(2, 3, figsize=(10, 7))
     for ax, (name, f) in zip(axs.ravel(), fails.items(), strict=False):
         _obstacles(ax, f["obstacles"])
-        flaws = ["khatib", "pf", "pf_scaled", "pfpn_unscaled", "pfpn", "true_pn"]
-        _paths(ax, f, flaws)
+        _paths(ax, f, list(f["laws"]))
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_title(name, fontsize=9)
         ax.tick_params(labelsize=7)
