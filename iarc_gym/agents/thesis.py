@@ -503,7 +503,7 @@ def write_report(res: dict, out_dir) -> list:
         f"(ratio of mean times {new['mean_ratio']:.1f}%), with {hits[NEW_LAW]} obstacle "
         f"contacts and {int((runs[NEW_LAW]['outcome'] != Outcome.RENDEZVOUS).sum())} failed "
         f"runs, and meets the target in {len(ok[NEW_LAW])} of the {len(fails)} named "
-        f"weaknesses (pfpn: {len(ok['pfpn'])}).",
+        f"weaknesses (pfpn: {len(ok['pfpn'])})" + _sweep_new_law(cfg, sw) + ".",
         "",
         "## Chosen target speed and gains (the thesis gives none)",
         "",
@@ -671,6 +671,22 @@ def _sweep_summary(cfg: ThesisConfig, sw: dict | None) -> str:
                              ref["outcome"], ref["time"]) for x in THESIS_LAWS[1:]]  # fmt: skip
         parts.append(f"at {v:g} m/s " + " / ".join(cells))
     return (": " + "; ".join(parts) + " (the sweep below)") if parts else ""
+
+
+def _sweep_new_law(cfg: ThesisConfig, sw: dict | None) -> str:
+    """The new law's gain over pf across the sweep and its obstacle contacts, as a clause."""
+    if not sw:
+        return ""
+    lim, gains, hits = cfg.time_limit, {}, 0
+    for c, v in sw["cells"]:
+        a, b = sw["mc"][(c, v, "pf")], sw["mc"][(c, v, NEW_LAW)]
+        gains[(c, v)] = compare(a["outcome"], a["time"], b["outcome"], b["time"], lim)["gain"]
+        hits += int((b["outcome"] == Outcome.OBSTACLE).sum())
+    low = [f"{g:.1f}% at a {v:g} m/s target and a {c:g} m/s cap"
+           for (c, v), g in gains.items() if g < 15.0]  # fmt: skip
+    text = (f"; over the sweep's {len(gains)} cells its gain is {min(gains.values()):.1f} to "
+            f"{max(gains.values()):.1f}%, with {hits} obstacle contacts in all")  # fmt: skip
+    return text + (" (under 15%: " + ", ".join(low) + ")" if low else "")
 
 
 def _sweep_lines(cfg: ThesisConfig, sw: dict) -> list:
