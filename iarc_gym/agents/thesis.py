@@ -95,6 +95,8 @@ class ThesisConfig:
             (``GuidanceParams.speed_max``), m/s; a cell whose target is at least as fast
             as the cap is not run (no law catches a target driving away as fast).
         sweep_every: the sweep's Monte Carlo flies every this-th start (0: no sweep).
+        second_speed: target speed of a second, whole Monte Carlo, m/s (None: none): 2 m/s,
+            where pursuit loses most to the collision course.
         slow_scale: factor on every speed and gain of the slow grid (the vehicle stays
             as it is): about our pf grid time over the thesis' (23.4 s / 191.7 s).
         slow_time_limit: truncation of the slow grid, s.
@@ -114,6 +116,7 @@ class ThesisConfig:
     sweep_speeds: tuple = (0.5, 1.0, 1.5, 2.0, 2.5, 3.0)
     sweep_caps: tuple = (2.0, 3.0, 4.0)
     sweep_every: int = 5
+    second_speed: float | None = 2.0
     slow_scale: float = 0.122
     slow_time_limit: float = 400.0
     threads: int = 1
@@ -143,6 +146,8 @@ class ThesisConfig:
         for v in self.sweep_caps:
             check_number("ThesisConfig.sweep_caps", v, 0.0, 100.0, low_open=True)
         check_int("ThesisConfig.sweep_every", self.sweep_every, 0, 10_000)
+        if self.second_speed is not None:
+            check_number("ThesisConfig.second_speed", self.second_speed, 0.0, 100.0)
         check_number("ThesisConfig.slow_scale", self.slow_scale, 0.0, 10.0, low_open=True)
         check_number("ThesisConfig.slow_time_limit", self.slow_time_limit, 0.0, 1e5,
                      low_open=True)  # fmt: skip
@@ -357,6 +362,11 @@ def _experiments(cfg: ThesisConfig, progress: bool, tqdm) -> dict:
     (mc,) = timed("Monte Carlo", [_mc_batch(cfg, worlds, MC_LAWS, gp, cfg.target_speed)],
                   cfg.time_limit)  # fmt: skip
     out["mc"] = {"laws": _split(mc, len(worlds["seeds"]), MC_LAWS), **worlds}
+    if cfg.second_speed is not None:
+        (mc2,) = timed(f"Monte Carlo at {cfg.second_speed:g} m/s",
+                       [_mc_batch(cfg, worlds, MC_LAWS, gp, cfg.second_speed)],
+                       cfg.time_limit)  # fmt: skip
+        out["mc2"] = {"laws": _split(mc2, len(worlds["seeds"]), MC_LAWS), **worlds}
 
     # sweep: target speed x speed cap, grid and Monte Carlo in one run
     cells = sweep_cells(cfg) if cfg.sweep_every else []
@@ -450,6 +460,12 @@ def write_report(res: dict, out_dir) -> list:
     cmp = {(a, b): compare(runs[a]["outcome"], runs[a]["time"], runs[b]["outcome"],
                            runs[b]["time"], lim) for a, b, _ in PAIRS}  # fmt: skip
     hits = {law: int((runs[law]["outcome"] == Outcome.OBSTACLE).sum()) for law in MC_LAWS}
+    cmp2 = {}
+    if "mc2" in res:
+        r2 = res["mc2"]["laws"]
+        cmp2 = {(a, b): compare(r2[a]["outcome"], r2[a]["time"], r2[b]["outcome"],
+                                r2[b]["time"], lim) for a, b, _ in PAIRS}  # fmt: skip
+        hits2 = {law: int((r2[law]["outcome"] == Outcome.OBSTACLE).sum()) for law in MC_LAWS}
     ok = solved(res)
     laws = list(g["laws"])
     gi = {law: i for i, law in enumerate(laws)}
@@ -481,7 +497,16 @@ def write_report(res: dict, out_dir) -> list:
         f"is {cmp[('pf_scaled', 'pfpn')]['gain_both']:.1f}% (pf_scaled against pfpn) and "
         f"{cmp[('pf', 'pfpn_unscaled')]['gain_both']:.1f}% (pf against pfpn_unscaled). Those "
         f"figures drop pfpn's {hits['pfpn']} obstacle contacts; counted as runs that took the "
-        f"full {lim:.0f} s, pfpn's gain over pf is {cmp[('pf', 'pfpn')]['gain']:.1f}%.",
+        f"full {lim:.0f} s, pfpn's gain over pf is {cmp[('pf', 'pfpn')]['gain']:.1f}%"
+        + (
+            f". With a {cfg.second_speed:g} m/s target the thesis-style gain is "
+            f"{cmp2[('pf', 'pfpn')]['gain_both']:.1f}%, but pfpn hits obstacles in "
+            f"{hits2['pfpn']} of {n} runs ({cmp2[('pf', 'pfpn')]['gain']:.1f}% with failures "
+            "counted)"
+            if cmp2
+            else ""
+        )
+        + ".",
         f"- **Correlation scaling (3.31, 3.32) causes obstacle contacts**: pf_scaled "
         f"{hits['pf_scaled']} and pfpn {hits['pfpn']} of {n} runs, against pf {hits['pf']} and "
         f"pfpn_unscaled {hits['pfpn_unscaled']}. The thesis reports none. A scaled law stops "
@@ -503,7 +528,15 @@ def write_report(res: dict, out_dir) -> list:
         f"(ratio of mean times {new['mean_ratio']:.1f}%), with {hits[NEW_LAW]} obstacle "
         f"contacts and {int((runs[NEW_LAW]['outcome'] != Outcome.RENDEZVOUS).sum())} failed "
         f"runs, and meets the target in {len(ok[NEW_LAW])} of the {len(fails)} named "
-        f"weaknesses (pfpn: {len(ok['pfpn'])})" + _sweep_new_law(cfg, sw) + ".",
+        f"weaknesses (pfpn: {len(ok['pfpn'])})"
+        + (
+            f"; with a {cfg.second_speed:g} m/s target it is "
+            f"{cmp2[('pf', NEW_LAW)]['gain']:.1f}% faster, with {hits2[NEW_LAW]} contacts"
+            if cmp2
+            else ""
+        )
+        + _sweep_new_law(cfg, sw)
+        + ".",
         "",
         "## Chosen target speed and gains (the thesis gives none)",
         "",
@@ -566,37 +599,8 @@ def write_report(res: dict, out_dir) -> list:
         "density; the mean time rises with density. Every law flies the same "
         f"{n} worlds (one seed per density and start). Times are times to rendezvous; a "
         f"run that ends otherwise counts as {lim:.0f} s (censored: it never got there).",
-        "",
-        "| law | rendezvous | crash | obstacle | timeout | mean time, failures at "
-        f"{lim:.0f} s | mean time of its rendezvous |",
-        "| --- | --- | --- | --- | --- | --- | --- |",
     ]
-    for law in MC_LAWS:
-        o, t = runs[law]["outcome"], runs[law]["time"]
-        okm = o == Outcome.RENDEZVOUS
-        lines.append(
-            f"| {law} | {okm.mean() * 100:.1f}% | {int((o == Outcome.CRASH).sum())} | "
-            f"{int((o == Outcome.OBSTACLE).sum())} | {int((o == Outcome.TIMEOUT).sum())} | "
-            f"{censored_times(o, t, lim).mean():.1f} | "
-            f"{_fmt(t[okm].mean() if okm.any() else np.nan)} |"
-        )
-    lines += [
-        "",
-        "Pairs (b against a, same worlds): the thesis' percent difference (a - b) / a x 100 "
-        f"averaged over all {n} pairs with failures counted; the same from the mean times; "
-        "the share of pairs where b is faster; and the thesis' way, over the pairs where both "
-        "rendezvous (failures dropped).",
-        "",
-        "| a | b | compares | gain, failures counted (%) | from mean times (%) | b faster "
-        "| pairs both rendezvous | gain over those (%) |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- |",
-    ]
-    for a, b, what in PAIRS:
-        c = cmp[(a, b)]
-        lines.append(
-            f"| {a} | {b} | {what} | {c['gain']:.1f} | {c['mean_ratio']:.1f} | "
-            f"{c['faster']:.0f}% | {c['n_both']} | {_fmt(c['gain_both'])} |"
-        )
+    lines += _mc_tables(runs, cmp, n, lim)
     lines += [
         "",
         "By density: mean time with failures counted (s) and obstacle contacts, per law.",
@@ -621,6 +625,15 @@ def write_report(res: dict, out_dir) -> list:
             f"**Target missed**: `{NEW_LAW}` is {new['gain']:.1f}% faster than pf with failures "
             f"counted, {15.0 - new['gain']:.1f} points short of 15%.",
         ]
+    if cmp2:
+        lines += [
+            "",
+            f"### The same Monte Carlo with the target at {cfg.second_speed:g} m/s",
+            "",
+            "The same worlds and starts; only the target's speed differs.",
+            "",
+        ]
+        lines += _mc_tables(res["mc2"]["laws"], cmp2, n, lim)[1:]
     if sw:
         lines += _sweep_lines(cfg, sw)
     lines += _bound_lines(cfg, free)
@@ -671,6 +684,43 @@ def _sweep_summary(cfg: ThesisConfig, sw: dict | None) -> str:
                              ref["outcome"], ref["time"]) for x in THESIS_LAWS[1:]]  # fmt: skip
         parts.append(f"at {v:g} m/s " + " / ".join(cells))
     return (": " + "; ".join(parts) + " (the sweep below)") if parts else ""
+
+
+def _mc_tables(runs: dict, cmp: dict, n: int, lim: float) -> list:
+    """The Monte Carlo's per-law outcomes and its pairs, as markdown lines."""
+    lines = [
+        "",
+        "| law | rendezvous | crash | obstacle | timeout | mean time, failures at "
+        f"{lim:.0f} s | mean time of its rendezvous |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for law in MC_LAWS:
+        o, t = runs[law]["outcome"], runs[law]["time"]
+        okm = o == Outcome.RENDEZVOUS
+        lines.append(
+            f"| {law} | {okm.mean() * 100:.1f}% | {int((o == Outcome.CRASH).sum())} | "
+            f"{int((o == Outcome.OBSTACLE).sum())} | {int((o == Outcome.TIMEOUT).sum())} | "
+            f"{censored_times(o, t, lim).mean():.1f} | "
+            f"{_fmt(t[okm].mean() if okm.any() else np.nan)} |"
+        )
+    lines += [
+        "",
+        "Pairs (b against a, same worlds): the thesis' percent difference (a - b) / a x 100 "
+        f"averaged over all {n} pairs with failures counted; the same from the mean times; "
+        "the share of pairs where b is faster; and the thesis' way, over the pairs where both "
+        "rendezvous (failures dropped).",
+        "",
+        "| a | b | compares | gain, failures counted (%) | from mean times (%) | b faster "
+        "| pairs both rendezvous | gain over those (%) |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for a, b, what in PAIRS:
+        c = cmp[(a, b)]
+        lines.append(
+            f"| {a} | {b} | {what} | {c['gain']:.1f} | {c['mean_ratio']:.1f} | "
+            f"{c['faster']:.0f}% | {c['n_both']} | {_fmt(c['gain_both'])} |"
+        )
+    return lines
 
 
 def _sweep_new_law(cfg: ThesisConfig, sw: dict | None) -> str:

@@ -110,3 +110,6 @@ def test_bad_config():
         ThesisConfig(guidance={"k_att": 1.0})
     with pytest.raises(TypeError, match="sweep_every"):
         ThesisConfig(sweep_every=2.5)
+    with pytest.raises(ValueError, match="second_speed"):
+        ThesisConfig(second_speed=-1.0)
+    assert ThesisConfig(second_speed=None).second_speed is None
