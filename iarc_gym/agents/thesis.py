@@ -9,7 +9,7 @@ its first episode ends; the batch kernels on ``threads`` threads):
   safety filter, docs/guidance.md), recording paths and U_art over time;
 - ``mc``: the Monte Carlo, 12 densities x ``n_offsets`` UAV starts 2 m apart along x, for
   each of :data:`MC_LAWS`; a (density, start) pair has one world seed for every law, so
-  each pair of laws meets the same obstacles;
+  each pair of laws meets the same obstacles; ``mc2``: the same at ``second_speed``;
 - ``sweep``: target speed x speed cap, the grid and a Monte Carlo on every
   ``sweep_every``-th start (the same worlds as the Monte Carlo's);
 - ``slow``: the grid with every speed and gain scaled by ``slow_scale``, the thesis'
@@ -553,7 +553,8 @@ def write_report(res: dict, out_dir) -> list:
         f"worlds only, this Monte Carlo with `--seed {DEV_SEED}` (world seeds "
         f"{DEV_SEED + 1000:,} to {DEV_SEED + 1000 + n - 1:,}), never on the worlds reported "
         f"here (`--seed {cfg.seed}`: world seeds {cfg.seed + 1000:,} to "
-        f"{cfg.seed + 1000 + n - 1:,}); what was tried is in docs/guidance.md.",
+        f"{cfg.seed + 1000 + n - 1:,}); the grid and the named scenarios have no seed and "
+        "were flown during development too. What was tried is in docs/guidance.md.",
         "",
         "## Grid scenario (49 obstacles, 7 x 7, 5 m spacing)",
         "",
