@@ -61,11 +61,14 @@ class Autopilot(str, Enum):
 ARDUCOPTER_MODES = {
     "STABILIZE": 0,
     "ALT_HOLD": 2,
+    "AUTO": 3,
     "GUIDED": 4,
     "LOITER": 5,
     "RTL": 6,
     "LAND": 9,
+    "POSHOLD": 16,
     "BRAKE": 17,
+    "SMART_RTL": 21,
 }
 """ArduCopter mode name -> custom_mode number (docs/mavlink.md, "State from the vehicle")."""
 
@@ -75,6 +78,7 @@ PX4_MODES = {
     "POSCTL": (3, 0),
     "AUTO.TAKEOFF": (4, 2),
     "AUTO.LOITER": (4, 3),
+    "AUTO.MISSION": (4, 4),
     "AUTO.RTL": (4, 5),
     "AUTO.LAND": (4, 6),
     "ACRO": (5, 0),

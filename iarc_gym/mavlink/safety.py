@@ -25,6 +25,9 @@ __all__ = [
     "check_link",
     "clamp_command",
     "geofence_breach",
+    "FenceZone",
+    "fence_zones_breach",
+    "limit_velocity",
 ]
 
 _RULES = get_rules()
@@ -173,3 +176,69 @@ def geofence_breach(pos_enu, params: SafetyParams) -> str | None:
     if z > params.fence_ceiling:
         return f"altitude {z:.2f} m is above the fence ceiling {params.fence_ceiling:g} m"
     return None
+
+
+@dataclass(frozen=True)
+class FenceZone:
+    """One zone of an uploaded fence (MAV_MISSION_TYPE_FENCE), in local ENU m: a polygon
+    (``vertices`` (N, 2), N >= 3) or a circle (``centre`` (2,), ``radius`` m > 0). An
+    inclusion zone must contain the vehicle, an exclusion zone must not."""
+
+    inclusion: bool
+    vertices: tuple[tuple[float, float], ...] = ()
+    centre: tuple[float, float] | None = None
+    radius: float = 0.0
+
+    def __post_init__(self) -> None:
+        pts = [v for p in self.vertices for v in p]
+        if self.centre is not None:
+            pts += list(self.centre) + [self.radius]
+        if not all(math.isfinite(v) for v in pts):
+            raise ValueError("FenceZone: coordinates must be finite")
+        if self.centre is None and len(self.vertices) < 3:
+            raise ValueError("FenceZone: a polygon needs at least 3 vertices")
+        if self.centre is not None and not self.radius > 0:
+            raise ValueError("FenceZone: a circle needs a positive radius")
+
+    def contains(self, xy) -> bool:
+        """Whether the point ``xy`` (m, local ENU) lies inside the zone (even-odd rule
+        for a polygon)."""
+        x, y = float(xy[0]), float(xy[1])
+        if self.centre is not None:
+            return math.hypot(x - self.centre[0], y - self.centre[1]) <= self.radius
+        inside = False
+        pts = self.vertices
+        for (x1, y1), (x2, y2) in zip(pts, pts[1:] + pts[:1], strict=True):
+            if (y1 > y) != (y2 > y) and x < x1 + (y - y1) * (x2 - x1) / (y2 - y1):
+                inside = not inside
+        return inside
+
+
+def fence_zones_breach(pos_enu, zones) -> str | None:
+    """Why the local position ``pos_enu`` (m) breaks the uploaded fence ``zones``
+    (:class:`FenceZone`): outside every inclusion zone (when there is one) or inside an
+    exclusion zone; ``None`` when it is allowed. The autopilots combine their zones so:
+    inclusion zones as a union, exclusion zones each on its own."""
+    xy = np.asarray(pos_enu, dtype=np.float64).ravel()[:2]
+    if not np.isfinite(xy).all():
+        return "position is not finite"
+    inc = [z for z in zones if z.inclusion]
+    if inc and not any(z.contains(xy) for z in inc):
+        return f"position ({xy[0]:.2f}, {xy[1]:.2f}) m is outside the inclusion fence"
+    for z in zones:
+        if not z.inclusion and z.contains(xy):
+            return f"position ({xy[0]:.2f}, {xy[1]:.2f}) m is inside an exclusion fence"
+    return None
+
+
+def limit_velocity(cmd, max_xy: float, max_up: float, max_down: float) -> np.ndarray:
+    """The velocity command (vx, vy, vz[, yaw_rate]) (m/s, rad/s; ENU) with its
+    horizontal speed shortened to ``max_xy`` and its climb rate clipped to
+    [-``max_down``, ``max_up``] (an autopilot's speed limits); ``ValueError`` on NaN or
+    inf."""
+    c = np.array(cmd, dtype=np.float64).ravel()
+    if c.shape not in ((3,), (4,)) or not np.isfinite(c).all():
+        raise ValueError(f"a velocity command has 3 or 4 finite entries, got {c}")
+    c[:2] = _shorten(c[:2], max(0.0, max_xy))
+    c[2] = np.clip(c[2], -max(0.0, max_down), max(0.0, max_up))
+    return c

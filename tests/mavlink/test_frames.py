@@ -71,3 +71,32 @@ def test_px4_int_params_are_bytewise(n):
     wire = param_to_wire(n, 6, Autopilot.PX4)
     assert param_from_wire(wire, 6, Autopilot.PX4) == n
     assert param_to_wire(3, 6, Autopilot.ARDUPILOT) == 3.0
+
+
+def test_quaternions_and_x8_attitudes_round_trip():
+    from iarc_gym.mavlink.frames import (
+        euler_from_quaternion,
+        ned_attitude_from_x8,
+        quaternion_from_euler,
+        x8_attitude_from_ned,
+    )
+
+    for rpy in [(0.1, -0.2, 0.3), (0.0, 0.0, -3.0), (-0.5, 0.4, 2.0)]:
+        q = quaternion_from_euler(*rpy)
+        assert np.linalg.norm(q) == pytest.approx(1.0)
+        np.testing.assert_allclose(euler_from_quaternion(q), rpy, atol=1e-12)
+        back = ned_attitude_from_x8(*x8_attitude_from_ned(*rpy))
+        np.testing.assert_allclose(back, rpy, atol=1e-12)
+    with pytest.raises(ValueError):
+        euler_from_quaternion([0.0, 0.0, 0.0, 0.0])
+
+
+def test_geodetic_origin_round_trip():
+    from iarc_gym.mavlink.frames import GeoOrigin
+
+    o = GeoOrigin(31.5497, -97.1143, 150.0)
+    lat, lon, alt = o.to_geodetic((12.0, -7.0, -2.5))
+    assert alt == pytest.approx(152.5) and lat > o.lat_deg and lon < o.lon_deg
+    np.testing.assert_allclose(o.to_local_ned(lat, lon, alt), (12.0, -7.0, -2.5), atol=1e-9)
+    with pytest.raises(ValueError):
+        GeoOrigin(math.nan, 0.0, 0.0)
