@@ -42,7 +42,26 @@ import numpy as np
 
 from ..vehicle import X8Model, X8Params, X8State
 from ._deps import mavutil
-from .frames import enu_to_ned, ned_to_enu
+from .battery import BatteryParams, battery_current, battery_voltage, drain
+from .frames import (
+    GeoOrigin,
+    enu_to_ned,
+    ned_attitude_from_x8,
+    ned_to_enu,
+    quaternion_from_euler,
+)
+from .mission import (
+    FENCE,
+    MISSION,
+    NAV_LAND,
+    NAV_RTL,
+    NAV_TAKEOFF,
+    NAV_WAYPOINT,
+    MissionItem,
+    MissionStore,
+    fence_zones,
+    item_position_enu,
+)
 from .modes import (
     ARDUCOPTER_MODES,
     FORCE_ARM_MAGIC,
@@ -61,6 +80,17 @@ from .modes import (
     mode_number,
     param_from_wire,
     param_to_wire,
+)
+from .safety import fence_zones_breach
+from .setpoints import (
+    GuidanceLimits,
+    SetpointError,
+    Target,
+    attitude_target,
+    global_int_target,
+    guidance_velocity,
+    local_ned_target,
+    position_target,
 )
 
 __all__ = ["SimVehicle", "SimVehicleParams", "default_parameters"]
@@ -98,10 +128,14 @@ def _whole(x: float, what: str, unused: int | None = None) -> int:
 
 
 _CMD = dict(
+    NAV_RTL=20,
     NAV_LAND=21,
     NAV_TAKEOFF=22,
     DO_SET_MODE=176,
+    DO_REPOSITION=192,
+    MISSION_START=300,
     ARM_DISARM=400,
+    GET_HOME_POSITION=410,
     SET_MESSAGE_INTERVAL=511,
     REQUEST_MESSAGE=512,
     REQUEST_AUTOPILOT_CAPABILITIES=520,
@@ -110,19 +144,65 @@ _SW_VERSION = {Autopilot.ARDUPILOT: (4, 5, 7), Autopilot.PX4: (1, 15, 4)}
 """The flight software versions AUTOPILOT_VERSION reports (the releases whose behaviour
 each personality follows)."""
 
-_INT_COMMANDS = frozenset({21, 22, 176, 400, 511, 512, 520})
-"""The commands COMMAND_INT carries here (as COMMAND_LONG, NAV_TAKEOFF's altitude in z)."""
-_MSG = dict(SYS_STATUS=1, ATTITUDE=30, LOCAL_POSITION_NED=32, GLOBAL_POSITION_INT=33)
-_STREAMS = {0: tuple(_MSG), 2: ("SYS_STATUS",), 6: ("LOCAL_POSITION_NED", "GLOBAL_POSITION_INT")}
-_STREAMS[10] = ("ATTITUDE",)
-"""REQUEST_DATA_STREAM id -> messages (ALL, EXTENDED_STATUS, POSITION, EXTRA1)."""
-_SENSORS = 1 | 2 | 4 | 8 | 32 | 1024 | 2048 | 16384
-"""SYS_STATUS sensor bits: gyro, accel, mag, baro, GPS, angle rate, attitude, xy control."""
+_INT_COMMANDS = frozenset({20, 21, 22, 176, 192, 300, 400, 410, 511, 512, 520})
+"""The commands COMMAND_INT carries here (NAV_TAKEOFF and DO_REPOSITION by its frame)."""
+_MSG = dict(
+    SYS_STATUS=1,
+    SYSTEM_TIME=2,
+    GPS_RAW_INT=24,
+    ATTITUDE=30,
+    ATTITUDE_QUATERNION=31,
+    LOCAL_POSITION_NED=32,
+    GLOBAL_POSITION_INT=33,
+    MISSION_CURRENT=42,
+    VFR_HUD=74,
+    BATTERY_STATUS=147,
+    HOME_POSITION=242,
+    EXTENDED_SYS_STATE=245,
+)
+"""Telemetry the vehicle sends: name -> message id (SET_MESSAGE_INTERVAL, REQUEST_MESSAGE)."""
+_STREAMS = {
+    2: ("SR0_EXT_STAT", ("SYS_STATUS", "GPS_RAW_INT", "MISSION_CURRENT")),
+    6: ("SR0_POSITION", ("LOCAL_POSITION_NED", "GLOBAL_POSITION_INT")),
+    10: ("SR0_EXTRA1", ("ATTITUDE",)),
+    11: ("SR0_EXTRA2", ("VFR_HUD",)),
+    12: ("SR0_EXTRA3", ("SYSTEM_TIME", "BATTERY_STATUS")),
+}
+"""ArduCopter's streams (REQUEST_DATA_STREAM id -> its SR0_ rate parameter, Hz, and its
+messages, as GCS_MAVLink_Parameters.cpp groups them; stream 0 is all of them)."""
+_PX4_STREAMS = {
+    "SYS_STATUS": 1.0,
+    "ATTITUDE": 15.0,
+    "ATTITUDE_QUATERNION": 10.0,
+    "LOCAL_POSITION_NED": 1.0,
+    "GLOBAL_POSITION_INT": 5.0,
+    "GPS_RAW_INT": 1.0,
+    "VFR_HUD": 4.0,
+    "BATTERY_STATUS": 0.5,
+    "HOME_POSITION": 0.5,
+    "EXTENDED_SYS_STATE": 1.0,
+}
+"""Hz: PX4's default streams on a ground-station link (its "normal" MAVLink mode)."""
+_SENSORS = 1 | 2 | 4 | 8 | 32 | 1024 | 2048 | 4096 | 8192 | 16384 | 32768 | 2097152 | 33554432
+"""SYS_STATUS sensor bits: gyro, accel, mag, baro, GPS, angle rate, attitude, yaw, altitude
+and xy control, motor outputs, AHRS, battery."""
+_PREARM = 268435456
+"""SYS_STATUS bit MAV_SYS_STATUS_PREARM_CHECK: healthy when the pre-arm checks pass."""
+_NEEDS_POSITION = 32 | 16384 | 2097152
+"""Health bits lost without a position estimate: GPS, xy control, AHRS."""
 _HOLD_MODES = {"STABILIZE", "ALT_HOLD", "LOITER", "BRAKE", "POSCTL", "ALTCTL", "AUTO.LOITER"}
-_HOLD_MODES |= {"MANUAL", "STABILIZED", "ACRO"}
-_LAND_MODES = {"LAND", "RTL", "AUTO.LAND", "AUTO.RTL"}
+_HOLD_MODES |= {"MANUAL", "STABILIZED", "ACRO", "POSHOLD"}
+_GUIDED_FLAG_MODES = {"GUIDED", "OFFBOARD", "AUTO", "RTL", "LOITER", "POSHOLD", "BRAKE"}
+_GUIDED_FLAG_MODES |= {"SMART_RTL", "AUTO.TAKEOFF", "AUTO.LOITER", "AUTO.LAND", "AUTO.MISSION"}
+_GUIDED_FLAG_MODES |= {"AUTO.RTL"}
+"""Modes whose heartbeat carries MAV_MODE_FLAG_GUIDED_ENABLED."""
+_LAND_MODES = {"LAND", "RTL", "SMART_RTL", "AUTO.LAND", "AUTO.RTL"}
 """Modes that end on the floor and disarm there."""
-_RTL_MODES = {"RTL", "AUTO.RTL"}
+_RTL_MODES = {"RTL", "SMART_RTL", "AUTO.RTL"}
+_AUTO_MODES = {"AUTO", "AUTO.MISSION"}
+"""Modes that fly the uploaded mission."""
+_LANDED, _IN_AIR, _TAKING_OFF, _LANDING = 1, 2, 3, 4
+"""EXTENDED_SYS_STATE.landed_state (MAV_LANDED_STATE)."""
 """Modes that climb, fly home and land (:meth:`SimVehicle._return_home`)."""
 _PX4_OBL_ACT = {0: "POSCTL", 1: "ALTCTL", 2: "POSCTL", 3: "AUTO.RTL", 4: "AUTO.LAND"}
 _PX4_OBL_ACT[5] = "AUTO.LOITER"
@@ -131,7 +211,10 @@ _PX4_DLL_ACT = {1: "AUTO.LOITER", 2: "AUTO.RTL", 3: "AUTO.LAND"}
 
 def default_parameters(personality: str) -> dict[str, tuple[float, int]]:
     """The simulated vehicle's parameter table: name -> (value, MAV_PARAM_TYPE). Units as
-    the autopilots define them (ArduCopter LAND_SPEED cm/s, ANGLE_MAX cdeg; PX4 s, m/s)."""
+    the autopilots define them (ArduCopter LAND_SPEED and WPNAV_* cm/s, WPNAV_RADIUS cm,
+    ANGLE_MAX cdeg, SR0_* Hz; PX4 s, m/s, deg/s). Values that differ from the factory's
+    are for an indoor arena and a listening ground station (docs/mavlink.md, "Testing
+    without hardware")."""
     rc = {}
     for ch in range(1, 5):
         trim = 1100.0 if ch == 3 else 1500.0  # throttle trim low (thesis, chapter 5)
@@ -152,6 +235,21 @@ def default_parameters(personality: str) -> dict[str, tuple[float, int]]:
             "RCMAP_PITCH": (2, _INT32),
             "RCMAP_THROTTLE": (3, _INT32),
             "RCMAP_YAW": (4, _INT32),
+            "WPNAV_SPEED": (500.0, r),  # cm/s, 1000 from the factory
+            "WPNAV_SPEED_UP": (250.0, r),
+            "WPNAV_SPEED_DN": (150.0, r),
+            "WPNAV_RADIUS": (50.0, r),  # cm, 200 from the factory
+            "GUID_OPTIONS": (0, _INT32),  # bit 3: SET_ATTITUDE_TARGET thrust is thrust
+            "AUTO_OPTIONS": (0, _INT32),  # bit 0: arming in AUTO allowed
+            "FENCE_ENABLE": (1, _INT32),  # 0 from the factory
+            "FENCE_ACTION": (1, _INT32),  # 1: RTL (or land), 2: land
+            "ARMING_CHECK": (1, _INT32),
+            "BATT_CAPACITY": (10000, _INT32),  # mAh
+            "SR0_EXT_STAT": (2, _INT32),  # Hz; every SR0_ stream is 0 from the factory
+            "SR0_POSITION": (2, _INT32),
+            "SR0_EXTRA1": (4, _INT32),
+            "SR0_EXTRA2": (2, _INT32),
+            "SR0_EXTRA3": (1, _INT32),
         }
     else:
         table = {
@@ -165,6 +263,14 @@ def default_parameters(personality: str) -> dict[str, tuple[float, int]]:
             "MIS_TAKEOFF_ALT": (2.5, r),
             "COM_DISARM_LAND": (2.0, r),
             "COM_DISARM_PRFLT": (10.0, r),
+            "MPC_XY_CRUISE": (5.0, r),
+            "MPC_Z_VEL_MAX_UP": (3.0, r),
+            "MPC_Z_VEL_MAX_DN": (1.5, r),
+            "MPC_YAWRAUTO_MAX": (45.0, r),  # deg/s
+            "NAV_ACC_RAD": (0.5, r),  # m, 10 from the factory
+            "NAV_MC_ALT_RAD": (0.8, r),
+            "GF_ACTION": (2, _INT32),  # 2: Hold, 3: Return, 5: Land
+            "COM_ARM_WO_GPS": (0, _INT32),
         }
     table.update({k: (v, r) for k, v in rc.items()})
     return table
@@ -192,10 +298,13 @@ class SimVehicleParams:
             (docs/mavlink.md, "Velocity control in guided flight": more than 2 Hz) to
             enter or arm in OFFBOARD, counted over the last second, the newest no older
             than ``offboard_stream_max_gap_s``.
-        battery_drain_pct_per_s: %/s while armed.
-        battery_full_mv, battery_empty_mv: mV of the 4-cell pack at 100% and 0%.
-        home_lat_deg, home_lon_deg, home_alt_m: the local origin as a GLOBAL_POSITION_INT
-            position (a flat-earth offset).
+        home_lat_deg, home_lon_deg, home_alt_m: the geodetic position of the local
+            origin (degrees, m AMSL): GLOBAL_POSITION_INT, HOME_POSITION, GPS_RAW_INT and
+            the global setpoints and mission items are flat-earth offsets from it.
+        yaw_gain: 1/s, yaw rate per radian of heading error (yaw setpoints).
+        not_ready_s: s after boot before the simulated EKF and GPS are ready: until then
+            no position estimate, SYS_STATUS not healthy and arming DENIED.
+        gps_satellites, gps_hdop: what GPS_RAW_INT reports with a fix.
         message_interval_supported: answer SET_MESSAGE_INTERVAL (else UNSUPPORTED, to
             exercise the REQUEST_DATA_STREAM fallback; ArduCopter only).
         system_id, component_id: the vehicle's MAVLink ids.
@@ -217,12 +326,13 @@ class SimVehicleParams:
     liftoff_climb: float = 0.05
     offboard_min_rate_hz: float = 2.0
     offboard_stream_max_gap_s: float = 0.5
-    battery_drain_pct_per_s: float = 0.05
-    battery_full_mv: float = 16800.0
-    battery_empty_mv: float = 14000.0
     home_lat_deg: float = 31.5497
     home_lon_deg: float = -97.1143
     home_alt_m: float = 0.0
+    yaw_gain: float = 2.0
+    not_ready_s: float = 0.05
+    gps_satellites: int = 12
+    gps_hdop: float = 0.8
     message_interval_supported: bool = True
     system_id: int = 1
     component_id: int = 1
@@ -249,12 +359,14 @@ class SimVehicle:
         time_scale: simulated seconds per wall-clock second.
         params: :class:`SimVehicleParams`.
         x8: the X8's :class:`~iarc_gym.vehicle.X8Params`.
+        battery: its pack, :class:`~iarc_gym.mavlink.battery.BatteryParams`.
         start: begin running now (else call :meth:`start`).
 
     Test hooks: :attr:`position_valid`, :attr:`battery_percent`, :attr:`link_up` (False:
     drop every message both ways), :meth:`pilot_set_mode`, :meth:`send_raw`; records:
     :attr:`commands` (COMMAND_LONG id and params), :attr:`setpoints_received`,
-    :attr:`last_setpoint_enu`, :attr:`rc_channels`, :attr:`statustext`.
+    :attr:`last_setpoint_enu`, :attr:`target` (the guided target being flown),
+    :attr:`rc_channels`, :attr:`statustext`, :attr:`missions` (the uploaded plans).
     """
 
     def __init__(
@@ -264,6 +376,7 @@ class SimVehicle:
         time_scale: float = 1.0,
         params: SimVehicleParams | None = None,
         x8: X8Params | None = None,
+        battery: BatteryParams | None = None,
         start: bool = True,
     ) -> None:
         try:
@@ -277,6 +390,9 @@ class SimVehicle:
             raise ValueError(f"time_scale must be a positive number, got {time_scale!r}")
         self.time_scale = k
         self.p = params or SimVehicleParams()
+        self.battery = battery or BatteryParams()
+        self.origin = GeoOrigin(self.p.home_lat_deg, self.p.home_lon_deg, self.p.home_alt_m)
+        """The local origin's geodetic position (:class:`~.frames.GeoOrigin`)."""
         self.url = url
         self.model = X8Model(x8)
         self.param_table = default_parameters(self.personality.value)
@@ -302,9 +418,20 @@ class SimVehicle:
         self._takeoff_alt: float | None = None
         self._armed_since = 0.0
         self._landed_since: float | None = None
-        self._sp: np.ndarray | None = None  # (4,) ENU velocity + yaw rate setpoint
-        self._sp_time = -math.inf
+        self.target: Target | None = None  # the guided target being flown (ENU)
+        self._sp_time = -math.inf  # s, when the target last came
         self._sp_times: deque[float] = deque()  # s, setpoint arrivals of the last 1 s
+        self._att = None  # AttitudeTarget of SET_ATTITUDE_TARGET, or None
+        self._home_enu = np.zeros(3)  # m, home (set at arming)
+        self._current_a = self.battery.avionics_current_a  # A
+        self._consumed_mah = 0.0
+        self._unix_boot_us = int(time.time() * 1e6)  # SYSTEM_TIME's clock at boot
+        self.missions = MissionStore(home_is_item0=self.personality is Autopilot.ARDUPILOT)
+        self._fence = []  # FenceZone list of the uploaded fence
+        self._fence_breached = False
+        self._mis_reached_at: float | None = None  # s, the current item was reached
+        self._mis_climb = False  # climbing straight up before the first waypoint
+        self._auto_landing = False  # a NAV_LAND item descends
         self._gcs_hb = -math.inf
         self._gcs_seen = False
         self._gcs_failsafe = False
@@ -525,15 +652,16 @@ class SimVehicle:
         del self.commands[:-1000]  # the latest only
         c = int(m.command)
         try:
-            result = self._command(c, m)
+            result = self._command(c, m, None)
         except (ValueError, OverflowError) as e:
             self._text(f"command {c} denied: {e}")
             result = _DENIED
         self._ack(c, result, m)
 
-    def _command(self, c: int, m) -> int:
-        """The result of COMMAND_LONG ``c``; ``ValueError`` for a parameter that must be a
-        finite number and is not (NaN is "unused" only where MAVLink says so)."""
+    def _command(self, c: int, m, frame: int | None) -> int:
+        """The result of command ``c`` (COMMAND_LONG fields; ``frame`` is COMMAND_INT's,
+        None for COMMAND_LONG); ``ValueError`` for a parameter that must be a finite
+        number and is not (NaN is "unused" only where MAVLink says so)."""
         if c == _CMD["DO_SET_MODE"]:
             result = self._cmd_set_mode(
                 _whole(m.param2, "custom mode"), _whole(m.param3, "sub mode", 0)
@@ -541,9 +669,19 @@ class SimVehicle:
         elif c == _CMD["ARM_DISARM"]:
             result = self._cmd_arm(_number(m.param1, "arm"), _number(m.param2, "force", 0.0))
         elif c == _CMD["NAV_TAKEOFF"]:
-            result = self._cmd_takeoff(m.param7)
+            result = self._cmd_takeoff(m.param7, frame)
         elif c == _CMD["NAV_LAND"]:
             self._enter_mode(land_mode(self.personality))
+            result = _ACCEPTED
+        elif c == _CMD["NAV_RTL"]:
+            self._enter_mode("RTL" if self.personality is Autopilot.ARDUPILOT else "AUTO.RTL")
+            result = _ACCEPTED
+        elif c == _CMD["DO_REPOSITION"]:
+            result = self._cmd_reposition(m, frame)
+        elif c == _CMD["MISSION_START"]:
+            result = self._cmd_set_mode(*self._auto_mode_numbers())
+        elif c == _CMD["GET_HOME_POSITION"]:
+            self._emit("HOME_POSITION")
             result = _ACCEPTED
         elif c == _CMD["SET_MESSAGE_INTERVAL"]:
             result = self._cmd_interval(_whole(m.param1, "message id"),
@@ -555,8 +693,9 @@ class SimVehicle:
         return result
 
     def _on_COMMAND_INT(self, m) -> None:
-        """The commands without a position as COMMAND_LONG (param1-4, then x, y as plain
-        numbers and z); NAV_TAKEOFF takes its altitude from z. The rest: UNSUPPORTED."""
+        """COMMAND_INT: the commands of COMMAND_LONG (param1-4, then x, y and z as
+        param5-7); NAV_TAKEOFF and DO_REPOSITION read x, y (1e-7 degrees) and z by the
+        message's frame. Any other command: UNSUPPORTED."""
         if not self._for_me(m):
             return
         c = int(m.command)
@@ -569,8 +708,9 @@ class SimVehicle:
             param5, param6, param7 = float(m.x), float(m.y), m.z
 
         self.commands.append((c, (m.param1, m.param2, m.param3, m.param4, m.x, m.y, m.z)))
+        del self.commands[:-1000]
         try:
-            result = self._command(c, _Long)
+            result = self._command(c, _Long, int(m.frame))
         except (ValueError, OverflowError) as e:
             self._text(f"command {c} denied: {e}")
             result = _DENIED
@@ -586,6 +726,11 @@ class SimVehicle:
             r = self._cmd_set_mode(cm, 0)
         self._ack(11, r, m)
 
+    def _auto_mode_numbers(self) -> tuple[int, int]:
+        if self.personality is Autopilot.PX4:
+            return PX4_MODES["AUTO.MISSION"]
+        return ARDUCOPTER_MODES["AUTO"], 0
+
     def _cmd_set_mode(self, p2: float, p3: float) -> int:
         if self.personality is Autopilot.PX4:
             main, sub = int(p2), int(p3)
@@ -597,15 +742,39 @@ class SimVehicle:
             name = mode_name(self.personality, int(p2))
             if name not in ARDUCOPTER_MODES:
                 return _FAILED
-        if name == control_mode(self.personality):
-            if not self.position_valid:
+        if name == control_mode(self.personality) or name in _AUTO_MODES:
+            if not self._has_position():
                 self._text("Mode change failed: requires position")
                 return _FAILED
-            if self.personality is Autopilot.PX4 and not self._stream_alive():
+            px4 = self.personality is Autopilot.PX4
+            if px4 and name == "OFFBOARD" and not self._stream_alive():
                 self._text("Switching to Offboard rejected: no setpoints")
                 return _TEMP_REJECTED
+        if name in _AUTO_MODES:
+            why = self._mission_problem()
+            if why:
+                self._text(why)
+                return _FAILED
+            if name != self.mode:
+                self._mission_restart()
         self._enter_mode(name)
         return _ACCEPTED
+
+    def _mission_problem(self) -> str | None:
+        """Why the uploaded mission cannot be flown from here (AUTO refused), or None."""
+        items = self.missions.mission()
+        first = 1 if self.personality is Autopilot.ARDUPILOT else 0
+        if len(items) <= first:
+            return "Auto: no mission" if first else "Mission rejected: no valid mission"
+        cur = self.missions.current if self.missions.current >= first else first
+        if (
+            self.personality is Autopilot.ARDUPILOT
+            and self.armed
+            and not self.flying
+            and items[cur].command != NAV_TAKEOFF
+        ):
+            return "Auto: Missing Takeoff Cmd"
+        return None
 
     def _cmd_arm(self, p1: float, p2: float) -> int:
         force = int(round(p2)) == FORCE_ARM_MAGIC
@@ -613,18 +782,27 @@ class SimVehicle:
             if self.armed:
                 return _ACCEPTED
             if not force:
-                if self.personality is Autopilot.ARDUPILOT and self.mode in ("LAND", "RTL"):
+                ardu = self.personality is Autopilot.ARDUPILOT
+                if ardu and self.mode in ("LAND", "RTL", "SMART_RTL"):
+                    self._text("Arm: Mode not armable")
+                    return _FAILED
+                if ardu and self.mode == "AUTO" and not int(self.param("AUTO_OPTIONS")) & 1:
                     self._text("Arm: Mode not armable")
                     return _FAILED
                 if not self.position_valid:
                     self._text("PreArm: Need Position Estimate")
                     return _FAILED
+                if not self._ready():
+                    self._text("PreArm: EKF not ready" if ardu else "Arming denied: GPS not ready")
+                    return _DENIED
                 if self.mode == "OFFBOARD" and not self._stream_alive():
                     self._text("Arming denied: offboard setpoints not streaming")
                     return _DENIED
             self.armed = True
             self._armed_since = self.t
             self._hold = self.position_enu
+            self._home_enu = self.position_enu  # both autopilots set home where they arm
+            self._emit("HOME_POSITION")
             return _ACCEPTED
         if not self.armed:
             return _ACCEPTED
@@ -634,22 +812,89 @@ class SimVehicle:
         self._disarm()
         return _ACCEPTED
 
-    def _cmd_takeoff(self, p7: float) -> int:
-        if not self.armed or not self.position_valid:
+    def _cmd_takeoff(self, p7: float, frame: int | None = None) -> int:
+        """NAV_TAKEOFF: ArduCopter climbs to param7 m above home (COMMAND_INT: frame
+        GLOBAL_RELATIVE_ALT only, else DENIED); PX4 to param7 m AMSL (or, with a relative
+        frame, above home; NaN or not above home: MIS_TAKEOFF_ALT)."""
+        ardu = self.personality is Autopilot.ARDUPILOT
+        if frame is not None and ardu and frame != 3:
+            return _DENIED
+        if frame is not None and not ardu and frame not in (0, 3, 5, 6):
+            return _DENIED
+        if not self.armed or not self._has_position():
             return _FAILED
-        if self.personality is Autopilot.ARDUPILOT:
+        home_amsl = self.p.home_alt_m + float(self._home_enu[2])
+        if ardu:
             if self.mode != "GUIDED" or not (math.isfinite(p7) and p7 > 0):
                 return _FAILED
             alt = float(p7)
         else:
-            alt = float(p7) - self.p.home_alt_m if math.isfinite(p7) else None
+            relative = frame in (3, 6)
+            alt = float(p7) - (0.0 if relative else home_amsl) if math.isfinite(p7) else None
             if alt is None or alt <= 0:
                 alt = self.param("MIS_TAKEOFF_ALT")
             self._enter_mode("AUTO.TAKEOFF")
-        self._takeoff_alt = alt
+        self._takeoff_alt = alt + float(self._home_enu[2])
         self.flying = True
         self._hold = self.position_enu
         return _ACCEPTED
+
+    def _cmd_reposition(self, m, frame: int | None) -> int:
+        """MAV_CMD_DO_REPOSITION: fly to latitude param5 / x, longitude param6 / y,
+        altitude param7 / z (NaN, or INT32_MAX in x, y: where it is) with heading param4
+        (deg; NaN: kept).
+        ArduCopter: in GUIDED, or switching to it with param2 bit 0; PX4: switches to
+        AUTO.LOITER with param2 bit 0 (else only in AUTO.LOITER). COMMAND_LONG's altitude
+        is relative to home on ArduCopter, AMSL on PX4; COMMAND_INT's by its frame."""
+        ardu = self.personality is Autopilot.ARDUPILOT
+        change = int(_number(m.param2, "flags", 0.0)) & 1
+        mode = "GUIDED" if ardu else "AUTO.LOITER"
+        if self.mode != mode and not change:
+            return _DENIED if ardu else _ACCEPTED
+        is_int = frame is not None  # x, y in 1e-7 degrees, INT32_MAX for "where it is"
+        if frame is None:
+            frame = 3 if ardu else 0
+        if frame not in (0, 3, 5, 6):
+            return _UNSUPPORTED
+        if not self._has_position():
+            return _FAILED
+        here = enu_to_ned(self.position_enu)
+        lat_here, lon_here, alt_here = self.origin.to_geodetic(here)
+
+        def coord(v: float, current: float, what: str) -> float:
+            if is_int:
+                return current if int(v) == 2**31 - 1 else int(v) * 1e-7
+            return current if math.isnan(v) else _number(v, what)
+
+        lat = coord(m.param5, lat_here, "latitude")
+        lon = coord(m.param6, lon_here, "longitude")
+        if not (abs(lat) <= 90.0 and abs(lon) <= 180.0):
+            raise ValueError(f"latitude/longitude {lat}, {lon} out of range")
+        home_amsl = self.p.home_alt_m + float(self._home_enu[2])
+        if math.isnan(m.param7):
+            alt = alt_here
+        else:
+            alt = _number(m.param7, "altitude") + (home_amsl if frame in (3, 6) else 0.0)
+        goal = ned_to_enu(self.origin.to_local_ned(lat, lon, alt))
+        _, psi = ned_to_enu(np.zeros(3), yaw=math.radians(_number(m.param4, "yaw", math.nan)))
+        if not np.isfinite(goal).all() or np.abs(goal).max() > 1e6:
+            raise ValueError("position out of range")
+        why = fence_zones_breach(goal, self._fence)
+        if why:
+            self._text(f"Reposition outside fence: {why}"[:50])
+            return _FAILED
+        if self.mode != mode:
+            r = self._cmd_set_mode(*(
+                (ARDUCOPTER_MODES[mode], 0) if ardu else PX4_MODES[mode]))  # fmt: skip
+            if r != _ACCEPTED:
+                return r
+        self._set_target(position_target(goal, psi))
+        return _ACCEPTED
+
+    def _set_target(self, target: Target | None) -> None:
+        self.target = target
+        self._att = None
+        self._sp_time = self.t
 
     def _cmd_interval(self, msg_id: int, interval_us: float) -> int:
         if not self.p.message_interval_supported and self.personality is Autopilot.ARDUPILOT:
@@ -668,8 +913,12 @@ class SimVehicle:
 
     def _cmd_request_message(self, msg_id: int) -> int:
         if msg_id == 148:
-            caps = 4 | 128 | 8192  # PARAM_FLOAT, SET_POSITION_TARGET_LOCAL_NED, MAVLINK2: what
-            # it honours (not SET_POSITION_TARGET_GLOBAL_INT)
+            # PARAM_FLOAT, MISSION_INT, COMMAND_INT, SET_ATTITUDE_TARGET,
+            # SET_POSITION_TARGET_LOCAL_NED and _GLOBAL_INT, MAVLINK2, MISSION_FENCE (not
+            # FTP: MAVFTP is answered with a NAK); PX4 also PARAM_ENCODE_BYTEWISE
+            caps = 2 | 4 | 8 | 64 | 128 | 256 | 8192 | 16384
+            if self.personality is Autopilot.PX4:
+                caps |= 16
             major, minor, patch = _SW_VERSION[self.personality]
             sw = (major << 24) | (minor << 16) | (patch << 8) | 255  # an official release
             self._send("autopilot_version", caps, sw, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0,
@@ -682,35 +931,226 @@ class SimVehicle:
         return _ACCEPTED
 
     def _on_REQUEST_DATA_STREAM(self, m) -> None:
+        """ArduCopter's deprecated stream request: sets the stream's SR0_ rate (0 or
+        start_stop 0: off), as ArduPilot does. PX4 does not implement it."""
         if self.personality is not Autopilot.ARDUPILOT:
-            return  # PX4 does not implement it
-        names = _STREAMS.get(int(m.req_stream_id), ())
-        for n in names:
-            on = m.start_stop and 0 < m.req_message_rate
-            self._intervals[n] = 1.0 / m.req_message_rate if on else None
+            return
+        sid = int(m.req_stream_id)
+        ids = list(_STREAMS) if sid == 0 else [sid] if sid in _STREAMS else []
+        rate = int(m.req_message_rate) if m.start_stop else 0
+        for i in ids:
+            name = _STREAMS[i][0]
+            self.param_table[name] = (max(0, min(rate, 50)), self.param_table[name][1])
+            self._apply_stream(i)
+
+    def _apply_stream(self, stream_id: int) -> None:
+        """Set the intervals of a stream's messages from its SR0_ parameter (Hz)."""
+        name, msgs = _STREAMS[stream_id]
+        hz = self.param(name)
+        for n in msgs:
+            self._intervals[n] = 1.0 / hz if hz > 0 else None
             self._next_due[n] = self.t
 
     def _on_SET_POSITION_TARGET_LOCAL_NED(self, m) -> None:
-        if not self._for_me(m) or m.coordinate_frame != 1:
+        """SET_POSITION_TARGET_LOCAL_NED: a position, velocity and/or acceleration target
+        in the frames and type masks the autopilot reads (:mod:`.setpoints`); anything it
+        cannot read is dropped with a STATUSTEXT (ArduCopter then stops and holds)."""
+        if not self._for_me(m):
             return
+        yaw = self._extra[0, 0, X8State.PSI]
+        try:
+            target = local_ned_target(
+                self.personality, m.coordinate_frame, m.type_mask, (m.x, m.y, m.z),
+                (m.vx, m.vy, m.vz), (m.afx, m.afy, m.afz), m.yaw, m.yaw_rate,
+                self.position_enu, yaw,
+            )  # fmt: skip
+        except SetpointError as e:
+            self._drop_setpoint(str(e))
+            return
+        self._accept_target(target)
+
+    def _on_SET_POSITION_TARGET_GLOBAL_INT(self, m) -> None:
+        """SET_POSITION_TARGET_GLOBAL_INT: as the local setpoint, the position geodetic
+        (from the local origin, altitudes by the frame; :mod:`.setpoints`)."""
+        if not self._for_me(m):
+            return
+        try:
+            target = global_int_target(
+                self.personality, m.coordinate_frame, m.type_mask, m.lat_int, m.lon_int,
+                m.alt, (m.vx, m.vy, m.vz), (m.afx, m.afy, m.afz), m.yaw, m.yaw_rate,
+                self.origin, self.p.home_alt_m + float(self._home_enu[2]),
+            )  # fmt: skip
+        except SetpointError as e:
+            self._drop_setpoint(str(e))
+            return
+        self._accept_target(target)
+
+    def _drop_setpoint(self, why: str) -> None:
+        self._text(why)
+        if self.personality is Autopilot.ARDUPILOT and self.mode == "GUIDED":
+            self.target, self._att = None, None  # ArduCopter stops: hold here
+            self._hold = self.position_enu
+
+    def _accept_target(self, target: Target) -> None:
+        if target.has_position:
+            pos = np.where(np.isfinite(target.pos), target.pos, self.position_enu)
+            why = fence_zones_breach(pos, self._fence)
+            if why:
+                self._drop_setpoint("setpoint dropped: outside the fence")
+                return
+        self._count_setpoint()
+        self._set_target(target)
+        self.setpoints_received += 1
+        vel = np.nan_to_num(np.asarray(target.vel, dtype=np.float64))
+        rate = target.yaw_rate if math.isfinite(target.yaw_rate) else 0.0
+        self.last_setpoint_enu = np.array([vel[0], vel[1], vel[2], rate])
+
+    def _count_setpoint(self) -> None:
+        """A setpoint arrived: PX4 counts the stream in any mode (for OFFBOARD)."""
         self._sp_times.append(self.t)
         while self.t - self._sp_times[0] > 1.0:
             self._sp_times.popleft()
-        if m.type_mask & 0b111000:
-            return  # not a velocity setpoint: counted for PX4's stream only
-        rate_used = not m.type_mask & (1 << 11)
-        vals = (m.vx, m.vy, m.vz) + ((m.yaw_rate,) if rate_used else ())
-        if not all(math.isfinite(v) for v in vals):
-            self._text("setpoint dropped: NaN or inf velocity")
+
+    def _on_SET_ATTITUDE_TARGET(self, m) -> None:
+        """SET_ATTITUDE_TARGET: attitude and thrust (ArduCopter: climb rate unless
+        GUID_OPTIONS bit 3) for the X8's attitude loop (:func:`.setpoints.attitude_target`)."""
+        if not self._for_me(m):
             return
-        v_enu, _, rate = ned_to_enu([m.vx, m.vy, m.vz], yaw=0.0,
-                                    yaw_rate=m.yaw_rate if rate_used else 0.0)  # fmt: skip
-        if not rate_used:
-            rate = 0.0
-        self._sp = np.array([v_enu[0], v_enu[1], v_enu[2], rate])
+        ardu = self.personality is Autopilot.ARDUPILOT
+        if ardu:
+            up, dn = self.param("WPNAV_SPEED_UP") / 100.0, self.param("WPNAV_SPEED_DN") / 100.0
+        else:
+            up, dn = self.param("MPC_Z_VEL_MAX_UP"), self.param("MPC_Z_VEL_MAX_DN")
+        try:
+            att = attitude_target(
+                self.personality, m.type_mask, m.q,
+                (m.body_roll_rate, m.body_pitch_rate, m.body_yaw_rate), m.thrust,
+                bool(int(self.param("GUID_OPTIONS")) & 8) if ardu else True, up, dn,
+            )  # fmt: skip
+        except SetpointError as e:
+            self._drop_setpoint(str(e))
+            return
+        self._count_setpoint()
+        self.target = None
+        self._att = att
         self._sp_time = self.t
         self.setpoints_received += 1
-        self.last_setpoint_enu = self._sp.copy()
+
+    def _on_TIMESYNC(self, m) -> None:
+        """TIMESYNC: a request (tc1 = 0) is answered with tc1 = the vehicle's time since
+        boot (ns) and ts1 echoed; answers to the vehicle's own requests are not sent."""
+        if int(m.tc1) != 0:
+            return
+        self._send("timesync", int(self.t * 1e9), int(m.ts1))
+
+    def _on_FILE_TRANSFER_PROTOCOL(self, m) -> None:
+        """MAVFTP: every request is answered with a NAK (error 10 FileNotFound for
+        opening or listing, else 7 UnknownCommand), so a ground station falls back to
+        the parameter and mission protocols at once."""
+        if m.target_system not in (0, self.p.system_id):
+            return
+        payload = bytes(bytearray(m.payload))
+        if len(payload) < 12:
+            return
+        seq = payload[0] | (payload[1] << 8)
+        session, opcode = payload[2], payload[3]
+        error = 10 if opcode in (3, 4, 6, 7) else 7  # ListDirectory, OpenFile*, Create*
+        reply = bytearray(251)
+        reply[0:2] = ((seq + 1) & 0xFFFF).to_bytes(2, "little")
+        reply[2], reply[3], reply[4], reply[5] = session, 129, 1, opcode  # NAK, size 1
+        reply[12] = error
+        self._send("file_transfer_protocol", 0, m.get_srcSystem(), m.get_srcComponent(),
+                   list(reply))  # fmt: skip
+
+    # ------------------------------------------------------------------ missions
+    def _peer(self, m) -> tuple[int, int]:
+        return m.get_srcSystem(), m.get_srcComponent()
+
+    def _send_all(self, out) -> None:
+        for name, args in out:
+            self._send(name, *args)
+
+    def _home_item(self) -> MissionItem:
+        lat, lon, alt = self.origin.to_geodetic(enu_to_ned(self._home_enu))
+        return MissionItem(0, 0, NAV_WAYPOINT, 0, 1, (0.0, 0.0, 0.0, 0.0),
+                           int(round(lat * 1e7)), int(round(lon * 1e7)), alt)  # fmt: skip
+
+    def _mission_type(self, m) -> int:
+        return int(getattr(m, "mission_type", MISSION))
+
+    def _on_MISSION_COUNT(self, m) -> None:
+        if self._for_me(m):
+            self._send_all(
+                self.missions.on_count(self._peer(m), int(m.count), self._mission_type(m), self.t)
+            )
+
+    def _item_of(self, m, lat: int, lon: int) -> MissionItem:
+        params = (float(m.param1), float(m.param2), float(m.param3), float(m.param4))
+        return MissionItem(int(m.seq), int(m.frame), int(m.command), int(m.current),
+                           int(m.autocontinue), params, lat, lon, float(m.z),
+                           self._mission_type(m))  # fmt: skip
+
+    def _on_MISSION_ITEM_INT(self, m) -> None:
+        if self._for_me(m):
+            self._store_item(m, self._item_of(m, int(m.x), int(m.y)))
+
+    def _on_MISSION_ITEM(self, m) -> None:
+        if not self._for_me(m):
+            return
+        x, y = float(m.x), float(m.y)
+        if not (math.isfinite(x) and math.isfinite(y) and abs(x) <= 90 and abs(y) <= 180):
+            x, y = 1e3, 1e3  # out of range: refused as invalid
+        self._store_item(m, self._item_of(m, int(round(x * 1e7)), int(round(y * 1e7))))
+
+    def _store_item(self, m, item: MissionItem) -> None:
+        before = self.missions.changed
+        self._send_all(self.missions.on_item(self._peer(m), item, self.t))
+        if self.missions.changed != before:
+            self._plans_changed(item.mission_type)
+
+    def _plans_changed(self, mission_type: int) -> None:
+        if mission_type == FENCE:
+            self._fence = fence_zones(self.missions.plans[FENCE], self.origin)
+            self._fence_breached = False
+        else:
+            self._mission_restart()
+            self._emit("MISSION_CURRENT")
+
+    def _on_MISSION_REQUEST_LIST(self, m) -> None:
+        if self._for_me(m):
+            out = self.missions.on_request_list(self._peer(m), self._mission_type(m),
+                                                self._home_item())  # fmt: skip
+            self._send_all(out)
+
+    def _on_MISSION_REQUEST_INT(self, m) -> None:
+        if self._for_me(m):
+            self._send_all(self.missions.on_request(
+                self._peer(m), int(m.seq), self._mission_type(m), self._home_item()))  # fmt: skip
+
+    def _on_MISSION_REQUEST(self, m) -> None:
+        if self._for_me(m):
+            self._send_all(self.missions.on_request(
+                self._peer(m), int(m.seq), self._mission_type(m), self._home_item(),
+                as_int=False))  # fmt: skip
+
+    def _on_MISSION_CLEAR_ALL(self, m) -> None:
+        if self._for_me(m):
+            mt = self._mission_type(m)
+            self._send_all(self.missions.on_clear(self._peer(m), mt))
+            if mt in self.missions.plans:
+                self._plans_changed(mt)
+
+    def _on_MISSION_SET_CURRENT(self, m) -> None:
+        """MISSION_SET_CURRENT: fly item ``seq`` next; answered with MISSION_CURRENT (an
+        item that does not exist: a STATUSTEXT)."""
+        if not self._for_me(m):
+            return
+        if self.missions.set_current(int(m.seq)):
+            self._mis_reached_at, self._mis_climb = None, False
+            self._auto_landing = False
+        else:
+            self._text(f"Mission set current failed: no item {int(m.seq)}")
+        self._emit("MISSION_CURRENT")
 
     def _on_RC_CHANNELS_OVERRIDE(self, m) -> None:
         self.rc_channels = [getattr(m, f"chan{i}_raw") for i in range(1, 9)]
@@ -739,10 +1179,10 @@ class SimVehicle:
         if not math.isfinite(value):
             return
         self.param_table[pid] = (value, ptype)
+        for sid, (name, _) in _STREAMS.items():
+            if name == pid and self.personality is Autopilot.ARDUPILOT:
+                self._apply_stream(sid)
         self._send_param(self._param_names.index(pid))
-
-    def _on_MISSION_REQUEST_LIST(self, m) -> None:
-        self._send("mission_count", m.get_srcSystem(), m.get_srcComponent(), 0, m.mission_type)
 
     def _send_param(self, index: int) -> None:
         name = self._param_names[index]
@@ -751,6 +1191,14 @@ class SimVehicle:
         self._send("param_value", name.encode(), wire, ptype, len(self._param_names), index)
 
     # ------------------------------------------------------------------ behaviour
+    def _ready(self) -> bool:
+        """The simulated EKF and GPS are ready (``not_ready_s`` after boot)."""
+        return self.t >= self.p.not_ready_s
+
+    def _has_position(self) -> bool:
+        """A position estimate: the test hook :attr:`position_valid` and readiness."""
+        return self.position_valid and self._ready()
+
     def _stream_alive(self) -> bool:
         recent = [t for t in self._sp_times if self.t - t <= 1.0]
         fresh = bool(recent) and self.t - recent[-1] <= self.p.offboard_stream_max_gap_s
@@ -760,6 +1208,8 @@ class SimVehicle:
         if name != self.mode:
             self._hold = self.position_enu
             self._rtl_phase, self._rtl_descending = 0, False
+            if self.personality is Autopilot.ARDUPILOT or name != "OFFBOARD":
+                self.target, self._att = None, None  # a new mode starts from a stop
         self.mode = name
         self._landed_since = None
 
@@ -767,16 +1217,38 @@ class SimVehicle:
         self.armed = False
         self.flying = False
         self._takeoff_alt = None
-        self._sp = None
+        self.target, self._att = None, None
+
+    def _limits(self) -> GuidanceLimits:
+        """The position loop's limits from the autopilot's speed parameters."""
+        xp = self.model.params
+        if self.personality is Autopilot.ARDUPILOT:
+            xy = self.param("WPNAV_SPEED") / 100.0
+            up, dn = self.param("WPNAV_SPEED_UP") / 100.0, self.param("WPNAV_SPEED_DN") / 100.0
+            yaw_max = math.pi / 2
+        else:
+            xy, up = self.param("MPC_XY_CRUISE"), self.param("MPC_Z_VEL_MAX_UP")
+            dn = self.param("MPC_Z_VEL_MAX_DN")
+            yaw_max = math.radians(self.param("MPC_YAWRAUTO_MAX"))
+        return GuidanceLimits(xy, up, dn, self.p.hold_gain, xp.kp_vel_xy, xp.kp_vel_z,
+                              self.p.yaw_gain, yaw_max)  # fmt: skip
+
+    def _thrust_ratio(self) -> float:
+        """Thrust as a fraction of hover thrust (from the rotor speeds), 0 on the floor."""
+        if not (self.armed and self.flying):
+            return 0.0
+        w = self._extra[0, 0, X8State.W1 : X8State.W1 + 4]
+        return float(np.sum(w * w) / (4.0 * self.model.params.hover_speed**2))
 
     def _update(self, dt: float) -> None:
-        """Timeouts and failsafes (module docstring), in simulated time."""
+        """Timeouts, failsafes, the battery and the fence (module docstring), in
+        simulated time."""
         t = self.t
         ardu = self.personality is Autopilot.ARDUPILOT
-        if self.armed:
-            self.battery_percent = max(
-                0.0, self.battery_percent - self.p.battery_drain_pct_per_s * dt
-            )
+        self._current_a = battery_current(self.battery, self.armed, self._thrust_ratio())
+        self.battery_percent = drain(self.battery, self.battery_percent, self._current_a, dt)
+        self._consumed_mah += self._current_a * dt / 3.6
+        self._send_all(self.missions.poll(t))
         # ground-station loss
         if self.armed and self._gcs_seen and not self._gcs_failsafe:
             if ardu:
@@ -796,12 +1268,37 @@ class SimVehicle:
             if t - last > self.param("COM_OF_LOSS_T"):
                 self._text("Offboard setpoints lost: failsafe", 2)
                 self._enter_mode(_PX4_OBL_ACT.get(int(self.param("COM_OBL_RC_ACT")), "POSCTL"))
+        # the uploaded fence (safety.fence_zones_breach)
+        if self._fence and self.armed and self.flying:
+            enabled = not ardu or self.param("FENCE_ENABLE") != 0
+            why = fence_zones_breach(self.position_enu, self._fence) if enabled else None
+            if why and not self._fence_breached:
+                self._fence_breached = True
+                self._fence_action(why)
+            elif not why:
+                self._fence_breached = False
         # an armed vehicle that never took off disarms itself
         if self.armed and not self.flying:
             limit = self.param("DISARM_DELAY") if ardu else self.param("COM_DISARM_PRFLT")
             if limit > 0 and t - self._armed_since > limit:
                 self._text("Disarming: no takeoff")
                 self._disarm()
+
+    def _fence_action(self, why: str) -> None:
+        """A fence breach: ArduCopter FENCE_ACTION (0 report, 1 RTL, 2 and others land),
+        PX4 GF_ACTION (1 warn, 2 Hold, 3 Return, 5 Land)."""
+        if self.personality is Autopilot.ARDUPILOT:
+            self._text("Fence Breach", 2)
+            action = int(self.param("FENCE_ACTION"))
+            if action == 1 and self.mode not in _LAND_MODES:
+                self._enter_mode("RTL")
+            elif action >= 2 and self.mode != "LAND":
+                self._enter_mode("LAND")
+            return
+        self._text("Geofence violated", 2)
+        mode = {2: "AUTO.LOITER", 3: "AUTO.RTL", 5: "AUTO.LAND"}.get(int(self.param("GF_ACTION")))
+        if mode is not None and self.mode != mode:
+            self._enter_mode(mode)
 
     def _velocity_command(self) -> np.ndarray:
         """(4,) ENU velocity and yaw rate the X8 controller gets in the current mode."""
@@ -814,40 +1311,131 @@ class SimVehicle:
         out[:3] = hold
         mode = self.mode
         if self._takeoff_alt is not None and mode in ("GUIDED", "AUTO.TAKEOFF"):
-            err = self._takeoff_alt - pos[2]
-            top = self.p.takeoff_speed
-            out[2] = np.clip(self.p.takeoff_gain * err, -top, top)
-            if abs(err) < self.p.takeoff_tolerance_m:
-                self._takeoff_alt = None
-                self._hold = np.array([self._hold[0], self._hold[1], pos[2]])
-                if mode == "AUTO.TAKEOFF":
-                    self._enter_mode("AUTO.LOITER")
-            return out
-        if mode == control_mode(self.personality) and self._sp is not None:
-            limit = self.param("GUID_TIMEOUT") if mode == "GUIDED" else self.param("COM_OF_LOSS_T")
-            if self.t - self._sp_time <= limit:
+            return self._climb(pos, out, "AUTO.LOITER" if mode == "AUTO.TAKEOFF" else None)
+        if self.target is not None and mode in (control_mode(self.personality), "AUTO.LOITER"):
+            timeout = self.param("GUID_TIMEOUT") if mode == "GUIDED" else math.inf
+            if self.target.has_position or self.t - self._sp_time <= timeout:
                 self._hold = pos
-                return self._sp.copy()
-            self._sp = None  # timed out: stop and hold here
+                return self._guide(self.target, pos)
+            self.target = None  # a velocity target timed out: stop and hold here
             self._hold = pos
             return np.zeros(4)
+        if mode in _AUTO_MODES:
+            return self._mission_command(pos, out)
         if mode in _RTL_MODES and not self._rtl_descending:
             return self._return_home(pos, out)
         if mode in _LAND_MODES:
-            if self.personality is Autopilot.ARDUPILOT:
-                speed = self.param("LAND_SPEED") / 100.0
-            else:
-                speed = self.param("MPC_LAND_SPEED")
-            out[2] = -speed
+            out[2] = -self._land_speed()
         return out
+
+    def _guide(self, target: Target, pos: np.ndarray) -> np.ndarray:
+        return guidance_velocity(target, pos, self.velocity_enu,
+                                 float(self._extra[0, 0, X8State.PSI]), self._hold,
+                                 self._limits())  # fmt: skip
+
+    def _climb(self, pos: np.ndarray, out: np.ndarray, then: str | None) -> np.ndarray:
+        """A takeoff's climb to ``_takeoff_alt`` where it is; then mode ``then``."""
+        err = self._takeoff_alt - pos[2]
+        top = self.p.takeoff_speed
+        out[2] = np.clip(self.p.takeoff_gain * err, -top, top)
+        if abs(err) < self.p.takeoff_tolerance_m:
+            self._takeoff_alt = None
+            self._hold = np.array([self._hold[0], self._hold[1], pos[2]])
+            if then is not None:
+                self._enter_mode(then)
+        return out
+
+    def _land_speed(self) -> float:
+        if self.personality is Autopilot.ARDUPILOT:
+            return self.param("LAND_SPEED") / 100.0
+        return self.param("MPC_LAND_SPEED")
+
+    # ------------------------------------------------------------------ missions flown
+    def _mission_restart(self) -> None:
+        self._mis_reached_at, self._mis_climb, self._auto_landing = None, False, False
+        self._rtl_phase, self._rtl_descending = 0, False
+
+    def _mission_advance(self) -> None:
+        """The current item is done: MISSION_ITEM_REACHED was sent; go to the next one,
+        or, after the last, hold (ArduCopter, in AUTO) or switch to AUTO.LOITER (PX4)."""
+        items = self.missions.mission()
+        self._mission_restart()
+        if self.missions.current + 1 < len(items):
+            self.missions.current += 1
+            self._emit("MISSION_CURRENT")
+            return
+        self.missions.current = len(items)  # done
+        self._hold = self.position_enu
+        if self.personality is Autopilot.PX4:
+            self._enter_mode("AUTO.LOITER")
+
+    def _mission_command(self, pos: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """AUTO / AUTO.MISSION: fly the current item (NAV_TAKEOFF, NAV_WAYPOINT with its
+        hold time param1, NAV_LAND at its position or here, NAV_RETURN_TO_LAUNCH). On the
+        floor a waypoint first climbs straight to its altitude."""
+        items = self.missions.mission()
+        seq = self.missions.current
+        if not self.armed or seq >= len(items):
+            return out  # nothing (left) to fly: hold
+        it = items[seq]
+        home_amsl = self.p.home_alt_m + float(self._home_enu[2])
+        if it.command == NAV_RTL:
+            if not self._rtl_descending:
+                return self._return_home(pos, out)
+            self._auto_landing = True
+            out[2] = -self._land_speed()
+            return out
+        goal = item_position_enu(it, self.origin, home_amsl) if it.frame != 2 else pos.copy()
+        if it.command == NAV_TAKEOFF or (not self.flying and it.command == NAV_WAYPOINT):
+            alt = max(goal[2], float(self._home_enu[2]) + self.p.airborne_altitude_m * 2)
+            if self._takeoff_alt is None and not self._mis_climb:
+                self._takeoff_alt, self._mis_climb = alt, True
+                self.flying = True
+            if self._takeoff_alt is not None:
+                return self._climb(pos, out, None)
+            if it.command == NAV_TAKEOFF:
+                self._send("mission_item_reached", seq)
+                self._mission_advance()
+                return out
+        if it.command == NAV_LAND:
+            if it.x == 0 and it.y == 0:
+                goal[:2] = pos[:2]
+            far = np.hypot(*(goal[:2] - pos[:2])) > self.p.rtl_home_radius_m
+            if far and not self._auto_landing:
+                return self._guide(position_target([goal[0], goal[1], pos[2]]), pos)
+            self._auto_landing = True
+            self._hold = np.array([goal[0], goal[1], pos[2]])
+            out[:] = 0.0
+            out[:2] = self.p.hold_gain * (goal[:2] - pos[:2])
+            out[2] = -self._land_speed()
+            return out
+        # NAV_WAYPOINT
+        cmd = self._guide(position_target(goal), pos)
+        if self._mis_reached_at is None and self._reached(goal, pos, it):
+            self._mis_reached_at = self.t
+            self._send("mission_item_reached", seq)
+        hold_s = it.params[0] if math.isfinite(it.params[0]) and it.params[0] > 0 else 0.0
+        if self._mis_reached_at is not None and self.t - self._mis_reached_at >= hold_s:
+            self._mission_advance()
+        return cmd
+
+    def _reached(self, goal: np.ndarray, pos: np.ndarray, it: MissionItem) -> bool:
+        """A waypoint is reached: ArduCopter within WPNAV_RADIUS (3D); PX4 within the
+        item's param2 (or NAV_ACC_RAD) horizontally and NAV_MC_ALT_RAD vertically."""
+        if self.personality is Autopilot.ARDUPILOT:
+            return float(np.linalg.norm(goal - pos)) <= self.param("WPNAV_RADIUS") / 100.0
+        r = it.params[1] if math.isfinite(it.params[1]) and it.params[1] > 0 else None
+        r = r or self.param("NAV_ACC_RAD")
+        dz = abs(goal[2] - pos[2])
+        return float(np.hypot(*(goal[:2] - pos[:2]))) <= r and dz <= self.param("NAV_MC_ALT_RAD")
 
     def _return_home(self, pos: np.ndarray, out: np.ndarray) -> np.ndarray:
         """RTL as the autopilots fly it: climb to the return altitude (``RTL_ALT`` cm,
         ``RTL_RETURN_ALT`` m) where it is, fly home at it, then land there."""
         ardu = self.personality is Autopilot.ARDUPILOT
         alt = self.param("RTL_ALT") / 100.0 if ardu else self.param("RTL_RETURN_ALT")
-        alt = max(alt, pos[2])  # never down before home
-        home = np.zeros(2)
+        alt = max(alt + float(self._home_enu[2]), pos[2])  # never down before home
+        home = self._home_enu[:2]
         out[:] = 0.0
         if pos[2] < alt - self.p.takeoff_tolerance_m and self._rtl_phase == 0:
             out[2] = min(self.p.takeoff_gain * (alt - pos[2]), self.p.takeoff_speed)
@@ -864,8 +1452,46 @@ class SimVehicle:
         self._hold = np.array([home[0], home[1], pos[2]])
         return out
 
+    def _attitude_command(self) -> np.ndarray | None:
+        """(4,) roll, pitch (rad), yaw rate (rad/s), thrust (N) for the X8's attitude loop
+        from a fresh SET_ATTITUDE_TARGET in the control mode, else None (timed out after
+        GUID_TIMEOUT / COM_OF_LOSS_T: hold)."""
+        if self._att is None or self.mode != control_mode(self.personality):
+            return None
+        limit = self.param("GUID_TIMEOUT") if self.mode == "GUIDED" else self.param("COM_OF_LOSS_T")
+        if self.t - self._sp_time > limit:
+            self._att = None
+            self._hold = self.position_enu
+            return None
+        a, xp, ex = self._att, self.model.params, self._extra[0, 0]
+        t_max = 4.0 * xp.k_f * xp.rotor_speed_max**2
+        if math.isfinite(a.thrust):
+            thrust = a.thrust * t_max
+        else:  # ArduCopter: a climb rate, flown through the X8's vertical velocity gain
+            tilt = max(math.cos(ex[X8State.PHI]) * math.cos(ex[X8State.THETA]), xp.cos_tilt_floor)
+            acc = xp.kp_vel_z * (a.climb_rate - self._vel[0, 0, 2])
+            thrust = min(max(xp.mass * (xp.gravity + acc) / tilt, 0.0), t_max)
+        err = (a.yaw - ex[X8State.PSI] + math.pi) % (2 * math.pi) - math.pi
+        rate = np.clip(a.yaw_rate + self.p.yaw_gain * err, -math.pi, math.pi)
+        return np.array([a.roll, a.pitch, rate, thrust])
+
+    def _landing_now(self) -> bool:
+        return self.mode in _LAND_MODES or (self.mode in _AUTO_MODES and self._auto_landing)
+
     def _fly(self, dt: float) -> None:
         if not self.armed:
+            return
+        att = self._attitude_command()
+        xp = self.model.params
+        if att is not None:
+            if not self.flying:
+                if att[3] > xp.mass * xp.gravity:
+                    self.flying = True
+                else:
+                    return
+            self._cmd[0, 0] = att
+            self.model.step_attitude(self._pos, self._vel, self._extra, self._cmd, self._floor,
+                                     dt, self._active)  # fmt: skip
             return
         cmd = self._velocity_command()
         if not self.flying:
@@ -879,7 +1505,7 @@ class SimVehicle:
             self._pos[0, 0, 2] <= self.p.floor_tolerance_m
             and abs(self._vel[0, 0, 2]) < self.p.land_detect_speed
         )
-        if on_floor and self.mode in _LAND_MODES:
+        if on_floor and self._landing_now():
             if self._landed_since is None:
                 self._landed_since = self.t
             wait = (
@@ -889,6 +1515,9 @@ class SimVehicle:
             )
             if self.t - self._landed_since >= wait:
                 self._text("Landed: disarming")
+                if self.mode in _AUTO_MODES:
+                    self._send("mission_item_reached", self.missions.current)
+                    self.missions.current = len(self.missions.mission())
                 self._disarm()
                 self._vel[:] = 0.0
         else:
@@ -896,14 +1525,17 @@ class SimVehicle:
 
     # ------------------------------------------------------------------ telemetry
     def _default_intervals(self) -> dict[str, float | None]:
+        """s between two messages of each kind: PX4's default streams; ArduCopter's from
+        its SR0_ stream rates (others only on request)."""
+        out: dict[str, float | None] = {name: None for name in _MSG}
         if self.personality is Autopilot.PX4:
-            return {
-                "SYS_STATUS": 1.0,
-                "ATTITUDE": 0.1,
-                "LOCAL_POSITION_NED": 0.1,
-                "GLOBAL_POSITION_INT": 0.2,
-            }
-        return {name: None for name in _MSG}
+            out.update({n: 1.0 / hz for n, hz in _PX4_STREAMS.items()})
+            return out
+        for name, msgs in _STREAMS.values():
+            hz = self.param(name)
+            for n in msgs:
+                out[n] = 1.0 / hz if hz > 0 else None
+        return out
 
     def _telemetry(self) -> None:
         if self._param_queue:
@@ -920,7 +1552,7 @@ class SimVehicle:
 
     def _heartbeat(self) -> None:
         base = MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | MAV_MODE_FLAG_STABILIZE_ENABLED
-        if self.mode in ("GUIDED", "OFFBOARD", "AUTO.TAKEOFF", "AUTO.LOITER", "AUTO.LAND"):
+        if self.mode in _GUIDED_FLAG_MODES:
             base |= MAV_MODE_FLAG_GUIDED_ENABLED
         if self.armed:
             base |= MAV_MODE_FLAG_SAFETY_ARMED
@@ -933,64 +1565,108 @@ class SimVehicle:
         cm = mode_number(self.personality, self.mode)
         self._send("heartbeat", _MAV_TYPE_OCTOROTOR, ap, base, cm, state)
 
+    def landed_state(self) -> int:
+        """EXTENDED_SYS_STATE.landed_state: 1 on the ground, 2 in the air, 3 taking off,
+        4 landing."""
+        if not (self.armed and self.flying):
+            return _LANDED
+        if self._takeoff_alt is not None:
+            return _TAKING_OFF
+        if self._landing_now() and (self.mode not in _RTL_MODES or self._rtl_descending):
+            return _LANDING
+        return _IN_AIR
+
+    def _sys_status_bits(self) -> tuple[int, int]:
+        """(present = enabled, health) of SYS_STATUS: every sensor healthy with a position
+        estimate; without one (or before ``not_ready_s``) GPS, xy control, AHRS and the
+        pre-arm check are not."""
+        present = _SENSORS | _PREARM
+        if self._has_position():
+            return present, present
+        return present, present & ~(_NEEDS_POSITION | _PREARM)
+
     def _emit(self, name: str) -> None:
         ms = int(self.t * 1000) & 0xFFFFFFFF
         pos_ned = enu_to_ned(self._pos[0, 0])
         vel_ned = enu_to_ned(self._vel[0, 0])
         ex = self._extra[0, 0]
+        roll, pitch, yaw = ned_attitude_from_x8(ex[X8State.PHI], ex[X8State.THETA], ex[X8State.PSI])
+        rates = (float(ex[X8State.P]), -float(ex[X8State.Q]), -float(ex[X8State.R]))
+        has_pos = self._has_position()
+        lat, lon, amsl = self.origin.to_geodetic(pos_ned)
+        home_z = float(self._home_enu[2])
         if name == "LOCAL_POSITION_NED":
-            if self.position_valid:
+            if has_pos:
                 self._send("local_position_ned", ms, *map(float, pos_ned), *map(float, vel_ned))
         elif name == "ATTITUDE":
-            _, yaw, rate = enu_to_ned(np.zeros(3), yaw=ex[X8State.PSI], yaw_rate=ex[X8State.R])
-            self._send(
-                "attitude",
-                ms,
-                float(ex[X8State.PHI]),
-                -float(ex[X8State.THETA]),
-                float(yaw),
-                float(ex[X8State.P]),
-                -float(ex[X8State.Q]),
-                float(rate),
-            )
+            self._send("attitude", ms, roll, pitch, yaw, *rates)
+        elif name == "ATTITUDE_QUATERNION":
+            q = quaternion_from_euler(roll, pitch, yaw)
+            self._send("attitude_quaternion", ms, *map(float, q), *rates, [0.0] * 4)
         elif name == "SYS_STATUS":
-            health = _SENSORS if self.position_valid else _SENSORS & ~(32 | 16384)
-            self._send(
-                "sys_status",
-                _SENSORS,
-                _SENSORS,
-                health,
-                200,
-                int(
-                    self.p.battery_empty_mv
-                    + (self.p.battery_full_mv - self.p.battery_empty_mv)
-                    * self.battery_percent
-                    / 100.0
-                ),
-                -1,
-                int(self.battery_percent),
-                0,
-                0,
-                0,
-                0,
-                0,
-                0,
-            )
-        elif name == "GLOBAL_POSITION_INT" and self.position_valid:
-            lat = self.p.home_lat_deg + pos_ned[0] / 111_320.0
-            lon = self.p.home_lon_deg + pos_ned[1] / (
-                111_320.0 * math.cos(math.radians(self.p.home_lat_deg))
-            )
-            _, yaw = enu_to_ned(np.zeros(3), yaw=ex[X8State.PSI])
+            present, health = self._sys_status_bits()
+            volt = battery_voltage(self.battery, self.battery_percent, self._current_a)
+            self._send("sys_status", present, present, health, 200, int(round(volt * 1000)),
+                       int(self._current_a * 100), int(round(self.battery_percent)), 0, 0, 0, 0, 0,
+                       0)  # fmt: skip
+        elif name == "BATTERY_STATUS":
+            self._battery_status()
+        elif name == "GLOBAL_POSITION_INT" and has_pos:
             self._send(
                 "global_position_int",
                 ms,
-                int(lat * 1e7),
-                int(lon * 1e7),
-                int((self.p.home_alt_m - pos_ned[2]) * 1000),
-                int(-pos_ned[2] * 1000),
+                int(round(lat * 1e7)),
+                int(round(lon * 1e7)),
+                int(amsl * 1000),
+                int((-pos_ned[2] - home_z) * 1000),
                 int(vel_ned[0] * 100),
                 int(vel_ned[1] * 100),
                 int(vel_ned[2] * 100),
                 int(math.degrees(yaw) % 360.0 * 100),
             )
+        elif name == "GPS_RAW_INT":
+            fix = 3 if has_pos else 1  # 3D fix, or no fix
+            speed = math.hypot(vel_ned[0], vel_ned[1])
+            cog = math.degrees(math.atan2(vel_ned[1], vel_ned[0])) % 360.0 if speed > 0.1 else 0
+            n_sat = int(self.p.gps_satellites) if has_pos else 0
+            eph = int(self.p.gps_hdop * 100) if has_pos else 65535
+            self._send("gps_raw_int", int(self.t * 1e6), fix, int(round(lat * 1e7)),
+                       int(round(lon * 1e7)), int(amsl * 1000), eph, eph, int(speed * 100),
+                       int(cog * 100) % 36000, n_sat)  # fmt: skip
+        elif name == "VFR_HUD":
+            speed = float(math.hypot(vel_ned[0], vel_ned[1]))
+            xp = self.model.params
+            w = ex[X8State.W1 : X8State.W1 + 4] if self.armed else np.zeros(4)
+            throttle = int(round(100.0 * float(np.sum(w * w)) / (4.0 * xp.rotor_speed_max**2)))
+            heading = int(round(math.degrees(yaw))) % 360
+            self._send("vfr_hud", speed, speed, heading, throttle, float(amsl),
+                       float(-vel_ned[2]))  # fmt: skip
+        elif name == "SYSTEM_TIME":
+            self._send("system_time", self._unix_boot_us + int(self.t * 1e6), ms)
+        elif name == "HOME_POSITION":
+            h_ned = enu_to_ned(self._home_enu)
+            hlat, hlon, halt = self.origin.to_geodetic(h_ned)
+            self._send("home_position", int(round(hlat * 1e7)), int(round(hlon * 1e7)),
+                       int(halt * 1000), *map(float, h_ned), [1.0, 0.0, 0.0, 0.0], 0.0,
+                       0.0, 0.0)  # fmt: skip
+        elif name == "EXTENDED_SYS_STATE":
+            self._send("extended_sys_state", 0, self.landed_state())
+        elif name == "MISSION_CURRENT":
+            self._send("mission_current", min(self.missions.current, 65535))
+
+    def _battery_status(self) -> None:
+        """BATTERY_STATUS of the discharge model (:mod:`.battery`): cell voltages (mV; 4
+        cells, the rest unused), current (cA), charge used (mAh), charge left (%), the
+        time left (s) at the present current and the charge state (1 OK, 2 low below 30%,
+        3 critical below 15%)."""
+        b = self.battery
+        volt = battery_voltage(b, self.battery_percent, self._current_a)
+        cell_mv = min(int(round(volt / b.cells * 1000)), 65534)
+        cells = [cell_mv] * min(int(b.cells), 10) + [65535] * (10 - min(int(b.cells), 10))
+        left_mah = b.capacity_mah * self.battery_percent / 100.0
+        time_left = int(left_mah * 3.6 / self._current_a) if self._current_a > 0 else 0
+        pct = self.battery_percent
+        state = 1 if pct >= 30 else 2 if pct >= 15 else 3
+        self._send("battery_status", 0, 0, 1, 32767, cells, int(self._current_a * 100),
+                   int(self._consumed_mah), -1, int(round(pct)), time_left, state, [0] * 4, 0,
+                   0)  # fmt: skip

@@ -7,7 +7,7 @@ import pytest
 
 pytest.importorskip("pymavlink", reason="needs pymavlink (the mavlink or test extra)")
 
-from mavlink_helpers import TIME_SCALE  # noqa: E402
+from mavlink_helpers import TIME_SCALE, Gcs, wait_until  # noqa: E402
 
 from iarc_gym.mavlink.safety import SafetyParams  # noqa: E402
 from iarc_gym.mavlink.sim_vehicle import SimVehicle  # noqa: E402
@@ -35,12 +35,15 @@ def personality(request):
 
 @pytest.fixture
 def make_sim():
-    """make_sim(personality, **kw) -> a running SimVehicle on a free loopback port."""
+    """make_sim(personality, ready=True, **kw) -> a running SimVehicle on a free loopback
+    port; with ``ready`` once its simulated EKF and GPS are ready (``not_ready_s``)."""
     sims = []
 
-    def make(personality="arducopter", time_scale=TIME_SCALE, **kw):
+    def make(personality="arducopter", time_scale=TIME_SCALE, ready=True, **kw):
         sim = SimVehicle("udpin:127.0.0.1:0", personality=personality, time_scale=time_scale, **kw)
         sims.append(sim)
+        if ready:
+            wait_until(lambda: sim.t >= sim.p.not_ready_s, what="the end of the boot")
         return sim
 
     yield make
@@ -67,3 +70,20 @@ def connect():
     yield make
     for v in vehicles:
         v.close()
+
+
+@pytest.fixture
+def gcs():
+    """gcs(sim) -> a bare pymavlink ground station (mavlink_helpers.Gcs) on ``sim``, its
+    heartbeat sent (so the vehicle knows where to send)."""
+    made = []
+
+    def make(sim):
+        g = Gcs(sim)
+        g.heartbeat()
+        made.append(g)
+        return g
+
+    yield make
+    for g in made:
+        g.conn.close()

@@ -81,3 +81,66 @@ def airborne(sim, connect, altitude=1.5, **kw):
     v.arm()
     v.takeoff(altitude)
     return v
+
+
+class Gcs:
+    """A bare pymavlink ground station (system 255, component 190) on a simulated
+    vehicle's port; :attr:`seen` keeps every message it received."""
+
+    def __init__(self, sim):
+        from iarc_gym.mavlink._deps import mavutil
+
+        self.conn = mavutil().mavlink_connection(
+            f"udpout:127.0.0.1:{sim.port}", source_system=255, source_component=190
+        )
+        self.mav = self.conn.mav
+        self.seen = []  # every message received
+
+    def heartbeat(self):
+        self.mav.heartbeat_send(6, 8, 0, 0, 4)
+
+    def recv(self, kind, timeout=1.0, cond=lambda m: True):
+        """The next message of type ``kind`` meeting ``cond`` within ``timeout`` wall s,
+        or None."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            m = self.conn.recv_match(blocking=True, timeout=0.05)
+            if m is None:
+                continue
+            self.seen.append(m)
+            if m.get_type() == kind and cond(m):
+                return m
+        return None
+
+    def texts(self):
+        """The STATUSTEXTs received so far."""
+        return [m.text for m in self.seen if m.get_type() == "STATUSTEXT"]
+
+    def command(self, cmd, *p):
+        """COMMAND_LONG ``cmd`` with params ``p`` (zeros after them); its COMMAND_ACK."""
+        p = list(p) + [0.0] * (7 - len(p))
+        self.mav.command_long_send(1, 1, cmd, 0, *p)
+        return self.recv("COMMAND_ACK", cond=lambda m: m.command == cmd)
+
+    def command_int(self, cmd, frame, *p, x=0, y=0, z=0.0):
+        """COMMAND_INT ``cmd`` in ``frame`` with param1-4 ``p``, x, y, z; its ack."""
+        p = list(p) + [0.0] * (4 - len(p))
+        self.mav.command_int_send(1, 1, frame, cmd, 0, 0, *p, int(x), int(y), float(z))
+        return self.recv("COMMAND_ACK", cond=lambda m: m.command == cmd)
+
+    def velocity(self, vx=0.0, vy=0.0, vz=0.0):
+        self.mav.set_position_target_local_ned_send(
+            0, 1, 1, 1, 3527, 0, 0, 0, vx, vy, vz, 0, 0, 0, 0, 0
+        )
+
+
+def put_in_flight(sim, mode, position=(0.0, 0.0, 1.5)):
+    """Place the simulated vehicle armed and flying at ``position`` (m, local ENU) in
+    ``mode``, as if it had taken off (a test shortcut)."""
+    with sim._lock:
+        sim.armed, sim.flying = True, True
+        sim._armed_since = sim.t
+        sim._pos[0, 0] = position
+        sim._vel[0, 0] = 0.0
+        sim._enter_mode(mode)
+        sim._hold = sim.position_enu

@@ -23,56 +23,6 @@ from iarc_gym.mavlink.sim_vehicle import SimVehicle
 ACCEPTED, TEMP_REJECTED, UNSUPPORTED, FAILED = 0, 1, 3, 4
 
 
-class Gcs:
-    """A bare pymavlink ground station on the simulated vehicle's port."""
-
-    def __init__(self, sim):
-        self.conn = mavutil().mavlink_connection(
-            f"udpout:127.0.0.1:{sim.port}", source_system=255, source_component=190
-        )
-        self.mav = self.conn.mav
-        self.seen = []  # every message received
-
-    def heartbeat(self):
-        self.mav.heartbeat_send(6, 8, 0, 0, 4)
-
-    def recv(self, kind, timeout=1.0, cond=lambda m: True):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            m = self.conn.recv_match(blocking=True, timeout=0.05)
-            if m is None:
-                continue
-            self.seen.append(m)
-            if m.get_type() == kind and cond(m):
-                return m
-        return None
-
-    def command(self, cmd, *p):
-        p = list(p) + [0.0] * (7 - len(p))
-        self.mav.command_long_send(1, 1, cmd, 0, *p)
-        return self.recv("COMMAND_ACK", cond=lambda m: m.command == cmd)
-
-    def velocity(self, vx=0.0, vy=0.0, vz=0.0):
-        self.mav.set_position_target_local_ned_send(
-            0, 1, 1, 1, 3527, 0, 0, 0, vx, vy, vz, 0, 0, 0, 0, 0
-        )
-
-
-@pytest.fixture
-def gcs():
-    made = []
-
-    def make(sim):
-        g = Gcs(sim)
-        g.heartbeat()
-        made.append(g)
-        return g
-
-    yield make
-    for g in made:
-        g.conn.close()
-
-
 def test_bad_arguments():
     with pytest.raises(ValueError, match="personality"):
         SimVehicle(personality="inav", start=False)
@@ -254,7 +204,9 @@ def test_autopilot_version_reports_a_release_and_only_what_it_honours(make_sim, 
     assert (
         v is not None and v.flight_sw_version >> 24 in (1, 4) and v.flight_sw_version & 0xFF == 255
     )
-    assert v.capabilities & 128 and not v.capabilities & 256  # LOCAL_NED yes, GLOBAL_INT no
+    assert v.capabilities & 128 and v.capabilities & 256  # LOCAL_NED and GLOBAL_INT setpoints
+    assert v.capabilities & 4 and v.capabilities & 16384  # MISSION_INT, MISSION_FENCE
+    assert not v.capabilities & 32  # no MAVFTP (answered with a NAK)
 
 
 def test_rtl_climbs_flies_home_and_lands_there(make_sim, gcs, personality):

@@ -176,14 +176,14 @@ def test_command_int_and_the_target_component(make_sim):
         # for another component: not executed, not answered
         gcs.mav.command_long_send(1, 99, 512, 0, 0.0, 0, 0, 0, 0, 0, 0)
         assert _ack(gcs, 512, timeout=0.5) is None
-        # COMMAND_INT carries the commands without a position; the others are unsupported
+        # COMMAND_INT carries the commands it knows; the others are unsupported
         gcs.mav.command_int_send(
             1, 1, 0, 512, 0, 0, 33.0, 0, 0, 0, 0, 0, 0.0
         )  # GLOBAL_POSITION_INT
         a = _ack(gcs, 512)
         assert a is not None and a.result == 0
-        gcs.mav.command_int_send(1, 0, 0, 192, 0, 0, -1, 0, 0, 0, 0, 0, 5.0)  # DO_REPOSITION
-        a = _ack(gcs, 192)
+        gcs.mav.command_int_send(1, 0, 0, 183, 0, 0, 1, 1500, 0, 0, 0, 0, 0.0)  # DO_SET_SERVO
+        a = _ack(gcs, 183)
         assert a is not None and a.result == 3  # UNSUPPORTED
     finally:
         gcs.close()

@@ -1,0 +1,160 @@
+"""Telemetry and small protocols of the simulated vehicle, as each autopilot sends them:
+default streams, HOME_POSITION, EXTENDED_SYS_STATE, GPS_RAW_INT, BATTERY_STATUS,
+ATTITUDE_QUATERNION, SYSTEM_TIME, VFR_HUD, SYS_STATUS bits, TIMESYNC, MAVFTP, the
+not-ready period after boot."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+from mavlink_helpers import put_in_flight, sim_time_after, wait_until
+
+from iarc_gym.mavlink.sim_vehicle import SimVehicleParams
+
+FAST = 20.0
+PREARM = 268435456
+DEFAULT_STREAMS = {
+    "arducopter": {"SYS_STATUS", "GPS_RAW_INT", "MISSION_CURRENT", "LOCAL_POSITION_NED",
+                   "GLOBAL_POSITION_INT", "ATTITUDE", "VFR_HUD", "SYSTEM_TIME",
+                   "BATTERY_STATUS"},
+    "px4": {"SYS_STATUS", "ATTITUDE", "ATTITUDE_QUATERNION", "LOCAL_POSITION_NED",
+            "GLOBAL_POSITION_INT", "GPS_RAW_INT", "VFR_HUD", "BATTERY_STATUS", "HOME_POSITION",
+            "EXTENDED_SYS_STATE"},
+}  # fmt: skip
+
+
+def listen(g, sim, seconds):
+    """Message type -> count over ``seconds`` of the vehicle's time."""
+    done = sim_time_after(sim, seconds)
+    counts = {}
+    while not done():
+        m = g.conn.recv_match(blocking=True, timeout=0.05)
+        if m is not None:
+            counts[m.get_type()] = counts.get(m.get_type(), 0) + 1
+    return counts
+
+
+def request(g, name, msg_id, cond=lambda m: True):
+    """REQUEST_MESSAGE ``msg_id``; the message ``name`` that answers it."""
+    g.mav.command_long_send(1, 1, 512, 0, msg_id, 0, 0, 0, 0, 0, 0)
+    m = g.recv(name, cond=cond)
+    assert m is not None, f"no {name}"
+    return m
+
+
+def test_default_streams_reach_a_listening_ground_station(make_sim, gcs, personality):
+    sim = make_sim(personality, time_scale=FAST)
+    g = gcs(sim)
+    counts = listen(g, sim, 3.0)
+    assert DEFAULT_STREAMS[personality] <= set(counts)
+    if personality == "px4":  # 15 Hz attitude, 1 Hz local position
+        assert counts["ATTITUDE"] > 5 * counts["LOCAL_POSITION_NED"]
+
+
+def test_arducopter_streams_follow_their_sr0_parameters(make_sim, gcs):
+    sim = make_sim("arducopter", time_scale=FAST)
+    g = gcs(sim)
+    g.mav.param_set_send(1, 1, b"SR0_EXTRA1", 0.0, 6)  # ATTITUDE off
+    assert g.recv("PARAM_VALUE", cond=lambda m: m.param_id == "SR0_EXTRA1") is not None
+    listen(g, sim, 0.5)  # drain what was already under way
+    assert "ATTITUDE" not in listen(g, sim, 2.0)
+    g.mav.request_data_stream_send(1, 1, 10, 5, 1)  # EXTRA1 at 5 Hz, as ArduPilot: SR0_EXTRA1
+    wait_until(lambda: sim.param("SR0_EXTRA1") == 5, what="SR0_EXTRA1 = 5")
+    assert 7 <= listen(g, sim, 2.0).get("ATTITUDE", 0) <= 13
+
+
+def test_requested_messages_describe_the_vehicle(make_sim, gcs, personality):
+    sim = make_sim(personality, time_scale=FAST)
+    g = gcs(sim)
+    home = request(g, "HOME_POSITION", 242)
+    lat, lon, alt = sim.origin.to_geodetic((0.0, 0.0, 0.0))
+    assert home.latitude == round(lat * 1e7) and home.altitude == int(alt * 1000)
+    assert request(g, "EXTENDED_SYS_STATE", 245).landed_state == 1  # on the ground
+    gps = request(g, "GPS_RAW_INT", 24)
+    assert gps.fix_type == 3 and gps.satellites_visible == 12 and gps.lat == round(lat * 1e7)
+    bat = request(g, "BATTERY_STATUS", 147)
+    assert all(abs(v - (16800 - 10) / 4) <= 1 for v in bat.voltages[:4])  # 4 cells, sag
+    assert bat.voltages[4:] == [65535] * 6
+    assert bat.battery_remaining == 100 and bat.current_battery == 50  # 0.5 A disarmed
+    q = request(g, "ATTITUDE_QUATERNION", 31)
+    assert math.hypot(q.q1, q.q2, q.q3, q.q4) == pytest.approx(1.0, abs=1e-6)
+    att = request(g, "ATTITUDE", 30)
+    assert 2 * math.atan2(q.q4, q.q1) == pytest.approx(att.yaw, abs=1e-5)  # level: yaw only
+    t = request(g, "SYSTEM_TIME", 2)
+    assert abs(t.time_unix_usec / 1e6 - time.time()) < 60 and t.time_boot_ms > 0
+    hud = request(g, "VFR_HUD", 74)
+    assert hud.alt == pytest.approx(sim.p.home_alt_m) and hud.throttle == 0
+    assert hud.heading == 90  # ENU yaw 0: facing east
+    st = request(g, "SYS_STATUS", 1)
+    assert st.onboard_control_sensors_present & PREARM
+    assert st.onboard_control_sensors_health == st.onboard_control_sensors_present
+    assert st.voltage_battery == 16800 - 10  # 0.5 A through 0.02 Ohm
+
+
+def test_landed_state_follows_the_flight(make_sim, gcs):
+    sim = make_sim("arducopter", time_scale=FAST)
+    g = gcs(sim)
+    assert g.command(176, 1, 4).result == 0 and g.command(400, 1).result == 0
+    assert g.command(22, 0, 0, 0, 0, 0, 0, 1.0).result == 0
+    assert request(g, "EXTENDED_SYS_STATE", 245).landed_state == 3  # taking off
+    wait_until(lambda: sim.landed_state() == 2, what="in the air")
+    assert request(g, "EXTENDED_SYS_STATE", 245).landed_state == 2
+    assert g.command(176, 1, 9).result == 0  # LAND
+    assert request(g, "EXTENDED_SYS_STATE", 245).landed_state == 4
+    wait_until(lambda: not sim.armed, what="the landing")
+    assert request(g, "EXTENDED_SYS_STATE", 245).landed_state == 1
+
+
+def test_battery_drains_faster_in_flight(make_sim, gcs):
+    sim = make_sim("px4", time_scale=FAST)
+    g = gcs(sim)
+    put_in_flight(sim, "AUTO.LOITER")
+    wait_until(sim_time_after(sim, 2.0), what="2 s of hover")
+    bat = request(g, "BATTERY_STATUS", 147)
+    hover = sim.battery.hover_current_a
+    assert bat.current_battery == pytest.approx(hover * 100, rel=0.1)
+    assert bat.current_consumed > 0 and sim.battery_percent < 100.0
+    assert 0 < bat.time_remaining < sim.battery.capacity_mah * 3.6 / (0.9 * hover)
+    st = request(g, "SYS_STATUS", 1)
+    assert st.voltage_battery < 16800 - 600  # the pack sags under the hover current
+
+
+def test_timesync_answers_requests_only(make_sim, gcs, personality):
+    sim = make_sim(personality, time_scale=FAST)
+    g = gcs(sim)
+    g.mav.timesync_send(0, 123456789)
+    m = g.recv("TIMESYNC")
+    assert m is not None and m.ts1 == 123456789
+    assert abs(m.tc1 / 1e9 - sim.t) < 1.0  # the vehicle's boot time, ns
+    g.mav.timesync_send(5, 42)  # an answer, not a request
+    assert g.recv("TIMESYNC", timeout=0.3) is None
+
+
+def test_mavftp_is_answered_with_a_nak(make_sim, gcs, personality):
+    sim = make_sim(personality, time_scale=FAST)
+    g = gcs(sim)
+    payload = [0] * 251
+    payload[0], payload[3] = 7, 4  # seq 7, OpenFileRO
+    g.mav.file_transfer_protocol_send(0, 1, 1, payload)
+    m = g.recv("FILE_TRANSFER_PROTOCOL")
+    assert m is not None
+    assert m.payload[3] == 129 and m.payload[5] == 4 and m.payload[12] == 10  # NAK, not found
+    assert m.payload[0] == 8 and sim.error is None
+
+
+def test_not_ready_after_boot(make_sim, gcs, personality):
+    params = SimVehicleParams(not_ready_s=3.0)
+    sim = make_sim(personality, time_scale=2.0, params=params, ready=False)
+    g = gcs(sim)
+    ack = g.command(400, 1)
+    assert ack.result == 2 and not sim.armed  # DENIED, with a STATUSTEXT sent before it
+    assert any("not ready" in t for t in g.texts())
+    st = request(g, "SYS_STATUS", 1)
+    assert not st.onboard_control_sensors_health & PREARM
+    assert request(g, "GPS_RAW_INT", 24).fix_type < 3
+    wait_until(lambda: sim.t > 3.0, timeout=10.0, what="the end of the not-ready period")
+    assert g.command(400, 1).result == 0 and sim.armed
+    assert np.isfinite(sim.position_enu).all()
