@@ -1079,10 +1079,13 @@ class SimVehicle:
         return int(getattr(m, "mission_type", MISSION))
 
     def _on_MISSION_COUNT(self, m) -> None:
-        if self._for_me(m):
-            self._send_all(
-                self.missions.on_count(self._peer(m), int(m.count), self._mission_type(m), self.t)
-            )
+        if not self._for_me(m):
+            return
+        before, mt = self.missions.changed, self._mission_type(m)
+        out = self.missions.on_count(self._peer(m), int(m.count), mt, self.t)
+        if self.missions.changed != before:  # a count of 0 clears the plan
+            self._plans_changed(mt)
+        self._send_all(out)
 
     def _item_of(self, m, lat: int, lon: int) -> MissionItem:
         params = (float(m.param1), float(m.param2), float(m.param3), float(m.param4))
@@ -1104,9 +1107,10 @@ class SimVehicle:
 
     def _store_item(self, m, item: MissionItem) -> None:
         before = self.missions.changed
-        self._send_all(self.missions.on_item(self._peer(m), item, self.t))
+        out = self.missions.on_item(self._peer(m), item, self.t)
         if self.missions.changed != before:
-            self._plans_changed(item.mission_type)
+            self._plans_changed(item.mission_type)  # in force when the ack goes out
+        self._send_all(out)
 
     def _plans_changed(self, mission_type: int) -> None:
         if mission_type == FENCE:
@@ -1136,9 +1140,10 @@ class SimVehicle:
     def _on_MISSION_CLEAR_ALL(self, m) -> None:
         if self._for_me(m):
             mt = self._mission_type(m)
-            self._send_all(self.missions.on_clear(self._peer(m), mt))
+            out = self.missions.on_clear(self._peer(m), mt)
             if mt in self.missions.plans:
                 self._plans_changed(mt)
+            self._send_all(out)
 
     def _on_MISSION_SET_CURRENT(self, m) -> None:
         """MISSION_SET_CURRENT: fly item ``seq`` next; answered with MISSION_CURRENT (an

@@ -1,6 +1,7 @@
 """No packet stops the simulated vehicle: 100,000 packets of random bytes, truncated
-frames and every handled message with NaN, inf and extreme fields; it answers a
-heartbeat and a command afterwards."""
+frames and every handled message (setpoints, attitude targets, the mission protocol,
+TIMESYNC, MAVFTP ...) with NaN, inf and extreme fields; it answers a heartbeat and a
+command afterwards."""
 
 from __future__ import annotations
 
@@ -13,14 +14,23 @@ import pytest
 from iarc_gym.mavlink._deps import mavutil
 
 HANDLED = ["HEARTBEAT", "COMMAND_LONG", "COMMAND_INT", "SET_MODE", "REQUEST_DATA_STREAM",
-           "SET_POSITION_TARGET_LOCAL_NED", "RC_CHANNELS_OVERRIDE", "PARAM_REQUEST_LIST",
-           "PARAM_REQUEST_READ", "PARAM_SET", "MISSION_REQUEST_LIST"]  # fmt: skip
+           "SET_POSITION_TARGET_LOCAL_NED", "SET_POSITION_TARGET_GLOBAL_INT",
+           "SET_ATTITUDE_TARGET", "RC_CHANNELS_OVERRIDE", "PARAM_REQUEST_LIST",
+           "PARAM_REQUEST_READ", "PARAM_SET", "MISSION_REQUEST_LIST", "MISSION_COUNT",
+           "MISSION_ITEM_INT", "MISSION_ITEM", "MISSION_REQUEST_INT", "MISSION_REQUEST",
+           "MISSION_CLEAR_ALL", "MISSION_SET_CURRENT", "MISSION_ACK", "TIMESYNC",
+           "FILE_TRANSFER_PROTOCOL", "SYSTEM_TIME"]  # fmt: skip
 FLOATS = [math.nan, math.inf, -math.inf, 0.0, -0.0, 1e38, -1e38, 1e-45, 1.0, -1.0, 400.0]
 INT_BOUNDS = {"uint8_t": (0, 255), "int8_t": (-128, 127), "uint16_t": (0, 65535),
               "int16_t": (-32768, 32767), "uint32_t": (0, 2**32 - 1),
               "int32_t": (-(2**31), 2**31 - 1), "uint64_t": (0, 2**64 - 1),
               "int64_t": (-(2**63), 2**63 - 1)}  # fmt: skip
-COMMANDS = [11, 22, 21, 176, 400, 511, 512, 520, 0, 65535]  # modes, takeoff, land, arm, ...
+COMMANDS = [11, 20, 22, 21, 176, 192, 300, 400, 410, 511, 512, 520, 0, 65535]
+"""Modes, RTL, takeoff, land, reposition, mission start, arm, home, intervals, ..."""
+SMALL = {"coordinate_frame": [0, 1, 3, 5, 6, 7, 8, 9, 11, 255], "frame": [0, 2, 3, 5, 6, 11],
+         "mission_type": [0, 1, 2, 255], "seq": [0, 1, 2, 3, 65535],
+         "count": [0, 1, 3, 65535]}  # fmt: skip
+"""Fields drawn from the values that reach the deeper paths (besides random ones)."""
 
 
 def _value(rng, ftype, name, system_id):
@@ -33,6 +43,8 @@ def _value(rng, ftype, name, system_id):
         return int(rng.choice([0, system_id, 255]))
     if name == "command":
         return int(rng.choice(COMMANDS))
+    if name in SMALL and rng.random() < 0.7:
+        return int(rng.choice(SMALL[name]))
     edge = rng.random()
     if edge < 0.3:
         return lo
@@ -51,6 +63,9 @@ def _message(rng, mav, name, system_id):
         if ftype == "char":
             n = alen or 1
             args.append(bytes(rng.integers(0, 256, rng.integers(0, n + 1), dtype=np.uint8)))
+        elif alen > 16 and ftype in INT_BOUNDS:  # a payload (MAVFTP): random bytes, fast
+            lo, hi = INT_BOUNDS[ftype]
+            args.append([int(v) for v in rng.integers(lo, hi, alen, endpoint=True)])
         elif alen:
             args.append([_value(rng, ftype, fname, system_id) for _ in range(alen)])
         else:

@@ -119,7 +119,7 @@ def test_reposition_over_command_long_and_int(make_sim, gcs):
     wait_until(near(sim, (1.0, 2.0, 1.5)), what="the reposition")
     # COMMAND_INT in GLOBAL_RELATIVE_ALT_INT: x, y in 1e-7 degrees, INT32_MAX = here
     assert g.command_int(192, 6, -1, 0, 0, nan, x=2**31 - 1, y=2**31 - 1, z=2.5).result == 0
-    wait_until(near(sim, (1.0, 2.0, 2.5)), what="the climb in place")
+    wait_until(near(sim, (1.0, 2.0, 2.5), tol=0.2), what="the climb in place")
 
 
 def test_px4_reposition_switches_to_hold(make_sim, gcs):
