@@ -1,5 +1,5 @@
 """The simulated vehicle's battery: a simple discharge model (docs/mavlink.md,
-"Telemetry").
+"Telemetry the simulated vehicle sends").
 
 The current follows the thrust: ``idle_current_a`` with the motors at idle (armed on the
 ground), rising as thrust^1.5 (rotor power of momentum theory) to ``hover_current_a`` at

@@ -18,10 +18,22 @@ without hardware"):
   (3: Land); integer parameters travel bytewise; SET_MESSAGE_INTERVAL only, with
   default streams.
 
+Both follow position, velocity, acceleration and yaw setpoints
+(SET_POSITION_TARGET_LOCAL_NED and _GLOBAL_INT), attitude targets (SET_ATTITUDE_TARGET,
+through the X8's attitude loop), DO_REPOSITION and NAV_TAKEOFF over COMMAND_INT, read as
+their autopilot reads them (:mod:`.setpoints`; what it cannot read is dropped with a
+STATUSTEXT); send HOME_POSITION, EXTENDED_SYS_STATE, GPS_RAW_INT, BATTERY_STATUS
+(:mod:`.battery`), ATTITUDE_QUATERNION, SYSTEM_TIME, VFR_HUD and SYS_STATUS with pre-arm
+bits (ArduCopter's SR0_ streams, PX4's default rates); answer TIMESYNC, MAVFTP (a NAK) and
+the mission protocol (:mod:`.mission`), fly missions in AUTO / AUTO.MISSION and enforce an
+uploaded fence (:func:`.safety.fence_zones_breach`); and are not ready for
+``not_ready_s`` after boot (docs/mavlink.md, "Setpoints the simulated vehicle follows",
+"Telemetry the simulated vehicle sends", "Missions and fences").
+
 The failsafe parameters default to landing (FS_GCS_ENABLE 5, NAV_DLL_ACT 3), the values
 docs/mavlink.md recommends, not the autopilots' factory defaults (both off). RTL climbs
 to RTL_ALT (cm; 300 here, 1500 from the factory) or RTL_RETURN_ALT (m; 3 here, 60 from
-the factory), flies home (the start point) and lands there. RC_CHANNELS_OVERRIDE is recorded in
+the factory), flies home (where it armed) and lands there. RC_CHANNELS_OVERRIDE is recorded in
 :attr:`SimVehicle.rc_channels` but does not fly the vehicle (no pilot modes are
 simulated). Every duration is in simulated seconds; ``time_scale`` runs the simulation
 that many times faster than the wall clock.
