@@ -434,6 +434,7 @@ class SimVehicle:
         self._sp_time = -math.inf  # s, when the target last came
         self._sp_times: deque[float] = deque()  # s, setpoint arrivals of the last 1 s
         self._att = None  # AttitudeTarget of SET_ATTITUDE_TARGET, or None
+        self._reposition: Target | None = None  # PX4: DO_REPOSITION's target in Hold
         self._home_enu = np.zeros(3)  # m, home (set at arming)
         self._current_a = self.battery.avionics_current_a  # A
         self._consumed_mah = 0.0
@@ -778,7 +779,9 @@ class SimVehicle:
         first = 1 if self.personality is Autopilot.ARDUPILOT else 0
         if len(items) <= first:
             return "Auto: no mission" if first else "Mission rejected: no valid mission"
-        cur = self.missions.current if self.missions.current >= first else first
+        if not first <= self.missions.current < len(items):
+            self.missions.current = first  # a finished mission starts again
+        cur = self.missions.current
         if (
             self.personality is Autopilot.ARDUPILOT
             and self.armed
@@ -900,7 +903,10 @@ class SimVehicle:
                 (ARDUCOPTER_MODES[mode], 0) if ardu else PX4_MODES[mode]))  # fmt: skip
             if r != _ACCEPTED:
                 return r
-        self._set_target(position_target(goal, psi))
+        if ardu:
+            self._set_target(position_target(goal, psi))  # a guided destination
+        else:
+            self._reposition = position_target(goal, psi)  # Hold flies it
         return _ACCEPTED
 
     def _set_target(self, target: Target | None) -> None:
@@ -1227,6 +1233,7 @@ class SimVehicle:
             self._rtl_phase, self._rtl_descending = 0, False
             if self.personality is Autopilot.ARDUPILOT or name != "OFFBOARD":
                 self.target, self._att = None, None  # a new mode starts from a stop
+            self._reposition = None
         self.mode = name
         self._landed_since = None
 
@@ -1234,7 +1241,7 @@ class SimVehicle:
         self.armed = False
         self.flying = False
         self._takeoff_alt = None
-        self.target, self._att = None, None
+        self.target, self._att, self._reposition = None, None, None
 
     def _limits(self) -> GuidanceLimits:
         """The position loop's limits from the autopilot's speed parameters."""
@@ -1329,7 +1336,10 @@ class SimVehicle:
         mode = self.mode
         if self._takeoff_alt is not None and mode in ("GUIDED", "AUTO.TAKEOFF"):
             return self._climb(pos, out, "AUTO.LOITER" if mode == "AUTO.TAKEOFF" else None)
-        if self.target is not None and mode in (control_mode(self.personality), "AUTO.LOITER"):
+        if self._reposition is not None and mode == "AUTO.LOITER":
+            self._hold = pos
+            return self._guide(self._reposition, pos)
+        if self.target is not None and mode == control_mode(self.personality):
             timeout = self.param("GUID_TIMEOUT") if mode == "GUIDED" else math.inf
             if self.target.has_position or self.t - self._sp_time <= timeout:
                 self._hold = pos

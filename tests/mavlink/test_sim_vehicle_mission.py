@@ -4,6 +4,8 @@ uploaded fence enforced in flight."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 from mavlink_helpers import put_in_flight, wait_until
 
@@ -145,3 +147,14 @@ def test_an_uploaded_fence_drops_targets_beyond_it_and_acts_on_a_breach(make_sim
     wait_until(fly_out, timeout=10.0, interval=0.01, what="the fence breach")
     assert sim.mode == ("RTL" if personality == "arducopter" else "AUTO.LOITER")
     assert sim.position_enu[1] > 3.0
+
+
+def test_a_finished_mission_starts_again(make_sim, gcs):
+    sim = make_sim("arducopter", time_scale=FAST)
+    g = gcs(sim)
+    with sim._lock:
+        sim.missions.on_count((255, 190), 2, 0, sim.t)
+        for seq in (0, 1):
+            sim.missions.on_item((255, 190), replace(sim._home_item(), seq=seq), sim.t)
+        sim.missions.current = 2  # done
+    assert g.command(176, 1, 3).result == ACCEPTED and sim.missions.current == 1

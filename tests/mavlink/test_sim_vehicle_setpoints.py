@@ -169,3 +169,16 @@ def test_arducopter_attitude_target_thrust_is_a_climb_rate(make_sim, gcs):
         time.sleep(0.01)
     assert sim.velocity_enu[1] < -0.3  # right of east is south
     assert abs(sim.position_enu[2] - 1.5) < 0.2  # 0.5: hold the altitude
+
+
+def test_px4_follows_offboard_setpoints_only_in_offboard(make_sim, gcs):
+    sim = make_sim("px4", time_scale=FAST)
+    g = gcs(sim)
+    put_in_flight(sim, "AUTO.LOITER")
+    end = sim.t + 1.5
+    while sim.t < end:  # streamed (and counted for OFFBOARD) but not flown in Hold
+        g.velocity(vx=1.0)
+        time.sleep(0.01)
+    assert np.linalg.norm(sim.velocity_enu) < 0.05 and sim._stream_alive()
+    assert g.command(176, 1, 6).result == ACCEPTED  # OFFBOARD: now it is flown
+    streaming(lambda: g.velocity(vx=1.0), lambda: sim.velocity_enu[1] > 0.8)
