@@ -65,6 +65,7 @@ ARDUCOPTER_MODES = {
     "GUIDED": 4,
     "LOITER": 5,
     "RTL": 6,
+    "CIRCLE": 7,
     "LAND": 9,
     "POSHOLD": 16,
     "BRAKE": 17,

@@ -205,6 +205,7 @@ _NEEDS_POSITION = 32 | 16384 | 2097152
 _HOLD_MODES = {"STABILIZE", "ALT_HOLD", "LOITER", "BRAKE", "POSCTL", "ALTCTL", "AUTO.LOITER"}
 _HOLD_MODES |= {"MANUAL", "STABILIZED", "ACRO", "POSHOLD"}
 _GUIDED_FLAG_MODES = {"GUIDED", "OFFBOARD", "AUTO", "RTL", "LOITER", "POSHOLD", "BRAKE"}
+_GUIDED_FLAG_MODES |= {"CIRCLE"}
 _GUIDED_FLAG_MODES |= {"SMART_RTL", "AUTO.TAKEOFF", "AUTO.LOITER", "AUTO.LAND", "AUTO.MISSION"}
 _GUIDED_FLAG_MODES |= {"AUTO.RTL"}
 """Modes whose heartbeat carries MAV_MODE_FLAG_GUIDED_ENABLED."""
@@ -251,6 +252,8 @@ def default_parameters(personality: str) -> dict[str, tuple[float, int]]:
             "WPNAV_SPEED_UP": (250.0, r),
             "WPNAV_SPEED_DN": (150.0, r),
             "WPNAV_RADIUS": (50.0, r),  # cm, 200 from the factory
+            "CIRCLE_RADIUS": (200.0, r),  # cm, 1000 from the factory
+            "CIRCLE_RATE": (20.0, r),  # deg/s, positive clockwise
             "GUID_OPTIONS": (0, _INT32),  # bit 3: SET_ATTITUDE_TARGET thrust is thrust
             "AUTO_OPTIONS": (0, _INT32),  # bit 0: arming in AUTO allowed
             "FENCE_ENABLE": (1, _INT32),  # 0 from the factory
@@ -435,6 +438,8 @@ class SimVehicle:
         self._sp_times: deque[float] = deque()  # s, setpoint arrivals of the last 1 s
         self._att = None  # AttitudeTarget of SET_ATTITUDE_TARGET, or None
         self._reposition: Target | None = None  # PX4: DO_REPOSITION's target in Hold
+        self._circle_centre = np.zeros(3)  # m, CIRCLE's centre (ENU)
+        self._circle_angle = 0.0  # rad, the circling point's bearing from it (ENU)
         self._home_enu = np.zeros(3)  # m, home (set at arming)
         self._current_a = self.battery.avionics_current_a  # A
         self._consumed_mah = 0.0
@@ -1234,8 +1239,31 @@ class SimVehicle:
             if self.personality is Autopilot.ARDUPILOT or name != "OFFBOARD":
                 self.target, self._att = None, None  # a new mode starts from a stop
             self._reposition = None
+            if name == "CIRCLE":
+                self._start_circle()
         self.mode = name
         self._landed_since = None
+
+    def _start_circle(self) -> None:
+        """ArduCopter's CIRCLE: the centre lies CIRCLE_RADIUS (cm) ahead of the vehicle."""
+        psi = float(self._extra[0, 0, X8State.PSI])
+        r = max(self.param("CIRCLE_RADIUS"), 0.0) / 100.0
+        pos = self.position_enu
+        self._circle_centre = pos + r * np.array([math.cos(psi), math.sin(psi), 0.0])
+        self._circle_angle = psi + math.pi  # the vehicle's bearing from the centre
+
+    def _circle_command(self, pos: np.ndarray, dt: float) -> np.ndarray:
+        """CIRCLE: a point that goes round the centre at CIRCLE_RATE (deg/s, positive
+        clockwise from above), flown as a position target with its velocity as
+        feed-forward, the nose to the centre; the altitude held."""
+        r = max(self.param("CIRCLE_RADIUS"), 0.0) / 100.0
+        w = -math.radians(self.param("CIRCLE_RATE"))  # ENU angles turn counter-clockwise
+        self._circle_angle += w * dt
+        a, c = self._circle_angle, self._circle_centre
+        goal = (c[0] + r * math.cos(a), c[1] + r * math.sin(a), self._hold[2])
+        vel = (-r * w * math.sin(a), r * w * math.cos(a), 0.0)
+        face = math.atan2(c[1] - pos[1], c[0] - pos[0]) if r > 0 else math.nan
+        return self._guide(Target(pos=goal, vel=vel, yaw=face), pos)
 
     def _disarm(self) -> None:
         self.armed = False
@@ -1349,6 +1377,8 @@ class SimVehicle:
             return np.zeros(4)
         if mode in _AUTO_MODES:
             return self._mission_command(pos, out)
+        if mode == "CIRCLE" and self.flying:
+            return self._circle_command(pos, self.p.physics_dt_s)
         if mode in _RTL_MODES and not self._rtl_descending:
             return self._return_home(pos, out)
         if mode in _LAND_MODES:

@@ -182,3 +182,27 @@ def test_px4_follows_offboard_setpoints_only_in_offboard(make_sim, gcs):
     assert np.linalg.norm(sim.velocity_enu) < 0.05 and sim._stream_alive()
     assert g.command(176, 1, 6).result == ACCEPTED  # OFFBOARD: now it is flown
     streaming(lambda: g.velocity(vx=1.0), lambda: sim.velocity_enu[1] > 0.8)
+
+
+def test_arducopter_circle_goes_round_clockwise_facing_the_centre(make_sim, gcs):
+    sim = make_sim("arducopter", time_scale=FAST)
+    g = gcs(sim)
+    put_in_flight(sim, "GUIDED")  # facing east: the centre is CIRCLE_RADIUS ahead
+    assert g.command(176, 1, 7).result == ACCEPTED and sim.mode == "CIRCLE"
+    centre, r = np.array([2.0, 0.0]), sim.param("CIRCLE_RADIUS") / 100.0
+    bearings = []
+
+    def round_once():
+        g.heartbeat()  # no ground-station failsafe
+        off = sim.position_enu[:2] - centre
+        bearings.append(math.atan2(off[1], off[0]))
+        return sim.t > 14.0
+
+    wait_until(round_once, timeout=10.0, what="14 s of circling")
+    off = sim.position_enu[:2] - centre
+    assert abs(np.linalg.norm(off) - r) < 0.2 and abs(sim.position_enu[2] - 1.5) < 0.05
+    turned = np.unwrap(bearings)
+    assert turned[-1] - turned[0] < -math.radians(180)  # clockwise, 20 deg/s
+    nose = sim._extra[0, 0, 2]
+    to_centre = math.atan2(-off[1], -off[0])
+    assert abs((nose - to_centre + math.pi) % (2 * math.pi) - math.pi) < 0.3
