@@ -4,7 +4,9 @@
   :mod:`.safety` on by default.
 - :class:`RealVehicleEnv` (:mod:`.real_env`): Mission 7a with the vehicle as the UAV.
 - :class:`SimVehicle` (:mod:`.sim_vehicle`): the suite's X8 behind an ArduCopter- or
-  PX4-like MAVLink interface, on UDP.
+  PX4-like MAVLink interface, on UDP, with its setpoint readers (:mod:`.setpoints`), its
+  mission protocol (:mod:`.mission`) and battery (:class:`BatteryParams`,
+  :mod:`.battery`).
 
 pymavlink comes with the ``mavlink`` extra (``pip install 'iarc-gym[mavlink]'``); the
 names here import without it and raise an ``ImportError`` naming the extra when used.
@@ -15,6 +17,7 @@ from __future__ import annotations
 from importlib import import_module
 
 from ._deps import MAVLINK_EXTRA_HINT
+from .battery import BatteryParams
 from .frames import enu_to_ned, ned_to_enu
 from .safety import ActuationDisabled, SafetyError, SafetyEvent, SafetyParams
 
@@ -27,6 +30,7 @@ __all__ = [
     "RealVehicleEnv",
     "SimVehicle",
     "SimVehicleParams",
+    "BatteryParams",
     "SafetyParams",
     "SafetyEvent",
     "SafetyError",
