@@ -158,3 +158,24 @@ def test_a_finished_mission_starts_again(make_sim, gcs):
             sim.missions.on_item((255, 190), replace(sim._home_item(), seq=seq), sim.t)
         sim.missions.current = 2  # done
     assert g.command(176, 1, 3).result == ACCEPTED and sim.missions.current == 1
+
+
+def test_a_mission_ending_in_return_to_launch_lands_at_home(make_sim, gcs):
+    sim = make_sim("px4", time_scale=FAST)
+    g = gcs(sim)
+    with sim._lock:
+        sim.param_table["RTL_RETURN_ALT"] = (2.0, 9)
+    items = plan(sim, "px4", [(2.0, 2.0, 1.0)], land=False)
+    assert upload(g, sim, items).type == ACCEPTED
+    assert g.command(176, 1, 4, 4).result == ACCEPTED and g.command(400, 1).result == ACCEPTED
+    top = [0.0]
+
+    def landed():
+        g.heartbeat()
+        g.conn.recv_match(blocking=False)
+        top[0] = max(top[0], sim.position_enu[2])
+        return sim.t > 1.0 and not sim.armed
+
+    wait_until(landed, timeout=30.0, what="the return and landing")
+    assert top[0] > 1.9  # climbed to RTL_RETURN_ALT on the way home
+    assert np.linalg.norm(sim.position_enu[:2]) < 0.5  # home: where it armed

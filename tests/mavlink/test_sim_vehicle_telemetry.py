@@ -146,8 +146,8 @@ def test_mavftp_is_answered_with_a_nak(make_sim, gcs, personality):
 
 
 def test_not_ready_after_boot(make_sim, gcs, personality):
-    params = SimVehicleParams(not_ready_s=3.0)
-    sim = make_sim(personality, time_scale=2.0, params=params, ready=False)
+    params = SimVehicleParams(not_ready_s=2.0)
+    sim = make_sim(personality, time_scale=4.0, params=params, ready=False)
     g = gcs(sim)
     ack = g.command(400, 1)
     assert ack.result == 2 and not sim.armed  # DENIED, with a STATUSTEXT sent before it
@@ -155,6 +155,6 @@ def test_not_ready_after_boot(make_sim, gcs, personality):
     st = request(g, "SYS_STATUS", 1)
     assert not st.onboard_control_sensors_health & PREARM
     assert request(g, "GPS_RAW_INT", 24).fix_type < 3
-    wait_until(lambda: sim.t > 3.0, timeout=10.0, what="the end of the not-ready period")
+    wait_until(lambda: sim.t > 2.0, timeout=10.0, what="the end of the not-ready period")
     assert g.command(400, 1).result == 0 and sim.armed
     assert np.isfinite(sim.position_enu).all()
