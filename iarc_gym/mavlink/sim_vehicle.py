@@ -899,7 +899,7 @@ class SimVehicle:
         _, psi = ned_to_enu(np.zeros(3), yaw=math.radians(_number(m.param4, "yaw", math.nan)))
         if not np.isfinite(goal).all() or np.abs(goal).max() > 1e6:
             raise ValueError("position out of range")
-        why = fence_zones_breach(goal, self._fence)
+        why = fence_zones_breach(goal, self._fence_zones())
         if why:
             self._text(f"Reposition outside fence: {why}"[:50])
             return _FAILED
@@ -1017,7 +1017,7 @@ class SimVehicle:
     def _accept_target(self, target: Target) -> None:
         if target.has_position:
             pos = np.where(np.isfinite(target.pos), target.pos, self.position_enu)
-            why = fence_zones_breach(pos, self._fence)
+            why = fence_zones_breach(pos, self._fence_zones())
             if why:
                 self._drop_setpoint("setpoint dropped: outside the fence")
                 return
@@ -1322,8 +1322,7 @@ class SimVehicle:
                 self._enter_mode(_PX4_OBL_ACT.get(int(self.param("COM_OBL_RC_ACT")), "POSCTL"))
         # the uploaded fence (safety.fence_zones_breach)
         if self._fence and self.armed and self.flying:
-            enabled = not ardu or self.param("FENCE_ENABLE") != 0
-            why = fence_zones_breach(self.position_enu, self._fence) if enabled else None
+            why = fence_zones_breach(self.position_enu, self._fence_zones())
             if why and not self._fence_breached:
                 self._fence_breached = True
                 self._fence_action(why)
@@ -1335,6 +1334,12 @@ class SimVehicle:
             if limit > 0 and t - self._armed_since > limit:
                 self._text("Disarming: no takeoff")
                 self._disarm()
+
+    def _fence_zones(self) -> list:
+        """The uploaded fence's zones in force: on ArduCopter only with FENCE_ENABLE."""
+        if self.personality is Autopilot.ARDUPILOT and self.param("FENCE_ENABLE") == 0:
+            return []
+        return self._fence
 
     def _fence_action(self, why: str) -> None:
         """A fence breach: ArduCopter FENCE_ACTION (0 report, 1 RTL, 2 and others land),

@@ -147,6 +147,13 @@ def test_an_uploaded_fence_drops_targets_beyond_it_and_acts_on_a_breach(make_sim
     wait_until(fly_out, timeout=10.0, interval=0.01, what="the fence breach")
     assert sim.mode == ("RTL" if personality == "arducopter" else "AUTO.LOITER")
     assert sim.position_enu[1] > 3.0
+    if personality == "arducopter":  # FENCE_ENABLE 0: the same target is taken
+        with sim._lock:
+            sim.param_table["FENCE_ENABLE"] = (0, 6)
+            sim._enter_mode("GUIDED")
+        g.mav.set_position_target_local_ned_send(0, 1, 1, 1, 0b110111111000, 5.0, 0, -1.5,
+                                                 0, 0, 0, 0, 0, 0, 0, 0)  # fmt: skip
+        wait_until(lambda: sim.target is not None and sim.target.has_position, what="taken")
 
 
 def test_a_finished_mission_starts_again(make_sim, gcs):
