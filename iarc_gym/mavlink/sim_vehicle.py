@@ -12,8 +12,8 @@ without hardware"):
   and disarms on touchdown; the ground-station failsafe (FS_GCS_ENABLE, FS_GCS_TIMEOUT,
   heartbeats from SYSID_MYGCS) lands; SET_MESSAGE_INTERVAL and REQUEST_DATA_STREAM.
 - ``"px4"``: HEARTBEAT autopilot 12, main mode in bits 16-23 and sub mode in 24-31;
-  OFFBOARD (6) and arming in it need setpoints already streaming at more than
-  ``offboard_min_rate_hz``; after COM_OF_LOSS_T without one it falls back to
+  OFFBOARD (6) and arming in it need a setpoint that arrived within COM_OF_LOSS_T
+  (PX4's offboard check); after COM_OF_LOSS_T without one it falls back to
   COM_OBL_RC_ACT (0: Position); data-link loss (COM_DL_LOSS_T) runs NAV_DLL_ACT
   (3: Land); integer parameters travel bytewise; SET_MESSAGE_INTERVAL only, with
   default streams.
@@ -47,7 +47,6 @@ from __future__ import annotations
 import math
 import threading
 import time
-from collections import deque
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -309,10 +308,6 @@ class SimVehicleParams:
         floor_tolerance_m: m, "on the floor" for the land detector.
         airborne_altitude_m: m, above this a disarm request is refused (flying).
         liftoff_climb: m/s, a PX4 offboard climb setpoint above this lifts off.
-        offboard_min_rate_hz: Hz, PX4's setpoint stream must be faster than this
-            (docs/mavlink.md, "Velocity control in guided flight": more than 2 Hz) to
-            enter or arm in OFFBOARD, counted over the last second, the newest no older
-            than ``offboard_stream_max_gap_s``.
         home_lat_deg, home_lon_deg, home_alt_m: the geodetic position of the local
             origin (degrees, m AMSL): GLOBAL_POSITION_INT, HOME_POSITION, GPS_RAW_INT and
             the global setpoints and mission items are flat-earth offsets from it.
@@ -339,8 +334,6 @@ class SimVehicleParams:
     floor_tolerance_m: float = 1e-3
     airborne_altitude_m: float = 0.05
     liftoff_climb: float = 0.05
-    offboard_min_rate_hz: float = 2.0
-    offboard_stream_max_gap_s: float = 0.5
     home_lat_deg: float = 31.5497
     home_lon_deg: float = -97.1143
     home_alt_m: float = 0.0
@@ -435,7 +428,7 @@ class SimVehicle:
         self._landed_since: float | None = None
         self.target: Target | None = None  # the guided target being flown (ENU)
         self._sp_time = -math.inf  # s, when the target last came
-        self._sp_times: deque[float] = deque()  # s, setpoint arrivals of the last 1 s
+        self._stream_time = -math.inf  # s, the last setpoint of any kind (PX4's stream)
         self._att = None  # AttitudeTarget of SET_ATTITUDE_TARGET, or None
         self._reposition: Target | None = None  # PX4: DO_REPOSITION's target in Hold
         self._circle_centre = np.zeros(3)  # m, CIRCLE's centre (ENU)
@@ -1030,9 +1023,7 @@ class SimVehicle:
 
     def _count_setpoint(self) -> None:
         """A setpoint arrived: PX4 counts the stream in any mode (for OFFBOARD)."""
-        self._sp_times.append(self.t)
-        while self.t - self._sp_times[0] > 1.0:
-            self._sp_times.popleft()
+        self._stream_time = self.t
 
     def _on_SET_ATTITUDE_TARGET(self, m) -> None:
         """SET_ATTITUDE_TARGET: attitude and thrust (ArduCopter: climb rate unless
@@ -1228,9 +1219,9 @@ class SimVehicle:
         return self.position_valid and self._ready()
 
     def _stream_alive(self) -> bool:
-        recent = [t for t in self._sp_times if self.t - t <= 1.0]
-        fresh = bool(recent) and self.t - recent[-1] <= self.p.offboard_stream_max_gap_s
-        return len(recent) > self.p.offboard_min_rate_hz and fresh
+        """PX4's offboard signal: a setpoint arrived within COM_OF_LOSS_T (its
+        OffboardChecks); OFFBOARD and arming in it need it, its loss is the failsafe."""
+        return self.t - self._stream_time <= self.param("COM_OF_LOSS_T")
 
     def _enter_mode(self, name: str) -> None:
         if name != self.mode:
@@ -1316,8 +1307,7 @@ class SimVehicle:
                     self._enter_mode(_PX4_DLL_ACT.get(int(self.param("NAV_DLL_ACT")), "AUTO.LAND"))
         # PX4 offboard loss
         if not ardu and self.mode == "OFFBOARD":
-            last = self._sp_times[-1] if self._sp_times else -math.inf
-            if t - last > self.param("COM_OF_LOSS_T"):
+            if not self._stream_alive():
                 self._text("Offboard setpoints lost: failsafe", 2)
                 self._enter_mode(_PX4_OBL_ACT.get(int(self.param("COM_OBL_RC_ACT")), "POSCTL"))
         # the uploaded fence (safety.fence_zones_breach)

@@ -230,3 +230,14 @@ def test_rtl_climbs_flies_home_and_lands_there(make_sim, gcs, personality):
     wait_until(landed, timeout=30.0, what="the landing at home")
     assert top[0] > 2.8  # it climbed to the return altitude first
     assert np.linalg.norm(sim.position_enu[:2]) < 0.5 and sim.position_enu[2] < 0.1
+
+
+def test_px4_offboard_needs_only_a_recent_setpoint(make_sim, gcs):
+    sim = make_sim("px4", time_scale=20.0)
+    g = gcs(sim)
+    g.velocity()  # one setpoint: PX4's offboard check wants one within COM_OF_LOSS_T
+    wait_until(lambda: sim.setpoints_received == 1, what="the setpoint")
+    assert g.command(176, 1, 6).result == ACCEPTED
+    wait_until(lambda: sim.mode == "POSCTL", what="the loss of the stream")  # then it is lost
+    wait_until(sim_time_after(sim, 0.5), what="0.5 s")
+    assert g.command(176, 1, 6).result == TEMP_REJECTED  # nothing recent any more
