@@ -71,7 +71,7 @@ Mission 7b, Intercept-v0's)."""
 _ENVS: dict[str, tuple[str, ...]] = {
     "x8_pd": ("iarc_gym/X8Velocity-v0",),
     "hover": (*MISSION_ENVS, "iarc_gym/X8Velocity-v0"),
-    "random": (*MISSION_ENVS, "iarc_gym/X8Velocity-v0"),
+    "random": (*MISSION_ENVS, "iarc_gym/X8Velocity-v0", "iarc_gym/Mission7aMacro-v0"),
 }
 
 

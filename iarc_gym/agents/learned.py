@@ -178,13 +178,19 @@ class LearnedPolicy:
             space = self.model.action_space
             self._low, self._high = space.low, space.high
 
-    def __call__(self, obs):
-        obs = np.asarray(obs, np.float32)
-        single = obs.ndim == 1
-        o = obs.reshape(-1, obs.shape[-1])[:, : self.width]
+    def _norm_obs(self, obs: np.ndarray) -> np.ndarray:
+        """The model's input: the first ``width`` values of each (n, size) observation,
+        normalised with the card's statistics when it has them."""
+        o = np.asarray(obs, np.float32)[:, : self.width]
         if self._norm is not None:
             mean, std, clip = self._norm
             o = np.clip((o - mean) / std, -clip, clip).astype(np.float32)
+        return o
+
+    def __call__(self, obs):
+        obs = np.asarray(obs, np.float32)
+        single = obs.ndim == 1
+        o = self._norm_obs(obs.reshape(-1, obs.shape[-1]))
         kw = {}
         if self._maskable and self._masks is not None:
             kw["action_masks"] = np.asarray(self._masks()).reshape(len(o), -1)

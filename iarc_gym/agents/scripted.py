@@ -36,16 +36,26 @@ def _x8_task(env):
 class RandomPolicy:
     """Uniform random actions in [-1, 1] of the env's action width (3, or 4 on
     X8Velocity-v0) from a ``numpy`` generator seeded with ``seed`` (0 by default, so runs
-    repeat; ``None`` for fresh entropy)."""
+    repeat; ``None`` for fresh entropy). On a discrete env (Mission7aMacro-v0) a uniform
+    choice among the actions its ``action_masks()`` allows."""
 
     def __init__(self, env, seed: int | None = 0) -> None:
         self.rng = np.random.default_rng(seed)
         space = getattr(env, "single_action_space", None) or env.action_space
-        self.width = int(space.shape[-1])
+        self.n = int(space.n) if hasattr(space, "n") else None
+        self.width = None if self.n is not None else int(space.shape[-1])
+        self._masks = getattr(getattr(env, "unwrapped", env), "action_masks", None)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        shape = np.shape(obs)[:-1] + (self.width,)
-        return self.rng.uniform(-1.0, 1.0, shape).astype(np.float32)
+        if self.n is None:
+            shape = np.shape(obs)[:-1] + (self.width,)
+            return self.rng.uniform(-1.0, 1.0, shape).astype(np.float32)
+        lead = np.shape(obs)[:-1]
+        rows = int(np.prod(lead))
+        masks = (np.ones((rows, self.n), np.bool_) if self._masks is None
+                 else np.asarray(self._masks(), np.bool_).reshape(rows, self.n))  # fmt: skip
+        score = self.rng.random((rows, self.n)) * masks  # an allowed action scores > 0
+        return np.argmax(score, axis=1).reshape(lead)
 
 
 class HoverPolicy:
