@@ -21,7 +21,7 @@ from pathlib import Path
 
 __all__ = ["add_parser", "cmd_benchmark", "UsageError"]
 
-ENVS = ("Mission7a-v0", "Intercept-v0", "mission7b_v0", "X8Velocity-v0")
+ENVS = ("Mission7a-v0", "Intercept-v0", "mission7b_v0", "X8Velocity-v0", "Mission7aMacro-v0")
 
 
 class UsageError(Exception):
@@ -105,8 +105,8 @@ def _check(args) -> tuple[list[str], list[int], Path]:
     if args.env == "X8Velocity-v0" and (args.obs_mode != "truth" or args.uav_model != "kinematic"
                                         or args.rules != "firmware"):  # fmt: skip
         raise UsageError("X8Velocity-v0 flies the X8 itself: no --rules, --uav-model or --obs-mode")
-    if args.env == "mission7b_v0" and args.obs_mode != "truth":
-        raise UsageError("mission7b_v0 is benchmarked with obs_mode truth")
+    if args.env in ("mission7b_v0", "Mission7aMacro-v0") and args.obs_mode != "truth":
+        raise UsageError(f"{args.env} is benchmarked with obs_mode truth")
     if args.env == "Intercept-v0":
         from ..sim.intercept import LAYOUTS
 
@@ -210,6 +210,7 @@ def _runner(args):
             obs_mode=args.obs_mode,
             batch=args.batch,
             trust=args.trust_model,
+            env_id=f"iarc_gym/{args.env}",
             **kw,
         )
 

@@ -140,18 +140,25 @@ def mission7a_episodes(policy: str, seeds: Iterable[int], *, rules=None, uav_mod
                        obs_mode: str = "truth", batch: int = 32,
                        on_row: Callable[[EpisodeRow], None] | None = None,
                        progress: Callable[[int], None] | None = None, trust: bool = False,
+                       env_id: str = "iarc_gym/Mission7a-v0",
                        ) -> list[EpisodeRow]:  # fmt: skip
     """Run ``policy`` (a name of :func:`iarc_gym.agents.names`) for one episode per seed
     on Mission7a-v0, ``batch`` worlds at a time; returns the rows in seed order.
-    :data:`NO_UAV` runs the arena without a UAV instead."""
+    :data:`NO_UAV` runs the arena without a UAV instead. ``env_id``
+    ``"iarc_gym/Mission7aMacro-v0"`` runs a macro-action policy on the same worlds (a seed
+    makes the same arena in both; latencies are then per decision)."""
     if policy == NO_UAV:
         return no_uav_episodes(seeds, rules=rules, batch=batch, on_row=on_row, progress=progress)
 
     def make_row(seed, info, i, u, steps, lat, end):
         return _row(policy, seed, info, i, u.world_state(int(i)), steps, lat, end)
 
-    return _run("iarc_gym/Mission7a-v0", policy, seeds, make_row, batch, on_row, progress,
-                trust, rules=rules, uav_model=uav_model, obs_mode=obs_mode)  # fmt: skip
+    kw = dict(rules=rules, uav_model=uav_model)
+    if env_id == "iarc_gym/Mission7a-v0":
+        kw["obs_mode"] = obs_mode
+    elif obs_mode != "truth":
+        raise ValueError(f"{env_id} is benchmarked with obs_mode truth")
+    return _run(env_id, policy, seeds, make_row, batch, on_row, progress, trust, **kw)
 
 
 @dataclass(frozen=True)

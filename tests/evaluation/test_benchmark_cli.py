@@ -147,3 +147,46 @@ def test_a_model_file_is_benchmarked_only_with_trust_model(tmp_path, capsys):
     assert "arbitrary code" in capsys.readouterr().err
     assert main(args + ["--trust-model"]) == 0
     assert {r["policy"] for r in read(tmp_path / "b" / "episodes.csv")} == {"pfpn", str(path)}
+
+
+def test_benchmark_on_the_macro_env_plays_the_same_arenas(tmp_path):
+    out = tmp_path / "macro"
+    assert (
+        main(
+            [
+                "benchmark",
+                "--env",
+                "Mission7aMacro-v0",
+                "--policies",
+                "random",
+                "--episodes",
+                "1",
+                "--seed-set",
+                "dev",
+                "--out",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
+    (row,) = read(out / "episodes.csv")
+    assert row["policy"] == "random" and row["seed"] == "0" and float(row["time"]) > 0
+    assert int(row["touches"]) + int(row["blocks"]) > 0  # its skills touch and block
+    assert (
+        main(
+            [
+                "benchmark",
+                "--env",
+                "Mission7aMacro-v0",
+                "--policies",
+                "random",
+                "--obs-mode",
+                "perception",
+                "--out",
+                str(tmp_path / "p"),
+                "--quiet",
+            ]
+        )
+        == 2
+    )
