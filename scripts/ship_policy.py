@@ -68,6 +68,8 @@ METRICS = {
 
 
 def _cell(d, digits):
+    if not np.isfinite(d["mean"]):
+        return "-"
     lo, hi = d["ci95"]
     return f"{d['mean']:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
 

@@ -248,20 +248,33 @@ def train(env_id: str, algo: str = "ppo", *, seed: int = 0, out: str | Path = "r
 
     card["stable_baselines3"] = stable_baselines3.__version__
     (out / "card.json").write_text(json.dumps(card, indent=2) + "\n")
-    _curve(out)
+    _curve(out, imitation)
     return path
 
 
-def _curve(out: Path) -> Path | None:
-    """``curve.png``: the evaluation return (mean and range over episodes) against steps."""
+def _curve(out: Path, imitation: dict | None = None) -> Path | None:
+    """``curve.png``: the evaluation return (mean and range over episodes) against steps;
+    for a clone without reinforcement learning, the loss of each fit against samples."""
     f = out / "eval" / "evaluations.npz"
-    if not f.is_file():
+    if not f.is_file() and not imitation:
         return None
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    if not f.is_file():
+        p = imitation["params"]
+        n = [p["steps"] + k * p["round_steps"] for k in range(len(imitation["mse"]))]
+        fig, ax = plt.subplots(figsize=(5, 3.2), dpi=110)
+        ax.semilogy(n, imitation["mse"], marker="o")
+        ax.set_xlabel("steps of data: the expert, then DAgger rounds")
+        ax.set_ylabel("action MSE on the data")
+        ax.grid(alpha=0.3)
+        fig.tight_layout()
+        fig.savefig(out / "curve.png")
+        plt.close(fig)
+        return out / "curve.png"
     d = np.load(f)
     r = d["results"]
     fig, ax = plt.subplots(figsize=(5, 3.2), dpi=110)
