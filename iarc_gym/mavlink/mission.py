@@ -36,6 +36,8 @@ INVALID, INVALID_PARAM1, INVALID_SEQUENCE = 5, 6, 13
 """MAV_MISSION_RESULT values used here."""
 
 NAV_WAYPOINT, NAV_RTL, NAV_LAND, NAV_TAKEOFF = 16, 20, 21, 22
+DO_CHANGE_SPEED = 178
+"""A "do" item: param2 the speed (m/s) of the waypoints after it (-1 or 0: unchanged)."""
 FENCE_RETURN_POINT, FENCE_POLY_IN, FENCE_POLY_OUT, FENCE_CIRCLE_IN, FENCE_CIRCLE_OUT = (
     5000,
     5001,
@@ -43,7 +45,7 @@ FENCE_RETURN_POINT, FENCE_POLY_IN, FENCE_POLY_OUT, FENCE_CIRCLE_IN, FENCE_CIRCLE
     5003,
     5004,
 )
-MISSION_COMMANDS = frozenset({NAV_WAYPOINT, NAV_RTL, NAV_LAND, NAV_TAKEOFF})
+MISSION_COMMANDS = frozenset({NAV_WAYPOINT, NAV_RTL, NAV_LAND, NAV_TAKEOFF, DO_CHANGE_SPEED})
 FENCE_COMMANDS = frozenset({FENCE_POLY_IN, FENCE_POLY_OUT, FENCE_CIRCLE_IN, FENCE_CIRCLE_OUT})
 FENCE_COMMANDS |= {FENCE_RETURN_POINT}
 AMSL_FRAMES, RELATIVE_FRAMES, MISSION_FRAME = (0, 5), (3, 6), 2
@@ -74,6 +76,8 @@ def _check_item(item: MissionItem) -> int:
         return UNSUPPORTED
     if item.command == NAV_RTL:
         return ACCEPTED
+    if item.command == DO_CHANGE_SPEED:  # no position: any frame (MAVSDK sends MISSION)
+        return ACCEPTED if math.isfinite(item.params[1]) else INVALID
     if item.frame not in AMSL_FRAMES + RELATIVE_FRAMES:
         return UNSUPPORTED_FRAME
     if not (abs(item.x) <= 900_000_000 and abs(item.y) <= 1_800_000_000):

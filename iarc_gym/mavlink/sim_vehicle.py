@@ -62,6 +62,7 @@ from .frames import (
     quaternion_from_euler,
 )
 from .mission import (
+    DO_CHANGE_SPEED,
     FENCE,
     MISSION,
     NAV_LAND,
@@ -198,6 +199,8 @@ _SENSORS = 1 | 2 | 4 | 8 | 32 | 1024 | 2048 | 4096 | 8192 | 16384 | 32768 | 2097
 """SYS_STATUS sensor bits: gyro, accel, mag, baro, GPS, angle rate, attitude, yaw, altitude
 and xy control, motor outputs, AHRS, battery."""
 _PREARM = 268435456
+_GEOFENCE = 1048576
+"""SYS_STATUS bit MAV_SYS_STATUS_GEOFENCE (2^20)."""
 """SYS_STATUS bit MAV_SYS_STATUS_PREARM_CHECK: healthy when the pre-arm checks pass."""
 _NEEDS_POSITION = 32 | 16384 | 2097152
 """Health bits lost without a position estimate: GPS, xy control, AHRS."""
@@ -442,6 +445,7 @@ class SimVehicle:
         self._fence_breached = False
         self._mis_reached_at: float | None = None  # s, the current item was reached
         self._mis_climb = False  # climbing straight up before the first waypoint
+        self._mis_speed: float | None = None  # m/s, a DO_CHANGE_SPEED item's speed
         self._auto_landing = False  # a NAV_LAND item descends
         self._gcs_hb = -math.inf
         self._gcs_seen = False
@@ -1273,6 +1277,8 @@ class SimVehicle:
             xy, up = self.param("MPC_XY_CRUISE"), self.param("MPC_Z_VEL_MAX_UP")
             dn = self.param("MPC_Z_VEL_MAX_DN")
             yaw_max = math.radians(self.param("MPC_YAWRAUTO_MAX"))
+        if self._mis_speed is not None and self.mode in _AUTO_MODES:
+            xy = self._mis_speed  # DO_CHANGE_SPEED replaces the cruise speed in a mission
         return GuidanceLimits(xy, up, dn, self.p.hold_gain, xp.kp_vel_xy, xp.kp_vel_z,
                               self.p.yaw_gain, yaw_max)  # fmt: skip
 
@@ -1403,15 +1409,19 @@ class SimVehicle:
         return self.param("MPC_LAND_SPEED")
 
     # ------------------------------------------------------------------ missions flown
-    def _mission_restart(self) -> None:
+    def _mission_restart(self, keep_speed: bool = False) -> None:
+        """Fly the current item from its start (``keep_speed``: the mission's
+        DO_CHANGE_SPEED stays, as when moving on to the next item)."""
         self._mis_reached_at, self._mis_climb, self._auto_landing = None, False, False
+        if not keep_speed:
+            self._mis_speed = None
         self._rtl_phase, self._rtl_descending = 0, False
 
     def _mission_advance(self) -> None:
         """The current item is done: MISSION_ITEM_REACHED was sent; go to the next one,
         or, after the last, hold (ArduCopter, in AUTO) or switch to AUTO.LOITER (PX4)."""
         items = self.missions.mission()
-        self._mission_restart()
+        self._mission_restart(keep_speed=True)
         if self.missions.current + 1 < len(items):
             self.missions.current += 1
             self._emit("MISSION_CURRENT")
@@ -1431,6 +1441,12 @@ class SimVehicle:
             return out  # nothing (left) to fly: hold
         it = items[seq]
         home_amsl = self.p.home_alt_m + float(self._home_enu[2])
+        if it.command == DO_CHANGE_SPEED:  # a "do" item: done at once, nothing reached
+            speed = it.params[1]
+            if speed > 0:
+                self._mis_speed = float(speed)
+            self._mission_advance()
+            return out
         if it.command == NAV_RTL:
             if not self._rtl_descending:
                 return self._return_home(pos, out)
@@ -1628,14 +1644,22 @@ class SimVehicle:
             return _LANDING
         return _IN_AIR
 
-    def _sys_status_bits(self) -> tuple[int, int]:
-        """(present = enabled, health) of SYS_STATUS: every sensor healthy with a position
+    def _sys_status_bits(self) -> tuple[int, int, int]:
+        """(present, enabled, health) of SYS_STATUS: every sensor healthy with a position
         estimate; without one (or before ``not_ready_s``) GPS, xy control, AHRS and the
-        pre-arm check are not."""
+        pre-arm check are not. ArduCopter adds its fence (MAV_SYS_STATUS_GEOFENCE, as
+        GCS_Common.cpp does): present, enabled with FENCE_ENABLE, healthy unless breached
+        (a ground station such as MAVProxy reads a missing health bit as a breach)."""
         present = _SENSORS | _PREARM
-        if self._has_position():
-            return present, present
-        return present, present & ~(_NEEDS_POSITION | _PREARM)
+        health = present if self._has_position() else present & ~(_NEEDS_POSITION | _PREARM)
+        enabled = present
+        if self.personality is Autopilot.ARDUPILOT:
+            present |= _GEOFENCE
+            if self.param("FENCE_ENABLE") != 0:
+                enabled |= _GEOFENCE
+            if not self._fence_breached:
+                health |= _GEOFENCE
+        return present, enabled, health
 
     def _emit(self, name: str) -> None:
         ms = int(self.t * 1000) & 0xFFFFFFFF
@@ -1656,9 +1680,9 @@ class SimVehicle:
             q = quaternion_from_euler(roll, pitch, yaw)
             self._send("attitude_quaternion", ms, *map(float, q), *rates, [0.0] * 4)
         elif name == "SYS_STATUS":
-            present, health = self._sys_status_bits()
+            present, enabled, health = self._sys_status_bits()
             volt = battery_voltage(self.battery, self.battery_percent, self._current_a)
-            self._send("sys_status", present, present, health, 200, int(round(volt * 1000)),
+            self._send("sys_status", present, enabled, health, 200, int(round(volt * 1000)),
                        int(self._current_a * 100), int(round(self.battery_percent)), 0, 0, 0, 0, 0,
                        0)  # fmt: skip
         elif name == "BATTERY_STATUS":

@@ -186,3 +186,44 @@ def test_a_mission_ending_in_return_to_launch_lands_at_home(make_sim, gcs):
     wait_until(landed, timeout=30.0, what="the return and landing")
     assert top[0] > 1.9  # climbed to RTL_RETURN_ALT on the way home
     assert np.linalg.norm(sim.position_enu[:2]) < 0.5  # home: where it armed
+
+
+def test_do_change_speed_sets_the_speed_of_the_next_waypoints(make_sim, gcs, personality):
+    """MAV_CMD_DO_CHANGE_SPEED (178, frame MISSION, as MAVSDK sends it) is taken at
+    upload and flies the waypoints after it at its param2 (m/s)."""
+    sim = make_sim(personality, time_scale=FAST)
+    g = gcs(sim)
+    items = plan(sim, personality, [(0.0, 0.0, 1.5), (8.0, 0.0, 1.5)])
+    wp = len(items) - 2  # the far waypoint
+    items.insert(wp, (178, 2, 0.0, 0.0, 0.0))
+    g.mav.mission_count_send(1, 1, len(items), MISSION)
+    while (m := g.recv("MISSION_REQUEST_INT", timeout=2.0)) is not None:
+        cmd, frame, n, e, alt = items[m.seq]
+        lat, lon, _ = sim.origin.to_geodetic((n, e, 0.0))
+        p2 = 0.4 if cmd == 178 else 0.0  # m/s
+        g.mav.mission_item_int_send(1, 1, m.seq, frame, cmd, 0, 1, 1.0 if cmd == 178 else 0,
+                                    p2, -1 if cmd == 178 else 0, 0, round(lat * 1e7),
+                                    round(lon * 1e7), alt, MISSION)  # fmt: skip
+        if m.seq == len(items) - 1:
+            break
+    ack = g.recv("MISSION_ACK", timeout=2.0)
+    assert ack is not None and ack.type == ACCEPTED
+    assert [it.command for it in sim.missions.mission()][-3:] == [178, 16, 21]
+    if personality == "arducopter":
+        assert g.command(176, 1, 4).result == ACCEPTED
+        assert g.command(400, 1).result == ACCEPTED
+        assert g.command(300).result == ACCEPTED
+    else:
+        assert g.command(176, 1, 4, 4).result == ACCEPTED
+        assert g.command(400, 1).result == ACCEPTED
+    speeds = []
+
+    def cruising():
+        g.heartbeat()
+        if sim.missions.current == wp + 1 and 2.0 < sim.position_enu[1] < 6.0:
+            speeds.append(float(np.hypot(*sim.velocity_enu[:2])))
+        return len(speeds) >= 20
+
+    wait_until(cruising, timeout=30.0, what="the leg flown after DO_CHANGE_SPEED")
+    assert max(speeds) < 0.45  # the cruise speed is 5 m/s and the hold speed 1 m/s
+    assert min(speeds) > 0.3

@@ -158,3 +158,31 @@ def test_not_ready_after_boot(make_sim, gcs, personality):
     wait_until(lambda: sim.t > 2.0, timeout=10.0, what="the end of the not-ready period")
     assert g.command(400, 1).result == 0 and sim.armed
     assert np.isfinite(sim.position_enu).all()
+
+
+def test_arducopter_reports_its_fence_in_sys_status(make_sim, gcs):
+    """ArduCopter's MAV_SYS_STATUS_GEOFENCE bit: present, enabled with FENCE_ENABLE,
+    healthy until a breach (MAVProxy reads a missing health bit as "fence breach")."""
+    geofence = 1 << 20
+    sim = make_sim("arducopter", time_scale=FAST)
+    g = gcs(sim)
+    st = request(g, "SYS_STATUS", 1)
+    assert st.onboard_control_sensors_present & geofence
+    assert st.onboard_control_sensors_enabled & geofence
+    assert st.onboard_control_sensors_health & geofence
+    with sim._lock:
+        sim._fence_breached = True
+    st = request(g, "SYS_STATUS", 1, cond=lambda m: not m.onboard_control_sensors_health & geofence)
+    assert st.onboard_control_sensors_enabled & geofence
+    with sim._lock:
+        sim._fence_breached = False
+        sim.param_table["FENCE_ENABLE"] = (0, 6)
+    off = request(g, "SYS_STATUS", 1, cond=lambda m: not m.onboard_control_sensors_enabled & 2**20)
+    st = off
+    assert st.onboard_control_sensors_present & geofence
+
+
+def test_px4_sys_status_has_no_fence_bit(make_sim, gcs):
+    sim = make_sim("px4", time_scale=FAST)
+    st = request(gcs(sim), "SYS_STATUS", 1)
+    assert not st.onboard_control_sensors_present & (1 << 20)
