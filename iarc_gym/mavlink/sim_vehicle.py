@@ -376,8 +376,8 @@ class SimVehicle:
     Test hooks: :attr:`position_valid`, :attr:`battery_percent`, :attr:`link_up` (False:
     drop every message both ways), :meth:`pilot_set_mode`, :meth:`send_raw`; records:
     :attr:`commands` (COMMAND_LONG id and params), :attr:`setpoints_received`,
-    :attr:`last_setpoint_enu`, :attr:`target` (the guided target being flown),
-    :attr:`rc_channels`, :attr:`statustext`, :attr:`missions` (the uploaded plans).
+    :attr:`last_setpoint_enu`, :attr:`setpoint_frames`, :attr:`target` (the guided target
+    being flown), :attr:`rc_channels`, :attr:`statustext`, :attr:`missions` (the uploaded plans).
     """
 
     def __init__(
@@ -455,6 +455,8 @@ class SimVehicle:
         self._next_hb = 0.0
         self.commands: list[tuple[int, tuple[float, ...]]] = []
         self.setpoints_received = 0
+        self.setpoint_frames: dict[int, int] = {}
+        """MAV_FRAME -> SET_POSITION_TARGET_LOCAL_NED setpoints taken in it."""
         self.last_setpoint_enu = np.zeros(4)
         self.rc_channels: list[int] | None = None
         self.statustext: list[str] = []
@@ -987,7 +989,9 @@ class SimVehicle:
         except SetpointError as e:
             self._drop_setpoint(str(e))
             return
-        self._accept_target(target)
+        if self._accept_target(target):
+            frame = int(m.coordinate_frame)
+            self.setpoint_frames[frame] = self.setpoint_frames.get(frame, 0) + 1
 
     def _on_SET_POSITION_TARGET_GLOBAL_INT(self, m) -> None:
         """SET_POSITION_TARGET_GLOBAL_INT: as the local setpoint, the position geodetic
@@ -1011,19 +1015,21 @@ class SimVehicle:
             self.target, self._att = None, None  # ArduCopter stops: hold here
             self._hold = self.position_enu
 
-    def _accept_target(self, target: Target) -> None:
+    def _accept_target(self, target: Target) -> bool:
+        """Fly ``target`` unless it lies outside the fence; whether it was taken."""
         if target.has_position:
             pos = np.where(np.isfinite(target.pos), target.pos, self.position_enu)
             why = fence_zones_breach(pos, self._fence_zones())
             if why:
                 self._drop_setpoint("setpoint dropped: outside the fence")
-                return
+                return False
         self._count_setpoint()
         self._set_target(target)
         self.setpoints_received += 1
         vel = np.nan_to_num(np.asarray(target.vel, dtype=np.float64))
         rate = target.yaw_rate if math.isfinite(target.yaw_rate) else 0.0
         self.last_setpoint_enu = np.array([vel[0], vel[1], vel[2], rate])
+        return True
 
     def _count_setpoint(self) -> None:
         """A setpoint arrived: PX4 counts the stream in any mode (for OFFBOARD)."""
@@ -1441,10 +1447,12 @@ class SimVehicle:
             return out  # nothing (left) to fly: hold
         it = items[seq]
         home_amsl = self.p.home_alt_m + float(self._home_enu[2])
-        if it.command == DO_CHANGE_SPEED:  # a "do" item: done at once, nothing reached
+        if it.command == DO_CHANGE_SPEED:  # a "do" item: done at once
             speed = it.params[1]
             if speed > 0:
                 self._mis_speed = float(speed)
+            if self.personality is Autopilot.PX4:  # PX4 reports every item, ArduPilot
+                self._send("mission_item_reached", seq)  # only navigation items
             self._mission_advance()
             return out
         if it.command == NAV_RTL:
