@@ -112,6 +112,7 @@ _MAV_TYPE_OCTOROTOR = 14
 _MAV_TYPE_GCS = 6
 _MAV_STATE_STANDBY, _MAV_STATE_ACTIVE = 3, 4
 _ACCEPTED, _TEMP_REJECTED, _DENIED, _UNSUPPORTED, _FAILED = 0, 1, 2, 3, 4
+_IN_PROGRESS = 5
 
 RECEIVE_BUDGET_S = 0.02
 """Wall seconds a tick may spend reading the link (a flood waits for the next ticks)."""
@@ -320,6 +321,10 @@ class SimVehicleParams:
         gps_satellites, gps_hdop: what GPS_RAW_INT reports with a fix.
         message_interval_supported: answer SET_MESSAGE_INTERVAL (else UNSUPPORTED, to
             exercise the REQUEST_DATA_STREAM fallback; ArduCopter only).
+        takeoff_in_progress: answer an accepted NAV_TAKEOFF with COMMAND_ACK
+            MAV_RESULT_IN_PROGRESS at once and the final result (ACCEPTED; FAILED if the
+            takeoff is abandoned) when the climb ends, as MAVLink's command protocol lets
+            a long-running command do; a resend meanwhile gets IN_PROGRESS again.
         system_id, component_id: the vehicle's MAVLink ids.
     """
 
@@ -345,13 +350,14 @@ class SimVehicleParams:
     gps_satellites: int = 12
     gps_hdop: float = 0.8
     message_interval_supported: bool = True
+    takeoff_in_progress: bool = False
     system_id: int = 1
     component_id: int = 1
 
     def __post_init__(self) -> None:
         for f in fields(self):
             v = getattr(self, f.name)
-            if f.name == "message_interval_supported":
+            if f.name in ("message_interval_supported", "takeoff_in_progress"):
                 continue
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ValueError(f"SimVehicleParams.{f.name} must be a finite number, got {v!r}")
@@ -465,6 +471,9 @@ class SimVehicle:
         self.rejected = 0
         """Messages a handler could not act on (each answered with a STATUSTEXT)."""
         self._parser_reset = 0
+        self._takeoff_ack: tuple[int, int] | None = None  # (system, component) awaiting it
+        self.confirmations: list[int] = []
+        """The confirmation field of each COMMAND_LONG (a resend counts up)."""
         self.conn = None
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -647,7 +656,20 @@ class SimVehicle:
     def _ack(self, command: int, result: int, m=None) -> None:
         ts = m.get_srcSystem() if m is not None else 0
         tc = m.get_srcComponent() if m is not None else 0
+        if command == _CMD["NAV_TAKEOFF"] and self.p.takeoff_in_progress:
+            if result == _ACCEPTED or self._takeoff_ack is not None:
+                self._takeoff_ack = (ts, tc)  # the final result when the climb ends
+                result = _IN_PROGRESS
         self._send("command_ack", command, result, 0, 0, ts, tc)
+
+    def _takeoff_ack_due(self) -> None:
+        """A NAV_TAKEOFF answered IN_PROGRESS has ended: its final COMMAND_ACK."""
+        if self._takeoff_ack is None or self._takeoff_alt is not None:
+            return
+        ts, tc = self._takeoff_ack
+        self._takeoff_ack = None
+        result = _ACCEPTED if self.armed and self.flying else _FAILED
+        self._send("command_ack", _CMD["NAV_TAKEOFF"], result, 100, 0, ts, tc)
 
     def _text(self, text: str, severity: int = 4) -> None:
         self.statustext.append(text)
@@ -667,7 +689,12 @@ class SimVehicle:
         params = (m.param1, m.param2, m.param3, m.param4, m.param5, m.param6, m.param7)
         self.commands.append((int(m.command), params))
         del self.commands[:-1000]  # the latest only
+        self.confirmations.append(int(m.confirmation))
+        del self.confirmations[:-1000]
         c = int(m.command)
+        if c == _CMD["NAV_TAKEOFF"] and self._takeoff_ack is not None:
+            self._ack(c, _IN_PROGRESS, m)  # a resend of the running takeoff
+            return
         try:
             result = self._command(c, m, None)
         except (ValueError, OverflowError) as e:
@@ -1300,6 +1327,7 @@ class SimVehicle:
         simulated time."""
         t = self.t
         ardu = self.personality is Autopilot.ARDUPILOT
+        self._takeoff_ack_due()
         self._current_a = battery_current(self.battery, self.armed, self._thrust_ratio())
         self.battery_percent = drain(self.battery, self.battery_percent, self._current_a, dt)
         self._consumed_mah += self._current_a * dt / 3.6

@@ -23,6 +23,7 @@ import math
 import struct
 import threading
 import time
+from collections import deque
 from dataclasses import dataclass, fields, replace
 
 import numpy as np
@@ -100,7 +101,15 @@ class LinkParams:
 
     Attributes:
         connect_timeout_s: wait for the first autopilot heartbeat.
-        ack_timeout_s: wait for one COMMAND_ACK; ``ack_retries`` sends in all.
+        ack_timeout_s: wait for one COMMAND_ACK; ``ack_retries`` sends in all, the
+            confirmation field counting them (0, 1, 2 ...), as MAVLink's command protocol
+            says.
+        in_progress_timeout_s: after a COMMAND_ACK MAV_RESULT_IN_PROGRESS, wait this long
+            for the final result without resending (a long-running command).
+        param_retries: PARAM_REQUEST_READ / PARAM_SET sends in all for a parameter that
+            does not come back (a lost packet).
+        statustext_keep: how many of the vehicle's STATUSTEXTs :attr:`MavlinkVehicle.statustext`
+            keeps.
         param_timeout_s: wait for PARAM_VALUE answers (the thesis' ``recv_match``
             timeout, appendix C "Fetch Parameters from UAV").
         heartbeat_period_s: the ground station's heartbeat, 1 Hz (docs/mavlink.md, "Links and
@@ -127,7 +136,10 @@ class LinkParams:
     connect_timeout_s: float = 10.0
     ack_timeout_s: float = 1.0
     ack_retries: int = 3
+    in_progress_timeout_s: float = 30.0
     param_timeout_s: float = 1.0
+    param_retries: int = 3
+    statustext_keep: int = 100
     heartbeat_period_s: float = 1.0
     setpoint_period_s: float = 0.05
     telemetry_rate_hz: float = 20.0
@@ -155,6 +167,7 @@ class LinkParams:
 
     _DURATIONS = (
         "ack_timeout_s",
+        "in_progress_timeout_s",
         "param_timeout_s",
         "heartbeat_period_s",
         "setpoint_period_s",
@@ -267,6 +280,10 @@ class MavlinkVehicle:
         self.target_component = 0
         self.telemetry_method = ""
         self.events: list[tuple[float, SafetyEvent, str]] = []
+        self.statustext: deque[tuple[float, int, str]] = deque(
+            maxlen=int(self.link.statustext_keep)
+        )
+        """The vehicle's latest STATUSTEXTs: (``time.monotonic()`` s, MAV_SEVERITY, text)."""
         self.halted: SafetyEvent | None = None
         self._tel = Telemetry()
         self._lock = threading.RLock()
@@ -440,8 +457,15 @@ class MavlinkVehicle:
             )
         elif t == "COMMAND_ACK":
             with self._cond:
-                self._acks[int(m.command)] = int(m.result)
+                c, r = int(m.command), int(m.result)
+                old = self._acks.get(c)
+                # a late or duplicated IN_PROGRESS never hides the final result
+                if not (r == _RESULT_IN_PROGRESS and old is not None and old != r):
+                    self._acks[c] = r
                 self._cond.notify_all()
+        elif t == "STATUSTEXT":
+            text = m.text if isinstance(m.text, str) else bytes(m.text).decode("utf-8", "replace")
+            self.statustext.append((now, int(m.severity), text.rstrip("\0")))
         elif t == "PARAM_VALUE":
             name = m.param_id if isinstance(m.param_id, str) else m.param_id.decode()
             name = name.rstrip("\0")
@@ -547,7 +571,9 @@ class MavlinkVehicle:
     def command(self, command: int, *params: float, wait: bool = True) -> int | None:
         """Send COMMAND_LONG ``command`` (params 1-7, missing ones 0) and return the
         COMMAND_ACK result (0 accepted), retrying ``ack_retries`` times with a rising
-        confirmation; ``CommandError`` if never acknowledged. ``wait=False`` sends once."""
+        confirmation; ``CommandError`` if never acknowledged. After an IN_PROGRESS ack it
+        stops resending and waits up to ``in_progress_timeout_s`` for the final result.
+        ``wait=False`` sends once."""
         p = [float(x) for x in params] + [0.0] * (7 - len(params))
         if len(p) != 7:
             raise ValueError(f"COMMAND_LONG takes at most 7 parameters, got {len(params)}")
@@ -565,14 +591,25 @@ class MavlinkVehicle:
             if not wait:
                 return None
             end = time.monotonic() + self.link.ack_timeout_s
+            in_progress = False
             while time.monotonic() < end:
                 self.tick()
+                self._stream_if_px4()
                 with self._cond:
                     r = self._acks.get(int(command))
                     if r is not None and r != _RESULT_IN_PROGRESS:
                         return r
+                    if r == _RESULT_IN_PROGRESS and not in_progress:
+                        in_progress = True  # the command runs: wait, do not resend
+                        end = time.monotonic() + self.link.in_progress_timeout_s
                     self._cond.wait(self.link.poll_s)
+            if in_progress:
+                raise CommandError(f"command {command} stayed in progress")
         raise CommandError(f"command {command} was not acknowledged")
+
+    def texts_since(self, t: float) -> list[str]:
+        """The STATUSTEXTs received since ``time.monotonic()`` ``t``."""
+        return [text for when, _, text in list(self.statustext) if when >= t]
 
     def _send_mode(self, name: str) -> None:
         p = self._mode_params(name)
@@ -663,9 +700,14 @@ class MavlinkVehicle:
             time.sleep(self.link.poll_s)
         if problems:
             raise ArmingError("pre-arm checks failed: " + "; ".join(problems))
+        sent = time.monotonic()
         r = self.command(_CMD_ARM_DISARM, 1.0, 0.0)
         if r != _RESULT_ACCEPTED:
-            raise ArmingError(f"the autopilot refused to arm (MAV_RESULT {r})")
+            self._sleep(self.link.ack_timeout_s / 4)  # its STATUSTEXT may follow the ack
+            why = "; ".join(self.texts_since(sent))
+            raise ArmingError(
+                f"the autopilot refused to arm (MAV_RESULT {r})" + (f": {why}" if why else "")
+            )
         self._wait(lambda t: t.armed, "armed", self.link.mode_timeout_s)
 
     def disarm(self) -> None:
@@ -836,7 +878,9 @@ class MavlinkVehicle:
     def get_params(self, names, timeout: float | None = None) -> dict[str, float | None]:
         """Fetch parameters by name: every PARAM_REQUEST_READ first, then the answers
         until all came or ``timeout`` (default ``param_timeout_s``) passed (the thesis'
-        fetch, appendix C). Missing ones map to ``None``."""
+        fetch, appendix C), asking again for the missing ones (``param_retries`` rounds).
+        Missing ones map to ``None``; a parameter whose value is NaN (PX4 and ArduPilot
+        have some) maps to NaN."""
         names = [names] if isinstance(names, str) else list(names)
         for n in names:
             if not isinstance(n, str) or not 0 < len(n) <= 16:
@@ -845,17 +889,25 @@ class MavlinkVehicle:
         with self._cond:
             for n in names:
                 self._params.pop(n, None)
-        for n in names:
-            self._send(
-                "param_request_read", self.target_system, self.target_component, n.encode(), -1
-            )
-        end = time.monotonic() + timeout
-        while True:
-            self.tick()
+        for _ in range(int(self.link.param_retries)):
             with self._cond:
-                if all(n in self._params for n in names) or time.monotonic() >= end:
-                    return {n: self._params[n][0] if n in self._params else None for n in names}
-                self._cond.wait(self.link.poll_s)
+                missing = [n for n in names if n not in self._params]
+            if not missing:
+                break
+            for n in missing:  # again for those lost on the way (either way)
+                self._send(
+                    "param_request_read", self.target_system, self.target_component,
+                    n.encode(), -1,
+                )  # fmt: skip
+            end = time.monotonic() + timeout
+            while time.monotonic() < end:
+                self.tick()
+                with self._cond:
+                    if all(n in self._params for n in names):
+                        break
+                    self._cond.wait(self.link.poll_s)
+        with self._cond:
+            return {n: self._params[n][0] if n in self._params else None for n in names}
 
     def get_param(self, name: str, timeout: float | None = None) -> float:
         """One parameter's value; ``TimeoutError`` if it does not come."""
@@ -887,28 +939,28 @@ class MavlinkVehicle:
 
     def set_param(self, name: str, value: float, param_type: int | None = None) -> float:
         """Write a parameter (its known type, else REAL32) and return the value the
-        vehicle echoes back."""
+        vehicle echoes back, sending PARAM_SET again (``param_retries`` in all) when no
+        echo comes; ``ValueError`` for a value that is not finite (autopilots drop it)."""
         self._require_actuation("set_param")
+        if not math.isfinite(float(value)):
+            raise ValueError(f"parameter {name}: the value must be finite, got {value!r}")
         if param_type is None:
             param_type = self._params.get(name, (0.0, MAV_PARAM_TYPE_REAL32))[1]
         with self._cond:
             self._params.pop(name, None)
         wire = param_to_wire(value, param_type, self.autopilot)
-        self._send(
-            "param_set",
-            self.target_system,
-            self.target_component,
-            name.encode(),
-            wire,
-            int(param_type),
-        )
-        end = time.monotonic() + self.link.param_timeout_s
-        while time.monotonic() < end:
-            self.tick()
-            with self._cond:
-                if name in self._params:
-                    return self._params[name][0]
-                self._cond.wait(self.link.poll_s)
+        for _ in range(int(self.link.param_retries)):
+            self._send(
+                "param_set", self.target_system, self.target_component, name.encode(), wire,
+                int(param_type),
+            )  # fmt: skip
+            end = time.monotonic() + self.link.param_timeout_s
+            while time.monotonic() < end:
+                self.tick()
+                with self._cond:
+                    if name in self._params:
+                        return self._params[name][0]
+                    self._cond.wait(self.link.poll_s)
         raise TimeoutError(f"parameter {name} not echoed after PARAM_SET")
 
     # ------------------------------------------------------------------ RC override

@@ -7,7 +7,7 @@ import pytest
 
 pytest.importorskip("pymavlink", reason="needs pymavlink (the mavlink or test extra)")
 
-from mavlink_helpers import TIME_SCALE, Gcs, wait_until  # noqa: E402
+from mavlink_helpers import TIME_SCALE, Gcs, LossyRelay, wait_until  # noqa: E402
 
 from iarc_gym.mavlink.safety import SafetyParams  # noqa: E402
 from iarc_gym.mavlink.sim_vehicle import SimVehicle  # noqa: E402
@@ -23,7 +23,7 @@ def no_threads_left():
     import threading
 
     yield
-    names = ("sim-vehicle", "mavlink-reader")
+    names = ("sim-vehicle", "mavlink-reader", "udp-relay")
     left = [t.name for t in threading.enumerate() if t.name in names and t.is_alive()]
     assert not left, f"threads still running after the test: {left}"
 
@@ -53,12 +53,13 @@ def make_sim():
 
 @pytest.fixture
 def connect():
-    """connect(sim, safety=None, link=None, **kw) -> a MavlinkVehicle on ``sim``."""
+    """connect(sim, safety=None, link=None, port=None, **kw) -> a MavlinkVehicle on ``sim``
+    (through ``port``, a relay's, when given)."""
     vehicles = []
 
-    def make(sim, safety=None, link=None, allow_actuation=True, **kw):
+    def make(sim, safety=None, link=None, allow_actuation=True, port=None, **kw):
         v = MavlinkVehicle(
-            f"udpout:127.0.0.1:{sim.port}",
+            f"udpout:127.0.0.1:{port or sim.port}",
             allow_actuation=allow_actuation,
             link=(link or LINK).scaled(sim.time_scale),
             safety=(safety or SafetyParams()).scaled(sim.time_scale),
@@ -87,3 +88,18 @@ def gcs():
     yield make
     for g in made:
         g.conn.close()
+
+
+@pytest.fixture
+def relay():
+    """relay(sim, drop=0.0, dup=0.0, seed=0) -> a mavlink_helpers.LossyRelay to ``sim``."""
+    made = []
+
+    def make(sim, drop=0.0, dup=0.0, seed=0):
+        r = LossyRelay(sim.port, drop, dup, seed)
+        made.append(r)
+        return r
+
+    yield make
+    for r in made:
+        r.close()

@@ -153,3 +153,82 @@ def put_in_flight(sim, mode, position=(0.0, 0.0, 1.5)):
         sim._vel[0, 0] = 0.0
         sim._enter_mode(mode)
         sim._hold = sim.position_enu
+
+
+def _msg_id(data: bytes) -> int | None:
+    """The message id of a MAVLink 1 or 2 frame at the start of ``data``."""
+    if len(data) >= 10 and data[0] == 0xFD:
+        return data[7] | data[8] << 8 | data[9] << 16
+    if len(data) >= 6 and data[0] == 0xFE:
+        return data[5]
+    return None
+
+
+class LossyRelay:
+    """A UDP relay between an adapter and a simulated vehicle that drops a fraction
+    ``drop`` and duplicates a fraction ``dup`` of the datagrams each way (seeded), as a
+    radio link does. The adapter connects to :attr:`port` (``udpout``); the relay sends
+    to the vehicle's port. ``drop_next_commands`` drops that many of the next COMMAND_LONG
+    datagrams to the vehicle whatever the odds."""
+
+    def __init__(self, vehicle_port, drop=0.0, dup=0.0, seed=0):
+        import random
+        import socket
+        import threading
+
+        self._rng = random.Random(seed)
+        self.drop, self.dup = float(drop), float(dup)
+        self.drop_next_commands = 0
+        self.dropped = self.duplicated = self.passed = 0
+        self._vehicle = ("127.0.0.1", int(vehicle_port))
+        self._gcs = None
+        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)  # the adapter's side
+        self._sock.bind(("127.0.0.1", 0))
+        self._up = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)  # the vehicle's side
+        self._up.bind(("127.0.0.1", 0))
+        for s in (self._sock, self._up):
+            s.settimeout(0.01)
+        self.port = self._sock.getsockname()[1]
+        self._stop = threading.Event()
+        self._threads = [
+            threading.Thread(target=self._pump, args=(True,), name="udp-relay", daemon=True),
+            threading.Thread(target=self._pump, args=(False,), name="udp-relay", daemon=True),
+        ]
+        for t in self._threads:
+            t.start()
+
+    def _pump(self, to_vehicle):
+        src = self._sock if to_vehicle else self._up
+        while not self._stop.is_set():
+            try:
+                data, addr = src.recvfrom(65536)
+            except OSError:
+                continue
+            if to_vehicle:
+                self._gcs = addr
+                if self.drop_next_commands > 0 and _msg_id(data) == 76:  # COMMAND_LONG
+                    self.drop_next_commands -= 1
+                    self.dropped += 1
+                    continue
+            dst, out = (self._vehicle, self._up) if to_vehicle else (self._gcs, self._sock)
+            if dst is None:
+                continue
+            r = self._rng.random()
+            if r < self.drop:
+                self.dropped += 1
+                continue
+            copies = 2 if r < self.drop + self.dup else 1
+            self.duplicated += copies - 1
+            self.passed += 1
+            for _ in range(copies):
+                try:
+                    out.sendto(data, dst)
+                except OSError:
+                    pass
+
+    def close(self):
+        self._stop.set()
+        for t in self._threads:
+            t.join(timeout=2.0)
+        self._sock.close()
+        self._up.close()
