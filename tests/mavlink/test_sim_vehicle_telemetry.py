@@ -177,8 +177,9 @@ def test_arducopter_reports_its_fence_in_sys_status(make_sim, gcs):
     with sim._lock:
         sim._fence_breached = False
         sim.param_table["FENCE_ENABLE"] = (0, 6)
-    off = request(g, "SYS_STATUS", 1, cond=lambda m: not m.onboard_control_sensors_enabled & 2**20)
-    st = off
+    st = request(
+        g, "SYS_STATUS", 1, cond=lambda m: not m.onboard_control_sensors_enabled & geofence
+    )
     assert st.onboard_control_sensors_present & geofence
 
 
