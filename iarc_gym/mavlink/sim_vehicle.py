@@ -62,6 +62,7 @@ from .frames import (
     quaternion_from_euler,
 )
 from .mission import (
+    DO_CHANGE_SPEED,
     FENCE,
     MISSION,
     NAV_LAND,
@@ -111,6 +112,7 @@ _MAV_TYPE_OCTOROTOR = 14
 _MAV_TYPE_GCS = 6
 _MAV_STATE_STANDBY, _MAV_STATE_ACTIVE = 3, 4
 _ACCEPTED, _TEMP_REJECTED, _DENIED, _UNSUPPORTED, _FAILED = 0, 1, 2, 3, 4
+_IN_PROGRESS = 5
 
 RECEIVE_BUDGET_S = 0.02
 """Wall seconds a tick may spend reading the link (a flood waits for the next ticks)."""
@@ -198,6 +200,8 @@ _SENSORS = 1 | 2 | 4 | 8 | 32 | 1024 | 2048 | 4096 | 8192 | 16384 | 32768 | 2097
 """SYS_STATUS sensor bits: gyro, accel, mag, baro, GPS, angle rate, attitude, yaw, altitude
 and xy control, motor outputs, AHRS, battery."""
 _PREARM = 268435456
+_GEOFENCE = 1048576
+"""SYS_STATUS bit MAV_SYS_STATUS_GEOFENCE (2^20)."""
 """SYS_STATUS bit MAV_SYS_STATUS_PREARM_CHECK: healthy when the pre-arm checks pass."""
 _NEEDS_POSITION = 32 | 16384 | 2097152
 """Health bits lost without a position estimate: GPS, xy control, AHRS."""
@@ -317,6 +321,10 @@ class SimVehicleParams:
         gps_satellites, gps_hdop: what GPS_RAW_INT reports with a fix.
         message_interval_supported: answer SET_MESSAGE_INTERVAL (else UNSUPPORTED, to
             exercise the REQUEST_DATA_STREAM fallback; ArduCopter only).
+        takeoff_in_progress: answer an accepted NAV_TAKEOFF with COMMAND_ACK
+            MAV_RESULT_IN_PROGRESS at once and the final result (ACCEPTED; FAILED if the
+            takeoff is abandoned) when the climb ends, as MAVLink's command protocol lets
+            a long-running command do; a resend meanwhile gets IN_PROGRESS again.
         system_id, component_id: the vehicle's MAVLink ids.
     """
 
@@ -342,13 +350,14 @@ class SimVehicleParams:
     gps_satellites: int = 12
     gps_hdop: float = 0.8
     message_interval_supported: bool = True
+    takeoff_in_progress: bool = False
     system_id: int = 1
     component_id: int = 1
 
     def __post_init__(self) -> None:
         for f in fields(self):
             v = getattr(self, f.name)
-            if f.name == "message_interval_supported":
+            if f.name in ("message_interval_supported", "takeoff_in_progress"):
                 continue
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ValueError(f"SimVehicleParams.{f.name} must be a finite number, got {v!r}")
@@ -373,8 +382,8 @@ class SimVehicle:
     Test hooks: :attr:`position_valid`, :attr:`battery_percent`, :attr:`link_up` (False:
     drop every message both ways), :meth:`pilot_set_mode`, :meth:`send_raw`; records:
     :attr:`commands` (COMMAND_LONG id and params), :attr:`setpoints_received`,
-    :attr:`last_setpoint_enu`, :attr:`target` (the guided target being flown),
-    :attr:`rc_channels`, :attr:`statustext`, :attr:`missions` (the uploaded plans).
+    :attr:`last_setpoint_enu`, :attr:`setpoint_frames`, :attr:`target` (the guided target
+    being flown), :attr:`rc_channels`, :attr:`statustext`, :attr:`missions` (the uploaded plans).
     """
 
     def __init__(
@@ -442,6 +451,7 @@ class SimVehicle:
         self._fence_breached = False
         self._mis_reached_at: float | None = None  # s, the current item was reached
         self._mis_climb = False  # climbing straight up before the first waypoint
+        self._mis_speed: float | None = None  # m/s, a DO_CHANGE_SPEED item's speed
         self._auto_landing = False  # a NAV_LAND item descends
         self._gcs_hb = -math.inf
         self._gcs_seen = False
@@ -451,6 +461,8 @@ class SimVehicle:
         self._next_hb = 0.0
         self.commands: list[tuple[int, tuple[float, ...]]] = []
         self.setpoints_received = 0
+        self.setpoint_frames: dict[int, int] = {}
+        """MAV_FRAME -> SET_POSITION_TARGET_LOCAL_NED setpoints taken in it."""
         self.last_setpoint_enu = np.zeros(4)
         self.rc_channels: list[int] | None = None
         self.statustext: list[str] = []
@@ -459,6 +471,9 @@ class SimVehicle:
         self.rejected = 0
         """Messages a handler could not act on (each answered with a STATUSTEXT)."""
         self._parser_reset = 0
+        self._takeoff_ack: tuple[int, int] | None = None  # (system, component) awaiting it
+        self.confirmations: list[int] = []
+        """The confirmation field of each COMMAND_LONG (a resend counts up)."""
         self.conn = None
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -641,7 +656,20 @@ class SimVehicle:
     def _ack(self, command: int, result: int, m=None) -> None:
         ts = m.get_srcSystem() if m is not None else 0
         tc = m.get_srcComponent() if m is not None else 0
+        if command == _CMD["NAV_TAKEOFF"] and self.p.takeoff_in_progress:
+            if result == _ACCEPTED or self._takeoff_ack is not None:
+                self._takeoff_ack = (ts, tc)  # the final result when the climb ends
+                result = _IN_PROGRESS
         self._send("command_ack", command, result, 0, 0, ts, tc)
+
+    def _takeoff_ack_due(self) -> None:
+        """A NAV_TAKEOFF answered IN_PROGRESS has ended: its final COMMAND_ACK."""
+        if self._takeoff_ack is None or self._takeoff_alt is not None:
+            return
+        ts, tc = self._takeoff_ack
+        self._takeoff_ack = None
+        result = _ACCEPTED if self.armed and self.flying else _FAILED
+        self._send("command_ack", _CMD["NAV_TAKEOFF"], result, 100, 0, ts, tc)
 
     def _text(self, text: str, severity: int = 4) -> None:
         self.statustext.append(text)
@@ -661,7 +689,12 @@ class SimVehicle:
         params = (m.param1, m.param2, m.param3, m.param4, m.param5, m.param6, m.param7)
         self.commands.append((int(m.command), params))
         del self.commands[:-1000]  # the latest only
+        self.confirmations.append(int(m.confirmation))
+        del self.confirmations[:-1000]
         c = int(m.command)
+        if c == _CMD["NAV_TAKEOFF"] and self._takeoff_ack is not None:
+            self._ack(c, _IN_PROGRESS, m)  # a resend of the running takeoff
+            return
         try:
             result = self._command(c, m, None)
         except (ValueError, OverflowError) as e:
@@ -983,7 +1016,9 @@ class SimVehicle:
         except SetpointError as e:
             self._drop_setpoint(str(e))
             return
-        self._accept_target(target)
+        if self._accept_target(target):
+            frame = int(m.coordinate_frame)
+            self.setpoint_frames[frame] = self.setpoint_frames.get(frame, 0) + 1
 
     def _on_SET_POSITION_TARGET_GLOBAL_INT(self, m) -> None:
         """SET_POSITION_TARGET_GLOBAL_INT: as the local setpoint, the position geodetic
@@ -1007,19 +1042,21 @@ class SimVehicle:
             self.target, self._att = None, None  # ArduCopter stops: hold here
             self._hold = self.position_enu
 
-    def _accept_target(self, target: Target) -> None:
+    def _accept_target(self, target: Target) -> bool:
+        """Fly ``target`` unless it lies outside the fence; whether it was taken."""
         if target.has_position:
             pos = np.where(np.isfinite(target.pos), target.pos, self.position_enu)
             why = fence_zones_breach(pos, self._fence_zones())
             if why:
                 self._drop_setpoint("setpoint dropped: outside the fence")
-                return
+                return False
         self._count_setpoint()
         self._set_target(target)
         self.setpoints_received += 1
         vel = np.nan_to_num(np.asarray(target.vel, dtype=np.float64))
         rate = target.yaw_rate if math.isfinite(target.yaw_rate) else 0.0
         self.last_setpoint_enu = np.array([vel[0], vel[1], vel[2], rate])
+        return True
 
     def _count_setpoint(self) -> None:
         """A setpoint arrived: PX4 counts the stream in any mode (for OFFBOARD)."""
@@ -1273,6 +1310,8 @@ class SimVehicle:
             xy, up = self.param("MPC_XY_CRUISE"), self.param("MPC_Z_VEL_MAX_UP")
             dn = self.param("MPC_Z_VEL_MAX_DN")
             yaw_max = math.radians(self.param("MPC_YAWRAUTO_MAX"))
+        if self._mis_speed is not None and self.mode in _AUTO_MODES:
+            xy = self._mis_speed  # DO_CHANGE_SPEED replaces the cruise speed in a mission
         return GuidanceLimits(xy, up, dn, self.p.hold_gain, xp.kp_vel_xy, xp.kp_vel_z,
                               self.p.yaw_gain, yaw_max)  # fmt: skip
 
@@ -1288,6 +1327,7 @@ class SimVehicle:
         simulated time."""
         t = self.t
         ardu = self.personality is Autopilot.ARDUPILOT
+        self._takeoff_ack_due()
         self._current_a = battery_current(self.battery, self.armed, self._thrust_ratio())
         self.battery_percent = drain(self.battery, self.battery_percent, self._current_a, dt)
         self._consumed_mah += self._current_a * dt / 3.6
@@ -1403,15 +1443,19 @@ class SimVehicle:
         return self.param("MPC_LAND_SPEED")
 
     # ------------------------------------------------------------------ missions flown
-    def _mission_restart(self) -> None:
+    def _mission_restart(self, keep_speed: bool = False) -> None:
+        """Fly the current item from its start (``keep_speed``: the mission's
+        DO_CHANGE_SPEED stays, as when moving on to the next item)."""
         self._mis_reached_at, self._mis_climb, self._auto_landing = None, False, False
+        if not keep_speed:
+            self._mis_speed = None
         self._rtl_phase, self._rtl_descending = 0, False
 
     def _mission_advance(self) -> None:
         """The current item is done: MISSION_ITEM_REACHED was sent; go to the next one,
         or, after the last, hold (ArduCopter, in AUTO) or switch to AUTO.LOITER (PX4)."""
         items = self.missions.mission()
-        self._mission_restart()
+        self._mission_restart(keep_speed=True)
         if self.missions.current + 1 < len(items):
             self.missions.current += 1
             self._emit("MISSION_CURRENT")
@@ -1431,6 +1475,14 @@ class SimVehicle:
             return out  # nothing (left) to fly: hold
         it = items[seq]
         home_amsl = self.p.home_alt_m + float(self._home_enu[2])
+        if it.command == DO_CHANGE_SPEED:  # a "do" item: done at once
+            speed = it.params[1]
+            if speed > 0:
+                self._mis_speed = float(speed)
+            if self.personality is Autopilot.PX4:  # PX4 reports every item, ArduPilot
+                self._send("mission_item_reached", seq)  # only navigation items
+            self._mission_advance()
+            return out
         if it.command == NAV_RTL:
             if not self._rtl_descending:
                 return self._return_home(pos, out)
@@ -1628,14 +1680,22 @@ class SimVehicle:
             return _LANDING
         return _IN_AIR
 
-    def _sys_status_bits(self) -> tuple[int, int]:
-        """(present = enabled, health) of SYS_STATUS: every sensor healthy with a position
+    def _sys_status_bits(self) -> tuple[int, int, int]:
+        """(present, enabled, health) of SYS_STATUS: every sensor healthy with a position
         estimate; without one (or before ``not_ready_s``) GPS, xy control, AHRS and the
-        pre-arm check are not."""
+        pre-arm check are not. ArduCopter adds its fence (MAV_SYS_STATUS_GEOFENCE, as
+        GCS_Common.cpp does): present, enabled with FENCE_ENABLE, healthy unless breached
+        (a ground station such as MAVProxy reads a missing health bit as a breach)."""
         present = _SENSORS | _PREARM
-        if self._has_position():
-            return present, present
-        return present, present & ~(_NEEDS_POSITION | _PREARM)
+        health = present if self._has_position() else present & ~(_NEEDS_POSITION | _PREARM)
+        enabled = present
+        if self.personality is Autopilot.ARDUPILOT:
+            present |= _GEOFENCE
+            if self.param("FENCE_ENABLE") != 0:
+                enabled |= _GEOFENCE
+            if not self._fence_breached:
+                health |= _GEOFENCE
+        return present, enabled, health
 
     def _emit(self, name: str) -> None:
         ms = int(self.t * 1000) & 0xFFFFFFFF
@@ -1656,9 +1716,9 @@ class SimVehicle:
             q = quaternion_from_euler(roll, pitch, yaw)
             self._send("attitude_quaternion", ms, *map(float, q), *rates, [0.0] * 4)
         elif name == "SYS_STATUS":
-            present, health = self._sys_status_bits()
+            present, enabled, health = self._sys_status_bits()
             volt = battery_voltage(self.battery, self.battery_percent, self._current_a)
-            self._send("sys_status", present, present, health, 200, int(round(volt * 1000)),
+            self._send("sys_status", present, enabled, health, 200, int(round(volt * 1000)),
                        int(self._current_a * 100), int(round(self.battery_percent)), 0, 0, 0, 0, 0,
                        0)  # fmt: skip
         elif name == "BATTERY_STATUS":
