@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shlex
 import shutil
 import subprocess
 import sys
@@ -84,7 +85,11 @@ def main(argv=None) -> int:
     ap.add_argument("--episodes", type=int, default=100)
     ap.add_argument("--command", required=True, help="the training command, for the card")
     ap.add_argument("--note", default="", help="a paragraph for the card")
-    ap.add_argument("--extra", nargs="*", default=[], help="more benchmark arguments")
+    ap.add_argument("--extra", default="", help='more benchmark arguments, one string '
+                    '(e.g. "--opponent pfpn")')  # fmt: skip
+    ap.add_argument("--work", default=None,
+                    help="the benchmark's folder, kept (a rerun resumes it); default a "
+                    "temporary one")  # fmt: skip
     args = ap.parse_args(argv)
 
     runs = [Path(r) for r in args.runs]
@@ -93,10 +98,10 @@ def main(argv=None) -> int:
     base = [p for p in args.baselines.split(",") if p]
     out = ROOT / "baselines" / "learned" / args.name
     out.mkdir(parents=True, exist_ok=True)
-    tmp = out / "_bench"
-    if tmp.exists():
+    tmp = Path(args.work) if args.work else out / "_bench"
+    if tmp.exists() and not args.work:
         shutil.rmtree(tmp)
-    summary = _benchmark(args.env, base + models, args.episodes, tmp, args.extra)
+    summary = _benchmark(args.env, base + models, args.episodes, tmp, shlex.split(args.extra))
     rng = np.random.default_rng(0)
     cols = METRICS[args.env]
     label = {m: f"{args.name} seed {c['seed']}" for m, c in zip(models, cards, strict=True)}
@@ -115,7 +120,8 @@ def main(argv=None) -> int:
     for m, name in label.items():
         rows = rows.replace(m, name.replace(" ", "_"))
     (out / "episodes.csv").write_text(rows)
-    shutil.rmtree(tmp)
+    if not args.work:
+        shutil.rmtree(tmp)
     seeds_note = (f"{args.episodes} evaluation seeds (the `eval` set), "
                   f"{len(models)} training seeds; intervals: bootstrap 95%, the pooled one "
                   "resampling training seeds, then episodes")  # fmt: skip

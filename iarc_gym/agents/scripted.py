@@ -42,6 +42,8 @@ class RandomPolicy:
     def __init__(self, env, seed: int | None = 0) -> None:
         self.rng = np.random.default_rng(seed)
         space = getattr(env, "single_action_space", None) or env.action_space
+        if callable(space):  # a PettingZoo env: each agent's space
+            space = space(env.possible_agents[0])
         self.n = int(space.n) if hasattr(space, "n") else None
         self.width = None if self.n is not None else int(space.shape[-1])
         self._masks = getattr(getattr(env, "unwrapped", env), "action_masks", None)
