@@ -1,12 +1,16 @@
 # MaskablePPO (sb3-contrib) hyperparameters in RL Zoo's format.
 iarc_gym/Mission7aMacro-v0:
-  n_envs: 16
+  # one decision per skill (1-12 s); the skill loop waits for every world's skill to end,
+  # so many worlds at once keep the CPU busy
+  n_envs: 64
   n_timesteps: !!float 2e5
   policy: MlpPolicy
   n_steps: 64
-  batch_size: 256
+  batch_size: 1024
   n_epochs: 5
   gamma: 0.98
+  gae_lambda: 0.95
   learning_rate: !!float 3e-4
   ent_coef: 0.01
+  normalize: "{'norm_obs': True, 'norm_reward': False}"
   policy_kwargs: "dict(net_arch=[256, 256])"

@@ -26,7 +26,7 @@ def _env(card):
 
 
 def test_the_issue_s_policies_are_shipped():
-    assert {"ppo_intercept", "bc_x8velocity"} <= set(NAMES)
+    assert {"ppo_intercept", "bc_x8velocity", "ppo_selfplay_7b", "maskable_ppo_macro"} <= set(NAMES)
 
 
 @pytest.mark.parametrize("name", NAMES)
