@@ -73,10 +73,14 @@ def load_policy(spec: str, rules=None, dt: float = 0.1, uav_model=None, *, trust
 
 def run_versus(blue: str, red: str, episodes: int = 10, seed: int = 0, parallel: int = 64,
                rules=None, dt: float = 0.1, uav_model=None, progress: bool = True,
-               on_result=None, trust: bool = False) -> list[MatchResult]:  # fmt: skip
+               on_result=None, trust: bool = False,
+               first_match: int = 0) -> list[MatchResult]:  # fmt: skip
     """Play ``episodes`` matches of ``blue`` against ``red`` (module docstring): match i
-    on seed ``seed + i``, blue as ``uav_0`` when i is even; ``on_result`` gets each
-    :class:`MatchResult` as its batch of matches ends."""
+    on seed ``seed + i``, blue as ``uav_0`` when ``first_match + i`` is even (so a series
+    cut into pieces keeps its sides); ``on_result`` gets each :class:`MatchResult` as its
+    batch of matches ends."""
+    if isinstance(first_match, bool) or not isinstance(first_match, int) or first_match < 0:
+        raise ValueError(f"first_match must be an int >= 0, got {first_match!r}")
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
     if parallel < 1:
@@ -98,7 +102,7 @@ def run_versus(blue: str, red: str, episodes: int = 10, seed: int = 0, parallel:
         for i in range(n):
             m.seed(i, seed + start + i)
         m.reset()
-        blue_side = (start + np.arange(n)) % 2  # 0: blue is uav_0
+        blue_side = (first_match + start + np.arange(n)) % 2  # 0: blue is uav_0
         done = np.zeros(n, np.bool_)
         while not done.all():
             obs = m.observe()
@@ -120,7 +124,7 @@ def run_versus(blue: str, red: str, episodes: int = 10, seed: int = 0, parallel:
             r = 1 - b
             bs, rs = float(s.score[i, b]), float(s.score[i, r])
             results.append(MatchResult(
-                match=start + i, seed=seed + start + i, blue_side=AGENTS[b],
+                match=first_match + start + i, seed=seed + start + i, blue_side=AGENTS[b],
                 blue_score=bs, red_score=rs,
                 blue_herded=int(s.herded[i, b]), red_herded=int(s.herded[i, r]),
                 blue_lost=int(s.lost[i, b]), red_lost=int(s.lost[i, r]),
