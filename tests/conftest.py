@@ -8,6 +8,7 @@ real autopilot SITL, opt in through ``IARC_GYM_SITL_URL``) may still skip.
 
 from __future__ import annotations
 
+import logging
 import os
 
 import pytest
@@ -91,3 +92,16 @@ def pytest_sessionfinish(session, exitstatus):
         for r in left:
             reporter.write_line(f"  {r.nodeid or '?'}: {_skip_reason(r)}")
         session.exitstatus = pytest.ExitCode.TESTS_FAILED
+
+
+@pytest.fixture(scope="session")
+def ray_session():
+    """One local Ray of 2 CPUs for the whole test session (no usage statistics, no
+    dashboard); skips without Ray (``pip install 'iarc-gym[ray]'``)."""
+    os.environ["RAY_USAGE_STATS_ENABLED"] = "0"
+    ray = pytest.importorskip("ray")
+    if not ray.is_initialized():
+        ray.init(num_cpus=2, include_dashboard=False, logging_level=logging.WARNING,
+                 log_to_driver=False)  # fmt: skip
+    yield ray
+    ray.shutdown()

@@ -1,21 +1,27 @@
 """``iarc-gym benchmark``: policies on the same evaluation seeds, rows, summary, plots.
 
     iarc-gym benchmark --policies hover,greedy_touch,pfpn --episodes 100 --seed-set eval \\
-        --out results/bench [--rules firmware] [--uav-model kinematic] [--obs-mode truth]
+        --out results/bench [--rules firmware] [--uav-model kinematic] [--obs-mode truth] \\
+        [--backend serial|processes|ray] [--workers N] [--ray-address ADDR] [--chunk-size 32]
 
-Writes ``OUT/episodes.csv`` (one row per episode, :data:`~iarc_gym.evaluation.run.ROW_FIELDS`,
-appended as episodes finish), ``OUT/summary.json``, ``OUT/summary.md`` (means with 95%
-intervals, paired differences against ``--baseline``, default the first policy) and the
-plots ``OUT/score.png`` and ``OUT/herded.png``. ``OUT`` is checked before anything runs;
-a rerun with the same settings skips the episodes already in ``episodes.csv`` (resume),
-and one with other settings is refused. Bad arguments end with a one-line message and
-exit status 2.
+The episodes run in chunks (:mod:`iarc_gym.evaluation.backends`) on the ``--backend``;
+each chunk's rows land in their own file under ``OUT/chunks/`` as it finishes. At the end
+the command writes ``OUT/episodes.csv`` (one row per episode,
+:data:`~iarc_gym.evaluation.run.ROW_FIELDS`, by policy in ``--policies`` order, then by
+seed), ``OUT/summary.json``, ``OUT/summary.md`` (means with 95% intervals, paired
+differences against ``--baseline``, default the first policy) and the plots
+``OUT/score.png`` and ``OUT/herded.png``. These files are the same, bit for bit, for every
+backend and number of workers, except the measured decision latencies. ``OUT`` is checked
+before anything runs; a rerun with the same settings skips the episodes already stored
+(resume), and one with other settings is refused. Bad arguments end with a one-line
+message and exit status 2; a Ray address where no cluster answers, with status 1.
 """
 
 from __future__ import annotations
 
 import csv
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -31,6 +37,7 @@ class UsageError(Exception):
 def add_parser(sub) -> None:
     """Add the ``benchmark`` subcommand to an argparse subparsers object."""
     from ..rules import preset_names
+    from .backends import BACKENDS, DEFAULT_CHUNK_SIZE
 
     b = sub.add_parser("benchmark", help="rank policies on the evaluation seeds")
     b.add_argument(
@@ -58,6 +65,14 @@ def add_parser(sub) -> None:
     )
     b.add_argument("--baseline", default=None, help="policy the others are compared with")
     b.add_argument("--batch", type=int, default=32, help="worlds stepped at once")
+    b.add_argument("--backend", default="serial", choices=BACKENDS,
+                   help="where the chunks run: this process, local processes, or Ray")  # fmt: skip
+    b.add_argument("--workers", type=int, default=None,
+                   help="processes (default: the CPU count), or a local Ray's CPUs")  # fmt: skip
+    b.add_argument("--ray-address", default=None,
+                   help="a Ray cluster (default $RAY_ADDRESS, else a local Ray)")  # fmt: skip
+    b.add_argument("--chunk-size", type=int, default=DEFAULT_CHUNK_SIZE,
+                   help="episodes per chunk: the unit of work and of resume")  # fmt: skip
     b.add_argument("--quiet", action="store_true", help="no progress bar")
     b.set_defaults(func=cmd_benchmark)
 
@@ -114,6 +129,29 @@ def _check(args) -> tuple[list[str], list[int], Path]:
             raise UsageError(f"unknown --layout {args.layout}; valid: {', '.join(LAYOUTS)}")
     if not 1 <= args.batch <= 4096:
         raise UsageError(f"--batch must be in [1, 4096], got {args.batch}")
+    if not 1 <= args.chunk_size <= 100_000:
+        raise UsageError(f"--chunk-size must be in [1, 100000], got {args.chunk_size}")
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers must be >= 1, got {args.workers}")
+    if args.backend == "serial" and args.workers not in (None, 1):
+        raise UsageError("--workers needs --backend processes or ray")
+    if args.ray_address is not None and args.backend != "ray":
+        raise UsageError("--ray-address needs --backend ray")
+    if args.backend == "ray":
+        import importlib.util
+
+        from .backends import RAY_HINT, _parse_address
+
+        if importlib.util.find_spec("ray") is None:
+            raise UsageError(RAY_HINT)
+        address = args.ray_address or os.environ.get("RAY_ADDRESS")
+        if address and address != "auto":
+            try:
+                _parse_address(address)
+            except ValueError as e:
+                raise UsageError(str(e)) from None
+        if address and args.workers is not None:
+            raise UsageError("--workers sizes a local Ray; a cluster's size is its own")
     try:
         seeds = seed_set(args.seed_set, args.episodes)
     except ValueError as e:
@@ -139,10 +177,9 @@ def _check(args) -> tuple[list[str], list[int], Path]:
 
 
 def _fields(env: str) -> list[str]:
-    from .run import INTERCEPT_ROW_FIELDS, MATCH_ROW_FIELDS, ROW_FIELDS, X8_ROW_FIELDS
+    from .run import EpisodeJob
 
-    return {"Intercept-v0": INTERCEPT_ROW_FIELDS, "mission7b_v0": MATCH_ROW_FIELDS,
-            "X8Velocity-v0": X8_ROW_FIELDS}.get(env, ROW_FIELDS)  # fmt: skip
+    return EpisodeJob(env=env).fields
 
 
 def _read_rows(path: Path, fields: list[str]) -> list[dict]:
@@ -155,67 +192,63 @@ def _read_rows(path: Path, fields: list[str]) -> list[dict]:
         return list(reader)
 
 
-def _runner(args):
-    """(episodes(policy, seeds, **kw), summarize kwargs, markdown formatter, plotter) of
-    ``args.env``."""
+def _job(args):
+    """The :class:`~iarc_gym.evaluation.run.EpisodeJob` of ``args``."""
+    from .run import EpisodeJob
+
+    return EpisodeJob(env=args.env, rules=args.rules, uav_model=args.uav_model,
+                      obs_mode=args.obs_mode, opponent=args.opponent, layout=args.layout,
+                      batch=args.batch, trust=args.trust_model)  # fmt: skip
+
+
+def _reporting(args):
+    """(summarize kwargs, markdown formatter, plotter) of ``args.env``."""
     from ..rules import get_rules
-    from . import run, summary
+    from . import summary
 
     if args.env == "mission7b_v0":
-
-        def episodes(p, seeds, **kw):
-            return run.mission7b_matches(
-                p,
-                args.opponent,
-                seeds,
-                rules=args.rules,
-                uav_model=args.uav_model,
-                batch=args.batch,
-                trust=args.trust_model,
-                **kw,
-            )
-
         stats = dict(metrics=summary.MATCH_METRICS, paired=("win", "score", "herded"))
-        return episodes, stats, summary.format_match_markdown, lambda rows, out: []
+        return stats, summary.format_match_markdown, lambda rows, out: []
     if args.env == "X8Velocity-v0":
-
-        def episodes(p, seeds, **kw):
-            return run.x8_episodes(p, seeds, batch=args.batch, trust=args.trust_model, **kw)
-
         stats = dict(metrics=summary.X8_METRICS, paired=("hover_drift", "step_error"))
-        return episodes, stats, summary.format_x8_markdown, lambda rows, out: []
+        return stats, summary.format_x8_markdown, lambda rows, out: []
     if args.env == "Intercept-v0":
-
-        def episodes(p, seeds, **kw):
-            return run.intercept_episodes(
-                p,
-                seeds,
-                layout=args.layout,
-                uav_model=args.uav_model,
-                obs_mode=args.obs_mode,
-                batch=args.batch,
-                trust=args.trust_model,
-                **kw,
-            )
-
         stats = dict(metrics=summary.INTERCEPT_METRICS, paired=("success", "time_to_contact"))
-        return episodes, stats, summary.format_intercept_markdown, summary.plot_intercept
-
-    def episodes(p, seeds, **kw):
-        return run.mission7a_episodes(
-            p,
-            seeds,
-            rules=args.rules,
-            uav_model=args.uav_model,
-            obs_mode=args.obs_mode,
-            batch=args.batch,
-            trust=args.trust_model,
-            **kw,
-        )
-
+        return stats, summary.format_intercept_markdown, summary.plot_intercept
     limit = get_rules(args.rules).time_limit
-    return episodes, {}, summary.format_markdown, lambda rows, out: summary.plot(rows, out, limit)
-    # fmt: skip
+    return {}, summary.format_markdown, lambda rows, out: summary.plot(rows, out, limit)
+
+
+def _adopt_legacy(out: Path, store, fields: list[str], base: int) -> None:
+    """Store the rows of an ``episodes.csv`` written before chunk files existed (``OUT``
+    without ``chunks/``) as chunks, so that a rerun resumes from them."""
+    from .backends import Chunk
+
+    path = out / "episodes.csv"
+    if store.root.exists() or not path.exists():
+        return
+    rows = _read_rows(path, fields)
+    by_policy: dict[str, list[dict]] = {}
+    for r in sorted(rows, key=lambda r: int(r["seed"])):
+        by_policy.setdefault(r["policy"], []).append(r)
+    for p, rs in by_policy.items():
+        run: list[dict] = []
+        for r in rs + [None]:
+            if run and (r is None or int(r["seed"]) != int(run[-1]["seed"]) + 1):
+                seeds = tuple(int(x["seed"]) for x in run)
+                store.write(Chunk(p, seeds[0] - base, seeds), run)
+                run = []
+            if r is not None:
+                run.append(r)
+
+
+def _write_csv(path: Path, fields: list[str], rows: list[dict]) -> None:
+    tmp = path.with_suffix(".csv.tmp")
+    with tmp.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=fields)
+        writer.writeheader()
+        writer.writerows(rows)
+    os.replace(tmp, path)
 
 
 def _title(args) -> str:
@@ -228,48 +261,51 @@ def _title(args) -> str:
 
 
 def cmd_benchmark(args) -> int:
+    from .backends import ChunkStore, plan_chunks, run_chunks
+
     try:
         policies, seeds, out = _check(args)
         fields = _fields(args.env)
-        done_rows = _read_rows(out / "episodes.csv", fields)
+        store = ChunkStore(out / "chunks", fields)
+        _adopt_legacy(out, store, fields, seeds[0])
+        stored = store.rows()
     except UsageError as e:
         print(f"iarc-gym benchmark: error: {e}", file=sys.stderr)
+        return 2
+    except ValueError as e:  # a chunk file with other columns, a row stored twice
+        print(f"iarc-gym benchmark: error: {e}; use another --out", file=sys.stderr)
         return 2
     from tqdm import tqdm
 
     from .summary import summarize, write_summary
 
-    episodes, stats, fmt, plot = _runner(args)
+    stats, fmt, plot = _reporting(args)
     (out / "config.json").write_text(json.dumps(_settings(args), indent=2) + "\n")
-    done = {(r["policy"], int(r["seed"])) for r in done_rows}
-    todo = {p: [s for s in seeds if (p, s) not in done] for p in policies}
-    if args.env == "mission7b_v0":  # a policy's matches replay whole: sides go by index
-        todo = {p: (seeds if t else []) for p, t in todo.items()}
-    total = sum(len(v) for v in todo.values())
-    path = out / "episodes.csv"
-    new = not path.exists()
-    with path.open("a", newline="") as f, tqdm(total=total, desc="benchmark", unit="episode",
-                                                 disable=args.quiet) as bar:  # fmt: skip
-        writer = csv.DictWriter(f, fieldnames=fields)
-        if new:
-            writer.writeheader()
-
-        def on_row(row):
-            writer.writerow(row.as_dict())
-            f.flush()
-
-        for p in policies:
-            if todo[p]:
-                bar.set_postfix_str(p)
-                try:
-                    episodes(p, todo[p], on_row=on_row, progress=bar.update)
-                except (TypeError, ValueError) as e:  # a policy for another env
-                    bar.close()
-                    print(f"iarc-gym benchmark: error: {p}: {e}", file=sys.stderr)
-                    return 2
+    done = {(r["policy"], int(r["seed"])) for r in stored}
+    chunks = plan_chunks(policies, seeds, args.chunk_size, done)
+    total = sum(len(c.seeds) for c in chunks)
+    with tqdm(total=total, desc=f"benchmark ({args.backend})", unit="episode",
+              disable=args.quiet) as bar:  # fmt: skip
+        try:
+            for c, rows in run_chunks(_job(args), chunks, backend=args.backend,
+                                      workers=args.workers, address=args.ray_address,
+                                      progress=bar.update):  # fmt: skip
+                store.write(c, rows)
+                bar.set_postfix_str(c.policy)
+        except ConnectionError as e:
+            bar.close()
+            print(f"iarc-gym benchmark: error: {e}", file=sys.stderr)
+            return 1
+        except (TypeError, ValueError) as e:  # a policy for another env
+            bar.close()
+            print(f"iarc-gym benchmark: error: {e}", file=sys.stderr)
+            return 2
+    rank = {p: i for i, p in enumerate(policies)}
     wanted = set(seeds)
-    rows = [r for r in _read_rows(path, fields) if r["policy"] in policies
-            and int(r["seed"]) in wanted]  # fmt: skip
+    rows = sorted((r for r in store.rows() if r["policy"] in rank and int(r["seed"]) in wanted),
+                  key=lambda r: (rank[r["policy"]], int(r["seed"])))  # fmt: skip
+    path = out / "episodes.csv"
+    _write_csv(path, fields, rows)
     summary = summarize(rows, baseline=args.baseline or policies[0], **stats)
     summary["settings"] = _settings(args)
     files = write_summary(summary, out, _title(args), fmt) + plot(rows, out)

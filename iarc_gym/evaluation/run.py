@@ -22,9 +22,10 @@ import numpy as np
 
 from ..sim import Edge, Fault
 
-__all__ = ["EpisodeRow", "InterceptRow", "MatchRow", "ROW_FIELDS", "INTERCEPT_ROW_FIELDS",
-           "MATCH_ROW_FIELDS", "X8_ROW_FIELDS", "X8Protocol", "X8Row", "mission7a_episodes",
-           "intercept_episodes", "mission7b_matches", "x8_episodes"]  # fmt: skip
+__all__ = ["EpisodeJob", "JOB_ENVS", "EpisodeRow", "InterceptRow", "MatchRow", "ROW_FIELDS",
+           "INTERCEPT_ROW_FIELDS", "MATCH_ROW_FIELDS", "X8_ROW_FIELDS", "X8Protocol", "X8Row",
+           "mission7a_episodes", "intercept_episodes", "mission7b_matches",
+           "x8_episodes"]  # fmt: skip
 
 SUCCESS_HERDED = 4
 """The time-to figure of a row is the time at which this many targets were herded."""
@@ -288,9 +289,10 @@ def mission7b_matches(policy: str, opponent: str, seeds: list[int], *, rules=Non
                       uav_model=None, batch: int = 32,
                       on_row: Callable[[MatchRow], None] | None = None,
                       progress: Callable[[int], None] | None = None,
-                      trust: bool = False) -> list[MatchRow]:  # fmt: skip
+                      trust: bool = False, first_match: int = 0) -> list[MatchRow]:  # fmt: skip
     """``policy`` against ``opponent`` in Mission 7b, one match per seed of the
-    consecutive ``seeds``, ``batch`` matches at once (:func:`iarc_gym.versus.run_versus`)."""
+    consecutive ``seeds``, ``batch`` matches at once (:func:`iarc_gym.versus.run_versus`);
+    ``seeds[0]`` is match ``first_match`` of the series (the sides alternate by match)."""
     from ..versus import run_versus
 
     if seeds != list(range(seeds[0], seeds[0] + len(seeds))):
@@ -311,7 +313,8 @@ def mission7b_matches(policy: str, opponent: str, seeds: list[int], *, rules=Non
             progress(1)
 
     run_versus(policy, opponent, len(seeds), seed=seeds[0], parallel=batch, rules=rules,
-               uav_model=uav_model, progress=False, on_result=on_result, trust=trust)  # fmt: skip
+               uav_model=uav_model, progress=False, on_result=on_result, trust=trust,
+               first_match=first_match)  # fmt: skip
     return rows
 
 
@@ -439,3 +442,64 @@ def x8_episodes(policy: str, seeds: Iterable[int], *, protocol: X8Protocol | Non
             if progress is not None:
                 progress(1)
     return rows
+
+
+@dataclass(frozen=True)
+class EpisodeJob:
+    """The benchmark's settings as a picklable function of a piece of work: called with a
+    policy, its seeds and the episode index of the first seed in its seed set, it runs one
+    episode per seed on ``env`` (:func:`mission7a_episodes`, :func:`intercept_episodes`,
+    :func:`mission7b_matches` against ``opponent``, :func:`x8_episodes`) and returns the
+    rows as dicts of the env's columns (:data:`ROW_FIELDS` and its kin), in seed order.
+
+    The rows of a seed depend on the settings and the seed only (never on the process
+    that runs them), except the ``latency_*`` columns: wall-time measurements.
+    """
+
+    env: str = "Mission7a-v0"
+    rules: str | None = None
+    uav_model: str | None = None
+    obs_mode: str = "truth"
+    opponent: str = "pfpn"
+    layout: str = "random"
+    batch: int = 32
+    trust: bool = False
+
+    def __post_init__(self) -> None:
+        if self.env not in JOB_ENVS:
+            raise ValueError(f"unknown env {self.env!r}; valid: {', '.join(JOB_ENVS)}")
+        if isinstance(self.batch, bool) or not isinstance(self.batch, int) or self.batch < 1:
+            raise ValueError(f"batch must be an int >= 1, got {self.batch!r}")
+
+    @property
+    def fields(self) -> list[str]:
+        """The columns of this env's rows."""
+        return {"Intercept-v0": INTERCEPT_ROW_FIELDS, "mission7b_v0": MATCH_ROW_FIELDS,
+                "X8Velocity-v0": X8_ROW_FIELDS}.get(self.env, ROW_FIELDS)  # fmt: skip
+
+    def __call__(self, policy: str, seeds: list[int], first_index: int = 0,
+                 progress: Callable[[int], None] | None = None) -> list[dict]:  # fmt: skip
+        try:
+            return self._rows(policy, [int(s) for s in seeds], first_index, progress)
+        except (TypeError, ValueError) as e:  # a policy for another env: say which
+            raise type(e)(f"{policy}: {e}") from e
+
+    def _rows(self, policy, seeds, first_index, progress) -> list[dict]:
+        kw = dict(batch=self.batch, trust=self.trust, progress=progress)
+        if self.env == "mission7b_v0":
+            rows = mission7b_matches(policy, self.opponent, seeds, rules=self.rules,
+                                     uav_model=self.uav_model, first_match=first_index,
+                                     **kw)  # fmt: skip
+        elif self.env == "X8Velocity-v0":
+            rows = x8_episodes(policy, seeds, **kw)
+        elif self.env == "Intercept-v0":
+            rows = intercept_episodes(policy, seeds, layout=self.layout, uav_model=self.uav_model,
+                                      obs_mode=self.obs_mode, **kw)  # fmt: skip
+        else:
+            rows = mission7a_episodes(policy, seeds, rules=self.rules, uav_model=self.uav_model,
+                                      obs_mode=self.obs_mode, **kw)  # fmt: skip
+        return [r.as_dict() for r in rows]
+
+
+JOB_ENVS = ("Mission7a-v0", "Intercept-v0", "mission7b_v0", "X8Velocity-v0")
+"""The envs an :class:`EpisodeJob` runs."""

@@ -32,7 +32,10 @@ def test_benchmark_writes_rows_summary_and_plots_and_resumes(tmp_path, capsys):
     args[4] = "3"  # one more episode each: only those run
     assert main(args) == 0
     again = read(out / "episodes.csv")
-    assert len(again) == 6 and again[:4] == rows
+    assert [(r["policy"], r["seed"]) for r in again] == [
+        (p, s) for p in ("hover", "greedy_touch") for s in "012"
+    ]  # by policy in --policies order, then by seed
+    assert [r for r in again if r["seed"] != "2"] == rows  # kept verbatim, latencies too
     assert json.loads((out / "summary.json").read_text())["policies"]["hover"]["episodes"] == 3
 
 

@@ -1,0 +1,345 @@
+"""The benchmark's work in chunks, run serially, on local processes or on a Ray cluster.
+
+A benchmark is ``len(policies) x n`` episodes. Each policy's episodes are cut on a fixed
+grid of episode indices, ``[k * size, (k + 1) * size)``, into :class:`Chunk` s: a policy,
+the seeds of those indices in the seed set and the index of the first one. A chunk is the
+unit of work and of storage: it is run whole by one worker (one batched env), and its rows
+are written to their own file under ``OUT/chunks/`` as soon as it returns, so that a
+rerun skips what is stored (resume) and an interrupted run loses at most the chunks in
+flight. The grid does not depend on the backend or on the number of workers, and a
+chunk's rows depend on its seeds only, so every backend and worker count gives the same
+rows, bit for bit, as the serial run (the ``latency_*`` columns aside: they are wall-time
+measurements).
+
+Backends (:data:`BACKENDS`):
+
+- ``serial``: the chunks one after another in this process.
+- ``processes``: a pool of ``workers`` local processes (spawned, one thread each).
+- ``ray``: Ray tasks of one CPU each, on the cluster at ``address`` (default
+  ``$RAY_ADDRESS``), or on a local Ray started with ``workers`` CPUs (default all of
+  them). Ray is imported only here; a dead address fails within
+  :data:`CONNECT_TIMEOUT_S` seconds (:func:`check_ray_address`).
+
+In every backend the driver, not the worker, writes the files: workers on other nodes
+need no shared file system, only the installed package.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import os
+import re
+import socket
+import threading
+import time
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+__all__ = ["BACKENDS", "CONNECT_TIMEOUT_S", "DEFAULT_CHUNK_SIZE", "Chunk", "ChunkStore",
+           "RAY_HINT", "check_ray_address", "plan_chunks", "run_chunks"]  # fmt: skip
+
+BACKENDS = ("serial", "processes", "ray")
+"""The engines that run chunks."""
+
+DEFAULT_CHUNK_SIZE = 32
+"""Episodes per chunk: enough to fill one batched env, few enough that 2,000 episodes make
+dozens of chunks to share out."""
+
+CONNECT_TIMEOUT_S = 5.0
+"""How long the probe of a Ray address waits for its port to accept a connection, s."""
+
+RAY_HINT = "the ray backend needs Ray: pip install 'iarc-gym[ray]'"
+
+
+@dataclass(frozen=True)
+class Chunk:
+    """One piece of work: ``policy`` on ``seeds`` (consecutive seeds of one seed set), the
+    first of which is episode ``first_index`` of the set."""
+
+    policy: str
+    first_index: int
+    seeds: tuple[int, ...]
+
+    @property
+    def name(self) -> str:
+        """The chunk's file name: its first and last episode indices."""
+        return f"{self.first_index:06d}-{self.first_index + len(self.seeds) - 1:06d}.csv"
+
+
+def plan_chunks(policies: Sequence[str], seeds: Sequence[int], size: int = DEFAULT_CHUNK_SIZE,
+                done: set[tuple[str, int]] | frozenset = frozenset()) -> list[Chunk]:  # fmt: skip
+    """The chunks that run ``policies`` on ``seeds`` (the first ``len(seeds)`` seeds of a
+    seed set, so seed ``seeds[i]`` is episode ``i``), leaving out the (policy, seed) pairs
+    in ``done``: for each policy in order, each block ``[k * size, (k + 1) * size)`` of
+    episode indices gives one chunk per run of consecutive seeds not yet done."""
+    if isinstance(size, bool) or not isinstance(size, int) or size < 1:
+        raise ValueError(f"the chunk size must be an int >= 1, got {size!r}")
+    seeds = [int(s) for s in seeds]
+    if seeds and seeds != list(range(seeds[0], seeds[0] + len(seeds))):
+        raise ValueError("plan_chunks takes the consecutive seeds of a seed set")
+    out: list[Chunk] = []
+    for p in policies:
+        for start in range(0, len(seeds), size):
+            run: list[int] = []
+            for i in range(start, min(start + size, len(seeds))):
+                if (p, seeds[i]) in done:
+                    if run:
+                        out.append(Chunk(p, run[0], tuple(seeds[j] for j in run)))
+                    run = []
+                else:
+                    run.append(i)
+            if run:
+                out.append(Chunk(p, run[0], tuple(seeds[j] for j in run)))
+    return out
+
+
+def _slug(policy: str) -> str:
+    """A folder name for ``policy`` (a name, or a model file's path)."""
+    s = re.sub(r"[^A-Za-z0-9_.-]", "_", policy)
+    if s == policy and len(s) <= 64 and not s.startswith("."):
+        return s
+    return f"{s.strip('._')[-40:]}-{hashlib.sha256(policy.encode()).hexdigest()[:10]}"
+
+
+class ChunkStore:
+    """The chunk files of a benchmark: ``root/<policy>/<first>-<last>.csv``, each with the
+    header ``fields`` and the rows of one chunk; a file appears whole or not at all (it is
+    written aside and renamed)."""
+
+    def __init__(self, root: Path | str, fields: Sequence[str]) -> None:
+        self.root, self.fields = Path(root), list(fields)
+
+    def path(self, chunk: Chunk) -> Path:
+        return self.root / _slug(chunk.policy) / chunk.name
+
+    def write(self, chunk: Chunk, rows: Sequence[dict]) -> Path:
+        """Store the rows of ``chunk`` (``ValueError`` when they are not its seeds)."""
+        got = [(r["policy"], int(r["seed"])) for r in rows]
+        if got != [(chunk.policy, s) for s in chunk.seeds]:
+            raise ValueError(f"the rows of chunk {chunk.policy} {chunk.name} are not its seeds")
+        path = self.path(chunk)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(f".tmp{os.getpid()}")
+        with tmp.open("w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=self.fields)
+            writer.writeheader()
+            writer.writerows(rows)
+        os.replace(tmp, path)
+        return path
+
+    def rows(self) -> list[dict]:
+        """Every stored row, as strings (``ValueError`` for a file with other columns, or a
+        (policy, seed) stored twice)."""
+        out: list[dict] = []
+        seen: dict[tuple[str, str], Path] = {}
+        for path in sorted(self.root.glob("*/*.csv")):
+            with path.open(newline="") as f:
+                reader = csv.DictReader(f)
+                if reader.fieldnames != self.fields:
+                    raise ValueError(f"{path} has other columns than this benchmark's rows")
+                for r in reader:
+                    key = (r["policy"], r["seed"])
+                    if key in seen:
+                        raise ValueError(f"{r['policy']} seed {r['seed']} is stored twice: in "
+                                         f"{seen[key]} and {path}")  # fmt: skip
+                    seen[key] = path
+                    out.append(r)
+        return out
+
+
+def _in_worker(job: Callable, chunk: Chunk) -> list[dict]:
+    """Run ``chunk`` in a worker process: one thread for the compiled kernels and torch,
+    since the workers share the machine's cores."""
+    import numba
+
+    numba.set_num_threads(1)
+    import sys
+
+    if "torch" in sys.modules:
+        sys.modules["torch"].set_num_threads(1)
+    return job(chunk.policy, list(chunk.seeds), chunk.first_index)
+
+
+def _init_process() -> None:
+    os.environ["OMP_NUM_THREADS"] = "1"
+    os.environ["MKL_NUM_THREADS"] = "1"
+
+
+def run_chunks(job: Callable, chunks: Sequence[Chunk], *, backend: str = "serial",
+               workers: int | None = None, address: str | None = None,
+               progress: Callable[[int], None] | None = None,
+               ) -> Iterator[tuple[Chunk, list[dict]]]:  # fmt: skip
+    """Run each chunk as ``job(policy, seeds, first_index)`` (rows as dicts) on
+    ``backend``; yields (chunk, rows) in the order the chunks finish. ``workers`` is the
+    number of processes (``processes``; default the CPU count) or of CPUs of a local Ray
+    (default all); ``address`` a Ray cluster's (default ``$RAY_ADDRESS``). ``progress``
+    gets episode counts (per episode with ``serial``, per chunk otherwise). A failing
+    chunk raises its exception; the chunks yielded before it are complete."""
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown backend {backend!r}; valid: {', '.join(BACKENDS)}")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
+                                or workers < 1):  # fmt: skip
+        raise ValueError(f"workers must be an int >= 1, got {workers!r}")
+    if backend == "serial" and workers not in (None, 1):
+        raise ValueError("the serial backend runs one worker; use --backend processes or ray")
+    if address is not None and backend != "ray":
+        raise ValueError("a Ray address is for the ray backend only")
+    chunks = list(chunks)
+    if not chunks:
+        return
+    if backend == "serial":
+        for c in chunks:
+            yield c, job(c.policy, list(c.seeds), c.first_index, progress=progress)
+    elif backend == "processes":
+        yield from _run_processes(job, chunks, workers or os.cpu_count() or 1, progress)
+    else:
+        yield from _run_ray(job, chunks, workers, address, progress)
+
+
+def _run_processes(job, chunks, workers, progress):
+    import multiprocessing as mp
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    ctx = mp.get_context("spawn")  # no inherited threads or compiled-code state
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(chunks)), mp_context=ctx,
+                               initializer=_init_process)  # fmt: skip
+    try:
+        pending = {pool.submit(_in_worker, job, c): c for c in chunks}
+        while pending:
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in done:
+                c = pending.pop(fut)
+                rows = fut.result()
+                if progress is not None:
+                    progress(len(rows))
+                yield c, rows
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _parse_address(address: str) -> tuple[str, int]:
+    """(host, port) of a Ray address ``[ray://]host[:port]`` (the GCS port 6379, or the Ray
+    Client port 10001 after ``ray://``)."""
+    client = address.startswith("ray://")
+    rest = address[len("ray://") :] if client else address
+    host, sep, port = rest.rpartition(":") if ":" in rest else (rest, "", "")
+    host = host.strip("[]")
+    if not host or (sep and not port.isdigit()) or "/" in rest:
+        raise ValueError(f"a Ray address is host:port or ray://host:port, got {address!r}")
+    return host, int(port) if port else (10001 if client else 6379)
+
+
+def check_ray_address(address: str, timeout: float = CONNECT_TIMEOUT_S) -> None:
+    """Raise ``ConnectionError`` unless a Ray cluster answers at ``address`` within
+    ``timeout`` seconds, so that a dead address fails at once instead of after Ray's own
+    minutes of retries: the port must accept a TCP connection (name lookup included) and
+    answer over gRPC (Ray's own dependency) a call of the service it should run: the GCS's
+    cluster id for ``host:port``, the Ray Client's cluster info for ``ray://``. ``"auto"``
+    (the cluster this machine belongs to, which Ray looks up itself) is not probed."""
+    if address == "auto":
+        return
+    host, port = _parse_address(address)
+    t0 = time.monotonic()
+    result: list = []
+
+    def probe():
+        try:
+            socket.create_connection((host, port), timeout=timeout).close()
+            result.append(None)
+        except OSError as e:
+            result.append(e)
+
+    t = threading.Thread(target=probe, daemon=True)
+    t.start()
+    t.join(timeout)
+    err = result[0] if result else TimeoutError("timed out")
+    why = None
+    if err is not None:
+        why = getattr(err, "strerror", None) or str(err) or type(err).__name__
+    else:
+        method = CLIENT_PROBE if address.startswith("ray://") else GCS_PROBE
+        why = _grpc_answer(f"{host}:{port}", method, max(0.5, timeout - (time.monotonic() - t0)))
+    if why is not None:
+        raise ConnectionError(f"no Ray cluster answers at {address} ({host}:{port}: {why}, "
+                              f"after {time.monotonic() - t0:.1f} s); start one with `ray start "
+                              "--head`, or leave --ray-address and $RAY_ADDRESS unset for a "
+                              "local Ray")  # fmt: skip
+
+
+GCS_PROBE = "/ray.rpc.NodeInfoGcsService/GetClusterId"
+CLIENT_PROBE = "/ray.rpc.RayletDriver/ClusterInfo"
+
+
+def _grpc_answer(target: str, method: str, timeout: float) -> str | None:
+    """None when the gRPC server at ``target`` serves ``method`` (an empty request answered,
+    or refused for want of a token or for its content), else why not."""
+    import grpc
+
+    dead = (grpc.StatusCode.UNIMPLEMENTED, grpc.StatusCode.UNAVAILABLE,
+            grpc.StatusCode.DEADLINE_EXCEEDED)  # fmt: skip
+    with grpc.insecure_channel(target) as channel:
+        try:
+            channel.unary_unary(method)(b"", timeout=timeout)
+        except grpc.RpcError as e:
+            code = e.code() if hasattr(e, "code") else None
+            if code in dead or code is None:
+                return f"it answers, but not as Ray ({getattr(code, 'name', code)})"
+    return None
+
+
+def _connect_ray(workers: int | None, address: str | None):
+    """The ray module, connected: to ``address`` (or ``$RAY_ADDRESS``), to the Ray this
+    process already runs, or to a new local Ray of ``workers`` CPUs. Returns (ray, whether
+    this call started the connection)."""
+    try:
+        import ray
+    except ImportError:
+        raise ImportError(RAY_HINT) from None
+    if ray.is_initialized():
+        return ray, False
+    address = address or os.environ.get("RAY_ADDRESS") or None
+    import logging
+
+    kw = dict(include_dashboard=False, logging_level=logging.WARNING, log_to_driver=False)
+    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+    if address:
+        check_ray_address(address)
+        if workers is not None:
+            raise ValueError("--workers sizes a local Ray; a cluster's size is its own")
+        ray.init(address=address, **kw)
+    else:
+        ray.init(num_cpus=workers or os.cpu_count() or 1, **kw)
+    return ray, True
+
+
+def _run_ray(job, chunks, workers, address, progress):
+    ray, started = _connect_ray(workers, address)
+    try:
+        task = ray.remote(num_cpus=1, max_retries=1)(_in_worker)
+        job_ref = ray.put(job)
+        cpus = int(ray.cluster_resources().get("CPU", 1))
+        window = max(2, 2 * cpus)  # tasks in flight: every CPU busy, one queued behind it
+        todo = list(chunks)
+        flight: dict = {}
+        while todo or flight:
+            while todo and len(flight) < window:
+                c = todo.pop(0)
+                flight[task.remote(job_ref, c)] = c
+            ready, _ = ray.wait(list(flight), num_returns=1)
+            for ref in ready:
+                c = flight.pop(ref)
+                try:
+                    rows = ray.get(ref)
+                except ray.exceptions.RayTaskError as e:
+                    for r in flight:
+                        ray.cancel(r)
+                    cause = getattr(e, "cause", None)
+                    raise (cause if isinstance(cause, Exception) else e) from None
+                if progress is not None:
+                    progress(len(rows))
+                yield c, rows
+    finally:
+        if started:
+            ray.shutdown()

@@ -1,0 +1,262 @@
+"""The benchmark's chunks and backends: the plan, the chunk files, resume, the same rows
+bit for bit on every backend and worker count, Ray's address checks."""
+
+from __future__ import annotations
+
+import csv
+import json
+import socket
+import sys
+import time
+
+import pytest
+
+from iarc_gym.cli import main
+from iarc_gym.evaluation.backends import (
+    Chunk,
+    ChunkStore,
+    _parse_address,
+    check_ray_address,
+    plan_chunks,
+    run_chunks,
+)
+from iarc_gym.evaluation.run import ROW_FIELDS, EpisodeJob
+
+TIMED = {"latency_mean_ms", "latency_p99_ms"}  # wall-time measurements, not results
+
+
+def read(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def untimed(rows):
+    return [{k: v for k, v in r.items() if k not in TIMED} for r in rows]
+
+
+def untimed_summary(path):
+    s = json.loads(path.read_text())
+    for p in s["policies"].values():
+        for k in TIMED:
+            p.pop(k, None)
+    for k in list(s.get("paired", {})):
+        if any(t in k for t in TIMED):
+            del s["paired"][k]
+    return s
+
+
+def test_plan_cuts_each_policy_on_a_fixed_grid_of_episode_indices():
+    seeds = list(range(100, 110))
+    chunks = plan_chunks(["a", "b"], seeds, 4)
+    assert [(c.policy, c.first_index, c.seeds) for c in chunks] == [
+        ("a", 0, (100, 101, 102, 103)), ("a", 4, (104, 105, 106, 107)), ("a", 8, (108, 109)),
+        ("b", 0, (100, 101, 102, 103)), ("b", 4, (104, 105, 106, 107)), ("b", 8, (108, 109)),
+    ]  # fmt: skip
+    done = {("a", 101), ("a", 104), ("a", 105), ("a", 106), ("a", 107), ("b", 109)}
+    left = plan_chunks(["a", "b"], seeds, 4, done)
+    assert [(c.policy, c.first_index, c.seeds) for c in left] == [
+        ("a", 0, (100,)), ("a", 2, (102, 103)), ("a", 8, (108, 109)),
+        ("b", 0, (100, 101, 102, 103)), ("b", 4, (104, 105, 106, 107)), ("b", 8, (108,)),
+    ]  # fmt: skip
+    assert chunks[0].name == "000000-000003.csv"
+    for bad in (0, -1, 2.0, True):
+        with pytest.raises(ValueError, match="chunk size"):
+            plan_chunks(["a"], seeds, bad)
+    with pytest.raises(ValueError, match="consecutive"):
+        plan_chunks(["a"], [1, 3], 4)
+
+
+def test_chunk_files_are_whole_checked_and_read_back(tmp_path):
+    store = ChunkStore(tmp_path / "chunks", ["policy", "seed", "x"])
+    c = Chunk("../odd/model.zip", 2, (12, 13))
+    rows = [{"policy": c.policy, "seed": 12, "x": 0.1},
+            {"policy": c.policy, "seed": 13, "x": 1e-300}]  # fmt: skip
+    path = store.write(c, rows)
+    assert path.parent.parent == tmp_path / "chunks" and ".." not in path.parent.name
+    assert [p.name for p in path.parent.iterdir()] == ["000002-000003.csv"]  # no temp file
+    assert store.rows() == [{"policy": c.policy, "seed": "12", "x": "0.1"},
+                            {"policy": c.policy, "seed": "13", "x": "1e-300"}]  # fmt: skip
+    with pytest.raises(ValueError, match="not its seeds"):
+        store.write(Chunk("p", 0, (1, 2)), rows)
+    store.write(Chunk(c.policy, 3, (13,)), rows[1:])
+    with pytest.raises(ValueError, match="stored twice"):
+        store.rows()
+    with pytest.raises(ValueError, match="other columns"):
+        ChunkStore(tmp_path / "chunks", ["policy", "seed"]).rows()
+
+
+def test_run_chunks_refuses_bad_settings():
+    job = EpisodeJob()
+    c = [Chunk("hover", 0, (0,))]
+    for kw, msg in [(dict(backend="dask"), "unknown backend"),
+                    (dict(backend="serial", workers=2), "serial backend"),
+                    (dict(backend="processes", workers=0), "workers"),
+                    (dict(backend="processes", address="h:1"), "ray backend only")]:  # fmt: skip
+        with pytest.raises(ValueError, match=msg):
+            list(run_chunks(job, c, **kw))
+    with pytest.raises(ValueError, match="unknown env"):
+        EpisodeJob(env="CartPole-v1")
+    with pytest.raises(ValueError, match="batch"):
+        EpisodeJob(batch=0)
+
+
+def test_a_failing_chunk_raises_after_the_chunks_before_it_are_yielded():
+    def job(policy, seeds, first_index, progress=None):
+        if first_index == 4:
+            raise ValueError("boom")
+        return [{"policy": policy, "seed": s} for s in seeds]
+
+    got = []
+    with pytest.raises(ValueError, match="boom"):
+        for c, rows in run_chunks(job, plan_chunks(["p"], range(10), 4)):
+            got.append((c.first_index, [r["seed"] for r in rows]))
+    assert got == [(0, [0, 1, 2, 3])]
+
+
+def test_serial_runs_without_ray_and_the_ray_backend_names_its_extra(monkeypatch):
+    monkeypatch.setitem(sys.modules, "ray", None)  # import ray fails
+    chunks = plan_chunks(["hover"], [0, 1], 1)
+    rows = [r for _, rs in run_chunks(EpisodeJob(), chunks) for r in rs]
+    assert [r["seed"] for r in rows] == [0, 1]
+    with pytest.raises(ImportError, match=r"pip install 'iarc-gym\[ray\]'"):
+        list(run_chunks(EpisodeJob(), chunks, backend="ray"))
+
+
+def test_the_ray_backend_without_ray_is_a_usage_error(tmp_path, capsys, monkeypatch):
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda n, *a: None if n == "ray" else real(n, *a))  # fmt: skip
+    assert main(["benchmark", "--policies", "hover", "--out", str(tmp_path / "b"),
+                 "--backend", "ray"]) == 2  # fmt: skip
+    assert "pip install 'iarc-gym[ray]'" in capsys.readouterr().err
+
+
+def test_backend_arguments_are_checked_before_anything_runs(tmp_path, capsys):
+    out = str(tmp_path / "b")
+    for extra, msg in [(["--workers", "2"], "--workers needs"),
+                       (["--backend", "processes", "--workers", "0"], "--workers must"),
+                       (["--ray-address", "h:1"], "--ray-address needs"),
+                       (["--chunk-size", "0"], "--chunk-size")]:  # fmt: skip
+        assert main(["benchmark", "--policies", "hover", "--out", out, *extra]) == 2
+        assert msg in capsys.readouterr().err
+    assert not (tmp_path / "b" / "chunks").exists()
+
+
+def test_ray_addresses_are_parsed_and_a_dead_one_fails_fast():
+    assert _parse_address("head:6380") == ("head", 6380)
+    assert _parse_address("head") == ("head", 6379)
+    assert _parse_address("ray://head") == ("head", 10001)
+    for bad in ("", "head:port", "http://head:1/x", ":1"):
+        with pytest.raises(ValueError, match="host:port"):
+            _parse_address(bad)
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()  # nothing listens there now
+    t0 = time.monotonic()
+    with pytest.raises(ConnectionError, match=f"no Ray cluster answers at 127.0.0.1:{port}"):
+        check_ray_address(f"127.0.0.1:{port}")
+    listener = socket.socket()  # a port that accepts, but speaks no gRPC
+    listener.bind(("127.0.0.1", 0))
+    listener.listen()
+    try:
+        with pytest.raises(ConnectionError, match="no Ray cluster answers"):
+            check_ray_address(f"127.0.0.1:{listener.getsockname()[1]}", timeout=2.0)
+    finally:
+        listener.close()
+    assert time.monotonic() - t0 < 10
+
+
+BENCH = ["benchmark", "--policies", "hover,greedy_touch", "--episodes", "12", "--seed-set",
+         "dev", "--chunk-size", "4", "--quiet"]  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def serial_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("serial") / "b"
+    assert main(BENCH + ["--out", str(out)]) == 0
+    return out
+
+
+def assert_same_results(a, b):
+    """The two benchmark folders hold the same rows and summary, bit for bit, apart
+    from the measured latencies."""
+    ra, rb = read(a / "episodes.csv"), read(b / "episodes.csv")
+    assert list(ra[0]) == ROW_FIELDS and len(ra) == 24
+    assert untimed(ra) == untimed(rb)
+    assert all(float(r["latency_p99_ms"]) > 0 for r in ra + rb)
+    assert untimed_summary(a / "summary.json") == untimed_summary(b / "summary.json")
+
+
+def test_serial_rows_are_ordered_by_policy_then_seed_with_one_file_per_chunk(serial_run):
+    rows = read(serial_run / "episodes.csv")
+    assert [(r["policy"], int(r["seed"])) for r in rows] == [
+        (p, s) for p in ("hover", "greedy_touch") for s in range(12)
+    ]
+    files = sorted(p.relative_to(serial_run) for p in (serial_run / "chunks").glob("*/*"))
+    want = [f"chunks/{p}/{a:06d}-{a + 3:06d}.csv" for p in ("greedy_touch", "hover")
+            for a in (0, 4, 8)]  # fmt: skip
+    assert [str(f) for f in files] == want
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_processes_give_the_serial_results_bit_for_bit(serial_run, tmp_path, workers):
+    out = tmp_path / "p"
+    assert main(BENCH + ["--out", str(out), "--backend", "processes", "--workers",
+                         str(workers)]) == 0  # fmt: skip
+    assert_same_results(serial_run, out)
+
+
+def test_a_rerun_runs_only_the_missing_chunks(serial_run, tmp_path):
+    import shutil
+
+    out = tmp_path / "r"
+    shutil.copytree(serial_run, out)
+    lost = out / "chunks" / "greedy_touch" / "000004-000007.csv"
+    lost.unlink()
+    kept = {p: p.read_bytes() for p in (out / "chunks").glob("*/*.csv")}
+    assert main(BENCH + ["--out", str(out), "--backend", "processes", "--workers", "2"]) == 0
+    assert all(p.read_bytes() == b for p, b in kept.items())  # latencies too: not rerun
+    assert lost.exists()
+    assert_same_results(serial_run, out)
+
+
+def test_an_old_episodes_csv_is_adopted_as_chunks(serial_run, tmp_path):
+    import shutil
+
+    out = tmp_path / "old"
+    out.mkdir()
+    shutil.copy(serial_run / "config.json", out)
+    rows = read(serial_run / "episodes.csv")
+    with open(out / "episodes.csv", "w", newline="") as f:  # as earlier versions left it
+        w = csv.DictWriter(f, fieldnames=ROW_FIELDS)
+        w.writeheader()
+        w.writerows(r for r in rows if int(r["seed"]) < 5)
+    assert main(BENCH + ["--out", str(out)]) == 0
+    again = read(out / "episodes.csv")
+    assert [r for r in again if int(r["seed"]) < 5] == [r for r in rows if int(r["seed"]) < 5]
+    assert untimed(again) == untimed(rows)
+
+
+def test_mission7b_sides_go_by_match_index_across_chunks(tmp_path):
+    out = {}
+    for size in ("1", "4"):
+        out[size] = tmp_path / size
+        assert main(["benchmark", "--env", "mission7b_v0", "--policies", "hover", "--opponent",
+                     "hover", "--episodes", "4", "--seed-set", "dev", "--chunk-size", size,
+                     "--out", str(out[size]), "--quiet"]) == 0  # fmt: skip
+    rows = read(out["1"] / "episodes.csv")
+    assert [r["side"] for r in rows] == ["uav_0", "uav_1", "uav_0", "uav_1"]
+    assert rows == read(out["4"] / "episodes.csv")  # match rows hold no timing
+
+
+def test_ray_gives_the_serial_results_bit_for_bit(serial_run, tmp_path, ray_session):
+    out = tmp_path / "ray"
+    assert main(BENCH + ["--out", str(out), "--backend", "ray"]) == 0
+    assert_same_results(serial_run, out)
+
+
+def test_ray_checks_a_live_cluster_address(ray_session):
+    check_ray_address(ray_session.get_runtime_context().gcs_address)  # answers: no raise
