@@ -1,0 +1,93 @@
+"""Benchmark throughput on each backend: episodes/s against workers, and Ray's overhead.
+
+    python scripts/bench_backends.py [--env Intercept-v0] [--policy pfpn] [--episodes 2000]
+        [--chunk-size 32] [--workers 1,2] [--backends serial,processes,ray] [--repeat 1]
+
+Runs the same ``--episodes`` seeds of the dev set through
+:func:`iarc_gym.evaluation.backends.run_chunks` on each backend and worker count, the
+pool's or Ray's start included (what a user waits for), checks that every run gives the
+serial rows (the latency columns aside), and prints one line per run (wall time,
+episodes/s, speed-up over serial) and, per worker count, the ratio of Ray's wall time to
+the processes backend's. With ``--repeat R`` each figure is the best of R runs.
+
+``--noop`` replaces the episodes by a job that returns one empty row per seed at once:
+what remains is each backend's cost per chunk (start, scheduling, moving the rows back),
+printed as chunks/s, the figure that bounds how far a driver scales.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+
+TIMED = ("latency_mean_ms", "latency_p99_ms")
+
+
+def _untimed(rows):
+    """The rows without their timings, each value as its repr (so NaN equals NaN and
+    equal means the same bits, as in the CSV files)."""
+    return [{k: repr(v) for k, v in r.items() if k not in TIMED} for r in rows]
+
+
+def _noop(policy, seeds, first_index=0, progress=None):
+    """A job that runs nothing: one row per seed (the size of a real row, 18 values)."""
+    return [{"policy": policy, "seed": s, **{f"v{i}": 0.0 for i in range(16)}} for s in seeds]
+
+
+def main() -> None:
+    from iarc_gym.evaluation.backends import DEFAULT_CHUNK_SIZE, plan_chunks, run_chunks
+    from iarc_gym.evaluation.run import EpisodeJob
+    from iarc_gym.evaluation.seeds import seed_set
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--env", default="Intercept-v0")
+    ap.add_argument("--policy", default="pfpn")
+    ap.add_argument("--episodes", type=int, default=2000)
+    ap.add_argument("--chunk-size", type=int, default=DEFAULT_CHUNK_SIZE)
+    ap.add_argument("--workers", default="1,2", help="comma-separated worker counts")
+    ap.add_argument("--backends", default="serial,processes,ray")
+    ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--noop", action="store_true", help="time the backends' cost per chunk")
+    args = ap.parse_args()
+    workers = [int(w) for w in args.workers.split(",")]
+    backends = args.backends.split(",")
+    job = _noop if args.noop else EpisodeJob(env=args.env, batch=args.chunk_size)
+    chunks = plan_chunks([args.policy], seed_set("dev", args.episodes), args.chunk_size)
+    job(args.policy, list(chunks[0].seeds[:1]))  # compile (cached) before timing
+    what = "no-op job" if args.noop else f"{args.env}, {args.policy}"
+    print(f"{what}: {args.episodes} episodes in {len(chunks)} chunks of "
+          f"{args.chunk_size}; {os.cpu_count()} CPUs, load average "
+          f"{os.getloadavg()[0]:.1f}")  # fmt: skip
+    reference, walls = None, {}
+    for backend in backends:
+        for w in [None] if backend == "serial" else workers:
+            best = float("inf")
+            for _ in range(args.repeat):
+                t0 = time.perf_counter()
+                out = sorted(((c.first_index, rows) for c, rows in
+                              run_chunks(job, chunks, backend=backend, workers=w)),
+                             key=lambda x: x[0])  # fmt: skip
+                best = min(best, time.perf_counter() - t0)
+                rows = _untimed([r for _, rs in out for r in rs])
+                reference = reference or rows
+                if rows != reference:
+                    raise SystemExit(f"{backend} with {w} workers gave other rows than serial")
+            walls[backend, w] = best
+            base = walls.get(("serial", None))
+            speed = f", x{base / best:.2f} serial" if base else ""
+            print(f"{backend:10s} workers {w or 1:3d}: {best:8.2f} s, "
+                  f"{args.episodes / best:8.1f} episodes/s, {len(chunks) / best:8.1f} "
+                  f"chunks/s{speed}")  # fmt: skip
+    for w in workers:
+        if ("ray", w) in walls and ("processes", w) in walls:
+            ratio = walls["ray", w] / walls["processes", w]
+            print(f"ray / processes wall time, {w} workers: {ratio:.3f} "
+                  f"({100 * (ratio - 1):+.1f}%)")  # fmt: skip
+    print("every run gave the serial rows")
+
+
+if __name__ == "__main__":
+    main()
