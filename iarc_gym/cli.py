@@ -3,7 +3,9 @@
 iarc-gym demo [--policy pfpn] [--seed 0] [--rules firmware] [--out demo.mp4]
 iarc-gym reproduce-thesis [--out baselines/thesis] [--target-speed 1.5] [--seed 0] [--quiet]
 iarc-gym versus --blue POLICY --red POLICY --episodes N [--out versus]
-iarc-gym benchmark --policies A,B --episodes N --seed-set eval --out DIR
+iarc-gym benchmark --policies A,B --episodes N --seed-set eval --out DIR [--backend ray]
+iarc-gym train --algo ppo --env iarc_gym/Intercept-v0 --out DIR
+iarc-gym tune --algo ppo --env iarc_gym/Intercept-v0 --samples 8 --steps 200000 --out DIR
 iarc-gym sim-vehicle --personality arducopter --port 14550
 iarc-gym fly --connect URL --policy NAME --allow-actuation [--hil]
 """
@@ -191,8 +193,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_mavlink(sub)
     from iarc_gym.training.train import add_parser as add_train
+    from iarc_gym.training.tune import add_parser as add_tune
 
     add_train(sub)
+    add_tune(sub)
     return ap
 
 

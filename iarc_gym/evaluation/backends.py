@@ -38,7 +38,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 __all__ = ["BACKENDS", "CONNECT_TIMEOUT_S", "DEFAULT_CHUNK_SIZE", "Chunk", "ChunkStore",
-           "RAY_HINT", "check_ray_address", "plan_chunks", "run_chunks"]  # fmt: skip
+           "RAY_HINT", "check_ray_address", "connect_ray", "plan_chunks", "run_chunks"]  # fmt: skip
 
 BACKENDS = ("serial", "processes", "ray")
 """The engines that run chunks."""
@@ -274,8 +274,12 @@ CLIENT_PROBE = "/ray.rpc.RayletDriver/ClusterInfo"
 
 def _grpc_answer(target: str, method: str, timeout: float) -> str | None:
     """None when the gRPC server at ``target`` serves ``method`` (an empty request answered,
-    or refused for want of a token or for its content), else why not."""
-    import grpc
+    or refused for want of a token or for its content), else why not; None without the
+    ``grpcio`` package (then the TCP connection alone was checked)."""
+    try:
+        import grpc
+    except ImportError:
+        return None
 
     dead = (grpc.StatusCode.UNIMPLEMENTED, grpc.StatusCode.UNAVAILABLE,
             grpc.StatusCode.DEADLINE_EXCEEDED)  # fmt: skip
@@ -289,7 +293,7 @@ def _grpc_answer(target: str, method: str, timeout: float) -> str | None:
     return None
 
 
-def _connect_ray(workers: int | None, address: str | None):
+def connect_ray(workers: int | None, address: str | None):
     """The ray module, connected: to ``address`` (or ``$RAY_ADDRESS``), to the Ray this
     process already runs, or to a new local Ray of ``workers`` CPUs. Returns (ray, whether
     this call started the connection)."""
@@ -315,7 +319,7 @@ def _connect_ray(workers: int | None, address: str | None):
 
 
 def _run_ray(job, chunks, workers, address, progress):
-    ray, started = _connect_ray(workers, address)
+    ray, started = connect_ray(workers, address)
     try:
         task = ray.remote(num_cpus=1, max_retries=1)(_in_worker)
         job_ref = ray.put(job)

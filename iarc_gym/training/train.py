@@ -156,17 +156,21 @@ def train(env_id: str, algo: str = "ppo", *, seed: int = 0, out: str | Path = "r
           env_kwargs: dict[str, Any] | None = None, hyperparams: str | Path | None = None,
           eval_episodes: int = 16, n_evals: int = 10, progress: bool = True,
           torch_threads: int = 1, bc: str | None = None,
-          bc_params=None) -> Path:  # fmt: skip
+          bc_params=None, overrides: dict[str, Any] | None = None,
+          on_eval=None) -> Path:  # fmt: skip
     """Train ``algo`` on ``env_id`` (module docstring); returns the model's path. With
     ``bc`` (an expert policy's name) the actor is first cloned from it
-    (:mod:`iarc_gym.training.imitation`, ``bc_params``), and ``steps=0`` keeps the clone."""
+    (:mod:`iarc_gym.training.imitation`, ``bc_params``), and ``steps=0`` keeps the clone.
+    ``overrides`` replace entries of the hyperparameter file's (a tuner's trial);
+    ``on_eval(model, steps, mean_return)`` is called after each evaluation during
+    training (``n_evals`` of them)."""
     if algo not in ("ppo", "sac", "maskable_ppo"):
         raise ValueError(f"algo must be ppo, sac or maskable_ppo, got {algo!r}")
     if not isinstance(seed, int) or not 0 <= seed < 100:
         raise ValueError(f"seed must be an int in [0, 100), got {seed!r}")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    hp = load_hyperparams(algo, env_id, hyperparams)
+    hp = {**load_hyperparams(algo, env_id, hyperparams), **dict(overrides or {})}
     n_envs = int(n_envs or hp.get("n_envs", 8))
     steps = int(float(hp.get("n_timesteps", 100_000)) if steps is None else steps)
     if steps < (0 if bc else 1):
@@ -225,7 +229,8 @@ def train(env_id: str, algo: str = "ppo", *, seed: int = 0, out: str | Path = "r
     callbacks = CallbackList([
         CheckpointCallback(max(1, steps // 5 // n_slots), str(out / "checkpoints"), "model"),
         Eval(eval_env, n_eval_episodes=eval_episodes, eval_freq=every,
-             log_path=str(out / "eval"), deterministic=True, verbose=0),
+             log_path=str(out / "eval"), deterministic=True, verbose=0,
+             callback_after_eval=None if on_eval is None else _after_eval(on_eval)),
     ])  # fmt: skip
     if steps > 0:
         model.learn(steps, callback=callbacks, progress_bar=progress)
@@ -250,6 +255,18 @@ def train(env_id: str, algo: str = "ppo", *, seed: int = 0, out: str | Path = "r
     (out / "card.json").write_text(json.dumps(card, indent=2) + "\n")
     _curve(out)
     return path
+
+
+def _after_eval(on_eval):
+    """An SB3 callback that hands each evaluation's mean return to ``on_eval``."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class AfterEval(BaseCallback):
+        def _on_step(self) -> bool:
+            on_eval(self.model, int(self.num_timesteps), float(self.parent.last_mean_reward))
+            return True
+
+    return AfterEval()
 
 
 def _curve(out: Path) -> Path | None:
