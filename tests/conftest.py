@@ -3,7 +3,10 @@
 With ``IARC_GYM_REQUIRE_ALL=1`` in the environment (CI sets it, with every extra
 installed) a skipped test or a skipped module is reported as a failure, so that a missing
 dependency cannot pass CI by skipping its tests. Only tests marked ``sitl`` (they need a
-real autopilot SITL, opt in through ``IARC_GYM_SITL_URL``) may still skip.
+real autopilot SITL, opt in through ``IARC_GYM_SITL_URL``) may still skip, and tests
+marked ``rllib`` where RLlib cannot be installed: it pins gymnasium 1.2.2, so with a newer
+gymnasium they skip (CI runs the suite a second time on gymnasium 1.2.2 with
+``iarc-gym[rllib]``, where they must run).
 """
 
 from __future__ import annotations
@@ -21,10 +24,27 @@ def require_all() -> bool:
     return os.environ.get(REQUIRE_ALL, "").strip() not in ("", "0")
 
 
+RLLIB_GYMNASIUM = "1.2.2"
+"""The gymnasium release RLlib pins."""
+
+
 def pytest_configure(config):
     config.addinivalue_line(
         "markers", "sitl: needs a real autopilot SITL at the address in IARC_GYM_SITL_URL"
     )
+    config.addinivalue_line(
+        "markers", f"rllib: needs ray[rllib], which pins gymnasium {RLLIB_GYMNASIUM}"
+    )
+
+
+def may_skip(item) -> bool:
+    """Whether a skip of ``item`` is allowed with IARC_GYM_REQUIRE_ALL: a ``sitl`` test,
+    or an ``rllib`` test under a gymnasium other than the one RLlib pins."""
+    if item.get_closest_marker(MAY_SKIP) is not None:
+        return True
+    if item.get_closest_marker("rllib") is not None:
+        return _newer_gymnasium()
+    return False
 
 
 def pytest_report_header(config):
@@ -51,12 +71,7 @@ def _fail_skip(report, what: str) -> None:
 def pytest_runtest_makereport(item, call):
     outcome = yield
     report = outcome.get_result()
-    if (
-        report.skipped
-        and not hasattr(report, "wasxfail")
-        and require_all()
-        and item.get_closest_marker(MAY_SKIP) is None
-    ):
+    if report.skipped and not hasattr(report, "wasxfail") and require_all() and not may_skip(item):
         _fail_skip(report, "the test")
 
 
@@ -66,6 +81,12 @@ def pytest_make_collect_report(collector):
     report = outcome.get_result()
     if report.skipped and require_all():
         _fail_skip(report, f"collecting {collector.nodeid or collector.name}")
+
+
+def _newer_gymnasium() -> bool:
+    import gymnasium
+
+    return gymnasium.__version__ != RLLIB_GYMNASIUM
 
 
 def pytest_sessionfinish(session, exitstatus):
@@ -79,7 +100,9 @@ def pytest_sessionfinish(session, exitstatus):
     left = [
         r
         for r in reporter.stats.get("skipped", [])
-        if not hasattr(r, "wasxfail") and MAY_SKIP not in getattr(r, "keywords", {})
+        if not hasattr(r, "wasxfail")
+        and MAY_SKIP not in getattr(r, "keywords", {})
+        and not ("rllib" in getattr(r, "keywords", {}) and _newer_gymnasium())
     ]
     if left:
         reporter.write("\n")

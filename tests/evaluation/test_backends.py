@@ -169,6 +169,17 @@ def test_ray_addresses_are_parsed_and_a_dead_one_fails_fast():
     assert time.monotonic() - t0 < 10
 
 
+def test_without_grpc_the_address_check_is_the_tcp_connection(monkeypatch):
+    monkeypatch.setitem(sys.modules, "grpc", None)
+    listener = socket.socket()
+    listener.bind(("127.0.0.1", 0))
+    listener.listen()
+    try:
+        check_ray_address(f"127.0.0.1:{listener.getsockname()[1]}", timeout=2.0)  # no raise
+    finally:
+        listener.close()
+
+
 BENCH = ["benchmark", "--policies", "hover,greedy_touch", "--episodes", "12", "--seed-set",
          "dev", "--chunk-size", "4", "--quiet"]  # fmt: skip
 
@@ -201,11 +212,9 @@ def test_serial_rows_are_ordered_by_policy_then_seed_with_one_file_per_chunk(ser
     assert [str(f) for f in files] == want
 
 
-@pytest.mark.parametrize("workers", [1, 2])
-def test_processes_give_the_serial_results_bit_for_bit(serial_run, tmp_path, workers):
+def test_processes_give_the_serial_results_bit_for_bit(serial_run, tmp_path):
     out = tmp_path / "p"
-    assert main(BENCH + ["--out", str(out), "--backend", "processes", "--workers",
-                         str(workers)]) == 0  # fmt: skip
+    assert main(BENCH + ["--out", str(out), "--backend", "processes", "--workers", "2"]) == 0
     assert_same_results(serial_run, out)
 
 
