@@ -1,0 +1,116 @@
+"""RLlib (new API stack): the suite's envs registered by name, and PPO configurations.
+
+- :data:`MISSION7A` (``"iarc_gym_rllib/Mission7a-v0"``): Mission7a-v0 through its native
+  vector env. With ``gym_env_vectorize_mode="vector_entry_point"`` and
+  ``num_envs_per_env_runner=N`` each env runner steps one batched env of N worlds
+  (``gym.make_vec(..., vectorization_mode="vector_entry_point")``), whose
+  ``AutoresetMode.NEXT_STEP`` is the auto-reset RLlib's env runner expects; with
+  ``"sync"`` it steps N single envs.
+- :data:`MISSION7B` (``"iarc_gym_rllib/mission7b_v0"``): the PettingZoo parallel env
+  ``mission7b_v0`` through RLlib's ``ParallelPettingZooEnv``: two agents, ``uav_0`` and
+  ``uav_1``, zero-sum by score.
+
+The env config (``.environment(env, env_config={...})``) holds the env's keyword
+arguments. :func:`register_envs` registers both (call it in the driver; RLlib carries
+the registrations to its workers). :func:`mission7a_ppo` and :func:`mission7b_self_play`
+build PPO configurations: the second maps both agents to one shared module, so the
+policy plays itself from either side.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+__all__ = ["MISSION7A", "MISSION7B", "SHARED", "RLLIB_HINT", "make_mission7a", "make_mission7b",
+           "register_envs", "mission7a_ppo", "mission7b_self_play"]  # fmt: skip
+
+MISSION7A = "iarc_gym_rllib/Mission7a-v0"
+MISSION7B = "iarc_gym_rllib/mission7b_v0"
+SHARED = "shared"
+"""The module both Mission 7b agents act with in self-play."""
+
+RLLIB_HINT = "RLlib needs ray[rllib] (which pins gymnasium 1.2.2): pip install 'iarc-gym[rllib]'"
+
+
+def make_mission7a(config: dict[str, Any] | None = None):
+    """Mission7a-v0 for RLlib: the native vector env of ``config["num_envs"]`` worlds when
+    the key is there (RLlib's ``vector_entry_point`` mode), else one single env; the other
+    keys are the env's keyword arguments."""
+    import gymnasium as gym
+
+    import iarc_gym  # noqa: F401  (registers the ids in this worker)
+
+    kw = dict(config or {})
+    n = kw.pop("num_envs", None)
+    if n is None:
+        return gym.make("iarc_gym/Mission7a-v0", **kw)
+    return gym.make_vec("iarc_gym/Mission7a-v0", num_envs=int(n),
+                        vectorization_mode="vector_entry_point", **kw)  # fmt: skip
+
+
+def make_mission7b(config: dict[str, Any] | None = None):
+    """``mission7b_v0.parallel_env(**config)`` as an RLlib ``MultiAgentEnv``
+    (``ParallelPettingZooEnv``)."""
+    from ray.rllib.env.wrappers.pettingzoo_env import ParallelPettingZooEnv
+
+    from ..multiagent import mission7b_v0
+
+    return ParallelPettingZooEnv(mission7b_v0.parallel_env(**dict(config or {})))
+
+
+def register_envs() -> None:
+    """Register :data:`MISSION7A` and :data:`MISSION7B` with RLlib (``ImportError`` naming
+    the extra without RLlib)."""
+    try:
+        from ray.tune.registry import register_env
+    except ImportError:
+        raise ImportError(RLLIB_HINT) from None
+    register_env(MISSION7A, make_mission7a)
+    register_env(MISSION7B, make_mission7b)
+
+
+def _ppo():
+    try:
+        from ray.rllib.algorithms.ppo import PPOConfig
+    except ImportError:
+        raise ImportError(RLLIB_HINT) from None
+    return PPOConfig()
+
+
+def mission7a_ppo(*, num_env_runners: int = 0, num_envs_per_env_runner: int = 64,
+                  env_config: dict[str, Any] | None = None, seed: int = 0,
+                  rollout_fragment_length: int = 32):  # fmt: skip
+    """A PPO configuration on :data:`MISSION7A`: ``num_env_runners`` runners (0: the
+    driver's own) of one native vector env of ``num_envs_per_env_runner`` worlds each;
+    a train batch is one fragment of every world of every runner."""
+    register_envs()
+    runners = max(1, num_env_runners)
+    return (
+        _ppo()
+        .environment(MISSION7A, env_config=dict(env_config or {}))
+        .env_runners(num_env_runners=num_env_runners,
+                     num_envs_per_env_runner=num_envs_per_env_runner,
+                     gym_env_vectorize_mode="vector_entry_point",
+                     rollout_fragment_length=rollout_fragment_length)
+        .training(train_batch_size_per_learner=rollout_fragment_length
+                  * num_envs_per_env_runner * runners)
+        .debugging(seed=seed)
+    )  # fmt: skip
+
+
+def mission7b_self_play(*, num_env_runners: int = 0, env_config: dict[str, Any] | None = None,
+                        seed: int = 0):  # fmt: skip
+    """A PPO configuration on :data:`MISSION7B` where both agents act with the one module
+    :data:`SHARED` (self-play: the policy learns from both seats of every match)."""
+    register_envs()
+    return (
+        _ppo()
+        .environment(MISSION7B, env_config=dict(env_config or {}))
+        .env_runners(num_env_runners=num_env_runners)
+        .multi_agent(policies={SHARED}, policy_mapping_fn=_to_shared)
+        .debugging(seed=seed)
+    )
+
+
+def _to_shared(agent_id, episode, **kwargs) -> str:
+    return SHARED

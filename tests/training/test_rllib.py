@@ -1,0 +1,79 @@
+"""RLlib's faces of the suite: Mission7a-v0 through its native vector env, mission7b_v0
+through ParallelPettingZooEnv with one shared module, one PPO iteration. Marked rllib:
+they need ray[rllib], which pins gymnasium 1.2.2 (tests/conftest.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.rllib
+RLLIB_GYMNASIUM = "1.2.2"
+
+
+@pytest.fixture(scope="module")
+def rllib(ray_session):
+    import gymnasium
+
+    if gymnasium.__version__ != RLLIB_GYMNASIUM:
+        pytest.skip(f"RLlib pins gymnasium {RLLIB_GYMNASIUM}; this is {gymnasium.__version__}")
+    return pytest.importorskip("ray.rllib")
+
+
+def test_mission7a_is_made_as_its_native_vector_env_or_one_env(rllib):
+    from gymnasium.vector import AutoresetMode
+
+    from iarc_gym.training.rllib import make_mission7a
+
+    v = make_mission7a({"num_envs": 3, "rules": "thesis"})
+    assert v.num_envs == 3 and v.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+    assert type(v.unwrapped).__module__.startswith("iarc_gym.")  # not a sync of 3 envs
+    obs, _ = v.reset(seed=[0, 1, 2])
+    single = make_mission7a({"rules": "thesis"})
+    o1, _ = single.reset(seed=1)
+    np.testing.assert_array_equal(obs[1], o1)  # world 1 of the batch is the env of seed 1
+    v.close()
+    single.close()
+
+
+def test_the_env_runner_steps_one_batched_env(rllib):
+    from ray.rllib.env.single_agent_env_runner import SingleAgentEnvRunner
+
+    from iarc_gym.training.rllib import mission7a_ppo
+
+    runner = SingleAgentEnvRunner(config=mission7a_ppo(num_envs_per_env_runner=4))
+    assert runner.num_envs == 4
+    assert type(runner.env.unwrapped).__module__.startswith("iarc_gym.")
+    episodes = runner.sample(num_timesteps=40, random_actions=True)
+    assert sum(len(e) for e in episodes) >= 40
+    assert all(e.get_observations(-1).shape == (115,) for e in episodes)
+    runner.stop()
+
+
+def test_mission7b_self_play_maps_both_agents_to_one_module(rllib):
+    from ray.rllib.env.multi_agent_env_runner import MultiAgentEnvRunner
+
+    from iarc_gym.training.rllib import SHARED, make_mission7b, mission7b_self_play
+
+    env = make_mission7b()
+    assert set(env.possible_agents) == {"uav_0", "uav_1"}
+    runner = MultiAgentEnvRunner(config=mission7b_self_play())
+    episodes = runner.sample(num_timesteps=20, random_actions=True)
+    modules = {e.module_for(a) for e in episodes for a in e.agent_ids}
+    agents = {a for e in episodes for a in e.agent_ids}
+    assert modules == {SHARED} and agents == {"uav_0", "uav_1"}
+    runner.stop()
+
+
+def test_one_ppo_iteration_on_the_vector_env(rllib):
+    from iarc_gym.training.rllib import mission7a_ppo
+
+    cfg = mission7a_ppo(num_envs_per_env_runner=4, rollout_fragment_length=16).training(
+        minibatch_size=32, num_epochs=1
+    )
+    algo = cfg.build_algo()
+    try:
+        result = algo.train()
+    finally:
+        algo.stop()
+    assert result["env_runners"]["num_env_steps_sampled"] >= 64
