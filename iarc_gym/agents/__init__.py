@@ -22,7 +22,7 @@ from typing import Any
 from .laws import POLICY_LAWS, GuidancePolicy
 from .scripted import GreedyTouchPolicy, HoverPolicy, RandomPolicy, X8VelocityPD
 
-__all__ = ["make", "names", "register"]
+__all__ = ["make", "names", "register", "registered_names"]
 
 _REGISTRY: dict[str, Callable[..., Any]] = {
     "greedy_touch": GreedyTouchPolicy,
@@ -80,6 +80,12 @@ def register(name: str, factory: Callable[..., Any], envs: tuple[str, ...] = MIS
     the env ids it drives (for :func:`names`)."""
     _REGISTRY[name] = factory
     _ENVS[name] = tuple(envs)
+
+
+def registered_names() -> list[str]:
+    """The names of the registered policies (scripted, or added by :func:`register`), not
+    the shipped learned ones."""
+    return sorted(_REGISTRY)
 
 
 def names(env_id: str | None = None) -> list[str]:

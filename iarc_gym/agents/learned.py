@@ -10,6 +10,11 @@ runs whatever they were made to run. So:
 - the algorithm comes from the card (``card.json`` beside the file, or ``<stem>.json``),
   or from ``algo=``: never by trying one algorithm after another.
 
+A card whose algorithm is ``rllib_ppo`` names an RLlib policy instead: the folder holds
+``module/``, an RLlib ``RLModule`` checkpoint (it holds pickled objects too), and the
+card's ``sha256`` is :func:`tree_sha256` of that folder; it acts with the mode of its
+action distribution, clipped to its action space (``pip install 'iarc-gym[rllib]'``).
+
 The card also names the env id and keyword arguments the policy was trained with; a
 policy refuses an env whose observation has another size. A card with a ``residual``
 entry (``{"base": NAME, "scale": S}``, :mod:`iarc_gym.agents.residual`) makes the policy
@@ -36,6 +41,8 @@ __all__ = [
     "shipped_dir",
     "shipped_card",
     "file_sha256",
+    "tree_sha256",
+    "RLLIB_ALGOS",
 ]
 
 ALGOS = {
@@ -46,6 +53,9 @@ ALGOS = {
     "maskable_ppo": ("sb3_contrib", "MaskablePPO"),
 }
 """Algorithm names of the cards, and the class each one loads with."""
+
+RLLIB_ALGOS = ("rllib_ppo",)
+"""Algorithm names of the cards of RLlib policies (an ``RLModule`` in ``module/``)."""
 
 TRUST_HINT = (
     "a Stable-Baselines3 .zip holds pickled Python objects and loading one can run "
@@ -80,6 +90,44 @@ def file_sha256(path: Path) -> str:
     return h.hexdigest()
 
 
+def tree_sha256(folder: Path) -> str:
+    """The SHA-256 of a folder: of each file's path (relative, '/'-separated) and SHA-256,
+    in sorted order, one ``path sha256`` line each; hex."""
+    folder = Path(folder)
+    lines = [f"{p.relative_to(folder).as_posix()} {file_sha256(p)}\n"
+             for p in sorted(folder.rglob("*")) if p.is_file()]  # fmt: skip
+    return hashlib.sha256("".join(lines).encode()).hexdigest()
+
+
+class RLlibModel:
+    """An RLlib ``RLModule`` checkpoint with the part of Stable-Baselines3's model
+    interface a :class:`LearnedPolicy` uses: ``observation_space``, ``action_space`` and
+    ``predict(obs, deterministic)`` (the distribution's mode, or a sample, clipped to the
+    action space)."""
+
+    def __init__(self, folder: Path) -> None:
+        try:
+            from ray.rllib.core.rl_module.rl_module import RLModule
+        except ImportError:
+            raise ImportError(
+                "an RLlib policy needs ray[rllib]: pip install 'iarc-gym[rllib]'"
+            ) from None
+        self.module = RLModule.from_checkpoint(str(folder))
+        self.observation_space = self.module.observation_space
+        self.action_space = self.module.action_space
+        self._dist = self.module.get_inference_action_dist_cls()
+
+    def predict(self, obs, deterministic: bool = True):
+        import torch
+
+        with torch.no_grad():
+            out = self.module.forward_inference({"obs": torch.as_tensor(obs, dtype=torch.float32)})
+            dist = self._dist.from_logits(out["action_dist_inputs"])
+            act = (dist.to_deterministic() if deterministic else dist).sample().numpy()
+        low, high = self.action_space.low, self.action_space.high
+        return np.clip(act, low, high).astype(self.action_space.dtype), None
+
+
 def _algo_class(name: str):
     if name not in ALGOS:
         raise ValueError(f"unknown algorithm {name!r}; valid algorithms: {', '.join(ALGOS)}")
@@ -109,13 +157,16 @@ def load_model(spec: str | Path, *, trust: bool = False, algo: str | None = None
     if spec in shipped_names():
         folder = shipped_dir() / spec
         card = json.loads((folder / "card.json").read_text())
-        path = folder / "model.zip"
-        digest = file_sha256(path)
+        rllib = card.get("algorithm") in RLLIB_ALGOS
+        path = folder / ("module" if rllib else "model.zip")
+        digest = tree_sha256(path) if rllib else file_sha256(path)
         if digest != card.get("sha256"):
             raise ValueError(
                 f"the shipped policy {spec!r} does not match its card's SHA-256 "
                 f"({digest[:12]}... != {str(card.get('sha256'))[:12]}...); refusing to load it"
             )
+        if rllib:
+            return RLlibModel(path), card
         return _algo_class(card["algorithm"]).load(str(path), device="cpu"), card
     path = Path(spec)
     if not path.is_file():

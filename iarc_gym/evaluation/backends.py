@@ -9,7 +9,10 @@ rerun skips what is stored (resume) and an interrupted run loses at most the chu
 flight. The grid does not depend on the backend or on the number of workers, and a
 chunk's rows depend on its seeds only, so every backend and worker count gives the same
 rows, bit for bit, as the serial run (the ``latency_*`` columns aside: they are wall-time
-measurements).
+measurements). Learned policies run torch on one thread in every backend, since a matrix
+product's rounding may depend on the thread count and on the batch: a rerun that fills
+the gaps of a partly stored chunk runs a smaller batch, which for a learned policy may
+move the last bits of those episodes (scripted policies decide world by world).
 
 Backends (:data:`BACKENDS`):
 
@@ -149,16 +152,31 @@ class ChunkStore:
         return out
 
 
+def _one_torch_thread(policy: str) -> None:
+    """Run torch on one thread when ``policy`` is a learned one (or torch is loaded): in
+    every backend alike, since a matrix product's rounding may depend on the thread
+    count, and the workers share the machine's cores."""
+    import sys
+
+    from .. import agents
+    from .run import NO_UAV
+
+    if "torch" not in sys.modules and policy in agents.registered_names() + [NO_UAV]:
+        return
+    try:
+        import torch
+    except ImportError:  # a learned policy will say it needs torch
+        return
+    torch.set_num_threads(1)
+
+
 def _in_worker(job: Callable, chunk: Chunk) -> list[dict]:
-    """Run ``chunk`` in a worker process: one thread for the compiled kernels and torch,
-    since the workers share the machine's cores."""
+    """Run ``chunk`` in a worker process: one thread for the compiled kernels (they run
+    world by world, so the thread count changes no result) and for torch."""
     import numba
 
     numba.set_num_threads(1)
-    import sys
-
-    if "torch" in sys.modules:
-        sys.modules["torch"].set_num_threads(1)
+    _one_torch_thread(chunk.policy)
     return job(chunk.policy, list(chunk.seeds), chunk.first_index)
 
 
@@ -191,6 +209,7 @@ def run_chunks(job: Callable, chunks: Sequence[Chunk], *, backend: str = "serial
         return
     if backend == "serial":
         for c in chunks:
+            _one_torch_thread(c.policy)
             yield c, job(c.policy, list(c.seeds), c.first_index, progress=progress)
     elif backend == "processes":
         yield from _run_processes(job, chunks, workers or os.cpu_count() or 1, progress)

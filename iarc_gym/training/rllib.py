@@ -14,7 +14,9 @@ The env config (``.environment(env, env_config={...})``) holds the env's keyword
 arguments. :func:`register_envs` registers both (call it in the driver; RLlib carries
 the registrations to its workers). :func:`mission7a_ppo` and :func:`mission7b_self_play`
 build PPO configurations: the second maps both agents to one shared module, so the
-policy plays itself from either side.
+policy plays itself from either side. :func:`save_policy` writes a trained module with
+its card, the layout of a shipped policy (``iarc_gym/policies/<name>/``), so that it
+loads by name like the Stable-Baselines3 ones (:mod:`iarc_gym.agents.learned`).
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from __future__ import annotations
 from typing import Any
 
 __all__ = ["MISSION7A", "MISSION7B", "SHARED", "RLLIB_HINT", "make_mission7a", "make_mission7b",
-           "register_envs", "mission7a_ppo", "mission7b_self_play"]  # fmt: skip
+           "register_envs", "mission7a_ppo", "mission7b_self_play", "save_policy"]  # fmt: skip
 
 MISSION7A = "iarc_gym_rllib/Mission7a-v0"
 MISSION7B = "iarc_gym_rllib/mission7b_v0"
@@ -114,3 +116,40 @@ def mission7b_self_play(*, num_env_runners: int = 0, env_config: dict[str, Any] 
 
 def _to_shared(agent_id, episode, **kwargs) -> str:
     return SHARED
+
+
+ENV_IDS = {MISSION7A: "iarc_gym/Mission7a-v0", MISSION7B: "mission7b_v0"}
+
+
+def save_policy(algo, out, *, module_id: str | None = None, steps: int | None = None,
+                extra: dict[str, Any] | None = None):  # fmt: skip
+    """Write ``algo``'s module ``module_id`` (default: the single-agent module, or
+    :data:`SHARED` for self-play) to ``out/module/`` and its card to ``out/card.json``
+    (algorithm ``rllib_ppo``, the env id and keyword arguments, the steps, the folder's
+    :func:`~iarc_gym.agents.learned.tree_sha256`, versions; ``extra`` entries added).
+    Returns ``out``."""
+    import json
+    import platform
+    import shutil
+    from pathlib import Path
+
+    import ray
+    from ray.rllib.core import DEFAULT_MODULE_ID
+
+    from ..agents.learned import tree_sha256
+
+    cfg = algo.config
+    if cfg.env not in ENV_IDS:
+        raise ValueError(f"save_policy saves policies of {', '.join(ENV_IDS)}, not {cfg.env!r}")
+    if module_id is None:
+        module_id = SHARED if cfg.env == MISSION7B else DEFAULT_MODULE_ID
+    out = Path(out)
+    shutil.rmtree(out / "module", ignore_errors=True)
+    out.mkdir(parents=True, exist_ok=True)
+    algo.get_module(module_id).save_to_path(str(out / "module"))
+    card = {"algorithm": "rllib_ppo", "env_id": ENV_IDS[cfg.env],
+            "env_kwargs": dict(cfg.env_config), "module_id": module_id, "steps": steps,
+            "seed": cfg.seed, "ray": ray.__version__, "python": platform.python_version(),
+            "sha256": tree_sha256(out / "module"), **dict(extra or {})}  # fmt: skip
+    (out / "card.json").write_text(json.dumps(card, indent=2, default=str) + "\n")
+    return out

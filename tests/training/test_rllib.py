@@ -65,8 +65,13 @@ def test_mission7b_self_play_maps_both_agents_to_one_module(rllib):
     runner.stop()
 
 
-def test_one_ppo_iteration_on_the_vector_env(rllib):
-    from iarc_gym.training.rllib import mission7a_ppo
+def test_a_trained_policy_is_saved_with_its_card_and_loads_by_name(rllib, tmp_path,
+                                                                   monkeypatch):  # fmt: skip
+    import gymnasium as gym
+
+    from iarc_gym import agents
+    from iarc_gym.agents import learned
+    from iarc_gym.training.rllib import mission7a_ppo, save_policy
 
     cfg = mission7a_ppo(num_envs_per_env_runner=4, rollout_fragment_length=16).training(
         minibatch_size=32, num_epochs=1
@@ -74,6 +79,24 @@ def test_one_ppo_iteration_on_the_vector_env(rllib):
     algo = cfg.build_algo()
     try:
         result = algo.train()
+        assert result["env_runners"]["num_env_steps_sampled"] >= 64
+        shipped = tmp_path / "policies"
+        save_policy(algo, shipped / "rllib_test", steps=64)
     finally:
         algo.stop()
-    assert result["env_runners"]["num_env_steps_sampled"] >= 64
+    monkeypatch.setattr(learned, "shipped_dir", lambda: shipped)
+    assert "rllib_test" in agents.names("iarc_gym/Mission7a-v0")
+    venv = gym.make_vec(
+        "iarc_gym/Mission7a-v0", num_envs=3, vectorization_mode="vector_entry_point"
+    )
+    obs, _ = venv.reset(seed=[0, 1, 2])
+    act = agents.make("rllib_test", venv)
+    a = act(obs)
+    assert a.shape == (3, 3) and np.all(np.abs(a) <= 1) and np.array_equal(a, act(obs))
+    one = act(obs[1])  # one world alone: the same action, to float32's last bits (torch's
+    assert one.shape == (3,)  # matrix product of 1 row may round otherwise than of 3)
+    np.testing.assert_allclose(one, a[1], rtol=1e-5, atol=1e-7)
+    (shipped / "rllib_test" / "module" / "extra").write_text("tampered")
+    with pytest.raises(ValueError, match="SHA-256"):
+        agents.make("rllib_test", venv)
+    venv.close()
