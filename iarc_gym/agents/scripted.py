@@ -41,6 +41,8 @@ class RandomPolicy:
     def __init__(self, env, seed: int | None = 0) -> None:
         self.rng = np.random.default_rng(seed)
         space = getattr(env, "single_action_space", None) or env.action_space
+        if callable(space):  # a PettingZoo env: each agent's space
+            space = space(env.possible_agents[0])
         self.width = int(space.shape[-1])
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
