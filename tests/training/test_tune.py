@@ -36,7 +36,18 @@ def test_search_spaces_are_checked(ray_session):
             parse_space(bad)
 
 
+def test_tune_without_ray_names_the_extra(tmp_path, capsys, monkeypatch):
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda n, *a: None if n == "ray" else real(n, *a))  # fmt: skip
+    assert main(["tune", "--env", "iarc_gym/Intercept-v0", "--out", str(tmp_path / "t")]) == 2
+    assert "pip install 'iarc-gym[ray]'" in capsys.readouterr().err
+
+
 def test_bad_tune_arguments_exit_2(tmp_path, capsys):
+    pytest.importorskip("ray")
     bad = tmp_path / "space.yml"
     bad.write_text("learning_rate: {normal: [0, 1]}\n")
     assert main(["tune", "--env", "iarc_gym/Intercept-v0", "--space", str(bad),
