@@ -23,6 +23,8 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 __all__ = ["MISSION7A", "MISSION7B", "SHARED", "RLLIB_HINT", "make_mission7a", "make_mission7b",
            "register_envs", "mission7a_ppo", "mission7b_self_play", "save_policy"]  # fmt: skip
 
@@ -52,12 +54,54 @@ def make_mission7a(config: dict[str, Any] | None = None):
 
 def make_mission7b(config: dict[str, Any] | None = None):
     """``mission7b_v0.parallel_env(**config)`` as an RLlib ``MultiAgentEnv``
-    (``ParallelPettingZooEnv``)."""
+    (``ParallelPettingZooEnv``). A ``residual`` entry ``{"base": NAME, "scale": S}``
+    makes each agent's action a residual on the policy ``NAME`` in its seat,
+    ``clip(base(obs) + S * clip(action, -1, 1))`` (:mod:`iarc_gym.agents.residual`)."""
     from ray.rllib.env.wrappers.pettingzoo_env import ParallelPettingZooEnv
 
     from ..multiagent import mission7b_v0
 
-    return ParallelPettingZooEnv(mission7b_v0.parallel_env(**dict(config or {})))
+    kw = dict(config or {})
+    residual = kw.pop("residual", None)
+    env = mission7b_v0.parallel_env(**kw)
+    if residual is not None:
+        env = ResidualParallel(env, residual.get("base"), residual.get("scale"))
+    return ParallelPettingZooEnv(env)
+
+
+class ResidualParallel:
+    """A PettingZoo parallel env whose actions are residuals on ``base``: one ``base``
+    policy object per agent (a policy may keep memory of its world), fed the agent's
+    last observation."""
+
+    def __init__(self, env, base: str, scale: float) -> None:
+        from .. import agents
+        from ..agents.residual import check_residual
+
+        base, self.scale = check_residual(base, scale)
+        self.env = env
+        self.base = {a: agents.make(base, env) for a in env.possible_agents}
+        self._obs: dict = {}
+
+    def __getattr__(self, name):
+        return getattr(self.env, name)
+
+    def reset(self, seed=None, options=None):
+        obs, info = self.env.reset(seed=seed, options=options)
+        self._obs = obs
+        return obs, info
+
+    def step(self, actions):
+        from ..agents.residual import combine
+
+        acts = {}
+        for a, r in actions.items():
+            space = self.env.action_space(a)
+            base = np.asarray(self.base[a](self._obs[a][None]), np.float64).reshape(-1)
+            acts[a] = combine(base, np.asarray(r), self.scale, space.low, space.high)
+        out = self.env.step(acts)
+        self._obs = out[0]
+        return out
 
 
 def register_envs() -> None:
@@ -147,8 +191,10 @@ def save_policy(algo, out, *, module_id: str | None = None, steps: int | None = 
     shutil.rmtree(out / "module", ignore_errors=True)
     out.mkdir(parents=True, exist_ok=True)
     algo.get_module(module_id).save_to_path(str(out / "module"))
-    card = {"algorithm": "rllib_ppo", "env_id": ENV_IDS[cfg.env],
-            "env_kwargs": dict(cfg.env_config), "module_id": module_id, "steps": steps,
+    env_kwargs = dict(cfg.env_config)
+    residual = env_kwargs.pop("residual", None)
+    card = {"algorithm": "rllib_ppo", "env_id": ENV_IDS[cfg.env], "env_kwargs": env_kwargs,
+            "residual": residual, "module_id": module_id, "steps": steps,
             "seed": cfg.seed, "ray": ray.__version__, "python": platform.python_version(),
             "sha256": tree_sha256(out / "module"), **dict(extra or {})}  # fmt: skip
     (out / "card.json").write_text(json.dumps(card, indent=2, default=str) + "\n")

@@ -4,6 +4,8 @@ they need ray[rllib], which pins gymnasium 1.2.2 (tests/conftest.py)."""
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -100,3 +102,57 @@ def test_a_trained_policy_is_saved_with_its_card_and_loads_by_name(rllib, tmp_pa
     with pytest.raises(ValueError, match="SHA-256"):
         agents.make("rllib_test", venv)
     venv.close()
+
+
+def test_a_residual_7b_env_acts_on_its_base_policy(rllib):
+    from iarc_gym import agents
+    from iarc_gym.agents.residual import combine
+    from iarc_gym.multiagent import mission7b_v0
+    from iarc_gym.training.rllib import make_mission7b
+
+    wrapped = make_mission7b({"residual": {"base": "pfpn", "scale": 0.5}})
+    plain = mission7b_v0.parallel_env()
+    base = {a: agents.make("pfpn", plain) for a in plain.possible_agents}
+    obs_w, _ = wrapped.reset(seed=3)
+    obs_p, _ = plain.reset(seed=3)
+    r = np.array([0.4, -2.0, 0.1], np.float32)  # -2 is clipped to -1 before scaling
+    for _ in range(5):
+        obs_w, *_ = wrapped.step({a: r for a in obs_w})
+        acts = {}
+        for a, o in obs_p.items():
+            space = plain.action_space(a)
+            acts[a] = combine(base[a](o[None]).reshape(-1), r, 0.5, space.low, space.high)
+        obs_p, *_ = plain.step(acts)
+    for a in obs_p:
+        np.testing.assert_array_equal(obs_w[a], obs_p[a])
+    with pytest.raises(ValueError):
+        make_mission7b({"residual": {"base": "nope", "scale": 0.5}})
+
+
+def test_a_self_play_policy_ships_with_its_residual(rllib, tmp_path, monkeypatch):
+    from iarc_gym.agents import learned
+    from iarc_gym.training.rllib import SHARED, mission7b_self_play, save_policy
+    from iarc_gym.versus import load_policy
+
+    cfg = (mission7b_self_play(env_config={"residual": {"base": "hover", "scale": 0.5}})
+           .env_runners(rollout_fragment_length=50)
+           .training(train_batch_size_per_learner=100, minibatch_size=50,
+                     num_epochs=1))  # fmt: skip
+    algo = cfg.build_algo()
+    try:
+        algo.train()
+        save_policy(algo, tmp_path / "policies" / "rllib_7b_test", steps=100)
+    finally:
+        algo.stop()
+    card = json.loads((tmp_path / "policies" / "rllib_7b_test" / "card.json").read_text())
+    assert card["residual"] == {"base": "hover", "scale": 0.5} and card["module_id"] == SHARED
+    assert card["env_id"] == "mission7b_v0" and "residual" not in card["env_kwargs"]
+    monkeypatch.setattr(learned, "shipped_dir", lambda: tmp_path / "policies")
+    from iarc_gym.multiagent import mission7b_v0
+
+    obs, _ = mission7b_v0.parallel_env().reset(seed=0)
+    o = np.stack([obs["uav_0"], obs["uav_1"]])
+    act = load_policy("rllib_7b_test")  # as versus and the benchmark load it
+    a, base = act(o), load_policy("hover")(o)
+    assert a.shape == (2, 3) and np.all(np.abs(a - base) <= 0.5 + 1e-6)  # hover + 0.5 x [-1, 1]
+    assert not np.array_equal(a, base)  # the module's part
