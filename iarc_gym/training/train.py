@@ -236,6 +236,7 @@ def train(env_id: str, algo: str = "ppo", *, seed: int = 0, out: str | Path = "r
         model.learn(steps, callback=callbacks, progress_bar=progress)
     wall = time.perf_counter() - t0
     path = out / "model.zip"
+    model.tensorboard_log = None  # the file keeps no path of the machine it was made on
     model.save(path)
     card = {
         "algorithm": algo, "env_id": env_id, "env_kwargs": env_kwargs, "policy": policy,

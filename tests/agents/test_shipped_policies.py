@@ -40,6 +40,7 @@ def test_a_shipped_policy_loads_by_name_and_acts(name):
     assert (folder / "curve.png").stat().st_size > 0
     env = _env(card)
     pol = agents.make(name, env)
+    assert pol.model.tensorboard_log is None  # the file names no path of a machine
     if card["env_id"] == "mission7b_v0":
         obs, _ = env.reset(seed=0)
         a = pol(obs["uav_0"])
