@@ -2,12 +2,14 @@
 its card (``iarc_gym.training.rllib.save_policy``).
 
     python scripts/train_rllib_7b.py --out runs/rllib_7b [--minutes 10] [--base planner]
-        [--scale 0.3] [--env-runners 1] [--seed 0]
+        [--scale 0.3] [--log-std -1.5] [--env-runners 1] [--seed 0]
 
 Both seats act with one module; with ``--base`` each action is a residual on that
 scripted policy (``--scale`` times the module's action, clipped), which the card records
-so that the shipped policy acts the same way. Trains for ``--minutes`` of wall time (at
-least one iteration) and saves after every iteration.
+so that the shipped policy acts the same way; the module then starts as its base (the
+means of its policy head zeroed, ``start_at_base``) with noise of ``exp(--log-std)``
+times the scale. Trains for ``--minutes`` of wall time (at least one iteration) and saves
+after every iteration.
 """
 
 from __future__ import annotations
@@ -24,13 +26,16 @@ def main() -> None:
     import ray
     from ray.rllib.core.rl_module.default_model_config import DefaultModelConfig
 
-    from iarc_gym.training.rllib import mission7b_self_play, save_policy
+    from iarc_gym.training.rllib import mission7b_self_play, save_policy, start_at_base
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", required=True)
     ap.add_argument("--minutes", type=float, default=10.0)
     ap.add_argument("--base", default="planner", help="'' for no residual")
     ap.add_argument("--scale", type=float, default=0.3)
+    ap.add_argument(
+        "--log-std", type=float, default=-1.5, help="the residual's starting log standard deviation"
+    )
     ap.add_argument("--env-runners", type=int, default=1)
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
@@ -47,6 +52,8 @@ def main() -> None:
         .rl_module(model_config=DefaultModelConfig(fcnet_hiddens=[128, 128]))
     )  # fmt: skip
     algo = cfg.build_algo()
+    if args.base:
+        start_at_base(algo, log_std=args.log_std)
     t0, steps, it = time.perf_counter(), 0, 0
     log = []
     while it == 0 or time.perf_counter() - t0 < 60 * args.minutes:

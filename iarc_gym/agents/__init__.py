@@ -4,7 +4,8 @@ The guidance laws (``khatib``, ``pf``, ``pf_scaled``, ``pfpn_unscaled``, ``pfpn`
 ``true_pn``, ``augmented_pn`` and ``pfpn_safe``, PF-PN with a safety filter;
 :mod:`iarc_gym.agents.laws`) drive Mission7a-v0 and Intercept-v0; ``greedy_touch``,
 ``hover`` and ``random`` are Mission7a-v0 baselines; ``x8_pd`` is X8Velocity-v0's
-velocity loop.
+velocity loop; ``planner_macro`` is the herding planner's choice of skill on
+Mission7aMacro-v0.
 
 The shipped learned policies (``iarc_gym/policies/<name>/``, :mod:`iarc_gym.agents.learned`)
 load by name too, after a hash check: ``make("ppo_intercept", env)``; a model file
@@ -64,6 +65,17 @@ _REGISTRY["planner_lookahead"] = _lookahead
 _REGISTRY["planner"] = _planner  # the best planner of the suite: the greedy one so far
 
 
+def _planner_macro(env, **kwargs):
+    """The greedy planner's choices as Mission7aMacro-v0 actions
+    (:mod:`iarc_gym.planning.macro`)."""
+    from ..planning.macro import MacroPlanner
+
+    return MacroPlanner(env, **kwargs)
+
+
+_REGISTRY["planner_macro"] = _planner_macro
+
+
 MISSION_ENVS = ("iarc_gym/Mission7a-v0", "iarc_gym/Intercept-v0", "mission7b_v0")
 """The envs the scripted UAV policies drive (Mission7a-v0's observation, either side of
 Mission 7b, Intercept-v0's)."""
@@ -72,6 +84,7 @@ _ENVS: dict[str, tuple[str, ...]] = {
     "x8_pd": ("iarc_gym/X8Velocity-v0",),
     "hover": (*MISSION_ENVS, "iarc_gym/X8Velocity-v0"),
     "random": (*MISSION_ENVS, "iarc_gym/X8Velocity-v0", "iarc_gym/Mission7aMacro-v0"),
+    "planner_macro": ("iarc_gym/Mission7aMacro-v0",),
 }
 
 

@@ -114,7 +114,8 @@ class GreedyPlanner(VelocityPolicy):
         """(n, 3) velocity commands, m/s, for (n, size) observations. ``force`` (n,): a
         target each world works on while it is a candidate (-1: the greedy choice); the
         look-ahead planner's plans. After the call ``self.cost`` (n, N) holds each
-        candidate's cost (inf: none)."""
+        candidate's cost (inf: none), ``self.target`` (n,) the target worked on (-1:
+        none) and ``self.blocking`` (n,) bool whether it is a block (else a touch)."""
         lay, ru, p, sp = self.view.layout, self.rules, self.p, self.p.skills
         val = self.view.value
         n = obs.shape[0]
@@ -153,7 +154,7 @@ class GreedyPlanner(VelocityPolicy):
         turn_at = tp + np.where(soon, v_t * rev_in, 0.0)[..., None] * th
         spot = turn_at + sp.block_ahead * head
         spot_ok = (
-            np.linalg.norm(spot[:, :, None] - obst[:, None], axis=-1).min(axis=-1)
+            np.linalg.norm(spot[:, :, None] - obst[:, None], axis=-1).min(axis=-1, initial=np.inf)
             > p.block_clearance
         ) & (np.abs(spot).max(axis=-1) < half - p.block_clearance)
         # fmt: skip
@@ -184,10 +185,12 @@ class GreedyPlanner(VelocityPolicy):
         j = np.argmin(cost, axis=1)
         have = cost[idx, j] < np.inf
         self._target = np.where(have, j, -1)
+        self.target = self._target.copy()
         cmd = np.zeros((n, 3))
         spinning = ~moving[idx, j]
         tj, vj = tp[idx, j], t_vel[idx, j]
         blk = have & use_block[idx, j]
+        self.blocking = blk
         tch = have & ~blk
         if tch.any():
             cmd[tch] = touch(uav[tch], tj[tch], vj[tch], spinning[tch], ru.target_height, sp)

@@ -12,6 +12,11 @@ new SB3 model (its action mean) is fitted by mean squared error to the actions o
 Observations are normalised with the first dataset's mean and standard deviation; the
 returned SB3 ``VecNormalize`` holds them frozen, so reinforcement learning afterwards
 sees the same inputs and the card stores them (``obs_normalization``).
+
+On a discrete action space with ``action_masks()`` (Mission7aMacro-v0, sb3-contrib's
+MaskablePPO) the fit maximises the log-likelihood of the expert's actions under the
+masked action distribution (cross-entropy), and the noise replaces the flown action by a
+uniformly random allowed one.
 """
 
 from __future__ import annotations
@@ -62,25 +67,38 @@ class ImitationParams:
         return dataclasses.asdict(self)
 
 
-def _collect(venv, expert, actor, steps, p, rng):
-    """(observations, expert actions) of ``steps`` steps flown by ``actor`` (the expert
-    when None) with noise on a share of the steps."""
-    obs_list, act_list = [], []
+def _masks(venv):
+    return np.stack(venv.env_method("action_masks")).astype(np.bool_)
+
+
+def _collect(venv, expert, actor, steps, p, rng, discrete=False):
+    """(observations, expert actions, action masks or None) of ``steps`` steps flown by
+    ``actor(obs, masks)`` (the expert when None) with noise on a share of the steps."""
+    obs_list, act_list, mask_list = [], [], []
     o = venv.reset()
     for _ in range(steps):
-        a = np.asarray(expert(o), np.float32)
+        m = _masks(venv) if discrete else None
+        a = np.asarray(expert(o), np.int64 if discrete else np.float32)
         obs_list.append(o.copy())
         act_list.append(a.copy())
-        fly = a if actor is None else actor(o)
+        if discrete:
+            mask_list.append(m)
+        fly = a if actor is None else actor(o, m)
+        if discrete:
+            noisy = rng.random(len(a)) < p.noise_fraction
+            pick = np.argmax(rng.random(m.shape) * m, axis=1)  # a random allowed action
+            o, _, _, _ = venv.step(np.where(noisy, pick, fly))
+            continue
         noisy = rng.random((len(a), 1)) < p.noise_fraction
         fly = fly + noisy * rng.normal(0.0, p.noise, a.shape) if p.noise > 0 else fly
         o, _, _, _ = venv.step(np.clip(fly, -1.0, 1.0).astype(np.float32))
-    return np.concatenate(obs_list), np.concatenate(act_list)
+    masks = np.concatenate(mask_list) if discrete else None
+    return np.concatenate(obs_list), np.concatenate(act_list), masks
 
 
-def _fit(policy, obs, act, p, rng, torch):
-    """Fit ``policy``'s action mean to ``act`` by mean squared error; the last epoch's
-    mean loss."""
+def _fit(policy, obs, act, p, rng, torch, masks=None):
+    """Fit ``policy``'s action mean to ``act`` by mean squared error (with ``masks``, a
+    discrete policy's masked log-likelihood of ``act``); the last epoch's mean loss."""
     opt = torch.optim.Adam(policy.parameters(), lr=p.learning_rate)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, p.epochs)
     x, y = torch.as_tensor(obs), torch.as_tensor(act)
@@ -91,8 +109,12 @@ def _fit(policy, obs, act, p, rng, torch):
         loss_sum = 0.0
         for i in range(0, len(x), p.batch_size):
             idx = perm[i : i + p.batch_size]
-            mean = policy.get_distribution(x[idx]).distribution.mean
-            loss = ((mean - y[idx]) ** 2).mean()
+            if masks is not None:
+                dist = policy.get_distribution(x[idx], action_masks=masks[idx.numpy()])
+                loss = -dist.log_prob(y[idx]).mean()
+            else:
+                mean = policy.get_distribution(x[idx]).distribution.mean
+                loss = ((mean - y[idx]) ** 2).mean()
             opt.zero_grad()
             loss.backward()
             opt.step()
@@ -104,18 +126,23 @@ def _fit(policy, obs, act, p, rng, torch):
 def behaviour_clone(model, venv, expert_name: str, params: ImitationParams | None = None,
                     seed: int = 0):  # fmt: skip
     """Fit ``model``'s actor to the expert ``expert_name`` on ``venv`` (an SB3 ``VecEnv``
-    of the suite, Box actions; module docstring). Returns ``(VecNormalize, report)``:
-    ``venv`` with the frozen observation statistics the network was fitted with, and
-    ``{"mse": [...], "samples": n, "params": {...}}``."""
+    of the suite: Box actions, or Discrete ones with ``action_masks()`` for a MaskablePPO
+    ``model``; module docstring). Returns ``(VecNormalize, report)``: ``venv`` with the
+    frozen observation statistics the network was fitted with, and ``{"mse": [...]`` (Box)
+    or ``"cross_entropy": [...]`` (Discrete, nats), ``"samples": n, "params": {...}}``; a
+    discrete report also holds ``"agreement"``, the share of the last round's states where
+    the clone (before its last fit) chose the expert's action."""
     import torch
+    from gymnasium import spaces
     from stable_baselines3.common.vec_env import VecNormalize
 
     from .. import agents
 
     p = params or ImitationParams()
     rng = np.random.default_rng(seed)
+    discrete = isinstance(venv.action_space, spaces.Discrete)
     expert = agents.make(expert_name, venv)
-    obs, act = _collect(venv, expert, None, p.steps, p, rng)
+    obs, act, masks = _collect(venv, expert, None, p.steps, p, rng, discrete)
     norm = VecNormalize(venv, training=False, norm_obs=True, norm_reward=False, clip_obs=10.0)
     norm.obs_rms.mean = obs.mean(axis=0).astype(np.float64)
     norm.obs_rms.var = obs.var(axis=0).astype(np.float64) + 1e-6
@@ -123,13 +150,22 @@ def behaviour_clone(model, venv, expert_name: str, params: ImitationParams | Non
     def scaled(o):
         return norm.normalize_obs(o).astype(np.float32)
 
-    def actor(o):
-        return model.predict(scaled(o), deterministic=True)[0]
+    def actor(o, m=None):
+        if m is None:
+            return model.predict(scaled(o), deterministic=True)[0]
+        return model.predict(scaled(o), deterministic=True, action_masks=m)[0]
 
-    mse = [_fit(model.policy, scaled(obs), act, p, rng, torch)]
+    loss = [_fit(model.policy, scaled(obs), act, p, rng, torch, masks)]
+    agreement = None
     for _ in range(p.rounds):
-        o2, a2 = _collect(venv, expert, actor, p.round_steps, p, rng)
+        o2, a2, m2 = _collect(venv, expert, actor, p.round_steps, p, rng, discrete)
+        if discrete:
+            agreement = float(np.mean(actor(o2, m2) == a2))
+            masks = np.concatenate([masks, m2])
         obs, act = np.concatenate([obs, o2]), np.concatenate([act, a2])
-        mse.append(_fit(model.policy, scaled(obs), act, p, rng, torch))
-    return norm, {"expert": expert_name, "mse": mse, "samples": int(len(obs)),
-                  "params": p.as_dict()}  # fmt: skip
+        loss.append(_fit(model.policy, scaled(obs), act, p, rng, torch, masks))
+    report = {"expert": expert_name, "cross_entropy" if discrete else "mse": loss,
+              "samples": int(len(obs)), "params": p.as_dict()}  # fmt: skip
+    if discrete:
+        report["agreement"] = agreement
+    return norm, report

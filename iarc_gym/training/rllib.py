@@ -26,7 +26,8 @@ from typing import Any
 import numpy as np
 
 __all__ = ["MISSION7A", "MISSION7B", "SHARED", "RLLIB_HINT", "make_mission7a", "make_mission7b",
-           "register_envs", "mission7a_ppo", "mission7b_self_play", "save_policy"]  # fmt: skip
+           "register_envs", "mission7a_ppo", "mission7b_self_play", "save_policy",
+           "start_at_base"]  # fmt: skip
 
 MISSION7A = "iarc_gym_rllib/Mission7a-v0"
 MISSION7B = "iarc_gym_rllib/mission7b_v0"
@@ -160,6 +161,35 @@ def mission7b_self_play(*, num_env_runners: int = 0, env_config: dict[str, Any] 
 
 def _to_shared(agent_id, episode, **kwargs) -> str:
     return SHARED
+
+
+def start_at_base(algo, *, log_std: float = -1.5, module_id: str | None = None) -> None:
+    """Zero the mean outputs of ``algo``'s policy head and set its log standard deviations
+    to ``log_std`` (on the learner, then synced to the env runners): with a ``residual``
+    env config the policy then starts as its scripted base plus Gaussian noise of
+    ``exp(log_std)`` times the scale, rather than a random offset from RLlib's default
+    initialisation. Needs the default PPO module with no head hidden layers (its
+    ``pi.net.mlp.0`` layer gives the means, then the log standard deviations)."""
+    from ray.rllib.core import DEFAULT_MODULE_ID
+
+    from ..checks import check_number
+
+    check_number("log_std", log_std, -20.0, 2.0)
+    if module_id is None:
+        module_id = SHARED if algo.config.env == MISSION7B else DEFAULT_MODULE_ID
+    weights = algo.learner_group.get_weights()
+    if module_id not in weights or "pi.net.mlp.0.weight" not in weights[module_id]:
+        raise ValueError(f"start_at_base needs module {module_id!r} with a one-layer policy head")
+    w = weights[module_id]
+    out = w["pi.net.mlp.0.weight"].shape[0]
+    if out % 2:
+        raise ValueError("start_at_base needs a head with means and log standard deviations")
+    w["pi.net.mlp.0.weight"] = np.zeros_like(w["pi.net.mlp.0.weight"])
+    bias = np.zeros_like(w["pi.net.mlp.0.bias"])
+    bias[out // 2 :] = log_std
+    w["pi.net.mlp.0.bias"] = bias
+    algo.learner_group.set_weights({module_id: w})
+    algo.env_runner_group.sync_weights(from_worker_or_learner_group=algo.learner_group)
 
 
 ENV_IDS = {MISSION7A: "iarc_gym/Mission7a-v0", MISSION7B: "mission7b_v0"}

@@ -180,6 +180,11 @@ def train(env_id: str, algo: str = "ppo", *, seed: int = 0, out: str | Path = "r
     kwargs["policy_kwargs"] = _policy_kwargs(hp.get("policy_kwargs"))
     env_kwargs = {**dict(hp.get("env_kwargs") or {}), **dict(env_kwargs or {})}
     residual = _residual(hp)
+    if bc and residual is not None:
+        raise ValueError(
+            f"bc clones {bc}'s whole action, but the hyperparameters wrap {env_id} in a "
+            f"residual on {residual['base']}: use a hyperparameter file without env_wrapper"
+        )
 
     import torch
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
@@ -283,11 +288,13 @@ def _curve(out: Path, imitation: dict | None = None) -> Path | None:
 
     if not f.is_file():
         p = imitation["params"]
-        n = [p["steps"] + k * p["round_steps"] for k in range(len(imitation["mse"]))]
+        key = "mse" if "mse" in imitation else "cross_entropy"
+        n = [p["steps"] + k * p["round_steps"] for k in range(len(imitation[key]))]
         fig, ax = plt.subplots(figsize=(5, 3.2), dpi=110)
-        ax.semilogy(n, imitation["mse"], marker="o")
+        ax.semilogy(n, imitation[key], marker="o")
         ax.set_xlabel("steps of data: the expert, then DAgger rounds")
-        ax.set_ylabel("action MSE on the data")
+        ax.set_ylabel("action MSE on the data" if key == "mse"
+                      else "cross-entropy on the data, nats")  # fmt: skip
         ax.grid(alpha=0.3)
         fig.tight_layout()
         fig.savefig(out / "curve.png")
@@ -328,9 +335,20 @@ def add_parser(sub) -> None:
     t.add_argument("--bc", default=None, metavar="EXPERT",
                    help="clone the actor from this policy first (behaviour cloning with "
                    "DAgger); --steps 0 keeps the clone")  # fmt: skip
+    for flag, field_, what in (
+        ("--bc-steps", "steps", "steps of the expert's flights"),
+        ("--bc-rounds", "rounds", "DAgger rounds"),
+        ("--bc-round-steps", "round_steps", "steps per DAgger round"),
+        ("--bc-epochs", "epochs", "passes over the data per fit"),
+    ):
+        t.add_argument(flag, type=int, default=None, dest=f"bc_{field_}",
+                       help=f"with --bc: {what} (default: ImitationParams')")  # fmt: skip
     t.add_argument("--out", required=True, help="output folder")
     t.add_argument("--quiet", action="store_true", help="no progress bar")
     t.set_defaults(func=cmd_train)
+
+
+_BC_FIELDS = ("steps", "rounds", "round_steps", "epochs")
 
 
 def cmd_train(args) -> int:
@@ -348,7 +366,13 @@ def cmd_train(args) -> int:
                 raise ValueError(f"--env-kwargs takes KEY=VALUE, got {item!r}")
             k, v = item.split("=", 1)
             kw[k] = yaml.safe_load(v)
-        _residual(load_hyperparams(args.algo, args.env, args.hyperparams))
+        residual = _residual(load_hyperparams(args.algo, args.env, args.hyperparams))
+        if args.bc is not None and residual is not None:
+            raise ValueError(
+                f"--bc clones {args.bc}'s whole action, but the hyperparameters wrap {args.env} "
+                f"in a residual on {residual['base']}: use a --hyperparams file without "
+                "env_wrapper"
+            )
         if args.steps is not None and args.steps < (0 if args.bc else 1):
             raise ValueError(f"--steps must be >= {0 if args.bc else 1}")
         if args.bc is not None:
@@ -358,6 +382,20 @@ def cmd_train(args) -> int:
                 raise ValueError(
                     f"unknown --bc expert {args.bc!r}; valid: {', '.join(agents.names())}"
                 )
+            if args.bc not in agents.names(args.env):
+                raise ValueError(
+                    f"--bc expert {args.bc!r} does not drive {args.env}; experts for it: "
+                    f"{', '.join(agents.names(args.env))}"
+                )
+        bc_set = {k: getattr(args, f"bc_{k}") for k in _BC_FIELDS
+                  if getattr(args, f"bc_{k}", None) is not None}  # fmt: skip
+        if bc_set and args.bc is None:
+            raise ValueError("--bc-steps, --bc-rounds, --bc-round-steps and --bc-epochs need --bc")
+        bc_params = None
+        if bc_set:
+            from .imitation import ImitationParams
+
+            bc_params = ImitationParams(**bc_set)
         if not 0 <= args.seed < 100:
             raise ValueError(f"--seed must be in [0, 100), got {args.seed}")
         if args.env == SELF_PLAY_ID:
@@ -372,7 +410,7 @@ def cmd_train(args) -> int:
     path = train(args.env, args.algo, seed=args.seed, out=args.out, steps=args.steps,
                  n_envs=args.n_envs, env_kwargs=kw, hyperparams=args.hyperparams,
                  eval_episodes=args.eval_episodes, progress=not args.quiet,
-                 bc=args.bc)  # fmt: skip
+                 bc=args.bc, bc_params=bc_params)  # fmt: skip
     card = json.loads((path.parent / "card.json").read_text())
     print(f"wrote {path} ({card['steps']} steps in {card['wall_time_s']} s) and its card")
     return 0

@@ -65,3 +65,22 @@ def test_imitation_params_are_checked():
         ImitationParams(epochs=0)
     with pytest.raises(ValueError, match="noise_fraction"):
         ImitationParams(noise_fraction=2.0)
+
+
+def test_a_maskable_policy_clones_the_planners_skill_choices():
+    pytest.importorskip("sb3_contrib")
+    from sb3_contrib import MaskablePPO
+
+    from iarc_gym.envs.sb3 import make_sb3_vec_env
+    from iarc_gym.training.imitation import ImitationParams, behaviour_clone
+
+    venv = make_sb3_vec_env("iarc_gym/Mission7aMacro-v0", num_envs=8, seed=5, n_targets=3,
+                            time_limit=60.0, airborne=True)  # fmt: skip
+    model = MaskablePPO("MlpPolicy", venv, device="cpu", seed=0,
+                        policy_kwargs=dict(net_arch=[64, 64]))  # fmt: skip
+    p = ImitationParams(steps=40, rounds=1, round_steps=20, epochs=40, batch_size=64)
+    _, report = behaviour_clone(model, venv, "planner_macro", p)
+    ce = report["cross_entropy"]
+    assert "mse" not in report and report["samples"] == 8 * (40 + 20)
+    # 7 actions: a uniform guess costs ln 7 = 1.95 nats; the fits explain most choices
+    assert ce[0] < 0.6 * np.log(7) and report["agreement"] > 0.5

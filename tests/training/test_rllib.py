@@ -156,3 +156,32 @@ def test_a_self_play_policy_ships_with_its_residual(rllib, tmp_path, monkeypatch
     a, base = act(o), load_policy("hover")(o)
     assert a.shape == (2, 3) and np.all(np.abs(a - base) <= 0.5 + 1e-6)  # hover + 0.5 x [-1, 1]
     assert not np.array_equal(a, base)  # the module's part
+
+
+def test_a_policy_started_at_its_base_acts_as_the_base(rllib, tmp_path, monkeypatch):
+    from ray.rllib.core.columns import Columns
+
+    from iarc_gym.agents import learned
+    from iarc_gym.multiagent import mission7b_v0
+    from iarc_gym.training.rllib import SHARED, mission7b_self_play, save_policy, start_at_base
+    from iarc_gym.versus import load_policy
+
+    algo = mission7b_self_play(env_config={"residual": {"base": "pfpn", "scale": 0.3}}).build_algo()
+    try:
+        start_at_base(algo, log_std=-2.0)
+        module = algo.get_module(SHARED)  # the env runner's copy was synced
+        obs, _ = mission7b_v0.parallel_env().reset(seed=4)
+        o = np.stack([obs["uav_0"], obs["uav_1"]])
+        import torch
+
+        out = module.forward_inference({Columns.OBS: torch.as_tensor(o)})
+        logits = out[Columns.ACTION_DIST_INPUTS].detach().numpy()
+        np.testing.assert_array_equal(logits[:, :3], 0.0)
+        np.testing.assert_allclose(logits[:, 3:], -2.0)
+        save_policy(algo, tmp_path / "policies" / "rllib_base_test", steps=0)
+        with pytest.raises(ValueError, match="log_std"):
+            start_at_base(algo, log_std=float("nan"))
+    finally:
+        algo.stop()
+    monkeypatch.setattr(learned, "shipped_dir", lambda: tmp_path / "policies")
+    np.testing.assert_array_equal(load_policy("rllib_base_test")(o), load_policy("pfpn")(o))

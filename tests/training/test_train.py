@@ -58,6 +58,8 @@ def test_maskable_ppo_trains_the_macro_env(tmp_path):
         (["--env", "iarc_gym/Intercept-v0", "--env-kwargs", "bogus=1"], "bogus"),
         (["--env", "iarc_gym/Intercept-v0", "--algo", "maskable_ppo"], "no entry"),
         (["--env", "iarc_gym/Intercept-v0", "--seed", "100"], "seed"),
+        # a clone is fitted to the expert's whole action, not to a residual on a base
+        (["--env", "mission7b_v0", "--bc", "pfpn", "--steps", "0"], "residual on planner"),
     ],
 )
 def test_bad_arguments_end_with_one_line_and_exit_2(tmp_path, capsys, argv, msg):
