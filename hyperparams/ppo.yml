@@ -1,12 +1,9 @@
 # PPO hyperparameters in RL Zoo's format (rl_zoo3 --conf-file hyperparams/ppo.yml).
 # `iarc-gym train --algo ppo --env ID` reads the same entries.
 iarc_gym/Intercept-v0:
-  # a residual on the pfpn law (iarc_gym.agents.residual): training starts from pfpn's flight
-  env_wrapper:
-    - iarc_gym.agents.residual.ResidualAction:
-        base: pfpn
-        scale: 0.5
-  # the benchmark's field (random obstacles, a randomly turning target); time costs more
+  # `iarc-gym train --bc pfpn_safe --steps 0` clones the pfpn_safe guidance law (behaviour
+  # cloning with DAgger; the shipped ppo_intercept); PPO from this entry alone learns from
+  # scratch. The benchmark's field: random obstacles, a randomly turning target
   env_kwargs:
     layout: random
     target_motion: random
@@ -24,7 +21,7 @@ iarc_gym/Intercept-v0:
   learning_rate: !!float 1e-4
   ent_coef: 0.0
   clip_range: 0.2
-  policy_kwargs: "dict(net_arch=[128, 128], log_std_init=-1.0)"
+  policy_kwargs: "dict(net_arch=[256, 256], log_std_init=-1.0)"
 
 iarc_gym/Mission7a-v0:
   n_envs: 16

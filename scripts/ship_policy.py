@@ -146,9 +146,12 @@ def main(argv=None) -> int:
                      f"{r['scale']} x network(obs)) (`iarc_gym.agents.residual`)")  # fmt: skip
     if card.get("imitation"):
         im = card["imitation"]
+        key, what = ("mse", "MSE") if "mse" in im else ("cross_entropy", "cross-entropy, nats,")
+        agree = (f"; the clone chose the expert's action on {im['agreement']:.0%} of the last "
+                 "round's states" if im.get("agreement") is not None else "")  # fmt: skip
         extra.append(f"- **behaviour cloning** from `{im['expert']}` with DAgger "
-                     f"({im['params']['rounds']} rounds, {im['samples']} samples; MSE per fit "
-                     + ", ".join(f"{v:.2e}" for v in im["mse"]) + ")")  # fmt: skip
+                     f"({im['params']['rounds']} rounds, {im['samples']} samples; {what} per fit "
+                     + ", ".join(f"{v:.2e}" for v in im[key]) + agree + ")")  # fmt: skip
     if card.get("obs_normalization"):
         extra.append("- observations normalised with frozen statistics stored in `card.json`")
     walls = ", ".join(f"{c['wall_time_s']:.0f} s" for c in cards)

@@ -11,10 +11,24 @@ import numpy as np
 import pytest
 
 from iarc_gym import agents
-from iarc_gym.agents.learned import file_sha256, shipped_dir, shipped_names
+from iarc_gym.agents.learned import (
+    RLLIB_ALGOS,
+    file_sha256,
+    shipped_dir,
+    shipped_names,
+    tree_sha256,
+)
 
 pytest.importorskip("stable_baselines3")
 NAMES = shipped_names()
+
+
+def _algorithm(name):
+    return json.loads((shipped_dir() / name / "card.json").read_text())["algorithm"]
+
+
+SB3_NAMES = [n for n in NAMES if _algorithm(n) not in RLLIB_ALGOS]
+RLLIB_NAMES = [n for n in NAMES if _algorithm(n) in RLLIB_ALGOS]
 
 
 def _env(card):
@@ -26,10 +40,34 @@ def _env(card):
 
 
 def test_the_issue_s_policies_are_shipped():
-    assert {"ppo_intercept", "bc_x8velocity", "ppo_selfplay_7b", "maskable_ppo_macro"} <= set(NAMES)
+    assert {"ppo_intercept", "bc_x8velocity", "ppo_selfplay_7b", "maskable_ppo_macro",
+            "rllib_selfplay_7b"} <= set(NAMES)  # fmt: skip
 
 
-@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.rllib
+@pytest.mark.parametrize("name", RLLIB_NAMES)
+def test_a_shipped_rllib_policy_loads_by_name_and_plays(name):
+    pytest.importorskip("ray.rllib")
+    from iarc_gym.multiagent import mission7b_v0
+
+    folder = shipped_dir() / name
+    card = json.loads((folder / "card.json").read_text())
+    assert card["sha256"] == tree_sha256(folder / "module")
+    size = sum(f.stat().st_size for f in (folder / "module").rglob("*") if f.is_file())
+    assert size < 5e6
+    readme = (folder / "README.md").read_text()
+    assert "## Benchmark" in readme and card["command"] in readme
+    env = mission7b_v0.parallel_env(**card["env_kwargs"])
+    pol = agents.make(name, env)
+    obs, _ = env.reset(seed=0)
+    for _ in range(5):
+        acts = {a: np.asarray(pol(o), np.float32) for a, o in obs.items()}
+        assert all(env.action_space(a).contains(v) for a, v in acts.items())
+        obs, *_ = env.step(acts)
+    assert name in agents.names("mission7b_v0")
+
+
+@pytest.mark.parametrize("name", SB3_NAMES)
 def test_a_shipped_policy_loads_by_name_and_acts(name):
     folder = shipped_dir() / name
     card = json.loads((folder / "card.json").read_text())
@@ -54,10 +92,30 @@ def test_a_shipped_policy_loads_by_name_and_acts(name):
     assert name in agents.names(card["env_id"])
 
 
-def test_the_residual_intercept_policy_adds_pfpn():
+def test_the_residual_self_play_policy_adds_the_planner():
+    from iarc_gym.multiagent import mission7b_v0
+
+    env = mission7b_v0.parallel_env()
+    pol = agents.make("ppo_selfplay_7b", env)
+    assert pol.card["residual"] == {"base": "planner", "scale": 0.3}
+    obs, _ = env.reset(seed=5)
+    o = obs["uav_0"]
+    raw = pol.model.predict(pol._norm_obs(o[None]), deterministic=True)[0][0]
+    want = np.clip(agents.make("planner", env)(o) + 0.3 * np.clip(raw, -1, 1), -1, 1)
+    np.testing.assert_allclose(pol(o), want, atol=1e-6)
+
+
+def test_the_cloned_intercept_policy_follows_pfpn_safe():
     env = gym.make("iarc_gym/Intercept-v0", layout="random", target_motion="random")
     pol = agents.make("ppo_intercept", env)
+    assert pol.card["imitation"]["expert"] == "pfpn_safe" and not pol.card.get("residual")
+    expert = agents.make("pfpn_safe", env)
+    err = []
     obs, _ = env.reset(seed=5)
-    raw = pol.model.predict(pol._norm_obs(obs[None]), deterministic=True)[0][0]
-    want = np.clip(agents.make("pfpn", env)(obs) + 0.5 * np.clip(raw, -1, 1), -1, 1)
-    np.testing.assert_allclose(pol(obs), want, atol=1e-6)
+    for _ in range(100):
+        a = pol(obs)
+        err.append(np.abs(a - expert(obs)).max())
+        obs, _, te, tr, _ = env.step(a)
+        if te or tr:
+            break
+    assert np.median(err) < 0.1  # actions in [-1, 1]: the clone flies as its expert
