@@ -175,7 +175,7 @@ Load it: `iarc_gym.agents.make("{args.name}", env)`, or `--policy {args.name}` /
 ## Benchmark
 
 `iarc-gym benchmark --env {args.env} --policies {",".join(base + [args.name])} \
---episodes {args.episodes} --seed-set eval` ({seeds_note}; every training seed's model is
+--episodes {args.episodes} --seed-set eval{(" " + args.extra) if args.extra else ""}` ({seeds_note}; every training seed's model is
 a row; `baselines/learned/{args.name}/`):
 
 {table}
