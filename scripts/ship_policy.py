@@ -154,6 +154,7 @@ def main(argv=None) -> int:
                      + ", ".join(f"{v:.2e}" for v in im[key]) + agree + ")")  # fmt: skip
     if card.get("obs_normalization"):
         extra.append("- observations normalised with frozen statistics stored in `card.json`")
+    extra_cli = f" {args.extra}" if args.extra else ""
     walls = ", ".join(f"{c['wall_time_s']:.0f} s" for c in cards)
     readme = f"""# `{args.name}`
 
@@ -175,7 +176,7 @@ Load it: `iarc_gym.agents.make("{args.name}", env)`, or `--policy {args.name}` /
 ## Benchmark
 
 `iarc-gym benchmark --env {args.env} --policies {",".join(base + [args.name])} \
---episodes {args.episodes} --seed-set eval{(" " + args.extra) if args.extra else ""}` ({seeds_note}; every training seed's model is
+--episodes {args.episodes} --seed-set eval{extra_cli}` ({seeds_note}; every training seed's model is
 a row; `baselines/learned/{args.name}/`):
 
 {table}
