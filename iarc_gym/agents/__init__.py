@@ -67,8 +67,8 @@ _REGISTRY["planner"] = _planner  # the best planner of the suite: the greedy one
 
 def _planner_macro(env, **kwargs):
     """The greedy planner's choices as Mission7aMacro-v0 actions
-    (:mod:`iarc_gym.planning.macro`)."""
-    from ..planning.macro import MacroPlanner
+    (:mod:`iarc_gym.agents.macro`)."""
+    from .macro import MacroPlanner
 
     return MacroPlanner(env, **kwargs)
 

@@ -7,6 +7,10 @@ the target's slot (its rank by distance, the slots of the relative observation),
 wait when the planner has no target. It shows what the planner's choices are worth when
 every skill runs to its end, and is the expert that ``iarc-gym train --bc planner_macro``
 clones into a macro-action policy (docs/training.md).
+
+It is the suite's one privileged policy: it reads the worlds of the env it was made for
+(a teacher's view), where every other policy reads the observation only, so it lives here
+in ``agents/`` (above ``envs/``) and not in ``planning/`` (docs/architecture.md).
 """
 
 from __future__ import annotations
@@ -16,7 +20,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from ..envs.obs import KERNEL_FIELDS, fill_mission_obs, mission7a_layout, relative_order
-from .strategies import GreedyPlanner, PlannerParams
+from ..planning.strategies import GreedyPlanner, PlannerParams
 
 __all__ = ["MacroPlanner", "macro_task"]
 
