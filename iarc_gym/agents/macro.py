@@ -29,9 +29,9 @@ def macro_task(env):
     """The :class:`~iarc_gym.envs.mission7a_macro.MacroBatch` under ``env`` (single,
     vector or SB3 adapter), or None."""
     from ..envs.mission7a_macro import MacroBatch
+    from .scripted import env_task
 
-    u = getattr(env, "unwrapped", env)
-    task = getattr(u, "task", None) or getattr(getattr(u, "venv", None), "task", None)
+    task = env_task(env)
     return task if isinstance(task, MacroBatch) else None
 
 

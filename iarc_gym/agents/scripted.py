@@ -26,10 +26,16 @@ __all__ = [
 ]
 
 
-def _x8_task(env):
-    """The X8Velocity-v0 task under ``env`` (single, vector or SB3 adapter), or None."""
+def env_task(env):
+    """The task (:class:`~iarc_gym.envs.task.Task`) under ``env`` (single, vector or SB3
+    adapter), or None."""
     u = getattr(env, "unwrapped", env)
-    task = getattr(u, "task", None) or getattr(getattr(u, "venv", None), "task", None)
+    return getattr(u, "task", None) or getattr(getattr(u, "venv", None), "task", None)
+
+
+def _x8_task(env):
+    """The X8Velocity-v0 task under ``env``, or None."""
+    task = env_task(env)
     return task if task is not None and hasattr(task, "thrust_max") else None
 
 

@@ -271,16 +271,8 @@ def test_ray_checks_a_live_cluster_address(ray_session):
     check_ray_address(ray_session.get_runtime_context().gcs_address)  # answers: no raise
 
 
-def test_a_learned_policy_gives_the_same_rows_in_processes(tmp_path):
-    sb3 = pytest.importorskip("stable_baselines3")
-    from iarc_gym.envs.sb3 import make_sb3_vec_env
-
-    model = sb3.PPO("MlpPolicy", make_sb3_vec_env("iarc_gym/Intercept-v0", num_envs=2, seed=0),
-                    n_steps=16, batch_size=32, n_epochs=1, device="cpu", seed=0)  # fmt: skip
-    path = tmp_path / "m" / "model.zip"
-    path.parent.mkdir()
-    model.save(path)
-    (path.parent / "card.json").write_text(json.dumps({"algorithm": "ppo"}))
+def test_a_learned_policy_gives_the_same_rows_in_processes(tmp_path, tiny_model):
+    path = tiny_model
     args = ["benchmark", "--env", "Intercept-v0", "--policies", f"pfpn,{path}", "--episodes",
             "6", "--chunk-size", "3", "--seed-set", "dev", "--trust-model", "--quiet"]  # fmt: skip
     assert main(args + ["--out", str(tmp_path / "s")]) == 0

@@ -132,18 +132,8 @@ def test_benchmark_on_x8_velocity_measures_the_hover_hold_and_a_step(tmp_path, c
                  "thesis", "--out", str(tmp_path / "z"), "--quiet"]) == 2  # fmt: skip
 
 
-def test_a_model_file_is_benchmarked_only_with_trust_model(tmp_path, capsys):
-    import pytest
-
-    sb3 = pytest.importorskip("stable_baselines3")
-    from iarc_gym.envs.sb3 import make_sb3_vec_env
-
-    model = sb3.PPO("MlpPolicy", make_sb3_vec_env("iarc_gym/Intercept-v0", num_envs=2, seed=0),
-                    n_steps=16, batch_size=32, n_epochs=1, device="cpu", seed=0)  # fmt: skip
-    path = tmp_path / "m" / "model.zip"
-    path.parent.mkdir()
-    model.save(path)
-    (path.parent / "card.json").write_text(json.dumps({"algorithm": "ppo"}))
+def test_a_model_file_is_benchmarked_only_with_trust_model(tmp_path, capsys, tiny_model):
+    path = tiny_model
     args = ["benchmark", "--env", "Intercept-v0", "--policies", f"pfpn,{path}", "--episodes",
             "2", "--seed-set", "dev", "--out", str(tmp_path / "b"), "--quiet"]  # fmt: skip
     assert main(args) == 2
