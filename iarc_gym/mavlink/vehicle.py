@@ -940,7 +940,11 @@ class MavlinkVehicle:
     def set_param(self, name: str, value: float, param_type: int | None = None) -> float:
         """Write a parameter (its known type, else REAL32) and return the value the
         vehicle echoes back, sending PARAM_SET again (``param_retries`` in all) when no
-        echo comes; ``ValueError`` for a value that is not finite (autopilots drop it)."""
+        echo of the written value comes. An echo of another value does not end the wait:
+        over a link that delays or duplicates packets it may be a late answer to an
+        earlier read. When only other values came back, the last one is returned (the
+        vehicle kept or clamped its value). ``ValueError`` for a value that is not
+        finite (autopilots drop it); ``TimeoutError`` when nothing came back."""
         self._require_actuation("set_param")
         if not math.isfinite(float(value)):
             raise ValueError(f"parameter {name}: the value must be finite, got {value!r}")
@@ -949,6 +953,9 @@ class MavlinkVehicle:
         with self._cond:
             self._params.pop(name, None)
         wire = param_to_wire(value, param_type, self.autopilot)
+        # PARAM_VALUE carries a float32: the echo of the written value is that float
+        want = param_from_wire(float(np.float32(wire)), param_type, self.autopilot)
+        other = None
         for _ in range(int(self.link.param_retries)):
             self._send(
                 "param_set", self.target_system, self.target_component, name.encode(), wire,
@@ -958,9 +965,17 @@ class MavlinkVehicle:
             while time.monotonic() < end:
                 self.tick()
                 with self._cond:
-                    if name in self._params:
-                        return self._params[name][0]
+                    got = self._params.get(name)
+                    if got is not None:
+                        if got[0] == want:
+                            return got[0]
+                        other = got[0]
+                        del self._params[name]
                     self._cond.wait(self.link.poll_s)
+        if other is not None:
+            with self._cond:
+                self._params.setdefault(name, (other, int(param_type)))
+            return other
         raise TimeoutError(f"parameter {name} not echoed after PARAM_SET")
 
     # ------------------------------------------------------------------ RC override

@@ -108,3 +108,33 @@ def test_nan_parameters_are_read_as_nan_and_never_written(make_sim, connect, per
         v.set_param("RC1_MIN", math.nan)
     assert sim.received_types.get("PARAM_SET", 0) == before
     assert np.isfinite(sim.param("RC1_MIN"))
+
+
+def test_a_late_echo_of_the_old_value_does_not_end_set_param(make_sim, connect, personality):
+    """Over a link that delays or duplicates datagrams, a PARAM_VALUE answering an
+    earlier read can arrive after PARAM_SET: the old value must not be taken for the
+    vehicle's echo. A vehicle that keeps its value is answered with that value."""
+    sim = make_sim(personality)
+    name = "WPNAV_SPEED" if personality == "arducopter" else "MPC_XY_CRUISE"
+    write, sets = sim._on_PARAM_SET, []
+
+    def stale_first(m):
+        # the first PARAM_SET is lost, and a late answer to the read (the old value)
+        # arrives in its place; the resend goes through
+        sets.append(m)
+        if len(sets) == 1:
+            sim._send_param(sim._param_names.index(name))
+        else:
+            write(m)
+
+    sim._on_PARAM_SET = stale_first
+    v = connect(sim)
+    old = v.get_params([name])[name]
+    assert old != 4.0
+    assert v.set_param(name, 4.0) == 4.0 and sim.param(name) == 4.0
+    assert len(sets) == 2
+
+    # a vehicle that refuses the write echoes only its own value: that value comes back
+    sim._on_PARAM_SET = lambda m: sim._send_param(sim._param_names.index(name))
+    assert v.set_param(name, 7.0) == 4.0 and sim.param(name) == 4.0
+    assert v.get_params([name])[name] == 4.0
