@@ -34,6 +34,7 @@ _BOUNDS = dict(
     setpoint_period=(0.0, 3600.0, True),
     max_setpoint_xy=(0.0, 20.0, True),
     max_setpoint_z=(0.0, 10.0, False),
+    hold_fraction=(0.0, 1.0, False),
     max_yaw_rate=(0.0, 10.0, True),
     start_altitude=(0.0, 1000.0, True),
     box_half_size=(0.0, 1e4, True),
@@ -80,7 +81,8 @@ class X8VelocityBatch(SeededWorlds):
                  params: X8Params | None = None, dt: float = 0.05,
                  episode_seconds: float = 20.0, setpoint_period: float = 4.0,
                  max_setpoint_xy: float = 3.0, max_setpoint_z: float = 0.5,
-                 max_yaw_rate: float = math.pi / 2, start_altitude: float = 10.0,
+                 hold_fraction: float = 0.0, max_yaw_rate: float = math.pi / 2,
+                 start_altitude: float = 10.0,
                  box_half_size: float = 100.0, ceiling: float = 20.0, tilt_limit: float = 1.0,
                  crash_speed: float = 1.0, alive_bonus: float = 1.0,
                  tracking_weight: float = 1.0, tracking_scale: float = 1.0,
@@ -131,11 +133,15 @@ class X8VelocityBatch(SeededWorlds):
 
     def _draw_setpoint(self, i: int) -> None:
         rng = self.rngs[i]
+        self.next_setpoint[i] = self.time[i] + self.setpoint_period
+        # drawn only when asked for, so that the default keeps every seed's setpoints
+        if self.hold_fraction > 0.0 and rng.random() < self.hold_fraction:
+            self.v_ref[i] = 0.0
+            return
         r = self.max_setpoint_xy * math.sqrt(rng.random())
         a = rng.uniform(-math.pi, math.pi)
         vz = rng.uniform(-self.max_setpoint_z, self.max_setpoint_z)
         self.v_ref[i] = (r * math.cos(a), r * math.sin(a), vz)
-        self.next_setpoint[i] = self.time[i] + self.setpoint_period
 
     def reset(self, mask: np.ndarray | None = None) -> None:
         """Put the worlds in ``mask`` (all when ``None``) at a random starting state."""
@@ -262,7 +268,9 @@ class X8VelocityEnv(TaskEnv):
     integration) starts hovering ``start_altitude`` m above a flat floor (z = 0, ENU,
     z up). Every ``setpoint_period`` s a new velocity setpoint ``v_ref`` is drawn: a
     horizontal velocity uniform in the disc of radius ``max_setpoint_xy`` m/s and a
-    vertical one uniform in [-``max_setpoint_z``, ``max_setpoint_z``] m/s. The agent
+    vertical one uniform in [-``max_setpoint_z``, ``max_setpoint_z``] m/s; with
+    ``hold_fraction`` > 0 that share of the setpoints is zero instead (a hover hold, the
+    command a velocity loop gets most in flight). The agent
     replaces the velocity loop of the stock controller (thesis eq. 2.28): it commands
     attitude and thrust (the attitude PD loop, eq. 2.21, and the mixer, eq. 2.17, stay
     in place), or, with ``action_mode="rotor_speeds"``, the four rotor speeds directly.
@@ -340,6 +348,7 @@ class X8VelocityEnv(TaskEnv):
     | `setpoint_period` | 4.0 | s between setpoints |
     | `max_setpoint_xy` | 3.0 | m/s, horizontal setpoint radius |
     | `max_setpoint_z` | 0.5 | m/s, vertical setpoint bound |
+    | `hold_fraction` | 0.0 | share of the setpoints that are zero (hover holds), in [0, 1] |
     | `max_yaw_rate` | pi/2 | rad/s at a2 = 1 |
     | `start_altitude` | 10.0 | m |
     | `box_half_size` | 100.0 | m |

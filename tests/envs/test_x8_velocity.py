@@ -46,6 +46,9 @@ def test_bad_arguments_raise():
         X8VelocityEnv(dt=-0.1)
     with pytest.raises(ValueError):
         X8VelocityEnv(start_altitude=30.0)
+    for bad in (-0.1, 1.5, math.nan):
+        with pytest.raises(ValueError, match="hold_fraction"):
+            X8VelocityEnv(hold_fraction=bad)
 
 
 def test_hover_action_hovers_and_truncates():
@@ -140,3 +143,23 @@ def test_vector_env_equals_single_envs_and_autoresets():
 def test_unknown_argument_lists_the_valid_ones():
     with pytest.raises(TypeError, match="episode_seconds"):
         X8VelocityEnv(episode_secs=3.0)
+
+
+def _setpoints(seed, **kw):
+    env = X8VelocityEnv(setpoint_period=0.5, **kw)
+    _, info = env.reset(seed=seed)
+    refs = [info["v_ref"]]
+    for _ in range(200):
+        _, _, _, _, info = env.step(env.hover_action.astype(np.float32))
+        refs.append(info["v_ref"])
+    return np.array(refs[::10])  # one per setpoint: 10 steps of 0.05 s
+
+
+def test_hold_fraction_makes_that_share_of_the_setpoints_zero():
+    """``hold_fraction`` of the drawn setpoints are zero (hover holds); 0 keeps every
+    seed's setpoints as they were, 1 makes them all zero."""
+    zero = [np.all(r == 0.0) for s in range(20) for r in _setpoints(s, hold_fraction=0.4)]
+    assert 0.3 < np.mean(zero) < 0.5  # 420 setpoints
+    assert not any(np.all(r == 0.0) for r in _setpoints(5))
+    assert np.array_equal(_setpoints(5), _setpoints(5, hold_fraction=0.0))
+    assert np.all(_setpoints(5, hold_fraction=1.0) == 0.0)
