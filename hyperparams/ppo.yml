@@ -37,7 +37,11 @@ iarc_gym/Mission7a-v0:
 
 iarc_gym/X8Velocity-v0:
   # `iarc-gym train --bc x8_pd` first clones the actor from the x8_pd velocity loop
-  # (behaviour cloning with DAgger); PPO then fine-tunes it with a small step size
+  # (behaviour cloning with DAgger); PPO then fine-tunes it with a small step size.
+  # Half the setpoints are hover holds: the clone's bias at zero speed is what makes
+  # the X8 drift in a hover
+  env_kwargs:
+    hold_fraction: 0.5
   normalize: "{'norm_obs': True, 'norm_reward': False}"
   n_envs: 16
   n_timesteps: !!float 3e5

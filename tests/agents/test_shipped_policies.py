@@ -119,3 +119,15 @@ def test_the_cloned_intercept_policy_follows_pfpn_safe():
         if te or tr:
             break
     assert np.median(err) < 0.1  # actions in [-1, 1]: the clone flies as its expert
+
+
+def test_the_cloned_x8_controller_holds_a_hover_and_tracks_a_step():
+    """The benchmark's X8 flight (settle, 10 s hover hold, 1 m/s step) on development
+    seeds: the hover drift stays under 5 cm on average and the step is tracked."""
+    from iarc_gym.evaluation.run import x8_episodes
+
+    rows = x8_episodes("bc_x8velocity", range(8))
+    assert not any(r.failed for r in rows)
+    assert np.mean([r.hover_drift for r in rows]) < 0.05
+    assert max(r.rise_time for r in rows) < 1.0
+    assert max(r.step_error for r in rows) < 0.02
