@@ -3,13 +3,15 @@
 The task (:class:`MacroBatch`) wraps B Mission 7a worlds (:class:`~iarc_gym.envs.
 mission7a.Mission7Batch`, ``obs_frame="relative"``) and flies each decision with the
 herding planner's skills (:mod:`iarc_gym.planning.skills`), obstacle, pole, arena and
-ceiling avoidance always on, at the worlds' 10 Hz, until the skill is done or its time
-cap. :class:`Mission7aMacroEnv`'s docstring is the specification.
+ceiling avoidance always on, at the worlds' 10 Hz, until the skill is done, its time
+cap, or the next decision (``MacroParams.replan``, 0.5 s). :class:`Mission7aMacroEnv`'s
+docstring is the specification.
 """
 
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -42,12 +44,41 @@ class MacroParams:
     reversal, or after this, s."""
     wait_time: float = 2.0
     """A wait holds the UAV where it is, at cruise height, this long, s."""
+    replan: float | None = 0.5
+    """Every skill also ends after this long, s, so that the agent decides again; choosing
+    the same skill goes on with it (a touch or block keeps no state of its own). ``None``:
+    each skill runs to its end or its cap. The targets change course every few seconds
+    (noise, reversals, touches), and a skill that runs on meanwhile herds worse
+    (docs/training.md, "Mission7aMacro-v0")."""
 
     def __post_init__(self) -> None:
         if not isinstance(self.skills, SkillParams):
             raise TypeError(f"MacroParams.skills must be SkillParams, got {self.skills!r}")
         for name in ("touch_cap", "block_cap", "wait_time"):
             check_number(f"MacroParams.{name}", getattr(self, name), 0.0, 600.0, low_open=True)
+        if self.replan is not None:
+            check_number("MacroParams.replan", self.replan, 0.0, 600.0, low_open=True)
+
+    @classmethod
+    def coerce(cls, value) -> MacroParams:
+        """``value`` as MacroParams: ``None`` (the defaults), MacroParams, or a mapping of
+        its fields (as ``--env-kwargs`` and hyperparameter files give it; ``skills`` a
+        mapping of :class:`~iarc_gym.planning.skills.SkillParams` fields)."""
+        if value is None:
+            return cls()
+        if isinstance(value, cls):
+            return value
+        if isinstance(value, Mapping):
+            kw = dict(value)
+            names = {f.name for f in dataclasses.fields(cls)}
+            unknown = sorted(set(kw) - names)
+            if unknown:
+                raise ValueError(f"macro: unknown MacroParams fields {unknown}; valid: "
+                                 f"{sorted(names)}")  # fmt: skip
+            if isinstance(kw.get("skills"), Mapping):
+                kw["skills"] = SkillParams(**kw["skills"])
+            return cls(**kw)
+        raise TypeError(f"macro must be a MacroParams or a mapping, got {type(value).__name__}")
 
 
 class MacroBatch:
@@ -63,7 +94,7 @@ class MacroBatch:
                  n_targets: int | None = None, n_obstacles: int | None = None,
                  airborne: bool = False, time_limit: float | None = None,
                  max_faults: int | None = None,
-                 macro: MacroParams | None = None) -> None:  # fmt: skip
+                 macro: MacroParams | Mapping | None = None) -> None:  # fmt: skip
         r = get_rules(rules)
         changes: dict[str, Any] = {}
         if n_targets is not None:
@@ -78,10 +109,8 @@ class MacroBatch:
             changes["max_faults"] = check_int("max_faults", max_faults, 1, 1000)
         if not isinstance(airborne, bool):
             raise TypeError(f"airborne must be a bool, got {airborne!r}")
-        if macro is not None and not isinstance(macro, MacroParams):
-            raise TypeError(f"macro must be a MacroParams, got {type(macro).__name__}")
+        self.p = MacroParams.coerce(macro)
         self.rules = dataclasses.replace(r, **changes) if changes else r
-        self.p = macro or MacroParams()
         self.airborne = airborne
         self.inner = Mission7Batch(n_worlds, rules=self.rules, uav_model=uav_model,
                                    shaping=shaping, obs_frame="relative")  # fmt: skip
@@ -148,6 +177,8 @@ class MacroBatch:
         target = order[np.arange(b), np.minimum(slot, n - 1)]
         kind = np.where((kind < 2) & ~s.target_in_play[np.arange(b), target], 2, kind)
         cap = np.choose(kind, [p.touch_cap, p.block_cap, p.wait_time])
+        if p.replan is not None:
+            cap = np.minimum(cap, p.replan)
         touches0 = s.uav_touches[:, 0].copy()
         blocks0 = s.uav_blocks[:, 0].copy()
         anchor = s.uav_pos[:, 0, :2].copy()
@@ -245,6 +276,10 @@ class Mission7aMacroEnv(TaskEnv):
       has reversed off the UAV (or after ``block_cap``, 12 s);
     - a **wait**: hold where the UAV is, at cruise height, for ``wait_time`` (2 s).
 
+    Every skill also ends after ``replan`` (0.5 s), so that the agent decides again as the
+    targets change course; choosing the same skill goes on with it. ``macro=MacroParams(
+    replan=None)`` lets each skill run to its end.
+
     A touch or block of a slot without a target in play is a wait. The step's reward is
     the sum of Mission7a-v0's rewards over the skill (its ``shaping`` and defaults: a
     fault costs); ``info["skill_seconds"]`` is the skill's duration, for a discount of
@@ -275,7 +310,7 @@ class Mission7aMacroEnv(TaskEnv):
     | `airborne` | False | curriculum: the UAV starts at cruise height |
     | `time_limit` | None | curriculum: a shorter run, s |
     | `max_faults` | None | curriculum: faults before the run ends |
-    | `macro` | MacroParams() | the skills' caps and gains |
+    | `macro` | MacroParams() | the skills' caps, gains and ``replan`` (or a mapping) |
     | `render_mode` | None | None or "rgb_array" |
     """
 

@@ -26,7 +26,7 @@ def test_each_action_names_the_planners_target_and_skill():
     task = venv.unwrapped.task
     n = task.rules.n_targets
     seen = set()
-    for _ in range(6):
+    for _ in range(60):
         act = pol(obs)
         j, blk = pol.planner.target, pol.planner.blocking
         order = relative_order(task.inner.state, 0)

@@ -21,7 +21,7 @@ def test_the_checkers_pass():
 
 
 def test_a_touch_turns_its_target_clockwise_by_the_touch_angle():
-    env = gym.make(ENV_ID, airborne=True)
+    env = gym.make(ENV_ID, airborne=True, macro=MacroParams(replan=None))
     obs, _ = env.reset(seed=2)
     ru = env.unwrapped.task.rules
     ws0 = env.unwrapped.world_state()
@@ -39,11 +39,38 @@ def test_a_touch_turns_its_target_clockwise_by_the_touch_angle():
     assert 0 < info["skill_seconds"] <= MacroParams().touch_cap + 1e-9
 
 
+def test_a_skill_ends_at_the_next_decision_and_going_on_with_it_finishes_it():
+    """With the default ``replan`` a decision lasts at most that long; choosing the same
+    touch again goes on with it until the target has been touched and has spun, as the
+    whole skill does at once with ``replan=None``."""
+    replan = MacroParams().replan
+    env = gym.make(ENV_ID, airborne=True)
+    whole = gym.make(ENV_ID, airborne=True, macro={"replan": None})
+    env.reset(seed=2)
+    whole.reset(seed=2)
+    ws0 = env.unwrapped.world_state()
+    j = int(np.argmin(np.hypot(*(ws0["target_pos"] - ws0["uav_pos"][:2]).T)))
+    _, _, _, _, one = whole.step(0)
+    seconds, decisions, touched = 0.0, 0, False
+    while not (touched and env.unwrapped.world_state()["target_mode"][j] == 0):
+        _, _, te, _, info = env.step(0)  # slot 0 stays this target while it is the nearest
+        assert info["skill_seconds"] <= replan + 1e-9 and not te
+        seconds += info["skill_seconds"]
+        decisions += 1
+        touched = touched or info["touches"] >= 1
+    assert decisions > 1 and info["touches"] == one["touches"]
+    assert seconds == pytest.approx(one["skill_seconds"], abs=2 * replan)
+
+
 def test_a_wait_lasts_its_time_and_masks_name_the_targets_in_play():
-    env = gym.make(ENV_ID)
+    env = gym.make(ENV_ID, macro=MacroParams(replan=None))
     env.reset(seed=1)
     _, _, _, _, info = env.step(20)
     assert info["skill_seconds"] == pytest.approx(MacroParams().wait_time)
+    env = gym.make(ENV_ID)
+    env.reset(seed=1)
+    _, _, _, _, info = env.step(20)
+    assert info["skill_seconds"] == pytest.approx(MacroParams().replan)
     m = env.unwrapped.action_masks()
     assert m.shape == (21,) and m.all()
     env.unwrapped.task.inner.state.target_in_play[0, :3] = False
@@ -55,7 +82,7 @@ def test_a_wait_lasts_its_time_and_masks_name_the_targets_in_play():
 
 def test_curriculum_options():
     env = gym.make(ENV_ID, n_targets=3, n_obstacles=0, airborne=True, time_limit=30.0,
-                   max_faults=3)  # fmt: skip
+                   max_faults=3, macro=MacroParams(replan=None))  # fmt: skip
     obs, _ = env.reset(seed=0)
     t = env.unwrapped.task
     assert env.action_space == gym.spaces.Discrete(7)
@@ -103,6 +130,12 @@ def test_bad_options_are_named():
         gym.make(ENV_ID, airborne="yes")
     with pytest.raises(ValueError, match="touch_cap"):
         MacroParams(touch_cap=0.0)
+    with pytest.raises(ValueError, match="replan"):
+        MacroParams(replan=-1.0)
+    with pytest.raises(ValueError, match="replan_s"):
+        gym.make(ENV_ID, macro={"replan_s": 1.0})
+    with pytest.raises(TypeError, match="macro"):
+        gym.make(ENV_ID, macro=0.5)
 
 
 def test_maskable_ppo_trains_on_the_sb3_adapter():

@@ -151,7 +151,7 @@ def test_benchmark_on_the_macro_env_plays_the_same_arenas(tmp_path):
                 "--env",
                 "Mission7aMacro-v0",
                 "--policies",
-                "random",
+                "planner_macro",
                 "--episodes",
                 "1",
                 "--seed-set",
@@ -164,8 +164,8 @@ def test_benchmark_on_the_macro_env_plays_the_same_arenas(tmp_path):
         == 0
     )
     (row,) = read(out / "episodes.csv")
-    assert row["policy"] == "random" and row["seed"] == "0" and float(row["time"]) > 0
-    assert int(row["touches"]) + int(row["blocks"]) > 0  # its skills touch and block
+    assert row["policy"] == "planner_macro" and row["seed"] == "0" and float(row["time"]) > 0
+    assert int(row["herded"]) > 0 and int(row["touches"]) > 0 and int(row["blocks"]) > 0
     assert (
         main(
             [
