@@ -1,7 +1,7 @@
 # MaskablePPO (sb3-contrib) hyperparameters in RL Zoo's format.
 iarc_gym/Mission7aMacro-v0:
-  # one decision per skill (1-12 s); the skill loop waits for every world's skill to end,
-  # so many worlds at once keep the CPU busy
+  # one decision per skill, at most 0.5 s (MacroParams.replan); the skill loop waits for
+  # every world's skill to end, so many worlds at once keep the CPU busy
   n_envs: 64
   n_timesteps: !!float 2e5
   policy: MlpPolicy
