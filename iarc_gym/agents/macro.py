@@ -4,8 +4,8 @@
 target it would work on now and with which skill, from the macro env's worlds seen in
 Mission7a-v0's goal frame, and names that skill as a macro action: a touch or a block of
 the target's slot (its rank by distance, the slots of the relative observation), or the
-wait when the planner has no target. It shows what the planner's choices are worth when
-every skill runs to its end, and is the expert that ``iarc-gym train --bc planner_macro``
+wait when the planner has no target. It shows what the planner's choices are worth as
+macro actions, and is the expert that ``iarc-gym train --bc planner_macro``
 clones into a macro-action policy (docs/training.md).
 
 It is the suite's one privileged policy: it reads the worlds of the env it was made for

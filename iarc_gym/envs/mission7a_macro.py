@@ -166,7 +166,7 @@ class MacroBatch:
         return np.concatenate([valid, valid, np.ones((self.n_worlds, 1), np.bool_)], axis=1)
 
     def step(self, active: np.ndarray | None = None) -> None:
-        """Fly each active world's skill to its end (module docstring), summing the
+        """Fly each active world's skill until it ends (module docstring), summing the
         worlds' rewards; a world whose run ends meanwhile stops there."""
         inner, s, ru, p = self.inner, self.inner.state, self.rules, self.p
         b, n = self.n_worlds, ru.n_targets

@@ -131,3 +131,24 @@ def test_the_cloned_x8_controller_holds_a_hover_and_tracks_a_step():
     assert np.mean([r.hover_drift for r in rows]) < 0.05
     assert max(r.rise_time for r in rows) < 1.0
     assert max(r.step_error for r in rows) < 0.02
+
+
+def test_the_cloned_macro_policy_herds_as_its_expert_does():
+    """On short runs of development arenas the shipped macro policy herds far more than
+    random skills, and within one target of ``planner_macro``, the expert it was cloned
+    from."""
+    herded = {}
+    for name in ("maskable_ppo_macro", "planner_macro", "random"):
+        venv = gym.make_vec("iarc_gym/Mission7aMacro-v0", num_envs=6, time_limit=180.0,
+                            vectorization_mode="vector_entry_point")  # fmt: skip
+        pol = agents.make(name, venv)
+        obs, _ = venv.reset(seed=list(range(6)))
+        total, done = np.zeros(6), np.zeros(6, bool)
+        while not done.all():
+            obs, _, te, tr, info = venv.step(pol(obs))
+            end = (te | tr) & ~done
+            total[end] = info["herded"][end]
+            done |= te | tr
+        herded[name] = total.mean()
+    assert herded["maskable_ppo_macro"] > herded["random"] + 1.0, herded
+    assert herded["maskable_ppo_macro"] > herded["planner_macro"] - 1.0, herded
