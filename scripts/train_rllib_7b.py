@@ -46,7 +46,9 @@ def main() -> None:
     cfg = (
         mission7b_self_play(num_env_runners=args.env_runners, env_config=env_config,
                             seed=args.seed)
-        .env_runners(rollout_fragment_length=500)
+        # a loaded machine may take minutes for a fragment: RLlib's default 60 s wait
+        # would return an iteration without samples
+        .env_runners(rollout_fragment_length=500, sample_timeout_s=900.0)
         .training(lr=1e-4, gamma=0.995, train_batch_size_per_learner=2000,
                   minibatch_size=500, num_epochs=5)
         .rl_module(model_config=DefaultModelConfig(fcnet_hiddens=[128, 128]))
@@ -59,8 +61,9 @@ def main() -> None:
     while it == 0 or time.perf_counter() - t0 < 60 * args.minutes:
         r = algo.train()
         it += 1
-        steps = int(r["env_runners"]["num_env_steps_sampled_lifetime"])
-        ret = r["env_runners"].get("episode_return_mean")
+        runners = r.get("env_runners") or {}  # empty when no samples came back
+        steps = int(runners.get("num_env_steps_sampled_lifetime", steps))
+        ret = runners.get("episode_return_mean")
         log.append({"iteration": it, "env_steps": steps, "episode_return_mean": ret,
                     "wall_s": round(time.perf_counter() - t0, 1)})  # fmt: skip
         print(json.dumps(log[-1]), flush=True)
