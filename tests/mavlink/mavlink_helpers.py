@@ -139,7 +139,10 @@ def put_in_flight(sim, mode, position=(0.0, 0.0, 1.5)):
     ``mode``, as if it had taken off (a test shortcut). The ground-station failsafe is
     turned off and, in OFFBOARD, COM_OF_LOSS_T becomes 10 s: a loaded machine may pause a
     test's heartbeats or stream for simulated seconds at a high time scale, and these
-    tests are not about the failsafes (tests/mavlink/test_mavlink_safety.py is)."""
+    tests are not about the failsafes (tests/mavlink/test_mavlink_safety.py is). In
+    OFFBOARD the setpoint stream counts as just alive, as PX4 wants before it enters that
+    mode: otherwise the vehicle's next tick, if it comes before the test's first setpoint,
+    falls back to Position."""
     with sim._lock:
         table = sim.param_table
         for name, value in (("FS_GCS_ENABLE", 0), ("NAV_DLL_ACT", 0)):
@@ -147,6 +150,7 @@ def put_in_flight(sim, mode, position=(0.0, 0.0, 1.5)):
                 table[name] = (value, table[name][1])
         if mode == "OFFBOARD":
             table["COM_OF_LOSS_T"] = (10.0, table["COM_OF_LOSS_T"][1])
+            sim._stream_time = sim.t
         sim.armed, sim.flying = True, True
         sim._armed_since = sim.t
         sim._pos[0, 0] = position
