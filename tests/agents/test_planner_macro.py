@@ -7,6 +7,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+from macro_helpers import mean_herded
 
 from iarc_gym import agents
 from iarc_gym.envs.obs import relative_order
@@ -46,15 +47,7 @@ def test_the_planners_choices_herd_more_than_random_ones():
     herded = {}
     for name in ("planner_macro", "random"):
         venv, obs = _venv(n=4, n_obstacles=0, time_limit=120.0, airborne=True)
-        pol = agents.make(name, venv)
-        total = np.zeros(4)
-        done = np.zeros(4, bool)
-        while not done.all():
-            obs, _, te, tr, info = venv.step(pol(obs))
-            end = (te | tr) & ~done
-            total[end] = info["herded"][end]
-            done |= te | tr
-        herded[name] = total.mean()
+        herded[name] = mean_herded(name, venv, obs)
     assert herded["planner_macro"] > herded["random"] + 0.5, herded
 
 

@@ -9,6 +9,7 @@ import json
 import gymnasium as gym
 import numpy as np
 import pytest
+from macro_helpers import mean_herded
 
 from iarc_gym import agents
 from iarc_gym.agents.learned import (
@@ -141,14 +142,7 @@ def test_the_cloned_macro_policy_herds_as_its_expert_does():
     for name in ("maskable_ppo_macro", "planner_macro", "random"):
         venv = gym.make_vec("iarc_gym/Mission7aMacro-v0", num_envs=6, time_limit=180.0,
                             vectorization_mode="vector_entry_point")  # fmt: skip
-        pol = agents.make(name, venv)
         obs, _ = venv.reset(seed=list(range(6)))
-        total, done = np.zeros(6), np.zeros(6, bool)
-        while not done.all():
-            obs, _, te, tr, info = venv.step(pol(obs))
-            end = (te | tr) & ~done
-            total[end] = info["herded"][end]
-            done |= te | tr
-        herded[name] = total.mean()
+        herded[name] = mean_herded(name, venv, obs)
     assert herded["maskable_ppo_macro"] > herded["random"] + 1.0, herded
     assert herded["maskable_ppo_macro"] > herded["planner_macro"] - 1.0, herded
