@@ -7,13 +7,14 @@ keep every option in the range where a step takes bounded time.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 
 import numpy as np
 
 __all__ = ["check_actions", "check_dt", "check_int", "check_kwargs", "check_mask",
-           "check_number", "check_seed", "resolve_seeds"]  # fmt: skip
+           "check_number", "check_params", "check_seed", "resolve_seeds"]  # fmt: skip
 
 
 def check_kwargs(owner: str, given: Mapping, valid) -> None:
@@ -24,6 +25,26 @@ def check_kwargs(owner: str, given: Mapping, valid) -> None:
             f"{owner} got unknown keyword argument(s) {', '.join(map(repr, unknown))}; "
             f"valid keyword arguments: {', '.join(valid)}"
         )
+
+
+def check_params(name: str, value, cls):
+    """``value`` as the parameter dataclass ``cls``: ``None`` gives its defaults, an
+    instance is returned as it is, a mapping of its fields (from a YAML file or
+    ``--env-kwargs``) is built into one; ``ValueError`` naming unknown fields,
+    ``TypeError`` for anything else."""
+    if value is None:
+        return cls()
+    if isinstance(value, cls):
+        return value
+    if isinstance(value, Mapping):
+        names = [f.name for f in dataclasses.fields(cls)]
+        unknown = sorted(set(value) - set(names))
+        if unknown:
+            raise ValueError(f"{name} has unknown {cls.__name__} fields {unknown}; valid: "
+                             f"{names}")  # fmt: skip
+        return cls(**value)
+    raise TypeError(f"{name} must be {cls.__name__} or a mapping of its fields, "
+                    f"got {type(value).__name__}")  # fmt: skip
 
 
 def check_number(name: str, value, low: float, high: float, *, low_open: bool = False,

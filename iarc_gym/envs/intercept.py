@@ -18,7 +18,7 @@ from gymnasium import spaces
 from numba import prange
 
 from .._jit import serial_and_parallel
-from ..checks import check_actions, check_dt, check_int, check_number
+from ..checks import check_actions, check_dt, check_int, check_number, check_params
 from ..layout import ObsField, ObsLayout
 from ..rules import MissionRules
 from ..sim.intercept import (
@@ -211,16 +211,7 @@ class InterceptBatch(SeededWorlds):
         self.params = InterceptParams() if params is None else params
         if not isinstance(self.params, InterceptParams):
             raise TypeError(f"params must be InterceptParams, got {type(params).__name__}")
-        if isinstance(task_params, dict):  # e.g. from a YAML file or --env-kwargs
-            unknown = set(task_params) - {f.name for f in dataclasses.fields(InterceptTaskParams)}
-            if unknown:
-                raise ValueError(f"task_params has unknown fields {sorted(unknown)}")
-            task_params = InterceptTaskParams(**task_params)
-        self.task_params = InterceptTaskParams() if task_params is None else task_params
-        if not isinstance(self.task_params, InterceptTaskParams):
-            raise TypeError(
-                f"task_params must be InterceptTaskParams, got {type(task_params).__name__}"
-            )
+        self.task_params = check_params("task_params", task_params, InterceptTaskParams)
         self.dt = check_dt(dt)
         self.uav = make_uav_model(uav_model)
         self.scenario = sc = scenario(layout)

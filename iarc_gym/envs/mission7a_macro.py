@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
-from ..checks import check_int, check_number
+from ..checks import check_int, check_number, check_params
 from ..planning.observation import velocity_to_action
 from ..planning.skills import SkillParams, block, hold, obstacle_velocity, safe, touch
 from ..rules import MissionRules, get_rules
@@ -59,27 +59,6 @@ class MacroParams:
         if self.replan is not None:
             check_number("MacroParams.replan", self.replan, 0.0, 600.0, low_open=True)
 
-    @classmethod
-    def coerce(cls, value) -> MacroParams:
-        """``value`` as MacroParams: ``None`` (the defaults), MacroParams, or a mapping of
-        its fields (as ``--env-kwargs`` and hyperparameter files give it; ``skills`` a
-        mapping of :class:`~iarc_gym.planning.skills.SkillParams` fields)."""
-        if value is None:
-            return cls()
-        if isinstance(value, cls):
-            return value
-        if isinstance(value, Mapping):
-            kw = dict(value)
-            names = {f.name for f in dataclasses.fields(cls)}
-            unknown = sorted(set(kw) - names)
-            if unknown:
-                raise ValueError(f"macro: unknown MacroParams fields {unknown}; valid: "
-                                 f"{sorted(names)}")  # fmt: skip
-            if isinstance(kw.get("skills"), Mapping):
-                kw["skills"] = SkillParams(**kw["skills"])
-            return cls(**kw)
-        raise TypeError(f"macro must be a MacroParams or a mapping, got {type(value).__name__}")
-
 
 class MacroBatch:
     """B Mission 7a worlds, one skill per decision (a :class:`~iarc_gym.envs.task.Task`;
@@ -109,7 +88,10 @@ class MacroBatch:
             changes["max_faults"] = check_int("max_faults", max_faults, 1, 1000)
         if not isinstance(airborne, bool):
             raise TypeError(f"airborne must be a bool, got {airborne!r}")
-        self.p = MacroParams.coerce(macro)
+        if isinstance(macro, Mapping) and isinstance(macro.get("skills"), Mapping):
+            macro = {**macro, "skills": check_params("macro.skills", macro["skills"],
+                                                     SkillParams)}  # fmt: skip
+        self.p = check_params("macro", macro, MacroParams)
         self.rules = dataclasses.replace(r, **changes) if changes else r
         self.airborne = airborne
         self.inner = Mission7Batch(n_worlds, rules=self.rules, uav_model=uav_model,

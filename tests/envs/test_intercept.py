@@ -142,6 +142,12 @@ def test_bad_input():
         InterceptEnv(layout=[[0.0, np.nan, 1.0]])
     with pytest.raises(ValueError, match="density"):
         InterceptEnv(layout="random", density=-1.0)
+    # task_params as a mapping of its fields (a YAML file, --env-kwargs)
+    assert InterceptEnv(task_params={"time_penalty": -0.2}).task.task_params.time_penalty == -0.2
+    with pytest.raises(ValueError, match="task_params has unknown InterceptTaskParams fields"):
+        InterceptEnv(task_params={"time_penalt": -0.2})
+    with pytest.raises(TypeError, match="task_params must be InterceptTaskParams or a mapping"):
+        InterceptEnv(task_params=3)
     env = InterceptEnv()
     env.reset(seed=0)
     with pytest.raises(ValueError, match="NaN or inf"):

@@ -136,6 +136,11 @@ def test_bad_options_are_named():
         gym.make(ENV_ID, macro={"replan_s": 1.0})
     with pytest.raises(TypeError, match="macro"):
         gym.make(ENV_ID, macro=0.5)
+    with pytest.raises(ValueError, match="macro.skills has unknown SkillParams fields"):
+        gym.make(ENV_ID, macro={"skills": {"cruise": 1.0}})
+    env = gym.make(ENV_ID, macro={"replan": 1.0, "skills": {"cruise_altitude": 1.2}})
+    assert env.unwrapped.task.p.replan == 1.0
+    assert env.unwrapped.task.p.skills.cruise_altitude == 1.2
 
 
 def test_maskable_ppo_trains_on_the_sb3_adapter():
