@@ -87,6 +87,9 @@ def main(argv=None) -> int:
     ap.add_argument("--note", default="", help="a paragraph for the card")
     ap.add_argument("--extra", default="", help='more benchmark arguments, one string '
                     '(e.g. "--opponent pfpn")')  # fmt: skip
+    ap.add_argument("--shield", default=None, choices=["safety"],
+                    help="ship the runs' models behind this shield (iarc_gym.agents.shield); "
+                    "each is benchmarked with it")  # fmt: skip
     ap.add_argument("--work", default=None,
                     help="the benchmark's folder, kept (a rerun resumes it); default a "
                     "temporary one")  # fmt: skip
@@ -101,6 +104,15 @@ def main(argv=None) -> int:
     tmp = Path(args.work) if args.work else out / "_bench"
     if tmp.exists() and not args.work:
         shutil.rmtree(tmp)
+    if args.shield:
+        # each run's model with its card and the shield, where the benchmark loads it
+        models = []
+        for i, (r, c) in enumerate(zip(runs, cards, strict=True)):
+            d = (tmp / "shielded" / f"run{i}").resolve()
+            d.mkdir(parents=True, exist_ok=True)
+            shutil.copy(r / "model.zip", d / "model.zip")
+            (d / "card.json").write_text(json.dumps(dict(c, shield=args.shield)) + "\n")
+            models.append(str(d / "model.zip"))
     summary = _benchmark(args.env, base + models, args.episodes, tmp, shlex.split(args.extra))
     rng = np.random.default_rng(0)
     cols = METRICS[args.env]
@@ -135,6 +147,8 @@ def main(argv=None) -> int:
     if (ship / "curve.png").is_file():
         shutil.copy(ship / "curve.png", dest / "curve.png")
     card["name"] = args.name
+    if args.shield:
+        card["shield"] = args.shield
     card["command"] = args.command
     (dest / "card.json").write_text(json.dumps(card, indent=2) + "\n")
     size = (dest / "model.zip").stat().st_size
@@ -144,6 +158,11 @@ def main(argv=None) -> int:
         r = card["residual"]
         extra.append(f"- **residual** on `{r['base']}`: the action is clip({r['base']}(obs) + "
                      f"{r['scale']} x network(obs)) (`iarc_gym.agents.residual`)")  # fmt: skip
+    if card.get("shield"):
+        extra.append(
+            f"- **shield** `{card['shield']}`: every action passes through the safety "
+            "filter of `pfpn_safe` (`iarc_gym.agents.shield`, docs/guidance.md)"
+        )
     if card.get("imitation"):
         im = card["imitation"]
         key, what = ("mse", "MSE") if "mse" in im else ("cross_entropy", "cross-entropy, nats,")

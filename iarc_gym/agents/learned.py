@@ -20,7 +20,9 @@ policy refuses an env whose observation has another size. A card with a ``residu
 entry (``{"base": NAME, "scale": S}``, :mod:`iarc_gym.agents.residual`) makes the policy
 act as ``clip(base(obs) + S * model(obs))``, as it was trained; an ``obs_normalization``
 entry (``mean``, ``var``, ``clip``, ``epsilon``, the frozen statistics of SB3's
-``VecNormalize``) makes it feed the model ``clip((obs - mean) / sqrt(var + epsilon))``.
+``VecNormalize``) makes it feed the model ``clip((obs - mean) / sqrt(var + epsilon))``;
+a ``shield`` entry (``"safety"``, :mod:`iarc_gym.agents.shield`) passes each action
+through the safety filter of ``pfpn_safe`` before it is returned.
 """
 
 from __future__ import annotations
@@ -228,6 +230,11 @@ class LearnedPolicy:
             self.base = make(base, env)
             space = self.model.action_space
             self._low, self._high = space.low, space.high
+        self.shield = None
+        from .shield import SafetyShield, check_shield
+
+        if check_shield(self.card.get("shield")) is not None:
+            self.shield = SafetyShield(env)
 
     def _norm_obs(self, obs: np.ndarray) -> np.ndarray:
         """The model's input: the first ``width`` values of each (n, size) observation,
@@ -251,4 +258,6 @@ class LearnedPolicy:
 
             act = combine(self.base(obs.reshape(len(o), -1)), act, self.scale, self._low,
                           self._high)  # fmt: skip
+        if self.shield is not None:
+            act = self.shield(obs.reshape(len(o), -1), act)
         return act[0] if single else act
