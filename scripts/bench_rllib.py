@@ -1,7 +1,7 @@
 """RLlib's sampling on Mission7a-v0's native vector env: env-steps/s against worlds per
 env runner and env runners.
 
-    python scripts/bench_rllib.py [--num-envs 64,256] [--runners 1,2] [--steps 20000]
+    python scripts/bench_rllib.py [--num-envs 256,1024] [--runners 1,2] [--steps 20000]
 
 Each figure is the env steps a runner's ``sample()`` (PPO's module, exploring) returns per
 second of wall time, after a warm-up sample; with ``--runners R`` R remote runners sample
@@ -29,7 +29,7 @@ def main() -> None:
     from iarc_gym.training.rllib import mission7a_ppo
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--num-envs", default="64,256")
+    ap.add_argument("--num-envs", default="256,1024")
     ap.add_argument("--runners", default="1,2")
     ap.add_argument("--steps", type=int, default=20_000, help="env steps per runner")
     args = ap.parse_args()

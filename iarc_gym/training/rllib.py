@@ -134,7 +134,10 @@ def mission7a_ppo(*, num_env_runners: int = 0, num_envs_per_env_runner: int = 64
     runners = max(1, num_env_runners)
     return (
         _ppo()
-        .environment(MISSION7A, env_config=dict(env_config or {}))
+        # the env clips actions to its action space, [-1, 1], itself: RLlib's per-world
+        # unsquash (an identity on that box) would cost a third of the sampling time
+        .environment(MISSION7A, env_config=dict(env_config or {}), normalize_actions=False,
+                     clip_actions=False)
         .env_runners(num_env_runners=num_env_runners,
                      num_envs_per_env_runner=num_envs_per_env_runner,
                      gym_env_vectorize_mode="vector_entry_point",

@@ -52,6 +52,26 @@ def test_the_env_runner_steps_one_batched_env(rllib):
     runner.stop()
 
 
+def test_the_env_clips_the_actions_rllib_passes_on_unnormalised(rllib):
+    """mission7a_ppo turns RLlib's per-world action unsquash off (docs/training.md): the
+    env's own clip to [-1, 1] is then what a sampled action beyond the box meets."""
+    from iarc_gym.training.rllib import make_mission7a, mission7a_ppo
+
+    cfg = mission7a_ppo(num_envs_per_env_runner=4)
+    assert cfg.normalize_actions is False and cfg.clip_actions is False
+    a, b = make_mission7a({"num_envs": 2}), make_mission7a({"num_envs": 2})
+    a.reset(seed=[3, 4])
+    b.reset(seed=[3, 4])
+    beyond = np.array([[1.7, -2.5, 0.4], [-0.3, 3.0, -9.0]], np.float32)
+    for _ in range(20):
+        oa, ra, *_ = a.step(beyond)
+        ob, rb, *_ = b.step(np.clip(beyond, -1, 1))
+        np.testing.assert_array_equal(oa, ob)
+        np.testing.assert_array_equal(ra, rb)
+    a.close()
+    b.close()
+
+
 def test_mission7b_self_play_maps_both_agents_to_one_module(rllib):
     from ray.rllib.env.multi_agent_env_runner import MultiAgentEnvRunner
 
