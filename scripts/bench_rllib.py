@@ -2,10 +2,16 @@
 env runner and env runners.
 
     python scripts/bench_rllib.py [--num-envs 256,1024] [--runners 1,2] [--steps 20000]
+        [--iterations 3]
 
 Each figure is the env steps a runner's ``sample()`` (PPO's module, exploring) returns per
-second of wall time, after a warm-up sample; with ``--runners R`` R remote runners sample
-at once on a local Ray of R CPUs and their steps are added. Prints the env alone for
+second of wall time, after a warm-up sample: first the driver's own runner
+(``num_env_runners=0``, what PPO uses on a small machine: sampling and learning take
+turns, and the episodes never leave the process), then, with ``--runners R``, R remote
+runners sampling at once on a local Ray of R CPUs, their steps added (their episodes
+travel to the driver through Ray's object store). Last, whole PPO iterations with the
+driver's runner (``algo.train()``: sampling and the learner's update), as env steps per
+second of iteration. Prints the env alone for
 comparison (``step()`` without RLlib, with zero actions, a hover, and with uniform
 random actions, which fly into faults and so into frequent resets, as exploring does).
 """
@@ -32,6 +38,7 @@ def main() -> None:
     ap.add_argument("--num-envs", default="256,1024")
     ap.add_argument("--runners", default="1,2")
     ap.add_argument("--steps", type=int, default=20_000, help="env steps per runner")
+    ap.add_argument("--iterations", type=int, default=3, help="PPO iterations timed")
     args = ap.parse_args()
     sizes = [int(n) for n in args.num_envs.split(",")]
     runners = [int(r) for r in args.runners.split(",")]
@@ -54,6 +61,14 @@ def main() -> None:
             print(f"env alone, {what:6s} actions, {n:4d} worlds: {rate:9.0f} env-steps/s")
         v.close()
     ray.init(num_cpus=max(runners), include_dashboard=False, log_to_driver=False)
+    for n in sizes:
+        local = SingleAgentEnvRunner(config=mission7a_ppo(num_envs_per_env_runner=n))
+        local.sample(num_timesteps=n * 4)  # warm-up
+        t0 = time.perf_counter()
+        steps = sum(len(e) for e in local.sample(num_timesteps=args.steps))
+        print(f"RLlib PPO sampling, {n:4d} worlds, the driver's runner: "
+              f"{steps / (time.perf_counter() - t0):9.0f} env-steps/s")  # fmt: skip
+        local.stop()
     remote = ray.remote(num_cpus=1)(SingleAgentEnvRunner)
     for n in sizes:
         cfg = mission7a_ppo(num_envs_per_env_runner=n)
@@ -68,6 +83,21 @@ def main() -> None:
                   "env-steps/s")  # fmt: skip
             for x in actors:
                 ray.kill(x)
+    for n in sizes:
+        algo = mission7a_ppo(num_envs_per_env_runner=n).build_algo()
+        algo.train()  # warm-up
+        t0, steps, sampling = time.perf_counter(), 0, 0.0
+        for _ in range(args.iterations):
+            r = algo.train()
+            steps += int(r["env_runners"]["num_env_steps_sampled"])
+            sampling += float(r["timers"]["env_runner_sampling_timer"])
+        wall = time.perf_counter() - t0
+        print(
+            f"RLlib PPO training, {n:4d} worlds, the driver's runner: {steps / wall:9.0f} "
+            f"env-steps/s, its sampling {steps / sampling:9.0f} env-steps/s "
+            f"({args.iterations} iterations of {steps // args.iterations} steps)"
+        )
+        algo.stop()
     ray.shutdown()
 
 

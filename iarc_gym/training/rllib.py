@@ -129,9 +129,12 @@ def mission7a_ppo(*, num_env_runners: int = 0, num_envs_per_env_runner: int = 64
                   rollout_fragment_length: int = 32):  # fmt: skip
     """A PPO configuration on :data:`MISSION7A`: ``num_env_runners`` runners (0: the
     driver's own) of one native vector env of ``num_envs_per_env_runner`` worlds each;
-    a train batch is one fragment of every world of every runner."""
+    a train batch is one fragment of every world of every runner, learned in 5 epochs of
+    4 minibatches (the passes of ``hyperparams/ppo.yml``'s Mission7a-v0 entry; RLlib's
+    defaults, 30 epochs of 128-step minibatches, would take 1,920 gradient steps a
+    batch of 8,192 and make the learner a hundred times slower than the sampling)."""
     register_envs()
-    runners = max(1, num_env_runners)
+    batch = rollout_fragment_length * num_envs_per_env_runner * max(1, num_env_runners)
     return (
         _ppo()
         # the env clips actions to its action space, [-1, 1], itself: RLlib's per-world
@@ -142,8 +145,8 @@ def mission7a_ppo(*, num_env_runners: int = 0, num_envs_per_env_runner: int = 64
                      num_envs_per_env_runner=num_envs_per_env_runner,
                      gym_env_vectorize_mode="vector_entry_point",
                      rollout_fragment_length=rollout_fragment_length)
-        .training(train_batch_size_per_learner=rollout_fragment_length
-                  * num_envs_per_env_runner * runners)
+        .training(train_batch_size_per_learner=batch, minibatch_size=max(1, batch // 4),
+                  num_epochs=5)
         .debugging(seed=seed)
     )  # fmt: skip
 
