@@ -82,3 +82,20 @@ def test_a_policy_refuses_an_env_with_a_smaller_observation(tmp_path):
     )
     with pytest.raises(ValueError, match="reads 115 observation values"):
         learned.LearnedPolicy(gym.make("iarc_gym/Intercept-v0"), path, trust=True)
+
+
+def test_a_card_s_shield_filters_the_actions_and_an_unknown_one_is_refused(tmp_path):
+    from iarc_gym.agents.shield import SafetyShield
+
+    model, path = _saved(tmp_path)
+    env = gym.make("iarc_gym/Intercept-v0", layout="random")
+    (tmp_path / "card.json").write_text(json.dumps({"algorithm": "ppo", "shield": "wall"}))
+    with pytest.raises(ValueError, match="unknown shield 'wall'"):
+        learned.LearnedPolicy(env, path, trust=True)
+    (tmp_path / "card.json").write_text(json.dumps({"algorithm": "ppo", "shield": "safety"}))
+    pol = learned.LearnedPolicy(env, path, trust=True)
+    obs, _ = env.reset(seed=2)
+    raw = model.predict(obs[None], deterministic=True)[0][0]
+    np.testing.assert_allclose(pol(obs), SafetyShield(env)(obs, raw), atol=1e-6)
+    with pytest.raises(ValueError, match="reads Intercept-v0's obstacles"):
+        learned.LearnedPolicy(gym.make("iarc_gym/Mission7a-v0"), path, trust=True)
