@@ -81,9 +81,7 @@ class GuidancePolicy:
     def _intercept(self, obs):
         v = self.view.value
         r = v(obs, "uav_pos")
-        o = r[:, None, :2] + v(obs, "obstacle_rel")
-        radii = v(obs, "obstacle_radius") + self.uav.body_radius
-        mask = self.layout.slice(obs, "obstacle_valid") > 0.5
+        o, radii, mask = self.view.intercept_obstacles(obs)
         return reference_velocity(self.law, r, v(obs, "uav_vel"), v(obs, "target_pos"),
                                   v(obs, "target_vel"), o, radii, mask, self.gp)  # fmt: skip
 

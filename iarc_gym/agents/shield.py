@@ -85,10 +85,7 @@ class SafetyShield:
         uav, v = self.view.uav_model, a.reshape(-1, 3).copy()
         v[:, :2] *= uav.max_speed_xy
         v[:, 2] *= uav.max_speed_z
-        value = self.view.value
-        r = value(flat, "uav_pos")
-        o = r[:, None, :2] + value(flat, "obstacle_rel")
-        radii = value(flat, "obstacle_radius") + uav.body_radius
-        mask = self.view.layout.slice(flat, "obstacle_valid") > 0.5
-        v = safety_filter(v, r, value(flat, "uav_vel"), o, radii, mask, self.params)
+        o, radii, mask = self.view.intercept_obstacles(flat)
+        r, r_dot = self.view.value(flat, "uav_pos"), self.view.value(flat, "uav_vel")
+        v = safety_filter(v, r, r_dot, o, radii, mask, self.params)
         return self.view.to_action(v).reshape(lead + (3,))

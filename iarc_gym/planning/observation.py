@@ -87,6 +87,15 @@ class EnvView:
         """Field ``name`` of ``obs`` in SI units."""
         return self.layout.value(obs, name)
 
+    def intercept_obstacles(self, obs: np.ndarray):
+        """The obstacles of Intercept-v0 observations (n, size) as the guidance laws take
+        them: centres (n, K, 2) m in the world frame, radii (n, K) m grown by the UAV's
+        body radius (a distance of 0 is a contact) and the validity mask (n, K)."""
+        r = self.value(obs, "uav_pos")
+        centres = r[:, None, :2] + self.value(obs, "obstacle_rel")
+        radii = self.value(obs, "obstacle_radius") + self.uav_model.body_radius
+        return centres, radii, self.layout.slice(obs, "obstacle_valid") > 0.5
+
     def to_action(self, vel: np.ndarray) -> np.ndarray:
         """World-frame velocity (..., 3) m/s to an action in [-1, 1] (float32)."""
         return velocity_to_action(vel, self.uav_model)
