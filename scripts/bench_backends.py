@@ -1,7 +1,8 @@
 """Benchmark throughput on each backend: episodes/s against workers, and Ray's overhead.
 
     python scripts/bench_backends.py [--env Intercept-v0] [--policy pfpn] [--episodes 2000]
-        [--chunk-size 32] [--workers 1,2] [--backends serial,processes,ray] [--repeat 1]
+        [--chunk-size 32] [--workers 1,2] [--backends serial,processes,ray,ray_running]
+        [--repeat 1]
 
 Runs the same ``--episodes`` seeds of the dev set through
 :func:`iarc_gym.evaluation.backends.run_chunks` on each backend and worker count, the
@@ -9,6 +10,12 @@ pool's or Ray's start included (what a user waits for), checks that every run gi
 serial rows (the latency columns aside), and prints one line per run (wall time,
 episodes/s, speed-up over serial) and, per worker count, the ratio of Ray's wall time to
 the processes backend's. With ``--repeat R`` each figure is the best of R runs.
+
+Two Ray figures: ``ray`` starts a local Ray of ``workers`` CPUs in the call and stops it
+at the end (``iarc-gym benchmark --backend ray`` on a machine without one), and
+``ray_running`` runs on a local Ray of as many CPUs that was started before the clock
+(as a cluster is used: ``ray start --head``, then ``--ray-address``), the first run on
+it, so its workers' start is timed; Ray's start and stop are not.
 
 ``--noop`` replaces the episodes by a job that returns one empty row per seed at once:
 what remains is each backend's cost per chunk (start, scheduling, moving the rows back),
@@ -37,6 +44,16 @@ def _noop(policy, seeds, first_index=0, progress=None):
     return [{"policy": policy, "seed": s, **{f"v{i}": 0.0 for i in range(16)}} for s in seeds]
 
 
+RUNNING = "ray_running"
+
+
+def _start_ray(cpus: int):
+    """A local Ray of ``cpus`` CPUs, started as the ray backend starts one."""
+    from iarc_gym.evaluation.backends import connect_ray
+
+    return connect_ray(cpus, None)[0]
+
+
 def main() -> None:
     from iarc_gym.evaluation.backends import DEFAULT_CHUNK_SIZE, plan_chunks, run_chunks
     from iarc_gym.evaluation.run import EpisodeJob
@@ -48,12 +65,15 @@ def main() -> None:
     ap.add_argument("--episodes", type=int, default=2000)
     ap.add_argument("--chunk-size", type=int, default=DEFAULT_CHUNK_SIZE)
     ap.add_argument("--workers", default="1,2", help="comma-separated worker counts")
-    ap.add_argument("--backends", default="serial,processes,ray")
+    ap.add_argument("--backends", default="serial,processes,ray,ray_running")
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--noop", action="store_true", help="time the backends' cost per chunk")
     args = ap.parse_args()
     workers = [int(w) for w in args.workers.split(",")]
     backends = args.backends.split(",")
+    unknown = set(backends) - {"serial", "processes", "ray", RUNNING}
+    if unknown:
+        ap.error(f"unknown backends {sorted(unknown)}; valid: serial, processes, ray, {RUNNING}")
     job = _noop if args.noop else EpisodeJob(env=args.env, batch=args.chunk_size)
     chunks = plan_chunks([args.policy], seed_set("dev", args.episodes), args.chunk_size)
     job(args.policy, list(chunks[0].seeds[:1]))  # compile (cached) before timing
@@ -66,11 +86,14 @@ def main() -> None:
         for w in [None] if backend == "serial" else workers:
             best = float("inf")
             for _ in range(args.repeat):
+                ray = _start_ray(w) if backend == RUNNING else None
+                kw = dict(backend="ray") if ray else dict(backend=backend, workers=w)
                 t0 = time.perf_counter()
                 out = sorted(((c.first_index, rows) for c, rows in
-                              run_chunks(job, chunks, backend=backend, workers=w)),
-                             key=lambda x: x[0])  # fmt: skip
+                              run_chunks(job, chunks, **kw)), key=lambda x: x[0])  # fmt: skip
                 best = min(best, time.perf_counter() - t0)
+                if ray:
+                    ray.shutdown()
                 rows = _untimed([r for _, rs in out for r in rs])
                 reference = reference or rows
                 if rows != reference:
@@ -78,14 +101,15 @@ def main() -> None:
             walls[backend, w] = best
             base = walls.get(("serial", None))
             speed = f", x{base / best:.2f} serial" if base else ""
-            print(f"{backend:10s} workers {w or 1:3d}: {best:8.2f} s, "
+            print(f"{backend:11s} workers {w or 1:3d}: {best:8.2f} s, "
                   f"{args.episodes / best:8.1f} episodes/s, {len(chunks) / best:8.1f} "
                   f"chunks/s{speed}")  # fmt: skip
     for w in workers:
-        if ("ray", w) in walls and ("processes", w) in walls:
-            ratio = walls["ray", w] / walls["processes", w]
-            print(f"ray / processes wall time, {w} workers: {ratio:.3f} "
-                  f"({100 * (ratio - 1):+.1f}%)")  # fmt: skip
+        for ray_backend in ("ray", RUNNING):
+            if (ray_backend, w) in walls and ("processes", w) in walls:
+                ratio = walls[ray_backend, w] / walls["processes", w]
+                print(f"{ray_backend} / processes wall time, {w} workers: {ratio:.3f} "
+                      f"({100 * (ratio - 1):+.1f}%)")  # fmt: skip
     print("every run gave the serial rows")
 
 
