@@ -157,10 +157,17 @@ def train(env_id: str, algo: str = "ppo", *, seed: int = 0, out: str | Path = "r
           eval_episodes: int = 16, n_evals: int = 10, progress: bool = True,
           torch_threads: int = 1, bc: str | None = None,
           bc_params=None, overrides: dict[str, Any] | None = None,
-          on_eval=None) -> Path:  # fmt: skip
+          on_eval=None, init: str | None = None, trust: bool = False,
+          critic_warmup: int = 0) -> Path:  # fmt: skip
     """Train ``algo`` on ``env_id`` (module docstring); returns the model's path. With
     ``bc`` (an expert policy's name) the actor is first cloned from it
     (:mod:`iarc_gym.training.imitation`, ``bc_params``), and ``steps=0`` keeps the clone.
+    With ``init`` (a shipped policy's name, or a model file with ``trust=True``) the
+    networks start as that policy's, with its frozen observation statistics: it must be
+    of ``algo`` on ``env_id``, with the hyperparameters' network. ``critic_warmup`` steps
+    then train the value network alone (the actor frozen) before the ``steps`` of
+    reinforcement learning, so that PPO's first advantages come from a critic that has
+    seen the policy it starts from (docs/training.md, "Fine-tuning a policy").
     ``overrides`` replace entries of the hyperparameter file's (a tuner's trial);
     ``on_eval(model, steps, mean_return)`` is called after each evaluation during
     training (``n_evals`` of them)."""
@@ -173,8 +180,14 @@ def train(env_id: str, algo: str = "ppo", *, seed: int = 0, out: str | Path = "r
     hp = {**load_hyperparams(algo, env_id, hyperparams), **dict(overrides or {})}
     n_envs = int(n_envs or hp.get("n_envs", 8))
     steps = int(float(hp.get("n_timesteps", 100_000)) if steps is None else steps)
-    if steps < (0 if bc else 1):
-        raise ValueError(f"steps must be >= {0 if bc else 1}, got {steps}")
+    if bc and init:
+        raise ValueError("bc and init both give the starting network: pass one")
+    if isinstance(critic_warmup, bool) or not isinstance(critic_warmup, int) or critic_warmup < 0:
+        raise ValueError(f"critic_warmup must be an int >= 0, got {critic_warmup!r}")
+    if critic_warmup and algo == "sac":
+        raise ValueError("critic_warmup is for the actor-critic PPO algorithms, not sac")
+    if steps < (0 if bc or init else 1):
+        raise ValueError(f"steps must be >= {0 if bc or init else 1}, got {steps}")
     policy = hp.get("policy", "MlpPolicy")
     kwargs = {k: v for k, v in hp.items() if k not in _ZOO_ONLY}
     kwargs["policy_kwargs"] = _policy_kwargs(hp.get("policy_kwargs"))
@@ -199,7 +212,7 @@ def train(env_id: str, algo: str = "ppo", *, seed: int = 0, out: str | Path = "r
         from ..agents.residual import ResidualVecEnv
 
         venv, eval_env = ResidualVecEnv(venv, **residual), ResidualVecEnv(eval_env, **residual)
-    normalize = None if bc else _normalize(hp)  # a clone brings its own statistics
+    normalize = None if bc or init else _normalize(hp)  # a clone brings its own statistics
     if normalize is not None:
         from stable_baselines3.common.vec_env import VecNormalize
 
@@ -225,7 +238,18 @@ def train(env_id: str, algo: str = "ppo", *, seed: int = 0, out: str | Path = "r
                                 clip_obs=venv.clip_obs)  # fmt: skip
         eval_env.obs_rms = venv.obs_rms.copy()
         model.set_env(venv)
+    started_from = None
+    if init:
+        venv, eval_env, started_from = _start_from(model, venv, eval_env, init, trust, algo,
+                                                   env_id)  # fmt: skip
     n_slots = venv.num_envs
+    if critic_warmup:
+        actor = _actor_parameters(model.policy)
+        for prm in actor:
+            prm.requires_grad_(False)
+        model.learn(critic_warmup, progress_bar=progress)
+        for prm in actor:
+            prm.requires_grad_(True)
     every = max(1, steps // n_evals // n_slots)
     if algo == "maskable_ppo":
         from sb3_contrib.common.maskable.callbacks import MaskableEvalCallback as Eval
@@ -238,7 +262,8 @@ def train(env_id: str, algo: str = "ppo", *, seed: int = 0, out: str | Path = "r
              callback_after_eval=None if on_eval is None else _after_eval(on_eval)),
     ])  # fmt: skip
     if steps > 0:
-        model.learn(steps, callback=callbacks, progress_bar=progress)
+        model.learn(steps, callback=callbacks, progress_bar=progress,
+                    reset_num_timesteps=not critic_warmup)  # fmt: skip
     wall = time.perf_counter() - t0
     path = out / "model.zip"
     model.tensorboard_log = None  # the file keeps no path of the machine it was made on
@@ -247,6 +272,7 @@ def train(env_id: str, algo: str = "ppo", *, seed: int = 0, out: str | Path = "r
         "algorithm": algo, "env_id": env_id, "env_kwargs": env_kwargs, "policy": policy,
         "hyperparams": {k: v for k, v in hp.items()}, "residual": residual,
         "obs_normalization": _obs_normalization(venv), "imitation": imitation,
+        "init": started_from, "critic_warmup_steps": critic_warmup,
         "n_envs": n_envs, "steps": steps,
         "seed": seed, "train_seeds": [first, first + n_envs - 1],
         "train_seeds_note": "each world's generator goes on from its seed at every reset",
@@ -261,6 +287,58 @@ def train(env_id: str, algo: str = "ppo", *, seed: int = 0, out: str | Path = "r
     (out / "card.json").write_text(json.dumps(card, indent=2) + "\n")
     _curve(out, imitation)
     return path
+
+
+def _start_from(model, venv, eval_env, init, trust, algo, env_id):
+    """Give ``model`` the networks of the policy ``init`` and the envs its frozen
+    observation statistics; returns (venv, eval_env, the card's ``init`` entry)."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from ..agents.learned import shipped_names
+
+    start, card = _load_init(init, trust, algo, env_id)
+    try:
+        model.policy.load_state_dict(start.policy.state_dict())
+    except RuntimeError as e:
+        raise ValueError(f"init {init!r} has another network than the hyperparameters' "
+                         f"policy_kwargs ({str(e).splitlines()[0]})") from None  # fmt: skip
+    stats = card.get("obs_normalization")
+    if stats:
+        envs = []
+        for env in (venv, eval_env):
+            norm = VecNormalize(env, training=False, norm_obs=True, norm_reward=False,
+                                clip_obs=stats["clip"], epsilon=stats["epsilon"])  # fmt: skip
+            norm.obs_rms.mean = np.asarray(stats["mean"], np.float64)
+            norm.obs_rms.var = np.asarray(stats["var"], np.float64)
+            envs.append(norm)
+        venv, eval_env = envs
+    model.set_env(venv)
+    name = str(init) if str(init) in shipped_names() else Path(init).name
+    return venv, eval_env, {"policy": name, "sha256": card.get("sha256")}
+
+
+def _load_init(init, trust, algo, env_id):
+    """(model, card) of the policy ``init``; ``ValueError`` unless it is ``algo`` on
+    ``env_id`` and no residual."""
+    from ..agents.learned import load_model
+
+    start, card = load_model(init, trust=trust)
+    if card.get("algorithm") != algo or card.get("env_id", env_id) != env_id:
+        raise ValueError(f"init {init!r} is {card.get('algorithm')} on {card.get('env_id')}; "
+                         f"this run trains {algo} on {env_id}")  # fmt: skip
+    if card.get("residual"):
+        raise ValueError(f"init {init!r} is a residual policy; fine-tune it with its own wrapper")
+    return start, card
+
+
+def _actor_parameters(policy) -> list:
+    """The parameters of an SB3 actor-critic policy's actor: its latent network, its
+    action head and (a Gaussian policy) its log standard deviation."""
+    import torch
+
+    out = list(policy.mlp_extractor.policy_net.parameters()) + list(policy.action_net.parameters())
+    log_std = getattr(policy, "log_std", None)
+    return out + ([log_std] if isinstance(log_std, torch.nn.Parameter) else [])
 
 
 def _after_eval(on_eval):
@@ -343,6 +421,15 @@ def add_parser(sub) -> None:
     ):
         t.add_argument(flag, type=int, default=None, dest=f"bc_{field_}",
                        help=f"with --bc: {what} (default: ImitationParams')")  # fmt: skip
+    t.add_argument("--init", default=None, metavar="POLICY",
+                   help="start from this shipped policy's networks (or a model file, with "
+                   "--trust-model) and its observation statistics")  # fmt: skip
+    t.add_argument("--trust-model", action="store_true",
+                   help="with --init FILE: load a model file that is not shipped (it is "
+                   "pickled Python and can run code)")  # fmt: skip
+    t.add_argument("--critic-warmup", type=int, default=0, metavar="STEPS",
+                   help="with --init: train the value network alone this many env steps "
+                   "first")  # fmt: skip
     t.add_argument("--out", required=True, help="output folder")
     t.add_argument("--quiet", action="store_true", help="no progress bar")
     t.set_defaults(func=cmd_train)
@@ -373,8 +460,17 @@ def cmd_train(args) -> int:
                 f"in a residual on {residual['base']}: use a --hyperparams file without "
                 "env_wrapper"
             )
-        if args.steps is not None and args.steps < (0 if args.bc else 1):
-            raise ValueError(f"--steps must be >= {0 if args.bc else 1}")
+        if args.bc is not None and args.init is not None:
+            raise ValueError("--bc and --init both give the starting network: pass one")
+        if args.critic_warmup and args.init is None:
+            raise ValueError("--critic-warmup needs --init (a policy whose critic to warm up)")
+        if args.critic_warmup < 0:
+            raise ValueError(f"--critic-warmup must be >= 0, got {args.critic_warmup}")
+        start = args.bc or args.init
+        if args.steps is not None and args.steps < (0 if start else 1):
+            raise ValueError(f"--steps must be >= {0 if start else 1}")
+        if args.init is not None:  # a bad name, file or algorithm fails here
+            _load_init(args.init, args.trust_model, args.algo, args.env)
         if args.bc is not None:
             from .. import agents
 
@@ -410,7 +506,8 @@ def cmd_train(args) -> int:
     path = train(args.env, args.algo, seed=args.seed, out=args.out, steps=args.steps,
                  n_envs=args.n_envs, env_kwargs=kw, hyperparams=args.hyperparams,
                  eval_episodes=args.eval_episodes, progress=not args.quiet,
-                 bc=args.bc, bc_params=bc_params)  # fmt: skip
+                 bc=args.bc, bc_params=bc_params, init=args.init, trust=args.trust_model,
+                 critic_warmup=args.critic_warmup)  # fmt: skip
     card = json.loads((path.parent / "card.json").read_text())
     print(f"wrote {path} ({card['steps']} steps in {card['wall_time_s']} s) and its card")
     return 0

@@ -80,3 +80,50 @@ def test_rl_zoo_trains_and_enjoys_with_the_shipped_hyperparameters(tmp_path):
     assert list(tmp_path.glob("ppo/iarc_gym-Intercept-v0_1/*.zip"))
     subprocess.run([sys.executable, "-m", "rl_zoo3.enjoy", *common, "-n", "200", "--no-render"],
                    check=True, cwd=tmp_path, capture_output=True, timeout=300)  # fmt: skip
+
+
+def test_init_starts_from_a_policy_and_the_critic_warmup_leaves_its_actor(tmp_path, capsys):
+    """``--init`` copies a model's networks and observation statistics; ``--critic-warmup``
+    trains the value network alone (the actor bit-identical), then ``--steps`` train
+    both (docs/training.md, "Fine-tuning a policy")."""
+    pytest.importorskip("sb3_contrib")
+    import torch
+    from sb3_contrib import MaskablePPO
+
+    from iarc_gym.agents.learned import file_sha256
+    from iarc_gym.cli import main
+
+    env = ["--algo", "maskable_ppo", "--env", "iarc_gym/Mission7aMacro-v0", "--n-envs", "4",
+           "--eval-episodes", "2", "--env-kwargs", "n_targets=2", "time_limit=30",
+           "--quiet"]  # fmt: skip
+    base = tmp_path / "base"
+    assert main(["train", *env, "--steps", "256", "--out", str(base)]) == 0
+    init = ["--init", str(base / "model.zip"), "--trust-model"]
+    warm, tuned = tmp_path / "warm", tmp_path / "tuned"
+    assert main(["train", *env, *init, "--critic-warmup", "256", "--steps", "0",
+                 "--out", str(warm)]) == 0  # fmt: skip
+    assert main(["train", *env, *init, "--steps", "256", "--out", str(tuned)]) == 0
+
+    def nets(folder):
+        sd = MaskablePPO.load(folder / "model.zip", device="cpu").policy.state_dict()
+        actor = {k: v for k, v in sd.items() if "policy_net" in k or "action_net" in k}
+        critic = {k: v for k, v in sd.items() if "value_net" in k}
+        return actor, critic
+
+    (a0, c0), (a1, c1), (a2, _) = nets(base), nets(warm), nets(tuned)
+    assert all(torch.equal(a0[k], a1[k]) for k in a0) and len(a0) == 6
+    assert not all(torch.equal(c0[k], c1[k]) for k in c0)
+    assert not all(torch.equal(a0[k], a2[k]) for k in a0)
+    cards = [json.loads((f / "card.json").read_text()) for f in (base, warm)]
+    assert cards[1]["init"] == {"policy": "model.zip", "sha256": file_sha256(base / "model.zip")}
+    assert cards[1]["critic_warmup_steps"] == 256
+    assert cards[1]["obs_normalization"] == cards[0]["obs_normalization"]
+
+    for argv, msg in [(init[:2], "refusing to load"),
+                      ([*init, "--bc", "planner_macro"], "pass one"),
+                      (["--critic-warmup", "64"], "needs --init")]:  # fmt: skip
+        assert main(["train", *env, *argv, "--steps", "0", "--out", str(tmp_path / "x")]) == 2
+        assert msg in capsys.readouterr().err
+    assert main(["train", "--env", "iarc_gym/Intercept-v0", *init, "--out",
+                 str(tmp_path / "y"), "--quiet"]) == 2  # fmt: skip
+    assert "is maskable_ppo on iarc_gym/Mission7aMacro-v0" in capsys.readouterr().err
