@@ -171,6 +171,12 @@ def main(argv=None) -> int:
         extra.append(f"- **behaviour cloning** from `{im['expert']}` with DAgger "
                      f"({im['params']['rounds']} rounds, {im['samples']} samples; {what} per fit "
                      + ", ".join(f"{v:.2e}" for v in im[key]) + agree + ")")  # fmt: skip
+    if card.get("init"):
+        i = card["init"]
+        warm = card.get("critic_warmup_steps") or 0
+        extra.append(f"- **started from** `{i['policy']}` (SHA-256 `{str(i['sha256'])[:12]}...`)"
+                     + (f", its critic trained alone for {warm:,} env steps first" if warm
+                        else ""))  # fmt: skip
     if card.get("obs_normalization"):
         extra.append("- observations normalised with frozen statistics stored in `card.json`")
     extra_cli = f" {args.extra}" if args.extra else ""

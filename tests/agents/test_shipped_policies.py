@@ -42,7 +42,7 @@ def _env(card):
 
 def test_the_issue_s_policies_are_shipped():
     assert {"ppo_intercept", "bc_x8velocity", "ppo_selfplay_7b", "maskable_ppo_macro",
-            "rllib_selfplay_7b"} <= set(NAMES)  # fmt: skip
+            "maskable_ppo_macro_rl", "rllib_selfplay_7b"} <= set(NAMES)  # fmt: skip
 
 
 @pytest.mark.rllib
@@ -146,3 +146,17 @@ def test_the_cloned_macro_policy_herds_as_its_expert_does():
         herded[name] = mean_herded(name, venv, obs)
     assert herded["maskable_ppo_macro"] > herded["random"] + 1.0, herded
     assert herded["maskable_ppo_macro"] > herded["planner_macro"] - 1.0, herded
+
+
+def test_the_fine_tuned_macro_policy_herds_more_than_its_clone_and_the_expert():
+    """Reinforcement learning from the clone (``--init maskable_ppo_macro``) takes the
+    macro policy past both the clone and ``planner_macro``, the expert the clone copied,
+    on short runs of development arenas."""
+    herded = {}
+    for name in ("maskable_ppo_macro_rl", "maskable_ppo_macro", "planner_macro"):
+        venv = gym.make_vec("iarc_gym/Mission7aMacro-v0", num_envs=6, time_limit=180.0,
+                            vectorization_mode="vector_entry_point")  # fmt: skip
+        obs, _ = venv.reset(seed=list(range(6)))
+        herded[name] = mean_herded(name, venv, obs)
+    assert herded["maskable_ppo_macro_rl"] > herded["maskable_ppo_macro"], herded
+    assert herded["maskable_ppo_macro_rl"] > herded["planner_macro"], herded
