@@ -134,16 +134,23 @@ def test_the_cloned_x8_controller_holds_a_hover_and_tracks_a_step():
     assert max(r.step_error for r in rows) < 0.02
 
 
-def test_the_cloned_macro_policy_herds_as_its_expert_does():
-    """On short runs of development arenas the shipped macro policy herds far more than
-    random skills, and within one target of ``planner_macro``, the expert it was cloned
-    from."""
+def _herded_on_dev_arenas(names) -> dict[str, float]:
+    """Mean targets herded by each macro policy of ``names`` on 6 development arenas
+    (seeds 0 to 5), 180 s runs of Mission7aMacro-v0."""
     herded = {}
-    for name in ("maskable_ppo_macro", "planner_macro", "random"):
+    for name in names:
         venv = gym.make_vec("iarc_gym/Mission7aMacro-v0", num_envs=6, time_limit=180.0,
                             vectorization_mode="vector_entry_point")  # fmt: skip
         obs, _ = venv.reset(seed=list(range(6)))
         herded[name] = mean_herded(name, venv, obs)
+    return herded
+
+
+def test_the_cloned_macro_policy_herds_as_its_expert_does():
+    """On short runs of development arenas the shipped macro policy herds far more than
+    random skills, and within one target of ``planner_macro``, the expert it was cloned
+    from."""
+    herded = _herded_on_dev_arenas(("maskable_ppo_macro", "planner_macro", "random"))
     assert herded["maskable_ppo_macro"] > herded["random"] + 1.0, herded
     assert herded["maskable_ppo_macro"] > herded["planner_macro"] - 1.0, herded
 
@@ -152,11 +159,6 @@ def test_the_fine_tuned_macro_policy_herds_more_than_its_clone_and_the_expert():
     """Reinforcement learning from the clone (``--init maskable_ppo_macro``) takes the
     macro policy past both the clone and ``planner_macro``, the expert the clone copied,
     on short runs of development arenas."""
-    herded = {}
-    for name in ("maskable_ppo_macro_rl", "maskable_ppo_macro", "planner_macro"):
-        venv = gym.make_vec("iarc_gym/Mission7aMacro-v0", num_envs=6, time_limit=180.0,
-                            vectorization_mode="vector_entry_point")  # fmt: skip
-        obs, _ = venv.reset(seed=list(range(6)))
-        herded[name] = mean_herded(name, venv, obs)
+    herded = _herded_on_dev_arenas(("maskable_ppo_macro_rl", "maskable_ppo_macro", "planner_macro"))
     assert herded["maskable_ppo_macro_rl"] > herded["maskable_ppo_macro"], herded
     assert herded["maskable_ppo_macro_rl"] > herded["planner_macro"], herded
