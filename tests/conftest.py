@@ -11,7 +11,6 @@ gymnasium they skip (CI runs the suite a second time on gymnasium 1.2.2 with
 
 from __future__ import annotations
 
-import logging
 import os
 
 import pytest
@@ -119,12 +118,14 @@ def pytest_sessionfinish(session, exitstatus):
 
 @pytest.fixture(scope="session")
 def ray_session():
-    """One local Ray of 2 CPUs for the whole test session (no usage statistics, no
-    dashboard); skips without Ray (``pip install 'iarc-gym[ray]'``)."""
+    """One local Ray of 2 CPUs for the whole test session, started as the ray backend
+    starts one (no usage statistics, no dashboard); skips without Ray
+    (``pip install 'iarc-gym[ray]'``)."""
     os.environ["RAY_USAGE_STATS_ENABLED"] = "0"
-    ray = pytest.importorskip("ray")
-    if not ray.is_initialized():
-        ray.init(num_cpus=2, include_dashboard=False, logging_level=logging.WARNING,
-                 log_to_driver=False)  # fmt: skip
+    pytest.importorskip("ray")
+    from iarc_gym.evaluation.backends import connect_ray, disconnect_ray
+
+    ray, started = connect_ray(2, None)
     yield ray
-    ray.shutdown()
+    if started:
+        disconnect_ray(ray)

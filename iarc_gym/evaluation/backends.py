@@ -19,9 +19,10 @@ Backends (:data:`BACKENDS`):
 - ``serial``: the chunks one after another in this process.
 - ``processes``: a pool of ``workers`` local processes (spawned, one thread each).
 - ``ray``: Ray tasks of one CPU each, on the cluster at ``address`` (default
-  ``$RAY_ADDRESS``), or on a local Ray started with ``workers`` CPUs (default all of
-  them). Ray is imported only here; a dead address fails within
-  :data:`CONNECT_TIMEOUT_S` seconds (:func:`check_ray_address`).
+  ``$RAY_ADDRESS``), or on a local Ray of ``workers`` CPUs (default all of them) started
+  for the run and stopped at its end (:func:`start_local_ray`). Ray is imported only
+  here; a dead address fails within :data:`CONNECT_TIMEOUT_S` seconds
+  (:func:`check_ray_address`).
 
 In every backend the driver, not the worker, writes the files: workers on other nodes
 need no shared file system, only the installed package.
@@ -31,6 +32,7 @@ from __future__ import annotations
 
 import csv
 import hashlib
+import logging
 import os
 import re
 import socket
@@ -41,7 +43,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 __all__ = ["BACKENDS", "CONNECT_TIMEOUT_S", "DEFAULT_CHUNK_SIZE", "Chunk", "ChunkStore",
-           "RAY_HINT", "check_ray_address", "connect_ray", "plan_chunks", "run_chunks"]  # fmt: skip
+           "RAY_HINT", "check_ray_address", "connect_ray", "disconnect_ray", "plan_chunks",
+           "run_chunks", "start_local_ray"]  # fmt: skip
 
 BACKENDS = ("serial", "processes", "ray")
 """The engines that run chunks."""
@@ -314,8 +317,9 @@ def _grpc_answer(target: str, method: str, timeout: float) -> str | None:
 
 def connect_ray(workers: int | None, address: str | None):
     """The ray module, connected: to ``address`` (or ``$RAY_ADDRESS``), to the Ray this
-    process already runs, or to a new local Ray of ``workers`` CPUs. Returns (ray, whether
-    this call started the connection)."""
+    process already runs, or to a new local Ray of ``workers`` CPUs
+    (:func:`start_local_ray`). Returns (ray, whether this call started the connection);
+    a connection it started is closed by :func:`disconnect_ray`."""
     try:
         import ray
     except ImportError:
@@ -323,18 +327,67 @@ def connect_ray(workers: int | None, address: str | None):
     if ray.is_initialized():
         return ray, False
     address = address or os.environ.get("RAY_ADDRESS") or None
-    import logging
-
-    kw = dict(include_dashboard=False, logging_level=logging.WARNING, log_to_driver=False)
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
     if address:
         check_ray_address(address)
         if workers is not None:
             raise ValueError("--workers sizes a local Ray; a cluster's size is its own")
-        ray.init(address=address, **kw)
+        ray.init(address=address, include_dashboard=False, **_DRIVER)
     else:
-        ray.init(num_cpus=workers or os.cpu_count() or 1, **kw)
+        start_local_ray(workers or os.cpu_count() or 1)
     return ray, True
+
+
+_DRIVER = dict(logging_level=logging.WARNING, log_to_driver=False)
+"""How this process joins a Ray as its driver: Ray's own log lines from warnings up, and
+no worker output sent back (the benchmark's workers print nothing it needs)."""
+
+_LOCAL_NODES: list = []
+"""The local Ray heads :func:`start_local_ray` started and :func:`disconnect_ray` stops."""
+
+
+def start_local_ray(cpus: int) -> None:
+    """Start a Ray of ``cpus`` CPUs on this machine and connect this process to it, as
+    ``ray.init(num_cpus=cpus)`` does, less two services that a fixed one-machine Ray
+    whose driver takes no worker output has no use for: the autoscaler's monitor (there
+    is nothing to scale) and the log monitor (it streams worker output to drivers). On 2
+    cores they cost 1.6 s of CPU while the workers start and 0.9 s of the stop
+    (docs/scaling.md).
+
+    The head is always a new one: a ``ray start`` cluster running on this machine is
+    left alone (``ray.init`` would join it and then refuse the CPU count; join it with
+    ``--ray-address auto``). A Ray whose node API differs from this one's falls back to
+    ``ray.init``. The head's processes die with this one if it is killed before
+    :func:`disconnect_ray` (Ray's fate sharing)."""
+    import ray
+
+    try:
+        from ray._private.node import Node
+        from ray._private.parameter import RayParams
+
+        params = RayParams(num_cpus=cpus, include_dashboard=False, no_monitor=True,
+                           include_log_monitor=False)  # fmt: skip
+    except (ImportError, AttributeError, TypeError):
+        ray.init(num_cpus=cpus, include_dashboard=False, **_DRIVER)
+        return
+    node = Node(params, head=True, shutdown_at_exit=False, spawn_reaper=True,
+                ray_init_cluster=True)  # fmt: skip
+    try:
+        ray.init(address=node.address, **_DRIVER)
+    except BaseException:
+        node.kill_all_processes(check_alive=False, allow_graceful=False, wait=True)
+        raise
+    _LOCAL_NODES.append(node)
+
+
+def disconnect_ray(ray) -> None:
+    """Close this process's Ray connection, and stop the local heads
+    :func:`start_local_ray` started (their workers first, then the raylet and the
+    GCS)."""
+    ray.shutdown()
+    while _LOCAL_NODES:
+        _LOCAL_NODES.pop().kill_all_processes(check_alive=False, allow_graceful=True,
+                                              wait=True)  # fmt: skip
 
 
 def _run_ray(job, chunks, workers, address, progress):
@@ -365,4 +418,4 @@ def _run_ray(job, chunks, workers, address, progress):
                 yield c, rows
     finally:
         if started:
-            ray.shutdown()
+            disconnect_ray(ray)

@@ -138,7 +138,7 @@ def tune_hyperparams(env_id: str, algo: str = "ppo", *, out: str | Path, samples
     from ray import tune
     from ray.tune.schedulers import ASHAScheduler
 
-    from ..evaluation.backends import connect_ray
+    from ..evaluation.backends import connect_ray, disconnect_ray
 
     for name, v, lo in (("samples", samples, 1), ("steps", steps, 1), ("evals", evals, 1),
                         ("grace", grace, 1), ("eval_episodes", eval_episodes, 1)):  # fmt: skip
@@ -189,7 +189,7 @@ def tune_hyperparams(env_id: str, algo: str = "ppo", *, out: str | Path, samples
                                               seed=seed, space=space))  # fmt: skip
     finally:
         if started:
-            ray.shutdown()
+            disconnect_ray(ray)
 
 
 def _write_results(grid, out: Path, search: dict[str, Any]) -> Path:

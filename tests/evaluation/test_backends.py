@@ -5,9 +5,14 @@ from __future__ import annotations
 
 import csv
 import json
+import os
+import shutil
 import socket
+import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 import pytest
 
@@ -281,3 +286,84 @@ def test_a_learned_policy_gives_the_same_rows_in_processes(tmp_path, tiny_model)
     a, b = read(tmp_path / "s" / "episodes.csv"), read(tmp_path / "p" / "episodes.csv")
     assert len(a) == 12 and {r["policy"] for r in a} == {"pfpn", str(path)}
     assert untimed(a) == untimed(b)
+
+
+LOCAL_RAY_RUN = r"""
+import json, os, sys
+import ray
+from ray._private import ray_constants
+from iarc_gym.evaluation import backends
+
+def job(policy, seeds, first_index=0, progress=None):
+    return [{"policy": policy, "seed": s, "index": first_index + i} for i, s in enumerate(seeds)]
+
+rows, seen = [], None
+for c, r in backends.run_chunks(job, backends.plan_chunks(["p"], list(range(10, 22)), 4),
+                                backend="ray", workers=2):
+    rows += r
+    if seen is None:
+        node = backends._LOCAL_NODES[0]
+        seen = dict(cpus=ray.cluster_resources()["CPU"],
+                    gcs=ray.get_runtime_context().gcs_address,
+                    services=sorted(node.all_processes),
+                    skipped=[ray_constants.PROCESS_TYPE_MONITOR,
+                             ray_constants.PROCESS_TYPE_LOG_MONITOR],
+                    pids=[p.process.pid for ps in node.all_processes.values() for p in ps])
+alive = []
+for pid in seen["pids"]:
+    try:
+        os.kill(pid, 0)
+        alive.append(pid)
+    except ProcessLookupError:
+        pass
+after = dict(connected=ray.is_initialized(), heads=len(backends._LOCAL_NODES))
+joined = []  # --ray-address auto: the Ray that `ray start` left, as it recorded it
+for c, r in backends.run_chunks(job, backends.plan_chunks(["p"], [7], 4), backend="ray",
+                                address="auto"):
+    joined.append(ray.get_runtime_context().gcs_address)
+print(json.dumps(dict(seen, rows=sorted(rows, key=lambda r: r["index"]), alive=alive,
+                      joined=joined, **after)))
+"""
+
+
+def test_the_ray_backend_starts_its_own_lean_local_ray_and_stops_it_or_joins_auto(ray_session):
+    # Ray's temporary folder, where `ray start` leaves the address of the cluster it
+    # started: here the session's Ray of 2 CPUs, which a plain ray.init(num_cpus=2) joins
+    # and then refuses ("num_cpus ... must not be provided").
+    tmp = tempfile.mkdtemp(prefix="ray", dir="/tmp")  # short: Ray's socket paths are limited
+    try:
+        (Path(tmp) / "ray").mkdir()
+        session = ray_session.get_runtime_context().gcs_address
+        (Path(tmp) / "ray" / "ray_current_cluster").write_text(session)
+        env = dict(os.environ, RAY_TMPDIR=tmp, RAY_USAGE_STATS_ENABLED="0")
+        env.pop("RAY_ADDRESS", None)
+        done = subprocess.run([sys.executable, "-c", LOCAL_RAY_RUN], env=env, text=True,
+                              capture_output=True, timeout=240)  # fmt: skip
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    assert done.returncode == 0, done.stderr[-3000:]
+    out = json.loads(done.stdout.strip().splitlines()[-1])
+    assert out["rows"] == [{"policy": "p", "seed": 10 + i, "index": i} for i in range(12)]
+    assert out["cpus"] == 2.0
+    assert out["gcs"] != session  # a new head
+    assert {"gcs_server", "raylet"} <= set(out["services"])
+    assert not set(out["skipped"]) & set(out["services"])  # no autoscaler, no log monitor
+    assert out["alive"] == [] and not out["connected"] and out["heads"] == 0
+    assert out["joined"] == [session]
+
+
+def test_a_ray_without_the_node_api_gets_a_plain_ray_init(monkeypatch):
+    ray = pytest.importorskip("ray")
+    parameter = pytest.importorskip("ray._private.parameter")
+
+    from iarc_gym.evaluation import backends
+
+    def changed(**kw):
+        raise TypeError("RayParams() got an unexpected keyword argument 'no_monitor'")
+
+    calls, heads = [], list(backends._LOCAL_NODES)  # the session's Ray may be one
+    monkeypatch.setattr(parameter, "RayParams", changed)
+    monkeypatch.setattr(ray, "init", lambda **kw: calls.append(kw))
+    backends.start_local_ray(3)
+    assert len(calls) == 1 and calls[0]["num_cpus"] == 3 and not calls[0]["log_to_driver"]
+    assert backends._LOCAL_NODES == heads  # no head of its own to stop
