@@ -2,14 +2,17 @@
 
     python scripts/bench_backends.py [--env Intercept-v0] [--policy pfpn] [--episodes 2000]
         [--chunk-size 32] [--workers 1,2] [--backends serial,processes,ray,ray_running]
-        [--repeat 1]
+        [--repeat 1] [--noop | --startup]
 
 Runs the same ``--episodes`` seeds of the dev set through
 :func:`iarc_gym.evaluation.backends.run_chunks` on each backend and worker count, the
 pool's or Ray's start included (what a user waits for), checks that every run gives the
 serial rows (the latency columns aside), and prints one line per run (wall time,
 episodes/s, speed-up over serial) and, per worker count, the ratio of Ray's wall time to
-the processes backend's. With ``--repeat R`` each figure is the best of R runs.
+the processes backend's. With ``--repeat R`` each figure is the best of R runs, made in R
+rounds of every backend and worker count in turn (so that a machine whose speed drifts
+slows every figure alike), and each round's times are printed, with the median and the
+range of Ray's ratio to processes within a round.
 
 Two Ray figures: ``ray`` starts a local Ray of ``workers`` CPUs in the call and stops it
 at the end (``iarc-gym benchmark --backend ray`` on a machine without one), and
@@ -20,12 +23,18 @@ it, so its workers' start is timed; Ray's start and stop are not.
 ``--noop`` replaces the episodes by a job that returns one empty row per seed at once:
 what remains is each backend's cost per chunk (start, scheduling, moving the rows back),
 printed as chunks/s, the figure that bounds how far a driver scales.
+
+``--startup`` times a cold local Ray alone, per worker count: its start, a first task on
+each CPU, its stop (medians of ``--repeat`` rounds), started as the ray backend starts
+one (``lean``: without the autoscaler's monitor and the log monitor) and as a plain
+``ray.init(num_cpus=N)`` starts one.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import statistics
 import time
 
 os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
@@ -54,6 +63,50 @@ def _start_ray(cpus: int):
     return connect_ray(cpus, None)[0]
 
 
+def _stop_ray(ray) -> None:
+    from iarc_gym.evaluation.backends import disconnect_ray
+
+    disconnect_ray(ray)
+
+
+def _pid(_):
+    return os.getpid()
+
+
+def _startup(workers: list[int], repeat: int) -> None:
+    """Print the medians of a cold local Ray's start, first tasks and stop (module
+    docstring, ``--startup``)."""
+    import logging
+
+    import ray
+
+    from iarc_gym.evaluation.backends import disconnect_ray, start_local_ray
+
+    def plain(cpus):
+        ray.init(num_cpus=cpus, include_dashboard=False, logging_level=logging.WARNING,
+                 log_to_driver=False)  # fmt: skip
+
+    starts = {"lean": start_local_ray, "ray.init": plain}
+    for w in workers:
+        took = {name: [] for name in starts}
+        for _ in range(repeat):
+            for name, start in starts.items():  # in turn, as the rounds of main()
+                t0 = time.perf_counter()
+                start(w)
+                t1 = time.perf_counter()
+                task = ray.remote(num_cpus=1)(_pid)
+                ray.get([task.remote(i) for i in range(w)])
+                t2 = time.perf_counter()
+                disconnect_ray(ray)
+                took[name].append((t1 - t0, t2 - t1, time.perf_counter() - t2))
+        for name, runs in took.items():
+            start_s, tasks_s, stop_s = (statistics.median(x) for x in zip(*runs, strict=True))
+            print(f"{name:8s} workers {w:3d}: start {start_s:5.2f} s, first tasks "
+                  f"{tasks_s:5.2f} s, stop {stop_s:5.2f} s, in all "
+                  f"{statistics.median(sum(r) for r in runs):5.2f} s "
+                  f"(median of {repeat})")  # fmt: skip
+
+
 def main() -> None:
     from iarc_gym.evaluation.backends import DEFAULT_CHUNK_SIZE, plan_chunks, run_chunks
     from iarc_gym.evaluation.run import EpisodeJob
@@ -68,8 +121,11 @@ def main() -> None:
     ap.add_argument("--backends", default="serial,processes,ray,ray_running")
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--noop", action="store_true", help="time the backends' cost per chunk")
+    ap.add_argument("--startup", action="store_true", help="time a cold local Ray alone")
     args = ap.parse_args()
     workers = [int(w) for w in args.workers.split(",")]
+    if args.startup:
+        return _startup(workers, args.repeat)
     backends = args.backends.split(",")
     unknown = set(backends) - {"serial", "processes", "ray", RUNNING}
     if unknown:
@@ -81,35 +137,48 @@ def main() -> None:
     print(f"{what}: {args.episodes} episodes in {len(chunks)} chunks of "
           f"{args.chunk_size}; {os.cpu_count()} CPUs, load average "
           f"{os.getloadavg()[0]:.1f}")  # fmt: skip
-    reference, walls = None, {}
-    for backend in backends:
-        for w in [None] if backend == "serial" else workers:
-            best = float("inf")
-            for _ in range(args.repeat):
-                ray = _start_ray(w) if backend == RUNNING else None
-                kw = dict(backend="ray") if ray else dict(backend=backend, workers=w)
-                t0 = time.perf_counter()
-                out = sorted(((c.first_index, rows) for c, rows in
-                              run_chunks(job, chunks, **kw)), key=lambda x: x[0])  # fmt: skip
-                best = min(best, time.perf_counter() - t0)
-                if ray:
-                    ray.shutdown()
-                rows = _untimed([r for _, rs in out for r in rs])
-                reference = reference or rows
-                if rows != reference:
-                    raise SystemExit(f"{backend} with {w} workers gave other rows than serial")
-            walls[backend, w] = best
-            base = walls.get(("serial", None))
-            speed = f", x{base / best:.2f} serial" if base else ""
-            print(f"{backend:11s} workers {w or 1:3d}: {best:8.2f} s, "
-                  f"{args.episodes / best:8.1f} episodes/s, {len(chunks) / best:8.1f} "
-                  f"chunks/s{speed}")  # fmt: skip
+    runs = [(b, w) for b in backends for w in ([None] if b == "serial" else workers)]
+    reference, walls, rounds = None, {}, []
+    for r in range(args.repeat):  # rounds of every run, so that a drift in speed hits all
+        took, timed = [], {}
+        rounds.append(timed)
+        for backend, w in runs:
+            ray = _start_ray(w) if backend == RUNNING else None
+            kw = dict(backend="ray") if ray else dict(backend=backend, workers=w)
+            t0 = time.perf_counter()
+            out = sorted(((c.first_index, rows) for c, rows in
+                          run_chunks(job, chunks, **kw)), key=lambda x: x[0])  # fmt: skip
+            wall = time.perf_counter() - t0
+            if ray:
+                _stop_ray(ray)
+            rows = _untimed([r for _, rs in out for r in rs])
+            reference = reference or rows
+            if rows != reference:
+                raise SystemExit(f"{backend} with {w} workers gave other rows than serial")
+            walls[backend, w] = min(walls.get((backend, w), float("inf")), wall)
+            took.append(f"{backend} {w or 1}: {wall:.2f} s")
+            timed[backend, w] = wall
+        if args.repeat > 1:
+            print(f"round {r + 1}: " + ", ".join(took), flush=True)
+    for backend, w in runs:
+        best = walls[backend, w]
+        base = walls.get(("serial", None))
+        speed = f", x{base / best:.2f} serial" if base else ""
+        print(f"{backend:11s} workers {w or 1:3d}: {best:8.2f} s, "
+              f"{args.episodes / best:8.1f} episodes/s, {len(chunks) / best:8.1f} "
+              f"chunks/s{speed}")  # fmt: skip
     for w in workers:
         for ray_backend in ("ray", RUNNING):
             if (ray_backend, w) in walls and ("processes", w) in walls:
                 ratio = walls[ray_backend, w] / walls["processes", w]
+                paired = sorted(t[ray_backend, w] / t["processes", w] for t in rounds)
+                spread = ""
+                if len(rounds) > 1:
+                    spread = (f"; round by round {100 * (statistics.median(paired) - 1):+.1f}% "
+                              f"(median; {100 * (paired[0] - 1):+.1f}% to "
+                              f"{100 * (paired[-1] - 1):+.1f}%)")  # fmt: skip
                 print(f"{ray_backend} / processes wall time, {w} workers: {ratio:.3f} "
-                      f"({100 * (ratio - 1):+.1f}%)")  # fmt: skip
+                      f"({100 * (ratio - 1):+.1f}%, best against best){spread}")  # fmt: skip
     print("every run gave the serial rows")
 
 
