@@ -56,19 +56,6 @@ def _noop(policy, seeds, first_index=0, progress=None):
 RUNNING = "ray_running"
 
 
-def _start_ray(cpus: int):
-    """A local Ray of ``cpus`` CPUs, started as the ray backend starts one."""
-    from iarc_gym.evaluation.backends import connect_ray
-
-    return connect_ray(cpus, None)[0]
-
-
-def _stop_ray(ray) -> None:
-    from iarc_gym.evaluation.backends import disconnect_ray
-
-    disconnect_ray(ray)
-
-
 def _pid(_):
     return os.getpid()
 
@@ -76,15 +63,12 @@ def _pid(_):
 def _startup(workers: list[int], repeat: int) -> None:
     """Print the medians of a cold local Ray's start, first tasks and stop (module
     docstring, ``--startup``)."""
-    import logging
-
     import ray
 
-    from iarc_gym.evaluation.backends import disconnect_ray, start_local_ray
+    from iarc_gym.evaluation.backends import _DRIVER, disconnect_ray, start_local_ray
 
-    def plain(cpus):
-        ray.init(num_cpus=cpus, include_dashboard=False, logging_level=logging.WARNING,
-                 log_to_driver=False)  # fmt: skip
+    def plain(cpus):  # as the backend joins a Ray, with ray.init's own start
+        ray.init(num_cpus=cpus, include_dashboard=False, **_DRIVER)
 
     starts = {"lean": start_local_ray, "ray.init": plain}
     for w in workers:
@@ -108,7 +92,13 @@ def _startup(workers: list[int], repeat: int) -> None:
 
 
 def main() -> None:
-    from iarc_gym.evaluation.backends import DEFAULT_CHUNK_SIZE, plan_chunks, run_chunks
+    from iarc_gym.evaluation.backends import (
+        DEFAULT_CHUNK_SIZE,
+        connect_ray,
+        disconnect_ray,
+        plan_chunks,
+        run_chunks,
+    )
     from iarc_gym.evaluation.run import EpisodeJob
     from iarc_gym.evaluation.seeds import seed_set
 
@@ -138,28 +128,28 @@ def main() -> None:
           f"{args.chunk_size}; {os.cpu_count()} CPUs, load average "
           f"{os.getloadavg()[0]:.1f}")  # fmt: skip
     runs = [(b, w) for b in backends for w in ([None] if b == "serial" else workers)]
-    reference, walls, rounds = None, {}, []
+    reference, rounds = None, []  # rounds: {(backend, workers): wall time, s}
     for r in range(args.repeat):  # rounds of every run, so that a drift in speed hits all
-        took, timed = [], {}
-        rounds.append(timed)
+        timed = {}
         for backend, w in runs:
-            ray = _start_ray(w) if backend == RUNNING else None
+            # ray_running: a local Ray of w CPUs, started as the backend starts one
+            ray = connect_ray(w, None)[0] if backend == RUNNING else None
             kw = dict(backend="ray") if ray else dict(backend=backend, workers=w)
             t0 = time.perf_counter()
             out = sorted(((c.first_index, rows) for c, rows in
                           run_chunks(job, chunks, **kw)), key=lambda x: x[0])  # fmt: skip
-            wall = time.perf_counter() - t0
+            timed[backend, w] = time.perf_counter() - t0
             if ray:
-                _stop_ray(ray)
+                disconnect_ray(ray)
             rows = _untimed([r for _, rs in out for r in rs])
             reference = reference or rows
             if rows != reference:
                 raise SystemExit(f"{backend} with {w} workers gave other rows than serial")
-            walls[backend, w] = min(walls.get((backend, w), float("inf")), wall)
-            took.append(f"{backend} {w or 1}: {wall:.2f} s")
-            timed[backend, w] = wall
+        rounds.append(timed)
         if args.repeat > 1:
-            print(f"round {r + 1}: " + ", ".join(took), flush=True)
+            each = ", ".join(f"{b} {w or 1}: {t:.2f} s" for (b, w), t in timed.items())
+            print(f"round {r + 1}: {each}", flush=True)
+    walls = {k: min(t[k] for t in rounds) for k in runs}
     for backend, w in runs:
         best = walls[backend, w]
         base = walls.get(("serial", None))

@@ -330,7 +330,7 @@ def test_the_ray_backend_starts_its_own_lean_local_ray_and_stops_it_or_joins_aut
     # Ray's temporary folder, where `ray start` leaves the address of the cluster it
     # started: here the session's Ray of 2 CPUs, which a plain ray.init(num_cpus=2) joins
     # and then refuses ("num_cpus ... must not be provided").
-    tmp = tempfile.mkdtemp(prefix="ray", dir="/tmp")  # short: Ray's socket paths are limited
+    tmp = tempfile.mkdtemp(prefix="ray")  # not pytest's: Ray's socket paths are limited
     try:
         (Path(tmp) / "ray").mkdir()
         session = ray_session.get_runtime_context().gcs_address
