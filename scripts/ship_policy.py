@@ -1,5 +1,5 @@
 """Ship trained policies: benchmark every training seed's model beside the scripted
-baselines on the evaluation seeds, copy the chosen run into ``iarc_gym/policies/NAME/``
+baselines on the evaluation seeds, copy the chosen run into ``policies/NAME/``
 with its card, and write the card's ``README.md`` and ``baselines/learned/NAME/``.
 
     python scripts/ship_policy.py --name ppo_intercept --env Intercept-v0 \\
@@ -141,7 +141,7 @@ def main(argv=None) -> int:
                                     f"{table}\n")  # fmt: skip
 
     ship, card = runs[args.ship], dict(cards[args.ship])
-    dest = ROOT / "iarc_gym" / "policies" / args.name
+    dest = ROOT / "policies" / args.name
     dest.mkdir(parents=True, exist_ok=True)
     shutil.copy(ship / "model.zip", dest / "model.zip")
     if (ship / "curve.png").is_file():

@@ -7,7 +7,7 @@ The guidance laws (``khatib``, ``pf``, ``pf_scaled``, ``pfpn_unscaled``, ``pfpn`
 velocity loop; ``planner_macro`` is the herding planner's choice of skill on
 Mission7aMacro-v0.
 
-The shipped learned policies (``iarc_gym/policies/<name>/``, :mod:`iarc_gym.agents.learned`)
+The shipped learned policies (``policies/<name>/``, :mod:`iarc_gym.agents.learned`)
 load by name too, after a hash check: ``make("ppo_intercept", env)``; a model file
 (``make("runs/x/model.zip", env, trust=True)``) only with ``trust=True``.
 

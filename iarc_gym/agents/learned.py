@@ -3,8 +3,9 @@
 A saved Stable-Baselines3 model (``.zip``) holds pickled Python objects, and loading one
 runs whatever they were made to run. So:
 
-- the **shipped** policies (``iarc_gym/policies/<name>/``: ``model.zip`` and its card,
-  ``card.json``) load by name after their file's SHA-256 matches the card's;
+- the **shipped** policies (``policies/<name>/`` at the top of the repository, packaged
+  into the wheel as ``iarc_gym/policies/``: ``model.zip`` and its card, ``card.json``)
+  load by name after their file's SHA-256 matches the card's;
 - **any other file** loads only with ``trust=True`` (``--trust-model`` on the command
   line), and the error without it names the risk;
 - the algorithm comes from the card (``card.json`` beside the file, or ``<stem>.json``),
@@ -66,8 +67,13 @@ TRUST_HINT = (
 
 
 def shipped_dir() -> Path:
-    """The folder of the shipped policies."""
-    return Path(str(resources.files("iarc_gym"))) / "policies"
+    """The folder of the shipped policies: ``policies/`` at the top of the repository in a
+    source checkout (an editable install), ``policies/`` in an installed wheel,
+    which carries that folder there (``pyproject.toml``)."""
+    installed = Path(str(resources.files("iarc_gym"))) / "policies"
+    if installed.is_dir():
+        return installed
+    return Path(__file__).resolve().parents[2] / "policies"
 
 
 def shipped_names() -> list[str]:

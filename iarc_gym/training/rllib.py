@@ -15,7 +15,7 @@ arguments. :func:`register_envs` registers both (call it in the driver; RLlib ca
 the registrations to its workers). :func:`mission7a_ppo` and :func:`mission7b_self_play`
 build PPO configurations: the second maps both agents to one shared module, so the
 policy plays itself from either side. :func:`save_policy` writes a trained module with
-its card, the layout of a shipped policy (``iarc_gym/policies/<name>/``), so that it
+its card, the layout of a shipped policy (``policies/<name>/``), so that it
 loads by name like the Stable-Baselines3 ones (:mod:`iarc_gym.agents.learned`).
 """
 

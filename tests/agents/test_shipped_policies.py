@@ -1,4 +1,4 @@
-"""Every shipped policy (iarc_gym/policies/<name>/) loads by name on the env of its card,
+"""Every shipped policy (policies/<name>/) loads by name on the env of its card,
 after its hash check, acts in that env's action space, is under 5 MB, and has a card
 README with its benchmark table and learning curve."""
 
