@@ -7,14 +7,17 @@ keep every option in the range where a step takes bounded time.
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import math
+import os
 from collections.abc import Mapping
 
 import numpy as np
 
-__all__ = ["check_actions", "check_dt", "check_int", "check_kwargs", "check_mask",
-           "check_number", "check_params", "check_seed", "resolve_seeds"]  # fmt: skip
+__all__ = ["UsageError", "arg_count", "arg_number", "arg_out", "check_actions", "check_dt",
+           "check_int", "check_kwargs", "check_mask", "check_number", "check_params",
+           "check_seed", "resolve_seeds"]  # fmt: skip
 
 
 def check_kwargs(owner: str, given: Mapping, valid) -> None:
@@ -132,3 +135,55 @@ def check_actions(actions, shape: tuple[int, ...], who: str = "action", *,
     if finite and not np.isfinite(a).all():
         raise ValueError(f"{who} contains NaN or inf; nothing was stepped")
     return a
+
+
+class UsageError(Exception):
+    """A bad argument of a command: ``iarc-gym`` prints it as one line and exits with
+    status 2, as argparse does for the arguments it checks itself."""
+
+
+def arg_count(high: int, low: int = 1):
+    """An argparse ``type``: an int in [``low``, ``high``] (a count: episodes, worlds,
+    steps), written as an integer (``1e11`` and ``-3`` are refused)."""
+
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
+        if not low <= v <= high:
+            raise argparse.ArgumentTypeError(f"must be in [{low}, {high}], got {v}")
+        return v
+
+    parse.__name__ = "count"  # argparse names the type in its message
+    return parse
+
+
+def arg_number(low: float, high: float, *, low_open: bool = False):
+    """An argparse ``type``: a finite float in [``low``, ``high``] (``(low, high]`` with
+    ``low_open``); ``nan`` and ``inf`` are refused."""
+
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+        ok = math.isfinite(v) and (low < v if low_open else low <= v) and v <= high
+        if not ok:
+            lo = "(" if low_open else "["
+            raise argparse.ArgumentTypeError(f"must be a finite number in {lo}{low}, {high}], "
+                                             f"got {text!r}")  # fmt: skip
+        return v
+
+    parse.__name__ = "number"
+    return parse
+
+
+def arg_out(text: str) -> str:
+    """An argparse ``type`` for an output folder: not empty (``""`` would write into the
+    current directory) and not an existing file."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("must name a folder, got an empty string")
+    if os.path.isfile(text):
+        raise argparse.ArgumentTypeError(f"{text} is a file, not a folder")
+    return text

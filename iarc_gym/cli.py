@@ -150,12 +150,20 @@ def cmd_reproduce_thesis(args: argparse.Namespace) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with its errors on one line: ``iarc-gym CMD: error: ...``, exit status 2
+    (argparse prints the usage first, which buries the message of a long command)."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (--help lists the arguments)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from iarc_gym import agents
     from iarc_gym.rules import preset_names
 
-    ap = argparse.ArgumentParser(prog="iarc-gym", description=__doc__.splitlines()[0])
-    sub = ap.add_subparsers(dest="command", required=True)
+    ap = _Parser(prog="iarc-gym", description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="command", required=True, parser_class=_Parser)
     d = sub.add_parser("demo", help="run one Mission 7a episode and write a video")
     d.add_argument("--policy", default="planner", choices=agents.names())
     d.add_argument("--seed", type=int, default=0)
@@ -201,8 +209,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the command of ``argv``: its exit status; a bad argument (argparse's own check,
+    or a :class:`~iarc_gym.checks.UsageError` of the command) is one line and status 2."""
+    from iarc_gym.checks import UsageError
+
     args = build_parser().parse_args(argv)
-    return args.func(args)
+    try:
+        return args.func(args)
+    except UsageError as e:
+        print(f"iarc-gym {args.command}: error: {e}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -25,13 +25,11 @@ import os
 import sys
 from pathlib import Path
 
+from ..checks import UsageError
+
 __all__ = ["add_parser", "cmd_benchmark", "UsageError"]
 
 ENVS = ("Mission7a-v0", "Intercept-v0", "mission7b_v0", "X8Velocity-v0", "Mission7aMacro-v0")
-
-
-class UsageError(Exception):
-    """A bad argument of a command: printed as one line, exit status 2."""
 
 
 def add_parser(sub) -> None:
