@@ -370,6 +370,7 @@ def start_local_ray(cpus: int) -> None:
     except (ImportError, AttributeError, TypeError):
         ray.init(num_cpus=cpus, include_dashboard=False, **_DRIVER)
         return
+    _ensure_auth_token()
     node = Node(params, head=True, shutdown_at_exit=False, spawn_reaper=True,
                 ray_init_cluster=True)  # fmt: skip
     try:
@@ -378,6 +379,21 @@ def start_local_ray(cpus: int) -> None:
         node.kill_all_processes(check_alive=False, allow_graceful=False, wait=True)
         raise
     _LOCAL_NODES.append(node)
+
+
+def _ensure_auth_token() -> None:
+    """Make the token of Ray's token authentication where that is on and no token exists
+    yet (``~/.ray/auth_token``), as ``ray.init`` does before it starts a new cluster: a
+    head started through the node API does not, and its GCS then exits at once on a
+    machine where no Ray ran before. A Ray without token authentication has nothing to
+    make."""
+    try:
+        from ray._private.authentication.authentication_token_setup import (
+            ensure_token_if_auth_enabled,
+        )
+    except ImportError:
+        return
+    ensure_token_if_auth_enabled(None, create_token_if_missing=True)
 
 
 def disconnect_ray(ray) -> None:
