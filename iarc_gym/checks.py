@@ -171,8 +171,9 @@ def arg_number(low: float, high: float, *, low_open: bool = False):
         ok = math.isfinite(v) and (low < v if low_open else low <= v) and v <= high
         if not ok:
             lo = "(" if low_open else "["
-            raise argparse.ArgumentTypeError(f"must be a finite number in {lo}{low}, {high}], "
-                                             f"got {text!r}")  # fmt: skip
+            raise argparse.ArgumentTypeError(
+                f"must be a finite number in {lo}{low}, {high}], got {text!r}"
+            )
         return v
 
     parse.__name__ = "number"

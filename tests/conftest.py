@@ -7,6 +7,10 @@ real autopilot SITL, opt in through ``IARC_GYM_SITL_URL``) may still skip, and t
 marked ``rllib`` where RLlib cannot be installed: it pins gymnasium 1.2.2, so with a newer
 gymnasium they skip (CI runs the suite a second time on gymnasium 1.2.2 with
 ``iarc-gym[rllib]``, where they must run).
+
+Without it (the README's test command on a bare machine, the ``test`` extra alone) a
+skip must name the extra that would run the test (``tests/extras.py``): importorskip's
+"could not import 'M'" is completed with the extra of M, and a skip that names none fails.
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ from __future__ import annotations
 import os
 
 import pytest
+from extras import with_extra
 
 REQUIRE_ALL = "IARC_GYM_REQUIRE_ALL"
 MAY_SKIP = "sitl"
@@ -58,6 +63,20 @@ def _skip_reason(report) -> str:
     return str(report.longrepr)
 
 
+def _name_the_extra(report, item, what: str) -> None:
+    """Complete the reason of a skip with the extra that would run the test, or turn a
+    skip that names none (and is no SITL test's) into a failure."""
+    reason = _skip_reason(report)
+    named = with_extra(reason)
+    if named is None:
+        if item is not None and item.get_closest_marker(MAY_SKIP) is not None:
+            return
+        report.outcome = "failed"
+        report.longrepr = f"{what} was skipped without naming the extra that would run it: {reason}"
+    elif named != reason and isinstance(report.longrepr, tuple) and len(report.longrepr) == 3:
+        report.longrepr = (*report.longrepr[:2], named)
+
+
 def _fail_skip(report, what: str) -> None:
     report.outcome = "failed"
     report.longrepr = (
@@ -70,16 +89,21 @@ def _fail_skip(report, what: str) -> None:
 def pytest_runtest_makereport(item, call):
     outcome = yield
     report = outcome.get_result()
-    if report.skipped and not hasattr(report, "wasxfail") and require_all() and not may_skip(item):
-        _fail_skip(report, "the test")
+    if report.skipped and not hasattr(report, "wasxfail"):
+        _name_the_extra(report, item, "the test")
+        if report.skipped and require_all() and not may_skip(item):
+            _fail_skip(report, "the test")
 
 
 @pytest.hookimpl(hookwrapper=True)
 def pytest_make_collect_report(collector):
     outcome = yield
     report = outcome.get_result()
+    what = f"collecting {collector.nodeid or collector.name}"
+    if report.skipped:
+        _name_the_extra(report, None, what)
     if report.skipped and require_all():
-        _fail_skip(report, f"collecting {collector.nodeid or collector.name}")
+        _fail_skip(report, what)
 
 
 def _newer_gymnasium() -> bool:

@@ -13,8 +13,6 @@ import pytest
 from iarc_gym import agents
 from iarc_gym.agents.residual import ResidualAction, combine
 
-sb3 = pytest.importorskip("stable_baselines3")
-
 
 def test_combine_adds_the_scaled_clipped_residual_and_clips_to_the_box():
     low, high = -np.ones(3), np.ones(3)
@@ -81,6 +79,7 @@ def test_the_vector_wrapper_matches_the_single_one_world_by_world():
 
 
 def test_a_learned_policy_with_a_residual_card_adds_its_base(tmp_path):
+    sb3 = pytest.importorskip("stable_baselines3")
     from iarc_gym.agents.learned import LearnedPolicy
     from iarc_gym.envs.sb3 import make_sb3_vec_env
 

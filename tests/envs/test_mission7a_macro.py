@@ -6,18 +6,21 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
-from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 from iarc_gym.envs.mission7a_macro import MacroParams
 
 ENV_ID = "iarc_gym/Mission7aMacro-v0"
 
 
-def test_the_checkers_pass():
+def test_the_gymnasium_checker_passes():
     env = gym.make(ENV_ID)
     check_env(env.unwrapped, skip_render_check=True)
-    sb3_check_env(env.unwrapped)
     assert env.action_space == gym.spaces.Discrete(21)
+
+
+def test_the_sb3_checker_passes():
+    checker = pytest.importorskip("stable_baselines3.common.env_checker")
+    checker.check_env(gym.make(ENV_ID).unwrapped)
 
 
 def test_a_touch_turns_its_target_clockwise_by_the_touch_angle():

@@ -6,7 +6,6 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
-from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 from iarc_gym.envs.mission7a import Mission7Batch
 from iarc_gym.sim import TargetMode
@@ -18,7 +17,12 @@ ENV_ID = "iarc_gym/Mission7a-v0"
 def test_the_checkers_pass(obs_format):
     env = gym.make(ENV_ID, obs_frame="relative", obs_format=obs_format)
     check_env(env.unwrapped, skip_render_check=True)
-    sb3_check_env(env.unwrapped)
+
+
+@pytest.mark.parametrize("obs_format", ["flat", "dict"])
+def test_the_sb3_checker_passes(obs_format):
+    checker = pytest.importorskip("stable_baselines3.common.env_checker")
+    checker.check_env(gym.make(ENV_ID, obs_frame="relative", obs_format=obs_format).unwrapped)
 
 
 def _flown(steps=300, seed=4):

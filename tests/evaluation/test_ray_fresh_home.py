@@ -29,11 +29,29 @@ def test_benchmark_on_ray_with_an_empty_home_gives_the_serial_rows(tmp_path):
     try:
         env = {k: v for k, v in os.environ.items() if not k.startswith("RAY_")}
         env.update(HOME=str(home), RAY_TMPDIR=str(raytmp), RAY_USAGE_STATS_ENABLED="0")
-        base = [sys.executable, "-m", "iarc_gym.cli", "benchmark", "--policies", "hover",
-                "--episodes", "4", "--chunk-size", "2", "--seed-set", "dev", "--quiet"]  # fmt: skip
+        base = [
+            sys.executable,
+            "-m",
+            "iarc_gym.cli",
+            "benchmark",
+            "--policies",
+            "hover",
+            "--episodes",
+            "4",
+            "--chunk-size",
+            "2",
+            "--seed-set",
+            "dev",
+            "--quiet",
+        ]
         for name, extra in [("ray", ["--backend", "ray", "--workers", "2"]), ("serial", [])]:
-            done = subprocess.run([*base, "--out", str(tmp_path / name), *extra], env=env,
-                                  text=True, capture_output=True, timeout=600)  # fmt: skip
+            done = subprocess.run(
+                [*base, "--out", str(tmp_path / name), *extra],
+                env=env,
+                text=True,
+                capture_output=True,
+                timeout=600,
+            )
             assert done.returncode == 0, done.stderr[-3000:]
     finally:
         shutil.rmtree(home, ignore_errors=True)

@@ -18,7 +18,8 @@ def rllib(ray_session):
     import gymnasium
 
     if gymnasium.__version__ != RLLIB_GYMNASIUM:
-        pytest.skip(f"RLlib pins gymnasium {RLLIB_GYMNASIUM}; this is {gymnasium.__version__}")
+        pytest.skip(f"RLlib pins gymnasium {RLLIB_GYMNASIUM}; this is {gymnasium.__version__} "
+                    f"(pip install 'iarc-gym[rllib]' installs that gymnasium)")  # fmt: skip
     return pytest.importorskip("ray.rllib")
 
 
