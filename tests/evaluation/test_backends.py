@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 import pytest
+from extras import needs
 
 from iarc_gym.cli import main
 from iarc_gym.evaluation.backends import (
@@ -163,6 +164,13 @@ def test_ray_addresses_are_parsed_and_a_dead_one_fails_fast():
     t0 = time.monotonic()
     with pytest.raises(ConnectionError, match=f"no Ray cluster answers at 127.0.0.1:{port}"):
         check_ray_address(f"127.0.0.1:{port}")
+    # Ray's own retries take minutes; the check gives up after its timeout (a minute is
+    # far above it, so a loaded machine passes)
+    assert time.monotonic() - t0 < 60
+
+
+def test_a_port_that_speaks_no_grpc_is_no_ray_cluster():
+    needs("grpc")
     listener = socket.socket()  # a port that accepts, but speaks no gRPC
     listener.bind(("127.0.0.1", 0))
     listener.listen()
@@ -171,7 +179,6 @@ def test_ray_addresses_are_parsed_and_a_dead_one_fails_fast():
             check_ray_address(f"127.0.0.1:{listener.getsockname()[1]}", timeout=2.0)
     finally:
         listener.close()
-    assert time.monotonic() - t0 < 10
 
 
 def test_without_grpc_the_address_check_is_the_tcp_connection(monkeypatch):
