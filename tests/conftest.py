@@ -16,6 +16,7 @@ skip must name the extra that would run the test (``tests/extras.py``): importor
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 import pytest
 from extras import with_extra
@@ -73,8 +74,11 @@ def _name_the_extra(report, item, what: str) -> None:
             return
         report.outcome = "failed"
         report.longrepr = f"{what} was skipped without naming the extra that would run it: {reason}"
-    elif named != reason and isinstance(report.longrepr, tuple) and len(report.longrepr) == 3:
-        report.longrepr = (*report.longrepr[:2], named)
+    elif isinstance(report.longrepr, tuple) and len(report.longrepr) == 3:
+        path, line, _ = report.longrepr
+        if item is not None and Path(path).name == "extras.py":  # where the test skipped
+            path, line = item.location[0], item.location[1] + 1
+        report.longrepr = (path, line, named)
 
 
 def _fail_skip(report, what: str) -> None:

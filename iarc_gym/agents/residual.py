@@ -25,7 +25,8 @@ import numpy as np
 
 from ..checks import check_number
 
-__all__ = ["ResidualAction", "ResidualVecEnv", "combine", "check_residual"]
+# ResidualVecEnv is made on first use (__getattr__), so that this module imports without SB3
+__all__ = ["ResidualAction", "ResidualVecEnv", "combine", "check_residual"]  # noqa: F822
 
 
 def check_residual(base: Any, scale: Any) -> tuple[str, float]:
@@ -81,44 +82,57 @@ class ResidualAction(gym.Wrapper):
         return obs, reward, terminated, truncated, info
 
 
-def _vec_env_wrapper():
-    from stable_baselines3.common.vec_env import VecEnvWrapper
+def _residual_vec_env() -> type:
+    """The class :class:`ResidualVecEnv`, made on first use: it derives from
+    Stable-Baselines3's ``VecEnvWrapper``, so this module imports without SB3."""
+    try:
+        from stable_baselines3.common.vec_env import VecEnvWrapper
+    except ImportError as e:
+        raise ImportError(
+            f"ResidualVecEnv needs stable_baselines3: pip install 'iarc-gym[train]' ({e})"
+        ) from None
 
-    return VecEnvWrapper
+    class ResidualVecEnv(VecEnvWrapper):
+        """An SB3 ``VecEnv`` of the suite (:func:`~iarc_gym.envs.sb3.make_sb3_vec_env`)
+        whose actions are residuals on ``base`` (module docstring). The base policy sees the
+        observation the learner saw: after a world's episode ends, the new episode's first."""
+
+        def __init__(self, venv, base: str = "pfpn", scale: float = 0.5) -> None:
+            from . import make
+
+            space = venv.action_space
+            super().__init__(venv, action_space=gym.spaces.Box(-1.0, 1.0, space.shape, np.float32))
+            self.base_name, self.scale = check_residual(base, scale)
+            self.base = make(self.base_name, venv)
+            self._low, self._high = space.low, space.high
+            self._obs: np.ndarray | None = None
+
+        def reset(self):
+            self._obs = self.venv.reset()
+            return self._obs
+
+        def step_async(self, actions: np.ndarray) -> None:
+            if self._obs is None:
+                raise RuntimeError("reset must be called before step")
+            a = combine(self.base(self._obs), actions, self.scale, self._low, self._high)
+            self.venv.step_async(a)
+
+        def step_wait(self):
+            obs, rewards, dones, infos = self.venv.step_wait()
+            self._obs = obs
+            return obs, rewards, dones, infos
+
+        def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs):
+            return self.venv.env_method(method_name, *method_args, indices=indices, **method_kwargs)
+
+        def world_state(self, index: int = 0) -> dict[str, Any]:
+            return self.venv.world_state(index)
+
+    return ResidualVecEnv
 
 
-class ResidualVecEnv(_vec_env_wrapper()):
-    """An SB3 ``VecEnv`` of the suite (:func:`~iarc_gym.envs.sb3.make_sb3_vec_env`)
-    whose actions are residuals on ``base`` (module docstring). The base policy sees the
-    observation the learner saw: after a world's episode ends, the new episode's first."""
-
-    def __init__(self, venv, base: str = "pfpn", scale: float = 0.5) -> None:
-        from . import make
-
-        space = venv.action_space
-        super().__init__(venv, action_space=gym.spaces.Box(-1.0, 1.0, space.shape, np.float32))
-        self.base_name, self.scale = check_residual(base, scale)
-        self.base = make(self.base_name, venv)
-        self._low, self._high = space.low, space.high
-        self._obs: np.ndarray | None = None
-
-    def reset(self):
-        self._obs = self.venv.reset()
-        return self._obs
-
-    def step_async(self, actions: np.ndarray) -> None:
-        if self._obs is None:
-            raise RuntimeError("reset must be called before step")
-        a = combine(self.base(self._obs), actions, self.scale, self._low, self._high)
-        self.venv.step_async(a)
-
-    def step_wait(self):
-        obs, rewards, dones, infos = self.venv.step_wait()
-        self._obs = obs
-        return obs, rewards, dones, infos
-
-    def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs):
-        return self.venv.env_method(method_name, *method_args, indices=indices, **method_kwargs)
-
-    def world_state(self, index: int = 0) -> dict[str, Any]:
-        return self.venv.world_state(index)
+def __getattr__(name: str):
+    if name == "ResidualVecEnv":
+        cls = globals()[name] = _residual_vec_env()
+        return cls
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

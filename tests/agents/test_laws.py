@@ -5,6 +5,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+from extras import make_policy
 
 import iarc_gym  # noqa: F401
 from iarc_gym import agents
@@ -23,24 +24,27 @@ def test_names_list_the_guidance_laws():
 
 
 @pytest.mark.parametrize("env_id", [M7, IC])
-def test_every_policy_runs_single_and_vector(env_id):
+def test_the_policies_of_each_env(env_id):
     names = agents.names(env_id)
     assert "x8_pd" not in names and "pfpn" in names
+
+
+@pytest.mark.parametrize("env_id, name", [(e, n) for e in (M7, IC) for n in agents.names(e)])
+def test_every_policy_runs_single_and_vector(env_id, name):
     env = gym.make(env_id)
     venv = gym.make_vec(env_id, num_envs=3, vectorization_mode="vector_entry_point")
-    for name in names:
-        pol = agents.make(name, env)
-        obs, _ = env.reset(seed=0)
-        for _ in range(5):
-            a = pol(obs)
-            assert a.shape == (3,) and env.action_space.contains(a), name
-            obs, *_ = env.step(a)
-        vpol = agents.make(name, venv)
-        vobs, _ = venv.reset(seed=0)
-        for _ in range(5):
-            a = vpol(vobs)
-            assert a.shape == (3, 3) and venv.action_space.contains(a), name
-            vobs, *_ = venv.step(a)
+    pol = make_policy(name, env)
+    obs, _ = env.reset(seed=0)
+    for _ in range(5):
+        a = pol(obs)
+        assert a.shape == (3,) and env.action_space.contains(a), name
+        obs, *_ = env.step(a)
+    vpol = agents.make(name, venv)
+    vobs, _ = venv.reset(seed=0)
+    for _ in range(5):
+        a = vpol(vobs)
+        assert a.shape == (3, 3) and venv.action_space.contains(a), name
+        vobs, *_ = venv.step(a)
     env.close()
     venv.close()
 

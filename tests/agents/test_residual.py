@@ -9,6 +9,7 @@ import json
 import gymnasium as gym
 import numpy as np
 import pytest
+from extras import needs
 
 from iarc_gym import agents
 from iarc_gym.agents.residual import ResidualAction, combine
@@ -60,6 +61,7 @@ def test_bad_residual_arguments_are_named(kw, err, msg):
 
 
 def test_the_vector_wrapper_matches_the_single_one_world_by_world():
+    needs("stable_baselines3")
     from iarc_gym.agents.residual import ResidualVecEnv
     from iarc_gym.envs.sb3 import make_sb3_vec_env
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+from extras import make_policy
 
 import iarc_gym  # noqa: F401
 from iarc_gym import agents
@@ -13,7 +14,7 @@ from iarc_gym import agents
 @pytest.mark.parametrize("name", agents.names("iarc_gym/Mission7a-v0"))
 def test_every_policy_maps_observations_to_valid_actions(name):
     env = gym.make("iarc_gym/Mission7a-v0")
-    policy = agents.make(name, env)
+    policy = make_policy(name, env)
     obs, _ = env.reset(seed=0)
     for _ in range(50):
         a = policy(obs)
@@ -32,7 +33,7 @@ def test_every_policy_maps_observations_to_valid_actions(name):
 @pytest.mark.parametrize("name", agents.names("iarc_gym/X8Velocity-v0"))
 def test_every_x8_velocity_policy_gives_attitude_actions(name):
     env = gym.make("iarc_gym/X8Velocity-v0")
-    policy = agents.make(name, env)
+    policy = make_policy(name, env)
     obs, _ = env.reset(seed=0)
     for _ in range(20):
         a = policy(obs)
