@@ -15,9 +15,14 @@ from collections.abc import Mapping
 
 import numpy as np
 
-__all__ = ["UsageError", "arg_count", "arg_number", "arg_out", "check_actions", "check_dt",
-           "check_int", "check_kwargs", "check_mask", "check_number", "check_params",
-           "check_seed", "resolve_seeds"]  # fmt: skip
+__all__ = ["SEED_MAX", "UsageError", "arg_count", "arg_file", "arg_number", "arg_out",
+           "check_actions", "check_discrete_actions", "check_dt", "check_int", "check_kwargs",
+           "check_mask", "check_number", "check_params", "check_seed", "check_space_actions",
+           "resolve_seeds"]  # fmt: skip
+
+SEED_MAX = 2**32 - 1
+"""The largest seed a command takes: seeds fit in 32 bits, the range of every generator's
+seeding (``np.random.seed`` takes no more), so a seed of the suite seeds any library."""
 
 
 def check_kwargs(owner: str, given: Mapping, valid) -> None:
@@ -118,23 +123,116 @@ def check_mask(mask, n: int, name: str = "reset_mask") -> np.ndarray:
     return m
 
 
+_DTYPE_KINDS = {
+    "b": "bool",
+    "c": "complex",
+    "U": "str",
+    "S": "bytes",
+    "O": "object",
+    "M": "datetime",
+    "m": "timedelta",
+    "V": "void",
+}
+"""The names of the dtype kinds that are no actions (numpy's ``dtype.kind`` codes)."""
+
+_NOT_NUMBERS = (bool, np.bool_, complex, np.complexfloating, str, bytes)
+
+
+def _numbers(actions, shape: tuple[int, ...], who: str) -> np.ndarray:
+    """``actions`` as an array of a real numeric dtype (float, signed or unsigned int),
+    as given: ``TypeError`` for None, for a bool, complex, str or object dtype (the
+    dtype named), and for a list or tuple holding None, bools, complex numbers or
+    strings (which numpy would turn into numbers or into objects); ``ValueError`` for a
+    ragged list."""
+    if actions is None:
+        raise TypeError(f"{who} is None; expected numbers of shape {tuple(shape)}")
+    if isinstance(actions, (list, tuple)):
+        try:
+            items = np.asarray(actions, dtype=object).ravel()
+        except (TypeError, ValueError):
+            items = np.empty(0, object)
+        if any(x is None for x in items):
+            raise TypeError(f"{who} contains None; expected numbers of shape {tuple(shape)}")
+        odd = sorted({type(x).__name__ for x in items if isinstance(x, _NOT_NUMBERS)})
+        if odd:
+            raise TypeError(f"{who} contains {', '.join(odd)} values; actions are real "
+                            "numbers (float or int)")  # fmt: skip
+    try:
+        a = np.asarray(actions)
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"{who} cannot be read as numbers of shape {shape}: {e}") from None
+    if a.dtype.kind not in "fiu":
+        kind = _DTYPE_KINDS.get(a.dtype.kind, a.dtype.kind)
+        what = str(a.dtype) if str(a.dtype) == kind else f"{a.dtype} ({kind})"
+        raise TypeError(f"{who} has dtype {what}; actions are real numbers: a float or int "
+                        "dtype")  # fmt: skip
+    return a
+
+
 def check_actions(actions, shape: tuple[int, ...], who: str = "action", *,
                   finite: bool = True) -> np.ndarray:  # fmt: skip
     """``actions`` as float64 of exactly ``shape``, finite (unless ``finite`` is False:
-    a face that hands them on to its task, which checks the values, checks only the shape).
+    a face that hands them on to its task, which checks the values, checks only the
+    dtype and the shape).
 
-    No reshaping: a transposed, flattened or padded batch would send actions to the wrong
-    worlds, so any other shape is a ``ValueError``, as is NaN or inf; nothing is changed.
+    Only real numbers are actions: a float or int dtype (a list of Python numbers too);
+    None, bool, complex, str and object arrays are a ``TypeError`` that names what was
+    given. No reshaping: a transposed, flattened or padded batch would send actions to
+    the wrong worlds, so any other shape is a ``ValueError``, as is NaN or inf; nothing
+    is changed.
     """
-    try:
-        a = np.asarray(actions, dtype=np.float64)
-    except (TypeError, ValueError) as e:
-        raise ValueError(f"{who} cannot be read as numbers of shape {shape}: {e}") from None
+    a = _numbers(actions, shape, who)
     if a.shape != tuple(shape):
         raise ValueError(f"{who} has shape {a.shape}; expected {tuple(shape)}")
+    a = np.asarray(a, dtype=np.float64)
     if finite and not np.isfinite(a).all():
         raise ValueError(f"{who} contains NaN or inf; nothing was stepped")
     return a
+
+
+def _shown(values: np.ndarray, most: int = 5) -> str:
+    """Up to ``most`` of ``values`` as they were given (``1e+30``, not a wrapped int)."""
+    v = values.ravel().tolist()
+    return ", ".join(map(repr, v[:most])) + (f" and {len(v) - most} more" if len(v) > most
+                                              else "")  # fmt: skip
+
+
+def check_discrete_actions(actions, shape: tuple[int, ...], n: int, who: str = "action", *,
+                           start: int = 0) -> np.ndarray:  # fmt: skip
+    """``actions`` as int64 of exactly ``shape``, each an integer in [``start``,
+    ``start + n``) (a ``Discrete(n, start)`` space's values).
+
+    An int dtype, or a float dtype holding integral values (``3.0``); None, bool,
+    complex, str and object are a ``TypeError`` (:func:`check_actions`), another shape,
+    a non-integral or non-finite float and a value out of range a ``ValueError`` that
+    shows the values as given. Nothing is changed.
+    """
+    a = _numbers(actions, shape, who)
+    if a.shape != tuple(shape):
+        raise ValueError(f"{who} has shape {a.shape}; expected {tuple(shape)}")
+    hi = start + n - 1
+    if a.dtype.kind == "f":
+        odd = ~np.isfinite(a) | (a != np.round(a))
+        if odd.any():
+            raise ValueError(f"{who} must be integers in [{start}, {hi}], got {_shown(a[odd])}")
+    out = (a < start) | (a > hi)
+    if out.any():
+        raise ValueError(f"{who} must be in [{start}, {hi}], got {_shown(a[out])}")
+    return a.astype(np.int64)
+
+
+def check_space_actions(actions, space, lead: tuple[int, ...] = (), who: str = "action", *,
+                        finite: bool = False) -> np.ndarray:  # fmt: skip
+    """``actions`` of ``space`` (one agent's), batched along ``lead``, checked:
+    :func:`check_discrete_actions` for a ``Discrete`` space (int64), else
+    :func:`check_actions` of shape ``(*lead, *space.shape)`` (float64; ``finite`` as
+    there)."""
+    from gymnasium import spaces
+
+    shape = (*lead, *space.shape)
+    if isinstance(space, spaces.Discrete):
+        return check_discrete_actions(actions, shape, int(space.n), who, start=int(space.start))
+    return check_actions(actions, shape, who, finite=finite)
 
 
 class UsageError(Exception):
@@ -186,4 +284,13 @@ def arg_out(text: str) -> str:
         raise argparse.ArgumentTypeError("must name a folder, got an empty string")
     if os.path.isfile(text):
         raise argparse.ArgumentTypeError(f"{text} is a file, not a folder")
+    return text
+
+
+def arg_file(text: str) -> str:
+    """An argparse ``type`` for an output file: not empty and not an existing folder."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("must name a file, got an empty string")
+    if os.path.isdir(text) or text.endswith(("/", os.sep)):
+        raise argparse.ArgumentTypeError(f"{text} is a folder, not a file")
     return text

@@ -12,8 +12,11 @@ An env module declares ``class XEnv(TaskEnv): task_class = XTask`` (and the same
   s + i, or a list of seeds), ``reset(options={"reset_mask": mask})``, and a clear error
   for unknown options, ``seed=True``, integer masks, ``step`` before ``reset`` or after
   the episode ended (single env);
-- actions of exactly ``action_space.shape`` (single) or ``(num_envs, *shape)`` (vector):
-  any other shape, NaN or inf is a ``ValueError`` and nothing is stepped;
+- actions of exactly ``action_space.shape`` (single) or ``(num_envs, *shape)`` (vector),
+  of a real numeric dtype (float or int; a ``Discrete`` space's integers, integral floats
+  too): None, bool, complex, str or object is a ``TypeError`` naming it, any other
+  shape, NaN or inf a ``ValueError``, and nothing is stepped
+  (:func:`~iarc_gym.checks.check_space_actions`);
 - observations (:class:`Observation`): flat or dict, truth, perception or camera;
 - auto-reset: ``AutoresetMode.NEXT_STEP`` (Gymnasium's default: the step after a world's
   episode ended resets it, with reward 0, its action ignored, neither terminated nor
@@ -34,7 +37,14 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from ..checks import check_actions, check_int, check_kwargs, check_mask, check_seed, resolve_seeds
+from ..checks import (
+    check_int,
+    check_kwargs,
+    check_mask,
+    check_seed,
+    check_space_actions,
+    resolve_seeds,
+)
 from .perception import PerceptionView
 from .task import keyword_names
 
@@ -229,7 +239,7 @@ class TaskEnv(_Face, gym.Env):
             raise RuntimeError("call reset() before step()")
         if self._ended:
             raise RuntimeError("the episode has ended; call reset()")
-        a = check_actions(action, self.action_space.shape, finite=False)
+        a = check_space_actions(action, self.action_space)
         self.task.set_actions(a[None])  # the task checks the values
         self.task.step(self._all)
         self._on_step()
@@ -327,8 +337,8 @@ class TaskVectorEnv(_Face, VectorEnv):
         if not self._started:
             raise RuntimeError("call reset() before step()")
         task = self.task
-        shape = (self.num_envs, *self.single_action_space.shape)
-        task.set_actions(check_actions(actions, shape, "actions", finite=False))
+        task.set_actions(check_space_actions(actions, self.single_action_space, (self.num_envs,),
+                                             "actions"))  # fmt: skip
         resetting = self._autoreset.copy()
         active = ~resetting
         task.step(active)

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
-from ..checks import check_int, check_number, check_params
+from ..checks import check_discrete_actions, check_int, check_number, check_params
 from ..planning.observation import velocity_to_action
 from ..planning.skills import SkillParams, block, hold, obstacle_velocity, safe, touch
 from ..rules import MissionRules, get_rules
@@ -129,15 +129,11 @@ class MacroBatch:
 
     def set_actions(self, actions) -> None:
         """``actions`` (B,) integers in [0, 2N]: touch target slot i (i < N), block slot
-        i - N (N <= i < 2N), or wait (2N); ``ValueError`` otherwise, nothing changed."""
-        a = np.asarray(actions)
-        if a.shape != (self.n_worlds,):
-            raise ValueError(f"actions has shape {a.shape}; expected ({self.n_worlds},)")
-        if not np.isfinite(a.astype(np.float64)).all() or (a != np.round(a)).any():
-            raise ValueError("actions must be integers")
-        a = a.astype(np.int64)
-        if ((a < 0) | (a >= self.n_actions)).any():
-            raise ValueError(f"actions must be in [0, {self.n_actions - 1}], got {a.tolist()}")
+        i - N (N <= i < 2N), or wait (2N); an int dtype or integral floats
+        (:func:`~iarc_gym.checks.check_discrete_actions`): ``TypeError`` for None, bool,
+        complex, str or object, ``ValueError`` for another shape or value (shown as
+        given); nothing changed then."""
+        a = check_discrete_actions(actions, (self.n_worlds,), self.n_actions, "actions")
         self._action = a
 
     def action_masks(self) -> np.ndarray:

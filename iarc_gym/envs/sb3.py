@@ -26,7 +26,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode
 
-from ..checks import resolve_seeds
+from ..checks import check_space_actions, resolve_seeds
 
 try:
     from stable_baselines3.common.vec_env.base_vec_env import VecEnv
@@ -77,7 +77,11 @@ class SB3VecEnv(VecEnv):
         return obs
 
     def step_async(self, actions: np.ndarray) -> None:
-        self._actions = np.asarray(actions)
+        """Keep ``actions`` ((num_envs, *action shape), a real numeric dtype) for
+        :meth:`step_wait`, checked now: a ``TypeError`` or ``ValueError`` as the vector
+        env's (:func:`~iarc_gym.checks.check_space_actions`), and nothing is kept."""
+        self._actions = check_space_actions(actions, self.action_space, (self.num_envs,),
+                                            "actions")  # fmt: skip
 
     def step_wait(self):
         if self._actions is None:

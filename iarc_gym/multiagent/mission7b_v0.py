@@ -142,8 +142,9 @@ class Mission7bMatches:
         self._rewards[mask] = 0.0
 
     def check_action(self, agent: str, action) -> np.ndarray:
-        """``agent``'s action in one match, (3,) own-frame, checked: ``ValueError`` naming
-        the agent for any other shape or NaN/inf."""
+        """``agent``'s action in one match, (3,) own-frame, checked: a ``TypeError`` naming
+        the agent for None or a dtype that is not a float or int (bool, complex, str,
+        object), a ``ValueError`` naming it for any other shape or NaN/inf."""
         if agent not in AGENTS:
             raise ValueError(f"unknown agent {agent!r}; agents: {list(AGENTS)}")
         return check_actions(action, (3,), f"action of {agent}")
@@ -153,7 +154,8 @@ class Mission7bMatches:
         ``{agent: (N, 3)}``, and turn them into world-frame commands.
 
         ``ValueError`` naming the agent for a missing or unknown agent, another shape, or
-        NaN/inf; nothing is changed then.
+        NaN/inf, ``TypeError`` naming it for None or a dtype that is not a float or int
+        (:func:`~iarc_gym.checks.check_actions`); nothing is changed then.
         """
         n = self.num_matches
         if isinstance(actions, dict):
@@ -355,8 +357,8 @@ Mission7bMatches._KWARGS = ["rules", "dt", "uav_model", "shaping", "zero_sum", "
 
 class Mission7bAEC(parallel_to_aec_wrapper):
     """The AEC form: PettingZoo's conversion, with each action checked when its agent
-    sends it, so a bad action raises at that agent (``ValueError`` naming it) and the
-    agent may act again; nothing is stored or stepped then."""
+    sends it, so a bad action raises at that agent (a ``ValueError`` or ``TypeError``
+    naming it) and the agent may act again; nothing is stored or stepped then."""
 
     def step(self, action):
         agent = self.agent_selection

@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from ..checks import check_int, check_kwargs, resolve_seeds
+from ..checks import check_actions, check_int, check_kwargs, resolve_seeds
 from .mission7b_v0 import AGENTS, Mission7bMatches
 
 try:
@@ -97,7 +97,11 @@ class SelfPlayVecEnv(VecEnv):
         return self._flat_obs()
 
     def step_async(self, actions: np.ndarray) -> None:
-        self._actions = np.asarray(actions, np.float32)
+        """Keep ``actions`` ((num_envs, 3), a float or int dtype, finite) for
+        :meth:`step_wait`, checked now (:func:`~iarc_gym.checks.check_actions`: a
+        ``TypeError`` for None, bool, complex, str or object, a ``ValueError`` for another
+        shape, NaN or inf), and nothing is kept then."""
+        self._actions = check_actions(actions, (self.num_envs, 3), "actions")
 
     def step_wait(self):
         if self._actions is None:

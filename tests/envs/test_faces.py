@@ -221,3 +221,109 @@ def test_vector_world_i_equals_the_single_env_for_every_env():
                 assert r[i] == ri
             if (te | tr).any():
                 break
+
+
+# --- only real numbers are actions, in every env and face ------------------------------
+
+REGISTERED = sorted(i for i in gym.registry if i.startswith("iarc_gym/"))
+GYM_FACES = ("single", "vector", "sb3")
+BAD_DTYPES = ("None", "bool", "complex", "str", "object")
+_ENVS: dict = {}  # one env per (id, face): a refused action changes nothing
+
+
+def _face(env_id, face):
+    """(step(actions), a valid action batch or action, the world states) of ``face``."""
+    key = (env_id, face)
+    if key in _ENVS:
+        return _ENVS[key]
+    if face == "single":
+        env = gym.make(env_id)
+        env.reset(seed=0)
+        made = (env.step, env.action_space.sample(), lambda: [env.unwrapped.world_state()])
+    elif face == "vector":
+        venv = vec(env_id, 2)
+        venv.reset(seed=0)
+        made = (venv.step, venv.action_space.sample(), lambda: snapshot(venv))
+    elif face == "sb3":
+        pytest.importorskip("stable_baselines3")
+        from iarc_gym.envs.sb3 import make_sb3_vec_env
+
+        s = make_sb3_vec_env(env_id, num_envs=2, seed=0)
+        s.reset()
+        good = np.stack([s.action_space.sample() for _ in range(2)])
+        made = (s.step, good, lambda: [s.world_state(i) for i in range(2)])
+    elif face == "parallel":
+        from iarc_gym.multiagent import mission7b_v0
+
+        p = mission7b_v0.parallel_env()
+        p.reset(seed=0)
+        ok = np.zeros(3, np.float32)
+
+        def step(a):  # the bad action for uav_1, a good one for uav_0
+            return p.step({"uav_0": ok, "uav_1": a})
+
+        made = (step, ok, lambda: [p.world_state()])
+    elif face == "aec":
+        from iarc_gym.multiagent import mission7b_v0
+
+        e = mission7b_v0.env()
+        e.reset(seed=0)
+        made = (e.step, np.zeros(3, np.float32), lambda: [e.unwrapped.world_state()])
+    else:  # SB3 self-play over the matches
+        pytest.importorskip("stable_baselines3")
+        from iarc_gym.multiagent.sb3 import SelfPlayVecEnv
+
+        s = SelfPlayVecEnv(1, seed=0)
+        s.reset()
+        made = (s.step, np.zeros((2, 3), np.float32), lambda: [s.world_state(0)])
+    _ENVS[key] = made
+    return made
+
+
+def _bad(good, dtype: str):
+    g = np.asarray(good)
+    return None if dtype == "None" else g.astype({"object": object}.get(dtype, dtype))
+
+
+CASES = [(i, f) for i in REGISTERED for f in GYM_FACES] + [
+    ("mission7b_v0", f) for f in ("parallel", "aec", "selfplay")
+]
+
+
+def test_every_registered_env_is_covered():
+    assert set(REGISTERED) == {"iarc_gym/Mission7a-v0", "iarc_gym/Mission7aMacro-v0",
+                               "iarc_gym/Intercept-v0", "iarc_gym/X8Velocity-v0"}  # fmt: skip
+
+
+@pytest.mark.parametrize("dtype", BAD_DTYPES)
+@pytest.mark.parametrize("env_id, face", CASES)
+def test_actions_that_are_not_real_numbers_are_a_type_error_naming_them(env_id, face, dtype):
+    step, good, states = _face(env_id, face)
+    bad = _bad(good, dtype)
+    before = states()
+    with pytest.raises(TypeError, match=rf"\b{dtype}\b") as err:
+        step(bad)
+    assert "NaN" not in str(err.value)  # None is named as None, not as a missing number
+    if face in ("parallel", "aec"):
+        assert "uav_" in str(err.value)  # the agent that sent it
+    assert same_states(states(), before)  # nothing was stepped
+
+
+@pytest.mark.parametrize("face", GYM_FACES)
+def test_discrete_actions_are_integers_and_shown_as_given(face):
+    step, good, states = _face("iarc_gym/Mission7aMacro-v0", face)
+    shape = np.shape(good)
+    before = states()
+    for value, msg in [(1e30, r"got 1e\+30"), (2.5, r"integers in \[0, 20\], got 2\.5"),
+                       (-1, r"in \[0, 20\], got -1"), (21, "got 21"),
+                       (float("nan"), "got nan"), (2**63 + 5, str(2**63 + 5))]:  # fmt: skip
+        dtype = np.uint64 if value == 2**63 + 5 else None
+        with pytest.raises(ValueError, match=msg) as err:
+            step(np.full(shape, value, dtype))
+        assert "-9223372036854775808" not in str(err.value)  # not the value cast to int64
+    with pytest.raises(TypeError, match="bool"):
+        step(True if shape == () else np.ones(shape, bool))
+    assert same_states(states(), before)
+    for ok in (np.full(shape, 20.0), np.full(shape, 20, np.int8), np.full(shape, 20, np.uint16)):
+        step(ok)  # integral floats and any int dtype are actions
+    assert not same_states(states(), before)

@@ -188,19 +188,20 @@ def test_bad_actions_raise_clear_errors():
         mission7b_v0.parallel_env(uav_collision="bounce")
 
 
-@pytest.mark.parametrize("bad", [np.array([0.0, np.nan, 0.0]), np.zeros(5), "fast"])
-def test_aec_bad_action_raises_at_its_agent_who_may_act_again(bad):
+@pytest.mark.parametrize("bad, err", [(np.array([0.0, np.nan, 0.0]), ValueError),
+                                      (np.zeros(5), ValueError), ("fast", TypeError)])  # fmt: skip
+def test_aec_bad_action_raises_at_its_agent_who_may_act_again(bad, err):
     env = mission7b_v0.env()
     env.reset(seed=0)
     ok = np.zeros(3, np.float32)
     assert env.agent_selection == "uav_0"
     before = env.unwrapped.world_state()
-    with pytest.raises(ValueError, match="uav_0"):
+    with pytest.raises(err, match="uav_0"):
         env.step(bad)
     assert env.agent_selection == "uav_0"  # nothing was stored: uav_0 acts again
     env.step(ok)
     assert env.agent_selection == "uav_1"
-    with pytest.raises(ValueError, match="uav_1"):
+    with pytest.raises(err, match="uav_1"):
         env.step(bad)
     after = env.unwrapped.world_state()
     assert all(np.array_equal(after[k], v, equal_nan=True) for k, v in before.items())
