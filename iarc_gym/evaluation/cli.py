@@ -4,17 +4,21 @@
         --out results/bench [--rules firmware] [--uav-model kinematic] [--obs-mode truth] \\
         [--backend serial|processes|ray] [--workers N] [--ray-address ADDR] [--chunk-size 32]
 
-The episodes run in chunks (:mod:`iarc_gym.evaluation.backends`) on the ``--backend``;
-each chunk's rows land in their own file under ``OUT/chunks/`` as it finishes. At the end
-the command writes ``OUT/episodes.csv`` (one row per episode,
+``--seed-set`` is ``eval`` (the default: the held-out evaluation set), ``dev`` or a range
+``START:COUNT`` (:mod:`iarc_gym.evaluation.seeds`); the run takes its first
+``--episodes`` seeds (100; all of a range). The episodes run in chunks
+(:mod:`iarc_gym.evaluation.backends`) on the ``--backend``; each chunk's rows land in
+their own file under ``OUT/chunks/``, with its hash, as it finishes. At the end the
+command writes ``OUT/episodes.csv`` (one row per episode,
 :data:`~iarc_gym.evaluation.run.ROW_FIELDS`, by policy in ``--policies`` order, then by
-seed), ``OUT/summary.json``, ``OUT/summary.md`` (means with 95% intervals, paired
-differences against ``--baseline``, default the first policy) and the plots
+seed), ``OUT/summary.json``, ``OUT/summary.md`` (the seed set, means with 95% intervals,
+paired differences against ``--baseline``, default the first policy) and the plots
 ``OUT/score.png`` and ``OUT/herded.png``. These files are the same, bit for bit, for every
 backend and number of workers, except the measured decision latencies. ``OUT`` is checked
 before anything runs; a rerun with the same settings skips the episodes already stored
-(resume), and one with other settings is refused. Bad arguments end with a one-line
-message and exit status 2; a Ray address where no cluster answers, with status 1.
+(resume) and reruns, naming it on stderr, every chunk that does not match its hash; one
+with other settings is refused. Bad arguments end with a one-line message and exit status
+2; a Ray address where no cluster answers, with status 1.
 """
 
 from __future__ import annotations
@@ -25,17 +29,31 @@ import os
 import sys
 from pathlib import Path
 
-from ..checks import UsageError
+from ..checks import UsageError, arg_count, arg_out
 
 __all__ = ["add_parser", "cmd_benchmark", "UsageError"]
 
 ENVS = ("Mission7a-v0", "Intercept-v0", "mission7b_v0", "X8Velocity-v0", "Mission7aMacro-v0")
+
+DEFAULT_EPISODES = 100
+"""Episodes per policy of a named seed set without ``--episodes``."""
+
+MAX_BATCH = 4096
+"""The most worlds stepped at once (``--batch``)."""
+
+MAX_WORKERS = 1024
+"""The most local processes, or CPUs of a local Ray (``--workers``)."""
+
+MAX_NAMED = 20
+"""Chunks named one by one on stderr when they do not match their hashes; the rest are
+counted on one line."""
 
 
 def add_parser(sub) -> None:
     """Add the ``benchmark`` subcommand to an argparse subparsers object."""
     from ..rules import preset_names
     from .backends import BACKENDS, DEFAULT_CHUNK_SIZE
+    from .seeds import SET_SIZE, arg_seed_set
 
     b = sub.add_parser("benchmark", help="rank policies on the evaluation seeds")
     b.add_argument(
@@ -47,9 +65,13 @@ def add_parser(sub) -> None:
                    help="load model files that are not shipped policies; a Stable-Baselines3 "
                    ".zip holds pickled objects that can run code: only files you "
                    "trust")  # fmt: skip
-    b.add_argument("--episodes", type=int, default=100, help="episodes (seeds) per policy")
-    b.add_argument("--seed-set", default="eval", help="named seed set (eval, dev)")
-    b.add_argument("--out", required=True, help="output folder")
+    b.add_argument("--episodes", type=arg_count(SET_SIZE), default=None,
+                   help=f"episodes (seeds) per policy, the set's first ones (default "
+                   f"{DEFAULT_EPISODES}; with a range START:COUNT, COUNT)")  # fmt: skip
+    b.add_argument("--seed-set", type=arg_seed_set, default="eval",
+                   help="eval (the held-out evaluation set), dev, or a range START:COUNT of "
+                   "seeds START to START + COUNT - 1")  # fmt: skip
+    b.add_argument("--out", required=True, type=arg_out, help="output folder")
     b.add_argument("--env", default="Mission7a-v0", choices=ENVS)
     b.add_argument("--rules", default="firmware", choices=preset_names())
     b.add_argument("--uav-model", default="kinematic")
@@ -62,22 +84,23 @@ def add_parser(sub) -> None:
         help="Intercept-v0 only: its layout (random: the Monte Carlo field)",
     )
     b.add_argument("--baseline", default=None, help="policy the others are compared with")
-    b.add_argument("--batch", type=int, default=32, help="worlds stepped at once")
+    b.add_argument("--batch", type=arg_count(MAX_BATCH), default=32, help="worlds stepped at once")
     b.add_argument("--backend", default="serial", choices=BACKENDS,
                    help="where the chunks run: this process, local processes, or Ray")  # fmt: skip
-    b.add_argument("--workers", type=int, default=None,
+    b.add_argument("--workers", type=arg_count(MAX_WORKERS), default=None,
                    help="processes (default: the CPU count), or a local Ray's CPUs")  # fmt: skip
     b.add_argument("--ray-address", default=None,
                    help="a Ray cluster (default $RAY_ADDRESS, else a local Ray)")  # fmt: skip
-    b.add_argument("--chunk-size", type=int, default=DEFAULT_CHUNK_SIZE,
+    b.add_argument("--chunk-size", type=arg_count(SET_SIZE), default=DEFAULT_CHUNK_SIZE,
                    help="episodes per chunk: the unit of work and of resume")  # fmt: skip
     b.add_argument("--quiet", action="store_true", help="no progress bar")
     b.set_defaults(func=cmd_benchmark)
 
 
 def _settings(args) -> dict:
-    out = {"env": args.env, "seed_set": args.seed_set, "uav_model": args.uav_model,
-           "obs_mode": args.obs_mode}  # fmt: skip
+    """The settings a benchmark folder holds (``config.json``, and every chunk's hash)."""
+    sset = args.seed_set.settings()
+    out = {"env": args.env, **sset, "uav_model": args.uav_model, "obs_mode": args.obs_mode}
     if args.env == "Intercept-v0":
         out["layout"] = args.layout
     else:
@@ -86,7 +109,7 @@ def _settings(args) -> dict:
         out["opponent"] = args.opponent
         del out["obs_mode"]
     if args.env == "X8Velocity-v0":
-        out = {"env": args.env, "seed_set": args.seed_set}
+        out = {"env": args.env, **sset}
     return out
 
 
@@ -94,9 +117,11 @@ def _check(args) -> tuple[list[str], list[int], Path]:
     from .. import agents
     from ..vehicle import uav_model_names
     from .run import NO_UAV
-    from .seeds import seed_set
 
     policies = [p for p in args.policies.split(",") if p]
+    twice = sorted({p for p in policies if policies.count(p) > 1})
+    if twice:
+        raise UsageError(f"--policies names {', '.join(twice)} more than once")
     valid = agents.names() + ([NO_UAV] if args.env == "Mission7a-v0" else [])
     files = [p for p in policies if p not in valid and p.endswith(".zip") and Path(p).is_file()]
     if files and not args.trust_model:
@@ -125,12 +150,6 @@ def _check(args) -> tuple[list[str], list[int], Path]:
 
         if args.layout not in LAYOUTS:
             raise UsageError(f"unknown --layout {args.layout}; valid: {', '.join(LAYOUTS)}")
-    if not 1 <= args.batch <= 4096:
-        raise UsageError(f"--batch must be in [1, 4096], got {args.batch}")
-    if not 1 <= args.chunk_size <= 100_000:
-        raise UsageError(f"--chunk-size must be in [1, 100000], got {args.chunk_size}")
-    if args.workers is not None and args.workers < 1:
-        raise UsageError(f"--workers must be >= 1, got {args.workers}")
     if args.backend == "serial" and args.workers not in (None, 1):
         raise UsageError("--workers needs --backend processes or ray")
     if args.ray_address is not None and args.backend != "ray":
@@ -150,10 +169,12 @@ def _check(args) -> tuple[list[str], list[int], Path]:
                 raise UsageError(str(e)) from None
         if address and args.workers is not None:
             raise UsageError("--workers sizes a local Ray; a cluster's size is its own")
-    try:
-        seeds = seed_set(args.seed_set, args.episodes)
-    except ValueError as e:
-        raise UsageError(str(e)) from None
+    sset = args.seed_set
+    n = args.episodes if args.episodes is not None else None if not sset.named else DEFAULT_EPISODES
+    if n is not None and n > sset.size:
+        raise UsageError(f"--episodes {n} is more than the {sset.size} seeds of --seed-set "
+                         f"{sset.name}")  # fmt: skip
+    seeds = sset.seeds(n)
     out = Path(args.out)
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -172,22 +193,6 @@ def _check(args) -> tuple[list[str], list[int], Path]:
             raise UsageError(f"{out} holds a benchmark with other settings ({old}); "
                              "use another --out")  # fmt: skip
     return policies, seeds, out
-
-
-def _fields(env: str) -> list[str]:
-    from .run import EpisodeJob
-
-    return EpisodeJob(env=env).fields
-
-
-def _read_rows(path: Path, fields: list[str]) -> list[dict]:
-    if not path.exists():
-        return []
-    with path.open(newline="") as f:
-        reader = csv.DictReader(f)
-        if reader.fieldnames != fields:
-            raise UsageError(f"{path} has other columns than a benchmark's; use another --out")
-        return list(reader)
 
 
 def _job(args):
@@ -217,32 +222,27 @@ def _reporting(args):
     return {}, summary.format_markdown, lambda rows, out: summary.plot(rows, out, limit)
 
 
-def _adopt_legacy(out: Path, store, fields: list[str], base: int) -> None:
-    """Store the rows of an ``episodes.csv`` written before chunk files existed (``OUT``
-    without ``chunks/``) as chunks, so that a rerun resumes from them."""
-    from .backends import Chunk
+def _report(rejected: list[tuple[str, str]]) -> None:
+    """Name on stderr each chunk that is rerun because it does not match its hash (the
+    first :data:`MAX_NAMED`, then a count)."""
+    for name, why in rejected[:MAX_NAMED]:
+        print(f"iarc-gym benchmark: chunk {name} {why}: rerunning", file=sys.stderr)
+    if len(rejected) > MAX_NAMED:
+        print(f"iarc-gym benchmark: and {len(rejected) - MAX_NAMED} more chunks that do not "
+              "match their hashes: rerunning", file=sys.stderr)  # fmt: skip
 
-    path = out / "episodes.csv"
-    if store.root.exists() or not path.exists():
-        return
-    rows = _read_rows(path, fields)
-    by_policy: dict[str, list[dict]] = {}
-    for r in sorted(rows, key=lambda r: int(r["seed"])):
-        by_policy.setdefault(r["policy"], []).append(r)
-    for p, rs in by_policy.items():
-        run: list[dict] = []
-        for r in rs + [None]:
-            if run and (r is None or int(r["seed"]) != int(run[-1]["seed"]) + 1):
-                seeds = tuple(int(x["seed"]) for x in run)
-                store.write(Chunk(p, seeds[0] - base, seeds), run)
-                run = []
-            if r is not None:
-                run.append(r)
+
+def _legacy(out: Path, store) -> None:
+    """Say that an ``episodes.csv`` written before chunk files existed (``OUT`` without
+    ``chunks/``) is not resumed from: its rows carry no hash, so they are run again."""
+    if not store.root.exists() and (out / "episodes.csv").exists():
+        print(f"iarc-gym benchmark: {out / 'episodes.csv'} has no chunk hashes (an earlier "
+              "version's): rerunning its episodes", file=sys.stderr)  # fmt: skip
 
 
 def _write_csv(path: Path, fields: list[str], rows: list[dict]) -> None:
-    tmp = path.with_suffix(".csv.tmp")
-    with tmp.open("w", newline="") as f:
+    tmp = path.with_suffix(f".csv.tmp{os.getpid()}")
+    with tmp.open("w", newline="", encoding="utf-8") as f:
         writer = csv.DictWriter(f, fieldnames=fields)
         writer.writeheader()
         writer.writerows(rows)
@@ -258,21 +258,29 @@ def _title(args) -> str:
     return f"{args.env}, {what}, {args.uav_model}, {args.obs_mode}"
 
 
+def _fail(message: str, status: int) -> int:
+    print(f"iarc-gym benchmark: error: {message}", file=sys.stderr)
+    return status
+
+
 def cmd_benchmark(args) -> int:
     from .backends import ChunkStore, plan_chunks, run_chunks
 
+    policies, seeds, out = _check(args)  # UsageError: one line, status 2 (iarc_gym.cli)
+    job = _job(args)
+    store = ChunkStore(out / "chunks", job.fields, settings=_settings(args), types=job.types,
+                       base=args.seed_set.first)  # fmt: skip
+    _legacy(out, store)
     try:
-        policies, seeds, out = _check(args)
-        fields = _fields(args.env)
-        store = ChunkStore(out / "chunks", fields)
-        _adopt_legacy(out, store, fields, seeds[0])
-        stored = store.rows()
-    except UsageError as e:
-        print(f"iarc-gym benchmark: error: {e}", file=sys.stderr)
-        return 2
-    except ValueError as e:  # a chunk file with other columns, a row stored twice
-        print(f"iarc-gym benchmark: error: {e}; use another --out", file=sys.stderr)
-        return 2
+        stored, rejected = store.load(policies)
+    except ValueError as e:  # a (policy, seed) in two chunks that match their hashes
+        return _fail(f"{e}; use another --out", 2)
+    _report(rejected)
+    for name, _ in rejected:
+        store.discard(name)
+    for name in store.ignored:
+        print(f"iarc-gym benchmark: {store.root / name} is not named as a chunk "
+              "(FIRST-LAST.csv): ignored", file=sys.stderr)  # fmt: skip
     from tqdm import tqdm
 
     from .summary import summarize, write_summary
@@ -285,29 +293,36 @@ def cmd_benchmark(args) -> int:
     with tqdm(total=total, desc=f"benchmark ({args.backend})", unit="episode",
               disable=args.quiet) as bar:  # fmt: skip
         try:
-            for c, rows in run_chunks(_job(args), chunks, backend=args.backend,
-                                      workers=args.workers, address=args.ray_address,
+            for c, rows in run_chunks(job, chunks, backend=args.backend, workers=args.workers,
+                                      address=args.ray_address,
                                       progress=bar.update):  # fmt: skip
                 store.write(c, rows)
                 bar.set_postfix_str(c.policy)
         except ConnectionError as e:
             bar.close()
-            print(f"iarc-gym benchmark: error: {e}", file=sys.stderr)
-            return 1
+            return _fail(str(e), 1)
+        except OSError as e:  # the disk is full, OUT was removed
+            bar.close()
+            return _fail(f"cannot write the chunks under {store.root}: {e.strerror or e}", 1)
         except (TypeError, ValueError) as e:  # a policy for another env
             bar.close()
-            print(f"iarc-gym benchmark: error: {e}", file=sys.stderr)
-            return 2
+            return _fail(str(e), 2)
     rank = {p: i for i, p in enumerate(policies)}
     wanted = set(seeds)
-    rows = sorted((r for r in store.rows() if r["policy"] in rank and int(r["seed"]) in wanted),
+    rows, late = store.load(policies)
+    if late:  # changed while this run ran: never summarised
+        _report(late)
+        return _fail("chunk files changed during the run; run the command again", 1)
+    rows = sorted((r for r in rows if r["policy"] in rank and int(r["seed"]) in wanted),
                   key=lambda r: (rank[r["policy"]], int(r["seed"])))  # fmt: skip
     path = out / "episodes.csv"
-    _write_csv(path, fields, rows)
+    _write_csv(path, job.fields, rows)
     summary = summarize(rows, baseline=args.baseline or policies[0], **stats)
     summary["settings"] = _settings(args)
+    summary["seeds"] = args.seed_set.describe(len(seeds))
     files = write_summary(summary, out, _title(args), fmt) + plot(rows, out)
     if not args.quiet:
         print((out / "summary.md").read_text())
-    print(f"wrote {path} and {', '.join(p.name for p in files)} in {out}")
+    print(f"wrote {path} and {', '.join(p.name for p in files)} in {out}; seed set "
+          f"{summary['seeds']['text']}")  # fmt: skip
     return 0

@@ -14,6 +14,7 @@ of worlds it decided for (with ``batch=1``: the latency of one world's decision)
 from __future__ import annotations
 
 import time
+import typing
 from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass, fields
 
@@ -479,10 +480,20 @@ class EpisodeJob:
             raise ValueError(f"batch must be an int >= 1, got {self.batch!r}")
 
     @property
+    def row_class(self) -> type:
+        """The dataclass of this env's rows."""
+        return {"Intercept-v0": InterceptRow, "mission7b_v0": MatchRow,
+                "X8Velocity-v0": X8Row}.get(self.env, EpisodeRow)  # fmt: skip
+
+    @property
     def fields(self) -> list[str]:
         """The columns of this env's rows."""
-        return {"Intercept-v0": INTERCEPT_ROW_FIELDS, "mission7b_v0": MATCH_ROW_FIELDS,
-                "X8Velocity-v0": X8_ROW_FIELDS}.get(self.env, ROW_FIELDS)  # fmt: skip
+        return [f.name for f in fields(self.row_class)]
+
+    @property
+    def types(self) -> dict[str, type]:
+        """Each column's type (``int``, ``float`` or ``str``)."""
+        return typing.get_type_hints(self.row_class)
 
     def __call__(self, policy: str, seeds: list[int], first_index: int = 0,
                  progress: Callable[[int], None] | None = None) -> list[dict]:  # fmt: skip

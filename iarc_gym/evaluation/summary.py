@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -102,18 +103,22 @@ def _cell(d: dict, key: str, digits: int) -> str:
 
 
 def _table(summary: dict, title: str, unit: str, columns, paired=()) -> str:
-    """Markdown: a row per policy of ``columns`` ((header, key, digits), means [95%
-    interval]) and, with a baseline, a row per policy of the ``paired`` differences."""
+    """Markdown: the seed set (``summary["seeds"]``, when there), a row per policy of
+    ``columns`` ((header, key, digits), means [95% interval]) and, with a baseline, a
+    row per policy of the ``paired`` differences."""
     heads = " | ".join(h for h, _, _ in columns)
     plural = "matches" if unit == "match" else unit + "s"
-    lines = [
-        f"# {title}",
-        "",
-        f"Means per {unit} with bootstrap 95% intervals.",
-        "",
-        f"| policy | {plural} | {heads} |",
-        "| --- | --- |" + " --- |" * len(columns),
-    ]
+    seeds = summary.get("seeds")
+    lines = (
+        [f"# {title}", ""]
+        + ([f"Seed set {seeds['text']}.", ""] if seeds else [])
+        + [
+            f"Means per {unit} with bootstrap 95% intervals.",
+            "",
+            f"| policy | {plural} | {heads} |",
+            "| --- | --- |" + " --- |" * len(columns),
+        ]
+    )
     for p, d in summary["policies"].items():
         cells = " | ".join(_cell(d, k, g) for _, k, g in columns)
         lines.append(f"| `{p}` | {d['episodes']} | {cells} |")
@@ -177,11 +182,18 @@ def write_summary(summary: dict, out: Path, title: str = "Benchmark", fmt=None) 
     """``out/summary.json`` and ``out/summary.md`` (written by ``fmt``, default
     :func:`format_markdown`)."""
     out = Path(out)
-    js = out / "summary.json"
-    js.write_text(json.dumps(summary, indent=2, allow_nan=True) + "\n")
-    md = out / "summary.md"
-    md.write_text((fmt or format_markdown)(summary, title))
+    js, md = out / "summary.json", out / "summary.md"
+    text = (fmt or format_markdown)(summary, title)  # before either file is replaced
+    _write_text(js, json.dumps(summary, indent=2, allow_nan=True) + "\n")
+    _write_text(md, text)
     return [js, md]
+
+
+def _write_text(path: Path, text: str) -> None:
+    """``path`` holds ``text``, whole: written aside, then renamed."""
+    tmp = path.with_name(f"{path.name}.tmp{os.getpid()}")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
 
 
 def plot_intercept(rows: list[dict], out: Path) -> list[Path]:

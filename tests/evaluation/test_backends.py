@@ -35,6 +35,14 @@ def read(path):
         return list(csv.DictReader(f))
 
 
+def status(argv) -> int:
+    """``main``'s exit status, argparse's own refusals (SystemExit) included."""
+    try:
+        return main(argv)
+    except SystemExit as e:
+        return e.code
+
+
 def untimed(rows):
     return [{k: v for k, v in r.items() if k not in TIMED} for r in rows]
 
@@ -71,23 +79,110 @@ def test_plan_cuts_each_policy_on_a_fixed_grid_of_episode_indices():
         plan_chunks(["a"], [1, 3], 4)
 
 
+TYPES = {"policy": str, "seed": int, "x": float}
+
+
 def test_chunk_files_are_whole_checked_and_read_back(tmp_path):
-    store = ChunkStore(tmp_path / "chunks", ["policy", "seed", "x"])
+    store = ChunkStore(tmp_path / "chunks", ["policy", "seed", "x"], types=TYPES, base=10)
     c = Chunk("../odd/model.zip", 2, (12, 13))
     rows = [{"policy": c.policy, "seed": 12, "x": 0.1},
             {"policy": c.policy, "seed": 13, "x": 1e-300}]  # fmt: skip
     path = store.write(c, rows)
     assert path.parent.parent == tmp_path / "chunks" and ".." not in path.parent.name
-    assert [p.name for p in path.parent.iterdir()] == ["000002-000003.csv"]  # no temp file
-    assert store.rows() == [{"policy": c.policy, "seed": "12", "x": "0.1"},
-                            {"policy": c.policy, "seed": "13", "x": "1e-300"}]  # fmt: skip
+    assert sorted(p.name for p in path.parent.iterdir()) == [
+        "000002-000003.csv",
+        "000002-000003.json",
+    ]  # no temp
+    assert store.load([c.policy]) == ([{"policy": c.policy, "seed": "12", "x": "0.1"},
+                                       {"policy": c.policy, "seed": "13", "x": "1e-300"}],
+                                      [])  # fmt: skip
     with pytest.raises(ValueError, match="not its seeds"):
         store.write(Chunk("p", 0, (1, 2)), rows)
+    with pytest.raises(ValueError, match="x 'fast' is not a float"):
+        store.write(Chunk(c.policy, 2, (12,)), [{**rows[0], "x": "fast"}])
     store.write(Chunk(c.policy, 3, (13,)), rows[1:])
     with pytest.raises(ValueError, match="stored twice"):
-        store.rows()
-    with pytest.raises(ValueError, match="other columns"):
-        ChunkStore(tmp_path / "chunks", ["policy", "seed"]).rows()
+        store.load([c.policy])
+    (path.parent / "000003-000003.csv").unlink()
+    other = ChunkStore(tmp_path / "chunks", ["policy", "seed"], base=10)  # other columns
+    got, rejected = other.load([c.policy])
+    assert got == [] and len(rejected) == 1 and "other columns" in rejected[0][1]
+    moved = ChunkStore(tmp_path / "chunks", ["policy", "seed", "x"], types=TYPES, base=11)
+    assert "other seeds" in moved.load([c.policy])[1][0][1]
+    other = ChunkStore(tmp_path / "chunks", ["policy", "seed", "x"], types=TYPES, base=10,
+                       settings={"env": "Intercept-v0"})  # fmt: skip
+    assert "other settings" in other.load([c.policy])[1][0][1]
+
+
+def _store(tmp_path):
+    store = ChunkStore(tmp_path / "chunks", ["policy", "seed", "x"], types=TYPES,
+                       settings={"env": "Mission7a-v0", "seed_set": "dev"})  # fmt: skip
+    chunks = [Chunk("p", 0, (0, 1)), Chunk("p", 2, (2, 3))]
+    for c in chunks:
+        store.write(c, [{"policy": "p", "seed": s, "x": s / 10} for s in c.seeds])
+    return store, [store.path(c) for c in chunks]
+
+
+def test_a_chunk_that_does_not_match_its_hash_is_rejected_and_named(tmp_path):
+    store, (a, b) = _store(tmp_path)
+    good = a.read_bytes()
+    cases = {
+        "its rows were changed": good.replace(b"p,1,0.1", b"p,1,999999"),
+        "it is cut short": good[:-5],
+        "it has rows missing": good.rsplit(b"p,1", 1)[0],
+        "it holds another chunk's rows": b.read_bytes(),
+    }
+    for why, data in cases.items():
+        a.write_bytes(data)
+        rows, rejected = store.load(["p"])
+        assert rejected == [("p/000000-000001.csv", f"does not match its hash ({why})")]
+        assert [r["seed"] for r in rows] == ["2", "3"]  # never the rejected chunk's rows
+    a.write_bytes(good)
+    store.hash_path(a).unlink()
+    assert store.load(["p"])[1] == [("p/000000-000001.csv", "has no hash")]
+    store.hash_path(a).write_text("{not json")
+    assert "unreadable hash file" in store.load(["p"])[1][0][1]
+    store.discard("p/000000-000001.csv")
+    assert not a.exists() and not store.hash_path(a).exists()
+    assert store.load(["p"]) == ([{"policy": "p", "seed": s, "x": x}
+                                  for s, x in (("2", "0.2"), ("3", "0.3"))], [])  # fmt: skip
+
+
+def test_a_chunk_with_a_forged_hash_is_still_read_back_value_by_value(tmp_path):
+    import json as js
+
+    store, (a, _) = _store(tmp_path)
+    data = a.read_bytes().replace(b"p,1,0.1", b"p,1,fast")
+    record = js.loads(store.hash_path(a).read_text())
+    description = {k: record[k] for k in ("format", "policy", "first_index", "seeds",
+                                          "columns", "settings")}  # fmt: skip
+    record["sha256"] = store._digest(description, data)  # a hash that matches the edit
+    a.write_bytes(data)
+    store.hash_path(a).write_text(js.dumps(record))
+    assert store.load(["p"])[1] == [("p/000000-000001.csv", "holds a value that does not "
+                                     "read back (x 'fast' is not a float)")]  # fmt: skip
+
+
+def test_an_interrupted_write_leaves_no_chunk_that_looks_whole(tmp_path, monkeypatch):
+    store, (a, _) = _store(tmp_path)
+    real = os.replace
+
+    def cut(src, dst):  # the process dies between the two renames
+        if str(dst).endswith(".json"):
+            raise KeyboardInterrupt
+        real(src, dst)
+
+    monkeypatch.setattr(os, "replace", cut)
+    with pytest.raises(KeyboardInterrupt):
+        store.write(Chunk("p", 0, (0, 1)), [{"policy": "p", "seed": s, "x": 7.0} for s in (0, 1)])
+    monkeypatch.setattr(os, "replace", real)
+    rows, rejected = store.load(["p"])  # the new rows under the old hash: not used
+    assert rejected == [("p/000000-000001.csv", "does not match its hash (its rows were "
+                         "changed)")]  # fmt: skip
+    assert not [p for p in a.parent.iterdir() if ".tmp" in p.name]  # leftovers removed
+    (a.parent / "notes.csv").write_text("policy,seed,x\n")
+    assert store.load(["p"])[1][0][0] == "p/000000-000001.csv" and store.ignored == [
+        "p/notes.csv"]  # fmt: skip
 
 
 def test_run_chunks_refuses_bad_settings():
@@ -141,12 +236,13 @@ def test_the_ray_backend_without_ray_is_a_usage_error(tmp_path, capsys, monkeypa
 def test_backend_arguments_are_checked_before_anything_runs(tmp_path, capsys):
     out = str(tmp_path / "b")
     for extra, msg in [(["--workers", "2"], "--workers needs"),
-                       (["--backend", "processes", "--workers", "0"], "--workers must"),
+                       (["--backend", "processes", "--workers", "0"], "argument --workers"),
                        (["--ray-address", "h:1"], "--ray-address needs"),
-                       (["--chunk-size", "0"], "--chunk-size")]:  # fmt: skip
-        assert main(["benchmark", "--policies", "hover", "--out", out, *extra]) == 2
-        assert msg in capsys.readouterr().err
-    assert not (tmp_path / "b" / "chunks").exists()
+                       (["--chunk-size", "0"], "argument --chunk-size")]:  # fmt: skip
+        assert status(["benchmark", "--policies", "hover", "--out", out, *extra]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and msg in err[0]
+    assert not (tmp_path / "b").exists()
 
 
 def test_ray_addresses_are_parsed_and_a_dead_one_fails_fast():
@@ -212,8 +308,8 @@ def test_serial_rows_are_ordered_by_policy_then_seed_with_one_file_per_chunk(ser
         (p, s) for p in ("hover", "greedy_touch") for s in range(12)
     ]
     files = sorted(p.relative_to(serial_run) for p in (serial_run / "chunks").glob("*/*"))
-    want = [f"chunks/{p}/{a:06d}-{a + 3:06d}.csv" for p in ("greedy_touch", "hover")
-            for a in (0, 4, 8)]  # fmt: skip
+    want = [f"chunks/{p}/{a:06d}-{a + 3:06d}.{ext}" for p in ("greedy_touch", "hover")
+            for a in (0, 4, 8) for ext in ("csv", "json")]  # fmt: skip
     assert [str(f) for f in files] == want
 
 
@@ -237,7 +333,7 @@ def test_a_rerun_runs_only_the_missing_chunks(serial_run, tmp_path):
     assert_same_results(serial_run, out)
 
 
-def test_an_old_episodes_csv_is_adopted_as_chunks(serial_run, tmp_path):
+def test_an_old_episodes_csv_without_hashes_is_rerun_not_trusted(serial_run, tmp_path, capsys):
     import shutil
 
     out = tmp_path / "old"
@@ -247,11 +343,11 @@ def test_an_old_episodes_csv_is_adopted_as_chunks(serial_run, tmp_path):
     with open(out / "episodes.csv", "w", newline="") as f:  # as earlier versions left it
         w = csv.DictWriter(f, fieldnames=ROW_FIELDS)
         w.writeheader()
-        w.writerows(r for r in rows if int(r["seed"]) < 5)
+        w.writerows({**r, "herded": "10", "score": "999999"} for r in rows if int(r["seed"]) < 5)
     assert main(BENCH + ["--out", str(out)]) == 0
+    assert "episodes.csv has no chunk hashes" in capsys.readouterr().err
     again = read(out / "episodes.csv")
-    assert [r for r in again if int(r["seed"]) < 5] == [r for r in rows if int(r["seed"]) < 5]
-    assert untimed(again) == untimed(rows)
+    assert untimed(again) == untimed(rows)  # the edited rows were run again, not kept
 
 
 def test_mission7b_sides_go_by_match_index_across_chunks(tmp_path):

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import csv
 import json
+import shutil
+
+import pytest
 
 from iarc_gym.cli import main
 
@@ -183,3 +186,208 @@ def test_benchmark_on_the_macro_env_plays_the_same_arenas(tmp_path):
         )
         == 2
     )
+
+
+def status(argv) -> int:
+    """``main``'s exit status, argparse's own refusals (SystemExit) included."""
+    try:
+        return main(argv)
+    except SystemExit as e:
+        return e.code
+
+
+# --- every chunk carries its hash: a chunk that does not match is named and rerun ------
+
+MATCHES = ["benchmark", "--env", "mission7b_v0", "--policies", "hover,random", "--opponent",
+           "random", "--episodes", "4", "--seed-set", "dev", "--chunk-size", "2",
+           "--quiet"]  # fmt: skip
+"""Mission 7b rows hold no wall-time measurements, so reruns compare bit for bit."""
+
+
+@pytest.fixture(scope="module")
+def clean_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("clean") / "b"
+    assert main(MATCHES + ["--out", str(out)]) == 0
+    return out
+
+
+def _edit(path):
+    rows = path.read_text().splitlines(keepends=True)
+    cells = rows[1].split(",")
+    head = rows[0].strip().split(",")
+    cells[head.index("herded")], cells[head.index("score")] = "10", "999999.0"
+    path.write_text(rows[0] + ",".join(cells) + "".join(rows[2:]))
+
+
+def _swap(a, b):
+    data = a.read_bytes()
+    a.write_bytes(b.read_bytes())
+    b.write_bytes(data)
+
+
+TAMPER = {  # what is done to OUT/chunks, and the chunks named with why
+    "edit": (lambda c: _edit(c / "hover" / "000000-000001.csv"),
+             {"hover/000000-000001.csv": "does not match its hash (its rows were changed)"}),
+    "truncate": (lambda c: (c / "random" / "000002-000003.csv").write_bytes(
+                     (c / "random" / "000002-000003.csv").read_bytes()[:-7]),
+                 {"random/000002-000003.csv": "does not match its hash (it is cut short)"}),
+    "delete the hash": (lambda c: (c / "hover" / "000002-000003.json").unlink(),
+                        {"hover/000002-000003.csv": "has no hash"}),
+    "swap two chunks": (
+        lambda c: _swap(c / "hover" / "000000-000001.csv", c / "hover" / "000002-000003.csv"),
+        {f"hover/{n}.csv": "does not match its hash (it holds another chunk's rows)"
+         for n in ("000000-000001", "000002-000003")}),
+    "swap chunks with their hashes": (
+        lambda c: [_swap(c / "hover" / f"000000-000001.{e}", c / "random" / f"000000-000001.{e}")
+                   for e in ("csv", "json")],
+        {f"{p}/000000-000001.csv": "does not match its hash (written for another policy)"
+         for p in ("hover", "random")}),
+    "other columns": (lambda c: (c / "random" / "000000-000001.csv").write_text(
+                          (c / "random" / "000000-000001.csv").read_text()
+                          .replace("opponent_faults", "their_faults")),
+                      {"random/000000-000001.csv": "does not match its hash (its rows were "
+                                                   "changed)"}),
+    "unparsable value": (lambda c: (c / "hover" / "000002-000003.csv").write_text(
+                             (c / "hover" / "000002-000003.csv").read_text()
+                             .replace(",13.2", ",soon", 1)),
+                         {"hover/000002-000003.csv": "does not match its hash (its rows were "
+                                                     "changed)"}),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("case", list(TAMPER))
+def test_a_chunk_that_does_not_match_its_hash_is_named_and_rerun(case, clean_run, tmp_path,
+                                                                 capsys):  # fmt: skip
+    out = tmp_path / "b"
+    shutil.copytree(clean_run, out)
+    (out / "episodes.csv").unlink()  # it must come back from the chunks alone
+    tamper, named = TAMPER[case]
+    kept = {p: p.read_bytes() for p in (out / "chunks").glob("*/*.csv")
+            if p.relative_to(out / "chunks").as_posix() not in named}  # fmt: skip
+    tamper(out / "chunks")
+    assert main(MATCHES + ["--out", str(out)]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert sorted(err) == sorted(f"iarc-gym benchmark: chunk {n} {why}: rerunning"
+                                 for n, why in named.items())  # fmt: skip
+    assert (out / "episodes.csv").read_bytes() == (clean_run / "episodes.csv").read_bytes()
+    assert (out / "summary.json").read_bytes() == (clean_run / "summary.json").read_bytes()
+    assert "999999" not in (out / "summary.md").read_text()
+    assert all(p.read_bytes() == b for p, b in kept.items())  # the others were not rerun
+    for n in named:  # rewritten with their hashes
+        p = out / "chunks" / n
+        assert p.read_bytes() == (clean_run / "chunks" / n).read_bytes()
+        assert p.with_suffix(".json").read_bytes() == (clean_run / "chunks" / n).with_suffix(
+            ".json").read_bytes()  # fmt: skip
+    assert main(MATCHES + ["--out", str(out)]) == 0  # now every chunk matches
+    assert capsys.readouterr().err == ""
+
+
+def test_chunks_of_an_earlier_version_without_hashes_are_rerun(clean_run, tmp_path, capsys):
+    out = tmp_path / "b"
+    shutil.copytree(clean_run, out)
+    for p in (out / "chunks").glob("*/*.json"):
+        p.unlink()
+    for p in (out / "chunks").glob("*/*.csv"):
+        _edit(p)  # whatever they hold is not used
+    assert main(MATCHES + ["--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert err.count("has no hash: rerunning") == 4
+    assert (out / "episodes.csv").read_bytes() == (clean_run / "episodes.csv").read_bytes()
+
+
+def test_an_edited_mission7a_chunk_is_rerun_and_the_others_kept(tmp_path, capsys):
+    args = ["benchmark", "--policies", "hover,random", "--episodes", "4", "--seed-set", "dev",
+            "--chunk-size", "2", "--quiet", "--out", str(tmp_path / "b")]  # fmt: skip
+    assert main(args) == 0
+    clean = read(tmp_path / "b" / "episodes.csv")
+    chunk = tmp_path / "b" / "chunks" / "hover" / "000000-000001.csv"
+    _edit(chunk)
+    kept = {p: p.read_bytes() for p in (tmp_path / "b" / "chunks").glob("*/*.csv") if p != chunk}
+    assert main(args) == 0
+    assert "chunk hover/000000-000001.csv does not match its hash" in capsys.readouterr().err
+    rows = read(tmp_path / "b" / "episodes.csv")
+    timed = ("latency_mean_ms", "latency_p99_ms")  # wall-time measurements
+    assert [{k: v for k, v in r.items() if k not in timed} for r in rows] == [
+        {k: v for k, v in r.items() if k not in timed} for r in clean
+    ]
+    assert rows[2:] == clean[2:]  # the kept chunks' rows, latencies too
+    assert all(p.read_bytes() == b for p, b in kept.items())
+    assert "999999" not in (tmp_path / "b" / "summary.json").read_text()
+
+
+# --- seed sets -------------------------------------------------------------------------
+
+
+def test_a_seed_range_runs_its_seeds_says_so_and_resumes(tmp_path, capsys):
+    out = tmp_path / "r"
+    args = ["benchmark", "--policies", "hover", "--seed-set", "5:3", "--chunk-size", "2",
+            "--out", str(out)]  # fmt: skip
+    assert main(args) == 0  # not --quiet: the summary is printed, after the progress bar
+    printed = capsys.readouterr()
+    assert "3/3" in printed.err and "episode/s" in printed.err  # the progress bar
+    assert [r["seed"] for r in read(out / "episodes.csv")] == ["5", "6", "7"]
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["seeds"] == {"name": "5:3", "first": 5, "last": 7, "count": 3,
+                                "evaluation": False,
+                                "text": "5:3 (a range): seeds 5 to 7, 3 per policy"}  # fmt: skip
+    assert summary["settings"]["seed_set"] == "range" and summary["settings"]["first_seed"] == 5
+    line = "Seed set 5:3 (a range): seeds 5 to 7, 3 per policy."
+    assert line in (out / "summary.md").read_text() and line in printed.out
+    kept = {p: p.read_bytes() for p in (out / "chunks").glob("*/*.csv")}
+    assert main(args[:4] + ["5:5", "--quiet"] + args[5:]) == 0  # the longer range resumes
+    assert [r["seed"] for r in read(out / "episodes.csv")] == ["5", "6", "7", "8", "9"]
+    assert all(p.read_bytes() == b for p, b in kept.items() if p.name != "000002-000002.csv")
+    assert "seeds 5 to 9, 5 per policy" in capsys.readouterr().out
+    assert status(args[:4] + ["dev", "--quiet"] + args[5:]) == 2  # other seeds, same OUT
+    assert "other settings" in capsys.readouterr().err
+    assert status(args + ["--episodes", "4"]) == 2
+    assert "more than the 3 seeds" in capsys.readouterr().err
+
+
+def test_the_evaluation_set_is_the_default_and_named(tmp_path, capsys):
+    out = tmp_path / "e"
+    assert main(["benchmark", "--policies", "hover", "--episodes", "1", "--out", str(out),
+                 "--quiet"]) == 0  # fmt: skip
+    assert read(out / "episodes.csv")[0]["seed"] == "1000000"
+    seeds = json.loads((out / "summary.json").read_text())["seeds"]
+    assert seeds["name"] == "eval" and seeds["evaluation"] and seeds["first"] == 1_000_000
+    assert "eval (the held-out evaluation set)" in capsys.readouterr().out
+
+
+# --- bad arguments: one line, exit status 2, nothing written ---------------------------
+
+BAD = [
+    (["--episodes", "0"], "--episodes"), (["--episodes", "-1"], "--episodes"),
+    (["--episodes", "1e11"], "--episodes"), (["--episodes", "100001"], "--episodes"),
+    (["--batch", "0"], "--batch"), (["--batch", "4097"], "--batch"),
+    (["--batch", "2.5"], "--batch"),
+    (["--workers", "0"], "--workers"), (["--workers", "1e9"], "--workers"),
+    (["--chunk-size", "0"], "--chunk-size"), (["--chunk-size", "100001"], "--chunk-size"),
+    (["--seed-set", "train"], "unknown seed set"), (["--seed-set=-1:5"], "START must be >= 0"),
+    (["--seed-set", "5:0"], "COUNT must be in"), (["--seed-set", "5:100001"], "COUNT must be in"),
+    (["--seed-set", "1e3:5"], "unknown seed set"), (["--seed-set", "4294967295:2"], "32-bit"),
+    (["--seed-set", "5:3", "--episodes", "4"], "more than the 3 seeds"),
+    (["--policies", "hover,hover"], "more than once"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("extra, msg", BAD)
+def test_bad_benchmark_arguments_are_one_line_and_status_2(extra, msg, tmp_path, capsys):
+    out = tmp_path / "b"
+    argv = ["benchmark", "--policies", "hover", "--out", str(out), "--quiet"]
+    assert status(argv + extra) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("iarc-gym benchmark: error: ") and msg in err[0]
+    assert not out.exists()
+
+
+def test_out_must_name_a_folder(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    for out, msg in (("", "empty"), ("  ", "empty"), (str(blocker), "is a file")):
+        assert status(["benchmark", "--policies", "hover", "--out", out]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and msg in err[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]  # nothing written here
+    assert blocker.read_text() == "x"
