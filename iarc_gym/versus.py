@@ -3,7 +3,9 @@
     iarc-gym versus --blue pfpn --red greedy_touch --episodes 100 --out results/versus
 
 Blue plays ``uav_0`` in even-numbered matches and ``uav_1`` in odd ones, so each policy
-plays each side half of the time; match i is seeded with ``seed + i``. The matches run
+plays each side half of the time; match i is seeded with ``seed + i`` (``--seed``, default
+0), or with the i-th seed of ``--seed-set`` (``eval``, ``dev`` or ``START:COUNT``, as the
+benchmark's: :mod:`iarc_gym.evaluation.seeds`). The matches run
 in batches over one batched world. A policy is any scripted policy name
 (``iarc_gym.agents.names()``, the shipped learned ones included) or the path of a saved
 Stable-Baselines3 model (``.zip``, with ``--trust-model``: loading one can run code);
@@ -15,8 +17,10 @@ A match is won by the side with the higher score; equal scores are a draw.
 
 from __future__ import annotations
 
+import argparse
 import csv
 import json
+import os
 import sys
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
@@ -24,9 +28,19 @@ from pathlib import Path
 
 import numpy as np
 
+from .checks import SEED_MAX, UsageError, arg_count, check_int, check_seed
 from .multiagent.mission7b_v0 import AGENTS, Mission7bMatches
 
 __all__ = ["MatchResult", "load_policy", "run_versus", "summarize"]
+
+DEFAULT_MATCHES = 10
+"""Matches without ``--episodes`` (with ``--seed-set START:COUNT``: COUNT)."""
+
+MAX_MATCHES = 100_000
+"""The most matches of one series (the size of a seed set)."""
+
+MAX_PARALLEL = 4096
+"""The most matches run at once."""
 
 
 @dataclass
@@ -81,10 +95,10 @@ def run_versus(blue: str, red: str, episodes: int = 10, seed: int = 0, parallel:
     batch of matches ends."""
     if isinstance(first_match, bool) or not isinstance(first_match, int) or first_match < 0:
         raise ValueError(f"first_match must be an int >= 0, got {first_match!r}")
-    if episodes < 1:
-        raise ValueError(f"episodes must be >= 1, got {episodes}")
-    if parallel < 1:
-        raise ValueError(f"parallel must be >= 1, got {parallel}")
+    episodes = check_int("episodes", episodes, 1, MAX_MATCHES)
+    parallel = check_int("parallel", parallel, 1, MAX_PARALLEL)
+    if check_seed(seed) is None:
+        raise TypeError("seed must be an int >= 0, got None")
     # one policy object per side and seat: a policy with memory keeps one per world
     pol = {
         (who, k): load_policy(spec, rules, dt, uav_model, trust=trust)
@@ -174,8 +188,10 @@ def write_results(results: list[MatchResult], summary: dict, prefix: str | Path)
 
 
 def format_summary(blue: str, red: str, s: dict) -> str:
+    seeds = s.get("seeds")
+    on = f" on seed set {seeds['text']}" if seeds else ""
     lines = [
-        f"{s['episodes']} matches, sides swapped every match",
+        f"{s['episodes']} matches, sides swapped every match{on}",
         f"  blue ({blue}): {s['blue_wins']} wins   red ({red}): {s['red_wins']} wins   "
         f"draws: {s['draws']}",
         f"  {'':6s} {'mean score':>11s} {'herded':>7s} {'lost':>6s} {'faults':>7s}",
@@ -194,6 +210,17 @@ def format_summary(blue: str, red: str, s: dict) -> str:
     return "\n".join(lines)
 
 
+def arg_prefix(text: str) -> str:
+    """An argparse ``type`` for ``--out``: the prefix of PREFIX.json and PREFIX.csv, not
+    empty and not a folder."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("must name a file prefix, got an empty string")
+    if os.path.isdir(text) or text.endswith(("/", os.sep)):
+        raise argparse.ArgumentTypeError(f"{text} is a folder; give a file prefix such as "
+                                         f"{os.path.join(text, 'versus')}")  # fmt: skip
+    return text
+
+
 def add_parser(sub) -> None:
     """Add the ``versus`` subcommand to an argparse subparsers object."""
     from .rules import preset_names
@@ -201,12 +228,23 @@ def add_parser(sub) -> None:
     v = sub.add_parser("versus", help="play two policies head to head in Mission 7b")
     v.add_argument("--blue", required=True, help="policy name or SB3 model path")
     v.add_argument("--red", required=True, help="policy name or SB3 model path")
-    v.add_argument("--episodes", type=int, default=10)
-    v.add_argument("--seed", type=int, default=0)
-    v.add_argument("--parallel", type=int, default=64, help="matches run at once")
+    from .evaluation.seeds import arg_seed_set
+
+    v.add_argument("--episodes", type=arg_count(MAX_MATCHES), default=None,
+                   help=f"matches (default {DEFAULT_MATCHES}; with --seed-set START:COUNT, "
+                   "COUNT)")  # fmt: skip
+    seeds = v.add_mutually_exclusive_group()
+    seeds.add_argument("--seed", type=arg_count(SEED_MAX, low=0), default=None,
+                       help="match i plays seed SEED + i (default 0)")  # fmt: skip
+    seeds.add_argument("--seed-set", type=arg_seed_set, default=None,
+                       help="match i plays the i-th seed of eval, dev or a range "
+                       "START:COUNT")  # fmt: skip
+    v.add_argument("--parallel", type=arg_count(MAX_PARALLEL), default=64,
+                   help="matches run at once")  # fmt: skip
     v.add_argument("--rules", default="firmware", choices=preset_names())
     v.add_argument("--uav-model", default="kinematic")
-    v.add_argument("--out", default="versus", help="output prefix for .json and .csv")
+    v.add_argument("--out", type=arg_prefix, default="versus",
+                   help="output prefix for .json and .csv")  # fmt: skip
     v.add_argument("--quiet", action="store_true", help="no progress bar")
     v.add_argument(
         "--trust-model",
@@ -229,20 +267,39 @@ def check_out_prefix(prefix: str | Path) -> None:
         raise ValueError(f"cannot write --out {prefix}: {e.strerror or e}") from None
 
 
+def _seeds(args) -> tuple[int, int, dict]:
+    """(first seed, matches, the seeds described) of ``--seed`` or ``--seed-set``;
+    :class:`~iarc_gym.checks.UsageError` for more matches than seeds."""
+    sset = args.seed_set
+    if sset is not None:
+        n = args.episodes or (DEFAULT_MATCHES if sset.named else sset.size)
+        if n > sset.size:
+            raise UsageError(f"--episodes {n} is more than the {sset.size} seeds of "
+                             f"--seed-set {sset.name}")  # fmt: skip
+        return sset.first, n, sset.describe(n)
+    seed, n = args.seed or 0, args.episodes or DEFAULT_MATCHES
+    if seed + n - 1 > SEED_MAX:
+        raise UsageError(f"--seed {seed} with --episodes {n} goes past the last seed "
+                         f"{SEED_MAX}")  # fmt: skip
+    text = f"--seed {seed}: seeds {seed:,} to {seed + n - 1:,}"
+    return seed, n, {"name": None, "first": seed, "last": seed + n - 1, "count": n,
+                     "text": text}  # fmt: skip
+
+
 def cmd_versus(args) -> int:
+    seed, n, described = _seeds(args)
     try:
-        if args.episodes < 1 or args.parallel < 1:
-            raise ValueError("--episodes and --parallel must be >= 1")
         check_out_prefix(args.out)
         for spec in (args.blue, args.red):
             load_policy(spec, args.rules, 0.1, args.uav_model, trust=args.trust_model)
     except (ValueError, TypeError, ImportError) as e:
         print(f"iarc-gym versus: error: {e}", file=sys.stderr)
         return 2
-    results = run_versus(args.blue, args.red, args.episodes, seed=args.seed,
-                         parallel=args.parallel, rules=args.rules, uav_model=args.uav_model,
-                         progress=not args.quiet, trust=args.trust_model)  # fmt: skip
+    results = run_versus(args.blue, args.red, n, seed=seed, parallel=args.parallel,
+                         rules=args.rules, uav_model=args.uav_model, progress=not args.quiet,
+                         trust=args.trust_model)  # fmt: skip
     summary = summarize(results)
+    summary["seeds"] = described
     print(format_summary(args.blue, args.red, summary))
     for p in write_results(results, summary, args.out):
         print(f"wrote {p}")

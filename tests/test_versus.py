@@ -109,3 +109,57 @@ def test_versus_checks_out_and_policies_before_playing(tmp_path, capsys):
     assert main(["versus", "--blue", "nope", "--red", "hover", "--out", str(tmp_path / "v")]) == 2
     assert "unknown policy" in capsys.readouterr().err
     assert not (tmp_path / "v.json").exists()
+
+
+def status(argv) -> int:
+    """``main``'s exit status, argparse's own refusals (SystemExit) included."""
+    from iarc_gym.cli import main
+
+    try:
+        return main(argv)
+    except SystemExit as e:
+        return e.code
+
+
+def test_versus_plays_a_named_seed_set_or_a_range_and_says_which(tmp_path, capsys):
+    args = ["versus", "--blue", "hover", "--red", "random", "--quiet"]
+    assert status(args + ["--seed-set", "7:2", "--out", str(tmp_path / "r")]) == 0
+    data = json.loads((tmp_path / "r.json").read_text())
+    assert [m["seed"] for m in data["matches"]] == [7, 8]  # COUNT matches of the range
+    assert data["summary"]["seeds"]["name"] == "7:2"
+    assert "on seed set 7:2 (a range): seeds 7 to 8" in capsys.readouterr().out
+    assert status(args + ["--seed-set", "eval", "--episodes", "1", "--out",
+                          str(tmp_path / "e")]) == 0  # fmt: skip
+    assert json.loads((tmp_path / "e.json").read_text())["matches"][0]["seed"] == 1_000_000
+    assert "eval (the held-out evaluation set)" in capsys.readouterr().out
+    assert status(args + ["--seed", "3", "--episodes", "1", "--out", str(tmp_path / "s")]) == 0
+    assert json.loads((tmp_path / "s.json").read_text())["matches"][0]["seed"] == 3
+    assert "--seed 3: seeds 3 to 3" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("extra, msg", [
+    (["--episodes", "1e11"], "--episodes"), (["--episodes", "0"], "--episodes"),
+    (["--episodes", "100001"], "--episodes"), (["--parallel", "0"], "--parallel"),
+    (["--parallel", "5000"], "--parallel"), (["--seed", "-1"], "--seed"),
+    (["--seed", "1.5"], "--seed"), (["--seed", "4294967295", "--episodes", "2"], "last seed"),
+    (["--seed", "1", "--seed-set", "dev"], "not allowed with"),
+    (["--seed-set", "5:0"], "COUNT"), (["--seed-set", "dev:5"], "unknown seed set"),
+    (["--seed-set", "5:3", "--episodes", "4"], "more than the 3 seeds"),
+    (["--out", ""], "empty"), (["--out", "."], "is a folder"), (["--out", "x/"], "is a folder"),
+])  # fmt: skip
+def test_bad_versus_arguments_are_one_line_and_status_2(extra, msg, tmp_path, capsys,
+                                                        monkeypatch):  # fmt: skip
+    monkeypatch.chdir(tmp_path)
+    argv = ["versus", "--blue", "hover", "--red", "hover", "--quiet"]
+    assert status(argv + extra) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("iarc-gym versus: error: ") and msg in err[0]
+    assert list(tmp_path.iterdir()) == []  # no match was played, nothing written
+
+
+def test_run_versus_checks_its_counts():
+    for kw, err in [(dict(episodes=1e11), TypeError), (dict(episodes=10**7), ValueError),
+                    (dict(parallel=0), ValueError), (dict(seed=-1), ValueError),
+                    (dict(seed=None), TypeError)]:  # fmt: skip
+        with pytest.raises(err, match=next(iter(kw))):
+            run_versus("hover", "hover", **{"episodes": 1, **kw})
