@@ -31,3 +31,43 @@ def test_reproduce_thesis_writes_its_report(tmp_path, capsys):
     for png in ("grid_paths.png", "mc_improvement.png", "mc_density.png", "grid_energy.png"):
         assert (out / png).stat().st_size > 1000
     assert "wrote" in capsys.readouterr().out
+
+
+def status(argv) -> int:
+    """``main``'s exit status, argparse's own refusals (SystemExit) included."""
+    try:
+        return main(argv)
+    except SystemExit as e:
+        return e.code
+
+
+@pytest.mark.parametrize("argv, msg", [
+    (["demo", "--seed", "-1"], "--seed"), (["demo", "--seed", "1e3"], "--seed"),
+    (["demo", "--seed", "4294967296"], "--seed"),
+    (["demo", "--fps", "0"], "--fps"), (["demo", "--fps", "1000"], "--fps"),
+    (["demo", "--size", "0"], "--size"), (["demo", "--size", "100000"], "--size"),
+    (["demo", "--speedup", "0"], "--speedup"), (["demo", "--speedup", "-4"], "--speedup"),
+    (["demo", "--speedup", "inf"], "--speedup"), (["demo", "--speedup", "nan"], "--speedup"),
+    (["demo", "--out", ""], "--out"), (["demo", "--out", "."], "is a folder"),
+    (["demo", "--uav-model", "jet"], "unknown --uav-model jet"),
+    (["reproduce-thesis", "--out", ""], "--out"), (["reproduce-thesis", "--seed", "-1"], "--seed"),
+    (["reproduce-thesis", "--offsets", "0"], "--offsets"),
+    (["reproduce-thesis", "--offsets", "1e9"], "--offsets"),
+    (["reproduce-thesis", "--target-speed", "nan"], "--target-speed"),
+    (["reproduce-thesis", "--target-speed", "-1"], "--target-speed"),
+    (["reproduce-thesis", "--sweep-every", "-1"], "--sweep-every"),
+    (["reproduce-thesis", "--threads", "0"], "--threads"),
+])  # fmt: skip
+def test_bad_arguments_are_one_line_and_status_2(argv, msg, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert status(argv + ["--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"iarc-gym {argv[0]}: error: ") and msg in err[0]
+    assert list(tmp_path.iterdir()) == []  # nothing was written
+
+
+def test_reproduce_thesis_refuses_an_out_that_is_a_file(tmp_path, capsys):
+    blocker = tmp_path / "report"
+    blocker.write_text("x")
+    assert status(["reproduce-thesis", "--out", str(blocker), "--quiet"]) == 2
+    assert "is a file" in capsys.readouterr().err and blocker.read_text() == "x"
