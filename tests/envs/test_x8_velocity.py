@@ -24,14 +24,15 @@ def test_sb3_check_env(mode):
     sb3_checker.check_env(X8VelocityEnv(action_mode=mode), warn=True)
 
 
-@pytest.mark.parametrize(
-    "bad", [[np.nan, 0, 0, 0], [0, np.inf, 0, 0], [0, 0, 0], [[0, 0], [0, 0, 0]], "abc"]
-)
-def test_bad_actions_raise(bad):
+@pytest.mark.parametrize("bad, err", [([np.nan, 0, 0, 0], ValueError),
+                                      ([0, np.inf, 0, 0], ValueError), ([0, 0, 0], ValueError),
+                                      ([[0, 0], [0, 0, 0]], ValueError),
+                                      ("abc", TypeError)])  # fmt: skip
+def test_bad_actions_raise(bad, err):
     env = X8VelocityEnv()
     env.reset(seed=0)
     before = env.world_state()
-    with pytest.raises(ValueError):
+    with pytest.raises(err):
         env.step(bad)
     after = env.world_state()
     assert all(np.array_equal(after[k], v) for k, v in before.items())
