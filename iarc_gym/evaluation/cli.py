@@ -283,10 +283,10 @@ def cmd_benchmark(args) -> int:
               "(FIRST-LAST.csv): ignored", file=sys.stderr)  # fmt: skip
     from tqdm import tqdm
 
-    from .summary import summarize, write_summary
+    from .summary import replace_text, summarize, write_summary
 
     stats, fmt, plot = _reporting(args)
-    (out / "config.json").write_text(json.dumps(_settings(args), indent=2) + "\n")
+    replace_text(out / "config.json", json.dumps(_settings(args), indent=2) + "\n")
     done = {(r["policy"], int(r["seed"])) for r in stored}
     chunks = plan_chunks(policies, seeds, args.chunk_size, done)
     total = sum(len(c.seeds) for c in chunks)

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["METRICS", "summarize", "write_summary", "format_markdown", "plot"]
+__all__ = ["METRICS", "summarize", "write_summary", "format_markdown", "plot", "replace_text"]
 
 METRICS = ("herded", "lost", "score", "faults", "touches", "blocks", "time_to_4", "latency_p99_ms")
 """The per-episode figures summarised (``time_to_4`` over the episodes that reached it)."""
@@ -184,12 +184,12 @@ def write_summary(summary: dict, out: Path, title: str = "Benchmark", fmt=None) 
     out = Path(out)
     js, md = out / "summary.json", out / "summary.md"
     text = (fmt or format_markdown)(summary, title)  # before either file is replaced
-    _write_text(js, json.dumps(summary, indent=2, allow_nan=True) + "\n")
-    _write_text(md, text)
+    replace_text(js, json.dumps(summary, indent=2, allow_nan=True) + "\n")
+    replace_text(md, text)
     return [js, md]
 
 
-def _write_text(path: Path, text: str) -> None:
+def replace_text(path: Path, text: str) -> None:
     """``path`` holds ``text``, whole: written aside, then renamed."""
     tmp = path.with_name(f"{path.name}.tmp{os.getpid()}")
     tmp.write_text(text, encoding="utf-8")
