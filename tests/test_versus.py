@@ -6,6 +6,7 @@ import csv
 import json
 
 import pytest
+from extras import needs
 
 from iarc_gym.versus import load_policy, run_versus, summarize, write_results
 
@@ -43,7 +44,7 @@ def test_bad_policy_names_fail_clearly():
 
 
 def test_a_saved_sb3_model_plays(tmp_path):
-    pytest.importorskip("stable_baselines3", reason="needs Stable-Baselines3 (the train extra)")
+    needs("stable_baselines3")
     import math
 
     import numpy as np

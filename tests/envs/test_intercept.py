@@ -5,6 +5,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+from extras import needs
 from gymnasium.utils.env_checker import check_env
 
 import iarc_gym  # noqa: F401
@@ -23,10 +24,7 @@ def test_gymnasium_check_env():
 def test_sb3_check_env():
     import warnings
 
-    checker = pytest.importorskip(
-        "stable_baselines3.common.env_checker",
-        reason="needs Stable-Baselines3 (the train extra)",
-    )
+    checker = needs("stable_baselines3.common.env_checker")
     # every warning of the checker (and of Gymnasium's passive checker under gym.make) fails
     for kw in ({"layout": "random"}, {"layout": "random", "target_motion": "random"}, {}):
         env = gym.make(ENV_ID, **kw)

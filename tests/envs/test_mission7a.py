@@ -8,6 +8,7 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
+from extras import needs
 from gymnasium.utils.env_checker import check_env
 
 import iarc_gym  # noqa: F401
@@ -43,7 +44,7 @@ def test_gymnasium_env_checker_passes_without_warnings():
 
 
 def test_sb3_env_checker_passes():
-    pytest.importorskip("stable_baselines3", reason="needs Stable-Baselines3 (the train extra)")
+    needs("stable_baselines3")
     from stable_baselines3.common.env_checker import check_env as sb3_check
 
     sb3_check(gym.make(ENV_ID), warn=True)

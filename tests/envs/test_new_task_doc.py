@@ -8,6 +8,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+from extras import needs
 from gymnasium.utils.env_checker import check_env
 
 DOC = Path(__file__).resolve().parents[2] / "docs" / "new_task.md"
@@ -70,7 +71,7 @@ def test_the_example_vector_env_equals_single_envs(example):
 
 
 def test_the_example_through_sb3(example):
-    pytest.importorskip("stable_baselines3", reason="needs Stable-Baselines3 (the train extra)")
+    needs("stable_baselines3")
     from stable_baselines3.common.env_checker import check_env as sb3_check
 
     from iarc_gym.envs.sb3 import make_sb3_vec_env

@@ -5,10 +5,11 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+from extras import needs
 
 import iarc_gym  # noqa: F401
 
-pytest.importorskip("stable_baselines3", reason="needs Stable-Baselines3 (the train extra)")
+needs("stable_baselines3")
 
 from stable_baselines3.common.vec_env import VecEnv  # noqa: E402
 

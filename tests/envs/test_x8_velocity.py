@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from extras import needs
 from gymnasium.utils.env_checker import check_env
 
 from iarc_gym.envs.x8_velocity import X8VelocityEnv
@@ -18,9 +19,7 @@ def test_gymnasium_check_env(mode):
 
 @pytest.mark.parametrize("mode", ["attitude", "rotor_speeds"])
 def test_sb3_check_env(mode):
-    sb3_checker = pytest.importorskip(
-        "stable_baselines3.common.env_checker", reason="needs Stable-Baselines3 (the train extra)"
-    )
+    sb3_checker = needs("stable_baselines3.common.env_checker")
     sb3_checker.check_env(X8VelocityEnv(action_mode=mode), warn=True)
 
 

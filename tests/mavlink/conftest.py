@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-pytest.importorskip("pymavlink", reason="needs pymavlink (the mavlink or test extra)")
+pytest.importorskip("pymavlink", reason="needs pymavlink: pip install 'iarc-gym[mavlink]'")
 
 from mavlink_helpers import TIME_SCALE, Gcs, LossyRelay, wait_until  # noqa: E402
 

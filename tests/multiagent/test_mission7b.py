@@ -7,6 +7,7 @@ import warnings
 
 import numpy as np
 import pytest
+from extras import needs
 from pettingzoo.test import (
     api_test,
     max_cycles_test,
@@ -233,8 +234,8 @@ def test_batched_matches_equal_single_matches():
 
 
 def test_supersuit_parameter_sharing_ppo_trains():
-    ss = pytest.importorskip("supersuit", reason="needs SuperSuit (the train extra)")
-    pytest.importorskip("stable_baselines3", reason="needs Stable-Baselines3 (the train extra)")
+    ss = needs("supersuit")
+    needs("stable_baselines3")
     from stable_baselines3 import PPO
 
     env = mission7b_v0.parallel_env(shaping=True, max_cycles=64)

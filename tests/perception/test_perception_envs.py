@@ -7,6 +7,7 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
+from extras import needs
 from gymnasium.utils.env_checker import check_env
 
 import iarc_gym  # noqa: F401
@@ -202,7 +203,7 @@ def test_vector_masked_reset_keeps_the_other_worlds_tracks():
 
 
 def test_sb3_env_checker_accepts_the_image_and_perception_observations():
-    pytest.importorskip("stable_baselines3", reason="needs Stable-Baselines3 (the train extra)")
+    needs("stable_baselines3")
     from stable_baselines3.common.env_checker import check_env as sb3_check
 
     with warnings.catch_warnings(record=True) as caught:
