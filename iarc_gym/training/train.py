@@ -33,8 +33,10 @@ import numpy as np
 
 from ..agents.learned import file_sha256
 from ..evaluation.seeds import EVAL_SEED_BASE, SET_SIZE
+from .hyperparams import MAX_ENVS, MAX_STEPS, Hyperparams, load_yaml, parse_hyperparams
 
-__all__ = ["TRAIN_SEED_BASE", "EVAL_DURING_TRAINING", "load_hyperparams", "train", "add_parser"]
+__all__ = ["TRAIN_SEED_BASE", "EVAL_DURING_TRAINING", "MAX_EPISODES", "load_hyperparams",
+           "read_hyperparams", "train", "add_parser"]  # fmt: skip
 
 TRAIN_SEED_BASE = 2_000_000
 """The first training seed (the evaluation set is 1,000,000 to 1,099,999)."""
@@ -42,66 +44,46 @@ TRAIN_SEED_BASE = 2_000_000
 EVAL_DURING_TRAINING = 50_000
 """The first development seed of the evaluations during training."""
 
-HYPERPARAMS_DIR = Path(__file__).resolve().parents[2] / "hyperparams"
+MAX_EPISODES = 10_000
+"""The most evaluation episodes of one evaluation during training (``--eval-episodes``)."""
 
-_ZOO_ONLY = ("n_envs", "n_timesteps", "policy", "policy_kwargs", "normalize", "env_wrapper",
-             "env_kwargs",
-             "frame_stack", "callback", "vec_env_wrapper")  # fmt: skip
+HYPERPARAMS_DIR = Path(__file__).resolve().parents[2] / "hyperparams"
 
 
 def load_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> dict[str, Any]:
     """``env_id``'s entry of an RL Zoo hyperparameter file (``hyperparams/<algo>.yml``
-    unless ``path``); ``ValueError`` if the file or the entry is missing."""
-    import yaml
-
+    unless ``path``), as the file writes it (plain YAML data, ``yaml.safe_load``);
+    ``ValueError`` if the file, its data or the entry is missing or not a mapping.
+    :func:`read_hyperparams` checks and builds it."""
     path = Path(path) if path is not None else HYPERPARAMS_DIR / f"{algo}.yml"
     if not path.is_file():
         raise ValueError(f"no hyperparameter file {path}")
-    table = yaml.safe_load(path.read_text()) or {}
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as e:
+        raise ValueError(f"cannot read the hyperparameter file {path}: {e}") from None
+    table = load_yaml(text, str(path)) or {}
+    if not isinstance(table, dict):
+        raise ValueError(f"{path} must map env ids to hyperparameters, got "
+                         f"{type(table).__name__}")  # fmt: skip
     if env_id not in table:
-        raise ValueError(f"{path} has no entry for {env_id}; it has {', '.join(table)}")
-    return dict(table[env_id])
+        raise ValueError(f"{path} has no entry for {env_id}; it has "
+                         f"{', '.join(map(str, table))}")  # fmt: skip
+    entry = table[env_id]
+    if not isinstance(entry, dict):
+        raise ValueError(f"{path}: {env_id} must be a mapping of hyperparameters, got "
+                         f"{type(entry).__name__}")  # fmt: skip
+    return dict(entry)
 
 
-RESIDUAL_WRAPPER = "iarc_gym.agents.residual.ResidualAction"
-
-
-def _residual(hp: dict[str, Any]) -> dict[str, Any] | None:
-    """The ``{"base", "scale"}`` of the file's ``env_wrapper`` entry, which may name only
-    :class:`~iarc_gym.agents.residual.ResidualAction` (RL Zoo wraps each env with it;
-    ``iarc-gym train`` wraps the batched env with its vector form), or None."""
-    w = hp.get("env_wrapper")
-    if w is None:
-        return None
-    items = w if isinstance(w, list) else [w]
-    if len(items) != 1:
-        raise ValueError(f"env_wrapper may hold only {RESIDUAL_WRAPPER}, got {w!r}")
-    item = items[0]
-    name, kw = (item, {}) if isinstance(item, str) else next(iter(dict(item).items()))
-    if name != RESIDUAL_WRAPPER:
-        raise ValueError(f"env_wrapper may name only {RESIDUAL_WRAPPER}, got {name!r}")
-    from ..agents.residual import check_residual
-
-    kw = dict(kw or {})
-    unknown = set(kw) - {"base", "scale"}
-    if unknown:
-        raise ValueError(f"{RESIDUAL_WRAPPER} takes base and scale, got {sorted(unknown)}")
-    base, scale = check_residual(kw.get("base", "pfpn"), kw.get("scale", 0.5))
-    return {"base": base, "scale": scale}
-
-
-def _normalize(hp: dict[str, Any]) -> dict[str, Any] | None:
-    """VecNormalize's keywords from the file's ``normalize`` entry (RL Zoo's: ``true`` or a
-    dict as text); only observations are normalised (a reward scale would change what the
-    evaluation reports), or None."""
-    n = hp.get("normalize")
-    if not n:
-        return None
-    kw = n if isinstance(n, dict) else ({} if n is True else _policy_kwargs(n))
-    kw = {"norm_obs": True, "norm_reward": False, "clip_obs": 10.0, **kw}
-    if kw["norm_reward"] or not kw["norm_obs"]:
-        raise ValueError("normalize: iarc-gym train normalises observations only")
-    return {k: kw[k] for k in ("norm_obs", "norm_reward", "clip_obs")}
+def read_hyperparams(algo: str, env_id: str, path: str | Path | None = None,
+                     overrides: dict[str, Any] | None = None) -> Hyperparams:  # fmt: skip
+    """``env_id``'s entry of the file (:func:`load_hyperparams`) with ``overrides``
+    merged, checked through the closed grammar of :mod:`iarc_gym.training.hyperparams`;
+    its ``ValueError`` names the file, the entry and the key."""
+    where = f"{Path(path) if path is not None else HYPERPARAMS_DIR / f'{algo}.yml'}: {env_id}"
+    hp = {**load_hyperparams(algo, env_id, path), **dict(overrides or {})}
+    return parse_hyperparams(hp, algo, where)
 
 
 def _obs_normalization(venv) -> dict[str, Any] | None:
@@ -141,16 +123,6 @@ def _make_envs(env_id, n_envs, first, n_eval, env_kwargs):
                              **env_kwargs))  # fmt: skip
 
 
-def _policy_kwargs(text):
-    """RL Zoo writes ``policy_kwargs`` as a Python expression such as
-    ``"dict(net_arch=[64, 64])"``; it is evaluated with only ``dict`` and ``torch.nn``."""
-    if text is None or isinstance(text, dict):
-        return text or {}
-    import torch
-
-    return eval(str(text), {"__builtins__": {}}, {"dict": dict, "nn": torch.nn})  # noqa: S307
-
-
 def train(env_id: str, algo: str = "ppo", *, seed: int = 0, out: str | Path = "runs/run",
           steps: int | None = None, n_envs: int | None = None,
           env_kwargs: dict[str, Any] | None = None, hyperparams: str | Path | None = None,
@@ -171,15 +143,19 @@ def train(env_id: str, algo: str = "ppo", *, seed: int = 0, out: str | Path = "r
     ``overrides`` replace entries of the hyperparameter file's (a tuner's trial);
     ``on_eval(model, steps, mean_return)`` is called after each evaluation during
     training (``n_evals`` of them)."""
+    from ..checks import check_int
+
     if algo not in ("ppo", "sac", "maskable_ppo"):
         raise ValueError(f"algo must be ppo, sac or maskable_ppo, got {algo!r}")
-    if not isinstance(seed, int) or not 0 <= seed < 100:
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 100:
         raise ValueError(f"seed must be an int in [0, 100), got {seed!r}")
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    hp = {**load_hyperparams(algo, env_id, hyperparams), **dict(overrides or {})}
-    n_envs = int(n_envs or hp.get("n_envs", 8))
-    steps = int(float(hp.get("n_timesteps", 100_000)) if steps is None else steps)
+    spec = read_hyperparams(algo, env_id, hyperparams, overrides)
+    hp = spec.raw
+    n_envs = spec.n_envs if n_envs is None else check_int("n_envs", n_envs, 1, MAX_ENVS)
+    steps = spec.n_timesteps if steps is None else check_int("steps", steps, 0, MAX_STEPS)
+    eval_episodes = check_int("eval_episodes", eval_episodes, 1, MAX_EPISODES)
+    n_evals = check_int("n_evals", n_evals, 1, 10_000)
+    torch_threads = check_int("torch_threads", torch_threads, 1, 1024)
     if bc and init:
         raise ValueError("bc and init both give the starting network: pass one")
     if isinstance(critic_warmup, bool) or not isinstance(critic_warmup, int) or critic_warmup < 0:
@@ -188,16 +164,17 @@ def train(env_id: str, algo: str = "ppo", *, seed: int = 0, out: str | Path = "r
         raise ValueError("critic_warmup is for the actor-critic PPO algorithms, not sac")
     if steps < (0 if bc or init else 1):
         raise ValueError(f"steps must be >= {0 if bc or init else 1}, got {steps}")
-    policy = hp.get("policy", "MlpPolicy")
-    kwargs = {k: v for k, v in hp.items() if k not in _ZOO_ONLY}
-    kwargs["policy_kwargs"] = _policy_kwargs(hp.get("policy_kwargs"))
-    env_kwargs = {**dict(hp.get("env_kwargs") or {}), **dict(env_kwargs or {})}
-    residual = _residual(hp)
+    policy = spec.policy
+    kwargs = {**spec.algo_kwargs, "policy_kwargs": spec.policy_kwargs}
+    env_kwargs = {**spec.env_kwargs, **dict(env_kwargs or {})}
+    residual = spec.residual
     if bc and residual is not None:
         raise ValueError(
             f"bc clones {bc}'s whole action, but the hyperparameters wrap {env_id} in a "
             f"residual on {residual['base']}: use a hyperparameter file without env_wrapper"
         )
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
 
     import torch
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
@@ -212,7 +189,7 @@ def train(env_id: str, algo: str = "ppo", *, seed: int = 0, out: str | Path = "r
         from ..agents.residual import ResidualVecEnv
 
         venv, eval_env = ResidualVecEnv(venv, **residual), ResidualVecEnv(eval_env, **residual)
-    normalize = None if bc or init else _normalize(hp)  # a clone brings its own statistics
+    normalize = None if bc or init else spec.normalize  # a clone brings its own statistics
     if normalize is not None:
         from stable_baselines3.common.vec_env import VecNormalize
 
@@ -297,11 +274,7 @@ def _start_from(model, venv, eval_env, init, trust, algo, env_id):
     from ..agents.learned import shipped_names
 
     start, card = _load_init(init, trust, algo, env_id)
-    try:
-        model.policy.load_state_dict(start.policy.state_dict())
-    except RuntimeError as e:
-        raise ValueError(f"init {init!r} has another network than the hyperparameters' "
-                         f"policy_kwargs ({str(e).splitlines()[0]})") from None  # fmt: skip
+    _check_fits(model, start, env_id, str(init))
     stats = card.get("obs_normalization")
     if stats:
         envs = []
@@ -393,14 +366,32 @@ def _curve(out: Path, imitation: dict | None = None) -> Path | None:
     return path
 
 
+def arg_out_folder(text: str) -> str:
+    """An argparse ``type`` for an output folder: :func:`~iarc_gym.checks.arg_out` (not
+    empty, not an existing file), and no folder above it is a file either (``FILE/x``)."""
+    import argparse
+
+    from ..checks import arg_out
+
+    text = arg_out(text)
+    for parent in Path(text).parents:
+        if parent.exists() and not parent.is_dir():
+            raise argparse.ArgumentTypeError(f"{parent} is a file, so {text} cannot be a folder")
+    return text
+
+
 def add_parser(sub) -> None:
     """Add the ``train`` subcommand to an argparse subparsers object."""
+    from ..checks import arg_count
+
     t = sub.add_parser("train", help="train a policy with Stable-Baselines3")
     t.add_argument("--env", required=True, help="env id, e.g. iarc_gym/Intercept-v0")
     t.add_argument("--algo", default="ppo", choices=["ppo", "sac", "maskable_ppo"])
-    t.add_argument("--seed", type=int, default=0, help="training seed, 0-99")
-    t.add_argument("--steps", type=int, default=None, help="env steps (default: the file's)")
-    t.add_argument("--n-envs", type=int, default=None, help="worlds (default: the file's)")
+    t.add_argument("--seed", type=arg_count(99, 0), default=0, help="training seed, 0-99")
+    t.add_argument("--steps", type=arg_count(MAX_STEPS, 0), default=None,
+                   help="env steps (default: the file's; 0 only with --bc or --init)")  # fmt: skip
+    t.add_argument("--n-envs", type=arg_count(MAX_ENVS), default=None,
+                   help="worlds (default: the file's)")  # fmt: skip
     t.add_argument("--hyperparams", default=None, help="RL Zoo yml (default hyperparams/ALGO.yml)")
     t.add_argument(
         "--env-kwargs",
@@ -409,17 +400,18 @@ def add_parser(sub) -> None:
         metavar="KEY=VALUE",
         help="env keyword arguments, values as YAML (e.g. obs_frame=relative)",
     )
-    t.add_argument("--eval-episodes", type=int, default=16)
+    t.add_argument("--eval-episodes", type=arg_count(MAX_EPISODES), default=16)
     t.add_argument("--bc", default=None, metavar="EXPERT",
                    help="clone the actor from this policy first (behaviour cloning with "
                    "DAgger); --steps 0 keeps the clone")  # fmt: skip
-    for flag, field_, what in (
-        ("--bc-steps", "steps", "steps of the expert's flights"),
-        ("--bc-rounds", "rounds", "DAgger rounds"),
-        ("--bc-round-steps", "round_steps", "steps per DAgger round"),
-        ("--bc-epochs", "epochs", "passes over the data per fit"),
+    for flag, field_, what, low in (
+        ("--bc-steps", "steps", "steps of the expert's flights", 1),
+        ("--bc-rounds", "rounds", "DAgger rounds", 0),
+        ("--bc-round-steps", "round_steps", "steps per DAgger round", 1),
+        ("--bc-epochs", "epochs", "passes over the data per fit", 1),
     ):
-        t.add_argument(flag, type=int, default=None, dest=f"bc_{field_}",
+        high = 100 if field_ == "rounds" else 10**7  # ImitationParams' bounds
+        t.add_argument(flag, type=arg_count(high, low), default=None, dest=f"bc_{field_}",
                        help=f"with --bc: {what} (default: ImitationParams')")  # fmt: skip
     t.add_argument("--init", default=None, metavar="POLICY",
                    help="start from this shipped policy's networks (or a model file, with "
@@ -427,10 +419,10 @@ def add_parser(sub) -> None:
     t.add_argument("--trust-model", action="store_true",
                    help="with --init FILE: load a model file that is not shipped (it is "
                    "pickled Python and can run code)")  # fmt: skip
-    t.add_argument("--critic-warmup", type=int, default=0, metavar="STEPS",
+    t.add_argument("--critic-warmup", type=arg_count(MAX_STEPS, 0), default=0, metavar="STEPS",
                    help="with --init: train the value network alone this many env steps "
                    "first")  # fmt: skip
-    t.add_argument("--out", required=True, help="output folder")
+    t.add_argument("--out", type=arg_out_folder, required=True, help="output folder")
     t.add_argument("--quiet", action="store_true", help="no progress bar")
     t.set_defaults(func=cmd_train)
 
@@ -438,39 +430,104 @@ def add_parser(sub) -> None:
 _BC_FIELDS = ("steps", "rounds", "round_steps", "epochs")
 
 
-def cmd_train(args) -> int:
-    import sys
+def parse_env_kwargs(items: list[str]) -> dict[str, Any]:
+    """``--env-kwargs KEY=VALUE ...`` as a mapping, each value read as plain YAML data
+    (:func:`~iarc_gym.training.hyperparams.load_yaml`: a ``!!python/`` tag is refused);
+    ``ValueError`` naming the item."""
+    kw: dict[str, Any] = {}
+    for item in items:
+        k, sep, v = item.partition("=")
+        if not sep or not k.strip():
+            raise ValueError(f"--env-kwargs takes KEY=VALUE, got {item!r}")
+        kw[k.strip()] = load_yaml(v, f"--env-kwargs {k.strip()}")
+    return kw
 
+
+def _dry_run(spec: Hyperparams, algo: str, env_id: str, env_kwargs: dict[str, Any],
+             n_envs: int, init=None, init_name: str = "") -> None:  # fmt: skip
+    """Build the run's model (its worlds, its policy and algorithm keywords) without
+    training, so that a bad env keyword, policy keyword or algorithm keyword, or an
+    ``init`` model whose networks do not fit, fails before the run with a ``ValueError``;
+    ``init`` is a loaded ``(model, card)``."""
+    import warnings
+
+    from ..agents.learned import _algo_class
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # SB3's notes on batch sizes come with the run
+        if env_id == SELF_PLAY_ID:
+            from ..multiagent.sb3 import SelfPlayVecEnv
+
+            venv = SelfPlayVecEnv(max(1, n_envs // 2), seed=0, **env_kwargs)
+        else:
+            from ..envs.sb3 import make_sb3_vec_env
+
+            venv = make_sb3_vec_env(env_id, num_envs=n_envs, seed=0, **env_kwargs)
+        try:
+            if spec.residual is not None:
+                from ..agents.residual import ResidualVecEnv
+
+                venv = ResidualVecEnv(venv, **spec.residual)
+            try:
+                model = _algo_class(algo)(spec.policy, venv, device="cpu", verbose=0,
+                                          policy_kwargs=spec.policy_kwargs,
+                                          **spec.algo_kwargs)  # fmt: skip
+            except (TypeError, AssertionError) as e:
+                msg = " ".join(str(e).split()) or type(e).__name__
+                raise ValueError(f"the hyperparameters do not build a {algo} model: {msg}") \
+                    from None  # fmt: skip
+            if init is not None:
+                _check_fits(model, init[0], env_id, init_name)
+        finally:
+            venv.close()
+
+
+def _check_fits(model, start, env_id: str, name: str) -> None:
+    """``ValueError`` unless the ``init`` model ``start`` (the policy ``name``) reads the
+    observation and gives the action of ``model``, with the same networks."""
+    have, want = start.observation_space.shape, model.observation_space.shape
+    if have != want:
+        raise ValueError(f"--init {name} reads observations of shape {have}; {env_id} with "
+                         f"these env keyword arguments gives {want}")  # fmt: skip
+    if start.action_space != model.action_space:
+        raise ValueError(f"--init {name} acts in {start.action_space}; this run's action "
+                         f"space is {model.action_space}")  # fmt: skip
+    try:
+        model.policy.load_state_dict(start.policy.state_dict())
+    except RuntimeError as e:
+        detail = " ".join(str(e).split())[:300]
+        raise ValueError(f"--init {name} has another network than the hyperparameters' "
+                         f"policy_kwargs ({detail})") from None  # fmt: skip
+
+
+def cmd_train(args) -> int:
     import gymnasium as gym
-    import yaml
 
     import iarc_gym  # noqa: F401  (registers the ids)
 
+    from ..checks import UsageError
+
     try:
-        kw = {}
-        for item in args.env_kwargs:
-            if "=" not in item:
-                raise ValueError(f"--env-kwargs takes KEY=VALUE, got {item!r}")
-            k, v = item.split("=", 1)
-            kw[k] = yaml.safe_load(v)
-        residual = _residual(load_hyperparams(args.algo, args.env, args.hyperparams))
-        if args.bc is not None and residual is not None:
+        kw = parse_env_kwargs(args.env_kwargs)
+        spec = read_hyperparams(args.algo, args.env, args.hyperparams)
+        if args.bc is not None and spec.residual is not None:
             raise ValueError(
                 f"--bc clones {args.bc}'s whole action, but the hyperparameters wrap {args.env} "
-                f"in a residual on {residual['base']}: use a --hyperparams file without "
+                f"in a residual on {spec.residual['base']}: use a --hyperparams file without "
                 "env_wrapper"
             )
         if args.bc is not None and args.init is not None:
             raise ValueError("--bc and --init both give the starting network: pass one")
         if args.critic_warmup and args.init is None:
             raise ValueError("--critic-warmup needs --init (a policy whose critic to warm up)")
-        if args.critic_warmup < 0:
-            raise ValueError(f"--critic-warmup must be >= 0, got {args.critic_warmup}")
+        if args.critic_warmup and args.algo == "sac":
+            raise ValueError("--critic-warmup is for the actor-critic PPO algorithms, not sac")
         start = args.bc or args.init
         if args.steps is not None and args.steps < (0 if start else 1):
-            raise ValueError(f"--steps must be >= {0 if start else 1}")
-        if args.init is not None:  # a bad name, file or algorithm fails here
-            _load_init(args.init, args.trust_model, args.algo, args.env)
+            raise ValueError("--steps must be >= 1 (0 only with --bc or --init)")
+        init = None
+        if args.init is not None:  # a bad name, file, card or algorithm fails here
+            init = _load_init(args.init, args.trust_model, args.algo, args.env)
         if args.bc is not None:
             from .. import agents
 
@@ -492,17 +549,13 @@ def cmd_train(args) -> int:
             from .imitation import ImitationParams
 
             bc_params = ImitationParams(**bc_set)
-        if not 0 <= args.seed < 100:
-            raise ValueError(f"--seed must be in [0, 100), got {args.seed}")
-        if args.env == SELF_PLAY_ID:
-            from ..multiagent import mission7b_v0
-
-            mission7b_v0.parallel_env(**kw).close()
-        else:
-            gym.make(args.env, **kw).close()  # bad ids and keywords fail here, clearly
+        if args.env != SELF_PLAY_ID:
+            gym.spec(args.env)  # an unknown id fails here, by name
+        env_kwargs = {**spec.env_kwargs, **kw}
+        n_envs = args.n_envs or spec.n_envs
+        _dry_run(spec, args.algo, args.env, env_kwargs, n_envs, init, args.init)
     except (ValueError, TypeError, gym.error.Error) as e:
-        print(f"iarc-gym train: error: {e}", file=sys.stderr)
-        return 2
+        raise UsageError(" ".join(str(e).split())) from None
     path = train(args.env, args.algo, seed=args.seed, out=args.out, steps=args.steps,
                  n_envs=args.n_envs, env_kwargs=kw, hyperparams=args.hyperparams,
                  eval_episodes=args.eval_episodes, progress=not args.quiet,

@@ -15,6 +15,17 @@ pytest.importorskip("stable_baselines3")
 ROOT = Path(__file__).resolve().parents[2]
 
 
+def _cli(argv) -> int:
+    """``iarc-gym ARGV``'s exit status: main's return, or argparse's exit (it checks the
+    types of the arguments itself)."""
+    from iarc_gym.cli import main
+
+    try:
+        return main(argv)
+    except SystemExit as e:
+        return e.code
+
+
 def test_train_writes_a_model_its_card_checkpoints_and_a_curve(tmp_path):
     from iarc_gym.agents.learned import LearnedPolicy, file_sha256
     from iarc_gym.cli import main
@@ -58,16 +69,112 @@ def test_maskable_ppo_trains_the_macro_env(tmp_path):
         (["--env", "iarc_gym/Intercept-v0", "--env-kwargs", "bogus=1"], "bogus"),
         (["--env", "iarc_gym/Intercept-v0", "--algo", "maskable_ppo"], "no entry"),
         (["--env", "iarc_gym/Intercept-v0", "--seed", "100"], "seed"),
+        (["--env", "iarc_gym/Intercept-v0", "--seed", "-1"], "argument --seed"),
+        (["--env", "iarc_gym/Intercept-v0", "--n-envs", "-3"], "argument --n-envs"),
+        (["--env", "iarc_gym/Intercept-v0", "--n-envs", "0"], "argument --n-envs"),
+        (["--env", "iarc_gym/Intercept-v0", "--n-envs", "100000"], "argument --n-envs"),
+        (["--env", "iarc_gym/Intercept-v0", "--eval-episodes", "-1"], "argument --eval-episodes"),
+        (["--env", "iarc_gym/Intercept-v0", "--eval-episodes", "0"], "argument --eval-episodes"),
+        (["--env", "iarc_gym/Intercept-v0", "--steps", "-1"], "argument --steps"),
+        (["--env", "iarc_gym/Intercept-v0", "--steps", "1e11"], "argument --steps"),
+        (["--env", "iarc_gym/Intercept-v0", "--steps", "0"], "--steps must be >= 1"),
+        (["--env", "iarc_gym/Intercept-v0", "--critic-warmup", "-5"], "argument --critic-warmup"),
+        (
+            ["--env", "iarc_gym/Intercept-v0", "--bc", "pfpn", "--bc-rounds", "101"],
+            "argument --bc-rounds",
+        ),
+        (
+            ["--env", "iarc_gym/Intercept-v0", "--bc", "pfpn", "--bc-steps", "0"],
+            "argument --bc-steps",
+        ),
+        (["--env", "iarc_gym/Intercept-v0", "--env-kwargs", "=1"], "KEY=VALUE"),
+        (
+            ["--env", "iarc_gym/Intercept-v0", "--env-kwargs", "layout=!!python/name:os.system"],
+            "--env-kwargs layout is not plain YAML data",
+        ),
         # a clone is fitted to the expert's whole action, not to a residual on a base
         (["--env", "mission7b_v0", "--bc", "pfpn", "--steps", "0"], "residual on planner"),
     ],
 )
 def test_bad_arguments_end_with_one_line_and_exit_2(tmp_path, capsys, argv, msg):
-    from iarc_gym.cli import main
 
-    assert main(["train", *argv, "--out", str(tmp_path / "x"), "--quiet"]) == 2
+    assert _cli(["train", *argv, "--out", str(tmp_path / "x"), "--quiet"]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("iarc-gym train: error:") and msg in err and "\n" not in err
+
+
+def test_bad_output_folders_end_with_one_line_and_exit_2(tmp_path, capsys):
+
+    f = tmp_path / "file"
+    f.write_text("not a folder")
+    for out, msg in [(str(f), "is a file, not a folder"), (str(f / "x"), "is a file, so"),
+                     ("", "must name a folder"), ("  ", "must name a folder")]:  # fmt: skip
+        assert _cli(["train", "--env", "iarc_gym/Intercept-v0", "--out", out, "--quiet"]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.startswith("iarc-gym train: error: argument --out:") and msg in err, err
+        assert "\n" not in err
+    assert f.read_text() == "not a folder"
+
+
+def _ppo_file(tmp_path, name, env_kwargs=None, net_arch=(256, 256)):
+    """A PPO model file of Mission7a-v0 (with ``env_kwargs``) and its card, untrained."""
+    from stable_baselines3 import PPO
+
+    from iarc_gym.envs.sb3 import make_sb3_vec_env
+
+    venv = make_sb3_vec_env("iarc_gym/Mission7a-v0", num_envs=2, seed=0, **(env_kwargs or {}))
+    model = PPO("MlpPolicy", venv, n_steps=16, batch_size=32, device="cpu",
+                policy_kwargs={"net_arch": list(net_arch)})  # fmt: skip
+    folder = tmp_path / name
+    folder.mkdir()
+    model.save(folder / "model.zip")
+    (folder / "card.json").write_text(json.dumps({"algorithm": "ppo",
+                                                  "env_id": "iarc_gym/Mission7a-v0"}))  # fmt: skip
+    return folder / "model.zip"
+
+
+@pytest.mark.parametrize(
+    "made_with, run_with, msg",
+    [
+        ({"net_arch": (64,)}, [], "has another network than the hyperparameters' policy_kwargs"),
+        (
+            {"env_kwargs": {}},
+            ["--env-kwargs", "obs_frame=relative"],
+            "reads observations of shape (115,); iarc_gym/Mission7a-v0 with these env keyword "
+            "arguments gives (187,)",
+        ),
+    ],
+)
+def test_an_init_model_that_does_not_fit_is_refused_before_the_run(tmp_path, capsys, made_with,
+                                                                   run_with, msg):  # fmt: skip
+    from iarc_gym.cli import main
+
+    path = _ppo_file(tmp_path, "init", **made_with)
+    out = tmp_path / "out"
+    assert main(["train", "--env", "iarc_gym/Mission7a-v0", "--init", str(path),
+                 "--trust-model", "--steps", "0", *run_with, "--out", str(out),
+                 "--quiet"]) == 2  # fmt: skip
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"iarc-gym train: error: --init {path}") and msg in err, err
+    assert "\n" not in err and not out.exists()
+
+
+def test_hyperparameters_that_do_not_build_a_model_are_refused_before_the_run(tmp_path, capsys):
+    from iarc_gym.cli import main
+
+    hp = tmp_path / "hp.yml"
+    hp.write_text("iarc_gym/Intercept-v0:\n  n_envs: 2\n  policy_kwargs: {bogus_key: 1}\n")
+    assert main(["train", "--env", "iarc_gym/Intercept-v0", "--hyperparams", str(hp),
+                 "--out", str(tmp_path / "out")]) == 2  # fmt: skip
+    err = capsys.readouterr().err.strip()
+    assert "do not build a ppo model" in err and "bogus_key" in err and "\n" not in err
+    hp.write_text("iarc_gym/Intercept-v0:\n  n_envs: 2\n  n_stepz: 64\n")
+    assert main(["train", "--env", "iarc_gym/Intercept-v0", "--hyperparams", str(hp),
+                 "--out", str(tmp_path / "out")]) == 2  # fmt: skip
+    err = capsys.readouterr().err.strip()
+    assert err == (f"iarc-gym train: error: {hp}: iarc_gym/Intercept-v0: n_stepz: ppo takes "
+                   "no keyword 'n_stepz'")  # fmt: skip
+    assert not (tmp_path / "out").exists()
 
 
 def test_rl_zoo_trains_and_enjoys_with_the_shipped_hyperparameters(tmp_path):
