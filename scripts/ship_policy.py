@@ -8,7 +8,9 @@ with its card, and write the card's ``README.md`` and ``baselines/learned/NAME/`
 
 The shipped run is chosen by the caller (``--ship`` index, picked on development seeds
 beforehand); the evaluation seeds only report. Every model is benchmarked as a trusted
-file (these are the runs just trained here).
+file (these are the runs just trained here). The shipped card's SHA-256 goes into
+``policies/MANIFEST.json``, which a shipped policy must match to load
+(:mod:`iarc_gym.agents.learned`).
 """
 
 from __future__ import annotations
@@ -97,7 +99,9 @@ def main(argv=None) -> int:
 
     runs = [Path(r) for r in args.runs]
     models = [str((r / "model.zip").resolve()) for r in runs]
-    cards = [json.loads((r / "card.json").read_text()) for r in runs]
+    from iarc_gym.agents.learned import read_card, update_manifest
+
+    cards = [read_card(r / "card.json") for r in runs]
     base = [p for p in args.baselines.split(",") if p]
     out = ROOT / "baselines" / "learned" / args.name
     out.mkdir(parents=True, exist_ok=True)
@@ -151,6 +155,7 @@ def main(argv=None) -> int:
         card["shield"] = args.shield
     card["command"] = args.command
     (dest / "card.json").write_text(json.dumps(card, indent=2) + "\n")
+    update_manifest(dest.parent, args.name)
     size = (dest / "model.zip").stat().st_size
     hp = "\n".join(f"| `{k}` | `{v}` |" for k, v in card["hyperparams"].items())
     extra = []

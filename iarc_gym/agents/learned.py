@@ -5,7 +5,10 @@ runs whatever they were made to run. So:
 
 - the **shipped** policies (``policies/<name>/`` at the top of the repository, packaged
   into the wheel as ``iarc_gym/policies/``: ``model.zip`` and its card, ``card.json``)
-  load by name after their file's SHA-256 matches the card's;
+  load by name after their card's SHA-256 matches the folder's manifest
+  (``policies/MANIFEST.json``: each name's SHA-256 of its ``card.json``), and then their
+  file's SHA-256 matches the card's; so neither an edited card (its ``sha256``,
+  ``residual``, ``shield`` or ``obs_normalization``) nor a swapped model loads;
 - **any other file** loads only with ``trust=True`` (``--trust-model`` on the command
   line), and the error without it names the risk;
 - the algorithm comes from the card (``card.json`` beside the file, or ``<stem>.json``),
@@ -24,6 +27,11 @@ entry (``mean``, ``var``, ``clip``, ``epsilon``, the frozen statistics of SB3's
 ``VecNormalize``) makes it feed the model ``clip((obs - mean) / sqrt(var + epsilon))``;
 a ``shield`` entry (``"safety"``, :mod:`iarc_gym.agents.shield`) passes each action
 through the safety filter of ``pfpn_safe`` before it is returned.
+
+A card is checked before anything of it is used (:func:`check_card`): a card that is not
+JSON, lacks a field, names an unknown algorithm, or holds a bad ``obs_normalization``,
+``residual`` or ``shield`` is a ``ValueError`` naming the card's path and the field; so
+is a residual whose chain of bases loops (a policy that is its own base, or A on B on A).
 """
 
 from __future__ import annotations
@@ -46,6 +54,10 @@ __all__ = [
     "file_sha256",
     "tree_sha256",
     "RLLIB_ALGOS",
+    "MANIFEST",
+    "check_card",
+    "read_card",
+    "update_manifest",
 ]
 
 ALGOS = {
@@ -84,9 +96,187 @@ def shipped_names() -> list[str]:
     return sorted(p.name for p in d.iterdir() if (p / "card.json").is_file())
 
 
+MANIFEST = "MANIFEST.json"
+"""The manifest of a policies folder: each policy's name and the SHA-256 of its card."""
+
+
+def update_manifest(folder: str | Path, name: str) -> Path:
+    """Record the SHA-256 of ``folder/name/card.json`` as ``name``'s in
+    ``folder/MANIFEST.json`` (created if missing); returns the manifest's path. Run it
+    whenever a shipped card is written (``scripts/ship_policy.py`` does)."""
+    folder = Path(folder)
+    path = folder / MANIFEST
+    table = _manifest(folder) if path.is_file() else {}
+    table[name] = file_sha256(folder / name / "card.json")
+    path.write_text(json.dumps(dict(sorted(table.items())), indent=2) + "\n")
+    return path
+
+
+def _manifest(folder: Path) -> dict[str, str]:
+    """The manifest of ``folder`` (name to SHA-256); ``ValueError`` naming it if it is
+    missing or not a JSON mapping of names to hex digests."""
+    path = folder / MANIFEST
+    try:
+        table = json.loads(path.read_text())
+    except OSError:
+        raise ValueError(f"the shipped policies have no manifest {path}; refusing to load "
+                         "them") from None  # fmt: skip
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise ValueError(f"the manifest {path} is not JSON ({e}); refusing to load a shipped "
+                         "policy") from None  # fmt: skip
+    if not isinstance(table, dict) or not all(
+        isinstance(k, str) and isinstance(v, str) for k, v in table.items()
+    ):
+        raise ValueError(f"the manifest {path} must map policy names to SHA-256 digests")
+    return table
+
+
+def _shipped_card_path(name: str) -> Path:
+    """The path of the shipped policy ``name``'s card, once its SHA-256 matches the
+    manifest's entry for ``name`` (``ValueError`` otherwise: a card changed after it was
+    shipped, or one the manifest does not know)."""
+    folder = shipped_dir()
+    path = folder / name / "card.json"
+    want = _manifest(folder).get(name)
+    if want is None:
+        raise ValueError(f"the shipped policy {name!r} is not in {folder / MANIFEST}; "
+                         "refusing to load it")  # fmt: skip
+    digest = file_sha256(path)
+    if digest != want:
+        raise ValueError(
+            f"the card {path} does not match its SHA-256 in {folder / MANIFEST} "
+            f"({digest[:12]}... != {want[:12]}...); refusing to load it"
+        )
+    return path
+
+
 def shipped_card(name: str) -> dict[str, Any]:
-    """The card (``card.json``) of the shipped policy ``name``."""
-    return json.loads((shipped_dir() / name / "card.json").read_text())
+    """The card (``card.json``) of the shipped policy ``name``, after its SHA-256 matched
+    the manifest's and its fields were checked (:func:`check_card`)."""
+    return read_card(_shipped_card_path(name), shipped=True)
+
+
+def read_card(path: str | Path, *, shipped: bool = False) -> dict[str, Any]:
+    """The card at ``path``, read as JSON and checked (:func:`check_card`); a card that
+    cannot be read or is not JSON is a ``ValueError`` naming ``path``."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as e:
+        raise ValueError(f"cannot read the card {path}: {e}") from None
+    try:
+        card = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise ValueError(f"the card {path} is not JSON: {e.msg} at line {e.lineno}, column "
+                         f"{e.colno}") from None  # fmt: skip
+    return check_card(card, path, shipped=shipped)
+
+
+def _finite_list(v: Any) -> bool:
+    return (
+        isinstance(v, list)
+        and len(v) > 0
+        and all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) and np.isfinite(x) for x in v
+        )
+    )
+
+
+def _finite(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and bool(np.isfinite(v))
+
+
+NORM_FIELDS = ("mean", "var", "clip", "epsilon")
+
+
+def check_card(card: Any, path: str | Path, *, shipped: bool = False) -> dict[str, Any]:
+    """``card`` if its fields are what a policy reads: ``algorithm`` one of :data:`ALGOS`
+    or :data:`RLLIB_ALGOS` (required for a shipped card, which also needs ``sha256``, 64
+    hex digits); ``env_id`` text; ``env_kwargs`` a mapping; ``residual`` None or
+    ``{"base": NAME, "scale": S}``; ``shield`` None or a shield's name;
+    ``obs_normalization`` None or ``mean`` and ``var`` (equally long lists of finite
+    numbers, ``var`` >= 0), ``clip`` (> 0) and ``epsilon`` (>= 0). Otherwise a
+    ``ValueError`` naming ``path`` and the field."""
+
+    def bad(field: str, msg: str):
+        return ValueError(f"the card {path}: field {field!r}: {msg}")
+
+    if not isinstance(card, dict):
+        raise ValueError(f"the card {path} must be a JSON object, got {type(card).__name__}")
+    required = ("algorithm", "sha256") if shipped else ()
+    for f in required:
+        if f not in card:
+            raise bad(f, "missing")
+    algo = card.get("algorithm")
+    if algo is not None and (
+        not isinstance(algo, str) or (algo not in ALGOS and algo not in RLLIB_ALGOS)
+    ):
+        raise bad("algorithm", f"unknown algorithm {algo!r}; valid: "
+                  f"{', '.join((*ALGOS, *RLLIB_ALGOS))}")  # fmt: skip
+    digest = card.get("sha256")
+    if shipped and not (isinstance(digest, str) and len(digest) == 64
+                        and all(c in "0123456789abcdef" for c in digest)):  # fmt: skip
+        raise bad("sha256", f"must be 64 lowercase hex digits, got {digest!r}")
+    if card.get("env_id") is not None and not isinstance(card["env_id"], str):
+        raise bad("env_id", f"must be an env id, got {card['env_id']!r}")
+    if card.get("env_kwargs") is not None and not isinstance(card["env_kwargs"], dict):
+        raise bad("env_kwargs", f"must be a mapping, got {type(card['env_kwargs']).__name__}")
+    res = card.get("residual")
+    if res is not None:
+        from .residual import check_residual
+
+        if not isinstance(res, dict) or set(res) != {"base", "scale"}:
+            raise bad("residual", f'must be {{"base": NAME, "scale": S}}, got {res!r}')
+        try:
+            check_residual(res["base"], res["scale"])
+        except (TypeError, ValueError) as e:
+            raise bad("residual", str(e)) from None
+    from .shield import check_shield
+
+    try:
+        check_shield(card.get("shield"))
+    except (TypeError, ValueError) as e:
+        raise bad("shield", str(e)) from None
+    norm = card.get("obs_normalization")
+    if norm is not None:
+        if not isinstance(norm, dict) or set(norm) != set(NORM_FIELDS):
+            got = sorted(norm) if isinstance(norm, dict) else type(norm).__name__
+            raise bad("obs_normalization", f"must hold exactly {', '.join(NORM_FIELDS)}, "
+                      f"got {got}")  # fmt: skip
+        for f in ("mean", "var"):
+            if not _finite_list(norm[f]):
+                raise bad("obs_normalization", f"{f} must be a non-empty list of finite numbers")
+        if len(norm["mean"]) != len(norm["var"]):
+            raise bad("obs_normalization", f"mean has {len(norm['mean'])} values and var "
+                      f"{len(norm['var'])}")  # fmt: skip
+        if min(norm["var"]) < 0:
+            raise bad("obs_normalization", "var must be >= 0")
+        if not _finite(norm["clip"]) or norm["clip"] <= 0:
+            raise bad("obs_normalization", f"clip must be a finite number > 0, got "
+                      f"{norm['clip']!r}")  # fmt: skip
+        if not _finite(norm["epsilon"]) or norm["epsilon"] < 0:
+            raise bad("obs_normalization", f"epsilon must be a finite number >= 0, got "
+                      f"{norm['epsilon']!r}")  # fmt: skip
+    return card
+
+
+def residual_chain(label: str, card: dict[str, Any]) -> list[str]:
+    """The chain of policies a card's residual stands on: ``[label, base, base's base,
+    ...]`` through the shipped policies' cards until a base has no residual (or is no
+    shipped policy); ``ValueError`` naming the chain if it comes back to a policy already
+    in it (a policy that is its own base, or A on B on A), which would load for ever."""
+    chain = [label]
+    res = card.get("residual")
+    while res:
+        base = res.get("base")
+        if base in chain:
+            raise ValueError(f"the residual chain of {label} loops: "
+                             f"{' -> '.join([*chain, base])}")  # fmt: skip
+        chain.append(base)
+        if base not in shipped_names():
+            break
+        res = shipped_card(base).get("residual")
+    return chain
 
 
 def file_sha256(path: Path) -> str:
@@ -147,25 +337,28 @@ def _algo_class(name: str):
     return getattr(mod, cls)
 
 
-def _card_of(path: Path) -> dict[str, Any] | None:
+def _card_of(path: Path) -> tuple[dict[str, Any] | None, Path | None]:
+    """The checked card beside a model file (``<stem>.json``, else ``card.json``) and its
+    path, or (None, None)."""
     for c in (path.with_suffix(".json"), path.parent / "card.json"):
         if c.is_file():
-            return json.loads(c.read_text())
-    return None
+            return read_card(c), c
+    return None, None
 
 
 def load_model(spec: str | Path, *, trust: bool = False, algo: str | None = None):
     """``(model, card)`` for a shipped policy's name or a model file (module docstring).
 
-    Raises ``ValueError`` for a shipped file whose hash does not match its card, for
-    another file without ``trust=True``, and for a file whose algorithm no card or
-    ``algo`` names.
+    Raises ``ValueError`` for a shipped card whose hash does not match the manifest's, for
+    a shipped file whose hash does not match its card, for a card with a bad field
+    (:func:`check_card`), for another file without ``trust=True``, and for a file whose
+    algorithm no card or ``algo`` names.
     """
     spec = str(spec)
     if spec in shipped_names():
         folder = shipped_dir() / spec
-        card = json.loads((folder / "card.json").read_text())
-        rllib = card.get("algorithm") in RLLIB_ALGOS
+        card = shipped_card(spec)
+        rllib = card["algorithm"] in RLLIB_ALGOS
         path = folder / ("module" if rllib else "model.zip")
         digest = tree_sha256(path) if rllib else file_sha256(path)
         if digest != card.get("sha256"):
@@ -182,7 +375,8 @@ def load_model(spec: str | Path, *, trust: bool = False, algo: str | None = None
         raise ValueError(f"unknown policy {spec!r}: not a shipped policy ({have}) nor a model file")
     if not trust:
         raise ValueError(f"refusing to load {spec}: {TRUST_HINT}")
-    card = _card_of(path) or {}
+    card, _ = _card_of(path)
+    card = card or {}
     name = algo or card.get("algorithm")
     if name is None:
         raise ValueError(
@@ -224,7 +418,9 @@ class LearnedPolicy:
         if norm:
             mean, var = np.asarray(norm["mean"], np.float64), np.asarray(norm["var"], np.float64)
             if mean.shape != (self.width,) or var.shape != (self.width,):
-                raise ValueError(f"{spec}: its card's obs_normalization is not {self.width} wide")
+                raise ValueError(f"the card {self._card_path(spec)}: field 'obs_normalization' "
+                                 f"holds {mean.size} values, but the model reads "
+                                 f"{self.width}")  # fmt: skip
             self._norm = (mean, np.sqrt(var + float(norm["epsilon"])), float(norm["clip"]))
         self.base = None
         res = self.card.get("residual")
@@ -233,6 +429,7 @@ class LearnedPolicy:
             from .residual import check_residual
 
             base, self.scale = check_residual(res.get("base"), res.get("scale"))
+            residual_chain(str(spec), self.card)  # a loop is refused before it recurses
             self.base = make(base, env)
             space = self.model.action_space
             self._low, self._high = space.low, space.high
@@ -241,6 +438,13 @@ class LearnedPolicy:
 
         if check_shield(self.card.get("shield")) is not None:
             self.shield = SafetyShield(env)
+
+    @staticmethod
+    def _card_path(spec) -> Path | str:
+        """The path of the card of ``spec`` (a shipped name or a model file)."""
+        if str(spec) in shipped_names():
+            return shipped_dir() / str(spec) / "card.json"
+        return _card_of(Path(spec))[1] or f"of {spec}"
 
     def _norm_obs(self, obs: np.ndarray) -> np.ndarray:
         """The model's input: the first ``width`` values of each (n, size) observation,

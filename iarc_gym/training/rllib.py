@@ -207,7 +207,9 @@ def save_policy(algo, out, *, module_id: str | None = None, steps: int | None = 
     :data:`SHARED` for self-play) to ``out/module/`` and its card to ``out/card.json``
     (algorithm ``rllib_ppo``, the env id and keyword arguments, the steps, the folder's
     :func:`~iarc_gym.agents.learned.tree_sha256`, versions; ``extra`` entries added).
-    Returns ``out``."""
+    When ``out``'s folder is a policies folder (the shipped one, or any with a
+    ``MANIFEST.json``) the card's SHA-256 goes into its manifest
+    (:func:`~iarc_gym.agents.learned.update_manifest`). Returns ``out``."""
     import json
     import platform
     import shutil
@@ -216,7 +218,7 @@ def save_policy(algo, out, *, module_id: str | None = None, steps: int | None = 
     import ray
     from ray.rllib.core import DEFAULT_MODULE_ID
 
-    from ..agents.learned import tree_sha256
+    from ..agents.learned import MANIFEST, shipped_dir, tree_sha256, update_manifest
 
     cfg = algo.config
     if cfg.env not in ENV_IDS:
@@ -234,4 +236,6 @@ def save_policy(algo, out, *, module_id: str | None = None, steps: int | None = 
             "seed": cfg.seed, "ray": ray.__version__, "python": platform.python_version(),
             "sha256": tree_sha256(out / "module"), **dict(extra or {})}  # fmt: skip
     (out / "card.json").write_text(json.dumps(card, indent=2, default=str) + "\n")
+    if (out.parent / MANIFEST).is_file() or out.parent.resolve() == shipped_dir().resolve():
+        update_manifest(out.parent, out.name)
     return out

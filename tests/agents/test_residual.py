@@ -96,3 +96,36 @@ def test_a_learned_policy_with_a_residual_card_adds_its_base(tmp_path):
     raw = model.predict(obs[None], deterministic=True)[0][0]
     want = np.clip(agents.make("pfpn", env)(obs) + 0.5 * np.clip(raw, -1, 1), -1, 1)
     np.testing.assert_allclose(pol(obs), want, atol=1e-6)
+
+
+@pytest.mark.parametrize("chain", [["loop_a"], ["loop_a", "loop_b"]], ids=["self", "a-b-a"])
+def test_a_residual_chain_that_loops_is_refused_by_name(tmp_path, monkeypatch, chain):
+    """A shipped card whose residual base is its own policy, or A on B on A, would load
+    for ever; it is refused, naming the chain, before any base is made."""
+    from iarc_gym.agents import learned
+    from iarc_gym.envs.sb3 import make_sb3_vec_env
+
+    model = sb3.PPO("MlpPolicy", make_sb3_vec_env("iarc_gym/Intercept-v0", num_envs=2, seed=0),
+                    n_steps=16, batch_size=32, n_epochs=1, device="cpu", seed=0)  # fmt: skip
+    root = tmp_path / "policies"
+    for i, name in enumerate(chain):
+        folder = root / name
+        folder.mkdir(parents=True)
+        model.save(folder / "model.zip")
+        base = chain[(i + 1) % len(chain)]
+        (folder / "card.json").write_text(json.dumps({
+            "algorithm": "ppo", "env_id": "iarc_gym/Intercept-v0",
+            "residual": {"base": base, "scale": 0.5},
+            "sha256": learned.file_sha256(folder / "model.zip")}))  # fmt: skip
+        learned.update_manifest(root, name)
+    monkeypatch.setattr(learned, "shipped_dir", lambda: root)
+    env = gym.make("iarc_gym/Intercept-v0")
+    loop = " -> ".join([*chain, chain[0]])
+    with pytest.raises(ValueError, match=f"the residual chain of loop_a loops: {loop}$"):
+        agents.make("loop_a", env)
+    path = tmp_path / "model.zip"  # a file standing on the loop is refused as well
+    model.save(path)
+    (tmp_path / "card.json").write_text(json.dumps(
+        {"algorithm": "ppo", "residual": {"base": "loop_a", "scale": 0.5}}))  # fmt: skip
+    with pytest.raises(ValueError, match=f"loops: {path} -> {loop}$"):
+        learned.LearnedPolicy(env, path, trust=True)

@@ -40,6 +40,18 @@ def _env(card):
     return gym.make(card["env_id"], **card["env_kwargs"])
 
 
+def test_the_manifest_holds_every_shipped_card_and_nothing_else():
+    """policies/MANIFEST.json names each shipped policy with its card's SHA-256
+    (scripts/ship_policy.py writes it), and every shipped card passes its checks."""
+    from iarc_gym.agents.learned import MANIFEST, shipped_card
+
+    table = json.loads((shipped_dir() / MANIFEST).read_text())
+    assert sorted(table) == NAMES
+    for name in NAMES:
+        assert table[name] == file_sha256(shipped_dir() / name / "card.json"), name
+        assert shipped_card(name)["sha256"]
+
+
 def test_the_issue_s_policies_are_shipped():
     assert {"ppo_intercept", "bc_x8velocity", "ppo_selfplay_7b", "maskable_ppo_macro",
             "maskable_ppo_macro_rl", "rllib_selfplay_7b"} <= set(NAMES)  # fmt: skip

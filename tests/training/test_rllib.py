@@ -102,7 +102,9 @@ def test_a_trained_policy_is_saved_with_its_card_and_loads_by_name(rllib, tmp_pa
     try:
         result = algo.train()
         assert result["env_runners"]["num_env_steps_sampled"] >= 64
-        shipped = tmp_path / "policies"
+        shipped = tmp_path / "policies"  # a policies folder: it has a manifest
+        shipped.mkdir()
+        (shipped / learned.MANIFEST).write_text("{}\n")
         save_policy(algo, shipped / "rllib_test", steps=64)
     finally:
         algo.stop()
@@ -118,6 +120,8 @@ def test_a_trained_policy_is_saved_with_its_card_and_loads_by_name(rllib, tmp_pa
     one = act(obs[1])  # one world alone: the same action, to float32's last bits (torch's
     assert one.shape == (3,)  # matrix product of 1 row may round otherwise than of 3)
     np.testing.assert_allclose(one, a[1], rtol=1e-5, atol=1e-7)
+    assert json.loads((shipped / learned.MANIFEST).read_text()) == {
+        "rllib_test": learned.file_sha256(shipped / "rllib_test" / "card.json")}  # fmt: skip
     (shipped / "rllib_test" / "module" / "extra").write_text("tampered")
     with pytest.raises(ValueError, match="SHA-256"):
         agents.make("rllib_test", venv)
@@ -161,6 +165,8 @@ def test_a_self_play_policy_ships_with_its_residual(rllib, tmp_path, monkeypatch
     algo = cfg.build_algo()
     try:
         algo.train()
+        (tmp_path / "policies").mkdir()
+        (tmp_path / "policies" / learned.MANIFEST).write_text("{}\n")
         save_policy(algo, tmp_path / "policies" / "rllib_7b_test", steps=100)
     finally:
         algo.stop()
@@ -198,6 +204,8 @@ def test_a_policy_started_at_its_base_acts_as_the_base(rllib, tmp_path, monkeypa
         logits = out[Columns.ACTION_DIST_INPUTS].detach().numpy()
         np.testing.assert_array_equal(logits[:, :3], 0.0)
         np.testing.assert_allclose(logits[:, 3:], -2.0)
+        (tmp_path / "policies").mkdir()
+        (tmp_path / "policies" / learned.MANIFEST).write_text("{}\n")
         save_policy(algo, tmp_path / "policies" / "rllib_base_test", steps=0)
         with pytest.raises(ValueError, match="log_std"):
             start_at_base(algo, log_std=float("nan"))
