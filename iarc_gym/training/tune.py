@@ -14,15 +14,21 @@ mean evaluation return (``eval_return``) with a checkpoint of its model; ASHA
 ``card.json``.
 
 ``OUT/``: ``trials/`` (Tune's experiment: every trial's results and checkpoints; a rerun
-with the same ``OUT`` resumes it), ``results.csv`` and ``results.md`` (one row per trial,
-best first: its sampled values, evaluations, steps, last and best return, whether ASHA
-stopped it) and ``best/``: the model and card of the finished trial with the best last
-return, the card with a ``tune`` entry (the search, the trial's values and return), ready
-for ``scripts/ship_policy.py --runs OUT/best`` like any ``iarc-gym train`` run.
+with the same ``OUT`` resumes it), ``manifest.json`` (the SHA-256 of every file of
+``trials/`` that Ray unpickles when it resumes, signed with this user's key:
+:mod:`iarc_gym.training.manifest`; kept current while the search runs, so that a rerun
+resumes only a folder this user's ``tune`` wrote, unless ``--trust-model``),
+``results.csv`` and ``results.md`` (one row per trial, best first: its sampled values,
+evaluations, steps, last and best return, whether ASHA stopped it) and ``best/``: the
+model and card of the finished trial with the best last return, the card with a ``tune``
+entry (the search, the trial's values and return), ready for ``scripts/ship_policy.py
+--runs OUT/best`` like any ``iarc-gym train`` run.
 
 The search space (``--space``, YAML; default :data:`DEFAULT_SPACES`) maps a
 hyperparameter to ``{loguniform: [lo, hi]}``, ``{uniform: [lo, hi]}``, ``{randint: [lo,
-hi]}`` (hi excluded), ``{choice: [a, b, ...]}`` or a fixed value.
+hi]}`` (hi excluded), ``{choice: [a, b, ...]}`` or a fixed value; every value it can
+give is checked by the hyperparameter files' grammar
+(:mod:`iarc_gym.training.hyperparams`) before the search starts.
 """
 
 from __future__ import annotations
@@ -57,6 +63,15 @@ SAMPLERS = ("loguniform", "uniform", "randint", "choice")
 """The distributions a search space may name."""
 
 METRIC = "eval_return"
+
+MAX_SAMPLES = 10_000
+"""The most trials of one search (``--samples``)."""
+
+MAX_EVALS = 1_000
+"""The most evaluations per trial (``--evals``, ``--grace``)."""
+
+MAX_EPISODES = 10_000
+"""The most evaluation episodes of one evaluation (``--eval-episodes``)."""
 
 
 def parse_space(space: dict[str, Any]) -> dict[str, Any]:
@@ -132,18 +147,20 @@ def tune_hyperparams(env_id: str, algo: str = "ppo", *, out: str | Path, samples
                      n_envs: int | None = None, hyperparams: str | None = None,
                      eval_episodes: int = 8, cpus_per_trial: float = 1.0,
                      address: str | None = None, workers: int | None = None,
-                     verbose: int = 1) -> Path:  # fmt: skip
+                     verbose: int = 1, trust: bool = False) -> Path:  # fmt: skip
     """Run the search (module docstring); returns ``OUT/best``. ``address`` (default
-    ``$RAY_ADDRESS``) is a Ray cluster's, else a local Ray of ``workers`` CPUs runs."""
-    from ray import tune
-    from ray.tune.schedulers import ASHAScheduler
+    ``$RAY_ADDRESS``) is a Ray cluster's, else a local Ray of ``workers`` CPUs runs. An
+    ``OUT`` that holds a search resumes it, after its manifest matched
+    (:func:`~iarc_gym.training.manifest.check_manifest`; ``ValueError`` otherwise, before
+    Ray reads anything) unless ``trust``."""
+    from ..checks import check_int
+    from .hyperparams import MAX_STEPS
+    from .manifest import EXPERIMENT, check_manifest, restore_files
 
-    from ..evaluation.backends import connect_ray, disconnect_ray
-
-    for name, v, lo in (("samples", samples, 1), ("steps", steps, 1), ("evals", evals, 1),
-                        ("grace", grace, 1), ("eval_episodes", eval_episodes, 1)):  # fmt: skip
-        if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-            raise ValueError(f"{name} must be an int >= {lo}, got {v!r}")
+    for name, v, hi in (("samples", samples, MAX_SAMPLES), ("steps", steps, MAX_STEPS),
+                        ("evals", evals, MAX_EVALS), ("grace", grace, MAX_EVALS),
+                        ("eval_episodes", eval_episodes, MAX_EPISODES)):  # fmt: skip
+        check_int(name, v, 1, hi)
     if grace > evals:
         raise ValueError(f"grace ({grace}) must not exceed evals ({evals})")
     if algo not in DEFAULT_SPACES:
@@ -151,6 +168,20 @@ def tune_hyperparams(env_id: str, algo: str = "ppo", *, out: str | Path, samples
     space = DEFAULT_SPACES[algo] if space is None else space
     param_space = parse_space(space)
     out = Path(out).resolve()
+    path = out / EXPERIMENT
+    resume = (path / "tuner.pkl").is_file()
+    unverified: list[str] = []
+    if resume and not trust:
+        unverified = check_manifest(out)  # before Ray reads any file of it
+    if not resume and restore_files(path):
+        raise ValueError(f"{path} holds files of a Tune experiment but no tuner.pkl; remove "
+                         "it or choose another --out")  # fmt: skip
+    from ray import tune
+    from ray.tune.schedulers import ASHAScheduler
+
+    from ..evaluation.backends import connect_ray, disconnect_ray
+    from .manifest import ManifestCallback, write_manifest
+
     out.mkdir(parents=True, exist_ok=True)
     ray, started = connect_ray(workers, address)
     try:
@@ -171,19 +202,25 @@ def tune_hyperparams(env_id: str, algo: str = "ppo", *, out: str | Path, samples
         scheduler = ASHAScheduler(time_attr="training_iteration", max_t=evals + 1,
                                   grace_period=grace, reduction_factor=3)  # fmt: skip
         run_config = tune.RunConfig(
-            name="trials", storage_path=str(out), verbose=verbose,
+            name=EXPERIMENT, storage_path=str(out), verbose=verbose,
             checkpoint_config=tune.CheckpointConfig(num_to_keep=2,
                                                     checkpoint_score_attribute="training_iteration"),
+            callbacks=[ManifestCallback()],
         )  # fmt: skip
-        path = out / "trials"
-        if tune.Tuner.can_restore(str(path)):
-            tuner = tune.Tuner.restore(str(path), trainable, resume_errored=True)
+        if resume:
+            if unverified:  # checkpoints the manifest does not vouch for: never best/
+                write_manifest(out, unverified)
+            tuner = _restore(tune, path, trainable)
         else:
             tuner = tune.Tuner(trainable, param_space=param_space, run_config=run_config,
                                tune_config=tune.TuneConfig(metric=METRIC, mode="max",
                                                            scheduler=scheduler,
                                                            num_samples=samples))  # fmt: skip
-        grid = tuner.fit()
+            write_manifest(out)  # the tuner.pkl the constructor wrote
+        try:
+            grid = tuner.fit()
+        finally:
+            write_manifest(out)  # the state Ray saved last, also after a failure
         return _write_results(grid, out, dict(env_id=env_id, algo=algo, samples=samples,
                                               steps=steps, evals=evals, grace=grace,
                                               seed=seed, space=space))  # fmt: skip
@@ -192,8 +229,27 @@ def tune_hyperparams(env_id: str, algo: str = "ppo", *, out: str | Path, samples
             disconnect_ray(ray)
 
 
+def _restore(tune, path: Path, trainable):
+    """Tune's experiment at ``path``, to go on with: its finished trials kept, the
+    unfinished and errored ones started again from their first step (a trial trains from
+    scratch: resumed from a checkpoint it would count its evaluations on from there and
+    never finish)."""
+    try:
+        from ray.tune.tune_config import ResumeConfig
+    except ImportError:
+        return tune.Tuner.restore(str(path), trainable, resume_unfinished=False,
+                                  restart_errored=True)  # fmt: skip
+    again = ResumeConfig.ResumeType.RESTART
+    how = ResumeConfig(unfinished=again, errored=again)
+    return tune.Tuner.restore(str(path), trainable, _resume_config=how)
+
+
 def _write_results(grid, out: Path, search: dict[str, Any]) -> Path:
-    """``results.csv``, ``results.md`` and ``best/`` from Tune's result grid."""
+    """``results.csv``, ``results.md`` and ``best/`` from Tune's result grid; ``best/`` is
+    the best finished trial whose checkpoint the manifest vouches for
+    (:func:`~iarc_gym.training.manifest.unverified_files`)."""
+    from .manifest import unverified_files
+
     rows = []
     for r in grid:
         df = r.metrics_dataframe
@@ -227,7 +283,19 @@ def _write_results(grid, out: Path, search: dict[str, Any]) -> Path:
              "|" + " --- |" * len(fields)]  # fmt: skip
     lines += ["| " + " | ".join(cell(r[k]) for k in fields) + " |" for r in rows]
     (out / "results.md").write_text("\n".join(lines) + "\n")
-    best = next((r for r in rows if r["_finished"]), None)
+    doubtful = unverified_files(out)
+
+    def vouched(row) -> bool:
+        ckpt = row["_result"].checkpoint
+        if ckpt is None:
+            return False
+        try:
+            rel = Path(ckpt.path).resolve().relative_to(out).as_posix()
+        except ValueError:  # a checkpoint elsewhere (a cluster's storage): Tune's own
+            return True
+        return not any(u.startswith(rel + "/") for u in doubtful)
+
+    best = next((r for r in rows if r["_finished"] and vouched(r)), None)
     if best is None:
         raise RuntimeError("no trial finished; raise --samples, --grace or --steps")
     ckpt = best["_result"].checkpoint
@@ -244,59 +312,93 @@ def _write_results(grid, out: Path, search: dict[str, Any]) -> Path:
 
 def add_parser(sub) -> None:
     """Add the ``tune`` subcommand to an argparse subparsers object."""
+    from ..checks import arg_count, arg_number
+    from .hyperparams import MAX_ENVS, MAX_STEPS
+    from .train import arg_out_folder
+
     t = sub.add_parser("tune", help="Ray Tune over the training hyperparameters (ASHA)")
     t.add_argument("--env", required=True, help="env id, e.g. iarc_gym/Intercept-v0")
     t.add_argument("--algo", default="ppo", choices=sorted(DEFAULT_SPACES))
-    t.add_argument("--samples", type=int, default=8, help="trials")
-    t.add_argument("--steps", type=int, default=100_000, help="env steps per trial")
+    t.add_argument("--samples", type=arg_count(MAX_SAMPLES), default=8, help="trials")
+    t.add_argument("--steps", type=arg_count(MAX_STEPS), default=100_000,
+                   help="env steps per trial")  # fmt: skip
     t.add_argument("--space", default=None, help="search space, YAML (module docstring)")
-    t.add_argument("--evals", type=int, default=10, help="evaluations per trial")
-    t.add_argument("--grace", type=int, default=3, help="evaluations before ASHA may stop one")
-    t.add_argument("--eval-episodes", type=int, default=8)
-    t.add_argument("--seed", type=int, default=0, help="the training seed of every trial")
-    t.add_argument("--n-envs", type=int, default=None, help="worlds (default: the file's)")
+    t.add_argument("--evals", type=arg_count(MAX_EVALS), default=10,
+                   help="evaluations per trial")  # fmt: skip
+    t.add_argument("--grace", type=arg_count(MAX_EVALS), default=3,
+                   help="evaluations before ASHA may stop one")  # fmt: skip
+    t.add_argument("--eval-episodes", type=arg_count(MAX_EPISODES), default=8)
+    t.add_argument("--seed", type=arg_count(99, 0), default=0,
+                   help="the training seed of every trial, 0-99")  # fmt: skip
+    t.add_argument("--n-envs", type=arg_count(MAX_ENVS), default=None,
+                   help="worlds (default: the file's)")  # fmt: skip
     t.add_argument("--hyperparams", default=None, help="RL Zoo yml (default hyperparams/ALGO.yml)")
-    t.add_argument("--cpus-per-trial", type=float, default=1.0)
-    t.add_argument("--workers", type=int, default=None, help="CPUs of a local Ray (default all)")
+    t.add_argument("--cpus-per-trial", type=arg_number(0.0, 1024.0, low_open=True), default=1.0)
+    t.add_argument("--workers", type=arg_count(1024), default=None,
+                   help="CPUs of a local Ray (default all)")  # fmt: skip
     t.add_argument("--ray-address", default=None,
                    help="a Ray cluster (default $RAY_ADDRESS, else a local Ray)")  # fmt: skip
-    t.add_argument("--out", required=True, help="output folder")
+    t.add_argument("--trust-model", action="store_true",
+                   help="resume OUT even without a matching manifest.json (Ray unpickles "
+                   "its files: they can run code)")  # fmt: skip
+    t.add_argument("--out", type=arg_out_folder, required=True, help="output folder")
     t.add_argument("--quiet", action="store_true", help="no trial table while it runs")
     t.set_defaults(func=cmd_tune)
+
+
+def check_space_values(algo: str, env_id: str, hyperparams: str | None,
+                       space: dict[str, Any]) -> None:  # fmt: skip
+    """Every value the search space ``space`` can give (a fixed value, each choice, the
+    bounds of a range) checked as an override of the hyperparameter file's entry
+    (:func:`~iarc_gym.training.train.read_hyperparams`); its ``ValueError`` names the
+    key."""
+    from .train import read_hyperparams
+
+    for name, spec in space.items():
+        values = [spec]
+        if isinstance(spec, dict) and len(spec) == 1 and next(iter(spec)) in SAMPLERS:
+            values = list(next(iter(spec.values())))
+        for v in values:
+            try:
+                read_hyperparams(algo, env_id, hyperparams, {name: v})
+            except ValueError as e:
+                raise ValueError(f"--space {name}: {e}") from None
 
 
 def cmd_tune(args) -> int:
     import importlib.util
 
-    import yaml
-
+    from ..checks import UsageError
     from ..evaluation.backends import RAY_HINT
-    from .train import load_hyperparams
-
-    def fail(msg):
-        print(f"iarc-gym tune: error: {msg}", file=sys.stderr)
-        return 2
+    from .hyperparams import load_yaml
+    from .train import read_hyperparams
 
     if importlib.util.find_spec("ray") is None:
-        return fail(RAY_HINT)
+        raise UsageError(RAY_HINT)
     try:
-        load_hyperparams(args.algo, args.env, args.hyperparams)
+        read_hyperparams(args.algo, args.env, args.hyperparams)
         space = None
         if args.space is not None:
             try:
-                space = yaml.safe_load(Path(args.space).read_text())
-            except OSError as e:
-                raise ValueError(f"cannot read --space {args.space}: {e.strerror}") from None
+                text = Path(args.space).read_text()
+            except (OSError, UnicodeDecodeError) as e:
+                raise ValueError(f"cannot read --space {args.space}: {e}") from None
+            space = load_yaml(text, f"--space {args.space}")
         parse_space(DEFAULT_SPACES.get(args.algo, {}) if space is None else space)
+        check_space_values(args.algo, args.env, args.hyperparams,
+                           DEFAULT_SPACES[args.algo] if space is None else space)  # fmt: skip
+        if args.grace > args.evals:
+            raise ValueError(f"--grace ({args.grace}) must not exceed --evals ({args.evals})")
         os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
         best = tune_hyperparams(args.env, args.algo, out=args.out, samples=args.samples,
                                 steps=args.steps, space=space, evals=args.evals,
                                 grace=args.grace, seed=args.seed, n_envs=args.n_envs,
                                 hyperparams=args.hyperparams, eval_episodes=args.eval_episodes,
                                 cpus_per_trial=args.cpus_per_trial, address=args.ray_address,
-                                workers=args.workers, verbose=0 if args.quiet else 1)  # fmt: skip
+                                workers=args.workers, verbose=0 if args.quiet else 1,
+                                trust=args.trust_model)  # fmt: skip
     except ValueError as e:
-        return fail(str(e))
+        raise UsageError(" ".join(str(e).split())) from None
     except ConnectionError as e:
         print(f"iarc-gym tune: error: {e}", file=sys.stderr)
         return 1
