@@ -224,6 +224,16 @@ def _plain(v: Any) -> Any:
     return v.item() if isinstance(v, np.generic) else v
 
 
+def _plain_tree(v: Any) -> Any:
+    """``v`` with every numpy scalar in it as the Python number it holds (for the card,
+    which is JSON)."""
+    if isinstance(v, dict):
+        return {k: _plain_tree(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return type(v)(_plain_tree(x) for x in v)
+    return _plain(v)
+
+
 def _number(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
@@ -495,4 +505,4 @@ def parse_hyperparams(hp: dict[str, Any], algo: str, where: str = "") -> Hyperpa
         algo_kwargs[k] = _algo_value(k, v, w)
     return Hyperparams(policy=policy, policy_kwargs=pk, algo_kwargs=algo_kwargs, n_envs=n_envs,
                        n_timesteps=n_timesteps, normalize=norm, env_kwargs=dict(env_kwargs),
-                       residual=residual, raw=dict(hp))  # fmt: skip
+                       residual=residual, raw=_plain_tree(hp))  # fmt: skip

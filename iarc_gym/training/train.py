@@ -458,7 +458,7 @@ def _dry_run(spec: Hyperparams, algo: str, env_id: str, env_kwargs: dict[str, An
         if env_id == SELF_PLAY_ID:
             from ..multiagent.sb3 import SelfPlayVecEnv
 
-            venv = SelfPlayVecEnv(max(1, n_envs // 2), seed=0, **env_kwargs)
+            venv = SelfPlayVecEnv(n_envs, seed=0, **env_kwargs)
         else:
             from ..envs.sb3 import make_sb3_vec_env
 

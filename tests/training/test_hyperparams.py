@@ -95,6 +95,18 @@ def test_rl_zoo_text_and_plain_mappings_give_the_same_keywords():
     assert H.normalize_kwargs(True)["norm_obs"] and H.normalize_kwargs(False) is None
 
 
+def test_a_tuner_s_numpy_samples_are_numbers_and_the_card_stays_json():
+    import json
+
+    import numpy as np
+
+    spec = H.parse_hyperparams({"n_epochs": np.int64(5), "gamma": np.float64(0.9),
+                                "n_envs": np.int64(4)}, "ppo", "f.yml: E")  # fmt: skip
+    assert spec.algo_kwargs == {"n_epochs": 5, "gamma": 0.9} and spec.n_envs == 4
+    assert type(spec.algo_kwargs["n_epochs"]) is int
+    assert json.loads(json.dumps(spec.raw)) == {"n_epochs": 5, "gamma": 0.9, "n_envs": 4}
+
+
 def test_linear_schedules_fall_from_their_start_to_zero():
     from stable_baselines3.common.utils import LinearSchedule
 

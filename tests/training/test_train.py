@@ -234,3 +234,18 @@ def test_init_starts_from_a_policy_and_the_critic_warmup_leaves_its_actor(tmp_pa
     assert main(["train", "--env", "iarc_gym/Intercept-v0", *init, "--out",
                  str(tmp_path / "y"), "--quiet"]) == 2  # fmt: skip
     assert "is maskable_ppo on iarc_gym/Mission7aMacro-v0" in capsys.readouterr().err
+
+
+def test_every_shipped_entry_builds_its_model_before_a_run():
+    """The check ``iarc-gym train`` makes before a run (its model built once on the
+    entry's worlds) passes for every entry of every file in hyperparams/."""
+    import yaml
+
+    pytest.importorskip("sb3_contrib")
+    from iarc_gym.training.train import _dry_run, read_hyperparams
+
+    for f in sorted((ROOT / "hyperparams").glob("*.yml")):
+        algo = "maskable_ppo" if f.stem.startswith("maskable_ppo") else f.stem
+        for env_id in yaml.safe_load(f.read_text()):
+            spec = read_hyperparams(algo, env_id, f)
+            _dry_run(spec, algo, env_id, spec.env_kwargs, 2)
