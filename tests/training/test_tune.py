@@ -185,7 +185,7 @@ def test_a_small_search_writes_its_table_and_ships_its_best_trial(tmp_path, ray_
     assert main(args) == 0
     with open(out / "results.csv", newline="") as f:
         again = list(csv.DictReader(f))
-    assert [r["trial"] for r in again] == [r["trial"] for r in rows]
+    assert {r["trial"]: r for r in again} == {r["trial"]: r for r in rows}  # ties in any order
     M.check_manifest(out)
 
 
