@@ -6,7 +6,9 @@ suite's envs, with RL Zoo's hyperparameter files.
 - hyperparameters: ``hyperparams/<algo>.yml`` (or ``--hyperparams FILE``) in RL Zoo's
   format, one entry per env id (``n_envs``, ``n_timesteps``, ``policy``, ``policy_kwargs``
   and the algorithm's keywords), so ``python -m rl_zoo3.train --algo ppo --env ID
-  --gym-packages iarc_gym --conf-file hyperparams/ppo.yml`` trains the same;
+  --gym-packages iarc_gym --conf-file hyperparams/ppo.yml`` trains the same; a file is
+  data, read through the closed grammar of :mod:`iarc_gym.training.hyperparams`, never
+  evaluated (docs/training.md, "Hyperparameter files");
 - training worlds draw their seeds from ``TRAIN_SEED_BASE + 100,000 x seed`` on (never
   the benchmark's evaluation set); evaluation during training uses development seeds
   50,000 and up;
