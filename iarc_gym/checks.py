@@ -12,6 +12,7 @@ import dataclasses
 import math
 import os
 from collections.abc import Mapping
+from pathlib import Path
 
 import numpy as np
 
@@ -280,11 +281,14 @@ def arg_number(low: float, high: float, *, low_open: bool = False):
 
 def arg_out(text: str) -> str:
     """An argparse ``type`` for an output folder: not empty (``""`` would write into the
-    current directory) and not an existing file."""
+    current directory), not an existing file, and no folder above it a file (``FILE/x``)."""
     if not text.strip():
         raise argparse.ArgumentTypeError("must name a folder, got an empty string")
     if os.path.isfile(text):
         raise argparse.ArgumentTypeError(f"{text} is a file, not a folder")
+    for parent in Path(text).parents:
+        if parent.exists() and not parent.is_dir():
+            raise argparse.ArgumentTypeError(f"{parent} is a file, so {text} cannot be a folder")
     return text
 
 

@@ -368,23 +368,9 @@ def _curve(out: Path, imitation: dict | None = None) -> Path | None:
     return path
 
 
-def arg_out_folder(text: str) -> str:
-    """An argparse ``type`` for an output folder: :func:`~iarc_gym.checks.arg_out` (not
-    empty, not an existing file), and no folder above it is a file either (``FILE/x``)."""
-    import argparse
-
-    from ..checks import arg_out
-
-    text = arg_out(text)
-    for parent in Path(text).parents:
-        if parent.exists() and not parent.is_dir():
-            raise argparse.ArgumentTypeError(f"{parent} is a file, so {text} cannot be a folder")
-    return text
-
-
 def add_parser(sub) -> None:
     """Add the ``train`` subcommand to an argparse subparsers object."""
-    from ..checks import arg_count
+    from ..checks import arg_count, arg_out
 
     t = sub.add_parser("train", help="train a policy with Stable-Baselines3")
     t.add_argument("--env", required=True, help="env id, e.g. iarc_gym/Intercept-v0")
@@ -424,7 +410,7 @@ def add_parser(sub) -> None:
     t.add_argument("--critic-warmup", type=arg_count(MAX_STEPS, 0), default=0, metavar="STEPS",
                    help="with --init: train the value network alone this many env steps "
                    "first")  # fmt: skip
-    t.add_argument("--out", type=arg_out_folder, required=True, help="output folder")
+    t.add_argument("--out", type=arg_out, required=True, help="output folder")
     t.add_argument("--quiet", action="store_true", help="no progress bar")
     t.set_defaults(func=cmd_train)
 

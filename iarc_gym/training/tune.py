@@ -312,9 +312,8 @@ def _write_results(grid, out: Path, search: dict[str, Any]) -> Path:
 
 def add_parser(sub) -> None:
     """Add the ``tune`` subcommand to an argparse subparsers object."""
-    from ..checks import arg_count, arg_number
+    from ..checks import arg_count, arg_number, arg_out
     from .hyperparams import MAX_ENVS, MAX_STEPS
-    from .train import arg_out_folder
 
     t = sub.add_parser("tune", help="Ray Tune over the training hyperparameters (ASHA)")
     t.add_argument("--env", required=True, help="env id, e.g. iarc_gym/Intercept-v0")
@@ -341,7 +340,7 @@ def add_parser(sub) -> None:
     t.add_argument("--trust-model", action="store_true",
                    help="resume OUT even without a matching manifest.json (Ray unpickles "
                    "its files: they can run code)")  # fmt: skip
-    t.add_argument("--out", type=arg_out_folder, required=True, help="output folder")
+    t.add_argument("--out", type=arg_out, required=True, help="output folder")
     t.add_argument("--quiet", action="store_true", help="no trial table while it runs")
     t.set_defaults(func=cmd_tune)
 

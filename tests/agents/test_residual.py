@@ -103,6 +103,7 @@ def test_a_learned_policy_with_a_residual_card_adds_its_base(tmp_path):
 def test_a_residual_chain_that_loops_is_refused_by_name(tmp_path, monkeypatch, chain):
     """A shipped card whose residual base is its own policy, or A on B on A, would load
     for ever; it is refused, naming the chain, before any base is made."""
+    sb3 = needs("stable_baselines3")
     from iarc_gym.agents import learned
     from iarc_gym.envs.sb3 import make_sb3_vec_env
 
