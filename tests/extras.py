@@ -16,6 +16,7 @@ EXTRA_OF = {
     "torch": "train",
     "tensorboard": "train",
     "yaml": "train",
+    "pandas": "ray",  # with Ray Tune's results
     "ray.rllib": "rllib",
     "ray": "ray",
     "grpc": "ray",

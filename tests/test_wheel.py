@@ -61,7 +61,9 @@ def wheel(tmp_path_factory) -> Path:
 def test_the_wheel_holds_every_shipped_file(wheel):
     with zipfile.ZipFile(wheel) as z:
         names = set(z.namelist())
-    shipped = [p for p in (ROOT / "policies").rglob("*") if p.is_file()]
+    shipped = [
+        p for p in (ROOT / "policies").rglob("*") if p.is_file() and p.name != ".gitattributes"
+    ]
     assert shipped
     for p in shipped:
         assert f"iarc_gym/policies/{p.relative_to(ROOT / 'policies').as_posix()}" in names

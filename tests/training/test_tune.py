@@ -12,6 +12,7 @@ import sys
 import time
 
 import pytest
+from extras import needs
 
 from iarc_gym.cli import main
 from iarc_gym.training import manifest as M
@@ -233,7 +234,7 @@ def test_a_search_killed_mid_way_resumes_and_finishes(tmp_path, ray_session):
 def test_best_is_never_copied_from_an_unverified_checkpoint(tmp_path):
     """Of two finished trials, the better one's checkpoint is marked unverified in the
     manifest: best/ is the other's."""
-    import pandas as pd
+    pd = needs("pandas")
 
     from iarc_gym.training.tune import METRIC, _write_results
 
