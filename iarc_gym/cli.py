@@ -220,7 +220,10 @@ def main(argv: list[str] | None = None) -> int:
     or a :class:`~iarc_gym.checks.UsageError` of the command) is one line and status 2."""
     from iarc_gym.checks import UsageError
 
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as e:  # --help (0), or a bad argument argparse printed (2)
+        return e.code if isinstance(e.code, int) else 2
     try:
         return args.func(args)
     except UsageError as e:

@@ -5,7 +5,7 @@
 Blue plays ``uav_0`` in even-numbered matches and ``uav_1`` in odd ones, so each policy
 plays each side half of the time; match i is seeded with ``seed + i`` (``--seed``, default
 0), or with the i-th seed of ``--seed-set`` (``eval``, ``dev`` or ``START:COUNT``, as the
-benchmark's: :mod:`iarc_gym.evaluation.seeds`). The matches run
+benchmark's: :mod:`iarc_gym.seeds`). The matches run
 in batches over one batched world. A policy is any scripted policy name
 (``iarc_gym.agents.names()``, the shipped learned ones included) or the path of a saved
 Stable-Baselines3 model (``.zip``, with ``--trust-model``: loading one can run code);
@@ -228,7 +228,7 @@ def add_parser(sub) -> None:
     v = sub.add_parser("versus", help="play two policies head to head in Mission 7b")
     v.add_argument("--blue", required=True, help="policy name or SB3 model path")
     v.add_argument("--red", required=True, help="policy name or SB3 model path")
-    from .evaluation.seeds import arg_seed_set
+    from .seeds import arg_seed_set
 
     v.add_argument("--episodes", type=arg_count(MAX_MATCHES), default=None,
                    help=f"matches (default {DEFAULT_MATCHES}; with --seed-set START:COUNT, "

@@ -100,7 +100,7 @@ def main() -> None:
         run_chunks,
     )
     from iarc_gym.evaluation.run import EpisodeJob
-    from iarc_gym.evaluation.seeds import seed_set
+    from iarc_gym.seeds import seed_set
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--env", default="Intercept-v0")

@@ -13,7 +13,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from iarc_gym.evaluation.seeds import SEED_SETS
+from iarc_gym.seeds import SEED_SETS
 from iarc_gym.versus import run_versus, summarize, write_results
 
 OPPONENTS = ("hover", "greedy_touch", "pf", "pfpn", "true_pn")

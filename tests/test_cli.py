@@ -15,9 +15,11 @@ def test_demo_writes_a_video_and_prints_the_score(tmp_path, capsys):
     assert out.exists() and out.stat().st_size > 1000
 
 
-def test_unknown_command_exits():
-    with pytest.raises(SystemExit):
-        main(["fly-to-the-moon"])
+def test_unknown_command_exits_2_with_one_line(capsys):
+    assert main(["fly-to-the-moon"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "invalid choice: 'fly-to-the-moon'" in err[0]
+    assert main(["--help"]) == 0
 
 
 def test_reproduce_thesis_writes_its_report(tmp_path, capsys):

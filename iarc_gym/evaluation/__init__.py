@@ -5,6 +5,6 @@ evaluation seeds (paired) and writes one row per episode, a summary with bootstr
 confidence intervals and paired differences, and plots.
 """
 
-from .seeds import EVAL_SEED_BASE, SEED_SETS, is_evaluation_seed, seed_set
+from ..seeds import EVAL_SEED_BASE, SEED_SETS, is_evaluation_seed, seed_set
 
 __all__ = ["EVAL_SEED_BASE", "SEED_SETS", "is_evaluation_seed", "seed_set"]

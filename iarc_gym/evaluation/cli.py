@@ -5,7 +5,7 @@
         [--backend serial|processes|ray] [--workers N] [--ray-address ADDR] [--chunk-size 32]
 
 ``--seed-set`` is ``eval`` (the default: the held-out evaluation set), ``dev`` or a range
-``START:COUNT`` (:mod:`iarc_gym.evaluation.seeds`); the run takes its first
+``START:COUNT`` (:mod:`iarc_gym.seeds`); the run takes its first
 ``--episodes`` seeds (100; all of a range). The episodes run in chunks
 (:mod:`iarc_gym.evaluation.backends`) on the ``--backend``; each chunk's rows land in
 their own file under ``OUT/chunks/``, with its hash, as it finishes. At the end the
@@ -52,8 +52,8 @@ counted on one line."""
 def add_parser(sub) -> None:
     """Add the ``benchmark`` subcommand to an argparse subparsers object."""
     from ..rules import preset_names
+    from ..seeds import SET_SIZE, arg_seed_set
     from .backends import BACKENDS, DEFAULT_CHUNK_SIZE
-    from .seeds import SET_SIZE, arg_seed_set
 
     b = sub.add_parser("benchmark", help="rank policies on the evaluation seeds")
     b.add_argument(

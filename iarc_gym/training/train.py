@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from ..agents.learned import file_sha256
-from ..evaluation.seeds import EVAL_SEED_BASE, SET_SIZE
+from ..seeds import EVAL_SEED_BASE, SET_SIZE
 from .hyperparams import MAX_ENVS, MAX_STEPS, Hyperparams, load_yaml, parse_hyperparams
 
 __all__ = ["TRAIN_SEED_BASE", "EVAL_DURING_TRAINING", "MAX_EPISODES", "load_hyperparams",

@@ -50,7 +50,7 @@ def test_bad_arguments_exit_2_with_one_line_before_anything_runs(tmp_path, capsy
     blocker = tmp_path / "file"
     blocker.write_text("")
     assert main(["benchmark", "--policies", "hover", "--out", str(blocker / "x")]) == 2
-    assert "cannot write" in capsys.readouterr().err
+    assert "is a file, so" in capsys.readouterr().err
     assert main(["benchmark", "--policies", "hover", "--episodes", "1", "--seed-set", "dev",
                  "--out", str(out), "--quiet"]) == 0  # fmt: skip
     assert main(["benchmark", "--policies", "hover", "--episodes", "1", "--seed-set", "dev",

@@ -29,7 +29,7 @@ def _cli(argv) -> int:
 def test_train_writes_a_model_its_card_checkpoints_and_a_curve(tmp_path):
     from iarc_gym.agents.learned import LearnedPolicy, file_sha256
     from iarc_gym.cli import main
-    from iarc_gym.evaluation.seeds import is_evaluation_seed
+    from iarc_gym.seeds import is_evaluation_seed
 
     out = tmp_path / "run"
     rc = main(["train", "--algo", "ppo", "--env", "iarc_gym/Intercept-v0", "--steps", "4096",

@@ -21,7 +21,7 @@ def test_bad_requests_are_named(name, n):
 
 
 def test_a_range_is_its_own_set():
-    from iarc_gym.evaluation.seeds import parse_seed_set
+    from iarc_gym.seeds import parse_seed_set
 
     r = parse_seed_set("5000:200")
     assert (r.name, r.first, r.size, r.named) == ("5000:200", 5000, 200, False)
@@ -51,7 +51,7 @@ def test_a_range_is_its_own_set():
 def test_bad_ranges_are_named(spec, msg):
     import argparse
 
-    from iarc_gym.evaluation.seeds import arg_seed_set, parse_seed_set
+    from iarc_gym.seeds import arg_seed_set, parse_seed_set
 
     with pytest.raises(ValueError, match=msg):
         parse_seed_set(spec)

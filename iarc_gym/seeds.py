@@ -18,7 +18,7 @@ import argparse
 import re
 from dataclasses import dataclass
 
-from ..checks import SEED_MAX
+from .checks import SEED_MAX
 
 __all__ = ["EVAL_SEED_BASE", "SEED_SETS", "SET_SIZE", "SeedSet", "arg_seed_set",
            "is_evaluation_seed", "parse_seed_set", "seed_set"]  # fmt: skip
