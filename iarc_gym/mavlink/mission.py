@@ -165,6 +165,11 @@ class MissionStore:
         self._upload: _Upload | None = None
         self.changed = 0
         """Counts completed uploads and clears (a plan changed)."""
+        self.item_check = None
+        """None, or a callable ``item -> (MAV_MISSION_RESULT, why) | None`` that refuses
+        an item the protocol takes (the simulated vehicle's bounds, :mod:`.limits`)."""
+        self.refused: str | None = None
+        """Why the last upload was refused by :attr:`item_check` (None: it was not)."""
 
     # ------------------------------------------------------------------ helpers
     def mission(self) -> list[MissionItem]:
@@ -206,8 +211,13 @@ class MissionStore:
         if item.seq != expected:
             return [self._request(up, now)] if item.seq > expected else []
         result = ACCEPTED
+        self.refused = None
         if not (self.home_is_item0 and up.mission_type == MISSION and item.seq == 0):
             result = _check_item(item)
+            if result == ACCEPTED and self.item_check is not None:
+                why = self.item_check(item)
+                if why is not None:
+                    result, self.refused = why
         if result != ACCEPTED:
             self._upload = None
             return [self._ack(peer, result, up.mission_type)]

@@ -61,6 +61,16 @@ from .frames import (
     ned_to_enu,
     quaternion_from_euler,
 )
+from .limits import (
+    VehicleLimits,
+    altitude_problem,
+    attitude_headed_out,
+    guard_velocity,
+    mission_item_problem,
+    param_problem,
+    position_problem,
+    speed_problem,
+)
 from .mission import (
     DO_CHANGE_SPEED,
     FENCE,
@@ -145,6 +155,7 @@ _CMD = dict(
     NAV_LAND=21,
     NAV_TAKEOFF=22,
     DO_SET_MODE=176,
+    DO_CHANGE_SPEED=178,
     DO_REPOSITION=192,
     MISSION_START=300,
     ARM_DISARM=400,
@@ -157,7 +168,7 @@ _SW_VERSION = {Autopilot.ARDUPILOT: (4, 5, 7), Autopilot.PX4: (1, 15, 4)}
 """The flight software versions AUTOPILOT_VERSION reports (the releases whose behaviour
 each personality follows)."""
 
-_INT_COMMANDS = frozenset({20, 21, 22, 176, 192, 300, 400, 410, 511, 512, 520})
+_INT_COMMANDS = frozenset({20, 21, 22, 176, 178, 192, 300, 400, 410, 511, 512, 520})
 """The commands COMMAND_INT carries here (NAV_TAKEOFF and DO_REPOSITION by its frame)."""
 _MSG = dict(
     SYS_STATUS=1,
@@ -377,7 +388,11 @@ class SimVehicle:
         params: :class:`SimVehicleParams`.
         x8: the X8's :class:`~iarc_gym.vehicle.X8Params`.
         battery: its pack, :class:`~iarc_gym.mavlink.battery.BatteryParams`.
-        start: begin running now (else call :meth:`start`).
+        limits: its flight envelope and top speeds,
+            :class:`~iarc_gym.mavlink.limits.VehicleLimits` (docs/mavlink.md, "Limits of
+            the simulated vehicle").
+        start: begin running now (else call :meth:`start`, or drive it in the caller's
+            thread with :meth:`step` and :meth:`handle`).
 
     Test hooks: :attr:`position_valid`, :attr:`battery_percent`, :attr:`link_up` (False:
     drop every message both ways), :meth:`pilot_set_mode`, :meth:`send_raw`; records:
@@ -394,6 +409,7 @@ class SimVehicle:
         params: SimVehicleParams | None = None,
         x8: X8Params | None = None,
         battery: BatteryParams | None = None,
+        limits: VehicleLimits | None = None,
         start: bool = True,
     ) -> None:
         try:
@@ -408,10 +424,16 @@ class SimVehicle:
         self.time_scale = k
         self.p = params or SimVehicleParams()
         self.battery = battery or BatteryParams()
+        self.limits = limits or VehicleLimits()
+        """The flight envelope and top speeds (:class:`~.limits.VehicleLimits`)."""
         self.origin = GeoOrigin(self.p.home_lat_deg, self.p.home_lon_deg, self.p.home_alt_m)
         """The local origin's geodetic position (:class:`~.frames.GeoOrigin`)."""
         self.url = url
         self.model = X8Model(x8)
+        xp = self.model.params
+        self._lag = np.array([1.0 / xp.kp_vel_xy, 1.0 / xp.kp_vel_xy, 1.0 / xp.kp_vel_z])
+        """s, the X8 velocity loop's time constant per axis (the guard's lag)."""
+        self._guard_text_t = -math.inf  # s, the guard's last STATUSTEXT
         self.param_table = default_parameters(self.personality.value)
         self._param_names = list(self.param_table)
         # flight state, ENU local frame (origin at the start point)
@@ -447,11 +469,13 @@ class SimVehicle:
         self._consumed_mah = 0.0
         self._unix_boot_us = int(time.time() * 1e6)  # SYSTEM_TIME's clock at boot
         self.missions = MissionStore(home_is_item0=self.personality is Autopilot.ARDUPILOT)
+        self.missions.item_check = self._mission_item_problem
         self._fence = []  # FenceZone list of the uploaded fence
         self._fence_breached = False
         self._mis_reached_at: float | None = None  # s, the current item was reached
         self._mis_climb = False  # climbing straight up before the first waypoint
         self._mis_speed: float | None = None  # m/s, a DO_CHANGE_SPEED item's speed
+        self._speed_cmd: dict[int, float] = {}  # DO_CHANGE_SPEED's speeds (m/s) by type
         self._auto_landing = False  # a NAV_LAND item descends
         self._gcs_hb = -math.inf
         self._gcs_seen = False
@@ -568,10 +592,7 @@ class SimVehicle:
             while not self._stop.is_set():
                 with self._lock:
                     self._receive()
-                    self._update(dt)
-                    self._fly(dt)
-                    self.t += dt
-                    self._telemetry()
+                    self._tick(dt)
                 next_wall += period
                 delay = next_wall - time.monotonic()
                 if delay > 0:
@@ -580,6 +601,31 @@ class SimVehicle:
                     next_wall = time.monotonic()  # far behind: do not burst
         except BaseException as e:  # kept for the tests to see
             self.error = e
+
+    def _tick(self, dt: float) -> None:
+        self._update(dt)
+        self._fly(dt)
+        self.t += dt
+        self._telemetry()
+
+    def step(self, n: int = 1) -> None:
+        """Run ``n`` ticks (``physics_dt_s`` of simulated time each) now, in the
+        caller's thread, without the wall clock: the link is read only if it is open.
+        For a vehicle made with ``start=False`` (a test drives it in simulated time,
+        feeding messages with :meth:`handle`); ``RuntimeError`` while its thread runs."""
+        if self._thread is not None:
+            raise RuntimeError("SimVehicle.step: the simulation thread is running")
+        for _ in range(int(n)):
+            with self._lock:
+                if self.conn is not None:
+                    self._receive()
+                self._tick(self.p.physics_dt_s)
+
+    def handle(self, msg) -> None:
+        """Act on the pymavlink message ``msg`` now, as if it had arrived on the link
+        (with its source system and component); replies go out only on an open link."""
+        with self._lock:
+            self._dispatch(msg)
 
     def _messages(self) -> list | None:
         """The messages of the next datagram (UDP: a datagram never continues in the next,
@@ -624,21 +670,24 @@ class SimVehicle:
             if not self.link_up:
                 continue
             for m in msgs:
-                t = m.get_type()
-                if t == "BAD_DATA" or t.startswith("UNKNOWN"):
-                    continue
-                self.received_types[t] = self.received_types.get(t, 0) + 1
-                handler = getattr(self, "_on_" + t, None)
-                if handler is None:
-                    continue
-                try:
-                    handler(m)
-                except Exception as e:  # noqa: BLE001 - no packet may stop the vehicle
-                    self.rejected += 1
-                    self._text(f"{t} rejected: {type(e).__name__}")
+                self._dispatch(m)
+
+    def _dispatch(self, m) -> None:
+        t = m.get_type()
+        if t == "BAD_DATA" or t.startswith("UNKNOWN"):
+            return
+        self.received_types[t] = self.received_types.get(t, 0) + 1
+        handler = getattr(self, "_on_" + t, None)
+        if handler is None:
+            return
+        try:
+            handler(m)
+        except Exception as e:  # noqa: BLE001 - no packet may stop the vehicle
+            self.rejected += 1
+            self._text(f"{t} rejected: {type(e).__name__}")
 
     def _send(self, name: str, *args) -> None:
-        if self.link_up:
+        if self.link_up and self.conn is not None:
             getattr(self.conn.mav, name + "_send")(*args)
 
     # ------------------------------------------------------------------ handlers
@@ -722,6 +771,8 @@ class SimVehicle:
             result = _ACCEPTED
         elif c == _CMD["DO_REPOSITION"]:
             result = self._cmd_reposition(m, frame)
+        elif c == _CMD["DO_CHANGE_SPEED"]:
+            result = self._cmd_change_speed(_number(m.param1, "speed type"), float(m.param2))
         elif c == _CMD["MISSION_START"]:
             result = self._cmd_set_mode(*self._auto_mode_numbers())
         elif c == _CMD["GET_HOME_POSITION"]:
@@ -861,24 +912,34 @@ class SimVehicle:
     def _cmd_takeoff(self, p7: float, frame: int | None = None) -> int:
         """NAV_TAKEOFF: ArduCopter climbs to param7 m above home (COMMAND_INT: frame
         GLOBAL_RELATIVE_ALT only, else DENIED); PX4 to param7 m AMSL (or, with a relative
-        frame, above home; NaN or not above home: MIS_TAKEOFF_ALT)."""
+        frame, above home; NaN or not above home: MIS_TAKEOFF_ALT). An altitude that is
+        inf, or above the ceiling (:attr:`limits`), is DENIED with a STATUSTEXT."""
         ardu = self.personality is Autopilot.ARDUPILOT
         if frame is not None and ardu and frame != 3:
             return _DENIED
         if frame is not None and not ardu and frame not in (0, 3, 5, 6):
             return _DENIED
+        p7 = float(p7)
+        if math.isinf(p7) or (ardu and math.isnan(p7)):
+            self._text(f"Takeoff denied: altitude {p7}")
+            return _DENIED
         if not self.armed or not self._has_position():
             return _FAILED
         home_amsl = self.p.home_alt_m + float(self._home_enu[2])
         if ardu:
-            if self.mode != "GUIDED" or not (math.isfinite(p7) and p7 > 0):
+            if self.mode != "GUIDED" or not p7 > 0:
                 return _FAILED
-            alt = float(p7)
+            alt = p7
         else:
             relative = frame in (3, 6)
-            alt = float(p7) - (0.0 if relative else home_amsl) if math.isfinite(p7) else None
+            alt = p7 - (0.0 if relative else home_amsl) if math.isfinite(p7) else None
             if alt is None or alt <= 0:
                 alt = self.param("MIS_TAKEOFF_ALT")
+        why = altitude_problem(alt + float(self._home_enu[2]), self.limits)
+        if why:
+            self._text(f"Takeoff denied: {why}")
+            return _DENIED
+        if not ardu:
             self._enter_mode("AUTO.TAKEOFF")
         self._takeoff_alt = alt + float(self._home_enu[2])
         self.flying = True
@@ -923,8 +984,10 @@ class SimVehicle:
             alt = _number(m.param7, "altitude") + (home_amsl if frame in (3, 6) else 0.0)
         goal = ned_to_enu(self.origin.to_local_ned(lat, lon, alt))
         _, psi = ned_to_enu(np.zeros(3), yaw=math.radians(_number(m.param4, "yaw", math.nan)))
-        if not np.isfinite(goal).all() or np.abs(goal).max() > 1e6:
-            raise ValueError("position out of range")
+        why = position_problem(goal, self.limits)
+        if why:
+            self._text(f"Reposition denied: {why}")
+            return _DENIED
         why = fence_zones_breach(goal, self._fence_zones())
         if why:
             self._text(f"Reposition outside fence: {why}"[:50])
@@ -938,6 +1001,27 @@ class SimVehicle:
             self._set_target(position_target(goal, psi))  # a guided destination
         else:
             self._reposition = position_target(goal, psi)  # Hold flies it
+        return _ACCEPTED
+
+    def _cmd_change_speed(self, kind: float, speed: float) -> int:
+        """MAV_CMD_DO_CHANGE_SPEED: param1 the speed type (0 airspeed, read as ground
+        speed, 1 ground speed, 2 climb, 3 descent), param2 the speed (m/s) the guided
+        and mission flight of this mode use. ArduCopter denies a speed that is not above
+        0; PX4 takes one (-1) as "back to the parameter's". Beyond the top speeds
+        (:attr:`limits`), NaN or inf, or another type: DENIED with a STATUSTEXT."""
+        k = int(kind) if kind == int(kind) else -1
+        ardu = self.personality is Autopilot.ARDUPILOT
+        if not math.isnan(speed) and speed <= 0 and k in (0, 1, 2, 3):
+            if ardu:
+                self._text("Change speed denied: not above 0")
+                return _DENIED
+            self._speed_cmd.pop(1 if k == 0 else k, None)
+            return _ACCEPTED
+        why = speed_problem(k, speed, self.limits)
+        if why:
+            self._text(f"Change speed denied: {why}")
+            return _DENIED
+        self._speed_cmd[1 if k == 0 else k] = float(speed)
         return _ACCEPTED
 
     def _set_target(self, target: Target | None) -> None:
@@ -1043,8 +1127,14 @@ class SimVehicle:
             self._hold = self.position_enu
 
     def _accept_target(self, target: Target) -> bool:
-        """Fly ``target`` unless it lies outside the fence; whether it was taken."""
+        """Fly ``target`` unless its position lies outside the envelope
+        (:attr:`limits`: the arena fence, the ceiling, the floor) or the uploaded
+        fence; whether it was taken."""
         if target.has_position:
+            why = position_problem(target.pos, self.limits)
+            if why:
+                self._drop_setpoint(f"setpoint dropped: {why}")
+                return False
             pos = np.where(np.isfinite(target.pos), target.pos, self.position_enu)
             why = fence_zones_breach(pos, self._fence_zones())
             if why:
@@ -1161,7 +1251,23 @@ class SimVehicle:
         out = self.missions.on_item(self._peer(m), item, self.t)
         if self.missions.changed != before:
             self._plans_changed(item.mission_type)  # in force when the ack goes out
+        if self.missions.refused:
+            self._text(f"Mission refused: {self.missions.refused}")
+            self.missions.refused = None
         self._send_all(out)
+
+    def _mission_item_problem(self, item: MissionItem) -> tuple[int, str] | None:
+        """A mission item beyond the envelope (:func:`~.limits.mission_item_problem`; its
+        position from the home of now), refused at upload; fence items are not checked
+        (a fence only narrows where the vehicle may fly)."""
+        if item.mission_type != MISSION:
+            return None
+        home_amsl = self.p.home_alt_m + float(self._home_enu[2])
+        try:
+            pos = item_position_enu(item, self.origin, home_amsl)
+        except ValueError:
+            pos = np.full(3, math.nan)
+        return mission_item_problem(item, pos, self.limits)
 
     def _plans_changed(self, mission_type: int) -> None:
         if mission_type == FENCE:
@@ -1226,13 +1332,21 @@ class SimVehicle:
             self._send_param(self._param_names.index(pid))
 
     def _on_PARAM_SET(self, m) -> None:
+        """PARAM_SET: the value is taken and echoed, unless it is NaN or inf, not whole
+        for an integer parameter or outside the parameter's range
+        (:func:`~.limits.param_range`): then it is refused with a STATUSTEXT and the
+        value kept is echoed. Unknown names are ignored."""
         pid = m.param_id if isinstance(m.param_id, str) else m.param_id.decode()
         pid = pid.rstrip("\0")
         if pid not in self.param_table:
             return
         ptype = self.param_table[pid][1]
         value = param_from_wire(m.param_value, ptype, self.personality)
-        if not math.isfinite(value):
+        integer = ptype != MAV_PARAM_TYPE_REAL32
+        why = param_problem(self.personality, pid, value, integer, self.limits)
+        if why:
+            self._text(why)
+            self._send_param(self._param_names.index(pid))
             return
         self.param_table[pid] = (value, ptype)
         for sid, (name, _) in _STREAMS.items():
@@ -1267,6 +1381,7 @@ class SimVehicle:
             if self.personality is Autopilot.ARDUPILOT or name != "OFFBOARD":
                 self.target, self._att = None, None  # a new mode starts from a stop
             self._reposition = None
+            self._speed_cmd.clear()  # a command's speeds last until the mode changes
             if name == "CIRCLE":
                 self._start_circle()
         self.mode = name
@@ -1299,8 +1414,9 @@ class SimVehicle:
         self._takeoff_alt = None
         self.target, self._att, self._reposition = None, None, None
 
-    def _limits(self) -> GuidanceLimits:
-        """The position loop's limits from the autopilot's speed parameters."""
+    def _guidance_limits(self) -> GuidanceLimits:
+        """The position loop's limits from the autopilot's speed parameters (or a
+        DO_CHANGE_SPEED command's speeds)."""
         xp = self.model.params
         if self.personality is Autopilot.ARDUPILOT:
             xy = self.param("WPNAV_SPEED") / 100.0
@@ -1312,6 +1428,8 @@ class SimVehicle:
             yaw_max = math.radians(self.param("MPC_YAWRAUTO_MAX"))
         if self._mis_speed is not None and self.mode in _AUTO_MODES:
             xy = self._mis_speed  # DO_CHANGE_SPEED replaces the cruise speed in a mission
+        xy = self._speed_cmd.get(1, xy)  # a DO_CHANGE_SPEED command, for this mode
+        up, dn = self._speed_cmd.get(2, up), self._speed_cmd.get(3, dn)
         return GuidanceLimits(xy, up, dn, self.p.hold_gain, xp.kp_vel_xy, xp.kp_vel_z,
                               self.p.yaw_gain, yaw_max)  # fmt: skip
 
@@ -1423,11 +1541,12 @@ class SimVehicle:
     def _guide(self, target: Target, pos: np.ndarray) -> np.ndarray:
         return guidance_velocity(target, pos, self.velocity_enu,
                                  float(self._extra[0, 0, X8State.PSI]), self._hold,
-                                 self._limits())  # fmt: skip
+                                 self._guidance_limits())  # fmt: skip
 
     def _climb(self, pos: np.ndarray, out: np.ndarray, then: str | None) -> np.ndarray:
-        """A takeoff's climb to ``_takeoff_alt`` where it is; then mode ``then``."""
-        err = self._takeoff_alt - pos[2]
+        """A takeoff's climb to ``_takeoff_alt`` (at most the ceiling) where it is; then
+        mode ``then``."""
+        err = min(self._takeoff_alt, self.limits.ceiling_m) - pos[2]
         top = self.p.takeoff_speed
         out[2] = np.clip(self.p.takeoff_gain * err, -top, top)
         if abs(err) < self.p.takeoff_tolerance_m:
@@ -1539,6 +1658,7 @@ class SimVehicle:
         ardu = self.personality is Autopilot.ARDUPILOT
         alt = self.param("RTL_ALT") / 100.0 if ardu else self.param("RTL_RETURN_ALT")
         alt = max(alt + float(self._home_enu[2]), pos[2])  # never down before home
+        alt = min(alt, self.limits.ceiling_m)
         home = self._home_enu[:2]
         out[:] = 0.0
         if pos[2] < alt - self.p.takeoff_tolerance_m and self._rtl_phase == 0:
@@ -1579,14 +1699,45 @@ class SimVehicle:
         rate = np.clip(a.yaw_rate + self.p.yaw_gain * err, -math.pi, math.pi)
         return np.array([a.roll, a.pitch, rate, thrust])
 
+    def _attitude_guard(self, att: np.ndarray) -> bool:
+        """Whether the attitude command ``att`` (roll, pitch, yaw rate, thrust N) heads
+        out of the envelope (:func:`~.limits.attitude_headed_out`): then the attitude
+        target is dropped (a STATUSTEXT, at most one a second) and the vehicle holds
+        where it is, clamped into the envelope, through the velocity loop."""
+        xp = self.model.params
+        ex = self._extra[0, 0]
+        roll, pitch = (float(np.clip(a, -xp.tilt_max, xp.tilt_max)) for a in att[:2])
+        psi = float(ex[X8State.PSI])
+        # the thrust's direction in ENU for the X8's roll (phi), pitch (theta), yaw (psi)
+        up = np.array([
+            math.cos(psi) * math.sin(pitch) * math.cos(roll) + math.sin(psi) * math.sin(roll),
+            math.sin(psi) * math.sin(pitch) * math.cos(roll) - math.cos(psi) * math.sin(roll),
+            math.cos(pitch) * math.cos(roll),
+        ])  # fmt: skip
+        acc = up * float(att[3]) / xp.mass - np.array([0.0, 0.0, xp.gravity])
+        why = attitude_headed_out(self._pos[0, 0], self._vel[0, 0], acc, self._lag, self.limits)
+        if why is None:
+            return False
+        self._att = None
+        self._hold = np.clip(self.position_enu, self.limits.low, self.limits.high)
+        if self.t - self._guard_text_t >= 1.0:
+            self._guard_text_t = self.t
+            self._text(why)
+        return True
+
     def _landing_now(self) -> bool:
         return self.mode in _LAND_MODES or (self.mode in _AUTO_MODES and self._auto_landing)
 
     def _fly(self, dt: float) -> None:
+        """One tick of flight: the attitude target (unless it heads out of the
+        envelope: :meth:`_attitude_guard`) or the mode's velocity command through the
+        last-line clamp (:func:`~.limits.guard_velocity`), then the land detector."""
         if not self.armed:
             return
         att = self._attitude_command()
         xp = self.model.params
+        if att is not None and self.flying and self._attitude_guard(att):
+            att = None
         if att is not None:
             if not self.flying:
                 if att[3] > xp.mass * xp.gravity:
@@ -1603,6 +1754,7 @@ class SimVehicle:
                 self.flying = True
             else:
                 return
+        cmd = guard_velocity(cmd, self._pos[0, 0], self._vel[0, 0], self._lag, self.limits)
         self._cmd[0, 0] = cmd
         self.model.step(self._pos, self._vel, self._extra, self._cmd, self._floor, self._active, dt)
         on_floor = (

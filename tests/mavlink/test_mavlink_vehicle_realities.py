@@ -27,10 +27,10 @@ def test_a_flight_over_a_lossy_duplicating_link(make_sim, connect, relay, person
     sim = make_sim(personality)
     r = relay(sim, drop=0.1, dup=0.1, seed=1)
     v = connect(sim, link=LOSSY, port=r.port)
-    name = "WPNAV_SPEED" if personality == "arducopter" else "MPC_XY_CRUISE"
+    name, speed = ("WPNAV_SPEED", 400.0) if personality == "arducopter" else ("MPC_XY_CRUISE", 4.0)
     got = v.get_params([name, "RC1_MIN", "RC1_MAX"])
     assert got == {name: sim.param(name), "RC1_MIN": 1100.0, "RC1_MAX": 1900.0}
-    assert v.set_param(name, 4.0) == 4.0 and sim.param(name) == 4.0
+    assert v.set_param(name, speed) == speed and sim.param(name) == speed
     v.set_control_mode()
     v.arm()
     v.takeoff(1.5)
@@ -115,7 +115,7 @@ def test_a_late_echo_of_the_old_value_does_not_end_set_param(make_sim, connect, 
     earlier read can arrive after PARAM_SET: the old value must not be taken for the
     vehicle's echo. A vehicle that keeps its value is answered with that value."""
     sim = make_sim(personality)
-    name = "WPNAV_SPEED" if personality == "arducopter" else "MPC_XY_CRUISE"
+    name, k = ("WPNAV_SPEED", 100.0) if personality == "arducopter" else ("MPC_XY_CRUISE", 1.0)
     write, sets = sim._on_PARAM_SET, []
 
     def stale_first(m):
@@ -130,11 +130,16 @@ def test_a_late_echo_of_the_old_value_does_not_end_set_param(make_sim, connect, 
     sim._on_PARAM_SET = stale_first
     v = connect(sim)
     old = v.get_params([name])[name]
-    assert old != 4.0
-    assert v.set_param(name, 4.0) == 4.0 and sim.param(name) == 4.0
+    assert old != 4.0 * k
+    assert v.set_param(name, 4.0 * k) == 4.0 * k and sim.param(name) == 4.0 * k
     assert len(sets) == 2
 
     # a vehicle that refuses the write echoes only its own value: that value comes back
     sim._on_PARAM_SET = lambda m: sim._send_param(sim._param_names.index(name))
-    assert v.set_param(name, 7.0) == 4.0 and sim.param(name) == 4.0
-    assert v.get_params([name])[name] == 4.0
+    assert v.set_param(name, 5.0 * k) == 4.0 * k and sim.param(name) == 4.0 * k
+    assert v.get_params([name])[name] == 4.0 * k
+
+    # the simulated vehicle itself refuses a value outside the parameter's range
+    sim._on_PARAM_SET = write
+    assert v.set_param(name, 1e6) == 4.0 * k and sim.param(name) == 4.0 * k
+    assert any(name in text and "refused" in text for _, _, text in v.statustext)
