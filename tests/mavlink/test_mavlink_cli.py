@@ -2,39 +2,113 @@
 
 from __future__ import annotations
 
-import argparse
-
 import pytest
 from mavlink_helpers import TIME_SCALE
 
-from iarc_gym.mavlink.cli import add_parsers
+from iarc_gym.cli import main
 
 
-def parser():
-    ap = argparse.ArgumentParser(prog="iarc-gym")
-    add_parsers(ap.add_subparsers(dest="command", required=True))
-    return ap
+def usage_error(capsys, argv, *words):
+    """``argv`` exits with status 2 and one line on stderr naming ``words``; nothing on
+    stdout (nothing was started)."""
+    assert main(argv) == 2
+    out, err = capsys.readouterr()
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert out == "", out
+    for w in words:
+        assert w in lines[0], (w, lines[0])
+    return lines[0]
 
 
-def run(argv):
-    args = parser().parse_args(argv)
-    return args.func(args)
+def argparse_error(capsys, argv, *words):
+    """The same for an argument argparse's own type check refuses (it exits)."""
+    with pytest.raises(SystemExit) as e:
+        main(argv)
+    assert e.value.code == 2
+    out, err = capsys.readouterr()
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and out == "", err
+    for w in words:
+        assert w in lines[0], (w, lines[0])
 
 
-def test_fly_needs_its_flags(capsys):
-    assert run(["fly", "--connect", "udpin:127.0.0.1:1", "--policy", "hover"]) == 2
-    assert "--hil" in capsys.readouterr().out
-    assert run(["fly", "--connect", "udpin:127.0.0.1:1", "--hil"]) == 2
-    assert "--allow-actuation" in capsys.readouterr().out
-    argv = ["fly", "--connect", "/dev/ttyUSB0", "--hil", "--allow-actuation"]
-    assert run(argv) == 2
-    assert "allow_non_loopback" in capsys.readouterr().out
+SIM = ["sim-vehicle", "--listen", "--port", "0", "--duration", "0.1"]
+
+
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--time-scale", "nan"], ["--time-scale", "nan"]),
+        (["--time-scale", "inf"], ["--time-scale"]),
+        (["--time-scale", "0"], ["--time-scale"]),
+        (["--time-scale", "-2"], ["--time-scale"]),
+        (["--time-scale", "1e9"], ["--time-scale"]),
+        (["--time-scale", "fast"], ["--time-scale"]),
+        (["--duration", "nan"], ["--duration"]),
+        (["--duration", "-1"], ["--duration"]),
+        (["--duration", "1e300"], ["--duration"]),
+        (["--port", "65536"], ["--port", "65535"]),
+        (["--port", "-1"], ["--port"]),
+        (["--port", "14550.5"], ["--port"]),
+        (["--host", "not a host"], ["--host"]),
+        (["--host", "256.1.1.1:9"], ["--host"]),
+        (["--personality", "inav"], ["--personality"]),
+    ],
+)
+def test_sim_vehicle_bad_arguments(capsys, args, words):
+    argparse_error(capsys, SIM + args, "sim-vehicle", *words)
+
+
+def test_sim_vehicle_port_0_needs_listen(capsys):
+    usage_error(capsys, ["sim-vehicle", "--port", "0", "--duration", "0.1"],
+                "iarc-gym sim-vehicle: error:", "--listen")  # fmt: skip
 
 
 def test_sim_vehicle_runs_and_stops(capsys):
-    argv = ["sim-vehicle", "--personality", "px4", "--port", "0", "--listen", "--duration", "0.3"]
-    assert run(argv) == 0
-    assert "px4" in capsys.readouterr().out
+    assert main(["sim-vehicle", "--personality", "px4", *SIM[1:], "--time-scale", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "px4" in out and "127.0.0.1:0 " not in out  # the free port it took is printed
+
+
+FLY = ["fly", "--connect", "udpin:127.0.0.1:14550", "--hil", "--allow-actuation"]
+
+
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--time-scale", "nan"], ["--time-scale"]),
+        (["--time-scale", "0"], ["--time-scale"]),
+        (["--duration", "inf"], ["--duration"]),
+        (["--duration", "0"], ["--duration"]),
+        (["--takeoff-altitude", "nan"], ["--takeoff-altitude"]),
+        (["--takeoff-altitude", "-1"], ["--takeoff-altitude"]),
+        (["--takeoff-altitude", "50"], ["--takeoff-altitude"]),
+        (["--max-speed", "1e38"], ["--max-speed"]),
+        (["--max-speed", "0"], ["--max-speed"]),
+        (["--connect-timeout", "-inf"], ["--connect-timeout"]),
+        (["--baud", "12.5"], ["--baud"]),
+        (["--baud", "0"], ["--baud"]),
+        (["--seed", "-1"], ["--seed"]),
+        (["--connect", "udpin:127.0.0.1:99999"], ["--connect"]),
+        (["--connect", "udpin:127.0.0.1"], ["--connect"]),
+        (["--connect", "http://example.com"], ["--connect"]),
+        (["--connect", "udpin:bad host:14550"], ["--connect"]),
+        (["--connect", ""], ["--connect"]),
+    ],
+)
+def test_fly_bad_arguments(capsys, args, words):
+    argparse_error(capsys, FLY + args, "fly", *words)
+
+
+def test_fly_needs_its_flags(capsys):
+    base = ["fly", "--connect", "udpin:127.0.0.1:1"]
+    usage_error(capsys, base + ["--policy", "hover"], "iarc-gym fly: error:", "--hil")
+    usage_error(capsys, base + ["--hil"], "--allow-actuation")
+    usage_error(capsys, ["fly", "--connect", "/dev/ttyUSB0", "--hil", "--allow-actuation"],
+                "allow_non_loopback")  # fmt: skip
+    # the ceiling of the rules: a takeoff at 3 m would be a fault
+    usage_error(capsys, FLY + ["--takeoff-altitude", "3"], "--takeoff-altitude", "ceiling")
 
 
 @pytest.mark.parametrize("personality", ["arducopter"])
@@ -53,7 +127,7 @@ def test_fly_against_the_simulated_vehicle(make_sim, personality, capsys):
         "--time-scale",
         str(TIME_SCALE),
     ]
-    assert run(argv) == 0
+    assert main(argv) == 0
     out = capsys.readouterr().out
     assert "airborne" in out and "safety None" in out
     assert not sim.armed
