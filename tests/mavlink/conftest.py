@@ -13,8 +13,26 @@ from iarc_gym.mavlink.safety import SafetyParams  # noqa: E402
 from iarc_gym.mavlink.sim_vehicle import SimVehicle  # noqa: E402
 from iarc_gym.mavlink.vehicle import LinkParams, MavlinkVehicle  # noqa: E402
 
-LINK = LinkParams(connect_timeout_s=5.0, ack_timeout_s=0.5, param_timeout_s=0.5)
-"""Link parameters in vehicle seconds (scaled by TIME_SCALE when used)."""
+LINK = LinkParams(
+    connect_timeout_s=60.0,
+    ack_timeout_s=1.0,
+    param_timeout_s=2.0,
+    mode_timeout_s=30.0,
+    prearm_wait_s=10.0,
+    takeoff_timeout_s=200.0,
+    land_timeout_s=300.0,
+)
+"""Link parameters in vehicle seconds (scaled by the vehicle's time scale). The waits for a
+condition (a connection, a mode, a takeoff, a landing, the pre-arm checks) are generous:
+they only bound a wait that fails, and a loaded machine runs the simulated vehicle far
+slower than its time scale. The ack and parameter timeouts are resend intervals (a resend
+is harmless), long enough that a slow answer is seldom taken for a lost one."""
+
+SAFETY = SafetyParams(watchdog_s=2.0, link_timeout_s=20.0)
+"""The safety layer in vehicle seconds (scaled like LINK), its deadlines longer than the
+adapter's defaults: at 5 simulated seconds per wall second the defaults are 0.1 s (the
+watchdog) and 1 s (the link) of wall time, which a loaded machine's pauses exceed. The
+tests of those rules ask for them explicitly."""
 
 
 @pytest.fixture(autouse=True)
@@ -62,7 +80,7 @@ def connect():
             f"udpout:127.0.0.1:{port or sim.port}",
             allow_actuation=allow_actuation,
             link=(link or LINK).scaled(sim.time_scale),
-            safety=(safety or SafetyParams()).scaled(sim.time_scale),
+            safety=(safety or SAFETY).scaled(sim.time_scale),
             **kw,
         )
         vehicles.append(v)

@@ -4,14 +4,21 @@ from __future__ import annotations
 
 import time
 
+import numpy as np
+
 TIME_SCALE = 5.0
 """Simulated seconds per wall second in these tests."""
 
 CONTROL_PERIOD = 0.05 / TIME_SCALE
 """Wall s between two commands of a 20 Hz (vehicle time) control loop."""
 
+DEADLINE = 120.0
+"""Wall s, the longest wait for any condition in these tests. It only bounds a wait that
+fails: a condition that comes true ends the wait at once, so it is generous (a loaded
+machine runs the simulated vehicle far slower than its time scale)."""
 
-def wait_until(predicate, timeout=10.0, interval=0.005, what=None, vehicle=None):
+
+def wait_until(predicate, timeout=DEADLINE, interval=0.005, what=None, vehicle=None):
     """Poll ``predicate()`` every ``interval`` wall s and return its first true value as
     soon as there is one; ``AssertionError`` naming ``what`` after ``timeout`` wall s.
     ``vehicle.tick()`` runs before each poll when a vehicle is given. The timeout only
@@ -29,7 +36,7 @@ def wait_until(predicate, timeout=10.0, interval=0.005, what=None, vehicle=None)
         time.sleep(interval)
 
 
-def repeat_until(action, predicate, timeout=10.0, interval=CONTROL_PERIOD, what=None):
+def repeat_until(action, predicate, timeout=DEADLINE, interval=CONTROL_PERIOD, what=None):
     """Run ``action()`` every ``interval`` wall s (a control loop streaming commands)
     until ``predicate()`` holds; returns its value, ``AssertionError`` after ``timeout``."""
 
@@ -42,7 +49,7 @@ def repeat_until(action, predicate, timeout=10.0, interval=CONTROL_PERIOD, what=
     return wait_until(step, timeout, interval, what or predicate)
 
 
-def stays_true(predicate, until, timeout=10.0, interval=0.005, what=None):
+def stays_true(predicate, until, timeout=DEADLINE, interval=0.005, what=None):
     """Poll until ``until()`` holds, failing as soon as ``predicate()`` is false: that
     something does not happen over a span (of vehicle time, with :func:`sim_time_after`)."""
     end = time.monotonic() + timeout
@@ -62,20 +69,19 @@ def sim_time_after(sim, seconds):
     return lambda: sim.t >= end
 
 
-def wait_for(pred, timeout, vehicle=None, step=0.005):
-    """Poll ``pred()`` until true or ``timeout`` wall s (running ``vehicle.tick()``)."""
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if vehicle is not None:
-            vehicle.tick()
-        if pred():
-            return True
-        time.sleep(step)
-    return bool(pred())
+def patient_offboard(sim):
+    """PX4's COM_OF_LOSS_T becomes 10 s: the adapter streams at 20 Hz of the vehicle's
+    time, but a loaded machine may pause that stream for more than PX4's 1 s of it at a
+    high time scale (the offboard-loss failsafe itself is tested in test_sim_vehicle.py)."""
+    if "COM_OF_LOSS_T" in sim.param_table:
+        with sim._lock:
+            sim.param_table["COM_OF_LOSS_T"] = (10.0, sim.param_table["COM_OF_LOSS_T"][1])
 
 
 def airborne(sim, connect, altitude=1.5, **kw):
-    """An adapter on ``sim`` in GUIDED/OFFBOARD, armed, at ``altitude`` m."""
+    """An adapter on ``sim`` in GUIDED/OFFBOARD, armed, at ``altitude`` m
+    (:func:`patient_offboard`)."""
+    patient_offboard(sim)
     v = connect(sim, **kw)
     v.set_control_mode()
     v.arm()
@@ -99,9 +105,10 @@ class Gcs:
     def heartbeat(self):
         self.mav.heartbeat_send(6, 8, 0, 0, 4)
 
-    def recv(self, kind, timeout=1.0, cond=lambda m: True):
+    def recv(self, kind, timeout=DEADLINE, cond=lambda m: True):
         """The next message of type ``kind`` meeting ``cond`` within ``timeout`` wall s,
-        or None."""
+        or None (that nothing comes is shown with :meth:`nothing_before`, not a short
+        timeout)."""
         end = time.monotonic() + timeout
         while time.monotonic() < end:
             m = self.conn.recv_match(blocking=True, timeout=0.05)
@@ -111,6 +118,35 @@ class Gcs:
             if m.get_type() == kind and cond(m):
                 return m
         return None
+
+    def nothing_before(self, kind, cond, probe, answer):
+        """True when no ``kind`` message meeting ``cond`` comes before the ``answer``
+        (a predicate) to ``probe()``, a message sent now that the vehicle answers: it
+        reads its link in order, so what it did not answer before the probe's answer it
+        does not answer at all. ``AssertionError`` when the probe's answer never comes."""
+        probe()
+        end = time.monotonic() + DEADLINE
+        while time.monotonic() < end:
+            m = self.conn.recv_match(blocking=True, timeout=0.05)
+            if m is None:
+                continue
+            self.seen.append(m)
+            if m.get_type() == kind and cond(m):
+                return False
+            if answer(m):
+                return True
+        raise AssertionError(f"no answer to the probe within {DEADLINE:g} s")
+
+    def interval_s(self, kind, n=12):
+        """s of the vehicle's time between two ``kind`` messages (a stream), the median
+        over ``n`` received, from their time_boot_ms: what the vehicle sends, whatever
+        the machine's load (a lost datagram only lengthens one interval)."""
+        times = []
+        while len(times) < n:
+            m = self.recv(kind)
+            assert m is not None, f"no {kind}"
+            times.append(m.time_boot_ms / 1000.0)
+        return float(np.median(np.diff(times)))
 
     def texts(self):
         """The STATUSTEXTs received so far."""

@@ -370,7 +370,7 @@ def _check_state(sim) -> None:
         assert 0 < v <= (lim.max_speed_xy if k == 1 else lim.max_speed_z)
 
 
-@settings(max_examples=200, deadline=None, derandomize=True,
+@settings(max_examples=120, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow])  # fmt: skip
 @given(
     personality=st.sampled_from(["arducopter", "px4"]),

@@ -3,15 +3,16 @@
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import numpy as np
 import pytest
+from conftest import SAFETY
 from mavlink_helpers import (
     TIME_SCALE,
     airborne,
     repeat_until,
     stays_true,
-    wait_for,
     wait_until,
 )
 
@@ -112,7 +113,7 @@ def test_force_arm_never_sent(make_sim, connect, personality, monkeypatch):
     monkeypatch.undo()
     assert not sim.armed
     sim.position_valid = True
-    wait_until(lambda: not v.preflight_problems(), vehicle=v, what="the pre-arm checks to pass")
+    wait_until(lambda: not v.preflight_problems(), vehicle=v)
     v.arm()
     v.disarm()
     arms = [p for c, p in sim.commands if c == ARM]
@@ -124,7 +125,7 @@ def test_low_battery_blocks_arming(make_sim, connect):
     v = connect(sim)
     v.set_control_mode()
     sim.battery_percent = 10.0
-    assert wait_for(lambda: v.telemetry.battery_percent == 10.0, 2.0, v)
+    wait_until(lambda: v.telemetry.battery_percent == 10.0, vehicle=v)
     with pytest.raises(ArmingError, match="battery"):
         v.arm()
     assert not any(c == ARM for c, _ in sim.commands)
@@ -132,38 +133,46 @@ def test_low_battery_blocks_arming(make_sim, connect):
 
 def test_geofence_holds_then_lands(make_sim, connect, personality):
     sim = make_sim(personality)
-    fence = SafetyParams(fence_half_size=1.0, fence_margin=0.2, fence_hold_s=1.0)
+    fence = replace(SAFETY, fence_half_size=1.0, fence_margin=0.2, fence_hold_s=1.0)
     v = airborne(sim, connect, safety=fence)
+    at_halt = []
+
+    def halted():
+        if v.halted is not None:
+            at_halt.append(sim.position_enu[0])
+        return v.halted is not None
+
     repeat_until(
         lambda: v.command_velocity([1.0, 0.0, 0.0]),
-        lambda: v.halted is not None,
+        halted,
         what="a safety event while flying east",
     )
     assert v.halted is SafetyEvent.GEOFENCE
+    assert at_halt[0] > 1.2  # beyond the fence (the reported position, then the layer)
     assert v.command_velocity([1.0, 0.0, 0.0]) is None  # commands no longer pass
-    assert wait_for(lambda: np.allclose(sim.last_setpoint_enu, 0.0), 0.5, v)  # hold
+    wait_until(lambda: np.allclose(sim.last_setpoint_enu, 0.0), vehicle=v)  # hold
     land = "LAND" if personality == "arducopter" else "AUTO.LAND"
-    assert wait_for(lambda: sim.mode == land, 2.0, v)
-    assert wait_for(lambda: not sim.armed, 10.0, v)
-    assert sim.position_enu[0] < 2.0
+    wait_until(lambda: sim.mode == land, vehicle=v)
+    wait_until(lambda: not sim.armed, vehicle=v)
+    assert sim.position_enu[0] < at_halt[0] + 0.6  # stopped soon after the halt
     assert [e for _, e, _ in v.events] == [SafetyEvent.GEOFENCE]
 
 
 def test_ceiling_is_part_of_the_fence(make_sim, connect):
     sim = make_sim()
-    v = airborne(sim, connect, safety=SafetyParams(fence_ceiling=2.0), altitude=1.5)
+    v = airborne(sim, connect, safety=replace(SAFETY, fence_ceiling=2.0), altitude=1.5)
     repeat_until(
         lambda: v.command_velocity([0.0, 0.0, 1.0]),
         lambda: v.halted is not None,
         what="a safety event while climbing",
     )
     assert v.halted is SafetyEvent.GEOFENCE
-    assert wait_for(lambda: sim.mode == "LAND", 2.0, v)
+    wait_until(lambda: sim.mode == "LAND", vehicle=v)
 
 
 def test_stalled_policy_triggers_the_watchdog(make_sim, connect, personality):
     sim = make_sim(personality)
-    v = airborne(sim, connect)
+    v = airborne(sim, connect, safety=SafetyParams())  # the default watchdog
     sent = []
 
     def command():
@@ -172,13 +181,13 @@ def test_stalled_policy_triggers_the_watchdog(make_sim, connect, personality):
 
     repeat_until(command, lambda: sim.last_setpoint_enu[0] > 0.5, what="the setpoints to arrive")
     # the policy stalls: no more commands
-    wait_until(lambda: v.halted is not None, what="the watchdog")
+    wait_until(lambda: v.halted is not None)
     assert v.halted is SafetyEvent.WATCHDOG
     assert time.monotonic() - sent[-1] >= SafetyParams().watchdog_s / TIME_SCALE  # not early
-    assert wait_for(lambda: np.allclose(sim.last_setpoint_enu, 0.0), 0.5)  # zero velocity
+    wait_until(lambda: np.allclose(sim.last_setpoint_enu, 0.0))  # zero velocity
     land = "LAND" if personality == "arducopter" else "AUTO.LAND"
-    assert wait_for(lambda: sim.mode == land, 2.0)
-    assert wait_for(lambda: not sim.armed, 10.0, v)
+    wait_until(lambda: sim.mode == land)
+    wait_until(lambda: not sim.armed, vehicle=v)
 
 
 def test_mode_taken_over_stops_commanding(make_sim, connect, personality):
@@ -186,7 +195,7 @@ def test_mode_taken_over_stops_commanding(make_sim, connect, personality):
     v = airborne(sim, connect)
     v.command_velocity([0.5, 0.0, 0.0])
     sim.pilot_set_mode("LOITER" if personality == "arducopter" else "POSCTL")
-    assert wait_for(lambda: v.halted is not None, 1.0, v)
+    wait_until(lambda: v.halted is not None, vehicle=v)
     assert v.halted is SafetyEvent.MODE_CHANGED
     n = sim.setpoints_received
 
@@ -209,7 +218,7 @@ def test_lost_link_is_reported_and_the_vehicle_lands(make_sim, connect, personal
     sim = make_sim(personality)
     if personality == "px4":
         sim.param_table["COM_DL_LOSS_T"] = (5, 6)
-    v = airborne(sim, connect)
+    v = airborne(sim, connect, safety=replace(SAFETY, link_timeout_s=5.0))  # the default
     v.command_velocity([0.0, 0.0, 0.0])
     sim.link_up = False  # the radio goes silent both ways
     # the control loop keeps running
@@ -221,5 +230,5 @@ def test_lost_link_is_reported_and_the_vehicle_lands(make_sim, connect, personal
     assert v.halted is SafetyEvent.LINK_LOST and not v.link_ok
     assert v.command_velocity([0.0, 0.0, 0.0]) is None
     land = "LAND" if personality == "arducopter" else "AUTO.LAND"
-    assert wait_for(lambda: sim.mode == land, 3.0)  # the autopilot's failsafe
-    assert wait_for(lambda: not sim.armed, 10.0)
+    wait_until(lambda: sim.mode == land)  # the autopilot's failsafe
+    wait_until(lambda: not sim.armed)

@@ -6,7 +6,7 @@ import socket
 
 import numpy as np
 import pytest
-from mavlink_helpers import airborne, repeat_until, sim_time_after, wait_for
+from mavlink_helpers import airborne, patient_offboard, repeat_until, sim_time_after, wait_until
 
 from iarc_gym.mavlink.modes import Autopilot
 from iarc_gym.mavlink.vehicle import MavlinkVehicle, rc_pwm
@@ -14,10 +14,11 @@ from iarc_gym.mavlink.vehicle import MavlinkVehicle, rc_pwm
 
 def test_full_flow(make_sim, connect, personality):
     sim = make_sim(personality)
+    patient_offboard(sim)
     v = connect(sim)
     assert v.autopilot is Autopilot(personality)
     assert v.telemetry_method == "message_interval"
-    assert wait_for(lambda: None not in (v.telemetry.position_time, v.telemetry.status_time), 2, v)
+    wait_until(lambda: None not in (v.telemetry.position_time, v.telemetry.status_time), vehicle=v)
     tel = v.telemetry
     assert tel.sensors_healthy and tel.battery_percent == pytest.approx(100, abs=1)
     assert not tel.armed
@@ -50,7 +51,7 @@ def test_full_flow(make_sim, connect, personality):
 def test_origin_offsets_the_arena_position(make_sim, connect):
     sim = make_sim()
     v = connect(sim, origin_enu=(0.0, -9.0, 0.0))
-    assert wait_for(lambda: v.telemetry.position_enu is not None, 2.0, v)
+    wait_until(lambda: v.telemetry.position_enu is not None, vehicle=v)
     np.testing.assert_allclose(v.telemetry.position_enu, [0, -9, 0], atol=1e-6)
 
 
@@ -60,8 +61,8 @@ def test_data_stream_fallback(make_sim, connect):
     sim = make_sim("arducopter", params=SimVehicleParams(message_interval_supported=False))
     v = connect(sim)
     assert v.telemetry_method == "data_stream"
-    assert wait_for(lambda: v.telemetry.position_time is not None, 2.0, v)
-    assert wait_for(lambda: v.telemetry.status_time is not None, 2.0, v)
+    wait_until(lambda: v.telemetry.position_time is not None, vehicle=v)
+    wait_until(lambda: v.telemetry.status_time is not None, vehicle=v)
 
 
 def test_parameters(make_sim, connect, personality):
@@ -93,10 +94,10 @@ def test_rc_override_mapping(make_sim, connect):
     v = connect(sim)
     sent = v.rc_override(roll=0.5, pitch=-1.0, throttle=0.25, yaw=0.0)
     assert sent[:4] == [1700, 1100, 1300, 1500] and sent[4:] == [65535] * 4
-    assert wait_for(lambda: sim.rc_channels is not None, 1.0, v)
+    wait_until(lambda: sim.rc_channels is not None, vehicle=v)
     assert sim.rc_channels[:4] == [1700, 1100, 1300, 1500]
     v.rc_release()
-    assert wait_for(lambda: sim.rc_channels[:4] == [0, 0, 0, 0], 1.0, v)
+    wait_until(lambda: sim.rc_channels[:4] == [0, 0, 0, 0], vehicle=v)
 
 
 def test_garbage_on_the_link_is_ignored(make_sim, connect):
@@ -117,9 +118,9 @@ def test_garbage_on_the_link_is_ignored(make_sim, connect):
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.sendto(b"\xfe\x09\x00\x00\x00junkjunkjunk", ("127.0.0.1", sim.port))
     # both sides still answer (a cut frame may swallow the next few messages: retry)
-    assert wait_for(lambda: v.get_params(["RC1_MAX"])["RC1_MAX"] == 1900, 2.0, v)
+    wait_until(lambda: v.get_params(["RC1_MAX"])["RC1_MAX"] == 1900, vehicle=v)
     t0 = v.telemetry.position_time
-    assert wait_for(lambda: v.telemetry.position_time != t0, 1.0, v)
+    wait_until(lambda: v.telemetry.position_time != t0, vehicle=v)
     assert sim.error is None  # it has read past the garbage: it answered what came after
     v.set_control_mode()
     assert v.telemetry.mode == "GUIDED"

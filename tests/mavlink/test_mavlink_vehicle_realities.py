@@ -60,15 +60,16 @@ def test_in_progress_then_accepted_is_waited_for_without_resending(make_sim, con
     """A takeoff answered IN_PROGRESS, then ACCEPTED when the climb ends (longer than
     the ack timeout): the adapter neither resends nor gives up."""
     sim = make_sim("arducopter", params=SimVehicleParams(takeoff_in_progress=True))
-    v = connect(sim)
+    link = replace(LINK, ack_timeout_s=1.5, ack_retries=2)  # gives up after 3 s without
+    v = connect(sim, link=link)
     v.set_control_mode()
     v.arm()
     n = len(sim.commands)
     t0 = sim.t
-    assert v.command(22, 0, 0, 0, 0, 0, 0, 1.5) == 0
-    assert sim.t - t0 > LINK.ack_timeout_s * LINK.ack_retries  # the final ack came late
+    assert v.command(22, 0, 0, 0, 0, 0, 0, 2.5) == 0  # a climb of about 4 s
+    assert sim.t - t0 > link.ack_timeout_s * link.ack_retries  # the final ack came late
     assert [c for c, _ in sim.commands[n:]] == [22]  # sent once
-    assert sim.position_enu[2] == pytest.approx(1.5, abs=0.05)
+    assert sim.position_enu[2] == pytest.approx(2.5, abs=0.05)
 
 
 def test_a_resend_of_a_running_command_gets_in_progress(make_sim, gcs):

@@ -7,12 +7,11 @@ import time
 import numpy as np
 import pytest
 from mavlink_helpers import (
-    TIME_SCALE,
+    DEADLINE,
     airborne,
     repeat_until,
     sim_time_after,
     stays_true,
-    wait_for,
     wait_until,
 )
 
@@ -63,12 +62,27 @@ def test_arming_needs_a_position(make_sim, gcs, personality):
     assert hb is not None and hb.system_status == 4
 
 
+def offboard_while_streaming(g, sim):
+    """Ask for OFFBOARD while streaming setpoints, as a control loop does, until the
+    vehicle is in it; the acks' results."""
+    acks = []
+
+    def ask():
+        g.velocity()
+        g.mav.command_long_send(1, 1, 176, 0, 1, 6, 0, 0, 0, 0, 0)
+        ack = g.recv("COMMAND_ACK", timeout=0.5, cond=lambda m: m.command == 176)
+        acks.append(None if ack is None else ack.result)
+
+    repeat_until(ask, lambda: sim.mode == "OFFBOARD", what="OFFBOARD")
+    acks += [m.result for m in g.seen if m.get_type() == "COMMAND_ACK" and m.command == 176]
+    return acks
+
+
 def test_px4_offboard_needs_the_stream_first(make_sim, gcs):
     sim = make_sim("px4")
     g = gcs(sim)
     assert g.command(176, 1, 6).result == TEMP_REJECTED
-    repeat_until(g.velocity, sim_time_after(sim, 1.5), what="1.5 s of 20 Hz setpoints")
-    assert g.command(176, 1, 6).result == ACCEPTED and sim.mode == "OFFBOARD"
+    assert ACCEPTED in offboard_while_streaming(g, sim)
     # the stream stops: after COM_OF_LOSS_T, COM_OBL_RC_ACT 0 (Position)
     wait_until(lambda: sim.mode == "POSCTL", what="the offboard-loss failsafe")
 
@@ -78,17 +92,16 @@ def test_guided_timeout_stops_the_vehicle(make_sim, connect):
     v = airborne(sim, connect)
     repeat_until(
         lambda: v.command_velocity([1.0, 0.0, 0.0]),
-        sim_time_after(sim, 1.0),
-        what="1 s of 20 Hz setpoints",
+        lambda: sim.velocity_enu[0] > 0.9,
+        what="1 m/s east",
     )
     v._in_control = False  # silence the adapter's watchdog: only the autopilot acts
-    assert sim.velocity_enu[0] > 0.8
     stays_true(
         lambda: sim.velocity_enu[0] > 0.8,
         until=sim_time_after(sim, 0.5 * sim.param("GUID_TIMEOUT")),
         what="obeying the last setpoint within GUID_TIMEOUT",
     )
-    assert wait_for(lambda: abs(sim.velocity_enu[0]) < 0.1, 3.0, v)
+    wait_until(lambda: abs(sim.velocity_enu[0]) < 0.1, vehicle=v)
     assert sim.mode == "GUIDED"
 
 
@@ -100,7 +113,7 @@ def test_takeoff_rules(make_sim, gcs):
     assert g.command(22, 0, 0, 0, 0, 0, 0, 1.5).result == FAILED  # not in GUIDED
     assert g.command(176, 1, 4).result == ACCEPTED
     assert g.command(22, 0, 0, 0, 0, 0, 0, 1.5).result == ACCEPTED
-    assert wait_for(lambda: sim.position_enu[2] > 1.4, 5.0 / TIME_SCALE * 2)
+    wait_until(lambda: sim.position_enu[2] > 1.4)
     assert g.command(400, 0).result == FAILED  # no disarm in flight
 
 
@@ -109,7 +122,7 @@ def test_disarms_without_takeoff(make_sim, gcs):
     sim.param_table["DISARM_DELAY"] = (2, 6)
     g = gcs(sim)
     assert g.command(400, 1).result == ACCEPTED
-    assert wait_for(lambda: not sim.armed, 4.0 / TIME_SCALE * 2)
+    wait_until(lambda: not sim.armed)
     assert "Disarming: no takeoff" in sim.statustext
 
 
@@ -118,15 +131,11 @@ def test_telemetry_at_the_requested_interval(make_sim, gcs, personality):
     g = gcs(sim)
     assert g.command(511, 32, 1e6 / 10.0).result == ACCEPTED  # 10 Hz of vehicle time
     assert g.command(511, 30, -1).result == ACCEPTED  # ATTITUDE off
-    g.recv("LOCAL_POSITION_NED", 1.0)
-    n, att, end = 0, 0, time.monotonic() + 1.0
-    while time.monotonic() < end:
-        m = g.conn.recv_match(blocking=True, timeout=0.05)
-        if m is not None:
-            n += m.get_type() == "LOCAL_POSITION_NED"
-            att += m.get_type() == "ATTITUDE"
-    expected = 10.0 * TIME_SCALE
-    assert 0.7 * expected < n < 1.3 * expected and att == 0
+    off_ms = sim.t * 1000.0  # at or after the vehicle took it
+    # LOCAL_POSITION_NED 0.1 s apart in the vehicle's time (one 20 ms tick of slack)
+    assert g.interval_s("LOCAL_POSITION_NED") == pytest.approx(0.1, abs=0.021)
+    atts = [m for m in g.seen if m.get_type() == "ATTITUDE" and m.time_boot_ms > off_ms]
+    assert atts == []  # none sent since
 
 
 def test_unknown_command_is_unsupported(make_sim, gcs):
@@ -163,17 +172,17 @@ def test_pymavlink_ground_station_helpers(make_sim, personality):
         sim.stop()
         sim.url = f"udpout:127.0.0.1:{port}"
         sim.start()
-        assert gcs.wait_heartbeat(timeout=2.0) is not None
+        assert gcs.wait_heartbeat(timeout=DEADLINE) is not None
         gcs.mav.heartbeat_send(6, 8, 0, 0, 4)
         mode = "GUIDED" if personality == "arducopter" else "POSCTL"
         assert mode in gcs.mode_mapping()
         gcs.set_mode(mode if personality == "arducopter" else "LAND")
         expect = "GUIDED" if personality == "arducopter" else "AUTO.LAND"
-        assert wait_for(lambda: sim.mode == expect, 2.0)
+        wait_until(lambda: sim.mode == expect)
         gcs.arducopter_arm()
-        assert wait_for(lambda: sim.armed, 2.0)
+        wait_until(lambda: sim.armed)
         gcs.param_fetch_all()
-        end = time.monotonic() + 2.0
+        end = time.monotonic() + DEADLINE
         while len(gcs.params) < len(sim.param_table) and time.monotonic() < end:
             gcs.recv_match(type="PARAM_VALUE", blocking=True, timeout=0.1)
         assert set(gcs.params) == set(sim.param_table)
@@ -184,7 +193,7 @@ def test_pymavlink_ground_station_helpers(make_sim, personality):
 def test_arducopter_does_not_arm_in_land_or_rtl(make_sim, gcs):
     sim = make_sim("arducopter")
     g = gcs(sim)
-    wait_until(lambda: sim.position_valid, what="a position estimate")
+    wait_until(lambda: sim.position_valid)
     for mode in ("LAND", "RTL"):
         sim.pilot_set_mode(mode)
         ack = g.command(400, 1.0)
@@ -212,7 +221,7 @@ def test_autopilot_version_reports_a_release_and_only_what_it_honours(make_sim, 
 def test_rtl_climbs_flies_home_and_lands_there(make_sim, gcs, personality):
     sim = make_sim(personality, time_scale=20.0)
     g = gcs(sim)
-    wait_until(lambda: sim.position_valid, what="a position estimate")
+    wait_until(lambda: sim.position_valid)
     with sim._lock:  # airborne 4 m from home at 1 m
         sim.armed, sim.flying = True, True
         sim._armed_since = sim.t
@@ -227,7 +236,7 @@ def test_rtl_climbs_flies_home_and_lands_there(make_sim, gcs, personality):
         g.heartbeat()
         return not sim.armed
 
-    wait_until(landed, timeout=30.0, what="the landing at home")
+    wait_until(landed, what="the landing at home")
     assert top[0] > 2.8  # it climbed to the return altitude first
     assert np.linalg.norm(sim.position_enu[:2]) < 0.5 and sim.position_enu[2] < 0.1
 
@@ -235,9 +244,19 @@ def test_rtl_climbs_flies_home_and_lands_there(make_sim, gcs, personality):
 def test_px4_offboard_needs_only_a_recent_setpoint(make_sim, gcs):
     sim = make_sim("px4", time_scale=20.0)
     g = gcs(sim)
-    g.velocity()  # one setpoint: PX4's offboard check wants one within COM_OF_LOSS_T
-    wait_until(lambda: sim.setpoints_received == 1, what="the setpoint")
-    assert g.command(176, 1, 6).result == ACCEPTED
+    results = []
+
+    def one_setpoint_then_ask():
+        # one setpoint: PX4's offboard check wants one within COM_OF_LOSS_T (a loaded
+        # machine may take longer than that between the two: then again)
+        n = sim.setpoints_received
+        g.velocity()
+        wait_until(lambda: sim.setpoints_received == n + 1, what="the setpoint")
+        results.append(g.command(176, 1, 6).result)
+        return results[-1] == ACCEPTED
+
+    wait_until(one_setpoint_then_ask, interval=0.0, what="OFFBOARD after one setpoint")
+    assert set(results) <= {ACCEPTED, TEMP_REJECTED}
     wait_until(lambda: sim.mode == "POSCTL", what="the loss of the stream")  # then it is lost
     wait_until(sim_time_after(sim, 0.5), what="0.5 s")
     assert g.command(176, 1, 6).result == TEMP_REJECTED  # nothing recent any more

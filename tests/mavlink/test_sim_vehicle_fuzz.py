@@ -1,15 +1,20 @@
 """No packet stops the simulated vehicle: 100,000 packets of random bytes, truncated
 frames and every handled message (setpoints, attitude targets, the mission protocol,
-TIMESYNC, MAVFTP ...) with NaN, inf and extreme fields; it answers a heartbeat and a
-command afterwards."""
+TIMESYNC, MAVFTP ...) with NaN, inf and extreme fields; it reads every one of them and
+answers a heartbeat and a command afterwards. Every wait is on a condition (the
+vehicle's socket drained, an answer come) with a generous deadline, so a loaded machine
+only makes it slower."""
 
 from __future__ import annotations
 
+import fcntl
 import math
+import termios
 import time
 
 import numpy as np
 import pytest
+from mavlink_helpers import DEADLINE, wait_until
 
 from iarc_gym.mavlink._deps import mavutil
 
@@ -25,8 +30,12 @@ INT_BOUNDS = {"uint8_t": (0, 255), "int8_t": (-128, 127), "uint16_t": (0, 65535)
               "int16_t": (-32768, 32767), "uint32_t": (0, 2**32 - 1),
               "int32_t": (-(2**31), 2**31 - 1), "uint64_t": (0, 2**64 - 1),
               "int64_t": (-(2**63), 2**63 - 1)}  # fmt: skip
-COMMANDS = [11, 20, 22, 21, 176, 192, 300, 400, 410, 511, 512, 520, 0, 65535]
-"""Modes, RTL, takeoff, land, reposition, mission start, arm, home, intervals, ..."""
+COMMANDS = [11, 20, 22, 21, 176, 178, 192, 300, 400, 410, 511, 512, 520, 0, 65535]
+"""Modes, RTL, takeoff, land, change speed, reposition, mission start, arm, home,
+intervals, ..."""
+CHUNK = 25
+"""Datagrams sent before waiting for the vehicle to read them all: far below what its
+socket's receive buffer holds, so none is dropped however slowly it reads."""
 SMALL = {"coordinate_frame": [0, 1, 3, 5, 6, 7, 8, 9, 11, 255], "frame": [0, 2, 3, 5, 6, 11],
          "mission_type": [0, 1, 2, 255], "seq": [0, 1, 2, 3, 65535],
          "count": [0, 1, 3, 65535]}  # fmt: skip
@@ -74,24 +83,33 @@ def _message(rng, mav, name, system_id):
 
 
 def _packets(mav, n, seed, system_id):
+    """``n`` datagrams; each is (bytes, whether it is one whole valid message)."""
     rng = np.random.default_rng(seed)
     out = []
     while len(out) < n:
         r = rng.random()
         if r < 0.6:
-            out.append(_message(rng, mav, HANDLED[rng.integers(len(HANDLED))], system_id))
+            out.append((_message(rng, mav, HANDLED[rng.integers(len(HANDLED))], system_id), 1))
+            continue
         elif r < 0.75:  # a valid frame cut short, or with bytes flipped
             f = bytearray(_message(rng, mav, HANDLED[rng.integers(len(HANDLED))], system_id))
             if rng.random() < 0.5:
                 f = f[: rng.integers(1, len(f))]
             else:
                 f[rng.integers(len(f))] ^= 0xFF
-            out.append(bytes(f))
+            out.append((bytes(f), 0))
         elif r < 0.8:
-            out.append(bytes([0xFD, 0xFF]))
+            out.append((bytes([0xFD, 0xFF]), 0))
         else:
-            out.append(bytes(rng.integers(0, 256, rng.integers(1, 300), dtype=np.uint8)))
+            out.append((bytes(rng.integers(0, 256, rng.integers(1, 300), dtype=np.uint8)), 0))
     return out
+
+
+def _waiting(sock) -> int:
+    """Bytes of the next datagram waiting in ``sock`` (0: none)."""
+    buf = bytearray(4)
+    fcntl.ioctl(sock.fileno(), termios.FIONREAD, buf)
+    return int.from_bytes(buf, "little")
 
 
 @pytest.mark.parametrize("personality", ["arducopter", "px4"])
@@ -104,14 +122,16 @@ def test_no_packet_stops_the_vehicle(make_sim, personality):
         packets = _packets(gcs.mav, n, seed=1 if personality == "px4" else 0,
                            system_id=int(sim.p.system_id))  # fmt: skip
         before = sum(sim.received_types.values())
-        for i in range(0, n, 100):
-            for pkt in packets[i : i + 100]:
+        sock = sim.conn.port
+        for i in range(0, n, CHUNK):
+            for pkt, _ in packets[i : i + CHUNK]:
                 gcs.write(pkt)
-            time.sleep(0.003)  # the vehicle reads up to 500 a tick: let it drain
+            # the vehicle reads what came before the next chunk goes out
+            wait_until(lambda: _waiting(sock) == 0, interval=0.0005, what="the vehicle to read")
         assert sim.error is None and sim._thread.is_alive()
         # it still answers: a heartbeat, and an acknowledged command
         gcs.mav.heartbeat_send(6, 8, 0, 0, 4)
-        end = time.monotonic() + 10.0
+        end = time.monotonic() + DEADLINE
         hb = ack = None
         while time.monotonic() < end and (hb is None or ack is None):
             gcs.mav.command_long_send(int(sim.p.system_id), 1, 512, 0, 0.0, 0, 0, 0, 0, 0, 0)
@@ -124,7 +144,8 @@ def test_no_packet_stops_the_vehicle(make_sim, personality):
                 ack = m
         assert hb is not None and ack is not None
         assert sim.error is None
-        assert sum(sim.received_types.values()) - before > n // 4  # most were read
+        # every valid message was read (the garbage may hold a few more by chance)
+        assert sum(sim.received_types.values()) - before >= sum(v for _, v in packets)
         assert np.isfinite(sim.position_enu).all() and np.isfinite(sim.velocity_enu).all()
         assert len(sim.statustext) <= 200
     finally:
@@ -136,12 +157,16 @@ def _gcs(sim):
                                         source_component=190)  # fmt: skip
 
 
-def _ack(gcs, command, timeout=5.0):
-    end = time.monotonic() + timeout
+def _ack(gcs, command, seen=None):
+    """The COMMAND_ACK of ``command`` (None after DEADLINE); the commands of the acks
+    that came before it are appended to ``seen``."""
+    end = time.monotonic() + DEADLINE
     while time.monotonic() < end:
         m = gcs.recv_match(type="COMMAND_ACK", blocking=True, timeout=0.1)
         if m is not None and m.command == command:
             return m
+        if m is not None and seen is not None:
+            seen.append(m.command)
     return None
 
 
@@ -178,7 +203,7 @@ def test_a_truncated_frame_does_not_swallow_the_next_datagram(make_sim):
         gcs.mav.heartbeat_send(6, 8, 0, 0, 4)
         gcs.write(bytes([0xFD, 0xFF]))  # the start of a 255-byte frame that never comes
         gcs.mav.command_long_send(1, 1, 512, 0, 0.0, 0, 0, 0, 0, 0, 0)
-        assert _ack(gcs, 512, timeout=1.0) is not None  # at once, not after 2 s
+        assert _ack(gcs, 512) is not None  # the command was not taken into that frame
     finally:
         gcs.close()
 
@@ -188,9 +213,13 @@ def test_command_int_and_the_target_component(make_sim):
     gcs = _gcs(sim)
     try:
         gcs.mav.heartbeat_send(6, 8, 0, 0, 4)
-        # for another component: not executed, not answered
+        # for another component: not executed, not answered (before the answer to the
+        # command sent after it: the vehicle reads its link in order)
         gcs.mav.command_long_send(1, 99, 512, 0, 0.0, 0, 0, 0, 0, 0, 0)
-        assert _ack(gcs, 512, timeout=0.5) is None
+        gcs.mav.command_long_send(1, 1, 520, 0, 1.0, 0, 0, 0, 0, 0, 0)
+        before = []
+        assert _ack(gcs, 520, before) is not None
+        assert 512 not in before and [c for c, _ in sim.commands] == [520]
         # COMMAND_INT carries the commands it knows; the others are unsupported
         gcs.mav.command_int_send(
             1, 1, 0, 512, 0, 0, 33.0, 0, 0, 0, 0, 0, 0.0

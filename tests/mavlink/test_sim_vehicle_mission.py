@@ -26,12 +26,19 @@ def plan(sim, personality, points, land=True):
     return items
 
 
+def patient(sim):
+    """The vehicle asks again for a missing item only after far longer than a loaded
+    machine takes to answer (its resends: tests/mavlink/test_mission.py)."""
+    sim.missions.retry_s = 1e6
+
+
 def upload(g, sim, items, mission_type=MISSION):
     """Upload ``items`` (command, frame, north, east, alt[, param1]) as the mission
     protocol does; the final MISSION_ACK."""
+    patient(sim)
     g.mav.mission_count_send(1, 1, len(items), mission_type)
     while True:
-        m = g.recv("MISSION_REQUEST_INT", cond=lambda m: True, timeout=2.0)
+        m = g.recv("MISSION_REQUEST_INT")
         ack = next((x for x in g.seen if x.get_type() == "MISSION_ACK"), None)
         if ack is not None:
             g.seen.remove(ack)
@@ -44,7 +51,7 @@ def upload(g, sim, items, mission_type=MISSION):
                                     round(lat * 1e7), round(lon * 1e7), alt,
                                     mission_type)  # fmt: skip
         if m.seq == len(items) - 1:
-            ack = g.recv("MISSION_ACK", timeout=2.0)
+            ack = g.recv("MISSION_ACK")
             assert ack is not None
             return ack
 
@@ -82,7 +89,7 @@ def test_auto_needs_a_mission(make_sim, gcs, personality):
     sim = make_sim(personality, time_scale=FAST)
     g = gcs(sim)
     assert g.command(300).result == 4  # MISSION_START: FAILED
-    assert g.recv("STATUSTEXT", timeout=0.2) is not None or g.texts()
+    assert any("mission" in t.lower() for t in g.texts())  # sent before the ack
 
 
 def test_a_waypoint_mission_is_flown_and_lands(make_sim, gcs, personality):
@@ -110,10 +117,10 @@ def test_a_waypoint_mission_is_flown_and_lands(make_sim, gcs, personality):
                 visited.append(i)
         return sim.t > 1.0 and not sim.armed
 
-    wait_until(landed, timeout=30.0, what="the mission to end on the floor")
+    wait_until(landed, what="the mission to end on the floor")
     assert visited == [0, 1]
     reached += [m.seq for m in g.seen if m.get_type() == "MISSION_ITEM_REACHED"]
-    wait_until(lambda: landed() or len(set(reached)) == 4, timeout=2.0, what="the last reach")
+    wait_until(lambda: landed() or len(set(reached)) == 4, what="the last reach")
     first = 1 if personality == "arducopter" else 0
     assert sorted(set(reached)) == list(range(first, first + 4))  # takeoff, 2 wp, land
     assert np.linalg.norm(sim.position_enu[:2] - (3.0, 3.0)) < 0.5  # landed at the last
@@ -144,7 +151,7 @@ def test_an_uploaded_fence_drops_targets_beyond_it_and_acts_on_a_breach(make_sim
             g.velocity(vx=2.0)  # north, out of the fence
         return sim.mode != control
 
-    wait_until(fly_out, timeout=10.0, interval=0.01, what="the fence breach")
+    wait_until(fly_out, interval=0.01, what="the fence breach")
     assert sim.mode == ("RTL" if personality == "arducopter" else "AUTO.LOITER")
     assert sim.position_enu[1] > 3.0
     if personality == "arducopter":  # FENCE_ENABLE 0: the same target is taken
@@ -183,7 +190,7 @@ def test_a_mission_ending_in_return_to_launch_lands_at_home(make_sim, gcs):
         top[0] = max(top[0], sim.position_enu[2])
         return sim.t > 1.0 and not sim.armed
 
-    wait_until(landed, timeout=30.0, what="the return and landing")
+    wait_until(landed, what="the return and landing")
     assert top[0] > 1.9  # climbed to RTL_RETURN_ALT on the way home
     assert np.linalg.norm(sim.position_enu[:2]) < 0.5  # home: where it armed
 
@@ -196,8 +203,9 @@ def test_do_change_speed_sets_the_speed_of_the_next_waypoints(make_sim, gcs, per
     items = plan(sim, personality, [(0.0, 0.0, 1.5), (8.0, 0.0, 1.5)])
     wp = len(items) - 2  # the far waypoint
     items.insert(wp, (178, 2, 0.0, 0.0, 0.0))
+    patient(sim)
     g.mav.mission_count_send(1, 1, len(items), MISSION)
-    while (m := g.recv("MISSION_REQUEST_INT", timeout=2.0)) is not None:
+    while (m := g.recv("MISSION_REQUEST_INT")) is not None:
         cmd, frame, n, e, alt = items[m.seq]
         lat, lon, _ = sim.origin.to_geodetic((n, e, 0.0))
         p2 = 0.4 if cmd == 178 else 0.0  # m/s
@@ -206,7 +214,7 @@ def test_do_change_speed_sets_the_speed_of_the_next_waypoints(make_sim, gcs, per
                                     round(lon * 1e7), alt, MISSION)  # fmt: skip
         if m.seq == len(items) - 1:
             break
-    ack = g.recv("MISSION_ACK", timeout=2.0)
+    ack = g.recv("MISSION_ACK")
     assert ack is not None and ack.type == ACCEPTED
     assert [it.command for it in sim.missions.mission()][-3:] == [178, 16, 21]
     if personality == "arducopter":
@@ -224,6 +232,6 @@ def test_do_change_speed_sets_the_speed_of_the_next_waypoints(make_sim, gcs, per
             speeds.append(float(np.hypot(*sim.velocity_enu[:2])))
         return len(speeds) >= 20
 
-    wait_until(cruising, timeout=30.0, what="the leg flown after DO_CHANGE_SPEED")
+    wait_until(cruising, what="the leg flown after DO_CHANGE_SPEED")
     assert max(speeds) < 0.45  # the cruise speed is 5 m/s and the hold speed 1 m/s
     assert min(speeds) > 0.3

@@ -9,7 +9,7 @@ import time
 
 import numpy as np
 import pytest
-from mavlink_helpers import put_in_flight, wait_until
+from mavlink_helpers import DEADLINE, put_in_flight, wait_until
 
 from iarc_gym.mavlink.frames import quaternion_from_euler
 
@@ -22,7 +22,7 @@ def control(personality):
     return "GUIDED" if personality == "arducopter" else "OFFBOARD"
 
 
-def streaming(send, until, timeout=10.0, period=0.01):
+def streaming(send, until, timeout=DEADLINE, period=0.01):
     """Send ``send()`` every ``period`` wall s (PX4 wants a stream) until ``until()``."""
     return wait_until(lambda: until() or send(), timeout=timeout, interval=period, what=until)
 
@@ -54,7 +54,7 @@ def test_body_offset_position_and_yaw_on_arducopter(make_sim, gcs):
     # 2 m ahead of the vehicle, turning to face north (90 deg left: yaw -pi/2 relative)
     g.mav.set_position_target_local_ned_send(0, 1, 1, 9, POS_YAW, 2.0, 0.0, 0.0, 0, 0, 0,
                                              0, 0, 0, -math.pi / 2, 0)  # fmt: skip
-    wait_until(near(sim, (3.0, 1.0, 1.5)), timeout=10.0, what="2 m ahead")
+    wait_until(near(sim, (3.0, 1.0, 1.5)), what="2 m ahead")
     wait_until(lambda: abs(sim._extra[0, 0, 2] - math.pi / 2) < 0.05, what="facing north")
 
 
@@ -163,11 +163,11 @@ def test_arducopter_attitude_target_thrust_is_a_climb_rate(make_sim, gcs):
     g = gcs(sim)
     put_in_flight(sim, "GUIDED")
     q = quaternion_from_euler(0.1, 0.0, math.pi / 2)  # facing east, rolled right
-    end = sim.t + 2.0
-    while sim.t < end:
+
+    def send():
         g.mav.set_attitude_target_send(0, 1, 1, 0b111, list(map(float, q)), 0, 0, 0, 0.5)
-        time.sleep(0.01)
-    assert sim.velocity_enu[1] < -0.3  # right of east is south
+
+    streaming(send, lambda: sim.velocity_enu[1] < -0.3)  # right of east is south
     assert abs(sim.position_enu[2] - 1.5) < 0.2  # 0.5: hold the altitude
 
 
@@ -175,6 +175,8 @@ def test_px4_follows_offboard_setpoints_only_in_offboard(make_sim, gcs):
     sim = make_sim("px4", time_scale=FAST)
     g = gcs(sim)
     put_in_flight(sim, "AUTO.LOITER")
+    with sim._lock:  # a loaded machine may pause the stream longer than PX4's 1 s
+        sim.param_table["COM_OF_LOSS_T"] = (10.0, sim.param_table["COM_OF_LOSS_T"][1])
     end = sim.t + 1.5
     while sim.t < end:  # streamed (and counted for OFFBOARD) but not flown in Hold
         g.velocity(vx=1.0)
@@ -198,7 +200,7 @@ def test_arducopter_circle_goes_round_clockwise_facing_the_centre(make_sim, gcs)
         bearings.append(math.atan2(off[1], off[0]))
         return sim.t > 14.0
 
-    wait_until(round_once, timeout=10.0, what="14 s of circling")
+    wait_until(round_once, what="14 s of circling")
     off = sim.position_enu[:2] - centre
     assert abs(np.linalg.norm(off) - r) < 0.2 and abs(sim.position_enu[2] - 1.5) < 0.05
     turned = np.unwrap(bearings)
