@@ -28,7 +28,10 @@ bits (ArduCopter's SR0_ streams, PX4's default rates); answer TIMESYNC, MAVFTP (
 the mission protocol (:mod:`.mission`), fly missions in AUTO / AUTO.MISSION and enforce an
 uploaded fence (:func:`.safety.fence_zones_breach`); and are not ready for
 ``not_ready_s`` after boot (docs/mavlink.md, "Setpoints the simulated vehicle follows",
-"Telemetry the simulated vehicle sends", "Missions and fences").
+"Telemetry the simulated vehicle sends", "Missions and fences"). Every altitude, position
+and speed it is sent is checked against its envelope, and a last-line guard keeps it
+inside whatever target it flies (:mod:`.limits`; docs/mavlink.md, "Limits of the
+simulated vehicle").
 
 The failsafe parameters default to landing (FS_GCS_ENABLE 5, NAV_DLL_ACT 3), the values
 docs/mavlink.md recommends, not the autopilots' factory defaults (both off). RTL climbs
@@ -395,7 +398,8 @@ class SimVehicle:
             thread with :meth:`step` and :meth:`handle`).
 
     Test hooks: :attr:`position_valid`, :attr:`battery_percent`, :attr:`link_up` (False:
-    drop every message both ways), :meth:`pilot_set_mode`, :meth:`send_raw`; records:
+    drop every message both ways), :meth:`pilot_set_mode`, :meth:`send_raw`, and
+    :meth:`step` / :meth:`handle` to run it in simulated time without a thread; records:
     :attr:`commands` (COMMAND_LONG id and params), :attr:`setpoints_received`,
     :attr:`last_setpoint_enu`, :attr:`setpoint_frames`, :attr:`target` (the guided target
     being flown), :attr:`rc_channels`, :attr:`statustext`, :attr:`missions` (the uploaded plans).
@@ -465,6 +469,7 @@ class SimVehicle:
         self._circle_centre = np.zeros(3)  # m, CIRCLE's centre (ENU)
         self._circle_angle = 0.0  # rad, the circling point's bearing from it (ENU)
         self._home_enu = np.zeros(3)  # m, home (set at arming)
+        self._home_known = False  # HOME_POSITION announced once the position is known
         self._current_a = self.battery.avionics_current_a  # A
         self._consumed_mah = 0.0
         self._unix_boot_us = int(time.time() * 1e6)  # SYSTEM_TIME's clock at boot
@@ -1446,6 +1451,9 @@ class SimVehicle:
         t = self.t
         ardu = self.personality is Autopilot.ARDUPILOT
         self._takeoff_ack_due()
+        if not self._home_known and self._has_position():
+            self._home_known = True  # home is set once there is a position: announced,
+            self._emit("HOME_POSITION")  # as both autopilots announce a new home
         self._current_a = battery_current(self.battery, self.armed, self._thrust_ratio())
         self.battery_percent = drain(self.battery, self.battery_percent, self._current_a, dt)
         self._consumed_mah += self._current_a * dt / 3.6

@@ -1,14 +1,18 @@
 """Real MAVLink clients for tests/mavlink/test_real_clients.py: where each one's Python
 is, and a bounded way to run it.
 
-- MAVSDK-Python (``mavsdk-grpc``, the ``clients`` extra) runs from this environment
-  (or the Python in ``$IARC_GYM_MAVSDK_PYTHON``).
+- MAVSDK-Python, two packages of the same gRPC API with their bundled mavsdk_server:
+  ``mavsdk-grpc`` (``import mavsdk_grpc``, the ``clients`` extra) and ``mavsdk`` 3.x
+  (``import mavsdk``, its last gRPC release, what most companion code imports; ``mavsdk``
+  4.x is the native binding, another API). Each runs from this environment when it is
+  installed here (``mavsdk-grpc`` also from the Python in ``$IARC_GYM_MAVSDK_PYTHON``),
+  else ``mavsdk`` from a virtual environment of its own (below).
 - MAVProxy needs the non-headless ``opencv-python`` (it clashes with the suite's
-  ``opencv-python-headless``), so it lives in a virtual environment of its own under
-  ``$IARC_GYM_CLIENT_VENVS`` (default: the pytest cache), made on first use and reused.
+  ``opencv-python-headless``), so it lives in a virtual environment of its own.
 
-``python tests/mavlink/client_envs.py mavproxy`` makes that environment ahead of a test
-run (CI does, so that its install time is not test time).
+The environments live under ``$IARC_GYM_CLIENT_VENVS`` (default: the pytest cache), made
+on first use and reused. ``python tests/mavlink/client_envs.py mavproxy`` (or ``mavsdk``)
+makes one ahead of a test run (CI does, so that its install time is not test time).
 """
 
 from __future__ import annotations
@@ -27,6 +31,10 @@ from pathlib import Path
 MAVSDK_REQUIREMENT = "mavsdk-grpc==4.0.5"
 """Pinned in pyproject.toml's ``clients`` extra too: the gRPC MAVSDK-Python whose bundled
 mavsdk_server runs with no network (``mavsdk`` 4.x is the native binding, another API)."""
+MAVSDK_LEGACY_REQUIREMENT = "mavsdk==3.17.4"
+"""The ``mavsdk`` package's last gRPC release (pinned in the ``clients`` extra too)."""
+MAVSDK_PACKAGES = {"mavsdk-grpc": "mavsdk_grpc", "mavsdk": "mavsdk"}
+"""MAVSDK-Python package -> the module it installs."""
 MAVPROXY_REQUIREMENT = "MAVProxy==1.8.75"
 VENVS_ENV = "IARC_GYM_CLIENT_VENVS"
 MAVSDK_PYTHON_ENV = "IARC_GYM_MAVSDK_PYTHON"
@@ -52,6 +60,39 @@ def mavsdk_python() -> str:
     return sys.executable
 
 
+def _legacy_mavsdk_here() -> bool:
+    """Whether this environment has the ``mavsdk`` package at a 3.x (gRPC) release."""
+    try:
+        from importlib.metadata import PackageNotFoundError, version
+    except ImportError:  # pragma: no cover - Python 3.8+
+        return False
+    try:
+        return version("mavsdk").split(".")[0] == "3"
+    except PackageNotFoundError:
+        return False
+
+
+def mavsdk_legacy(root: Path) -> str:
+    """The Python of an environment with ``mavsdk`` 3.x: this one if it has it, else
+    the one under ``root`` made (``python -m venv`` and pip, within
+    ``INSTALL_TIMEOUT_S``) if it is not there yet."""
+    if _legacy_mavsdk_here():
+        return sys.executable
+    return str(_venv(root, MAVSDK_LEGACY_REQUIREMENT, "python"))
+
+
+def mavsdk_client(package: str, root: Path | None) -> tuple[str, str]:
+    """(Python, module) that runs MAVSDK-Python ``package`` (a key of
+    ``MAVSDK_PACKAGES``); ``ClientUnavailable`` when it cannot be had here."""
+    if package == "mavsdk-grpc":
+        return mavsdk_python(), MAVSDK_PACKAGES[package]
+    if _legacy_mavsdk_here():
+        return sys.executable, MAVSDK_PACKAGES[package]
+    if root is None:
+        raise ClientUnavailable(f"set {VENVS_ENV} to a folder for client environments")
+    return mavsdk_legacy(root), MAVSDK_PACKAGES[package]
+
+
 def venvs_dir(default: Path | None = None) -> Path:
     """Where client environments live: ``$IARC_GYM_CLIENT_VENVS``, else ``default``."""
     d = os.environ.get(VENVS_ENV, "").strip()
@@ -62,28 +103,35 @@ def venvs_dir(default: Path | None = None) -> Path:
     return default
 
 
-def mavproxy(root: Path) -> Path:
-    """``mavproxy.py`` of the MAVProxy environment under ``root``, made (``python -m
-    venv`` and pip, within ``INSTALL_TIMEOUT_S``) if it is not there yet."""
-    env = root / ("mavproxy-" + MAVPROXY_REQUIREMENT.split("==")[1])
-    exe = env / "bin" / "mavproxy.py"
+def _venv(root: Path, requirement: str, exe_name: str) -> Path:
+    """``bin/exe_name`` of the environment under ``root`` that has ``requirement``
+    (``name==version``), made (``python -m venv`` and pip, within ``INSTALL_TIMEOUT_S``)
+    if it is not there yet; ``ClientUnavailable`` when that fails."""
+    name, version = requirement.split("==")
+    env = root / f"{name.lower()}-{version}"
+    exe = env / "bin" / exe_name
     ready = env / "installed"
     if exe.exists() and ready.exists():
         return exe
     try:
         venv.EnvBuilder(with_pip=True, clear=True).create(env)
         r = subprocess.run(
-            [str(env / "bin" / "python"), "-m", "pip", "install", "--quiet",
-             MAVPROXY_REQUIREMENT],
+            [str(env / "bin" / "python"), "-m", "pip", "install", "--quiet", requirement],
             capture_output=True, text=True, timeout=INSTALL_TIMEOUT_S,
         )  # fmt: skip
     except (OSError, subprocess.SubprocessError) as e:
-        raise ClientUnavailable(f"could not make the MAVProxy environment in {env}: {e}") from e
+        raise ClientUnavailable(f"could not make the {name} environment in {env}: {e}") from e
     if r.returncode != 0 or not exe.exists():
         tail = (r.stderr or r.stdout).strip().splitlines()[-3:]
-        raise ClientUnavailable(f"pip install {MAVPROXY_REQUIREMENT} failed: {' | '.join(tail)}")
-    ready.write_text(MAVPROXY_REQUIREMENT + "\n")
+        raise ClientUnavailable(f"pip install {requirement} failed: {' | '.join(tail)}")
+    ready.write_text(requirement + "\n")
     return exe
+
+
+def mavproxy(root: Path) -> Path:
+    """``mavproxy.py`` of the MAVProxy environment under ``root``, made if it is not
+    there yet (:func:`_venv`)."""
+    return _venv(root, MAVPROXY_REQUIREMENT, "mavproxy.py")
 
 
 class Client:
@@ -171,6 +219,6 @@ def wait_output(client: Client, text: str, timeout: float) -> str:
 
 
 if __name__ == "__main__":
-    if sys.argv[1:] != ["mavproxy"]:
-        sys.exit("usage: python tests/mavlink/client_envs.py mavproxy")
-    print(mavproxy(venvs_dir()))
+    if sys.argv[1:] not in (["mavproxy"], ["mavsdk"]):
+        sys.exit("usage: python tests/mavlink/client_envs.py mavproxy|mavsdk")
+    print(mavproxy(venvs_dir()) if sys.argv[1] == "mavproxy" else mavsdk_legacy(venvs_dir()))

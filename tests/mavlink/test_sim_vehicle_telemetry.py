@@ -26,15 +26,19 @@ DEFAULT_STREAMS = {
 }  # fmt: skip
 
 
-def listen(g, sim, seconds):
-    """Message type -> count over ``seconds`` of the vehicle's time."""
-    done = sim_time_after(sim, seconds)
-    counts = {}
-    while not done():
+def listen_until(g, done):
+    """The message types received until ``done(types)`` holds (a generous deadline)."""
+    types = set()
+
+    def more():
         m = g.conn.recv_match(blocking=True, timeout=0.05)
         if m is not None:
-            counts[m.get_type()] = counts.get(m.get_type(), 0) + 1
-    return counts
+            g.seen.append(m)
+            types.add(m.get_type())
+        return done(types)
+
+    wait_until(more, interval=0.0, what="the streams")
+    return types
 
 
 def request(g, name, msg_id, cond=lambda m: True):
@@ -48,10 +52,10 @@ def request(g, name, msg_id, cond=lambda m: True):
 def test_default_streams_reach_a_listening_ground_station(make_sim, gcs, personality):
     sim = make_sim(personality, time_scale=FAST)
     g = gcs(sim)
-    counts = listen(g, sim, 3.0)
-    assert DEFAULT_STREAMS[personality] <= set(counts)
-    if personality == "px4":  # 15 Hz attitude, 1 Hz local position
-        assert counts["ATTITUDE"] > 5 * counts["LOCAL_POSITION_NED"]
+    listen_until(g, lambda types: DEFAULT_STREAMS[personality] <= types)
+    if personality == "px4":  # 15 Hz attitude, 1 Hz local position (the vehicle's time)
+        assert g.interval_s("ATTITUDE") == pytest.approx(1 / 15, abs=0.021)
+        assert g.interval_s("LOCAL_POSITION_NED", n=3) == pytest.approx(1.0, abs=0.021)
 
 
 def test_arducopter_streams_follow_their_sr0_parameters(make_sim, gcs):
@@ -59,11 +63,13 @@ def test_arducopter_streams_follow_their_sr0_parameters(make_sim, gcs):
     g = gcs(sim)
     g.mav.param_set_send(1, 1, b"SR0_EXTRA1", 0.0, 6)  # ATTITUDE off
     assert g.recv("PARAM_VALUE", cond=lambda m: m.param_id == "SR0_EXTRA1") is not None
-    listen(g, sim, 0.5)  # drain what was already under way
-    assert "ATTITUDE" not in listen(g, sim, 2.0)
+    off_ms = sim.t * 1000.0  # at or after the vehicle took it
+    # 2 s of the vehicle's time later (by the stamps of its position stream): no ATTITUDE
+    g.recv("GLOBAL_POSITION_INT", cond=lambda m: m.time_boot_ms > off_ms + 2000.0)
+    assert not [m for m in g.seen if m.get_type() == "ATTITUDE" and m.time_boot_ms > off_ms]
     g.mav.request_data_stream_send(1, 1, 10, 5, 1)  # EXTRA1 at 5 Hz, as ArduPilot: SR0_EXTRA1
     wait_until(lambda: sim.param("SR0_EXTRA1") == 5, what="SR0_EXTRA1 = 5")
-    assert 7 <= listen(g, sim, 2.0).get("ATTITUDE", 0) <= 13
+    assert g.interval_s("ATTITUDE") == pytest.approx(0.2, abs=0.021)
 
 
 def test_requested_messages_describe_the_vehicle(make_sim, gcs, personality):
@@ -129,8 +135,13 @@ def test_timesync_answers_requests_only(make_sim, gcs, personality):
     m = g.recv("TIMESYNC")
     assert m is not None and m.ts1 == 123456789
     assert abs(m.tc1 / 1e9 - sim.t) < 1.0  # the vehicle's boot time, ns
-    g.mav.timesync_send(5, 42)  # an answer, not a request
-    assert g.recv("TIMESYNC", timeout=0.3) is None
+    g.mav.timesync_send(5, 42)  # an answer, not a request: not answered
+    assert g.nothing_before(
+        "TIMESYNC",
+        lambda m: m.ts1 == 42,
+        probe=lambda: g.mav.timesync_send(0, 777),
+        answer=lambda m: m.get_type() == "TIMESYNC" and m.ts1 == 777,
+    )
 
 
 def test_mavftp_is_answered_with_a_nak(make_sim, gcs, personality):
@@ -155,7 +166,7 @@ def test_not_ready_after_boot(make_sim, gcs, personality):
     st = request(g, "SYS_STATUS", 1)
     assert not st.onboard_control_sensors_health & PREARM
     assert request(g, "GPS_RAW_INT", 24).fix_type < 3
-    wait_until(lambda: sim.t > 2.0, timeout=10.0, what="the end of the not-ready period")
+    wait_until(lambda: sim.t > 2.0, what="the end of the not-ready period")
     assert g.command(400, 1).result == 0 and sim.armed
     assert np.isfinite(sim.position_enu).all()
 
@@ -187,3 +198,52 @@ def test_px4_sys_status_has_no_fence_bit(make_sim, gcs):
     sim = make_sim("px4", time_scale=FAST)
     st = request(gcs(sim), "SYS_STATUS", 1)
     assert not st.onboard_control_sensors_present & (1 << 20)
+
+
+def test_arducopter_sends_quaternion_landed_state_and_home_when_asked(make_sim, gcs):
+    """As ArduCopter: ATTITUDE_QUATERNION, EXTENDED_SYS_STATE and HOME_POSITION are in
+    none of its streams; SET_MESSAGE_INTERVAL streams them (what MAVSDK's set_rate_*
+    sends)."""
+    sim = make_sim("arducopter", time_scale=FAST)
+    g = gcs(sim)
+    start_ms = sim.t * 1000.0
+    g.recv("GLOBAL_POSITION_INT", cond=lambda m: m.time_boot_ms > start_ms + 3000.0)
+    asked = {"ATTITUDE_QUATERNION", "EXTENDED_SYS_STATE", "HOME_POSITION"}
+    assert not asked & {m.get_type() for m in g.seen}  # 3 s of its streams without them
+    for msg_id in (31, 245, 242):
+        assert g.command(511, msg_id, 2e5).result == 0  # every 0.2 s
+    assert g.interval_s("ATTITUDE_QUATERNION") == pytest.approx(0.2, abs=0.021)
+    states = [g.recv("EXTENDED_SYS_STATE") for _ in range(3)]
+    assert all(m is not None and m.landed_state == 1 for m in states)
+    assert all(g.recv("HOME_POSITION") is not None for _ in range(3))
+
+
+@pytest.mark.parametrize("personality", ["arducopter", "px4"])
+def test_home_position_is_announced_when_home_is_set(make_sim, gcs, personality):
+    """HOME_POSITION comes unasked once there is a position after boot and again at
+    arming (as ArduPilot's AP_AHRS::set_home and PX4 announce a new home)."""
+    params = SimVehicleParams(not_ready_s=20.0)  # 1 s of wall time to set up
+    sim = make_sim(personality, time_scale=FAST, params=params, ready=False)
+    sim.position_valid = False  # no position yet: no home
+    g = gcs(sim)
+    wait_until(lambda: sim.t > params.not_ready_s, what="the end of the not-ready period")
+    if personality == "arducopter":  # PX4 streams it anyway: only ArduPilot's is unasked
+        assert g.nothing_before(
+            "HOME_POSITION", lambda m: True,
+            probe=lambda: g.mav.command_long_send(1, 1, 520, 0, 1, 0, 0, 0, 0, 0, 0),
+            answer=lambda m: m.get_type() == "COMMAND_ACK" and m.command == 520,
+        )  # fmt: skip
+    sim.position_valid = True
+    home = g.recv("HOME_POSITION")
+    assert home is not None and not any(c == 512 for c, _ in sim.commands)  # not asked
+    with sim._lock:
+        sim._pos[0, 0] = (1.0, 2.0, 0.0)  # moved while disarmed: home is where it arms
+    assert g.command(400, 1).result == 0
+    lat, lon, _ = sim.origin.to_geodetic((2.0, 1.0, 0.0))  # north, east
+
+    def there(m):
+        return m.get_type() == "HOME_POSITION" and m.latitude == round(lat * 1e7)
+
+    # sent before the ack (the ack's wait kept it) or after it
+    moved = next(filter(there, g.seen), None) or g.recv("HOME_POSITION", cond=there)
+    assert moved is not None and moved.longitude == round(lon * 1e7)
