@@ -29,6 +29,15 @@ def test_bad_arguments():
         SimVehicle(time_scale=0, start=False)
 
 
+def test_step_runs_in_simulated_time_only_without_the_thread(make_sim):
+    sim = SimVehicle(start=False)
+    sim.step(50)
+    assert sim.t == pytest.approx(50 * sim.p.physics_dt_s) and sim.error is None
+    running = make_sim()
+    with pytest.raises(RuntimeError, match="thread"):
+        running.step()
+
+
 @pytest.mark.parametrize(
     "personality, autopilot, custom_mode",
     [("arducopter", 3, 0), ("px4", 12, px4_custom_mode(3))],
