@@ -35,14 +35,6 @@ def test_reproduce_thesis_writes_its_report(tmp_path, capsys):
     assert "wrote" in capsys.readouterr().out
 
 
-def status(argv) -> int:
-    """``main``'s exit status, argparse's own refusals (SystemExit) included."""
-    try:
-        return main(argv)
-    except SystemExit as e:
-        return e.code
-
-
 @pytest.mark.parametrize("argv, msg", [
     (["demo", "--seed", "-1"], "--seed"), (["demo", "--seed", "1e3"], "--seed"),
     (["demo", "--seed", "4294967296"], "--seed"),
@@ -62,7 +54,7 @@ def status(argv) -> int:
 ])  # fmt: skip
 def test_bad_arguments_are_one_line_and_status_2(argv, msg, tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    assert status(argv + ["--quiet"]) == 2
+    assert main(argv + ["--quiet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith(f"iarc-gym {argv[0]}: error: ") and msg in err[0]
     assert list(tmp_path.iterdir()) == []  # nothing was written
@@ -71,5 +63,5 @@ def test_bad_arguments_are_one_line_and_status_2(argv, msg, tmp_path, capsys, mo
 def test_reproduce_thesis_refuses_an_out_that_is_a_file(tmp_path, capsys):
     blocker = tmp_path / "report"
     blocker.write_text("x")
-    assert status(["reproduce-thesis", "--out", str(blocker), "--quiet"]) == 2
+    assert main(["reproduce-thesis", "--out", str(blocker), "--quiet"]) == 2
     assert "is a file" in capsys.readouterr().err and blocker.read_text() == "x"

@@ -8,6 +8,7 @@ import json
 import pytest
 from extras import needs
 
+from iarc_gym.cli import main
 from iarc_gym.versus import load_policy, run_versus, summarize, write_results
 
 
@@ -112,28 +113,18 @@ def test_versus_checks_out_and_policies_before_playing(tmp_path, capsys):
     assert not (tmp_path / "v.json").exists()
 
 
-def status(argv) -> int:
-    """``main``'s exit status, argparse's own refusals (SystemExit) included."""
-    from iarc_gym.cli import main
-
-    try:
-        return main(argv)
-    except SystemExit as e:
-        return e.code
-
-
 def test_versus_plays_a_named_seed_set_or_a_range_and_says_which(tmp_path, capsys):
     args = ["versus", "--blue", "hover", "--red", "random", "--quiet"]
-    assert status(args + ["--seed-set", "7:2", "--out", str(tmp_path / "r")]) == 0
+    assert main(args + ["--seed-set", "7:2", "--out", str(tmp_path / "r")]) == 0
     data = json.loads((tmp_path / "r.json").read_text())
     assert [m["seed"] for m in data["matches"]] == [7, 8]  # COUNT matches of the range
     assert data["summary"]["seeds"]["name"] == "7:2"
     assert "on seed set 7:2 (a range): seeds 7 to 8" in capsys.readouterr().out
-    assert status(args + ["--seed-set", "eval", "--episodes", "1", "--out",
+    assert main(args + ["--seed-set", "eval", "--episodes", "1", "--out",
                           str(tmp_path / "e")]) == 0  # fmt: skip
     assert json.loads((tmp_path / "e.json").read_text())["matches"][0]["seed"] == 1_000_000
     assert "eval (the held-out evaluation set)" in capsys.readouterr().out
-    assert status(args + ["--seed", "3", "--episodes", "1", "--out", str(tmp_path / "s")]) == 0
+    assert main(args + ["--seed", "3", "--episodes", "1", "--out", str(tmp_path / "s")]) == 0
     assert json.loads((tmp_path / "s.json").read_text())["matches"][0]["seed"] == 3
     assert "--seed 3: seeds 3 to 3" in capsys.readouterr().out
 
@@ -152,7 +143,7 @@ def test_bad_versus_arguments_are_one_line_and_status_2(extra, msg, tmp_path, ca
                                                         monkeypatch):  # fmt: skip
     monkeypatch.chdir(tmp_path)
     argv = ["versus", "--blue", "hover", "--red", "hover", "--quiet"]
-    assert status(argv + extra) == 2
+    assert main(argv + extra) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("iarc-gym versus: error: ") and msg in err[0]
     assert list(tmp_path.iterdir()) == []  # no match was played, nothing written

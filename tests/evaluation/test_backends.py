@@ -36,14 +36,6 @@ def read(path):
         return list(csv.DictReader(f))
 
 
-def status(argv) -> int:
-    """``main``'s exit status, argparse's own refusals (SystemExit) included."""
-    try:
-        return main(argv)
-    except SystemExit as e:
-        return e.code
-
-
 def untimed(rows):
     return [{k: v for k, v in r.items() if k not in TIMED} for r in rows]
 
@@ -240,7 +232,7 @@ def test_backend_arguments_are_checked_before_anything_runs(tmp_path, capsys):
                        (["--backend", "processes", "--workers", "0"], "argument --workers"),
                        (["--ray-address", "h:1"], "--ray-address needs"),
                        (["--chunk-size", "0"], "argument --chunk-size")]:  # fmt: skip
-        assert status(["benchmark", "--policies", "hover", "--out", out, *extra]) == 2
+        assert main(["benchmark", "--policies", "hover", "--out", out, *extra]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and msg in err[0]
     assert not (tmp_path / "b").exists()

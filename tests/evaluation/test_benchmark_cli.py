@@ -188,14 +188,6 @@ def test_benchmark_on_the_macro_env_plays_the_same_arenas(tmp_path):
     )
 
 
-def status(argv) -> int:
-    """``main``'s exit status, argparse's own refusals (SystemExit) included."""
-    try:
-        return main(argv)
-    except SystemExit as e:
-        return e.code
-
-
 # --- every chunk carries its hash: a chunk that does not match is named and rerun ------
 
 MATCHES = ["benchmark", "--env", "mission7b_v0", "--policies", "hover,random", "--opponent",
@@ -338,9 +330,9 @@ def test_a_seed_range_runs_its_seeds_says_so_and_resumes(tmp_path, capsys):
     assert [r["seed"] for r in read(out / "episodes.csv")] == ["5", "6", "7", "8", "9"]
     assert all(p.read_bytes() == b for p, b in kept.items() if p.name != "000002-000002.csv")
     assert "seeds 5 to 9, 5 per policy" in capsys.readouterr().out
-    assert status(args[:4] + ["dev", "--quiet"] + args[5:]) == 2  # other seeds, same OUT
+    assert main(args[:4] + ["dev", "--quiet"] + args[5:]) == 2  # other seeds, same OUT
     assert "other settings" in capsys.readouterr().err
-    assert status(args + ["--episodes", "4"]) == 2
+    assert main(args + ["--episodes", "4"]) == 2
     assert "more than the 3 seeds" in capsys.readouterr().err
 
 
@@ -375,7 +367,7 @@ BAD = [
 def test_bad_benchmark_arguments_are_one_line_and_status_2(extra, msg, tmp_path, capsys):
     out = tmp_path / "b"
     argv = ["benchmark", "--policies", "hover", "--out", str(out), "--quiet"]
-    assert status(argv + extra) == 2
+    assert main(argv + extra) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("iarc-gym benchmark: error: ") and msg in err[0]
     assert not out.exists()
@@ -386,7 +378,7 @@ def test_out_must_name_a_folder(tmp_path, capsys, monkeypatch):
     blocker = tmp_path / "file"
     blocker.write_text("x")
     for out, msg in (("", "empty"), ("  ", "empty"), (str(blocker), "is a file")):
-        assert status(["benchmark", "--policies", "hover", "--out", out]) == 2
+        assert main(["benchmark", "--policies", "hover", "--out", out]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and msg in err[0]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]  # nothing written here

@@ -9,8 +9,8 @@ from iarc_gym.cli import main
 
 
 def usage_error(capsys, argv, *words):
-    """``argv`` exits with status 2 and one line on stderr naming ``words``; nothing on
-    stdout (nothing was started)."""
+    """``argv`` exits with status 2 and one line on stderr naming ``words`` (argparse's
+    own type checks and the commands' alike); nothing on stdout (nothing was started)."""
     assert main(argv) == 2
     out, err = capsys.readouterr()
     lines = err.strip().splitlines()
@@ -19,18 +19,6 @@ def usage_error(capsys, argv, *words):
     for w in words:
         assert w in lines[0], (w, lines[0])
     return lines[0]
-
-
-def argparse_error(capsys, argv, *words):
-    """The same for an argument argparse's own type check refuses (it exits)."""
-    with pytest.raises(SystemExit) as e:
-        main(argv)
-    assert e.value.code == 2
-    out, err = capsys.readouterr()
-    lines = err.strip().splitlines()
-    assert len(lines) == 1 and out == "", err
-    for w in words:
-        assert w in lines[0], (w, lines[0])
 
 
 SIM = ["sim-vehicle", "--listen", "--port", "0", "--duration", "0.1"]
@@ -57,7 +45,7 @@ SIM = ["sim-vehicle", "--listen", "--port", "0", "--duration", "0.1"]
     ],
 )
 def test_sim_vehicle_bad_arguments(capsys, args, words):
-    argparse_error(capsys, SIM + args, "sim-vehicle", *words)
+    usage_error(capsys, SIM + args, "sim-vehicle", *words)
 
 
 def test_sim_vehicle_port_0_needs_listen(capsys):
@@ -98,7 +86,7 @@ FLY = ["fly", "--connect", "udpin:127.0.0.1:14550", "--hil", "--allow-actuation"
     ],
 )
 def test_fly_bad_arguments(capsys, args, words):
-    argparse_error(capsys, FLY + args, "fly", *words)
+    usage_error(capsys, FLY + args, "fly", *words)
 
 
 def test_fly_needs_its_flags(capsys):

@@ -11,19 +11,10 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+from iarc_gym.cli import main
+
 pytest.importorskip("stable_baselines3")
 ROOT = Path(__file__).resolve().parents[2]
-
-
-def _cli(argv) -> int:
-    """``iarc-gym ARGV``'s exit status: main's return, or argparse's exit (it checks the
-    types of the arguments itself)."""
-    from iarc_gym.cli import main
-
-    try:
-        return main(argv)
-    except SystemExit as e:
-        return e.code
 
 
 def test_train_writes_a_model_its_card_checkpoints_and_a_curve(tmp_path):
@@ -98,7 +89,7 @@ def test_maskable_ppo_trains_the_macro_env(tmp_path):
 )
 def test_bad_arguments_end_with_one_line_and_exit_2(tmp_path, capsys, argv, msg):
 
-    assert _cli(["train", *argv, "--out", str(tmp_path / "x"), "--quiet"]) == 2
+    assert main(["train", *argv, "--out", str(tmp_path / "x"), "--quiet"]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("iarc-gym train: error:") and msg in err and "\n" not in err
 
@@ -109,7 +100,7 @@ def test_bad_output_folders_end_with_one_line_and_exit_2(tmp_path, capsys):
     f.write_text("not a folder")
     for out, msg in [(str(f), "is a file, not a folder"), (str(f / "x"), "is a file, so"),
                      ("", "must name a folder"), ("  ", "must name a folder")]:  # fmt: skip
-        assert _cli(["train", "--env", "iarc_gym/Intercept-v0", "--out", out, "--quiet"]) == 2
+        assert main(["train", "--env", "iarc_gym/Intercept-v0", "--out", out, "--quiet"]) == 2
         err = capsys.readouterr().err.strip()
         assert err.startswith("iarc-gym train: error: argument --out:") and msg in err, err
         assert "\n" not in err

@@ -6,10 +6,13 @@ from __future__ import annotations
 import csv
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 import pytest
 from extras import needs
@@ -23,15 +26,6 @@ def key(tmp_path, monkeypatch):
     """This user's key for the manifests of runs (iarc_gym.training.manifest), in the
     test's folder."""
     monkeypatch.setenv(M.KEY_ENV, str(tmp_path / "keys" / "run.key"))
-
-
-def _cli(argv) -> int:
-    """``iarc-gym ARGV``'s exit status: main's return, or argparse's exit (it checks the
-    types of the arguments itself)."""
-    try:
-        return main(argv)
-    except SystemExit as e:
-        return e.code
 
 
 HP = """
@@ -93,7 +87,7 @@ def test_bad_tune_counts_and_folders_end_with_one_line_and_exit_2(tmp_path, caps
     args = ["tune", "--env", "iarc_gym/Intercept-v0", *argv]
     if "--out" not in argv:
         args += ["--out", str(tmp_path / "t")]
-    assert _cli(args) == 2
+    assert main(args) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("iarc-gym tune: error:") and msg in err and "\n" not in err, err
     assert not (tmp_path / "t").exists()
@@ -104,7 +98,7 @@ def test_tune_refuses_an_output_that_is_a_file_and_a_tagged_or_coded_space(tmp_p
     f = tmp_path / "file"
     f.write_text("x")
     for out, msg in [(f, "is a file, not a folder"), (f / "t", "is a file, so")]:
-        assert _cli(["tune", "--env", "iarc_gym/Intercept-v0", "--out", str(out)]) == 2
+        assert main(["tune", "--env", "iarc_gym/Intercept-v0", "--out", str(out)]) == 2
         assert msg in capsys.readouterr().err
     marker = tmp_path / "ran"
     space = tmp_path / "space.yml"
@@ -117,7 +111,7 @@ def test_tune_refuses_an_output_that_is_a_file_and_a_tagged_or_coded_space(tmp_p
         ("learning_rate: {choice: [lin_3e-4, cos_1]}\n", "--space learning_rate: "),
     ]:  # fmt: skip
         space.write_text(text)
-        assert _cli(["tune", "--env", "iarc_gym/Intercept-v0", "--space", str(space),
+        assert main(["tune", "--env", "iarc_gym/Intercept-v0", "--space", str(space),
                      "--out", str(tmp_path / "t")]) == 2  # fmt: skip
         err = capsys.readouterr().err.strip()
         assert err.startswith(f"iarc-gym tune: error: {msg}") and "\n" not in err, err
@@ -266,3 +260,35 @@ def test_best_is_never_copied_from_an_unverified_checkpoint(tmp_path):
     assert (best / "model.zip").read_bytes() == b"model 1"
     with open(out / "results.csv", newline="") as f:
         assert [r["trial"] for r in csv.DictReader(f)] == ["0", "1"]  # the table keeps both
+
+
+def test_tune_runs_with_an_empty_home(tmp_path):
+    """On a machine where Ray never ran: no ``~/.ray/auth_token`` (docs/scaling.md)."""
+    needs("ray")
+    needs("stable_baselines3")
+    home = Path(tempfile.mkdtemp(prefix="home"))  # not pytest's: Ray's socket paths are short
+    raytmp = Path(tempfile.mkdtemp(prefix="ray"))
+    hp = tmp_path / "hp.yml"
+    hp.write_text(HP)
+    out = tmp_path / "t"
+    try:
+        env = {k: v for k, v in os.environ.items() if not k.startswith("RAY_")}
+        env.update(HOME=str(home), RAY_TMPDIR=str(raytmp), RAY_USAGE_STATS_ENABLED="0")
+        args = "tune --env iarc_gym/Intercept-v0 --samples 1 --steps 64 --evals 1 --grace 1"
+        args = [*args.split(), "--eval-episodes", "1", "--quiet"]
+        args += ["--hyperparams", str(hp), "--out", str(out)]
+        done = subprocess.run(
+            [sys.executable, "-m", "iarc_gym.cli", *args],
+            env=env,
+            text=True,
+            capture_output=True,
+            timeout=900,
+        )
+    finally:
+        shutil.rmtree(home, ignore_errors=True)
+        shutil.rmtree(raytmp, ignore_errors=True)
+    assert done.returncode == 0, done.stderr[-3000:]
+    with open(out / "results.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 1 and int(rows[0]["steps"]) == 64
+    assert (out / "best" / "model.zip").is_file()
