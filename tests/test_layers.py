@@ -15,7 +15,8 @@ import pytest
 PKG = Path(__file__).resolve().parents[1] / "iarc_gym"
 
 LAYERS = [
-    {"_jit", "rules", "layout", "checks", "seeds"},
+    {"_jit", "rules", "layout", "checks"},
+    {"seeds"},
     {"sim", "vehicle"},
     {"guidance"},
     {"planning"},

@@ -515,6 +515,12 @@ _LOCAL_NODES: list = []
 """The local Ray heads :func:`start_local_ray` started and :func:`disconnect_ray` stops."""
 
 
+_LOCAL_CONFIG = {"worker_niceness": 0}
+"""Ray's settings for the local head: its workers run at the driver's priority. Ray
+starts them at niceness 15 (below the raylet's), so on a machine with other work they
+got a sliver of a core, where the processes backend's workers get a fair share."""
+
+
 def start_local_ray(cpus: int) -> None:
     """Start a Ray of ``cpus`` CPUs on this machine and connect this process to it, as
     ``ray.init(num_cpus=cpus)`` does, less two services that a fixed one-machine Ray
@@ -535,9 +541,9 @@ def start_local_ray(cpus: int) -> None:
         from ray._private.parameter import RayParams
 
         params = RayParams(num_cpus=cpus, include_dashboard=False, no_monitor=True,
-                           include_log_monitor=False)  # fmt: skip
+                           include_log_monitor=False, _system_config=_LOCAL_CONFIG)  # fmt: skip
     except (ImportError, AttributeError, TypeError):
-        ray.init(num_cpus=cpus, include_dashboard=False, **_DRIVER)
+        ray.init(num_cpus=cpus, include_dashboard=False, _system_config=_LOCAL_CONFIG, **_DRIVER)
         return
     _ensure_auth_token()
     node = Node(params, head=True, shutdown_at_exit=False, spawn_reaper=True,

@@ -244,6 +244,10 @@ def _restore(tune, path: Path, trainable):
     return tune.Tuner.restore(str(path), trainable, _resume_config=how)
 
 
+class NoResults(RuntimeError):
+    """A search that ended with no trial's result (interrupted, or every trial failed)."""
+
+
 def _write_results(grid, out: Path, search: dict[str, Any]) -> Path:
     """``results.csv``, ``results.md`` and ``best/`` from Tune's result grid; ``best/`` is
     the best finished trial whose checkpoint the manifest vouches for
@@ -266,7 +270,10 @@ def _write_results(grid, out: Path, search: dict[str, Any]) -> Path:
             "_finished": finished,
         })  # fmt: skip
     if not rows:
-        raise RuntimeError(f"no trial reported a result; see {out / 'trials'}")
+        raise NoResults(
+            f"no trial reported a result (see {out / 'trials'}); the same "
+            "command resumes the search"
+        )
     rows.sort(key=lambda x: (not x["_finished"], -x["last_return"]))
     fields = [k for k in rows[0] if not k.startswith("_")]
     with (out / "results.csv").open("w", newline="") as f:
@@ -297,7 +304,7 @@ def _write_results(grid, out: Path, search: dict[str, Any]) -> Path:
 
     best = next((r for r in rows if r["_finished"] and vouched(r)), None)
     if best is None:
-        raise RuntimeError("no trial finished; raise --samples, --grace or --steps")
+        raise NoResults("no trial finished; raise --samples, --grace or --steps")
     ckpt = best["_result"].checkpoint
     dest = out / "best"
     shutil.rmtree(dest, ignore_errors=True)
@@ -398,7 +405,7 @@ def cmd_tune(args) -> int:
                                 trust=args.trust_model)  # fmt: skip
     except ValueError as e:
         raise UsageError(" ".join(str(e).split())) from None
-    except ConnectionError as e:
+    except (ConnectionError, NoResults) as e:
         print(f"iarc-gym tune: error: {e}", file=sys.stderr)
         return 1
     out = best.parent

@@ -462,3 +462,10 @@ def test_a_ray_without_the_node_api_gets_a_plain_ray_init(monkeypatch):
     backends.start_local_ray(3)
     assert len(calls) == 1 and calls[0]["num_cpus"] == 3 and not calls[0]["log_to_driver"]
     assert backends._LOCAL_NODES == heads  # no head of its own to stop
+
+
+def test_the_local_rays_workers_run_at_the_drivers_priority(ray_session):
+    """Ray's default starts workers at niceness 15, which a machine with other work
+    starves; the local head's run at the driver's (docs/scaling.md)."""
+    niceness = ray_session.remote(num_cpus=1)(lambda: os.nice(0))
+    assert ray_session.get(niceness.remote(), timeout=600) == os.nice(0)
