@@ -65,10 +65,15 @@ class Observation:
         obs_format: ``"flat"`` (a Box) or ``"dict"`` (a Dict of the layout's fields).
         obs_mode: ``"truth"``, ``"perception"`` or ``"camera"`` (:data:`OBS_MODES`).
         camera_size, perception, degradations: perception options (not with "truth").
+        bind: let a task that offers ``bind_observation(out)`` write the true
+            observations into this object's buffer while it steps (one agent; not with
+            "camera"); the face that asks must not change the state between a step and
+            :meth:`get`.
     """
 
     def __init__(self, task, obs_format: str = "flat", obs_mode: str = "truth",
-                 camera_size=None, perception=None, degradations=None) -> None:  # fmt: skip
+                 camera_size=None, perception=None, degradations=None,
+                 bind: bool = True) -> None:  # fmt: skip
         if obs_format not in OBS_FORMATS:
             raise ValueError(f"obs_format must be one of {OBS_FORMATS}, got {obs_format!r}")
         if obs_mode not in OBS_MODES:
@@ -97,6 +102,9 @@ class Observation:
         self._truth = np.zeros(shape, np.float32)
         self._pobs = np.zeros((a, b, self.layout.size), np.float32)
         self._fast = obs_mode == "truth" and obs_format == "flat" and a == 1
+        binder = getattr(task, "bind_observation", None) if bind else None
+        self._bound = bool(binder is not None and obs_mode != "camera" and a == 1
+                           and binder(self._truth))  # fmt: skip
 
     def reset(self, mask: np.ndarray) -> None:
         """Forget the tracks of the worlds in ``mask`` (they start a new episode)."""
@@ -111,7 +119,7 @@ class Observation:
         task, a = self.task, self.task.n_agents
         if self.mode == "camera":
             return [np.stack([v.image(i) for i in range(task.n_worlds)]) for v in self.views]
-        truth = task.observe(self._truth)
+        truth = self._truth if self._bound else task.observe(self._truth)
         truth = truth[None] if a == 1 else truth
         if self.mode == "perception":
             dt = np.broadcast_to(np.asarray(dt, np.float64), (task.n_worlds,))
@@ -129,7 +137,7 @@ class Observation:
     def first(self, dt) -> Any:
         """Agent 0's observation of world 0 (the single env's): a new array or dict."""
         if self._fast:
-            return self.task.observe(self._truth)[0].copy()
+            return (self._truth if self._bound else self.task.observe(self._truth))[0].copy()
         return row(self.get(dt)[0], 0)
 
 
@@ -187,7 +195,9 @@ class _Face:
             raise ValueError(f"render_mode must be None or one of {modes}, got {render_mode!r}")
         self.render_mode = render_mode
         self.render_size = check_int("render_size", face.pop("render_size"), 16, 4096)
-        self.obs = Observation(task, **{k: face[k] for k in _OBS_KWARGS})
+        # a face whose step hook changes the state (the real vehicle's) observes after it
+        bind = getattr(type(self), "_on_step", TaskEnv._on_step) is TaskEnv._on_step
+        self.obs = Observation(task, **{k: face[k] for k in _OBS_KWARGS}, bind=bind)
         self.obs_format, self.obs_mode = self.obs.format, self.obs.mode
         self.layout = self.obs.layout
         self.perception = self.obs.views[0] if self.obs.views else None

@@ -18,11 +18,14 @@ from gymnasium import spaces
 from ..checks import check_actions, check_dt, check_number
 from ..rules import MissionRules, get_rules
 from ..sim import World
+from ..sim.world import PARALLEL_THRESHOLD
 from ..vehicle import UAVModel, make_uav_model
+from . import kernels
 from .faces import TaskEnv, TaskVectorEnv
 from .obs import (
     KERNEL_FIELDS,
     OBS_FRAMES,
+    POS_BOUND,
     fill_mission_obs,
     fill_perception_targets,
     fill_relative_obs,
@@ -53,6 +56,9 @@ ended by a fault is never worth more than any way hovering could end it."""
 
 DEFAULT_SHAPING = {"fault": 1.0, "forfeit": 1.0, "progress": 1.0}
 """The weights ``shaping=True`` selects."""
+
+SCORE_SCALE = 1e-3
+"""Reward per point of the referee's score (+2 for a target herded, -1 for one lost)."""
 
 SHAPING_GAMMA = 1.0
 """Discount of the potential-based ``progress`` term unless ``shaping_gamma`` is given: 1
@@ -192,6 +198,20 @@ class Mission7Batch(SeededWorlds):
         self.reward_shaping = np.zeros((b, k))
         # without shaping the reward is the score term itself
         self._reward = np.zeros((b, k)) if self.shaping else self.reward_score
+        # the fused step (envs/kernels.py) writes the rewards, the info and the bound
+        # observation of every world in the same call as the world's step
+        self._info_f = np.zeros((k, b, len(kernels.INFO_FLOAT)))
+        self._info_i = np.zeros((k, b, len(kernels.INFO_INT)), np.int64)
+        self._tk = (self._cmd, self._prev_score, self._prev_faults, self._prev_touches,
+                    self._phi, self.reward_score, self.reward_shaping, self._reward,
+                    self._info_f, self._info_i)  # fmt: skip
+        self._tp = kernels.task_params(self.rules, self.uav, self.shaping, self.shaping_gamma,
+                                       SCORE_SCALE, POS_BOUND)  # fmt: skip
+        self._veh, self._x8rec = kernels.vehicle_params(self.uav, self.dt)
+        self._fused = kernels.fused_step(b >= PARALLEL_THRESHOLD)
+        self._obs_k = -1  # no bound observation buffer
+        self._obs_out = np.zeros((1, 1), np.float32)
+        self._obs_off = np.zeros(len(KERNEL_FIELDS), np.int64)
 
     @property
     def n_worlds(self) -> int:
@@ -210,12 +230,22 @@ class Mission7Batch(SeededWorlds):
             mask = np.ones(self.n_worlds, np.bool_)
         self.world.reset(mask, rngs=self.rngs)
         self.uav.reset(mask, s.uav_pos, s.uav_vel, s.uav_extra)
-        self._prev_score[mask] = s.score[mask]
-        self._prev_faults[mask] = s.uav_faults[mask]
-        self._prev_touches[mask] = s.uav_touches[mask]
-        self._phi[mask] = self._potential()[mask]
-        self.reward_score[mask] = 0.0
-        self.reward_shaping[mask] = 0.0
+        kernels.after_reset(np.asarray(mask, np.bool_), self.world.packed, self._tk, self._tp,
+                            self._obs_k, self._obs_off, self._obs_out)  # fmt: skip
+
+    def bind_observation(self, out: np.ndarray) -> bool:
+        """Have every later :meth:`step` and :meth:`reset` write UAV 0's observations of
+        every world into ``out`` ((B, layout.size) float32, C-contiguous), in the same
+        compiled call as the world's step; fills it now. False (nothing bound) where the
+        task cannot: the relative frame, or K > 1. The face that binds a buffer reads it
+        instead of calling :meth:`observe`, and must not change the state in between."""
+        ok = (self.obs_frame == "goal" and self._k == 1 and isinstance(out, np.ndarray)
+              and out.dtype == np.float32 and out.shape == (self._b, self.layout.size)
+              and out.flags.c_contiguous and out.flags.writeable)  # fmt: skip
+        if ok:
+            self._obs_out, self._obs_off, self._obs_k = out, self._offsets, 0
+            self.observe(out)
+        return ok
 
     def set_actions(self, actions) -> None:
         """Check ``actions`` ((B, 3), or (B, K, 3) with K > 1; world-frame velocity
@@ -230,63 +260,36 @@ class Mission7Batch(SeededWorlds):
 
     def step(self, active: np.ndarray | None = None) -> None:
         """Advance the worlds in ``active`` (all whose run has not ended when ``None``) by
-        ``dt`` with the commands of the last :meth:`set_actions`; updates the rewards.
-        The other worlds are left unchanged. (The world does not advance a world whose run
-        has ended; the faces never pass one.)"""
+        ``dt`` with the commands of the last :meth:`set_actions`; updates the rewards
+        (docs/rewards.md), the info and a bound observation (:meth:`bind_observation`),
+        all in one compiled call (:mod:`iarc_gym.envs.kernels`). The other worlds are
+        left unchanged. (The world does not advance a world whose run has ended; the faces
+        never pass one.) ``ValueError`` if ``active`` is not a (B,) bool array."""
         s = self.state
         if active is None:
             active = ~self.world.done
-        self.uav.step(s.uav_pos, s.uav_vel, s.uav_extra, self._cmd, s.uav_floor, active, self.dt)
-        self.world.step(self.dt, active)
-        self._rewards(active)
+        elif not (type(active) is np.ndarray and active.dtype == np.bool_
+                  and active.shape == (self._b,)):  # fmt: skip
+            active = np.asarray(active)
+            raise ValueError(f"active must be a ({self._b},) bool array, got shape "
+                             f"{active.shape} dtype {active.dtype}")  # fmt: skip
+        if self._veh[0] == kernels.VEHICLE_OTHER:
+            self.uav.step(s.uav_pos, s.uav_vel, s.uav_extra, self._cmd, s.uav_floor, active,
+                          self.dt)  # fmt: skip
+        self._fused(self._veh, self._x8rec, active, self.dt, self.world.uav_radius,
+                    self.world.params, self.world.packed, s.uav_extra, self._tk, self._tp,
+                    self._obs_k, self._obs_off, self._obs_out)  # fmt: skip
 
     def _potential(self) -> np.ndarray:
-        """(B, S) phi of the potential-based terms (:data:`SHAPING_TERMS`): ``progress``
-        x the mean over targets of their y (their exit position once out of play) toward
-        side s's green line over the half size, less ``proximity`` x the distance from
-        UAV s to the nearest target in play over the arena size; 0 where the run has
-        terminated."""
+        """(B, S) phi of the potential-based terms (:data:`SHAPING_TERMS`) in the state as
+        it is: ``progress`` x the mean over targets of their y (their exit position once
+        out of play) toward side s's green line over the half size, less ``proximity`` x
+        the distance from UAV s to the nearest target in play over the arena size; 0 where
+        the run has terminated (:func:`~iarc_gym.envs.kernels.potential`)."""
         s = self.state
-        w, wp = self.shaping.get("progress", 0.0), self.shaping.get("proximity", 0.0)
-        y = s.target_pos[:, :, 1].mean(axis=1) / self.rules.half_size
-        phi = np.zeros((self._b, max(self._k, 1)))
-        for side in range(phi.shape[1]):
-            phi[:, side] = w * (y if side == 0 else -y)
-            if wp and side < self._k:
-                d = np.hypot(s.target_pos[:, :, 0] - s.uav_pos[:, side, None, 0],
-                             s.target_pos[:, :, 1] - s.uav_pos[:, side, None, 1])  # fmt: skip
-                d = np.where(s.target_in_play, d, np.inf).min(axis=1)
-                phi[:, side] -= wp * np.where(np.isfinite(d), d, 0.0) / self.rules.arena_size
-        phi[s.terminated] = 0.0
-        return phi
-
-    def _rewards(self, active: np.ndarray) -> None:
-        """The score change / 1000 and the terms of :data:`SHAPING_TERMS` in use."""
-        s, k = self.state, self._k
-        np.multiply(s.score[:, :k] - self._prev_score[:, :k], 1e-3, out=self.reward_score)
-        self._prev_score[:] = s.score
-        shaping = self.reward_shaping
-        if self.shaping:
-            shaping[:] = 0.0
-            w = self.shaping
-            new_faults = s.uav_faults - self._prev_faults
-            if w.get("fault"):
-                shaping -= w["fault"] * new_faults
-            if w.get("forfeit"):
-                # the side whose fault ended the run forfeits the targets in play
-                left = s.target_in_play.sum(axis=1) * (-self.rules.points_other * 1e-3)
-                ended = s.terminated[:, None] & (new_faults > 0)
-                shaping -= w["forfeit"] * np.where(ended, left[:, None], 0.0)
-            if w.get("progress") or w.get("proximity"):
-                phi = self._potential()
-                shaping += (self.shaping_gamma * phi - self._phi)[:, :k]
-                self._phi[active] = phi[active]
-            if w.get("touch"):
-                shaping += w["touch"] * (s.uav_touches - self._prev_touches)
-            shaping[~active] = 0.0
-            self._prev_faults[:] = s.uav_faults
-            self._prev_touches[:] = s.uav_touches
-            np.add(self.reward_score, shaping, out=self._reward)
+        out = np.zeros((self._b, max(self._k, 1)))
+        return kernels.potentials(s.target_pos, s.uav_pos, s.target_in_play, s.terminated,
+                                  self._tp, out)  # fmt: skip
 
     def observe(self, out: np.ndarray | None = None, k: int = 0,
                 side: int | None = None) -> np.ndarray:  # fmt: skip
@@ -311,37 +314,29 @@ class Mission7Batch(SeededWorlds):
         return self.state.truncated
 
     def info_arrays(self, agent: int = 0) -> dict[str, np.ndarray]:
-        """Per-world info of UAV ``agent``'s side as (B,) arrays (Mission7a-v0's Info)."""
-        s, k = self.state, agent
+        """Per-world info of UAV ``agent``'s side as (B,) arrays (Mission7a-v0's Info), as
+        the last step or reset left it (new arrays)."""
+        f, i = self._info_f[agent], self._info_i[agent]
         return {
-            "score": s.score[:, k].copy(),
-            "herded": s.herded[:, k].copy(),
-            "lost": s.lost[:, k].copy(),
-            "faults": s.uav_faults[:, k].copy(),
-            "touches": s.uav_touches[:, k].copy(),
-            "blocks": s.uav_blocks[:, k].copy(),
-            "time": s.time.copy(),
-            "reward_score": self.reward_score[:, k].copy(),
-            "reward_shaping": self.reward_shaping[:, k].copy(),
-            "is_success": s.herded[:, k] >= self.rules.success_herded,
+            "score": f[:, 0].copy(),
+            "herded": i[:, 0].astype(np.int32),
+            "lost": i[:, 1].astype(np.int32),
+            "faults": i[:, 2].astype(np.int32),
+            "touches": i[:, 3].astype(np.int32),
+            "blocks": i[:, 4].astype(np.int32),
+            "time": f[:, 1].copy(),
+            "reward_score": f[:, 2].copy(),
+            "reward_shaping": f[:, 3].copy(),
+            "is_success": i[:, 5].astype(np.bool_),
         }
 
     def info(self, index: int = 0, agent: int = 0) -> dict[str, Any]:
         """World ``index``'s :meth:`info_arrays` as Python scalars."""
-        s, b, k = self.state, index, agent
-        herded = int(s.herded[b, k])
-        return {
-            "score": float(s.score[b, k]),
-            "herded": herded,
-            "lost": int(s.lost[b, k]),
-            "faults": int(s.uav_faults[b, k]),
-            "touches": int(s.uav_touches[b, k]),
-            "blocks": int(s.uav_blocks[b, k]),
-            "time": float(s.time[b]),
-            "reward_score": float(self.reward_score[b, k]),
-            "reward_shaping": float(self.reward_shaping[b, k]),
-            "is_success": herded >= self.rules.success_herded,
-        }
+        f = self._info_f[agent, index].tolist()
+        herded, lost, faults, touches, blocks, success = self._info_i[agent, index].tolist()
+        return {"score": f[0], "herded": herded, "lost": lost, "faults": faults,
+                "touches": touches, "blocks": blocks, "time": f[1], "reward_score": f[2],
+                "reward_shaping": f[3], "is_success": success != 0}  # fmt: skip
 
     def world_state(self, index: int = 0) -> dict[str, Any]:
         return world_state_dict(self, index)

@@ -20,7 +20,7 @@ from ..sim import TargetMode
 
 __all__ = ["OBS_FRAMES", "relative_layout", "relative_order", "fill_relative_obs", "POS_BOUND",
            "mission7a_layout", "opponent_fields", "fill_mission_obs", "fill_perception_targets",
-           "KERNEL_FIELDS"]  # fmt: skip
+           "KERNEL_FIELDS", "fill_goal_obs"]  # fmt: skip
 
 POS_BOUND = 2.0
 """Bound of normalised positions and velocities (values are clipped to it)."""
@@ -80,46 +80,57 @@ def _clip(v, b):
     return max(-b, min(b, v))
 
 
-def _fill_batch(k, side, off, out, time, tpos, tdir, tmode, trev, in_play, opos, upos, uvel,
-                half, ceiling, vmax_xy, vmax_z, rev_period, time_limit, bound):  # fmt: skip
-    """Write UAV k's observation of every world into ``out`` (B, size), in side's frame;
-    ``off`` holds the offsets of :data:`KERNEL_FIELDS` in the layout."""
+@njit(cache=True, inline="always")
+def fill_goal_obs(i, k, side, off, out, time, tpos, tdir, tmode, trev, in_play, opos, upos,
+                  uvel, half, ceiling, vmax_xy, vmax_z, rev_period, time_limit, bound):  # fmt: skip
+    """Write UAV k's observation of world i into ``out[i]``, in side's goal-oriented frame
+    (:func:`mission7a_layout`; the module docstring gives the scales); ``off`` holds the
+    offsets of :data:`KERNEL_FIELDS` in the layout."""
     b = bound
     sg = -1.0 if side == 1 else 1.0
     n = tpos.shape[1]
     m = opos.shape[1]
     p_upos, p_uvel, p_pos, p_head, p_play, p_mode, p_rev, p_obs, p_time = (
         off[0], off[1], off[2], off[3], off[4], off[5], off[6], off[7], off[8])  # fmt: skip
+    out[i, p_upos] = _clip(sg * upos[i, k, 0] / half, b)
+    out[i, p_upos + 1] = _clip(sg * upos[i, k, 1] / half, b)
+    out[i, p_upos + 2] = _clip(upos[i, k, 2] / ceiling, b)
+    out[i, p_uvel] = _clip(sg * uvel[i, k, 0] / vmax_xy, b)
+    out[i, p_uvel + 1] = _clip(sg * uvel[i, k, 1] / vmax_xy, b)
+    out[i, p_uvel + 2] = _clip(uvel[i, k, 2] / vmax_z, b)
+    for j in range(n):
+        for q in range(4):
+            out[i, p_mode + 4 * j + q] = 0.0
+        if in_play[i, j]:
+            out[i, p_pos + 2 * j] = _clip(sg * tpos[i, j, 0] / half, b)
+            out[i, p_pos + 2 * j + 1] = _clip(sg * tpos[i, j, 1] / half, b)
+            out[i, p_head + 2 * j] = sg * tdir[i, j, 0]
+            out[i, p_head + 2 * j + 1] = sg * tdir[i, j, 1]
+            out[i, p_play + j] = 1.0
+            out[i, p_mode + 4 * j + tmode[i, j]] = 1.0
+            left = (rev_period - trev[i, j]) / rev_period
+            out[i, p_rev + j] = max(0.0, min(1.0, left))
+        else:
+            out[i, p_pos + 2 * j] = 0.0
+            out[i, p_pos + 2 * j + 1] = 0.0
+            out[i, p_head + 2 * j] = 0.0
+            out[i, p_head + 2 * j + 1] = 0.0
+            out[i, p_play + j] = 0.0
+            out[i, p_rev + j] = 0.0
+    for o in range(m):
+        out[i, p_obs + 2 * o] = _clip(sg * opos[i, o, 0] / half, b)
+        out[i, p_obs + 2 * o + 1] = _clip(sg * opos[i, o, 1] / half, b)
+    out[i, p_time] = max(0.0, min(1.0, (time_limit - time[i]) / time_limit))
+
+
+def _fill_batch(k, side, off, out, time, tpos, tdir, tmode, trev, in_play, opos, upos, uvel,
+                half, ceiling, vmax_xy, vmax_z, rev_period, time_limit, bound):  # fmt: skip
+    """Write UAV k's observation of every world into ``out`` (B, size), in side's frame
+    (:func:`fill_goal_obs`)."""
     for i in prange(out.shape[0]):
-        out[i, p_upos] = _clip(sg * upos[i, k, 0] / half, b)
-        out[i, p_upos + 1] = _clip(sg * upos[i, k, 1] / half, b)
-        out[i, p_upos + 2] = _clip(upos[i, k, 2] / ceiling, b)
-        out[i, p_uvel] = _clip(sg * uvel[i, k, 0] / vmax_xy, b)
-        out[i, p_uvel + 1] = _clip(sg * uvel[i, k, 1] / vmax_xy, b)
-        out[i, p_uvel + 2] = _clip(uvel[i, k, 2] / vmax_z, b)
-        for j in range(n):
-            for q in range(4):
-                out[i, p_mode + 4 * j + q] = 0.0
-            if in_play[i, j]:
-                out[i, p_pos + 2 * j] = _clip(sg * tpos[i, j, 0] / half, b)
-                out[i, p_pos + 2 * j + 1] = _clip(sg * tpos[i, j, 1] / half, b)
-                out[i, p_head + 2 * j] = sg * tdir[i, j, 0]
-                out[i, p_head + 2 * j + 1] = sg * tdir[i, j, 1]
-                out[i, p_play + j] = 1.0
-                out[i, p_mode + 4 * j + tmode[i, j]] = 1.0
-                left = (rev_period - trev[i, j]) / rev_period
-                out[i, p_rev + j] = max(0.0, min(1.0, left))
-            else:
-                out[i, p_pos + 2 * j] = 0.0
-                out[i, p_pos + 2 * j + 1] = 0.0
-                out[i, p_head + 2 * j] = 0.0
-                out[i, p_head + 2 * j + 1] = 0.0
-                out[i, p_play + j] = 0.0
-                out[i, p_rev + j] = 0.0
-        for o in range(m):
-            out[i, p_obs + 2 * o] = _clip(sg * opos[i, o, 0] / half, b)
-            out[i, p_obs + 2 * o + 1] = _clip(sg * opos[i, o, 1] / half, b)
-        out[i, p_time] = max(0.0, min(1.0, (time_limit - time[i]) / time_limit))
+        fill_goal_obs(i, k, side, off, out, time, tpos, tdir, tmode, trev, in_play, opos,
+                      upos, uvel, half, ceiling, vmax_xy, vmax_z, rev_period, time_limit,
+                      bound)  # fmt: skip
 
 
 _fill_serial, _fill_parallel = serial_and_parallel(_fill_batch)

@@ -43,13 +43,15 @@ PARALLEL_THRESHOLD = 16
 # The world arrays a step reads and writes, in the order the kernels unpack them: every
 # WorldState field but the vehicle model's own ``uav_extra``, in declaration order. Each
 # kernel unpacks them into locals named exactly as the fields (tests/sim/test_world_step.py
-# checks both unpack statements against this tuple).
+# checks every unpack statement against this tuple).
 STEP_FIELDS = tuple(f.name for f in dataclasses.fields(WorldState) if f.name != "uav_extra")
 
 
-def _step_batch(dt, uav_radius, params, active, st):
-    """Advance by dt seconds every world b of the packed state ``st`` (STEP_FIELDS) with
-    ``active[b]`` set whose run has not ended (the order of the module docstring)."""
+@njit(cache=True, inline="always")
+def step_world(b, dt, uav_radius, p, st):
+    """Advance world b of the packed state ``st`` (STEP_FIELDS) by dt seconds, in the
+    order of the module docstring (the caller skips worlds whose run has ended); ``p``
+    is the rules' kernel record (``MissionRules.kernel_params()[0]``)."""
     (time, rng_key, target_pos, target_heading, target_dir, target_mode,
      target_maneuver_left, target_turn_rate, target_noise_elapsed, target_reverse_elapsed,
      target_noise_count, target_in_play, target_exit_edge, target_exit_time, obstacle_pos,
@@ -63,40 +65,51 @@ def _step_batch(dt, uav_radius, params, active, st):
     tnoise, trev, tcount = target_noise_elapsed, target_reverse_elapsed, target_noise_count
     in_play, opos, upos = target_in_play, obstacle_pos, uav_pos
     n = tpos.shape[1]
+    key = rng_key[b]
+    for j in range(n):
+        if in_play[b, j]:
+            advance_target(b, j, tpos, theading, tdir, tmode, tleft, trate, tnoise, trev,
+                           tcount, key, dt, p)  # fmt: skip
+    for o in range(opos.shape[1]):
+        advance_obstacle(b, o, opos, obstacle_heading, obstacle_stopped, dt, p)
+    judge_uav_faults(b, upos, opos, pole_height, uav_obstacle_latch, uav_ceiling_latch,
+                     uav_uav_latch, uav_outside_time, uav_faults, uav_fault_flags, uav_radius,
+                     dt, p)  # fmt: skip
+    separate(b, tpos, in_play, opos, upos, uav_radius, p)
+    bumpers(b, tpos, theading, tdir, tmode, tleft, trate, in_play, opos, obstacle_heading,
+            obstacle_stopped, upos, uav_blocks, uav_radius, p)  # fmt: skip
+    top_touches(b, tpos, theading, tdir, tmode, tleft, trate, in_play, upos, uav_touch_latch,
+                uav_touches, uav_radius, p)  # fmt: skip
+    time[b] += dt
+    exits(b, tpos, in_play, target_exit_edge, target_exit_time, edge_exits, herded, lost,
+          score, time[b], p)  # fmt: skip
+    any_in_play = False
+    for j in range(n):
+        if in_play[b, j]:
+            any_in_play = True
+            break
+    fault_end = False
+    for k in range(upos.shape[1]):
+        if uav_faults[b, k] >= p.max_faults:
+            fault_end = True
+    terminated[b] = fault_end or not any_in_play
+    truncated[b] = (not terminated[b]) and time[b] >= p.time_limit - EVENT_EPS
+    surface_below(b, upos, tpos, in_play, uav_floor, uav_radius, p)
+
+
+def _step_batch(dt, uav_radius, params, active, st):
+    """Advance by dt seconds every world b of the packed state ``st`` (STEP_FIELDS) with
+    ``active[b]`` set whose run has not ended (:func:`step_world`)."""
+    (time, rng_key, target_pos, target_heading, target_dir, target_mode,
+     target_maneuver_left, target_turn_rate, target_noise_elapsed, target_reverse_elapsed,
+     target_noise_count, target_in_play, target_exit_edge, target_exit_time, obstacle_pos,
+     obstacle_heading, obstacle_stopped, pole_height, uav_pos, uav_vel, uav_floor,
+     uav_touch_latch, uav_obstacle_latch, uav_ceiling_latch, uav_uav_latch, uav_outside_time,
+     uav_faults, uav_fault_flags, uav_touches, uav_blocks, edge_exits, herded, lost, score,
+     terminated, truncated) = st  # fmt: skip
     for b in prange(time.shape[0]):
-        if not active[b] or terminated[b] or truncated[b]:
-            continue
-        p = params[0]
-        key = rng_key[b]
-        for j in range(n):
-            if in_play[b, j]:
-                advance_target(b, j, tpos, theading, tdir, tmode, tleft, trate, tnoise, trev,
-                               tcount, key, dt, p)  # fmt: skip
-        for o in range(opos.shape[1]):
-            advance_obstacle(b, o, opos, obstacle_heading, obstacle_stopped, dt, p)
-        judge_uav_faults(b, upos, opos, pole_height, uav_obstacle_latch, uav_ceiling_latch,
-                         uav_uav_latch, uav_outside_time, uav_faults, uav_fault_flags, uav_radius,
-                         dt, p)  # fmt: skip
-        separate(b, tpos, in_play, opos, upos, uav_radius, p)
-        bumpers(b, tpos, theading, tdir, tmode, tleft, trate, in_play, opos, obstacle_heading,
-                obstacle_stopped, upos, uav_blocks, uav_radius, p)  # fmt: skip
-        top_touches(b, tpos, theading, tdir, tmode, tleft, trate, in_play, upos, uav_touch_latch,
-                    uav_touches, uav_radius, p)  # fmt: skip
-        time[b] += dt
-        exits(b, tpos, in_play, target_exit_edge, target_exit_time, edge_exits, herded, lost,
-              score, time[b], p)  # fmt: skip
-        any_in_play = False
-        for j in range(n):
-            if in_play[b, j]:
-                any_in_play = True
-                break
-        fault_end = False
-        for k in range(upos.shape[1]):
-            if uav_faults[b, k] >= p.max_faults:
-                fault_end = True
-        terminated[b] = fault_end or not any_in_play
-        truncated[b] = (not terminated[b]) and time[b] >= p.time_limit - EVENT_EPS
-        surface_below(b, upos, tpos, in_play, uav_floor, uav_radius, p)
+        if active[b] and not terminated[b] and not truncated[b]:
+            step_world(b, dt, uav_radius, params[0], st)
 
 
 _step_serial, _step_parallel = serial_and_parallel(_step_batch)

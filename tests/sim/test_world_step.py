@@ -93,7 +93,7 @@ def unpacked_names(fn):
     return [elt.id for elt in target.elts]
 
 
-@pytest.mark.parametrize("kernel", ["_step_batch", "_reset_worlds"])
+@pytest.mark.parametrize("kernel", ["step_world", "_step_batch", "_reset_worlds"])
 def test_kernels_unpack_the_packed_state_in_step_fields_order(kernel):
     assert unpacked_names(getattr(world_module, kernel)) == list(STEP_FIELDS)
 

@@ -1,0 +1,322 @@
+"""The fused step of Mission 7 (Mission7a-v0, and each side of Mission 7b): one compiled
+call per env step moves the UAVs, steps the world, and writes the rewards, the
+observation and the info of every world.
+
+Each part is a per-world function (world ``b`` of the batch) called under ``prange``
+over worlds, so one source serves a batch of one and a batch of thousands
+(:func:`~iarc_gym._jit.serial_and_parallel`), bit for bit:
+
+1. the vehicle model (:mod:`iarc_gym.vehicle`: the kinematic lag or the X8 plant and
+   controller) in the worlds of the ``active`` mask;
+2. the world (:func:`iarc_gym.sim.world.step_world`), where the run has not ended;
+3. the rewards of every side (docs/rewards.md): the score change over 1000 and the
+   shaping terms ``fault``, ``forfeit``, ``progress`` and ``proximity`` (potential-based,
+   :func:`potential`) and ``touch``;
+4. UAV 0's goal-frame observation (:func:`~iarc_gym.envs.obs.fill_goal_obs`) into the
+   buffer a face has bound (``obs_k`` = 0; -1: none);
+5. the info of every UAV (:func:`fill_info`).
+
+The numbers come from the rules' kernel record and the task's record
+(:func:`task_params`), never from literals here. A world outside ``active`` is left as it
+is, its shaping is 0, and its observation and info are written again unchanged.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from .._jit import serial_and_parallel
+from ..sim.world import step_world
+from ..vehicle.kinematic import KinematicUAV
+from ..vehicle.kinematic import _step_one as kinematic_step_one
+from ..vehicle.x8 import _VELOCITY as X8_VELOCITY
+from ..vehicle.x8 import X8Model, X8Params
+from ..vehicle.x8 import _advance_one as x8_advance_one
+from .obs import fill_goal_obs
+
+__all__ = ["VEHICLE_OTHER", "VEHICLE_KINEMATIC", "VEHICLE_X8", "INFO_FLOAT", "INFO_INT",
+           "task_params", "vehicle_params", "potential", "fill_info", "fused_step",
+           "after_reset", "potentials"]  # fmt: skip
+
+VEHICLE_OTHER, VEHICLE_KINEMATIC, VEHICLE_X8 = -1, 0, 1
+"""Which vehicle model the fused step runs: another model moves the UAVs itself first."""
+
+INFO_FLOAT = ("score", "time", "reward_score", "reward_shaping")
+"""The float columns of the info buffer (K, B, 4) float64, in order."""
+INFO_INT = ("herded", "lost", "faults", "touches", "blocks", "is_success")
+"""The integer columns of the info buffer (K, B, 6) int64, in order (is_success 0/1)."""
+
+_TASK_FIELDS = ("score_scale", "shaping", "potential", "w_fault", "w_forfeit", "w_progress",
+                "w_proximity", "w_touch", "gamma", "forfeit_points", "half_size", "arena_size",
+                "ceiling", "vmax_xy", "vmax_z", "reverse_period", "time_limit", "obs_bound",
+                "success_herded")  # fmt: skip
+
+
+def task_params(rules, uav_model, weights: dict, gamma: float, score_scale: float,
+                obs_bound: float) -> np.ndarray:  # fmt: skip
+    """The task's numbers as a one-element numpy record for the kernels: the reward
+    ``score_scale`` (reward per point), the shaping weights (0 for a term not in use) and
+    ``gamma``, the forfeit per target in play (-points_other x score_scale), and the
+    scales of the observation (docs/rewards.md; :mod:`iarc_gym.envs.obs`)."""
+    w = {k: float(weights.get(k, 0.0)) for k in ("fault", "forfeit", "progress", "proximity",
+                                                 "touch")}  # fmt: skip
+    values = dict(
+        score_scale=score_scale, shaping=1.0 if weights else 0.0,
+        potential=1.0 if (w["progress"] or w["proximity"]) else 0.0,
+        w_fault=w["fault"], w_forfeit=w["forfeit"], w_progress=w["progress"],
+        w_proximity=w["proximity"], w_touch=w["touch"], gamma=gamma,
+        forfeit_points=-rules.points_other * score_scale, half_size=rules.half_size,
+        arena_size=rules.arena_size, ceiling=rules.ceiling, vmax_xy=uav_model.max_speed_xy,
+        vmax_z=uav_model.max_speed_z, reverse_period=rules.reverse_period,
+        time_limit=rules.time_limit, obs_bound=obs_bound,
+        success_herded=rules.success_herded,
+    )  # fmt: skip
+    rec = np.zeros(1, np.dtype([(k, np.float64) for k in _TASK_FIELDS]))
+    for k in _TASK_FIELDS:
+        rec[0][k] = float(values[k])
+    return rec
+
+
+_X8_DEFAULT_RECORD: np.ndarray | None = None
+
+
+def vehicle_params(uav_model, dt: float) -> tuple[tuple, np.ndarray]:
+    """(veh, x8_record) for the fused step: veh = (kind, kinematic decay exp(-dt / tau),
+    its velocity change bounds per step (m/s), X8 substeps, substep s, motor-lag factor)
+    (:mod:`iarc_gym.vehicle.kinematic`, :mod:`iarc_gym.vehicle.x8`); a model of another
+    type is ``VEHICLE_OTHER`` (it moves the UAVs before the kernel)."""
+    global _X8_DEFAULT_RECORD
+    if _X8_DEFAULT_RECORD is None:  # the record type the kernel is compiled for
+        _X8_DEFAULT_RECORD = X8Params().record()
+    if type(uav_model) is KinematicUAV:
+        p = uav_model.params
+        veh = (VEHICLE_KINEMATIC, math.exp(-dt / p.tau), p.max_accel_xy * dt,
+               p.max_accel_z * dt, 1, 0.0, 0.0)  # fmt: skip
+        return veh, _X8_DEFAULT_RECORD
+    if type(uav_model) is X8Model:
+        n, h, decay = uav_model.substeps(dt)
+        return (VEHICLE_X8, 0.0, 0.0, 0.0, n, h, decay), uav_model._rec
+    return (VEHICLE_OTHER, 0.0, 0.0, 0.0, 1, 0.0, 0.0), _X8_DEFAULT_RECORD
+
+
+@njit(cache=True, inline="always")
+def _numpy_sum_y(b, tpos):
+    """sum_j tpos[b, j, 1] in numpy's order (pairwise: eight partial sums, then the rest;
+    n <= 128), so that the potential equals ``target_pos[:, :, 1].mean(axis=1)``'s."""
+    n = tpos.shape[1]
+    if n < 8:
+        s = 0.0
+        for j in range(n):
+            s += tpos[b, j, 1]
+        return s
+    r0, r1, r2, r3 = tpos[b, 0, 1], tpos[b, 1, 1], tpos[b, 2, 1], tpos[b, 3, 1]
+    r4, r5, r6, r7 = tpos[b, 4, 1], tpos[b, 5, 1], tpos[b, 6, 1], tpos[b, 7, 1]
+    j = 8
+    while j < n - n % 8:
+        r0 += tpos[b, j, 1]
+        r1 += tpos[b, j + 1, 1]
+        r2 += tpos[b, j + 2, 1]
+        r3 += tpos[b, j + 3, 1]
+        r4 += tpos[b, j + 4, 1]
+        r5 += tpos[b, j + 5, 1]
+        r6 += tpos[b, j + 6, 1]
+        r7 += tpos[b, j + 7, 1]
+        j += 8
+    s = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while j < n:
+        s += tpos[b, j, 1]
+        j += 1
+    return s
+
+
+@njit(cache=True, inline="always")
+def potential(b, side, tpos, upos, in_play, terminated, tp):
+    """phi of side ``side`` in world b (docs/rewards.md, potential-based terms):
+    ``w_progress`` x the mean target y (toward the side's green line) over the half
+    size, less ``w_proximity`` x UAV side's distance to the nearest target in play over
+    the arena size (0 with none in play); 0 once the run has terminated."""
+    if terminated[b]:
+        return 0.0
+    y = _numpy_sum_y(b, tpos) / tpos.shape[1] / tp.half_size
+    phi = tp.w_progress * (y if side == 0 else -y)
+    if tp.w_proximity != 0.0 and side < upos.shape[1]:
+        d = np.inf
+        for j in range(tpos.shape[1]):
+            if in_play[b, j]:
+                dj = math.hypot(tpos[b, j, 0] - upos[b, side, 0], tpos[b, j, 1] - upos[b, side, 1])
+                if dj < d:
+                    d = dj
+        phi -= tp.w_proximity * (d if np.isfinite(d) else 0.0) / tp.arena_size
+    return phi
+
+
+@njit(cache=True, inline="always")
+def _rewards(b, active, tpos, upos, in_play, faults, touches, score, terminated, prev_score,
+             prev_faults, prev_touches, phi_prev, reward_score, reward_shaping, reward,
+             tp):  # fmt: skip
+    """World b's rewards of every UAV (docs/rewards.md): ``reward_score`` (the score
+    change x score_scale), ``reward_shaping`` (the terms in use, in their order; 0 where
+    the world was not active) and their sum ``reward``; then the previous-step values."""
+    k_uavs = upos.shape[1]
+    for k in range(k_uavs):
+        reward_score[b, k] = (score[b, k] - prev_score[b, k]) * tp.score_scale
+    for s in range(score.shape[1]):
+        prev_score[b, s] = score[b, s]
+    if tp.shaping == 0.0:
+        return
+    left = 0.0
+    if tp.w_forfeit != 0.0:
+        count = 0
+        for j in range(tpos.shape[1]):
+            if in_play[b, j]:
+                count += 1
+        left = count * tp.forfeit_points
+    for s in range(phi_prev.shape[1]):
+        if tp.potential != 0.0:
+            phi = potential(b, s, tpos, upos, in_play, terminated, tp)
+        else:
+            phi = 0.0
+        if s < k_uavs:
+            new_faults = faults[b, s] - prev_faults[b, s]
+            sh = 0.0
+            if tp.w_fault != 0.0:
+                sh -= tp.w_fault * new_faults
+            if tp.w_forfeit != 0.0:
+                sh -= tp.w_forfeit * (left if (terminated[b] and new_faults > 0) else 0.0)
+            if tp.potential != 0.0:
+                sh += tp.gamma * phi - phi_prev[b, s]
+            if tp.w_touch != 0.0:
+                sh += tp.w_touch * (touches[b, s] - prev_touches[b, s])
+            if not active:
+                sh = 0.0
+            reward_shaping[b, s] = sh
+            reward[b, s] = reward_score[b, s] + sh
+            prev_faults[b, s] = faults[b, s]
+            prev_touches[b, s] = touches[b, s]
+        if tp.potential != 0.0 and active:
+            phi_prev[b, s] = phi
+
+
+@njit(cache=True, inline="always")
+def fill_info(b, k, herded, lost, faults, touches, blocks, score, time, reward_score,
+              reward_shaping, info_f, info_i, tp):  # fmt: skip
+    """UAV k's info of world b into the info buffers (:data:`INFO_FLOAT`,
+    :data:`INFO_INT`; Mission7a-v0's Info)."""
+    info_f[k, b, 0] = score[b, k]
+    info_f[k, b, 1] = time[b]
+    info_f[k, b, 2] = reward_score[b, k]
+    info_f[k, b, 3] = reward_shaping[b, k]
+    info_i[k, b, 0] = herded[b, k]
+    info_i[k, b, 1] = lost[b, k]
+    info_i[k, b, 2] = faults[b, k]
+    info_i[k, b, 3] = touches[b, k]
+    info_i[k, b, 4] = blocks[b, k]
+    info_i[k, b, 5] = 1 if herded[b, k] >= tp.success_herded else 0
+
+
+@njit(cache=True, inline="always")
+def _observe_and_info(b, time, tpos, tdir, tmode, trev, in_play, opos, upos, uvel, herded, lost,
+                      faults, touches, blocks, score, reward_score, reward_shaping, info_f,
+                      info_i, tp, obs_k, off, obs):  # fmt: skip
+    """World b's bound observation (UAV obs_k's, its own frame; none when obs_k < 0) and
+    the info of every UAV."""
+    if obs_k >= 0:
+        fill_goal_obs(b, obs_k, obs_k, off, obs, time, tpos, tdir, tmode, trev, in_play, opos,
+                      upos, uvel, tp.half_size, tp.ceiling, tp.vmax_xy, tp.vmax_z,
+                      tp.reverse_period, tp.time_limit, tp.obs_bound)  # fmt: skip
+    for k in range(upos.shape[1]):
+        fill_info(b, k, herded, lost, faults, touches, blocks, score, time, reward_score,
+                  reward_shaping, info_f, info_i, tp)  # fmt: skip
+
+
+def _fused_batch(veh, x8rec, active, dt, uav_radius, params, st, extra, tk, tp, obs_k, off,
+                 obs):  # fmt: skip
+    """One env step of every world (module docstring): ``veh`` and ``x8rec`` from
+    :func:`vehicle_params`, ``params`` the rules' kernel record, ``st`` the packed world
+    state (``World.packed``), ``extra`` its ``uav_extra``, ``tk`` the task's arrays
+    (commands, previous values, rewards, info buffers), ``tp`` :func:`task_params`."""
+    (time, rng_key, target_pos, target_heading, target_dir, target_mode,
+     target_maneuver_left, target_turn_rate, target_noise_elapsed, target_reverse_elapsed,
+     target_noise_count, target_in_play, target_exit_edge, target_exit_time, obstacle_pos,
+     obstacle_heading, obstacle_stopped, pole_height, uav_pos, uav_vel, uav_floor,
+     uav_touch_latch, uav_obstacle_latch, uav_ceiling_latch, uav_uav_latch, uav_outside_time,
+     uav_faults, uav_fault_flags, uav_touches, uav_blocks, edge_exits, herded, lost, score,
+     terminated, truncated) = st  # fmt: skip
+    (cmd, prev_score, prev_faults, prev_touches, phi_prev, reward_score, reward_shaping, reward,
+     info_f, info_i) = tk  # fmt: skip
+    kind, decay, dv_xy, dv_z, n_sub, h, x8_decay = veh
+    for b in prange(time.shape[0]):
+        p = tp[0]  # (records are read inside the loop: numba's parallel lowering wants it)
+        act = active[b]
+        if act:
+            if kind == 0:
+                for k in range(uav_pos.shape[1]):
+                    kinematic_step_one(b, k, uav_pos, uav_vel, cmd, uav_floor, dt, decay, dv_xy,
+                                       dv_z)  # fmt: skip
+            elif kind == 1:
+                P = x8rec[0]
+                for k in range(uav_pos.shape[1]):
+                    x8_advance_one(b, k, uav_pos, uav_vel, extra, cmd, X8_VELOCITY, uav_floor, P,
+                                   n_sub, h, x8_decay)  # fmt: skip
+            if not terminated[b] and not truncated[b]:
+                step_world(b, dt, uav_radius, params[0], st)
+        _rewards(b, act, target_pos, uav_pos, target_in_play, uav_faults, uav_touches, score,
+                 terminated, prev_score, prev_faults, prev_touches, phi_prev, reward_score,
+                 reward_shaping, reward, p)  # fmt: skip
+        _observe_and_info(b, time, target_pos, target_dir, target_mode, target_reverse_elapsed,
+                          target_in_play, obstacle_pos, uav_pos, uav_vel, herded, lost,
+                          uav_faults, uav_touches, uav_blocks, score, reward_score,
+                          reward_shaping, info_f, info_i, p, obs_k, off, obs)  # fmt: skip
+
+
+_fused_serial, _fused_parallel = serial_and_parallel(_fused_batch)
+
+
+def fused_step(parallel: bool):
+    """The fused step kernel, serial or with a thread per core (same results)."""
+    return _fused_parallel if parallel else _fused_serial
+
+
+@njit(cache=True)
+def after_reset(mask, st, tk, tp, obs_k, off, obs):
+    """For the worlds in ``mask``, just reset: the previous-step values (score, faults,
+    touches, phi) from the new state, rewards 0, and the bound observation and the info
+    written (what :meth:`Mission7Batch.reset` does after the world's reset)."""
+    (time, rng_key, target_pos, target_heading, target_dir, target_mode,
+     target_maneuver_left, target_turn_rate, target_noise_elapsed, target_reverse_elapsed,
+     target_noise_count, target_in_play, target_exit_edge, target_exit_time, obstacle_pos,
+     obstacle_heading, obstacle_stopped, pole_height, uav_pos, uav_vel, uav_floor,
+     uav_touch_latch, uav_obstacle_latch, uav_ceiling_latch, uav_uav_latch, uav_outside_time,
+     uav_faults, uav_fault_flags, uav_touches, uav_blocks, edge_exits, herded, lost, score,
+     terminated, truncated) = st  # fmt: skip
+    (cmd, prev_score, prev_faults, prev_touches, phi_prev, reward_score, reward_shaping, reward,
+     info_f, info_i) = tk  # fmt: skip
+    p = tp[0]
+    for b in range(time.shape[0]):
+        if not mask[b]:
+            continue
+        for s in range(score.shape[1]):
+            prev_score[b, s] = score[b, s]
+            phi_prev[b, s] = potential(b, s, target_pos, uav_pos, target_in_play, terminated, p)
+        for k in range(uav_pos.shape[1]):
+            prev_faults[b, k] = uav_faults[b, k]
+            prev_touches[b, k] = uav_touches[b, k]
+            reward_score[b, k] = 0.0
+            reward_shaping[b, k] = 0.0
+        _observe_and_info(b, time, target_pos, target_dir, target_mode, target_reverse_elapsed,
+                          target_in_play, obstacle_pos, uav_pos, uav_vel, herded, lost,
+                          uav_faults, uav_touches, uav_blocks, score, reward_score,
+                          reward_shaping, info_f, info_i, p, obs_k, off, obs)  # fmt: skip
+
+
+@njit(cache=True)
+def potentials(target_pos, uav_pos, target_in_play, terminated, tp, out):
+    """:func:`potential` of every world and side into ``out`` (B, S)."""
+    p = tp[0]
+    for b in range(out.shape[0]):
+        for s in range(out.shape[1]):
+            out[b, s] = potential(b, s, target_pos, uav_pos, target_in_play, terminated, p)
+    return out
