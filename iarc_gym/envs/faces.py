@@ -38,6 +38,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from ..checks import (
+    check_actions,
     check_int,
     check_kwargs,
     check_mask,
@@ -231,6 +232,11 @@ class TaskEnv(_Face, gym.Env):
         self.action_space = self.task.action_space
         self._all = np.ones(1, np.bool_)
         self._ended = False
+        # per-step lookups done once: the task's scalar info (the fast path), a Box
+        # action's check (check_space_actions' own for a Box, without the dispatch)
+        self._task_info = getattr(self.task, "info", None)
+        space = self.action_space
+        self._box_shape = space.shape if type(space) is gym.spaces.Box else None
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         check_seed(seed)
@@ -249,14 +255,18 @@ class TaskEnv(_Face, gym.Env):
             raise RuntimeError("call reset() before step()")
         if self._ended:
             raise RuntimeError("the episode has ended; call reset()")
-        a = check_space_actions(action, self.action_space)
-        self.task.set_actions(a[None])  # the task checks the values
-        self.task.step(self._all)
+        task = self.task
+        if self._box_shape is not None:
+            a = check_actions(action, self._box_shape, finite=False)
+        else:
+            a = check_space_actions(action, self.action_space)
+        task.set_actions(a[None])  # the task checks the values
+        task.step(self._all)
         self._on_step()
-        te = bool(self.task.terminated()[0]) or self._halted()
-        tr = bool(self.task.truncated()[0]) and not te
+        te = bool(task.terminated()[0]) or self._halted()
+        tr = bool(task.truncated()[0]) and not te
         self._ended = te or tr
-        return self.obs.first(self.dt), float(self.task.rewards()[0]), te, tr, self._info()
+        return self.obs.first(self.dt), float(task.rewards()[0]), te, tr, self._info()
 
     # hooks for faces that add to the task (the MAVLink env flies a real vehicle)
     def _on_reset(self) -> None:
@@ -270,7 +280,7 @@ class TaskEnv(_Face, gym.Env):
         return False
 
     def _info(self) -> dict[str, Any]:
-        info = getattr(self.task, "info", None)
+        info = self._task_info
         return info(0) if info is not None else info_row(self.task.info_arrays(), 0)
 
     def render(self):

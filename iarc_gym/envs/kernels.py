@@ -26,7 +26,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit, prange, types
+from numba.experimental import structref
 
 from .._jit import serial_and_parallel
 from ..sim.world import step_world
@@ -39,7 +40,7 @@ from .obs import fill_goal_obs
 
 __all__ = ["VEHICLE_OTHER", "VEHICLE_KINEMATIC", "VEHICLE_X8", "INFO_FLOAT", "INFO_INT",
            "task_params", "vehicle_params", "potential", "fill_info", "fused_step",
-           "after_reset", "potentials"]  # fmt: skip
+           "after_reset", "potentials", "StepArgs", "new_step_args"]  # fmt: skip
 
 VEHICLE_OTHER, VEHICLE_KINEMATIC, VEHICLE_X8 = -1, 0, 1
 """Which vehicle model the fused step runs: another model moves the UAVs itself first."""
@@ -232,12 +233,42 @@ def _observe_and_info(b, time, tpos, tdir, tmode, trev, in_play, opos, upos, uve
                   reward_shaping, info_f, info_i, tp)  # fmt: skip
 
 
-def _fused_batch(veh, x8rec, active, dt, uav_radius, params, st, extra, tk, tp, obs_k, off,
-                 obs):  # fmt: skip
-    """One env step of every world (module docstring): ``veh`` and ``x8rec`` from
-    :func:`vehicle_params`, ``params`` the rules' kernel record, ``st`` the packed world
-    state (``World.packed``), ``extra`` its ``uav_extra``, ``tk`` the task's arrays
-    (commands, previous values, rewards, info buffers), ``tp`` :func:`task_params`."""
+@structref.register
+class StepArgsType(types.StructRef):
+    """The numba type of :class:`StepArgs`."""
+
+    def preprocess_fields(self, fields):
+        return tuple((name, types.unliteral(t)) for name, t in fields)
+
+
+class StepArgs(structref.StructRefProxy):
+    """Everything the fused step reads but ``active``, held once per task: passing one
+    object costs a fraction of a microsecond, where the 50 arrays it holds would cost
+    about 4 us per call to hand over one by one (:func:`new_step_args`)."""
+
+
+_STEP_ARGS = ("a_veh", "a_x8rec", "a_dt", "a_uav_radius", "a_params", "a_world", "a_extra",
+              "a_task", "a_tp", "a_obs_k", "a_off", "a_obs")  # fmt: skip
+structref.define_proxy(StepArgs, StepArgsType, list(_STEP_ARGS))
+
+
+@njit(cache=True)
+def new_step_args(veh, x8rec, dt, uav_radius, params, st, extra, tk, tp, obs_k, off, obs):
+    """A :class:`StepArgs` of the arguments of :func:`_fused_batch` (built compiled and
+    cached, so that no constructor is compiled in each process)."""
+    return StepArgs(veh, x8rec, dt, uav_radius, params, st, extra, tk, tp, obs_k, off, obs)
+
+
+def _fused_batch(args, active):
+    """One env step of every world (module docstring). ``args`` (:class:`StepArgs`):
+    ``veh`` and ``x8rec`` from :func:`vehicle_params`, ``params`` the rules' kernel
+    record, ``world`` the packed world state (``World.packed``), ``extra`` its
+    ``uav_extra``, ``task`` the task's arrays (commands, previous values, rewards, info
+    buffers), ``tp`` :func:`task_params`, the bound observation (``obs_k``, field offsets,
+    buffer)."""
+    veh, x8rec, dt, uav_radius = args.a_veh, args.a_x8rec, args.a_dt, args.a_uav_radius
+    params, st, extra, tk, tp = args.a_params, args.a_world, args.a_extra, args.a_task, args.a_tp
+    obs_k, off, obs = args.a_obs_k, args.a_off, args.a_obs
     (time, rng_key, target_pos, target_heading, target_dir, target_mode,
      target_maneuver_left, target_turn_rate, target_noise_elapsed, target_reverse_elapsed,
      target_noise_count, target_in_play, target_exit_edge, target_exit_time, obstacle_pos,

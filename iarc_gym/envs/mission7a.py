@@ -212,6 +212,27 @@ class Mission7Batch(SeededWorlds):
         self._obs_k = -1  # no bound observation buffer
         self._obs_out = np.zeros((1, 1), np.float32)
         self._obs_off = np.zeros(len(KERNEL_FIELDS), np.int64)
+        self._pack_args()
+
+    def _pack_args(self) -> None:
+        """The fused step's arguments but ``active`` (all fixed arrays), in one object."""
+        w = self.world
+        self._args = kernels.new_step_args(self._veh, self._x8rec, self.dt, w.uav_radius,
+                                           w.params, w.packed, self.state.uav_extra, self._tk,
+                                           self._tp, self._obs_k, self._obs_off,
+                                           self._obs_out)  # fmt: skip
+        self._action_shape = (self._b, 3) if self._k == 1 else (self._b, self._k, 3)
+        self._actions_3d = (self._b, self._k, 3)
+
+    def __getstate__(self) -> dict:
+        # the compiled step's argument object does not pickle: it is rebuilt from the arrays
+        state = dict(self.__dict__)
+        del state["_args"]
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._pack_args()
 
     @property
     def n_worlds(self) -> int:
@@ -244,6 +265,7 @@ class Mission7Batch(SeededWorlds):
               and out.flags.c_contiguous and out.flags.writeable)  # fmt: skip
         if ok:
             self._obs_out, self._obs_off, self._obs_k = out, self._offsets, 0
+            self._pack_args()
             self.observe(out)
         return ok
 
@@ -254,9 +276,11 @@ class Mission7Batch(SeededWorlds):
         ``ValueError`` for any other shape or NaN/inf; nothing is changed then. Finite
         values outside [-1, 1] are clipped.
         """
-        b, k = self.n_worlds, self.n_uavs
-        a = check_actions(actions, (b, 3) if k == 1 else (b, k, 3), finite=False)
-        self.uav.command_from_action(a.reshape(b, k, 3), out=self._cmd)  # NaN/inf: ValueError
+        a = actions
+        if not (type(a) is np.ndarray and a.dtype == np.float64 and a.shape == self._action_shape):
+            a = check_actions(actions, self._action_shape, finite=False)
+        # (a float64 array of that shape is what the check would return: the faces' own)
+        self.uav.command_from_action(a.reshape(self._actions_3d), out=self._cmd)  # NaN: ValueError
 
     def step(self, active: np.ndarray | None = None) -> None:
         """Advance the worlds in ``active`` (all whose run has not ended when ``None``) by
@@ -265,7 +289,6 @@ class Mission7Batch(SeededWorlds):
         all in one compiled call (:mod:`iarc_gym.envs.kernels`). The other worlds are
         left unchanged. (The world does not advance a world whose run has ended; the faces
         never pass one.) ``ValueError`` if ``active`` is not a (B,) bool array."""
-        s = self.state
         if active is None:
             active = ~self.world.done
         elif not (type(active) is np.ndarray and active.dtype == np.bool_
@@ -274,11 +297,10 @@ class Mission7Batch(SeededWorlds):
             raise ValueError(f"active must be a ({self._b},) bool array, got shape "
                              f"{active.shape} dtype {active.dtype}")  # fmt: skip
         if self._veh[0] == kernels.VEHICLE_OTHER:
+            s = self.state
             self.uav.step(s.uav_pos, s.uav_vel, s.uav_extra, self._cmd, s.uav_floor, active,
                           self.dt)  # fmt: skip
-        self._fused(self._veh, self._x8rec, active, self.dt, self.world.uav_radius,
-                    self.world.params, self.world.packed, s.uav_extra, self._tk, self._tp,
-                    self._obs_k, self._obs_off, self._obs_out)  # fmt: skip
+        self._fused(self._args, active)
 
     def _potential(self) -> np.ndarray:
         """(B, S) phi of the potential-based terms (:data:`SHAPING_TERMS`) in the state as

@@ -288,3 +288,20 @@ def test_active_must_be_a_bool_mask_and_nothing_moves_otherwise():
         with pytest.raises(ValueError, match="active must be a"):
             batch.step(bad)
     assert np.array_equal(batch.state.uav_pos, before) and batch.state.time.max() == 0.0
+
+
+def test_a_pickled_or_copied_env_steps_on_its_own_arrays():
+    """The fused step's argument object is rebuilt from the copy's arrays: the copy goes
+    on exactly as the original, and stepping it leaves the original alone."""
+    import copy
+    import pickle
+
+    env = Mission7aEnv(shaping=ALL_TERMS)
+    env.reset(seed=4)
+    for clone in (pickle.loads(pickle.dumps(env)), copy.deepcopy(env)):
+        before = env.task.state.uav_pos.copy()
+        a = np.array([0.5, -0.2, 0.3], np.float32)
+        got = clone.step(a)
+        assert np.array_equal(env.task.state.uav_pos, before)
+        same(got, env.step(a), "copy")
+        env.reset(seed=4)
