@@ -2,6 +2,7 @@
 
     python scripts/bench_env.py                 # speed and memory, with anchors
     python scripts/bench_env.py --uav-model x8  # every row with the X8 model
+    python scripts/bench_env.py --repeat 3      # each row 3 times: median and range
     python scripts/bench_env.py --exits         # exits per 10-minute run with no UAV
 
 Speed mode: steps per second of Mission7a-v0 through ``gym.make`` (random actions, resets
@@ -9,9 +10,12 @@ included), of the native vector env at 1, 64, 1024 and 4096 worlds (env-steps pe
 second), and of Mission 7b matches (1 and 1024 at once, both UAVs acting; match-steps per
 second), each in a fresh process whose peak resident memory is reported; two more rows
 (single env and the largest vector env) use the other UAV model (``x8`` by default).
-Where installed, the same run measures the anchors of ``docs/ecosystem.md`` ("Reference
-speeds": mpe2 simple_tag, VMAS simple_tag on the CPU, Gymnasium CartPole-v1) and prints
-the ratios.
+The limit probe ("bare tick") runs the vehicle's and the world's kernels alone on the
+largest batch (no env: no rewards, observations, infos or checks; ended worlds reset), the
+most the vector env could reach. Where installed, the same run measures the anchors of
+``docs/ecosystem.md`` ("Reference speeds": mpe2 simple_tag, VMAS simple_tag on the CPU,
+Gymnasium CartPole-v1) and prints the ratios. ``--repeat N`` runs every row N times and
+prints the median and the range (the machine's load average is printed with them).
 
 Exits mode: the mean number of targets that leave through the green line and through
 the other edges in a 10-minute run with no UAV, over ``--seeds`` seeded worlds per preset.
@@ -117,6 +121,35 @@ def case_matches(args) -> dict:
     return {"steps_per_s": n * args.n / el, "rss_mb": _rss_mb(), "base_rss_mb": base}
 
 
+def case_tick(args) -> dict:
+    from iarc_gym.sim import World
+    from iarc_gym.vehicle import make_uav_model
+
+    n, dt = args.n, 0.1
+    uav = make_uav_model(args.uav_model)
+    w = World(n, 1, uav_radius=uav.body_radius, extra_size=uav.extra_size)
+    s, rngs = w.state, [np.random.default_rng(i) for i in range(n)]
+    w.reset(rngs=rngs)
+    uav.reset(np.ones(n, np.bool_), s.uav_pos, s.uav_vel, s.uav_extra)
+    bank = np.random.default_rng(0).uniform(-1, 1, (16, n, 1, 3))
+    cmds = [uav.command_from_action(a) for a in bank]
+    active = np.ones(n, np.bool_)
+
+    def step(i):
+        uav.step(s.uav_pos, s.uav_vel, s.uav_extra, cmds[i & 15], s.uav_floor, active, dt)
+        w.step(dt, active)
+        done = w.done
+        if done.any():
+            w.reset(done, rngs=rngs)
+            uav.reset(done, s.uav_pos, s.uav_vel, s.uav_extra)
+
+    for i in range(20):
+        step(i)
+    base = _rss_mb()
+    k, el = _timed(step, args.seconds, 20)
+    return {"steps_per_s": k * n / el, "rss_mb": _rss_mb(), "base_rss_mb": base}
+
+
 def case_cartpole(args) -> dict:
     import gymnasium as gym
 
@@ -133,9 +166,12 @@ def case_cartpole(args) -> dict:
 
 
 def case_mpe2(args) -> dict:
-    from mpe2 import simple_tag_v3
+    try:
+        from mpe2 import simple_tag_v4 as simple_tag
+    except ImportError:
+        from mpe2 import simple_tag_v3 as simple_tag
 
-    env = simple_tag_v3.parallel_env(max_cycles=10**9, continuous_actions=False)
+    env = simple_tag.parallel_env(max_cycles=10**9, continuous_actions=False)
     env.reset(seed=0)
     rng = np.random.default_rng(0)
 
@@ -164,11 +200,27 @@ def case_vmas(args) -> dict:
 
 
 CASES = {"single": case_single, "vector": case_vector, "matches": case_matches,
-         "cartpole": case_cartpole,
+         "tick": case_tick, "cartpole": case_cartpole,
          "mpe2": case_mpe2, "vmas": case_vmas}  # fmt: skip
 
 
 def run_case(case: str, seconds: float, n: int = 1, uav_model: str = "kinematic"):
+    """The median of ``REPEAT`` runs of a case, each in a fresh process (with ``runs``, the
+    steps per second of each)."""
+    runs = [_run_once(case, seconds, n, uav_model) for _ in range(REPEAT)]
+    ok = [r for r in runs if "error" not in r]
+    if not ok:
+        return runs[0]
+    ok.sort(key=lambda r: r["steps_per_s"])
+    out = dict(ok[len(ok) // 2])
+    out["runs"] = [r["steps_per_s"] for r in ok]
+    return out
+
+
+REPEAT = 1
+
+
+def _run_once(case: str, seconds: float, n: int = 1, uav_model: str = "kinematic"):
     cmd = [sys.executable, __file__, "--case", case, "--n", str(n), "--seconds", str(seconds),
            "--uav-model", uav_model]  # fmt: skip
     res = subprocess.run(cmd, capture_output=True, text=True)
@@ -185,8 +237,11 @@ def installed(module: str) -> bool:
 
 
 def speed_mode(args) -> None:
+    global REPEAT
+    REPEAT = args.repeat
     print(f"Mission7a-v0 speed ({os.cpu_count()} cores, uav_model={args.uav_model}, "
-          f"random actions, {args.seconds:g} s per row)")  # fmt: skip
+          f"random actions, {args.seconds:g} s per row, median of {REPEAT}; load average "
+          f"{' '.join(f'{x:.2f}' for x in os.getloadavg())})")  # fmt: skip
     rows = []
     single = run_case("single", args.seconds, 1, args.uav_model)
     rows.append(("gym.make single env", single))
@@ -200,6 +255,8 @@ def speed_mode(args) -> None:
         rows.append((f"gym.make single env, uav_model={other}", x8_single))
         x8_vec = run_case("vector", args.seconds, max(args.worlds), other)
         rows.append((f"vector env, {max(args.worlds)} worlds, uav_model={other}", x8_vec))
+    tick = run_case("tick", args.seconds, max(args.worlds), args.uav_model)
+    rows.append((f"limit probe: bare tick, {max(args.worlds)} worlds", tick))
     matches = {}
     for n in (1, 1024):
         matches[n] = run_case("matches", args.seconds, n, args.uav_model)
@@ -214,14 +271,18 @@ def speed_mode(args) -> None:
         for n in args.worlds:
             vmas[n] = run_case("vmas", args.seconds, n)
             rows.append((f"anchor: VMAS simple_tag CPU, {n} worlds", vmas[n]))
-    print(f"{'case':42s} {'steps/s':>14s} {'peak RSS MB':>12s} {'after warm-up MB':>17s}")
+    print(f"{'case':42s} {'steps/s':>14s} {'peak RSS MB':>12s} {'after warm-up MB':>17s}"
+          f"  {'range' if REPEAT > 1 else ''}")  # fmt: skip
     for name, r in rows:
         if "error" in r:
             print(f"{name:42s} {'error: ' + r['error'][:60]}")
             continue
         base = r.get("base_rss_mb")
+        spread = ""
+        if len(r.get("runs", ())) > 1:
+            spread = f"  {min(r['runs']):,.0f} - {max(r['runs']):,.0f}"
         print(f"{name:42s} {r['steps_per_s']:14,.0f} {r['rss_mb']:12.0f} "
-              f"{'' if base is None else f'{base:.0f}':>17s}")  # fmt: skip
+              f"{'' if base is None else f'{base:.0f}':>17s}{spread}")  # fmt: skip
 
     def ratio(a, b):
         if "steps_per_s" in a and "steps_per_s" in b:
@@ -232,10 +293,14 @@ def speed_mode(args) -> None:
     if "mpe2" in anchors:
         print(f"  single env / mpe2 simple_tag:          {ratio(single, anchors['mpe2']):8.1f}x"
               "  (target >= 10x; >= 20,000 steps/s)")  # fmt: skip
-    print(f"  single env / CartPole-v1:              {ratio(single, anchors['cartpole']):8.2f}x")
+    print(f"  single env / CartPole-v1:              {ratio(single, anchors['cartpole']):8.2f}x"
+          "  (target >= 0.5)")  # fmt: skip
     for n in args.worlds:
         if n in vmas:
             print(f"  vector {n:5d} / VMAS simple_tag {n:5d}:  {ratio(vec[n], vmas[n]):8.1f}x")
+    top = max(args.worlds)
+    print(f"  vector {top} / bare tick {top}:        {ratio(vec[top], tick):8.2f}x"
+          "  (target >= 0.6)")  # fmt: skip
     if 4096 in vec and "steps_per_s" in vec[4096]:
         print(
             f"  vector 4096: {vec[4096]['steps_per_s']:,.0f} env-steps/s in "
@@ -279,6 +344,7 @@ def main() -> None:
     ap.add_argument("--uav-model", default="kinematic")
     ap.add_argument("--no-other-model", action="store_true",
                     help="skip the rows of the other UAV model (x8 or kinematic)")  # fmt: skip
+    ap.add_argument("--repeat", type=int, default=1, help="runs per row (median and range)")
     ap.add_argument("--quiet", action="store_true")
     ap.add_argument("--case", choices=sorted(CASES), help=argparse.SUPPRESS)
     ap.add_argument("--n", type=int, default=1, help=argparse.SUPPRESS)
