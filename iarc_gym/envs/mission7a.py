@@ -20,6 +20,7 @@ from ..rules import MissionRules, get_rules
 from ..sim import World
 from ..sim.world import PARALLEL_THRESHOLD
 from ..vehicle import UAVModel, make_uav_model
+from ..vehicle.base import actions_to_commands
 from . import kernels
 from .faces import TaskEnv, TaskVectorEnv
 from .obs import (
@@ -222,6 +223,7 @@ class Mission7Batch(SeededWorlds):
                                            self._tp, self._obs_k, self._obs_off,
                                            self._obs_out)  # fmt: skip
         self._action_shape = (self._b, 3) if self._k == 1 else (self._b, self._k, 3)
+        self._vmax_xy, self._vmax_z = float(self.uav.max_speed_xy), float(self.uav.max_speed_z)
         self._actions_3d = (self._b, self._k, 3)
 
     def __getstate__(self) -> dict:
@@ -280,7 +282,11 @@ class Mission7Batch(SeededWorlds):
         if not (type(a) is np.ndarray and a.dtype == np.float64 and a.shape == self._action_shape):
             a = check_actions(actions, self._action_shape, finite=False)
         # (a float64 array of that shape is what the check would return: the faces' own)
-        self.uav.command_from_action(a.reshape(self._actions_3d), out=self._cmd)  # NaN: ValueError
+        a = a.reshape(self._actions_3d)
+        if self._veh[0] == kernels.VEHICLE_OTHER or (
+            actions_to_commands(a, self._vmax_xy, self._vmax_z, self._cmd) >= 0
+        ):  # the model's own method (for NaN/inf: its ValueError, nothing changed)
+            self.uav.command_from_action(a, out=self._cmd)
 
     def step(self, active: np.ndarray | None = None) -> None:
         """Advance the worlds in ``active`` (all whose run has not ended when ``None``) by
