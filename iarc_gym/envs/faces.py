@@ -38,6 +38,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from ..checks import (
+    check_actions,
     check_int,
     check_kwargs,
     check_mask,
@@ -65,10 +66,15 @@ class Observation:
         obs_format: ``"flat"`` (a Box) or ``"dict"`` (a Dict of the layout's fields).
         obs_mode: ``"truth"``, ``"perception"`` or ``"camera"`` (:data:`OBS_MODES`).
         camera_size, perception, degradations: perception options (not with "truth").
+        bind: let a task that offers ``bind_observation(out)`` write the true
+            observations into this object's buffer while it steps (one agent; not with
+            "camera"); the face that asks must not change the state between a step and
+            :meth:`get`.
     """
 
     def __init__(self, task, obs_format: str = "flat", obs_mode: str = "truth",
-                 camera_size=None, perception=None, degradations=None) -> None:  # fmt: skip
+                 camera_size=None, perception=None, degradations=None,
+                 bind: bool = True) -> None:  # fmt: skip
         if obs_format not in OBS_FORMATS:
             raise ValueError(f"obs_format must be one of {OBS_FORMATS}, got {obs_format!r}")
         if obs_mode not in OBS_MODES:
@@ -97,6 +103,9 @@ class Observation:
         self._truth = np.zeros(shape, np.float32)
         self._pobs = np.zeros((a, b, self.layout.size), np.float32)
         self._fast = obs_mode == "truth" and obs_format == "flat" and a == 1
+        binder = getattr(task, "bind_observation", None) if bind else None
+        self._bound = bool(binder is not None and obs_mode != "camera" and a == 1
+                           and binder(self._truth))  # fmt: skip
 
     def reset(self, mask: np.ndarray) -> None:
         """Forget the tracks of the worlds in ``mask`` (they start a new episode)."""
@@ -111,7 +120,7 @@ class Observation:
         task, a = self.task, self.task.n_agents
         if self.mode == "camera":
             return [np.stack([v.image(i) for i in range(task.n_worlds)]) for v in self.views]
-        truth = task.observe(self._truth)
+        truth = self._truth if self._bound else task.observe(self._truth)
         truth = truth[None] if a == 1 else truth
         if self.mode == "perception":
             dt = np.broadcast_to(np.asarray(dt, np.float64), (task.n_worlds,))
@@ -129,7 +138,7 @@ class Observation:
     def first(self, dt) -> Any:
         """Agent 0's observation of world 0 (the single env's): a new array or dict."""
         if self._fast:
-            return self.task.observe(self._truth)[0].copy()
+            return (self._truth if self._bound else self.task.observe(self._truth))[0].copy()
         return row(self.get(dt)[0], 0)
 
 
@@ -187,7 +196,9 @@ class _Face:
             raise ValueError(f"render_mode must be None or one of {modes}, got {render_mode!r}")
         self.render_mode = render_mode
         self.render_size = check_int("render_size", face.pop("render_size"), 16, 4096)
-        self.obs = Observation(task, **{k: face[k] for k in _OBS_KWARGS})
+        # a face whose step hook changes the state (the real vehicle's) observes after it
+        bind = getattr(type(self), "_on_step", TaskEnv._on_step) is TaskEnv._on_step
+        self.obs = Observation(task, **{k: face[k] for k in _OBS_KWARGS}, bind=bind)
         self.obs_format, self.obs_mode = self.obs.format, self.obs.mode
         self.layout = self.obs.layout
         self.perception = self.obs.views[0] if self.obs.views else None
@@ -221,6 +232,11 @@ class TaskEnv(_Face, gym.Env):
         self.action_space = self.task.action_space
         self._all = np.ones(1, np.bool_)
         self._ended = False
+        # per-step lookups done once: the task's scalar info (the fast path), a Box
+        # action's check (check_space_actions' own for a Box, without the dispatch)
+        self._task_info = getattr(self.task, "info", None)
+        space = self.action_space
+        self._box_shape = space.shape if type(space) is gym.spaces.Box else None
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         check_seed(seed)
@@ -239,14 +255,18 @@ class TaskEnv(_Face, gym.Env):
             raise RuntimeError("call reset() before step()")
         if self._ended:
             raise RuntimeError("the episode has ended; call reset()")
-        a = check_space_actions(action, self.action_space)
-        self.task.set_actions(a[None])  # the task checks the values
-        self.task.step(self._all)
+        task = self.task
+        if self._box_shape is not None:
+            a = check_actions(action, self._box_shape, finite=False)
+        else:
+            a = check_space_actions(action, self.action_space)
+        task.set_actions(a[None])  # the task checks the values
+        task.step(self._all)
         self._on_step()
-        te = bool(self.task.terminated()[0]) or self._halted()
-        tr = bool(self.task.truncated()[0]) and not te
+        te = bool(task.terminated()[0]) or self._halted()
+        tr = bool(task.truncated()[0]) and not te
         self._ended = te or tr
-        return self.obs.first(self.dt), float(self.task.rewards()[0]), te, tr, self._info()
+        return self.obs.first(self.dt), float(task.rewards()[0]), te, tr, self._info()
 
     # hooks for faces that add to the task (the MAVLink env flies a real vehicle)
     def _on_reset(self) -> None:
@@ -260,7 +280,7 @@ class TaskEnv(_Face, gym.Env):
         return False
 
     def _info(self) -> dict[str, Any]:
-        info = getattr(self.task, "info", None)
+        info = self._task_info
         return info(0) if info is not None else info_row(self.task.info_arrays(), 0)
 
     def render(self):
