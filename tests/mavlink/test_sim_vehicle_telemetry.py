@@ -10,7 +10,7 @@ import time
 
 import numpy as np
 import pytest
-from mavlink_helpers import put_in_flight, sim_time_after, wait_until
+from mavlink_helpers import TIME_SCALE, put_in_flight, sim_time_after, wait_until
 
 from iarc_gym.mavlink.sim_vehicle import SimVehicleParams
 
@@ -222,11 +222,14 @@ def test_arducopter_sends_quaternion_landed_state_and_home_when_asked(make_sim, 
 def test_home_position_is_announced_when_home_is_set(make_sim, gcs, personality):
     """HOME_POSITION comes unasked once there is a position after boot and again at
     arming (as ArduPilot's AP_AHRS::set_home and PX4 announce a new home)."""
-    params = SimVehicleParams(not_ready_s=20.0)  # 1 s of wall time to set up
-    sim = make_sim(personality, time_scale=FAST, params=params, ready=False)
+    # At the suite's time scale, and reading the link while it waits: a ground station
+    # that falls behind a faster vehicle's telemetry loses datagrams, the acks among them
+    params = SimVehicleParams(not_ready_s=5.0)  # 1 s of wall time to set up
+    sim = make_sim(personality, time_scale=TIME_SCALE, params=params, ready=False)
     sim.position_valid = False  # no position yet: no home
     g = gcs(sim)
-    wait_until(lambda: sim.t > params.not_ready_s, what="the end of the not-ready period")
+    ready = g.recv("HEARTBEAT", cond=lambda m: sim.t > params.not_ready_s)
+    assert ready is not None, "the not-ready period did not end"
     if personality == "arducopter":  # PX4 streams it anyway: only ArduPilot's is unasked
         assert g.nothing_before(
             "HOME_POSITION", lambda m: True,
