@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import pytest
-from mavlink_helpers import TIME_SCALE
 
 from iarc_gym.cli import main
 
@@ -101,7 +100,10 @@ def test_fly_needs_its_flags(capsys):
 
 @pytest.mark.parametrize("personality", ["arducopter"])
 def test_fly_against_the_simulated_vehicle(make_sim, personality, capsys):
-    sim = make_sim(personality)
+    # In real time, as a user flies: `fly` keeps the real vehicle's safety deadlines (its
+    # 0.5 s watchdog), which a faster simulated vehicle would shorten below the pauses of a
+    # loaded machine
+    sim = make_sim(personality, time_scale=1.0)
     argv = [
         "fly",
         "--connect",
@@ -112,8 +114,6 @@ def test_fly_against_the_simulated_vehicle(make_sim, personality, capsys):
         "--allow-actuation",
         "--duration",
         "3",
-        "--time-scale",
-        str(TIME_SCALE),
     ]
     assert main(argv) == 0
     out = capsys.readouterr().out
