@@ -30,6 +30,11 @@ sqrt(2 ``barrier_accel`` g')) for g' > 0 and c = ``push_gain`` g' (< 0: away) in
 what the vehicle, lagging, can still brake before the gap closes. The excess closing speed
 is removed along n, obstacle by obstacle, ``passes`` times, so that a push away from one
 obstacle does not drive the UAV into another.
+
+The barrier is one compiled function of one command (:func:`barrier_one`), which the
+herding planner's filter (:func:`iarc_gym.planning.skills.safe` and its compiled form)
+runs too: there the obstacles move (the closing speeds are relative to theirs) and an
+obstacle is watched by its gap after the lag.
 """
 
 from __future__ import annotations
@@ -43,7 +48,8 @@ from numba import njit
 from ..checks import check_int, check_number
 from ._checks import as_finite
 
-__all__ = ["SafetyParams", "braking_barrier", "safety_filter", "velocity_obstacle"]
+__all__ = ["SafetyParams", "allowed_closing", "barrier_one", "barrier_batch", "braking_barrier",
+           "safety_filter", "velocity_obstacle"]  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -165,44 +171,74 @@ def _velocity_obstacle(v, r, o, rad, valid, margin, lag, brake, edge, speed_eps,
         v[i, 1] = s * math.sin(best_phi)
 
 
-@njit(cache=True)
-def _barrier(v, r, r_dot, o, rad, valid, margin, lag, accel, gap_gain, push_gain, watch,
-             passes):  # fmt: skip
-    """Cap each world's closing speed on every watched obstacle, in place (module
-    docstring); v (n, 2) the command, r and r_dot (n, 2) the UAV's position and velocity."""
-    m = o.shape[1]
-    nx = np.empty(m)
-    ny = np.empty(m)
-    allowed = np.empty(m)
-    use = np.empty(m, np.bool_)
-    for i in range(v.shape[0]):
+@njit(cache=True, inline="always")
+def allowed_closing(g, accel, gap_gain, push_gain):
+    """The closing speed, m/s, a braking barrier allows at gap ``g`` m (module docstring):
+    min(``gap_gain`` g, sqrt(2 ``accel`` g)) for g > 0, else ``push_gain`` g (< 0: away)."""
+    if g > 0.0:
+        return min(gap_gain * g, math.sqrt(2.0 * accel * g))
+    return push_gain * g
+
+
+@njit(cache=True, inline="always")
+def barrier_one(v, rx, ry, rvx, rvy, o, o_vel, rad, valid, margin, lag, accel, gap_gain,
+                push_gain, watch, passes, floor, watch_lagged):  # fmt: skip
+    """The braking barrier of one command (module docstring), in place: ``v`` (>= 2,) m/s,
+    its x and y capped; the UAV at (``rx``, ``ry``) m moving at (``rvx``, ``rvy``) m/s;
+    obstacles ``o`` (M, 2) m moving at ``o_vel`` (M, 2) m/s (the closing speeds are taken
+    relative to them), radii ``rad`` (M,) m (grown by the UAV's), mask ``valid`` (M,).
+
+    Two settings tell its two users apart: ``floor`` (m), the distance below which the
+    unit vector from an obstacle is the offset over ``floor`` (0: exactly unit, +x on the
+    centre, as ``braking_barrier``); ``watch_lagged``, whether an obstacle is watched by
+    its gap after ``lag`` (the planner's filter, :func:`iarc_gym.planning.skills.safe`)
+    or by its gap now (``braking_barrier``)."""
+    m = o.shape[0]
+    if m == 0:
+        return
+    t = np.empty((m, 4))  # n_x, n_y, the allowed closing speed, watched (1.0)
+    for j in range(m):
+        dx = rx - o[j, 0]
+        dy = ry - o[j, 1]
+        c = math.sqrt(dx * dx + dy * dy)
+        if c > floor:
+            nx = dx / c
+            ny = dy / c
+        elif floor > 0.0:
+            nx = dx / floor
+            ny = dy / floor
+        else:  # on the centre: push along +x (as the repulsive field)
+            nx = 1.0
+            ny = 0.0
+        gap = c - rad[j] - margin
+        now = -((rvx - o_vel[j, 0]) * nx + (rvy - o_vel[j, 1]) * ny)
+        g = gap - lag * max(now, 0.0)
+        t[j, 0] = nx
+        t[j, 1] = ny
+        t[j, 2] = allowed_closing(g, accel, gap_gain, push_gain)
+        t[j, 3] = 1.0 if valid[j] and (g if watch_lagged else gap) < watch else 0.0
+    for _ in range(passes):
         for j in range(m):
-            dx = r[i, 0] - o[i, j, 0]
-            dy = r[i, 1] - o[i, j, 1]
-            c = math.sqrt(dx * dx + dy * dy)
-            if c > 0.0:
-                nx[j] = dx / c
-                ny[j] = dy / c
-            else:  # on the centre: push along +x (as the repulsive field)
-                nx[j] = 1.0
-                ny[j] = 0.0
-            gap = c - rad[i, j] - margin
-            use[j] = valid[i, j] and gap < watch
-            now = -(r_dot[i, 0] * nx[j] + r_dot[i, 1] * ny[j])
-            g = gap - lag * max(now, 0.0)
-            if g > 0.0:
-                allowed[j] = min(gap_gain * g, math.sqrt(2.0 * accel * g))
-            else:
-                allowed[j] = push_gain * g
-        for _ in range(passes):
-            for j in range(m):
-                if not use[j]:
-                    continue
-                closing = -(v[i, 0] * nx[j] + v[i, 1] * ny[j])
-                excess = closing - allowed[j]
-                if excess > 0.0:
-                    v[i, 0] += excess * nx[j]
-                    v[i, 1] += excess * ny[j]
+            if t[j, 3] == 0.0:
+                continue
+            nx = t[j, 0]
+            ny = t[j, 1]
+            closing = -((v[0] - o_vel[j, 0]) * nx + (v[1] - o_vel[j, 1]) * ny)
+            excess = closing - t[j, 2]
+            if excess > 0.0:
+                v[0] += excess * nx
+                v[1] += excess * ny
+
+
+@njit(cache=True)
+def barrier_batch(v, r, r_dot, o, o_vel, rad, valid, margin, lag, accel, gap_gain, push_gain,
+                  watch, passes, floor, watch_lagged):  # fmt: skip
+    """:func:`barrier_one` of each world i, in place: v, r, r_dot (n, 2), o and o_vel
+    (n, M, 2), rad and valid (n, M)."""
+    for i in range(v.shape[0]):
+        barrier_one(v[i], r[i, 0], r[i, 1], r_dot[i, 0], r_dot[i, 1], o[i], o_vel[i], rad[i],
+                    valid[i], margin, lag, accel, gap_gain, push_gain, watch, passes, floor,
+                    watch_lagged)  # fmt: skip
 
 
 def _inputs(v, r, obstacles, radii, mask):
@@ -268,8 +304,9 @@ def braking_barrier(v, r, r_dot, obstacles, radii=None, mask=None, params=None):
     out, lead, vf, rf, of, radf, valf = _inputs(v, r, obstacles, radii, mask)
     r_dot = as_finite("r_dot (UAV velocity)", r_dot, 1)
     rdf = np.ascontiguousarray(np.broadcast_to(r_dot[..., :2], lead + (2,)).reshape(-1, 2))
-    _barrier(vf, rf, rdf, of, radf, valf, p.barrier_margin, p.lag, p.barrier_accel,
-             p.gap_gain, p.push_gain, p.watch, p.passes)  # fmt: skip
+    barrier_batch(vf, rf, rdf, of, np.zeros_like(of), radf, valf, p.barrier_margin, p.lag,
+                  p.barrier_accel, p.gap_gain, p.push_gain, p.watch, p.passes, 0.0,
+                  False)  # fmt: skip
     out[..., :2] = vf.reshape(lead + (2,))
     return out
 

@@ -16,7 +16,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["SkillParams", "approach", "touch", "block", "hold", "safe", "obstacle_velocity"]
+from ..guidance.safety import barrier_batch
+
+__all__ = ["SkillParams", "DIRECTION_EPS", "approach", "touch", "block", "hold", "safe",
+           "obstacle_velocity"]  # fmt: skip
+
+
+DIRECTION_EPS = 1e-9
+"""A distance below which a direction is the offset over this instead of its unit vector
+(a guard against 0 / 0), m."""
 
 
 @dataclass(frozen=True)
@@ -37,6 +45,9 @@ class SkillParams:
     """Vertical speed per metre of altitude error, 1/s."""
     clear_altitude: float = 0.45
     """Height the UAV climbs to after a touch, so that the next touch is a new one, m."""
+    near_radius: float = 1.0
+    """Within this horizontal distance of its target a touch flies at ``clear_altitude``
+    above the plate instead of at cruise height, m."""
     lead_time: float = 0.6
     """The aim point leads a moving target by its velocity times this (up to the time to
     get there), s."""
@@ -66,6 +77,8 @@ class SkillParams:
     """The UAV's centre stays this far inside the arena's edges, m."""
     max_altitude: float = 2.0
     """Highest altitude the UAV commands, m (below the ceiling)."""
+    ceiling_descent: float = 0.5
+    """Above ``max_altitude`` the UAV descends at least this fast, m/s."""
     ceiling_brake: bool = False
     """Cap the climb speed too, as the speed toward an edge, so that the UAV stops below
     ``max_altitude`` after its lag (for a cruise close to the ceiling)."""
@@ -75,7 +88,7 @@ def obstacle_velocity(obst: np.ndarray, speed: float) -> np.ndarray:
     """(..., M, 2) m/s: obstacles at ``obst`` (..., M, 2) drive clockwise on their circle
     about the centre (docs/rules.md, "Obstacle circle"), tangentially at ``speed``."""
     r = np.linalg.norm(obst, axis=-1, keepdims=True)
-    tangent = np.stack([obst[..., 1], -obst[..., 0]], axis=-1) / np.maximum(r, 1e-9)
+    tangent = np.stack([obst[..., 1], -obst[..., 0]], axis=-1) / np.maximum(r, DIRECTION_EPS)
     return speed * tangent
 
 
@@ -84,7 +97,7 @@ def approach(uav: np.ndarray, aim: np.ndarray, aim_vel: np.ndarray, p: SkillPara
     rel = aim - uav[:, :2]
     d = np.linalg.norm(rel, axis=1, keepdims=True)
     speed = np.minimum(p.approach_gain * d, p.approach_speed)
-    return rel / np.maximum(d, 1e-9) * speed + aim_vel
+    return rel / np.maximum(d, DIRECTION_EPS) * speed + aim_vel
 
 
 def _altitude(uav: np.ndarray, z: np.ndarray, p: SkillParams) -> np.ndarray:
@@ -99,7 +112,7 @@ def touch(uav, t_pos, t_vel, spinning, plate_height, p: SkillParams) -> np.ndarr
     v = np.zeros((len(uav), 3))
     v[:, :2] = approach(uav, t_pos + t_vel * lead, t_vel, p)
     over = (d < p.descend_radius) & ~spinning
-    near = d < 1.0
+    near = d < p.near_radius
     z = np.where(spinning | near, plate_height + p.clear_altitude, p.cruise_altitude)
     v[:, 2] = np.where(over, -p.descend_speed, _altitude(uav, z, p))
     return v
@@ -138,28 +151,25 @@ def safe(v, uav, obstacles, obstacle_vel, reach, half, p: SkillParams,
     one expected after ``lag`` s at the UAV's present velocity ``uav_vel`` (n, 3), which
     the vehicle keeps for a while whatever it is told. The caps are applied
     ``filter_passes`` times over all obstacles, so that a push away from one does not
-    drive the UAV into another. The arena: the same cap on the speed toward each edge,
+    drive the UAV into another (the braking barrier of
+    :func:`iarc_gym.guidance.safety.barrier_one`, with the obstacles moving and each
+    watched by its gap after the lag). The arena: the same cap on the speed toward each edge,
     with the gap to ``half - arena_inset``. The ceiling: no climb above ``max_altitude``
-    (and, with ``ceiling_brake``, the climb speed capped like the speed toward an edge)."""
+    (and, with ``ceiling_brake``, the climb speed capped like the speed toward an edge;
+    above it, a descent of at least ``ceiling_descent``)."""
     v = v.copy()
-    off = uav[:, None, :2] - obstacles
-    d = np.linalg.norm(off, axis=-1)
-    n_hat = off / np.maximum(d, 1e-9)[..., None]
-    gap = d - np.asarray(reach) - p.min_gap
-    if uav_vel is not None:
-        now = -((uav_vel[:, None, :2] - obstacle_vel) * n_hat).sum(axis=-1)
-        gap = gap - p.lag * np.maximum(now, 0.0)
-    allowed = np.sqrt(2.0 * p.brake_accel * np.maximum(gap, 0.0))
-    allowed = np.where(gap > 0, np.minimum(allowed, p.gap_gain * gap), p.repulsion_gain * gap)
-    watched = gap < p.watch_distance
-    for _ in range(p.filter_passes):
-        for o in range(obstacles.shape[1]):
-            m = watched[:, o]
-            if not m.any():
-                continue
-            nh = n_hat[m, o]
-            closing = -((v[m, :2] - obstacle_vel[m, o]) * nh).sum(axis=1)
-            v[m, :2] += np.maximum(closing - allowed[m, o], 0.0)[:, None] * nh
+    n, m = obstacles.shape[:2]
+    vh = np.ascontiguousarray(v[:, :2])
+    lag, rdot = (0.0, np.zeros((n, 2))) if uav_vel is None else (p.lag, uav_vel[:, :2])
+    barrier_batch(vh, np.ascontiguousarray(uav[:, :2], np.float64),
+                  np.ascontiguousarray(rdot, np.float64),
+                  np.ascontiguousarray(obstacles, np.float64),
+                  np.ascontiguousarray(np.broadcast_to(obstacle_vel, (n, m, 2)), np.float64),
+                  np.ascontiguousarray(np.broadcast_to(np.asarray(reach, np.float64), (n, m))),
+                  np.ones((n, m), np.bool_), p.min_gap, lag, p.brake_accel, p.gap_gain,
+                  p.repulsion_gain, p.watch_distance, int(p.filter_passes), DIRECTION_EPS,
+                  True)  # fmt: skip
+    v[:, :2] = vh
     lim = half - p.arena_inset
     for c in range(2):
         for sgn in (1.0, -1.0):  # the edge at sgn * half: outward speed capped like a gap
@@ -175,5 +185,6 @@ def safe(v, uav, obstacles, obstacle_vel, reach, half, p: SkillParams,
         up = np.where(g > 0, np.minimum(np.sqrt(2.0 * p.brake_accel * np.maximum(g, 0.0)),
                                         p.gap_gain * g), p.repulsion_gain * g)  # fmt: skip
         v[:, 2] = np.minimum(v[:, 2], up)
-    v[:, 2] = np.where(uav[:, 2] > p.max_altitude, np.minimum(v[:, 2], -0.5), v[:, 2])
+    v[:, 2] = np.where(uav[:, 2] > p.max_altitude, np.minimum(v[:, 2], -p.ceiling_descent),
+                       v[:, 2])  # fmt: skip
     return v

@@ -51,6 +51,9 @@ class PlannerParams:
     """Cost per metre from the target to the green line, s/m."""
     urgent_bonus: float = 40.0
     """Cost taken off a target about to leave through another edge, s."""
+    urgent_horizon: float = 15.0
+    """A target is about to leave when it crosses another edge within this (and before its
+    next reversal), s."""
     herd_bonus: float = 15.0
     """Cost taken off a target that, once turned, crosses the green line before its next
     reversal, s."""
@@ -80,6 +83,9 @@ class PlannerParams:
     commit_bonus: float = 8.0
     """Cost taken off the target the UAV is already working on, s: it keeps its target
     unless another is clearly better."""
+    idle_inset: float = 2.0
+    """With no target to work on, the point the UAV holds stays this far inside the
+    arena's edges, m."""
 
 
 class GreedyPlanner(VelocityPolicy):
@@ -164,7 +170,7 @@ class GreedyPlanner(VelocityPolicy):
         fix = np.where(use_block, cost_block, cost_touch)
         need = play & moving & (k_touch > 0)
         t_exit, edge = exit_in(tp, t_vel, half)
-        urgent = moving & (edge > 0) & (t_exit < np.minimum(rev_in, 15.0))
+        urgent = moving & (edge > 0) & (t_exit < np.minimum(rev_in, p.urgent_horizon))
         left = np.where(soon, p.leg_time, rev_in) - travel - fix
         herd_now = (half - tp[..., 1]) < v_t * np.maximum(left, 0.0)
         cost = travel + fix + p.north_weight * (half - tp[..., 1])
@@ -210,7 +216,8 @@ class GreedyPlanner(VelocityPolicy):
             else:
                 w = play[idle].astype(float)
                 point = (tp[idle] * w[..., None]).sum(1) / np.maximum(w.sum(1), 1)[:, None]
-            cmd[idle] = hold(uav[idle], np.clip(point, -half + 2, half - 2), sp)
+            inner = half - p.idle_inset
+            cmd[idle] = hold(uav[idle], np.clip(point, -inner, inner), sp)
         ob_vel = obstacle_velocity(obst, ru.obstacle_speed)
         body = self.view.uav_model.body_radius
         reach = np.full(obst.shape[1], ru.obstacle_radius + body)

@@ -77,3 +77,46 @@ def test_the_ceiling_brake_stops_a_climb_below_max_altitude_after_the_lag():
             assert top < 2.85
         else:
             assert top > 2.85
+
+
+def _numpy_obstacle_caps(v, uav, obstacles, obstacle_vel, reach, p, uav_vel):
+    """The obstacle caps of :func:`safe` written out in numpy (its docstring's formula),
+    the transcription the compiled barrier it runs is held to."""
+    v = v.copy()
+    off = uav[:, None, :2] - obstacles
+    d = np.linalg.norm(off, axis=-1)
+    n_hat = off / np.maximum(d, 1e-9)[..., None]
+    gap = d - np.asarray(reach) - p.min_gap
+    if uav_vel is not None:
+        now = -((uav_vel[:, None, :2] - obstacle_vel) * n_hat).sum(axis=-1)
+        gap = gap - p.lag * np.maximum(now, 0.0)
+    allowed = np.sqrt(2.0 * p.brake_accel * np.maximum(gap, 0.0))
+    allowed = np.where(gap > 0, np.minimum(allowed, p.gap_gain * gap), p.repulsion_gain * gap)
+    watched = gap < p.watch_distance
+    for _ in range(p.filter_passes):
+        for o in range(obstacles.shape[1]):
+            m = watched[:, o]
+            nh = n_hat[m, o]
+            closing = -((v[m, :2] - obstacle_vel[m, o]) * nh).sum(axis=1)
+            v[m, :2] += np.maximum(closing - allowed[m, o], 0.0)[:, None] * nh
+    return v
+
+
+def test_the_obstacle_caps_are_the_braking_barrier_of_the_formula():
+    """With the arena and ceiling out of reach, :func:`safe` (the compiled barrier shared
+    with ``braking_barrier``) equals the formula written out in numpy, obstacles moving,
+    with and without the UAV's velocity, on the centre of an obstacle included."""
+    rng = np.random.default_rng(3)
+    n, m = 400, 5
+    uav = np.column_stack([rng.uniform(-3, 3, (n, 2)), rng.uniform(0, 1.5, n)])
+    obst = rng.uniform(-4, 4, (n, m, 2))
+    obst[0, 0] = uav[0, :2]  # on a centre
+    ovel = rng.normal(0, 0.5, (n, m, 2))
+    v = rng.normal(0, 2, (n, 3))
+    uvel = rng.normal(0, 2, (n, 3))
+    reach = rng.uniform(0.3, 0.6, m)
+    for vel in (uvel, None):
+        got = safe(v, uav, obst, ovel, reach, 100.0, P, vel)
+        want = _numpy_obstacle_caps(v, uav, obst, ovel, reach, P, vel)
+        np.testing.assert_allclose(got[:, :2], want[:, :2], rtol=0, atol=1e-12)
+        assert (np.abs(got[:, :2] - v[:, :2]).max(axis=1) > 1e-3).sum() > 50  # it caps
