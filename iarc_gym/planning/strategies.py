@@ -21,6 +21,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..sim import TargetMode
+from ..sim.world import PARALLEL_THRESHOLD
+from .kernels import layout_args, plan_kernel, plan_record
 from .memory import MemoryParams, TargetMemory
 from .observation import MISSION7, EnvView, VelocityPolicy
 from .predict import exit_in, off_north, touches_needed
@@ -115,13 +117,77 @@ class GreedyPlanner(VelocityPolicy):
         self.memory = TargetMemory(self.rules, body, self.p.memory) if self.camera else None
         self._target = np.zeros(0, np.int64)
         self._time_left = np.zeros(0)
+        self._off, self._scale = layout_args(self.view.layout)
+        self._rec = plan_record(self.p, self.rules, body, self.camera)
+        self._n_targets = int(self._off[-2])
+        self._no_force = np.zeros(0, np.int64)
+        self._no_beliefs = (np.zeros((1, 1, 2)), np.zeros((1, 1, 2)), np.zeros((1, 1), np.bool_),
+                            np.zeros((1, 1), np.int64))  # fmt: skip
 
     def command(self, obs: np.ndarray, force: np.ndarray | None = None) -> np.ndarray:
         """(n, 3) velocity commands, m/s, for (n, size) observations. ``force`` (n,): a
         target each world works on while it is a candidate (-1: the greedy choice); the
         look-ahead planner's plans. After the call ``self.cost`` (n, N) holds each
         candidate's cost (inf: none), ``self.target`` (n,) the target worked on (-1:
-        none) and ``self.blocking`` (n,) bool whether it is a block (else a touch)."""
+        none) and ``self.blocking`` (n,) bool whether it is a block (else a touch).
+
+        One compiled call (:mod:`~iarc_gym.planning.kernels`) reads the observation rows
+        and decides every world; it equals :meth:`reference_command`, the numpy form."""
+        obs = np.asarray(obs)
+        if obs.dtype != np.float32:
+            obs = obs.astype(np.float64)
+        if obs.ndim != 2 or obs.shape[1] != self.view.layout.size:
+            raise ValueError(
+                f"observations have shape {obs.shape}; expected (n, {self.view.layout.size})"
+            )
+        obs = np.ascontiguousarray(obs)
+        n = obs.shape[0]
+        beliefs = self._beliefs(obs) if self.camera else self._no_beliefs
+        if self._target.shape != (n,):
+            self._target = np.full(n, -1, np.int64)
+            self._time_left = np.full(n, np.inf)
+        if force is None:
+            if self._no_force.shape != (n,):
+                self._no_force = np.full(n, -1, np.int64)
+            force = self._no_force
+        else:
+            force = np.ascontiguousarray(force, np.int64)
+            if force.shape != (n,) or (force >= self._n_targets).any():
+                raise ValueError(
+                    f"force must be ({n},) target indices below {self._n_targets} (-1: none)"
+                )
+        cmd = np.empty((n, 3))
+        self.cost = np.empty((n, self._n_targets))
+        self.target = np.empty(n, np.int64)
+        self.blocking = np.empty(n, np.bool_)
+        plan_kernel(n >= PARALLEL_THRESHOLD)(obs, self._off, self._scale, self._rec, SEARCH_LOOP,
+                                             force, self._target, self._time_left, *beliefs, cmd,
+                                             self.cost, self.target, self.blocking)  # fmt: skip
+        return cmd
+
+    def _beliefs(self, obs: np.ndarray) -> tuple:
+        """With the camera: the memory's beliefs of the targets after this observation
+        (positions, headings, heading known, modes; :mod:`~iarc_gym.planning.memory`)."""
+        lay, val, n = self.view.layout, self.view.value, obs.shape[0]
+        elapsed = self.rules.time_limit - val(obs, "time_left")[:, 0]
+        last = self._target if self._target.shape == (n,) else None
+        tp, th, known, mode = self.memory.update(
+            elapsed, val(obs, "uav_pos"), val(obs, "target_pos"),
+            lay.slice(obs, "target_heading").astype(np.float64),
+            lay.slice(obs, "target_in_play") > 0.5, lay.slice(obs, "target_seen") > 0.5, last,
+        )  # fmt: skip
+        c = np.ascontiguousarray
+        return c(tp, np.float64), c(th, np.float64), c(known, np.bool_), c(mode, np.int64)
+
+    def reference_command(self, obs: np.ndarray, force: np.ndarray | None = None) -> np.ndarray:
+        """(n, 3) velocity commands, m/s, for (n, size) observations. ``force`` (n,): a
+        target each world works on while it is a candidate (-1: the greedy choice); the
+        look-ahead planner's plans. After the call ``self.cost`` (n, N) holds each
+        candidate's cost (inf: none), ``self.target`` (n,) the target worked on (-1:
+        none) and ``self.blocking`` (n,) bool whether it is a block (else a touch).
+
+        The numpy form of :meth:`command` (the readable reference the kernels are held
+        to); it keeps the same memory, so a planner runs one or the other."""
         lay, ru, p, sp = self.view.layout, self.rules, self.p, self.p.skills
         val = self.view.value
         n = obs.shape[0]
