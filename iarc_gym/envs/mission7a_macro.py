@@ -19,10 +19,13 @@ import numpy as np
 from gymnasium import spaces
 
 from ..checks import check_discrete_actions, check_int, check_number, check_params
+from ..planning.kernels import plan_record, skills_kernel
 from ..planning.observation import velocity_to_action
-from ..planning.skills import SkillParams, block, hold, obstacle_velocity, safe, touch
+from ..planning.skills import SkillParams, obstacle_velocity
+from ..planning.strategies import PlannerParams
 from ..rules import MissionRules, get_rules
 from ..sim import TargetMode
+from ..sim.world import PARALLEL_THRESHOLD
 from ..vehicle import UAVModel
 from .faces import TaskEnv, TaskVectorEnv
 from .mission7a import Mission7Batch
@@ -107,6 +110,8 @@ class MacroBatch:
         self._reward = np.zeros(b)
         self.skill_steps = np.zeros(b, np.int64)
         self.skill_done = np.zeros(b, np.bool_)
+        self._skill_rec = plan_record(PlannerParams(skills=self.p.skills), self.rules,
+                                      self.uav_model.body_radius, False)  # fmt: skip
 
     @property
     def n_worlds(self) -> int:
@@ -181,32 +186,29 @@ class MacroBatch:
         self.skill_done[:] = active
 
     def _command(self, kind, target, anchor) -> np.ndarray:
-        """(B, 3) velocity commands, m/s, of every world's skill (then made safe)."""
+        """(B, 3) velocity commands, m/s, of every world's skill, made safe (the compiled
+        skills and filter of :mod:`iarc_gym.planning.kernels`)."""
         s, ru, sp = self.inner.state, self.rules, self.p.skills
         b = self.n_worlds
         idx = np.arange(b)
-        uav, uvel = s.uav_pos[:, 0], s.uav_vel[:, 0]
-        tp = s.target_pos[idx, target]
-        head = s.target_dir[idx, target]
+        c = np.ascontiguousarray
+        tp = c(s.target_pos[idx, target])
+        head = c(s.target_dir[idx, target])
         mode = s.target_mode[idx, target]
         moving = (mode == TargetMode.FORWARD) | (mode == TargetMode.NOISE)
         tvel = np.where(moving[:, None], ru.target_speed * head, 0.0)
-        cmd = np.zeros((b, 3))
-        m = kind == 0
-        if m.any():
-            cmd[m] = touch(uav[m], tp[m], tvel[m], ~moving[m], ru.target_height, sp)
-        m = kind == 1
-        if m.any():
-            spot = tp[m] + sp.block_ahead * head[m]
-            cmd[m] = block(uav[m], tp[m], head[m], spot, mode[m] == TargetMode.REVERSE, sp)
-        m = kind == 2
-        if m.any():
-            cmd[m] = hold(uav[m], anchor[m], sp)
+        spot = tp + sp.block_ahead * head
         obst = s.obstacle_pos
         ovel = np.where(s.obstacle_stopped[..., None], 0.0,
                         obstacle_velocity(obst, ru.obstacle_speed))  # fmt: skip
-        reach = ru.obstacle_radius + self.uav_model.body_radius
-        return safe(cmd, uav, obst, ovel, reach, ru.half_size, sp, uvel)
+        reach = np.full(obst.shape[1], ru.obstacle_radius + self.uav_model.body_radius)
+        out = np.empty((b, 3))
+        skills_kernel(b >= PARALLEL_THRESHOLD)(
+            c(kind, np.int64), c(s.uav_pos[:, 0]), c(s.uav_vel[:, 0]), tp, tvel, ~moving, head,
+            spot, mode == TargetMode.REVERSE, c(anchor), c(obst), ovel, reach, self._skill_rec,
+            out,
+        )  # fmt: skip
+        return out
 
     def observe(self, out: np.ndarray | None = None) -> np.ndarray:
         return self.inner.observe(out)

@@ -95,6 +95,9 @@ class GreedyPlanner(VelocityPolicy):
     Mission 7b it keeps clear of the opponent as of an obstacle; give each agent its own
     planner (the memory is per world)."""
 
+    parallel_threshold: int = PARALLEL_THRESHOLD
+    """Batches of this many worlds or more run the parallel kernel (a thread per core)."""
+
     def __init__(self, env, params: PlannerParams | None = None) -> None:
         self.view = EnvView(env)
         if self.view.kind != MISSION7:
@@ -160,9 +163,9 @@ class GreedyPlanner(VelocityPolicy):
         self.cost = np.empty((n, self._n_targets))
         self.target = np.empty(n, np.int64)
         self.blocking = np.empty(n, np.bool_)
-        plan_kernel(n >= PARALLEL_THRESHOLD)(obs, self._off, self._scale, self._rec, SEARCH_LOOP,
-                                             force, self._target, self._time_left, *beliefs, cmd,
-                                             self.cost, self.target, self.blocking)  # fmt: skip
+        kernel = plan_kernel(n >= self.parallel_threshold)
+        kernel(obs, self._off, self._scale, self._rec, SEARCH_LOOP, force, self._target,
+               self._time_left, *beliefs, cmd, self.cost, self.target, self.blocking)  # fmt: skip
         return cmd
 
     def _beliefs(self, obs: np.ndarray) -> tuple:
