@@ -33,8 +33,8 @@ from ..guidance.safety import allowed_closing, barrier_one
 from ..sim import TargetMode
 from .skills import DIRECTION_EPS
 
-__all__ = ["PLAN_FIELDS", "layout_args", "plan_record", "plan_one", "plan_kernel",
-           "touch_one", "block_one", "hold_one", "safe_one", "skills_kernel"]  # fmt: skip
+__all__ = ["PLAN_FIELDS", "layout_args", "plan_record", "plan_one", "plan_kernel", "touch_one",
+           "block_one", "hold_one", "safe_one", "skills_one", "skills_kernel"]  # fmt: skip
 
 PLAN_FIELDS = ("uav_pos", "uav_vel", "target_pos", "target_heading", "target_in_play",
                "target_mode", "target_reverse_in", "obstacle_pos", "time_left", "opponent_pos",
@@ -46,6 +46,10 @@ _O_UAV, _O_UVEL, _O_TP, _O_TH, _O_PLAY, _O_MODE, _O_REV, _O_OBST, _O_TL, _O_OPP,
     len(PLAN_FIELDS)
 )
 _O_N, _O_M = len(PLAN_FIELDS), len(PLAN_FIELDS) + 1
+
+(_C_COST, _C_NEED, _C_URGENT, _C_KNOWN, _C_MOVING, _C_BLOCK, _C_HX, _C_HY, _C_SX, _C_SY, _C_VX,
+ _C_VY, _C_X, _C_Y, _C_MODE, _C_DIST) = range(16)  # fmt: skip
+_N_COLS = 16
 
 _FORWARD, _NOISE, _REVERSE = int(TargetMode.FORWARD), int(TargetMode.NOISE), int(TargetMode.REVERSE)
 
@@ -242,10 +246,12 @@ def _target(b, j, obs, off, scale, p, bpos, bhead, bknown, bmode):
 
 
 @njit(cache=True, inline="always")
-def _terms(b, j, obs, off, scale, p, ux, uy, elapsed, bpos, bhead, bknown, bmode):
+def _terms(b, j, obs, off, scale, p, ux, uy, elapsed, bpos, bhead, bknown, bmode, tab):
     """What the planner predicts of target j of world b (module docstring of
-    :mod:`~iarc_gym.planning.strategies`): (cost before the candidacy, need, urgent,
-    known, moving, block, head x, y, spot x, y, velocity x, y, x, y, mode, distance)."""
+    :mod:`~iarc_gym.planning.strategies`) into row j of ``tab`` (N, 16), its columns
+    (flags as 1.0 / 0.0): the cost before the candidacy, need, urgent, known, moving,
+    block, the heading that counts (x, y), the block's spot (x, y), the velocity (x, y),
+    the position (x, y), the mode and the distance from the UAV."""
     tx, ty, thx, thy, play, known, mode = _target(b, j, obs, off, scale, p, bpos, bhead,
                                                   bknown, bmode)  # fmt: skip
     if p.camera != 0.0:  # the camera sees no timer: the shared clock
@@ -289,11 +295,20 @@ def _terms(b, j, obs, off, scale, p, ux, uy, elapsed, bpos, bhead, bknown, bmode
     cost = (
         cost - p.urgent_bonus * (1.0 if urgent else 0.0) - p.herd_bonus * (1.0 if herd_now else 0.0)
     )
-    return (cost, need, urgent, known, moving, use_block, hx, hy, sx, sy, tvx, tvy, tx, ty, mode,
-            dist)  # fmt: skip
+    r = tab[j]
+    r[_C_COST] = cost
+    r[_C_NEED] = 1.0 if need else 0.0
+    r[_C_URGENT] = 1.0 if urgent else 0.0
+    r[_C_KNOWN] = 1.0 if known else 0.0
+    r[_C_MOVING] = 1.0 if moving else 0.0
+    r[_C_BLOCK] = 1.0 if use_block else 0.0
+    r[_C_HX], r[_C_HY], r[_C_SX], r[_C_SY] = hx, hy, sx, sy
+    r[_C_VX], r[_C_VY], r[_C_X], r[_C_Y] = tvx, tvy, tx, ty
+    r[_C_MODE] = mode
+    r[_C_DIST] = dist
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def plan_one(b, obs, off, scale, p, loop, force, prev_target, prev_tl, bpos, bhead, bknown,
              bmode, cmd, cost, target, blocking):  # fmt: skip
     """World b's decision and command (``GreedyPlanner.command``): ``cost[b]`` (N,) each
@@ -309,11 +324,15 @@ def plan_one(b, obs, off, scale, p, loop, force, prev_target, prev_tl, bpos, bhe
     elapsed = p.time_limit - _val(obs, scale, b, off[_O_TL])
     prev = -1 if tl_raw > prev_tl[b] else prev_target[b]
     prev_tl[b] = tl_raw
+    tab = np.empty((n_t, _N_COLS))
     for j in range(n_t):
-        c, need, urgent, known, moving = _terms(b, j, obs, off, scale, p, ux, uy, elapsed, bpos,
-                                                bhead, bknown, bmode)[:5]  # fmt: skip
+        _terms(b, j, obs, off, scale, p, ux, uy, elapsed, bpos, bhead, bknown, bmode, tab)
+        known = tab[j, _C_KNOWN] != 0.0
+        moving = tab[j, _C_MOVING] != 0.0
         held = j == prev
-        if need or (urgent and known) or (held and known and not moving):
+        if (tab[j, _C_NEED] != 0.0 or (tab[j, _C_URGENT] != 0.0 and known)
+                or (held and known and not moving)):  # fmt: skip
+            c = tab[j, _C_COST]
             cost[b, j] = c - p.commit_bonus if held else c
         else:
             cost[b, j] = np.inf
@@ -333,14 +352,15 @@ def plan_one(b, obs, off, scale, p, loop, force, prev_target, prev_tl, bpos, bhe
     blocking[b] = False
     v = cmd[b]
     if have:
-        (_, _, _, _, moving, use_block, hx, hy, sx, sy, tvx, tvy, tx, ty, mode,
-         _) = _terms(b, best, obs, off, scale, p, ux, uy, elapsed, bpos, bhead, bknown,
-                     bmode)  # fmt: skip
-        if use_block:
+        t = tab[best]
+        tx, ty = t[_C_X], t[_C_Y]
+        if t[_C_BLOCK] != 0.0:
             blocking[b] = True
-            v[0], v[1], v[2] = block_one(ux, uy, uz, tx, ty, hx, hy, sx, sy, mode == _REVERSE, p)
+            v[0], v[1], v[2] = block_one(ux, uy, uz, tx, ty, t[_C_HX], t[_C_HY], t[_C_SX],
+                                         t[_C_SY], t[_C_MODE] == _REVERSE, p)  # fmt: skip
         else:
-            v[0], v[1], v[2] = touch_one(ux, uy, uz, tx, ty, tvx, tvy, not moving, p)
+            v[0], v[1], v[2] = touch_one(ux, uy, uz, tx, ty, t[_C_VX], t[_C_VY],
+                                         t[_C_MOVING] == 0.0, p)  # fmt: skip
     else:
         px = 0.0
         py = 0.0
@@ -350,11 +370,11 @@ def plan_one(b, obs, off, scale, p, loop, force, prev_target, prev_tl, bpos, bhe
             py = loop[k, 1] * p.half_size
             du = np.inf
             for j in range(n_t):
-                t = _terms(b, j, obs, off, scale, p, ux, uy, elapsed, bpos, bhead, bknown, bmode)
-                if obs[b, off[_O_PLAY] + j] > 0.5 and not t[3] and t[15] < du:
-                    du = t[15]
-                    px = t[12]
-                    py = t[13]
+                if (obs[b, off[_O_PLAY] + j] > 0.5 and tab[j, _C_KNOWN] == 0.0
+                        and tab[j, _C_DIST] < du):  # fmt: skip
+                    du = tab[j, _C_DIST]
+                    px = tab[j, _C_X]
+                    py = tab[j, _C_Y]
         else:  # the mean position of the targets in play
             w = 0.0
             for j in range(n_t):
@@ -414,6 +434,25 @@ def plan_kernel(parallel: bool):
 # ----------------------------------------------------------------------------- macro skills
 
 
+@njit(cache=True)
+def skills_one(b, kind, uav, uav_vel, t_pos, t_vel, spinning, t_head, spot, reversing, anchor,
+               obst, obst_vel, reach, valid, p, out):  # fmt: skip
+    """World b's skill command of :func:`_skills_batch`, into ``out[b]``."""
+    ux, uy, uz = uav[b, 0], uav[b, 1], uav[b, 2]
+    v = out[b]
+    if kind[b] == 0:
+        v[0], v[1], v[2] = touch_one(ux, uy, uz, t_pos[b, 0], t_pos[b, 1], t_vel[b, 0],
+                                     t_vel[b, 1], spinning[b], p)  # fmt: skip
+    elif kind[b] == 1:
+        v[0], v[1], v[2] = block_one(ux, uy, uz, t_pos[b, 0], t_pos[b, 1], t_head[b, 0],
+                                     t_head[b, 1], spot[b, 0], spot[b, 1], reversing[b],
+                                     p)  # fmt: skip
+    else:
+        v[0], v[1], v[2] = hold_one(ux, uy, uz, anchor[b, 0], anchor[b, 1], p)
+    safe_one(v, ux, uy, uz, uav_vel[b, 0], uav_vel[b, 1], uav_vel[b, 2], True, obst[b],
+             obst_vel[b], reach, valid, p)  # fmt: skip
+
+
 def _skills_batch(kind, uav, uav_vel, t_pos, t_vel, spinning, t_head, spot, reversing, anchor,
                   obst, obst_vel, reach, rec, out):  # fmt: skip
     """Mission7aMacro-v0's skill commands (:mod:`iarc_gym.envs.mission7a_macro`), m/s,
@@ -423,20 +462,8 @@ def _skills_batch(kind, uav, uav_vel, t_pos, t_vel, spinning, t_head, spot, reve
     ``obst`` (B, M, 2) moving at ``obst_vel``, reaches ``reach`` (M,) m."""
     valid = np.ones(reach.shape[0], np.bool_)
     for b in prange(kind.shape[0]):
-        p = rec[0]
-        ux, uy, uz = uav[b, 0], uav[b, 1], uav[b, 2]
-        v = out[b]
-        if kind[b] == 0:
-            v[0], v[1], v[2] = touch_one(ux, uy, uz, t_pos[b, 0], t_pos[b, 1], t_vel[b, 0],
-                                         t_vel[b, 1], spinning[b], p)  # fmt: skip
-        elif kind[b] == 1:
-            v[0], v[1], v[2] = block_one(ux, uy, uz, t_pos[b, 0], t_pos[b, 1], t_head[b, 0],
-                                         t_head[b, 1], spot[b, 0], spot[b, 1], reversing[b],
-                                         p)  # fmt: skip
-        else:
-            v[0], v[1], v[2] = hold_one(ux, uy, uz, anchor[b, 0], anchor[b, 1], p)
-        safe_one(v, ux, uy, uz, uav_vel[b, 0], uav_vel[b, 1], uav_vel[b, 2], True, obst[b],
-                 obst_vel[b], reach, valid, p)  # fmt: skip
+        skills_one(b, kind, uav, uav_vel, t_pos, t_vel, spinning, t_head, spot, reversing,
+                   anchor, obst, obst_vel, reach, valid, rec[0], out)  # fmt: skip
 
 
 _skills_serial, _skills_parallel = serial_and_parallel(_skills_batch)

@@ -21,14 +21,20 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..sim import TargetMode
-from ..sim.world import PARALLEL_THRESHOLD
 from .kernels import layout_args, plan_kernel, plan_record
 from .memory import MemoryParams, TargetMemory
 from .observation import MISSION7, EnvView, VelocityPolicy
 from .predict import exit_in, off_north, touches_needed
 from .skills import SkillParams, block, hold, obstacle_velocity, safe, touch
 
-__all__ = ["GreedyPlanner", "PlannerParams", "SEARCH_LOOP"]
+__all__ = ["GreedyPlanner", "PlannerParams", "SEARCH_LOOP", "PLAN_PARALLEL_THRESHOLD"]
+
+PLAN_PARALLEL_THRESHOLD = 4096
+"""Batches of this many worlds or more run the planner's parallel kernel. The compiled
+planner costs about 1 to 3 us per world on one core, while a parallel region costs from
+tens of microseconds on an idle machine to milliseconds on a loaded one (OpenMP's
+threads spin, then wait out the scheduler), so below thousands of worlds the serial
+kernel is as fast or faster (docs/benchmark.md, "The planner")."""
 
 SEARCH_LOOP = np.array([[0.0, 0.0], [0.4, 0.3], [0.0, 0.5], [-0.4, 0.3], [-0.4, -0.3],
                         [0.0, -0.5], [0.4, -0.3]])  # fmt: skip
@@ -95,7 +101,7 @@ class GreedyPlanner(VelocityPolicy):
     Mission 7b it keeps clear of the opponent as of an obstacle; give each agent its own
     planner (the memory is per world)."""
 
-    parallel_threshold: int = PARALLEL_THRESHOLD
+    parallel_threshold: int = PLAN_PARALLEL_THRESHOLD
     """Batches of this many worlds or more run the parallel kernel (a thread per core)."""
 
     def __init__(self, env, params: PlannerParams | None = None) -> None:

@@ -139,11 +139,12 @@ def test_a_batch_of_one_equals_a_batch_of_n_and_serial_equals_parallel():
     venv = gym.make_vec("iarc_gym/Mission7a-v0", num_envs=24,
                         vectorization_mode="vector_entry_point")  # fmt: skip
     batch = GreedyPlanner(venv)
+    batch.parallel_threshold = 2  # the batch on the parallel kernel, the singles serial
     singles = [GreedyPlanner(venv) for _ in range(24)]
     obs, _ = venv.reset(seed=list(range(24)))
     for _ in range(40):
         o = batch.view.check(obs)
-        cmd = batch.command(o)  # 24 >= the parallel threshold: the parallel kernel
+        cmd = batch.command(o)
         for i, s in enumerate(singles):
             np.testing.assert_array_equal(s.command(o[i : i + 1])[0], cmd[i])
             np.testing.assert_array_equal(s.cost[0], batch.cost[i])
