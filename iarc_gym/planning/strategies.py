@@ -41,10 +41,12 @@ class PlannerParams:
     skills: SkillParams = field(default_factory=SkillParams)
     heading_tolerance: float = np.pi / 8
     """A heading within this of north needs no turn, rad."""
-    touch_time: float = 1.3
-    """Time one top touch costs, s (descend, spin, climb)."""
-    block_time: float = 3.5
-    """Time a block costs, s (land ahead, wait for the bumper, reverse)."""
+    touch_overhead: float = 0.7
+    """Time one top touch costs besides the target's spin, s (descend, climb); see
+    :meth:`touch_time`."""
+    block_overhead: float = 1.05
+    """Time a block costs besides the target's reversal spin, s (land ahead, wait for the
+    bumper, lift off); see :meth:`block_time`."""
     travel_speed: float = 3.5
     """Speed assumed for the travel to a target, m/s."""
     north_weight: float = 12.0
@@ -57,8 +59,6 @@ class PlannerParams:
     reversal_guard: float = 1.0
     """A target that reverses before the UAV gets to it plus this is judged by its heading
     after the reversal, s."""
-    leg_time: float = 17.0
-    """Time a target drives straight after a timed reversal (the period less the spin), s."""
     block_clearance: float = 1.4
     """A block lands only this far from every obstacle (centre to centre) and from the
     arena's edges, m."""
@@ -80,6 +80,28 @@ class PlannerParams:
     commit_bonus: float = 8.0
     """Cost taken off the target the UAV is already working on, s: it keeps its target
     unless another is clearly better."""
+
+    def touch_time(self, rules) -> float:
+        """Time one top touch costs under ``rules``, s: ``touch_overhead`` plus the
+        target's ``touch_duration`` spin, none with ``instant_turns`` (``docs/rules.md``,
+        "Target robot")."""
+        return self.touch_overhead + _spin(rules, rules.touch_duration)
+
+    def block_time(self, rules) -> float:
+        """Time a block costs under ``rules``, s: ``block_overhead`` plus the target's
+        ``reverse_duration`` spin, none with ``instant_turns``."""
+        return self.block_overhead + _spin(rules, rules.reverse_duration)
+
+    def leg_time(self, rules) -> float:
+        """Time a target drives after a timed reversal until the next one under ``rules``,
+        s: ``reverse_period`` less the reversal's spin (``docs/rules.md``, "Target
+        robot"; the reversal timer runs during the spin)."""
+        return rules.reverse_period - _spin(rules, rules.reverse_duration)
+
+
+def _spin(rules, duration: float) -> float:
+    """Time a spin of ``duration`` s takes under ``rules``: 0 with ``instant_turns``."""
+    return 0.0 if rules.instant_turns else float(duration)
 
 
 class GreedyPlanner(VelocityPolicy):
@@ -143,12 +165,14 @@ class GreedyPlanner(VelocityPolicy):
         travel = dist / p.travel_speed
         soon = moving & (rev_in < travel + p.reversal_guard)
         head = np.where(soon[..., None], -th, th)
+        leg = p.leg_time(ru)
         off = off_north(head)
         k_touch = touches_needed(off, ru.touch_angle, p.heading_tolerance)
         k_after_block = touches_needed(np.mod(off - np.pi, 2 * np.pi), ru.touch_angle,
                                        p.heading_tolerance)  # fmt: skip
-        cost_touch = k_touch * p.touch_time
-        cost_block = p.block_time + k_after_block * p.touch_time
+        t_touch = p.touch_time(ru)
+        cost_touch = k_touch * t_touch
+        cost_block = p.block_time(ru) + k_after_block * t_touch
         # a block lands ahead of the target's path; for one that reverses first, ahead of
         # the point where it reverses, on its path after the reversal
         turn_at = tp + np.where(soon, v_t * rev_in, 0.0)[..., None] * th
@@ -165,7 +189,7 @@ class GreedyPlanner(VelocityPolicy):
         need = play & moving & (k_touch > 0)
         t_exit, edge = exit_in(tp, t_vel, half)
         urgent = moving & (edge > 0) & (t_exit < np.minimum(rev_in, 15.0))
-        left = np.where(soon, p.leg_time, rev_in) - travel - fix
+        left = np.where(soon, leg, rev_in) - travel - fix
         herd_now = (half - tp[..., 1]) < v_t * np.maximum(left, 0.0)
         cost = travel + fix + p.north_weight * (half - tp[..., 1])
         cost = cost - p.urgent_bonus * urgent - p.herd_bonus * herd_now
@@ -188,6 +212,11 @@ class GreedyPlanner(VelocityPolicy):
         self.target = self._target.copy()
         cmd = np.zeros((n, 3))
         spinning = ~moving[idx, j]
+        body = self.view.uav_model.body_radius
+        if ru.instant_turns:  # no spin to see: on the plate means touched, so climb off it
+            on_plate = (uav[:, 2] <= ru.target_height + ru.touch_tolerance) & (
+                dist[idx, j] < ru.target_radius + body)  # fmt: skip
+            spinning = spinning | on_plate
         tj, vj = tp[idx, j], t_vel[idx, j]
         blk = have & use_block[idx, j]
         self.blocking = blk
@@ -212,7 +241,6 @@ class GreedyPlanner(VelocityPolicy):
                 point = (tp[idle] * w[..., None]).sum(1) / np.maximum(w.sum(1), 1)[:, None]
             cmd[idle] = hold(uav[idle], np.clip(point, -half + 2, half - 2), sp)
         ob_vel = obstacle_velocity(obst, ru.obstacle_speed)
-        body = self.view.uav_model.body_radius
         reach = np.full(obst.shape[1], ru.obstacle_radius + body)
         if "opponent_pos" in lay:  # Mission 7b: the other UAV is an obstacle too
             obst = np.concatenate([obst, val(obs, "opponent_pos")[:, None, :2]], axis=1)
