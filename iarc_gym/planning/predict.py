@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["off_north", "touches_needed", "exit_in"]
+__all__ = ["off_north", "touches_needed", "exit_in", "noise_drift_rate", "aim_bias"]
 
 NORTH = 0.5 * np.pi
 
@@ -22,6 +22,26 @@ def off_north(heading_xy: np.ndarray) -> np.ndarray:
     [0, 2 pi): the turn that clockwise spins must give to point it at the green line."""
     theta = np.arctan2(heading_xy[..., 1], heading_xy[..., 0])
     return np.mod(theta - NORTH, 2.0 * np.pi)
+
+
+def noise_drift_rate(rules) -> float:
+    """Mean heading drift of a target from its trajectory noise, rad/s (CCW positive):
+    the mean of ``rules.noise_turn_range`` (uniform) once every ``noise_period``
+    (``docs/rules.md``, "Target robot"). About -0.0007 rad/s for the firmware's wheel
+    offsets, 0 for ``rules_text``'s +/-20 deg, and -0.035 rad/s (10 deg clockwise every
+    5 s) for the thesis' clockwise-only noise."""
+    lo, hi = rules.noise_turn_range
+    return 0.5 * (lo + hi) / rules.noise_period
+
+
+def aim_bias(dist: np.ndarray, speed: float, drift: float, horizon: float) -> np.ndarray:
+    """(...,) rad: the heading, counter-clockwise of north, that a target ``dist`` (...,) m
+    from the green line should be given so that its mean heading on the way there is
+    north, for a drift of ``drift`` rad/s (:func:`noise_drift_rate`): half the drift over
+    the drive of ``dist / speed`` s, at most ``horizon`` s (the leg before its next
+    reversal). Positive for a clockwise drift."""
+    t = np.clip(np.asarray(dist, np.float64) / speed, 0.0, horizon)
+    return -0.5 * drift * t
 
 
 def touches_needed(off: np.ndarray, touch_angle: float, tolerance: float) -> np.ndarray:

@@ -23,7 +23,7 @@ import numpy as np
 from ..sim import TargetMode
 from .memory import MemoryParams, TargetMemory
 from .observation import MISSION7, EnvView, VelocityPolicy
-from .predict import exit_in, off_north, touches_needed
+from .predict import aim_bias, exit_in, noise_drift_rate, off_north, touches_needed
 from .skills import SkillParams, block, hold, obstacle_velocity, safe, touch
 
 __all__ = ["GreedyPlanner", "PlannerParams", "SEARCH_LOOP"]
@@ -165,8 +165,11 @@ class GreedyPlanner(VelocityPolicy):
         travel = dist / p.travel_speed
         soon = moving & (rev_in < travel + p.reversal_guard)
         head = np.where(soon[..., None], -th, th)
+        # aim counter-clockwise of north by half the noise's mean drift on the way to the
+        # green line (thesis: clockwise only), so that the drift carries it through north
         leg = p.leg_time(ru)
-        off = off_north(head)
+        bias = aim_bias(half - tp[..., 1], v_t, noise_drift_rate(ru), leg)
+        off = np.mod(off_north(head) - bias, 2 * np.pi)
         k_touch = touches_needed(off, ru.touch_angle, p.heading_tolerance)
         k_after_block = touches_needed(np.mod(off - np.pi, 2 * np.pi), ru.touch_angle,
                                        p.heading_tolerance)  # fmt: skip
