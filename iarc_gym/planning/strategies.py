@@ -189,8 +189,10 @@ class GreedyPlanner(VelocityPolicy):
         if self.camera:  # on the floor the camera sees nothing: touches only
             use_block[:] = False
         fix = np.where(use_block, cost_block, cost_touch)
-        need = play & moving & (k_touch > 0)
         t_exit, edge = exit_in(tp, t_vel, half)
+        # a target that crosses the green line before its next reversal needs no turn
+        home = (edge == 0) & (t_exit < rev_in)
+        need = play & moving & (k_touch > 0) & ~home
         urgent = moving & (edge > 0) & (t_exit < np.minimum(rev_in, 15.0))
         left = np.where(soon, leg, rev_in) - travel - fix
         herd_now = (half - tp[..., 1]) < v_t * np.maximum(left, 0.0)
