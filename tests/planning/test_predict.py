@@ -7,7 +7,15 @@ import math
 import numpy as np
 import pytest
 
-from iarc_gym.planning.predict import exit_in, off_north, touches_needed
+from iarc_gym.planning.predict import (
+    aim_bias,
+    exit_in,
+    noise_drift_rate,
+    off_north,
+    touches_needed,
+)
+from iarc_gym.rules import get_rules
+from iarc_gym.sim import World
 
 Q = math.pi / 4
 
@@ -36,3 +44,38 @@ def test_exit_in_gives_the_edge_and_time_of_a_straight_drive():
     t, edge = exit_in(pos, vel, 10.0)
     np.testing.assert_allclose(t[:3], [10.0, 10.0, 1.0])
     assert list(edge) == [0, 1, 2, -1] and np.isinf(t[3])
+
+
+@pytest.mark.parametrize("preset", ["firmware", "create2", "thesis", "rules_text"])
+def test_noise_drift_rate_is_the_mean_noise_turn_per_period(preset):
+    ru = get_rules(preset)
+    lo, hi = ru.noise_turn_range
+    assert noise_drift_rate(ru) == pytest.approx((lo + hi) / 2 / ru.noise_period)
+    if preset == "thesis":  # up to 20 deg clockwise every 5 s: 10 deg per 5 s on average
+        assert math.degrees(noise_drift_rate(ru)) == pytest.approx(-2.0)
+    if preset == "rules_text":
+        assert noise_drift_rate(ru) == 0.0
+
+
+@pytest.mark.parametrize("preset", ["firmware", "thesis", "rules_text"])
+def test_the_targets_headings_drift_as_the_rules_noise_says(preset):
+    """Targets alone (no obstacles, reversals later than the run) turn on average by the
+    drift rate times the time: three noise intervals (at 5, 10 and 15 s) by 17 s."""
+    ru = get_rules(preset).replace(n_obstacles=0, reverse_period=100.0)
+    w = World(64, 0, ru, uav_radius=0.3)
+    w.reset(rngs=[np.random.default_rng(s) for s in range(64)])
+    h0 = w.state.target_heading.copy()
+    for _ in range(170):
+        w.step(0.1)
+    assert w.state.target_in_play.all()
+    turned = np.mod(w.state.target_heading - h0 + np.pi, 2 * np.pi) - np.pi
+    expect = noise_drift_rate(ru) * 3 * ru.noise_period
+    assert math.degrees(turned.mean()) == pytest.approx(math.degrees(expect), abs=1.5)
+
+
+def test_aim_bias_is_half_the_drift_on_the_way_up_to_the_leg():
+    drift = -math.radians(2.0)  # thesis: clockwise
+    b = aim_bias(np.array([0.0, 3.3, 6.6, 19.0]), 0.33, drift, 17.0)
+    np.testing.assert_allclose(b, -0.5 * drift * np.array([0.0, 10.0, 17.0, 17.0]))
+    assert (b >= 0).all()  # a clockwise drift: aim counter-clockwise (west) of north
+    assert (aim_bias(np.array([5.0]), 0.33, 0.0, 17.0) == 0).all()

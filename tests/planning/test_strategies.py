@@ -9,6 +9,8 @@ import pytest
 from iarc_gym import agents
 from iarc_gym.evaluation.run import mission7a_episodes
 from iarc_gym.multiagent import mission7b_v0
+from iarc_gym.planning import PlannerParams
+from iarc_gym.rules import get_rules
 
 
 def test_the_vector_env_gets_the_single_envs_actions():
@@ -70,3 +72,46 @@ def test_with_the_camera_it_searches_at_height_and_reads_the_shared_clock():
         obs, _, te, tr, info = env.step(pol(obs))
         heights.append(env.unwrapped.world_state()["uav_pos"][2])
     assert info["faults"] == 0 and max(heights) > 0.9 * pol.p.search_altitude
+
+
+@pytest.mark.parametrize("preset", ["firmware", "create2", "thesis", "rules_text"])
+def test_the_planners_times_follow_the_rules_it_flies(preset):
+    ru = get_rules(preset)
+    p = PlannerParams()
+    spin = 0.0 if ru.instant_turns else 1.0
+    assert p.leg_time(ru) == pytest.approx(ru.reverse_period - spin * ru.reverse_duration)
+    assert p.touch_time(ru) == pytest.approx(p.touch_overhead + spin * ru.touch_duration)
+    assert p.block_time(ru) == pytest.approx(p.block_overhead + spin * ru.reverse_duration)
+    longer = ru.replace(reverse_period=30.0, reverse_duration=3.0, touch_duration=0.75)
+    assert p.leg_time(longer) == pytest.approx(30.0 - 3.0 * spin)
+    assert p.touch_time(longer) == pytest.approx(p.touch_overhead + 0.75 * spin)
+
+
+def test_on_thesis_rules_it_climbs_off_the_plate_after_each_touch():
+    """Instant turns show no spin: the UAV must leave the plate after a touch (on it,
+    latched, it would ride the target and never touch it again). Blocks aside: a block
+    that lands on its target's plate waits there for the reversal."""
+    env = gym.make("iarc_gym/Mission7a-v0", rules="thesis")
+    pol = agents.make("planner", env)
+    obs, _ = env.reset(seed=5001)  # a development seed
+    on, longest = 0, 0
+    for _ in range(1500):
+        a = pol(obs)
+        obs, _, te, tr, info = env.step(a)
+        latched = env.unwrapped.world_state()["uav_touch_latch"].any()
+        on = on + 1 if latched and not pol.blocking[0] else 0
+        longest = max(longest, on)
+        if te or tr:
+            break
+    assert info["touches"] >= 10 and info["faults"] == 0
+    assert longest * env.unwrapped.dt <= 1.0
+
+
+def test_on_thesis_rules_it_herds_far_more_than_hovering_on_development_seeds():
+    seeds = list(range(5000, 5004))  # development seeds, never the evaluation set
+    plan = mission7a_episodes("planner", seeds, rules="thesis", batch=4)
+    hover = mission7a_episodes("hover", seeds, rules="thesis", batch=4)
+    assert all(r.faults == 0 for r in plan)
+    assert np.mean([r.herded for r in plan]) >= 6.0
+    assert np.mean([r.herded for r in plan]) > np.mean([r.herded for r in hover]) + 3.0
+    assert np.mean([r.lost for r in plan]) <= np.mean([r.lost for r in hover])
