@@ -31,6 +31,7 @@ from numba import njit, prange
 from .._jit import serial_and_parallel
 from ..guidance.safety import allowed_closing, barrier_one
 from ..sim import TargetMode
+from .predict import noise_drift_rate
 from .skills import DIRECTION_EPS
 
 __all__ = ["PLAN_FIELDS", "layout_args", "plan_record", "plan_one", "plan_kernel", "touch_one",
@@ -74,14 +75,20 @@ def plan_record(params, rules, body_radius: float, camera: bool) -> np.ndarray:
     """The numbers of the planner as a one-element numpy record for the kernels: the
     fields of ``params`` (:class:`~iarc_gym.planning.strategies.PlannerParams`, less its
     memory's) and of ``params.skills`` (:class:`~iarc_gym.planning.skills.SkillParams`)
-    by their names, the rules' kernel record (``MissionRules.kernel_params``), the UAV's
-    ``body_radius`` (m), ``camera`` (1.0 with the camera) and ``direction_eps``."""
+    by their names, the times of a touch, a block and a leg under the rules
+    (``touch_time``, ``block_time``, ``leg_time``, s) and the noise's mean drift
+    (``noise_drift``, rad/s, :func:`~iarc_gym.planning.predict.noise_drift_rate`), the
+    rules' kernel record (``MissionRules.kernel_params``), the UAV's ``body_radius`` (m),
+    ``camera`` (1.0 with the camera) and ``direction_eps``."""
     values = {}
     for src in (params, params.skills):
         for f in fields(src):
             v = getattr(src, f.name)
             if isinstance(v, (bool, int, float)):
                 values[f.name] = float(v)
+    # the times that follow the rules (spins, none with instant turns) and the noise's drift
+    values.update(touch_time=params.touch_time(rules), block_time=params.block_time(rules),
+                  leg_time=params.leg_time(rules), noise_drift=noise_drift_rate(rules))  # fmt: skip
     rr = rules.kernel_params()
     for k in rr.dtype.names:
         if k in values:
@@ -269,7 +276,10 @@ def _terms(b, j, obs, off, scale, p, ux, uy, elapsed, bpos, bhead, bknown, bmode
     soon = moving and rev_in < travel + p.reversal_guard
     hx = -thx if soon else thx
     hy = -thy if soon else thy
-    off_n = _off_north(hx, hy)
+    # aimed counter-clockwise of north by half the noise's mean drift on the way to the
+    # green line (predict.aim_bias), so that the drift carries it through north
+    bias = -0.5 * p.noise_drift * min(max((half - ty) / v_t, 0.0), p.leg_time)
+    off_n = (_off_north(hx, hy) - bias) % (2.0 * math.pi)
     k_touch = _touches_needed(off_n, p.touch_angle, p.heading_tolerance)
     k_after = _touches_needed((off_n - math.pi) % (2.0 * math.pi), p.touch_angle,
                               p.heading_tolerance)  # fmt: skip
@@ -286,8 +296,9 @@ def _terms(b, j, obs, off, scale, p, ux, uy, elapsed, bpos, bhead, bknown, bmode
     spot_ok = near > p.block_clearance and max(abs(sx), abs(sy)) < half - p.block_clearance
     use_block = moving and spot_ok and cost_block < cost_touch and p.camera == 0.0
     fix = cost_block if use_block else cost_touch
-    need = play and moving and k_touch > 0
     t_exit, edge = _exit_in(tx, ty, tvx, tvy, half)
+    home = edge == 0 and t_exit < rev_in  # crosses the green line before its next reversal
+    need = play and moving and k_touch > 0 and not home
     urgent = moving and edge > 0 and t_exit < min(rev_in, p.urgent_horizon)
     left = (p.leg_time if soon else rev_in) - travel - fix
     herd_now = (half - ty) < v_t * max(left, 0.0)
@@ -359,8 +370,11 @@ def plan_one(b, obs, off, scale, p, loop, force, prev_target, prev_tl, bpos, bhe
             v[0], v[1], v[2] = block_one(ux, uy, uz, tx, ty, t[_C_HX], t[_C_HY], t[_C_SX],
                                          t[_C_SY], t[_C_MODE] == _REVERSE, p)  # fmt: skip
         else:
-            v[0], v[1], v[2] = touch_one(ux, uy, uz, tx, ty, t[_C_VX], t[_C_VY],
-                                         t[_C_MOVING] == 0.0, p)  # fmt: skip
+            spinning = t[_C_MOVING] == 0.0
+            if p.instant_turns != 0.0:  # no spin to see: on the plate means touched
+                on_plate = uz <= p.target_height + p.touch_tolerance
+                spinning = spinning or (on_plate and t[_C_DIST] < p.target_radius + p.body_radius)
+            v[0], v[1], v[2] = touch_one(ux, uy, uz, tx, ty, t[_C_VX], t[_C_VY], spinning, p)
     else:
         px = 0.0
         py = 0.0
