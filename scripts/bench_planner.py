@@ -11,8 +11,12 @@ memory (the target it works on) sees them as in flight. Batch 1: the time of eac
 median and 99th percentile. Batch 64 and 1024: the time per world of a call (its median
 over the recorded steps), with the kernel the planner picks (serial below
 ``GreedyPlanner.parallel_threshold`` worlds, else a thread per core) and, for the kernel,
-both forms. The ratios are the reference's time over the kernel's. The machine's load
-average is printed before and after.
+both forms. The ratios are the reference's time over the kernel's. Last, the look-ahead planner
+(``planner_lookahead``, its copies flown by the compiled planner and the compiled world)
+with a 20 s horizon (one reversal cycle) spread over the calls of its 2 s replan
+(``LookaheadParams(horizon=20, spread=True)``): the time of each of its decisions on one
+Mission7a-v0 run, median and 99th percentile. The machine's load average is printed
+before and after.
 """
 
 from __future__ import annotations
@@ -57,6 +61,30 @@ def _per_call(fn, seen: list[np.ndarray]) -> np.ndarray:
     return out
 
 
+def _lookahead(calls: int) -> np.ndarray:
+    """Seconds of each of ``calls`` decisions of the look-ahead planner (20 s horizon,
+    spread) flying one Mission7a-v0 run (after 30 calls to warm up)."""
+    import gymnasium as gym
+
+    from iarc_gym import agents
+    from iarc_gym.planning import LookaheadParams
+
+    env = gym.make(ENV_ID)
+    pol = agents.make("planner_lookahead", env, params=LookaheadParams(horizon=20.0,
+                                                                       spread=True))  # fmt: skip
+    obs, _ = env.reset(seed=0)
+    out = np.empty(calls)
+    for i in range(-30, calls):
+        t0 = time.perf_counter()
+        act = pol(obs)
+        if i >= 0:
+            out[i] = time.perf_counter() - t0
+        obs, _, te, tr, _ = env.step(act)
+        if te or tr:
+            obs, _ = env.reset()
+    return out
+
+
 def _planners(venv, threshold: int | None = None):
     from iarc_gym.planning import GreedyPlanner
 
@@ -92,6 +120,10 @@ def bench(repeat: int) -> None:
                 fn(seen[0])
                 t = _per_call(fn, seen)
                 add(f"batch {n} {form} us/world", 1e6 * float(np.median(t)) / n)
+
+        la = _lookahead(400)
+        add("lookahead 20 s spread median ms/call", 1e3 * float(np.median(la)))
+        add("lookahead 20 s spread p99 ms/call", 1e3 * float(np.quantile(la, 0.99)))
 
     def fig(name: str) -> str:
         v = np.array(rows[name])
