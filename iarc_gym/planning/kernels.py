@@ -43,16 +43,15 @@ PLAN_FIELDS = ("uav_pos", "uav_vel", "target_pos", "target_heading", "target_in_
 """The observation fields the planner reads, in the order of :func:`layout_args`' offsets
 (the last two only in Mission 7b)."""
 
-_O_UAV, _O_UVEL, _O_TP, _O_TH, _O_PLAY, _O_MODE, _O_REV, _O_OBST, _O_TL, _O_OPP, _O_OVEL = range(
-    len(PLAN_FIELDS)
-)
+(_O_UAV, _O_UVEL, _O_TP, _O_TH, _O_PLAY, _O_MODE, _O_REV, _O_OBST, _O_TL, _O_OPP,
+ _O_OVEL) = range(len(PLAN_FIELDS))  # fmt: skip
 _O_N, _O_M = len(PLAN_FIELDS), len(PLAN_FIELDS) + 1
 
 (_C_COST, _C_NEED, _C_URGENT, _C_KNOWN, _C_MOVING, _C_BLOCK, _C_HX, _C_HY, _C_SX, _C_SY, _C_VX,
  _C_VY, _C_X, _C_Y, _C_MODE, _C_DIST) = range(16)  # fmt: skip
 _N_COLS = 16
 
-_FORWARD, _NOISE, _REVERSE = int(TargetMode.FORWARD), int(TargetMode.NOISE), int(TargetMode.REVERSE)
+_NOISE, _REVERSE = int(TargetMode.NOISE), int(TargetMode.REVERSE)
 
 
 def layout_args(layout) -> tuple[np.ndarray, np.ndarray]:
