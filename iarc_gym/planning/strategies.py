@@ -29,12 +29,11 @@ from .skills import SkillParams, block, hold, obstacle_velocity, safe, touch
 
 __all__ = ["GreedyPlanner", "PlannerParams", "SEARCH_LOOP", "PLAN_PARALLEL_THRESHOLD"]
 
-PLAN_PARALLEL_THRESHOLD = 4096
+PLAN_PARALLEL_THRESHOLD = 64
 """Batches of this many worlds or more run the planner's parallel kernel. The compiled
-planner costs about 1 to 3 us per world on one core, while a parallel region costs from
-tens of microseconds on an idle machine to milliseconds on a loaded one (OpenMP's
-threads spin, then wait out the scheduler), so below thousands of worlds the serial
-kernel is as fast or faster (docs/benchmark.md, "The planner")."""
+planner costs about 1.5 us per world on one core, and a parallel region tens of
+microseconds to start and join (its threads waiting passively, :mod:`iarc_gym._jit`), so
+below this the serial kernel is as fast (docs/benchmark.md, "The planner")."""
 
 SEARCH_LOOP = np.array([[0.0, 0.0], [0.4, 0.3], [0.0, 0.5], [-0.4, 0.3], [-0.4, -0.3],
                         [0.0, -0.5], [0.4, -0.3]])  # fmt: skip
