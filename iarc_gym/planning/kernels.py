@@ -431,9 +431,11 @@ def _plan_batch(obs, off, scale, rec, loop, force, prev_target, prev_tl, bpos, b
     """:func:`plan_one` of every world (the arguments of :func:`plan_one`; ``rec`` the
     record of :func:`plan_record`)."""
     for b in prange(obs.shape[0]):
-        p = rec[0]  # (records are read inside the loop: numba's parallel lowering wants it)
-        plan_one(b, obs, off, scale, p, loop, force, prev_target, prev_tl, bpos, bhead, bknown,
-                 bmode, cmd, cost, target, blocking)  # fmt: skip
+        p = rec[0]  # (records are read inside the loop: numba's parallel lowering wants it;
+        # the world's index is cast, so that the serial and the parallel kernel, whose
+        # prange index is unsigned, call one compiled per-world function)
+        plan_one(np.int64(b), obs, off, scale, p, loop, force, prev_target, prev_tl, bpos, bhead,
+                 bknown, bmode, cmd, cost, target, blocking)  # fmt: skip
 
 
 _plan_serial, _plan_parallel = serial_and_parallel(_plan_batch)
@@ -475,7 +477,7 @@ def _skills_batch(kind, uav, uav_vel, t_pos, t_vel, spinning, t_head, spot, reve
     ``obst`` (B, M, 2) moving at ``obst_vel``, reaches ``reach`` (M,) m."""
     valid = np.ones(reach.shape[0], np.bool_)
     for b in prange(kind.shape[0]):
-        skills_one(b, kind, uav, uav_vel, t_pos, t_vel, spinning, t_head, spot, reversing,
+        skills_one(np.int64(b), kind, uav, uav_vel, t_pos, t_vel, spinning, t_head, spot, reversing,
                    anchor, obst, obst_vel, reach, valid, rec[0], out)  # fmt: skip
 
 
