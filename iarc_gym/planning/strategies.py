@@ -11,6 +11,10 @@ travel time + turn time + ``north_weight`` times its distance to the green line,
 the bonuses for urgency, for a herd within the leg, and for being the target it already
 works on. That last one is its only memory: one index per world, forgotten when the
 world's ``time_left`` goes up (a new episode) or the batch changes size.
+
+It flies as one compiled call per step (:mod:`~iarc_gym.planning.kernels`, world by
+world); :meth:`GreedyPlanner.reference_command` is the same decision in numpy, the
+readable reference the kernel is held to.
 """
 
 from __future__ import annotations
