@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["off_north", "touches_needed", "exit_in", "noise_drift_rate", "aim_bias"]
+__all__ = ["off_north", "touches_needed", "exit_in", "noise_drift_rate", "noise_spread", "aim_bias",
+           "rotate"]  # fmt: skip
 
 NORTH = 0.5 * np.pi
 
@@ -32,6 +33,22 @@ def noise_drift_rate(rules) -> float:
     5 s) for the thesis' clockwise-only noise."""
     lo, hi = rules.noise_turn_range
     return 0.5 * (lo + hi) / rules.noise_period
+
+
+def noise_spread(rules, t: np.ndarray) -> np.ndarray:
+    """(...,) rad: the standard deviation of a target's heading change from its trajectory
+    noise over ``t`` (...,) s: one turn uniform in ``rules.noise_turn_range`` (standard
+    deviation (max - min) / sqrt(12)) every ``noise_period``, independent, so it grows as
+    the square root of ``t / noise_period`` (``docs/rules.md``, "Trajectory noise"). After
+    15 s: about 12 deg for the firmware, 20 deg for ``rules_text``, 10 deg for the thesis."""
+    lo, hi = rules.noise_turn_range
+    return (hi - lo) / np.sqrt(12.0) * np.sqrt(np.maximum(t, 0.0) / rules.noise_period)
+
+
+def rotate(v: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """(..., 2): the vectors ``v`` (..., 2) turned by ``angle`` (...,) rad counter-clockwise."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.stack([c * v[..., 0] - s * v[..., 1], s * v[..., 0] + c * v[..., 1]], axis=-1)
 
 
 def aim_bias(dist: np.ndarray, speed: float, drift: float, horizon: float) -> np.ndarray:

@@ -23,7 +23,15 @@ import numpy as np
 from ..sim import TargetMode
 from .memory import MemoryParams, TargetMemory
 from .observation import MISSION7, EnvView, VelocityPolicy
-from .predict import aim_bias, exit_in, noise_drift_rate, off_north, touches_needed
+from .predict import (
+    aim_bias,
+    exit_in,
+    noise_drift_rate,
+    noise_spread,
+    off_north,
+    rotate,
+    touches_needed,
+)
 from .skills import SkillParams, block, hold, obstacle_velocity, safe, touch
 
 __all__ = ["GreedyPlanner", "PlannerParams", "SEARCH_LOOP"]
@@ -193,7 +201,13 @@ class GreedyPlanner(VelocityPolicy):
         # a target that crosses the green line before its next reversal needs no turn
         home = (edge == 0) & (t_exit < rev_in)
         need = play & moving & (k_touch > 0) & ~home
-        urgent = moving & (edge > 0) & (t_exit < np.minimum(rev_in, 15.0))
+        horizon = np.minimum(rev_in, 15.0)
+        urgent = moving & (edge > 0) & (t_exit < horizon)
+        # or once its noise has turned it one standard deviation either way
+        spread = noise_spread(ru, horizon)
+        for sgn in (1.0, -1.0):
+            t_r, e_r = exit_in(tp, v_t * rotate(th, sgn * spread), half)
+            urgent |= moving & (e_r > 0) & (t_r < horizon)
         left = np.where(soon, leg, rev_in) - travel - fix
         herd_now = (half - tp[..., 1]) < v_t * np.maximum(left, 0.0)
         cost = travel + fix + p.north_weight * (half - tp[..., 1])

@@ -11,7 +11,9 @@ from iarc_gym.planning.predict import (
     aim_bias,
     exit_in,
     noise_drift_rate,
+    noise_spread,
     off_north,
+    rotate,
     touches_needed,
 )
 from iarc_gym.rules import get_rules
@@ -60,7 +62,8 @@ def test_noise_drift_rate_is_the_mean_noise_turn_per_period(preset):
 @pytest.mark.parametrize("preset", ["firmware", "thesis", "rules_text"])
 def test_the_targets_headings_drift_as_the_rules_noise_says(preset):
     """Targets alone (no obstacles, reversals later than the run) turn on average by the
-    drift rate times the time: three noise intervals (at 5, 10 and 15 s) by 17 s."""
+    drift rate times the time, and spread by the noise's spread: three noise intervals
+    (at 5, 10 and 15 s) by 17 s."""
     ru = get_rules(preset).replace(n_obstacles=0, reverse_period=100.0)
     w = World(64, 0, ru, uav_radius=0.3)
     w.reset(rngs=[np.random.default_rng(s) for s in range(64)])
@@ -71,6 +74,13 @@ def test_the_targets_headings_drift_as_the_rules_noise_says(preset):
     turned = np.mod(w.state.target_heading - h0 + np.pi, 2 * np.pi) - np.pi
     expect = noise_drift_rate(ru) * 3 * ru.noise_period
     assert math.degrees(turned.mean()) == pytest.approx(math.degrees(expect), abs=1.5)
+    spread = noise_spread(ru, np.array(3 * ru.noise_period))
+    assert turned.std() == pytest.approx(float(spread), rel=0.12)
+
+
+def test_rotate_turns_counter_clockwise():
+    v = rotate(np.array([[1.0, 0.0], [0.0, 2.0]]), np.array([math.pi / 2, -math.pi / 2]))
+    np.testing.assert_allclose(v, [[0.0, 1.0], [2.0, 0.0]], atol=1e-12)
 
 
 def test_aim_bias_is_half_the_drift_on_the_way_up_to_the_leg():
