@@ -198,13 +198,14 @@ class GreedyPlanner(VelocityPolicy):
             use_block[:] = False
         fix = np.where(use_block, cost_block, cost_touch)
         t_exit, edge = exit_in(tp, t_vel, half)
-        # a target that crosses the green line before its next reversal needs no turn
-        home = (edge == 0) & (t_exit < rev_in)
+        # a target that crosses the green line before its next reversal needs no turn (not
+        # with the camera: a remembered heading may be stale)
+        home = (edge == 0) & (t_exit < rev_in) & (not self.camera)
         need = play & moving & (k_touch > 0) & ~home
         horizon = np.minimum(rev_in, 15.0)
         urgent = moving & (edge > 0) & (t_exit < horizon)
         # or once its noise has turned it one standard deviation either way
-        spread = noise_spread(ru, horizon)
+        spread = noise_spread(ru, horizon) * (not self.camera)
         for sgn in (1.0, -1.0):
             t_r, e_r = exit_in(tp, v_t * rotate(th, sgn * spread), half)
             urgent |= moving & (e_r > 0) & (t_r < horizon)
