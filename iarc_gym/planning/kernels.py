@@ -31,7 +31,7 @@ from numba import njit, prange
 from .._jit import serial_and_parallel
 from ..guidance.safety import allowed_closing, barrier_one
 from ..sim import TargetMode
-from .predict import noise_drift_rate
+from .predict import noise_drift_rate, noise_spread
 from .skills import DIRECTION_EPS
 
 __all__ = ["PLAN_FIELDS", "layout_args", "plan_record", "plan_one", "plan_kernel", "touch_one",
@@ -76,7 +76,9 @@ def plan_record(params, rules, body_radius: float, camera: bool) -> np.ndarray:
     memory's) and of ``params.skills`` (:class:`~iarc_gym.planning.skills.SkillParams`)
     by their names, the times of a touch, a block and a leg under the rules
     (``touch_time``, ``block_time``, ``leg_time``, s) and the noise's mean drift
-    (``noise_drift``, rad/s, :func:`~iarc_gym.planning.predict.noise_drift_rate`), the
+    (``noise_drift``, rad/s, :func:`~iarc_gym.planning.predict.noise_drift_rate`) and the
+    spread of one noise turn (``noise_sigma``, rad, :func:`~iarc_gym.planning.predict.
+    noise_spread` over one ``noise_period``), the
     rules' kernel record (``MissionRules.kernel_params``), the UAV's ``body_radius`` (m),
     ``camera`` (1.0 with the camera) and ``direction_eps``."""
     values = {}
@@ -87,7 +89,8 @@ def plan_record(params, rules, body_radius: float, camera: bool) -> np.ndarray:
                 values[f.name] = float(v)
     # the times that follow the rules (spins, none with instant turns) and the noise's drift
     values.update(touch_time=params.touch_time(rules), block_time=params.block_time(rules),
-                  leg_time=params.leg_time(rules), noise_drift=noise_drift_rate(rules))  # fmt: skip
+                  leg_time=params.leg_time(rules), noise_drift=noise_drift_rate(rules),
+                  noise_sigma=float(noise_spread(rules, rules.noise_period)))  # fmt: skip
     rr = rules.kernel_params()
     for k in rr.dtype.names:
         if k in values:
@@ -296,9 +299,20 @@ def _terms(b, j, obs, off, scale, p, ux, uy, elapsed, bpos, bhead, bknown, bmode
     use_block = moving and spot_ok and cost_block < cost_touch and p.camera == 0.0
     fix = cost_block if use_block else cost_touch
     t_exit, edge = _exit_in(tx, ty, tvx, tvy, half)
-    home = edge == 0 and t_exit < rev_in  # crosses the green line before its next reversal
+    # crosses the green line before its next reversal (not with the camera: a remembered
+    # heading may be stale)
+    home = edge == 0 and t_exit < rev_in and p.camera == 0.0
     need = play and moving and k_touch > 0 and not home
-    urgent = moving and edge > 0 and t_exit < min(rev_in, p.urgent_horizon)
+    horizon = min(rev_in, p.urgent_horizon)
+    urgent = moving and edge > 0 and t_exit < horizon
+    # or once its noise has turned it one standard deviation either way (predict.noise_spread)
+    spread = p.noise_sigma * math.sqrt(max(horizon, 0.0) / p.noise_period)
+    spread = spread * (1.0 if p.camera == 0.0 else 0.0)  # the camera: its heading may be stale
+    for sgn in (1.0, -1.0):
+        c = math.cos(sgn * spread)
+        s = math.sin(sgn * spread)
+        t_r, e_r = _exit_in(tx, ty, v_t * (c * thx - s * thy), v_t * (s * thx + c * thy), half)
+        urgent = urgent or (moving and e_r > 0 and t_r < horizon)
     left = (p.leg_time if soon else rev_in) - travel - fix
     herd_now = (half - ty) < v_t * max(left, 0.0)
     cost = travel + fix + p.north_weight * (half - ty)
