@@ -77,6 +77,11 @@ class PlannerParams:
     search_dwell: float = 4.0
     """With the camera and no target to work on, the UAV flies to the next point of
     :data:`SEARCH_LOOP` every this many seconds, s."""
+    camera_age_weight: float = 0.5
+    """With the camera, cost added per second since a belief was last seen, s/s."""
+    camera_stale_s: float = 2.5
+    """With the camera, a target unseen for longer than this is approached at cruise
+    height (its camera footprint finds it again) instead of touched, s."""
     commit_bonus: float = 8.0
     """Cost taken off the target the UAV is already working on, s: it keeps its target
     unless another is clearly better."""
@@ -134,6 +139,8 @@ class GreedyPlanner(VelocityPolicy):
             tp, th, known, mode = self.memory.update(
                 elapsed[:, 0], uav, tp, th, play, lay.slice(obs, "target_seen") > 0.5, last
             )
+            play = self.memory.alive.copy()  # beliefs: tracks and remembered targets
+            age = self.memory.age
         obst = val(obs, "obstacle_pos")
         half, v_t = ru.half_size, ru.target_speed
         moving = known & (mode <= TargetMode.NOISE)
@@ -169,6 +176,8 @@ class GreedyPlanner(VelocityPolicy):
         herd_now = (half - tp[..., 1]) < v_t * np.maximum(left, 0.0)
         cost = travel + fix + p.north_weight * (half - tp[..., 1])
         cost = cost - p.urgent_bonus * urgent - p.herd_bonus * herd_now
+        if self.camera:  # an old belief may be wrong: the fresh ones first
+            cost = cost + p.camera_age_weight * np.minimum(age, 60.0)
         idx = np.arange(n)
         prev = self._remember(n, lay.slice(obs, "time_left")[:, 0])
         kept = prev >= 0
@@ -194,6 +203,10 @@ class GreedyPlanner(VelocityPolicy):
         tch = have & ~blk
         if tch.any():
             cmd[tch] = touch(uav[tch], tj[tch], vj[tch], spinning[tch], ru.target_height, sp)
+        if self.camera:  # to a target not seen lately: over it at cruise height, to find it
+            look = have & (age[idx, j] > p.camera_stale_s)
+            if look.any():
+                cmd[look, 2] = hold(uav[look], tj[look], sp)[:, 2]
         if blk.any():
             rev = mode[idx, j][blk] == TargetMode.REVERSE
             cmd[blk] = block(uav[blk], tj[blk], head[idx, j][blk], spot[idx, j][blk], rev, sp)

@@ -98,3 +98,70 @@ def test_the_beliefs_stay_in_the_arena(n):
     pos, *_ = mem.update(np.full(n, 15.0), np.tile(HIGH, (n, 1)), np.zeros((n, 1, 2)),
                          np.zeros((n, 1, 2)), one, ~one)  # fmt: skip
     assert (np.abs(pos) <= RULES.half_size).all()
+
+
+def _step(mem, t, tracks, uav=HIGH, target=None):
+    """One update with two tracker slots; ``tracks`` {slot: (pos, head, seen)}."""
+    pos, head = np.zeros((1, 2, 2)), np.zeros((1, 2, 2))
+    play, seen = np.zeros((1, 2), bool), np.zeros((1, 2), bool)
+    for j, (p, h, s) in tracks.items():
+        pos[0, j], head[0, j], play[0, j], seen[0, j] = p, h, True, s
+    return mem.update(np.array([t]), uav, pos, head, play, seen, target)
+
+
+def test_a_target_whose_track_ended_is_remembered_and_its_next_track_takes_it_over():
+    mem = TargetMemory(RULES, 0.3)
+    _step(mem, 2.0, {0: ([1.0, 1.0], [1.0, 0.0], True)})
+    _step(mem, 3.0, {})  # the tracker dropped it
+    assert mem.alive[0, 0] and mem.known[0, 0]
+    pos, head, known, _ = _step(mem, 8.0, {})
+    np.testing.assert_allclose(pos[0, 0], [1.0 + 6.0 * RULES.target_speed, 1.0])
+    assert known[0, 0] and mem.age[0, 0] == pytest.approx(6.0)
+    # a new track in the other slot near the prediction is the same target, seen again
+    near = [1.0 + 6.0 * RULES.target_speed + 0.3, 1.2]
+    pos, head, known, _ = _step(mem, 8.1, {1: (near, [0.0, 1.0], True)})
+    assert mem.link[0, 1] == 0 and mem.alive.sum() == 1
+    assert known[0, 0] and mem.age[0, 0] == 0.0
+    np.testing.assert_allclose(pos[0, 0], near)
+
+
+def test_a_new_track_far_from_every_belief_is_a_new_target():
+    mem = TargetMemory(RULES, 0.3)
+    _step(mem, 2.0, {0: ([1.0, 1.0], [1.0, 0.0], True)})
+    _step(mem, 3.0, {})
+    pos, _, known, _ = _step(mem, 3.1, {0: ([-6.0, -6.0], [0.0, 0.0], True)})
+    assert mem.alive[0].all() and mem.link[0, 0] == 1
+    assert known[0, 0] and not known[0, 1]  # the remembered one, and one of unknown heading
+    np.testing.assert_allclose(pos[0, 1], [-6.0, -6.0])
+
+
+def test_a_remembered_target_not_found_where_the_camera_looks_is_forgotten():
+    mem = TargetMemory(RULES, 0.3)
+    _step(mem, 2.0, {0: ([1.0, 1.0], [0.0, 1.0], True)})
+    _step(mem, 2.1, {})
+    over = np.array([[1.0, 1.0 + 0.1 * RULES.target_speed, 2.5]])  # right above it, high
+    t = 2.2
+    while t < 2.2 + MemoryParams().view_miss_s - 0.15:
+        _step(mem, t, {}, uav=over)
+        assert mem.alive[0, 0]
+        t += 0.1
+    for _ in range(3):
+        _step(mem, t, {}, uav=over)
+        t += 0.1
+    assert not mem.alive[0, 0]
+    # out of view (far off) it is kept
+    mem2 = TargetMemory(RULES, 0.3)
+    _step(mem2, 2.0, {0: ([1.0, 1.0], [0.0, 1.0], True)})
+    for k in range(30):
+        _step(mem2, 2.1 + 0.1 * k, {})
+    assert mem2.alive[0, 0]
+
+
+def test_a_remembered_target_driving_out_of_the_arena_is_forgotten():
+    mem = TargetMemory(RULES, 0.3)
+    y = RULES.half_size - 0.5
+    _step(mem, 2.0, {0: ([0.0, y], [0.0, 1.0], True)})
+    _step(mem, 2.1, {})
+    assert mem.alive[0, 0]
+    _step(mem, 2.1 + 1.0 / RULES.target_speed, {})  # it drove 1 m: over the line
+    assert not mem.alive[0, 0] and not mem.known[0, 0]
