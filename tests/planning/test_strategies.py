@@ -70,3 +70,49 @@ def test_with_the_camera_it_searches_at_height_and_reads_the_shared_clock():
         obs, _, te, tr, info = env.step(pol(obs))
         heights.append(env.unwrapped.world_state()["uav_pos"][2])
     assert info["faults"] == 0 and max(heights) > 0.9 * pol.p.search_altitude
+
+
+def _camera_obs(pol, obs, t, uav, tracks):
+    """``obs`` (one observation) with the UAV at ``uav`` (m), ``t`` s elapsed, the
+    obstacles in the far corners and only ``tracks`` {slot: (pos m, heading, seen)}."""
+    lay, ru = pol.view.layout, pol.rules
+    o = np.array(obs, np.float64)[None].copy()
+
+    def put(name, value):
+        lay.slice(o, name)[...] = np.asarray(value, float) / np.asarray(lay.field(name).scale)
+
+    n = lay.field("target_in_play").shape[0]
+    put("uav_pos", uav)
+    put("uav_vel", np.zeros(3))
+    put("time_left", np.full(lay.field("time_left").shape, ru.time_limit - t))
+    corners = np.array([[-9.0, -9.0], [9.0, -9.0], [-9.0, 9.0], [9.0, 9.0]])
+    put("obstacle_pos", corners[: lay.field("obstacle_pos").shape[0]])
+    pos, head = np.zeros((n, 2)), np.zeros((n, 2))
+    play, seen = np.zeros(n), np.zeros(n)
+    for j, (p, h, s) in tracks.items():
+        pos[j], head[j], play[j], seen[j] = p, h, 1.0, float(s)
+    put("target_pos", pos)
+    put("target_heading", head)
+    put("target_in_play", play)
+    put("target_seen", seen)
+    return o
+
+
+def test_with_the_camera_it_looks_for_a_remembered_target_from_cruise_height():
+    env = gym.make("iarc_gym/Mission7a-v0", obs_mode="perception", camera_size=(64, 48))
+    pol = agents.make("planner", env)
+    obs, _ = env.reset(seed=5)
+    z = 1.0  # above the plates, below cruise height
+    # seen heading east (a turn is needed), right below: the UAV descends to touch it
+    o = _camera_obs(pol, obs, 2.0, [2.0, 0.0, z], {0: ([2.0, 0.0], [1.0, 0.0], True)})
+    v = pol.command(o)
+    assert pol.target[0] == 0 and v[0, 2] < 0
+    # its track ended 5 s ago: the memory drove it on, and the UAV, right above where it
+    # should be, climbs toward cruise height to find it instead of descending blind
+    x = 2.0 + 5.0 * pol.rules.target_speed
+    pol.command(_camera_obs(pol, obs, 6.9, [-5.0, -5.0, z], {}))  # elsewhere till then
+    o = _camera_obs(pol, obs, 7.0, [x, 0.0, z], {})
+    v = pol.command(o)
+    assert pol.memory.alive[0, 0] and pol.target[0] == 0
+    np.testing.assert_allclose(pol.memory.pos[0, 0], [x, 0.0])
+    assert v[0, 2] > 0
