@@ -65,7 +65,7 @@ class PlannerParams:
     search_altitude: float = 2.7
     """Cruise height with the camera (``obs_mode="perception"``): its footprint grows
     with height, m (the ceiling is 3 m)."""
-    camera_travel_speed: float = 1.0
+    camera_travel_speed: float = 2.0
     """With the camera, the speed assumed for the travel to a target, m/s: lower than
     ``travel_speed``, so that the UAV prefers the targets near it, whose tracks are fresh
     (a far track is old, and its target may be elsewhere)."""
