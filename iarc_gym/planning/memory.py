@@ -12,6 +12,12 @@ itself (its own touches and blocks, the clock) turn the belief at once; a seen t
 overwrites it once the tracker's velocity has had ``settle`` s to follow the turn. The
 random noise turns (up to ``noise_angle`` every ``noise_period`` s) are not modelled:
 the tracker measures them.
+
+The beliefs have slots of their own: a track feeds its belief while it lives; a target
+whose track ended is remembered (driven on by the same model) until a new track near it
+takes it over, it is predicted out of the arena, the camera looks where it should be and
+finds no track, or it has gone unseen too long (docs/perception.md, "The greedy planner
+with the camera").
 """
 
 from __future__ import annotations
