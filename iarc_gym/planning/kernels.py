@@ -236,13 +236,13 @@ def _val(obs, scale, b, i):
 
 
 @njit(cache=True, inline="always")
-def _target(b, j, obs, off, scale, p, bpos, bhead, bknown, bmode):
+def _target(b, j, obs, off, scale, p, bpos, bhead, bknown, bmode, balive, bage):
     """Target j of world b as the planner reads it: (x, y, heading x, y, in play, heading
     known, mode); with the camera the memory's beliefs, else the observation."""
-    play = obs[b, off[_O_PLAY] + j] > 0.5
-    if p.camera != 0.0:
-        return (bpos[b, j, 0], bpos[b, j, 1], bhead[b, j, 0], bhead[b, j, 1], play,
+    if p.camera != 0.0:  # the beliefs: tracks and remembered targets
+        return (bpos[b, j, 0], bpos[b, j, 1], bhead[b, j, 0], bhead[b, j, 1], balive[b, j],
                 bknown[b, j], bmode[b, j])  # fmt: skip
+    play = obs[b, off[_O_PLAY] + j] > 0.5
     o = off[_O_MODE] + 4 * j
     mode = 0
     for k in range(1, 4):  # argmax, the first of equals
@@ -255,14 +255,15 @@ def _target(b, j, obs, off, scale, p, bpos, bhead, bknown, bmode):
 
 
 @njit(cache=True, inline="always")
-def _terms(b, j, obs, off, scale, p, ux, uy, elapsed, bpos, bhead, bknown, bmode, tab):
+def _terms(b, j, obs, off, scale, p, ux, uy, elapsed, bpos, bhead, bknown, bmode, balive, bage,
+           tab):  # fmt: skip
     """What the planner predicts of target j of world b (module docstring of
     :mod:`~iarc_gym.planning.strategies`) into row j of ``tab`` (N, 16), its columns
     (flags as 1.0 / 0.0): the cost before the candidacy, need, urgent, known, moving,
     block, the heading that counts (x, y), the block's spot (x, y), the velocity (x, y),
     the position (x, y), the mode and the distance from the UAV."""
     tx, ty, thx, thy, play, known, mode = _target(b, j, obs, off, scale, p, bpos, bhead,
-                                                  bknown, bmode)  # fmt: skip
+                                                  bknown, bmode, balive, bage)  # fmt: skip
     if p.camera != 0.0:  # the camera sees no timer: the shared clock
         rev_in = p.reverse_period - elapsed % p.reverse_period
     else:
@@ -319,6 +320,8 @@ def _terms(b, j, obs, off, scale, p, ux, uy, elapsed, bpos, bhead, bknown, bmode
     cost = (
         cost - p.urgent_bonus * (1.0 if urgent else 0.0) - p.herd_bonus * (1.0 if herd_now else 0.0)
     )
+    if p.camera != 0.0:  # an old belief may be wrong: the fresh ones first
+        cost = cost + p.camera_age_weight * min(bage[b, j], p.camera_age_cap)
     r = tab[j]
     r[_C_COST] = cost
     r[_C_NEED] = 1.0 if need else 0.0
@@ -334,7 +337,7 @@ def _terms(b, j, obs, off, scale, p, ux, uy, elapsed, bpos, bhead, bknown, bmode
 
 @njit(cache=True)
 def plan_one(b, obs, off, scale, p, loop, force, prev_target, prev_tl, bpos, bhead, bknown,
-             bmode, cmd, cost, target, blocking):  # fmt: skip
+             bmode, balive, bage, cmd, cost, target, blocking):  # fmt: skip
     """World b's decision and command (``GreedyPlanner.command``): ``cost[b]`` (N,) each
     candidate's cost (inf: none), ``target[b]`` (-1: none), ``blocking[b]`` and the
     filtered velocity ``cmd[b]`` (3,) m/s; ``prev_target[b]`` and ``prev_tl[b]`` (the
@@ -350,7 +353,8 @@ def plan_one(b, obs, off, scale, p, loop, force, prev_target, prev_tl, bpos, bhe
     prev_tl[b] = tl_raw
     tab = np.empty((n_t, _N_COLS))
     for j in range(n_t):
-        _terms(b, j, obs, off, scale, p, ux, uy, elapsed, bpos, bhead, bknown, bmode, tab)
+        _terms(b, j, obs, off, scale, p, ux, uy, elapsed, bpos, bhead, bknown, bmode, balive,
+               bage, tab)  # fmt: skip
         known = tab[j, _C_KNOWN] != 0.0
         moving = tab[j, _C_MOVING] != 0.0
         held = j == prev
@@ -388,6 +392,9 @@ def plan_one(b, obs, off, scale, p, loop, force, prev_target, prev_tl, bpos, bhe
                 on_plate = uz <= p.target_height + p.touch_tolerance
                 spinning = spinning or (on_plate and t[_C_DIST] < p.target_radius + p.body_radius)
             v[0], v[1], v[2] = touch_one(ux, uy, uz, tx, ty, t[_C_VX], t[_C_VY], spinning, p)
+            if p.camera != 0.0 and bage[b, best] > p.camera_stale_s:
+                # a target not seen lately: over it at cruise height, to find it again
+                v[2] = hold_one(ux, uy, uz, tx, ty, p)[2]
     else:
         px = 0.0
         py = 0.0
@@ -397,8 +404,7 @@ def plan_one(b, obs, off, scale, p, loop, force, prev_target, prev_tl, bpos, bhe
             py = loop[k, 1] * p.half_size
             du = np.inf
             for j in range(n_t):
-                if (obs[b, off[_O_PLAY] + j] > 0.5 and tab[j, _C_KNOWN] == 0.0
-                        and tab[j, _C_DIST] < du):  # fmt: skip
+                if balive[b, j] and tab[j, _C_KNOWN] == 0.0 and tab[j, _C_DIST] < du:
                     du = tab[j, _C_DIST]
                     px = tab[j, _C_X]
                     py = tab[j, _C_Y]
@@ -441,7 +447,7 @@ def plan_one(b, obs, off, scale, p, loop, force, prev_target, prev_tl, bpos, bhe
 
 
 def _plan_batch(obs, off, scale, rec, loop, force, prev_target, prev_tl, bpos, bhead, bknown,
-                bmode, cmd, cost, target, blocking):  # fmt: skip
+                bmode, balive, bage, cmd, cost, target, blocking):  # fmt: skip
     """:func:`plan_one` of every world (the arguments of :func:`plan_one`; ``rec`` the
     record of :func:`plan_record`)."""
     for b in prange(obs.shape[0]):
@@ -449,7 +455,7 @@ def _plan_batch(obs, off, scale, rec, loop, force, prev_target, prev_tl, bpos, b
         # the world's index is cast, so that the serial and the parallel kernel, whose
         # prange index is unsigned, call one compiled per-world function)
         plan_one(np.int64(b), obs, off, scale, p, loop, force, prev_target, prev_tl, bpos, bhead,
-                 bknown, bmode, cmd, cost, target, blocking)  # fmt: skip
+                 bknown, bmode, balive, bage, cmd, cost, target, blocking)  # fmt: skip
 
 
 _plan_serial, _plan_parallel = serial_and_parallel(_plan_batch)

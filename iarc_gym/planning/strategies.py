@@ -101,6 +101,9 @@ class PlannerParams:
     :data:`SEARCH_LOOP` every this many seconds, s."""
     camera_age_weight: float = 0.5
     """With the camera, cost added per second since a belief was last seen, s/s."""
+    camera_age_cap: float = 60.0
+    """With the camera, the age that ``camera_age_weight`` counts at most, s (the memory
+    forgets a target unseen for ``MemoryParams.forget_s``, 60 s by default)."""
     camera_stale_s: float = 2.5
     """With the camera, a target unseen for longer than this is approached at cruise
     height (its camera footprint finds it again) instead of touched, s."""
@@ -169,7 +172,8 @@ class GreedyPlanner(VelocityPolicy):
         self._n_targets = int(self._off[-2])
         self._no_force = np.zeros(0, np.int64)
         self._no_beliefs = (np.zeros((1, 1, 2)), np.zeros((1, 1, 2)), np.zeros((1, 1), np.bool_),
-                            np.zeros((1, 1), np.int64))  # fmt: skip
+                            np.zeros((1, 1), np.int64), np.zeros((1, 1), np.bool_),
+                            np.zeros((1, 1)))  # fmt: skip
 
     def command(self, obs: np.ndarray, force: np.ndarray | None = None) -> np.ndarray:
         """(n, 3) velocity commands, m/s, for (n, size) observations. ``force`` (n,): a
@@ -214,7 +218,8 @@ class GreedyPlanner(VelocityPolicy):
 
     def _beliefs(self, obs: np.ndarray) -> tuple:
         """With the camera: the memory's beliefs of the targets after this observation
-        (positions, headings, heading known, modes; :mod:`~iarc_gym.planning.memory`)."""
+        (positions, headings, heading known, modes, alive, ages since last seen;
+        :mod:`~iarc_gym.planning.memory`)."""
         lay, val, n = self.view.layout, self.view.value, obs.shape[0]
         elapsed = self.rules.time_limit - val(obs, "time_left")[:, 0]
         last = self._target if self._target.shape == (n,) else None
@@ -224,7 +229,8 @@ class GreedyPlanner(VelocityPolicy):
             lay.slice(obs, "target_in_play") > 0.5, lay.slice(obs, "target_seen") > 0.5, last,
         )  # fmt: skip
         c = np.ascontiguousarray
-        return c(tp, np.float64), c(th, np.float64), c(known, np.bool_), c(mode, np.int64)
+        return (c(tp, np.float64), c(th, np.float64), c(known, np.bool_), c(mode, np.int64),
+                c(self.memory.alive, np.bool_), c(self.memory.age, np.float64))  # fmt: skip
 
     def reference_command(self, obs: np.ndarray, force: np.ndarray | None = None) -> np.ndarray:
         """(n, 3) velocity commands, m/s, for (n, size) observations. ``force`` (n,): a
@@ -305,7 +311,7 @@ class GreedyPlanner(VelocityPolicy):
         cost = travel + fix + p.north_weight * (half - tp[..., 1])
         cost = cost - p.urgent_bonus * urgent - p.herd_bonus * herd_now
         if self.camera:  # an old belief may be wrong: the fresh ones first
-            cost = cost + p.camera_age_weight * np.minimum(age, 60.0)
+            cost = cost + p.camera_age_weight * np.minimum(age, p.camera_age_cap)
         idx = np.arange(n)
         prev = self._remember(n, lay.slice(obs, "time_left")[:, 0])
         kept = prev >= 0
