@@ -57,6 +57,9 @@ DEFAULT_CHUNK_SIZE = 32
 """Episodes per chunk: enough to fill one batched env, few enough that 2,000 episodes make
 dozens of chunks to share out."""
 
+PROGRESS_POLL_S = 0.5
+"""How often the local processes' shared count of episodes done is read, s."""
+
 CONNECT_TIMEOUT_S = 5.0
 """How long the probe of a Ray address waits for its port to accept a connection, s."""
 
@@ -344,17 +347,32 @@ def _one_torch_thread(policy: str) -> None:
 
 def _in_worker(job: Callable, chunk: Chunk) -> list[dict]:
     """Run ``chunk`` in a worker process: one thread for the compiled kernels (they run
-    world by world, so the thread count changes no result) and for torch."""
+    world by world, so the thread count changes no result) and for torch. In a local
+    process the episodes it completes, in fractions, are added to the pool's shared
+    counter (:func:`_init_process`)."""
     import numba
 
     numba.set_num_threads(1)
     _one_torch_thread(chunk.policy)
-    return job(chunk.policy, list(chunk.seeds), chunk.first_index)
+    if _DONE is None:
+        return job(chunk.policy, list(chunk.seeds), chunk.first_index)
+    return job(chunk.policy, list(chunk.seeds), chunk.first_index, progress=_add_done)
 
 
-def _init_process() -> None:
+_DONE = None
+"""In a local worker process: the pool's shared count of episodes done (a float)."""
+
+
+def _add_done(episodes: float) -> None:
+    with _DONE.get_lock():
+        _DONE.value += episodes
+
+
+def _init_process(done=None) -> None:
+    global _DONE
     os.environ["OMP_NUM_THREADS"] = "1"
     os.environ["MKL_NUM_THREADS"] = "1"
+    _DONE = done
 
 
 def run_chunks(job: Callable, chunks: Sequence[Chunk], *, backend: str = "serial",
@@ -365,7 +383,8 @@ def run_chunks(job: Callable, chunks: Sequence[Chunk], *, backend: str = "serial
     ``backend``; yields (chunk, rows) in the order the chunks finish. ``workers`` is the
     number of processes (``processes``; default the CPU count) or of CPUs of a local Ray
     (default all); ``address`` a Ray cluster's (default ``$RAY_ADDRESS``). ``progress``
-    gets episode counts (per episode with ``serial``, per chunk otherwise). A failing
+    gets episodes done, in fractions as the worlds fly (``serial`` and ``processes``;
+    per chunk with ``ray``). A failing
     chunk raises its exception; the chunks yielded before it are complete."""
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; valid: {', '.join(BACKENDS)}")
@@ -394,18 +413,28 @@ def _run_processes(job, chunks, workers, progress):
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
     ctx = mp.get_context("spawn")  # no inherited threads or compiled-code state
+    counter = ctx.Value("d", 0.0)  # episodes done in the workers, in fractions
     pool = ProcessPoolExecutor(max_workers=min(workers, len(chunks)), mp_context=ctx,
-                               initializer=_init_process)  # fmt: skip
+                               initializer=_init_process, initargs=(counter,))  # fmt: skip
+    told = 0.0
+
+    def tell() -> None:
+        nonlocal told
+        if progress is not None:
+            with counter.get_lock():
+                now = counter.value
+            if now > told:
+                progress(now - told)
+                told = now
+
     try:
         pending = {pool.submit(_in_worker, job, c): c for c in chunks}
         while pending:
-            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            done, _ = wait(pending, timeout=PROGRESS_POLL_S, return_when=FIRST_COMPLETED)
+            tell()
             for fut in done:
                 c = pending.pop(fut)
-                rows = fut.result()
-                if progress is not None:
-                    progress(len(rows))
-                yield c, rows
+                yield c, fut.result()
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
 

@@ -27,6 +27,7 @@ import csv
 import json
 import os
 import sys
+import time
 from pathlib import Path
 
 from ..checks import UsageError, arg_count, arg_out
@@ -40,6 +41,13 @@ DEFAULT_EPISODES = 100
 
 MAX_BATCH = 4096
 """The most worlds stepped at once (``--batch``)."""
+
+BAR_FORMAT = (
+    "{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total_fmt} episodes{postfix} "
+    "[{elapsed}<{remaining}, {rate_noinv_fmt}]"
+)
+"""The progress bar: episodes done (in fractions, as the worlds fly), the rows written,
+the policy of the last chunk and the episodes per second."""
 
 MAX_WORKERS = 1024
 """The most local processes, or CPUs of a local Ray (``--workers``)."""
@@ -84,7 +92,8 @@ def add_parser(sub) -> None:
         help="Intercept-v0 only: its layout (random: the Monte Carlo field)",
     )
     b.add_argument("--baseline", default=None, help="policy the others are compared with")
-    b.add_argument("--batch", type=arg_count(MAX_BATCH), default=32, help="worlds stepped at once")
+    b.add_argument("--batch", type=arg_count(MAX_BATCH), default=None,
+                   help="worlds stepped at once (default: a whole chunk)")  # fmt: skip
     b.add_argument("--backend", default="serial", choices=BACKENDS,
                    help="where the chunks run: this process, local processes, or Ray")  # fmt: skip
     b.add_argument("--workers", type=arg_count(MAX_WORKERS), default=None,
@@ -201,7 +210,15 @@ def _job(args):
 
     return EpisodeJob(env=args.env, rules=args.rules, uav_model=args.uav_model,
                       obs_mode=args.obs_mode, opponent=args.opponent, layout=args.layout,
-                      batch=args.batch, trust=args.trust_model)  # fmt: skip
+                      batch=batch_size(args.batch, args.chunk_size),
+                      trust=args.trust_model)  # fmt: skip
+
+
+def batch_size(batch: int | None, chunk_size: int) -> int:
+    """Worlds stepped at once: ``batch``, or by default a whole chunk in one batched env
+    (a chunk runs whole in one worker, so a bigger batch is never used, and a smaller
+    one only repeats the per-step cost of the env and the policy's call)."""
+    return min(batch, chunk_size) if batch is not None else chunk_size
 
 
 def _reporting(args):
@@ -290,14 +307,19 @@ def cmd_benchmark(args) -> int:
     done = {(r["policy"], int(r["seed"])) for r in stored}
     chunks = plan_chunks(policies, seeds, args.chunk_size, done)
     total = sum(len(c.seeds) for c in chunks)
-    with tqdm(total=total, desc=f"benchmark ({args.backend})", unit="episode",
-              disable=args.quiet) as bar:  # fmt: skip
+    written = 0
+    t0 = time.monotonic()
+    with tqdm(total=total, desc=f"benchmark ({args.backend})", unit=" episodes",
+              bar_format=BAR_FORMAT, disable=args.quiet) as bar:  # fmt: skip
+        bar.set_postfix_str(f"rows 0/{total}")
         try:
             for c, rows in run_chunks(job, chunks, backend=args.backend, workers=args.workers,
                                       address=args.ray_address,
                                       progress=bar.update):  # fmt: skip
                 store.write(c, rows)
-                bar.set_postfix_str(c.policy)
+                written += len(rows)
+                bar.set_postfix_str(f"rows {written}/{total}, {c.policy}")
+            bar.update(max(total - bar.n, 0.0))  # the sum of the fractions, rounded
         except ConnectionError as e:
             bar.close()
             return _fail(str(e), 1)
@@ -323,6 +345,9 @@ def cmd_benchmark(args) -> int:
     files = write_summary(summary, out, _title(args), fmt) + plot(rows, out)
     if not args.quiet:
         print((out / "summary.md").read_text())
+    took = time.monotonic() - t0
+    print(f"ran {written} episodes in {took:.1f} s ({written / max(took, 1e-9):.2f} "
+          f"episodes/s); {len(stored)} rows were stored already")  # fmt: skip
     print(f"wrote {path} and {', '.join(p.name for p in files)} in {out}; seed set "
           f"{summary['seeds']['text']}")  # fmt: skip
     return 0

@@ -9,6 +9,11 @@ kind, the times at which targets crossed the green line).
 
 Decision latency is the wall time of the policy's call for a step divided by the number
 of worlds it decided for (with ``batch=1``: the latency of one world's decision), ms.
+
+``progress`` is called with episodes done, in fractions: while a batch runs, each world
+running is credited the share of its time limit it has flown (at most every
+:data:`PROGRESS_INTERVAL` s), and an episode that ends gets the rest of its 1. A bar
+fed by it moves steadily even though the worlds of a batch tend to end together.
 """
 
 from __future__ import annotations
@@ -30,6 +35,50 @@ __all__ = ["EpisodeJob", "JOB_ENVS", "EpisodeRow", "InterceptRow", "MatchRow", "
 
 SUCCESS_HERDED = 4
 """The time-to figure of a row is the time at which this many targets were herded."""
+
+
+PROGRESS_INTERVAL = 0.25
+"""The most often, s, that a running batch credits its fractions of episodes."""
+
+
+class _Credit:
+    """Progress in fractions of episodes for the ``n`` worlds of a batch (module
+    docstring): ``horizon`` is the steps of a whole episode (None: credit whole episodes
+    only, at their ends)."""
+
+    def __init__(self, progress, n: int, horizon: int | None) -> None:
+        self.progress, self.horizon = progress, horizon
+        self.given = np.zeros(n)
+        self.next = time.monotonic() + PROGRESS_INTERVAL
+
+    def step(self, steps: np.ndarray, running: np.ndarray) -> None:
+        """Credit the running worlds for ``steps`` (n,) steps flown."""
+        if self.progress is None or self.horizon is None or time.monotonic() < self.next:
+            return
+        self.next = time.monotonic() + PROGRESS_INTERVAL
+        share = np.where(running, np.minimum(steps / self.horizon, 0.99), self.given)
+        gain = float((share - self.given).sum())
+        self.given = share
+        if gain > 0.0:
+            self.progress(gain)
+
+    def end(self, i: int) -> None:
+        """World ``i``'s episode ended: the rest of its 1."""
+        if self.progress is not None:
+            self.progress(1.0 - float(self.given[i]))
+            self.given[i] = 1.0
+
+
+def _horizon(u) -> int | None:
+    """Steps of a whole episode of env ``u`` (its rules' or parameters' ``time_limit``
+    over its ``dt``), or None when it does not say."""
+    limit = getattr(getattr(u, "rules", None), "time_limit", None)
+    if limit is None:
+        limit = getattr(getattr(u, "params", None), "time_limit", None)
+    dt = getattr(u, "dt", None)
+    if not isinstance(limit, int | float) or not isinstance(dt, int | float) or dt <= 0:
+        return None
+    return max(1, int(round(limit / dt)))
 
 
 @dataclass(frozen=True)
@@ -89,6 +138,9 @@ def _row(policy: str, seed: int, info: dict, i: int, ws: dict, steps: int, lat: 
     )  # fmt: skip
 
 
+NO_UAV_DT = 0.1
+"""The step of the arena without a UAV, s (Mission7a-v0's default)."""
+
 NO_UAV = "no_uav"
 """The reference "policy" of an arena without a UAV: the targets and obstacles alone, on
 the same seeds (what the targets do by themselves)."""
@@ -96,7 +148,8 @@ the same seeds (what the targets do by themselves)."""
 
 def no_uav_episodes(seeds: Iterable[int], *, rules=None, batch: int = 32,
                     on_row: Callable[[EpisodeRow], None] | None = None,
-                    progress: Callable[[int], None] | None = None) -> list[EpisodeRow]:  # fmt: skip
+                    progress: Callable[[float], None] | None = None,
+                    ) -> list[EpisodeRow]:  # fmt: skip
     """One 600 s run per seed of the world with no UAV (:data:`NO_UAV`), seeded as
     Mission7a-v0 seeds its world (the same targets' noise and the same pole heights)."""
     from gymnasium.utils import seeding
@@ -112,9 +165,11 @@ def no_uav_episodes(seeds: Iterable[int], *, rules=None, batch: int = 32,
         w = World(len(chunk), 0, ru, uav_radius=0.3)
         w.reset(rngs=[seeding.np_random(s)[0] for s in chunk])
         steps = 0
+        credit = _Credit(progress, len(chunk), int(round(ru.time_limit / NO_UAV_DT)))
         while not w.done.all():
-            w.step(0.1)
+            w.step(NO_UAV_DT)
             steps += 1
+            credit.step(np.full(len(chunk), steps), ~w.done)
         st = w.state
         for i, seed in enumerate(chunk):
             out = (st.target_exit_edge[i] == int(Edge.NORTH)) & ~st.target_in_play[i]
@@ -133,15 +188,14 @@ def no_uav_episodes(seeds: Iterable[int], *, rules=None, batch: int = 32,
             rows.append(r)
             if on_row is not None:
                 on_row(r)
-            if progress is not None:
-                progress(1)
+            credit.end(i)
     return rows
 
 
 def mission7a_episodes(policy: str, seeds: Iterable[int], *, rules=None, uav_model=None,
                        obs_mode: str = "truth", batch: int = 32,
                        on_row: Callable[[EpisodeRow], None] | None = None,
-                       progress: Callable[[int], None] | None = None, trust: bool = False,
+                       progress: Callable[[float], None] | None = None, trust: bool = False,
                        env_id: str = "iarc_gym/Mission7a-v0",
                        ) -> list[EpisodeRow]:  # fmt: skip
     """Run ``policy`` (a name of :func:`iarc_gym.agents.names`) for one episode per seed
@@ -210,6 +264,7 @@ def _run(env_id: str, policy: str, seeds, make_row, batch: int, on_row, progress
         obs, _ = venv.reset(seed=chunk)
         running = np.ones(n, np.bool_)
         steps = np.zeros(n, np.int64)
+        credit = _Credit(progress, n, _horizon(venv.unwrapped))
         lat: list[float] = []  # per step; world i ran the first steps[i] of them
         got: dict[int, object] = {}
         while running.any():
@@ -219,6 +274,7 @@ def _run(env_id: str, policy: str, seeds, make_row, batch: int, on_row, progress
             obs, _, te, tr, info = venv.step(a)
             lat.append(per_world)
             steps[running] += 1
+            credit.step(steps, running)
             for i in np.flatnonzero(running & (te | tr)):
                 end = "terminated" if te[i] else "truncated"
                 got[i] = r = make_row(chunk[i], info, i, venv.unwrapped, int(steps[i]),
@@ -227,8 +283,7 @@ def _run(env_id: str, policy: str, seeds, make_row, batch: int, on_row, progress
                 running[i] = False
                 if on_row is not None:
                     on_row(r)
-                if progress is not None:
-                    progress(1)
+                credit.end(i)
         venv.close()
         rows += [got[i] for i in range(n)]
     return rows
@@ -242,7 +297,7 @@ def _latency(lat) -> tuple[float, float]:
 def intercept_episodes(policy: str, seeds: Iterable[int], *, layout: str = "random",
                        uav_model=None, obs_mode: str = "truth", batch: int = 32,
                        on_row: Callable[[InterceptRow], None] | None = None,
-                       progress: Callable[[int], None] | None = None, trust: bool = False,
+                       progress: Callable[[float], None] | None = None, trust: bool = False,
                        ) -> list[InterceptRow]:  # fmt: skip
     """Run ``policy`` for one Intercept-v0 episode per seed (``layout``, random target
     motion with ``"random"``); returns the rows in seed order."""
@@ -296,7 +351,7 @@ MATCH_ROW_FIELDS = [f.name for f in fields(MatchRow)]
 def mission7b_matches(policy: str, opponent: str, seeds: list[int], *, rules=None,
                       uav_model=None, batch: int = 32,
                       on_row: Callable[[MatchRow], None] | None = None,
-                      progress: Callable[[int], None] | None = None,
+                      progress: Callable[[float], None] | None = None,
                       trust: bool = False, first_match: int = 0) -> list[MatchRow]:  # fmt: skip
     """``policy`` against ``opponent`` in Mission 7b, one match per seed of the
     consecutive ``seeds``, ``batch`` matches at once (:func:`iarc_gym.versus.run_versus`);
@@ -375,7 +430,7 @@ X8_ROW_FIELDS = [f.name for f in fields(X8Row)]
 
 def x8_episodes(policy: str, seeds: Iterable[int], *, protocol: X8Protocol | None = None,
                 batch: int = 32, on_row: Callable[[X8Row], None] | None = None,
-                progress: Callable[[int], None] | None = None, trust: bool = False,
+                progress: Callable[[float], None] | None = None, trust: bool = False,
                 ) -> list[X8Row]:  # fmt: skip
     """Fly ``policy`` through :class:`X8Protocol` on X8Velocity-v0 (attitude actions),
     one flight per seed, ``batch`` at a time; the setpoint is the protocol's, written
@@ -496,7 +551,7 @@ class EpisodeJob:
         return typing.get_type_hints(self.row_class)
 
     def __call__(self, policy: str, seeds: list[int], first_index: int = 0,
-                 progress: Callable[[int], None] | None = None) -> list[dict]:  # fmt: skip
+                 progress: Callable[[float], None] | None = None) -> list[dict]:  # fmt: skip
         try:
             return self._rows(policy, [int(s) for s in seeds], first_index, progress)
         except (TypeError, ValueError) as e:  # a policy for another env: say which

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import os
 import shutil
 import socket
@@ -469,3 +470,24 @@ def test_the_local_rays_workers_run_at_the_drivers_priority(ray_session):
     starves; the local head's run at the driver's (docs/scaling.md)."""
     niceness = ray_session.remote(num_cpus=1)(lambda: os.nice(0))
     assert ray_session.get(niceness.remote(), timeout=600) == os.nice(0)
+
+
+def halves(policy, seeds, first_index=0, progress=None):
+    """A job that reports each of its episodes in two halves."""
+    for _ in seeds:
+        for _ in range(2):
+            if progress is not None:
+                progress(0.5)
+    return [{"policy": policy, "seed": s, "index": first_index + i} for i, s in enumerate(seeds)]
+
+
+@pytest.mark.parametrize("backend", ["serial", "processes"])
+def test_local_backends_pass_on_the_fractions_of_episodes_their_jobs_report(backend):
+    got = []
+    chunks = plan_chunks(["p"], list(range(10)), 4)
+    rows = [r for _, rs in run_chunks(halves, chunks, backend=backend,
+                                      workers=2 if backend == "processes" else None,
+                                      progress=got.append) for r in rs]  # fmt: skip
+    assert len(rows) == 10 and math.isclose(sum(got), 10.0, abs_tol=1e-9)
+    if backend == "serial":
+        assert got == [0.5] * 20

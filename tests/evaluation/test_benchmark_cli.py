@@ -316,7 +316,8 @@ def test_a_seed_range_runs_its_seeds_says_so_and_resumes(tmp_path, capsys):
             "--out", str(out)]  # fmt: skip
     assert main(args) == 0  # not --quiet: the summary is printed, after the progress bar
     printed = capsys.readouterr()
-    assert "3/3" in printed.err and "episode/s" in printed.err  # the progress bar
+    assert "rows 3/3" in printed.err and "episodes/s" in printed.err  # the progress bar
+    assert "ran 3 episodes in" in printed.out
     assert [r["seed"] for r in read(out / "episodes.csv")] == ["5", "6", "7"]
     summary = json.loads((out / "summary.json").read_text())
     assert summary["seeds"] == {"name": "5:3", "first": 5, "last": 7, "count": 3,
@@ -383,3 +384,22 @@ def test_out_must_name_a_folder(tmp_path, capsys, monkeypatch):
         assert len(err) == 1 and msg in err[0]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]  # nothing written here
     assert blocker.read_text() == "x"
+
+
+def test_the_default_batch_is_a_whole_chunk():
+    from iarc_gym.evaluation.cli import batch_size
+
+    assert batch_size(None, 32) == 32 and batch_size(None, 7) == 7
+    assert batch_size(8, 32) == 8 and batch_size(64, 32) == 32  # never above the chunk
+
+
+def test_quiet_still_says_how_many_episodes_ran_and_how_fast(tmp_path, capsys):
+    out = tmp_path / "q"
+    args = ["benchmark", "--policies", "hover", "--seed-set", "5:2", "--out", str(out), "--quiet"]
+    assert main(args) == 0
+    printed = capsys.readouterr()
+    assert printed.err == ""  # no bar
+    line = next(x for x in printed.out.splitlines() if x.startswith("ran "))
+    assert line.startswith("ran 2 episodes in ") and "episodes/s); 0 rows were stored" in line
+    assert main(args) == 0  # a rerun has nothing to run
+    assert "ran 0 episodes in" in capsys.readouterr().out

@@ -114,3 +114,17 @@ def test_the_arena_without_a_uav_is_seeded_as_mission7a():
         assert r.touches == 0 and r.faults == 0 and r.herded + r.lost <= 10
         assert r.score == 2000 * r.herded - 1000 * r.lost
     assert rows == no_uav_episodes([11, 12], batch=1)  # the batch does not matter
+
+
+def test_progress_comes_in_fractions_of_episodes_that_sum_to_the_episodes(monkeypatch):
+    from iarc_gym.evaluation import run
+
+    monkeypatch.setattr(run, "PROGRESS_INTERVAL", 0.0)  # credit at every step
+    got = []
+    mission7a_episodes("hover", [1, 2, 3], rules=SHORT, batch=2, progress=got.append)
+    assert math.isclose(sum(got), 3.0, rel_tol=0, abs_tol=1e-9)
+    assert all(g > 0 for g in got) and sum(0 < g < 1 for g in got) > 100  # as the worlds fly
+    assert max(np.cumsum(got)[:-1]) < 3.0  # whole only once every episode has ended
+    fewer = []
+    run.no_uav_episodes([1, 2], rules=SHORT, progress=fewer.append)
+    assert math.isclose(sum(fewer), 2.0, abs_tol=1e-9) and sum(0 < g < 1 for g in fewer) > 100
