@@ -220,10 +220,11 @@ def run_case(case: str, seconds: float, n: int = 1, uav_model: str = "kinematic"
 REPEAT = 1
 
 
-def _run_once(case: str, seconds: float, n: int = 1, uav_model: str = "kinematic"):
+def _run_once(case: str, seconds: float, n: int = 1, uav_model: str = "kinematic",
+              env: dict | None = None):  # fmt: skip
     cmd = [sys.executable, __file__, "--case", case, "--n", str(n), "--seconds", str(seconds),
            "--uav-model", uav_model]  # fmt: skip
-    res = subprocess.run(cmd, capture_output=True, text=True)
+    res = subprocess.run(cmd, capture_output=True, text=True, env=env)
     if res.returncode != 0:
         tail = res.stderr.strip().splitlines()[-1:] or ["?"]
         return {"error": tail[0]}
@@ -234,6 +235,32 @@ def installed(module: str) -> bool:
     import importlib.util
 
     return importlib.util.find_spec(module) is not None
+
+
+BUSY_WORLDS = 32
+"""Worlds of the vector env stepped beside busy cores (``--busy``)."""
+
+
+def busy_rows(args) -> dict:
+    """The vector env of :data:`BUSY_WORLDS` worlds (a parallel kernel) while a busy loop
+    runs on every core, its threads waiting actively (``OMP_WAIT_POLICY=ACTIVE``) and as
+    the package has them wait (passively: ``iarc_gym._jit``)."""
+    loops = [subprocess.Popen([sys.executable, "-c", "while True: pass"])
+             for _ in range(os.cpu_count() or 1)]  # fmt: skip
+    try:
+        out = {}
+        for policy in ("ACTIVE", "PASSIVE"):
+            env = dict(os.environ, OMP_WAIT_POLICY=policy)
+            runs = [_run_once("vector", args.seconds, BUSY_WORLDS, args.uav_model, env)
+                    for _ in range(REPEAT)]  # fmt: skip
+            ok = sorted((r for r in runs if "error" not in r), key=lambda r: r["steps_per_s"])
+            row = dict(ok[len(ok) // 2], runs=[r["steps_per_s"] for r in ok]) if ok else runs[0]
+            out[f"vector env, {BUSY_WORLDS} worlds, busy cores, {policy.lower()} wait"] = row
+        return out
+    finally:
+        for p in loops:
+            p.kill()
+            p.wait()
 
 
 def speed_mode(args) -> None:
@@ -261,6 +288,8 @@ def speed_mode(args) -> None:
     for n in (1, 1024):
         matches[n] = run_case("matches", args.seconds, n, args.uav_model)
         rows.append((f"mission7b matches, {n} at once", matches[n]))
+    busy = busy_rows(args) if args.busy else {}
+    rows += list(busy.items())
     anchors = {"cartpole": run_case("cartpole", args.seconds)}
     rows.append(("anchor: CartPole-v1 single", anchors["cartpole"]))
     if installed("mpe2"):
@@ -298,6 +327,10 @@ def speed_mode(args) -> None:
     for n in args.worlds:
         if n in vmas:
             print(f"  vector {n:5d} / VMAS simple_tag {n:5d}:  {ratio(vec[n], vmas[n]):8.1f}x")
+    if busy:
+        a, p = busy.values()
+        print(f"  busy cores, {BUSY_WORLDS} worlds: passive / active wait: {ratio(p, a):8.1f}x"
+              "  (the default against OpenMP's)")  # fmt: skip
     top = max(args.worlds)
     print(f"  vector {top} / bare tick {top}:        {ratio(vec[top], tick):8.2f}x"
           "  (target >= 0.6)")  # fmt: skip
@@ -338,6 +371,9 @@ def exits_mode(args) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--exits", action="store_true", help="exits mode")
+    ap.add_argument("--busy", action="store_true",
+                    help=f"add the rows of {BUSY_WORLDS} worlds beside a busy loop on every "
+                    "core, the threads waiting actively and passively")  # fmt: skip
     ap.add_argument("--seeds", type=int, default=200, help="worlds per preset (exits mode)")
     ap.add_argument("--seconds", type=float, default=4.0, help="time per speed row")
     ap.add_argument("--worlds", type=int, nargs="+", default=[1, 64, 1024, 4096])
