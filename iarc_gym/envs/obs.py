@@ -11,6 +11,8 @@ layout.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit, prange
 
@@ -20,7 +22,7 @@ from ..sim import TargetMode
 
 __all__ = ["OBS_FRAMES", "relative_layout", "relative_order", "fill_relative_obs", "POS_BOUND",
            "mission7a_layout", "opponent_fields", "fill_mission_obs", "fill_perception_targets",
-           "KERNEL_FIELDS", "fill_goal_obs"]  # fmt: skip
+           "KERNEL_FIELDS", "fill_goal_obs", "RELATIVE_FIELDS", "fill_relative_one"]  # fmt: skip
 
 POS_BOUND = 2.0
 """Bound of normalised positions and velocities (values are clipped to it)."""
@@ -234,54 +236,120 @@ def relative_order(state, k: int) -> np.ndarray:
     return np.argsort(np.where(state.target_in_play, dist, np.inf), axis=1, kind="stable")
 
 
+RELATIVE_FIELDS = ("uav_pos", "uav_vel", "time_left", "target_valid", "target_rel",
+                   "target_dist", "target_vel", "target_heading", "target_mode",
+                   "target_reverse_in", "target_noise_in", "target_turn_left",
+                   "target_to_green", "obstacle_rel", "obstacle_vel", "pole_height")  # fmt: skip
+"""The fields of :func:`relative_layout`, in the order of the relative kernel's offsets."""
+
+
+@njit(cache=True, inline="always")
+def fill_relative_one(i, k, side, off, sc, out, order, time, tpos, tdir, tmode, trev, tnoise,
+                      tleft, in_play, opos, oheading, ostopped, pole, upos, uvel):  # fmt: skip
+    """Write UAV k's :func:`relative_layout` observation of world i into ``out[i]``, in
+    side's goal frame (turned by pi for side 1). ``off``: the offsets of
+    :data:`RELATIVE_FIELDS`; ``sc``: the scales (:func:`_relative_scales`); ``order[i]``
+    is scratch for the slots' target indices (:func:`relative_order`: in play nearest
+    first, ties by index, then out of play)."""
+    (half, arena, ceiling, vxy, vz, time_limit, rev_period, noise_period, rev_duration,
+     b) = sc[0], sc[1], sc[2], sc[3], sc[4], sc[5], sc[6], sc[7], sc[8], sc[9]  # fmt: skip
+    (p_upos, p_uvel, p_time, p_valid, p_rel, p_dist, p_vel, p_head, p_mode, p_rev, p_noise,
+     p_turn, p_green, p_orel, p_ovel, p_pole) = (off[0], off[1], off[2], off[3], off[4],
+                                                 off[5], off[6], off[7], off[8], off[9],
+                                                 off[10], off[11], off[12], off[13],
+                                                 off[14], off[15])  # fmt: skip
+    sg = -1.0 if side == 1 else 1.0
+    n, m = tpos.shape[1], opos.shape[1]
+    ux, uy = upos[i, k, 0], upos[i, k, 1]
+    # the slots' order: a stable insertion sort on the distance (inf out of play)
+    for j in range(n):
+        dj = math.hypot(tpos[i, j, 0] - ux, tpos[i, j, 1] - uy) if in_play[i, j] else np.inf
+        q = j
+        while q > 0:
+            o = order[i, q - 1]
+            do = math.hypot(tpos[i, o, 0] - ux, tpos[i, o, 1] - uy) if in_play[i, o] else np.inf
+            if do <= dj:
+                break
+            order[i, q] = o
+            q -= 1
+        order[i, q] = j
+    out[i, p_upos] = min(max(sg * ux / half, -b), b)
+    out[i, p_upos + 1] = min(max(sg * uy / half, -b), b)
+    out[i, p_upos + 2] = min(max(upos[i, k, 2] / ceiling, -b), b)
+    out[i, p_uvel] = min(max(sg * uvel[i, k, 0] / vxy, -b), b)
+    out[i, p_uvel + 1] = min(max(sg * uvel[i, k, 1] / vxy, -b), b)
+    out[i, p_uvel + 2] = min(max(uvel[i, k, 2] / vz, -b), b)
+    out[i, p_time] = min(max(1.0 - time[i] / time_limit, 0.0), 1.0)
+    for s in range(n):
+        j = order[i, s]
+        for q in range(4):
+            out[i, p_mode + 4 * s + q] = 0.0
+        if not in_play[i, j]:
+            out[i, p_valid + s] = 0.0
+            for q in range(2):
+                out[i, p_rel + 2 * s + q] = 0.0
+                out[i, p_vel + 2 * s + q] = 0.0
+                out[i, p_head + 2 * s + q] = 0.0
+            out[i, p_dist + s] = 0.0
+            out[i, p_rev + s] = 0.0
+            out[i, p_noise + s] = 0.0
+            out[i, p_turn + s] = 0.0
+            out[i, p_green + s] = 0.0
+            continue
+        rx, ry = sg * (tpos[i, j, 0] - ux), sg * (tpos[i, j, 1] - uy)
+        moving = tmode[i, j] == TargetMode.FORWARD or tmode[i, j] == TargetMode.NOISE
+        out[i, p_valid + s] = 1.0
+        out[i, p_rel + 2 * s] = min(max(rx / half, -b), b)
+        out[i, p_rel + 2 * s + 1] = min(max(ry / half, -b), b)
+        out[i, p_dist + s] = min(max(math.hypot(rx, ry) / arena, 0.0), b)
+        hx, hy = sg * tdir[i, j, 0], sg * tdir[i, j, 1]
+        out[i, p_vel + 2 * s] = hx if moving else 0.0
+        out[i, p_vel + 2 * s + 1] = hy if moving else 0.0
+        out[i, p_head + 2 * s] = hx
+        out[i, p_head + 2 * s + 1] = hy
+        out[i, p_mode + 4 * s + tmode[i, j]] = 1.0
+        out[i, p_rev + s] = min(max(1.0 - trev[i, j] / rev_period, 0.0), 1.0)
+        out[i, p_noise + s] = min(max(1.0 - tnoise[i, j] / noise_period, 0.0), 1.0)
+        out[i, p_turn + s] = 0.0 if moving else min(max(tleft[i, j] / rev_duration, 0.0), 1.0)
+        out[i, p_green + s] = min(max((half - sg * tpos[i, j, 1]) / arena, 0.0), b)
+    for o in range(m):
+        out[i, p_orel + 2 * o] = min(max(sg * (opos[i, o, 0] - ux) / half, -b), b)
+        out[i, p_orel + 2 * o + 1] = min(max(sg * (opos[i, o, 1] - uy) / half, -b), b)
+        stopped = ostopped[i, o]
+        out[i, p_ovel + 2 * o] = 0.0 if stopped else sg * math.cos(oheading[i, o])
+        out[i, p_ovel + 2 * o + 1] = 0.0 if stopped else sg * math.sin(oheading[i, o])
+        out[i, p_pole + o] = min(max(pole[i, o] / ceiling, 0.0), 1.0)
+
+
+def _relative_batch(k, side, off, sc, out, order, time, tpos, tdir, tmode, trev, tnoise, tleft,
+                    in_play, opos, oheading, ostopped, pole, upos, uvel):  # fmt: skip
+    """:func:`fill_relative_one` for every world of ``out`` (B, size)."""
+    for i in prange(out.shape[0]):
+        fill_relative_one(i, k, side, off, sc, out, order, time, tpos, tdir, tmode, trev, tnoise,
+                          tleft, in_play, opos, oheading, ostopped, pole, upos, uvel)  # fmt: skip
+
+
+_relative_serial, _relative_parallel = serial_and_parallel(_relative_batch)
+
+
+def _relative_scales(rules, uav_model) -> np.ndarray:
+    """The scales :func:`fill_relative_one` reads, in its order (m, m/s, s)."""
+    return np.array([rules.half_size, rules.arena_size, rules.ceiling, uav_model.max_speed_xy,
+                     uav_model.max_speed_z, rules.time_limit, rules.reverse_period,
+                     rules.noise_period, rules.reverse_duration, POS_BOUND])  # fmt: skip
+
+
 def fill_relative_obs(out: np.ndarray, layout: ObsLayout, state, k: int, side: int, rules,
                       uav_model) -> np.ndarray:  # fmt: skip
-    """UAV k's :func:`relative_layout` observation of every world into ``out`` (B, size),
-    in side's goal frame (turned by pi for side 1)."""
-    s, b = state, POS_BOUND
-    sg = -1.0 if side == 1 else 1.0
-    h, a = rules.half_size, rules.arena_size
-    upos = s.uav_pos[:, k]
-    play = s.target_in_play
-    rel = sg * (s.target_pos - upos[:, None, :2])
-    dist = np.hypot(rel[..., 0], rel[..., 1])
-    order = relative_order(s, k)
-
-    def tk(x):  # targets in the order, out-of-play slots zeroed
-        x = np.take_along_axis(x, order.reshape(order.shape + (1,) * (x.ndim - 2)), axis=1)
-        v = np.take_along_axis(play, order, axis=1)
-        return np.where(v.reshape(v.shape + (1,) * (x.ndim - 2)), x, 0.0)
-
-    moving = (s.target_mode == TargetMode.FORWARD) | (s.target_mode == TargetMode.NOISE)
-    tvel = np.where(moving[..., None], sg * s.target_dir, 0.0)  # in units of target speed
-    mode = np.zeros(play.shape + (4,))
-    np.put_along_axis(mode, s.target_mode.astype(np.int64)[..., None], 1.0, axis=-1)
-    fields = {
-        "uav_pos": np.clip(np.concatenate([sg * upos[:, :2] / h, upos[:, 2:] / rules.ceiling],
-                                          axis=1), -b, b),
-        "uav_vel": np.clip(np.concatenate([sg * s.uav_vel[:, k, :2] / uav_model.max_speed_xy,
-                                           s.uav_vel[:, k, 2:] / uav_model.max_speed_z], axis=1),
-                           -b, b),
-        "time_left": np.clip(1.0 - s.time[:, None] / rules.time_limit, 0.0, 1.0),
-        "target_valid": np.take_along_axis(play, order, axis=1).astype(np.float64),
-        "target_rel": np.clip(tk(rel / h), -b, b),
-        "target_dist": np.clip(tk(dist / a), 0.0, b),
-        "target_vel": tk(tvel),
-        "target_heading": tk(sg * s.target_dir),
-        "target_mode": tk(mode),
-        "target_reverse_in": tk(np.clip(1.0 - s.target_reverse_elapsed / rules.reverse_period,
-                                        0.0, 1.0)),
-        "target_noise_in": tk(np.clip(1.0 - s.target_noise_elapsed / rules.noise_period,
-                                      0.0, 1.0)),
-        "target_turn_left": tk(np.where(moving, 0.0, np.clip(s.target_maneuver_left
-                                        / rules.reverse_duration, 0.0, 1.0))),
-        "target_to_green": tk(np.clip((h - sg * s.target_pos[..., 1]) / a, 0.0, b)),
-        "obstacle_rel": np.clip(sg * (s.obstacle_pos - upos[:, None, :2]) / h, -b, b),
-        "obstacle_vel": np.where(s.obstacle_stopped[..., None], 0.0, sg * np.stack(
-            [np.cos(s.obstacle_heading), np.sin(s.obstacle_heading)], axis=-1)),
-        "pole_height": np.clip(s.pole_height / rules.ceiling, 0.0, 1.0),
-    }  # fmt: skip
-    for name, v in fields.items():
-        o = layout.offset(name)
-        out[:, o : o + layout.field(name).size] = v.reshape(len(out), -1)
+    """UAV k's :func:`relative_layout` observation of every world into ``out`` (B, size)
+    float32, in side's goal frame (turned by pi for side 1), compiled
+    (:func:`fill_relative_one`); returns ``out``."""
+    s = state
+    off = np.array([layout.offset(f) for f in RELATIVE_FIELDS], np.int64)
+    order = np.empty(s.target_in_play.shape, np.int64)
+    kernel = _relative_parallel if out.shape[0] >= 256 else _relative_serial
+    kernel(k, side, off, _relative_scales(rules, uav_model), out, order, s.time, s.target_pos,
+           s.target_dir, s.target_mode, s.target_reverse_elapsed, s.target_noise_elapsed,
+           s.target_maneuver_left, s.target_in_play, s.obstacle_pos, s.obstacle_heading,
+           s.obstacle_stopped, s.pole_height, s.uav_pos, s.uav_vel)  # fmt: skip
     return out
