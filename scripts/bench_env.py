@@ -321,7 +321,7 @@ def speed_mode(args) -> None:
     print("\nratios (same run)")
     if "mpe2" in anchors:
         print(f"  single env / mpe2 simple_tag:          {ratio(single, anchors['mpe2']):8.1f}x"
-              "  (target >= 10x; >= 20,000 steps/s)")  # fmt: skip
+              "  (target >= 25x)")  # fmt: skip
     print(f"  single env / CartPole-v1:              {ratio(single, anchors['cartpole']):8.2f}x"
           "  (target >= 0.5)")  # fmt: skip
     for n in args.worlds:
