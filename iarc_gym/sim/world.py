@@ -36,8 +36,11 @@ from .targets import EVENT_EPS, FORWARD, advance_target, set_heading
 
 __all__ = ["World", "PARALLEL_THRESHOLD"]
 
-PARALLEL_THRESHOLD = 16
-"""Batches of at least this many worlds are stepped with a thread per core."""
+PARALLEL_THRESHOLD = 64
+"""Batches of at least this many worlds are stepped with a thread per core. Below it the
+threads' start costs more than they share: on 2 idle cores a Mission7a-v0 vector step
+took 71 / 121 / 214 us serial at 16 / 32 / 64 worlds, and 140 / 148 / 143 us parallel
+(``docs/scaling.md``, "Threads on a busy machine")."""
 
 
 # The world arrays a step reads and writes, in the order the kernels unpack them: every

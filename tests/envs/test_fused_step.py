@@ -18,6 +18,7 @@ from iarc_gym.envs.faces import TaskEnv, TaskVectorEnv
 from iarc_gym.envs.mission7a import Mission7aEnv, Mission7aVectorEnv, Mission7Batch
 from iarc_gym.envs.obs import fill_mission_obs, fill_relative_obs
 from iarc_gym.rules import PRESETS
+from iarc_gym.sim.world import PARALLEL_THRESHOLD
 
 
 class ReferenceBatch(Mission7Batch):
@@ -223,7 +224,7 @@ VECTOR = [
     dict(rules="thesis", shaping=ALL_TERMS, dt=0.25, max_episode_steps=30),
 ]
 # 3 worlds run the serial kernel, 20 the parallel one
-VECTOR_CASES = [(n, kw, 150) for kw in VECTOR for n in (3, 20)]
+VECTOR_CASES = [(n, kw, 150) for kw in VECTOR for n in (3, PARALLEL_THRESHOLD)]
 VECTOR_CASES.append((3, dict(obs_mode="perception", shaping=True), 40))
 
 
