@@ -31,6 +31,7 @@ from .obs import (
     fill_perception_targets,
     fill_relative_obs,
     mission7a_layout,
+    relative_args,
     relative_layout,
 )
 from .task import SeededWorlds
@@ -185,6 +186,7 @@ class Mission7Batch(SeededWorlds):
             self._offsets = self.layout.offsets(KERNEL_FIELDS)
         else:
             self.layout = relative_layout(self.rules, self.uav)
+            self._relative_args = relative_args(self.layout, self.rules, self.uav)
         self.action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
         # the camera writes its tracks into the goal frame's target fields
         self.scene = Mission7Scene(self) if obs_frame == "goal" else None
@@ -326,7 +328,8 @@ class Mission7Batch(SeededWorlds):
             out = np.empty((self.n_worlds, self.layout.size), np.float32)
         side = k if side is None else side
         if self.obs_frame == "relative":
-            return fill_relative_obs(out, self.layout, self.state, k, side, self.rules, self.uav)
+            return fill_relative_obs(out, self.layout, self.state, k, side, self.rules, self.uav,
+                                     self._relative_args)  # fmt: skip
         fill_mission_obs(out, self._offsets, self.state, k, side, self.rules, self.uav)
         return out
 

@@ -22,7 +22,8 @@ from ..sim import TargetMode
 
 __all__ = ["OBS_FRAMES", "relative_layout", "relative_order", "fill_relative_obs", "POS_BOUND",
            "mission7a_layout", "opponent_fields", "fill_mission_obs", "fill_perception_targets",
-           "KERNEL_FIELDS", "fill_goal_obs", "RELATIVE_FIELDS", "fill_relative_one"]  # fmt: skip
+           "KERNEL_FIELDS", "fill_goal_obs", "RELATIVE_FIELDS", "fill_relative_one",
+           "relative_args"]  # fmt: skip
 
 POS_BOUND = 2.0
 """Bound of normalised positions and velocities (values are clipped to it)."""
@@ -339,16 +340,25 @@ def _relative_scales(rules, uav_model) -> np.ndarray:
                      rules.noise_period, rules.reverse_duration, POS_BOUND])  # fmt: skip
 
 
+def relative_args(layout: ObsLayout, rules, uav_model) -> tuple[np.ndarray, np.ndarray]:
+    """(offsets of :data:`RELATIVE_FIELDS` in ``layout``, the scales of
+    :func:`fill_relative_one`): what :func:`fill_relative_obs` reads of the layout, the
+    rules and the vehicle, to be computed once per env."""
+    off = np.array([layout.offset(f) for f in RELATIVE_FIELDS], np.int64)
+    return off, _relative_scales(rules, uav_model)
+
+
 def fill_relative_obs(out: np.ndarray, layout: ObsLayout, state, k: int, side: int, rules,
-                      uav_model) -> np.ndarray:  # fmt: skip
+                      uav_model, args: tuple | None = None) -> np.ndarray:  # fmt: skip
     """UAV k's :func:`relative_layout` observation of every world into ``out`` (B, size)
     float32, in side's goal frame (turned by pi for side 1), compiled
-    (:func:`fill_relative_one`); returns ``out``."""
+    (:func:`fill_relative_one`); returns ``out``. ``args``: :func:`relative_args` of the
+    layout, the rules and the vehicle (computed here when None)."""
     s = state
-    off = np.array([layout.offset(f) for f in RELATIVE_FIELDS], np.int64)
+    off, scales = args if args is not None else relative_args(layout, rules, uav_model)
     order = np.empty(s.target_in_play.shape, np.int64)
     kernel = _relative_parallel if out.shape[0] >= 256 else _relative_serial
-    kernel(k, side, off, _relative_scales(rules, uav_model), out, order, s.time, s.target_pos,
+    kernel(k, side, off, scales, out, order, s.time, s.target_pos,
            s.target_dir, s.target_mode, s.target_reverse_elapsed, s.target_noise_elapsed,
            s.target_maneuver_left, s.target_in_play, s.obstacle_pos, s.obstacle_heading,
            s.obstacle_stopped, s.pole_height, s.uav_pos, s.uav_vel)  # fmt: skip
