@@ -45,8 +45,9 @@ def _vec(env_id, n, same_step=True):
     import iarc_gym  # noqa: F401
 
     mode = AutoresetMode.SAME_STEP if same_step else AutoresetMode.NEXT_STEP
-    return gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point",
-                        autoreset_mode=mode)  # fmt: skip
+    return gym.make_vec(
+        env_id, num_envs=n, vectorization_mode="vector_entry_point", autoreset_mode=mode
+    )
 
 
 def bench_env(args) -> float:
@@ -70,15 +71,21 @@ def bench_native(args) -> float:
 
     from iarc_gym.training.native import NativePPOParams, train_native
 
-    p = NativePPOParams(n_envs=args.worlds, n_steps=args.n_steps, n_timesteps=args.budget,
-                        n_epochs=4, n_minibatches=4, net_arch=(64, 64))  # fmt: skip
+    p = NativePPOParams(
+        n_envs=args.worlds,
+        n_steps=args.n_steps,
+        n_timesteps=args.budget,
+        n_epochs=4,
+        n_minibatches=4,
+        net_arch=(64, 64),
+    )
     with tempfile.TemporaryDirectory() as d:
         warm = NativePPOParams(**{**p.__dict__, "n_timesteps": p.batch_size})
-        train_native(args.env, out=d + "/w", params=warm, eval_episodes=1, n_evals=1,
-                     progress=False)  # fmt: skip
+        train_native(
+            args.env, out=d + "/w", params=warm, eval_episodes=1, n_evals=1, progress=False
+        )
         t0 = time.perf_counter()
-        train_native(args.env, out=d + "/r", params=p, eval_episodes=1, n_evals=1,
-                     progress=False)  # fmt: skip
+        train_native(args.env, out=d + "/r", params=p, eval_episodes=1, n_evals=1, progress=False)
         return p.batch_size * -(-args.budget // p.batch_size) / (time.perf_counter() - t0)
 
 
@@ -90,9 +97,17 @@ def _sb3(args, n, n_steps, arch, epochs, budget) -> float:
 
     torch.set_num_threads(min(2, os.cpu_count() or 1))
     venv = make_sb3_vec_env(args.env, num_envs=n, seed=0)
-    model = PPO("MlpPolicy", venv, n_steps=n_steps, batch_size=n * n_steps // 4,
-                n_epochs=epochs, device="cpu", verbose=0, seed=0,
-                policy_kwargs=dict(net_arch=dict(pi=list(arch), vf=list(arch))))  # fmt: skip
+    model = PPO(
+        "MlpPolicy",
+        venv,
+        n_steps=n_steps,
+        batch_size=n * n_steps // 4,
+        n_epochs=epochs,
+        device="cpu",
+        verbose=0,
+        seed=0,
+        policy_kwargs=dict(net_arch=dict(pi=list(arch), vf=list(arch))),
+    )
     model.learn(n * n_steps)  # warm-up
     t0 = time.perf_counter()
     model.learn(budget, reset_num_timesteps=False)
@@ -116,12 +131,17 @@ def bench_rllib(args) -> float:
 
     ray.init(num_cpus=min(2, os.cpu_count() or 1), include_dashboard=False, log_to_driver=False)
     try:
-        cfg = mission7a_ppo(num_envs_per_env_runner=args.worlds,
-                            rollout_fragment_length=args.n_steps)  # fmt: skip
+        cfg = mission7a_ppo(
+            num_envs_per_env_runner=args.worlds, rollout_fragment_length=args.n_steps
+        )
         batch = args.worlds * args.n_steps
         cfg = cfg.training(num_epochs=4, minibatch_size=batch // 4).rl_module(
-            model_config={"fcnet_hiddens": [64, 64], "fcnet_activation": "tanh",
-                          "vf_share_layers": False})  # fmt: skip
+            model_config={
+                "fcnet_hiddens": [64, 64],
+                "fcnet_activation": "tanh",
+                "vf_share_layers": False,
+            }
+        )
         algo = cfg.build_algo()
         algo.train()  # warm-up
         t0, steps = time.perf_counter(), 0
@@ -151,22 +171,33 @@ def bench_torchrl(args) -> float:
     d, k = env.n_obs, env.n_act
 
     def mlp(out):
-        return torch.nn.Sequential(torch.nn.Linear(d, 64), torch.nn.Tanh(), torch.nn.Linear(64, 64),
-                                   torch.nn.Tanh(), torch.nn.Linear(64, out))  # fmt: skip
+        return torch.nn.Sequential(
+            torch.nn.Linear(d, 64),
+            torch.nn.Tanh(),
+            torch.nn.Linear(64, 64),
+            torch.nn.Tanh(),
+            torch.nn.Linear(64, out),
+        )
 
     actor_net = torch.nn.Sequential(mlp(2 * k), NormalParamExtractor())
-    actor = ProbabilisticActor(TensorDictModule(actor_net, ["observation"], ["loc", "scale"]),
-                               in_keys=["loc", "scale"], distribution_class=TanhNormal,
-                               return_log_prob=True, spec=env.action_spec)  # fmt: skip
+    actor = ProbabilisticActor(
+        TensorDictModule(actor_net, ["observation"], ["loc", "scale"]),
+        in_keys=["loc", "scale"],
+        distribution_class=TanhNormal,
+        return_log_prob=True,
+        spec=env.action_spec,
+    )
     critic = ValueOperator(mlp(1), in_keys=["observation"])
     batch = args.worlds * args.n_steps
-    collector = SyncDataCollector(env, actor, frames_per_batch=batch,
-                                  total_frames=args.budget + batch)  # fmt: skip
+    collector = SyncDataCollector(
+        env, actor, frames_per_batch=batch, total_frames=args.budget + batch
+    )
     gae = GAE(gamma=0.99, lmbda=0.95, value_network=critic, average_gae=True)
     loss = ClipPPOLoss(actor, critic, clip_epsilon=0.2, entropy_coeff=0.0)
     opt = torch.optim.Adam(loss.parameters(), lr=3e-4)
-    rb = ReplayBuffer(storage=LazyTensorStorage(batch), sampler=SamplerWithoutReplacement(),
-                      batch_size=batch // 4)  # fmt: skip
+    rb = ReplayBuffer(
+        storage=LazyTensorStorage(batch), sampler=SamplerWithoutReplacement(), batch_size=batch // 4
+    )
     t0, frames = None, 0
     for i, data in enumerate(collector):
         with torch.no_grad():
@@ -211,7 +242,9 @@ def _native_torchrl_env(v):
             self.done_spec = Composite(
                 done=Categorical(2, (n, 1), dtype=torch.bool),
                 terminated=Categorical(2, (n, 1), dtype=torch.bool),
-                truncated=Categorical(2, (n, 1), dtype=torch.bool), shape=(n,))  # fmt: skip
+                truncated=Categorical(2, (n, 1), dtype=torch.bool),
+                shape=(n,),
+            )
             self._next_first = None
 
         def _reset(self, td):
@@ -219,8 +252,13 @@ def _native_torchrl_env(v):
                 obs, _ = v.reset(seed=0)
                 self._next_first = torch.from_numpy(np.asarray(obs, np.float32))
             z = torch.zeros((n, 1), dtype=torch.bool)
-            return TensorDict(observation=self._next_first.clone(), done=z, terminated=z.clone(),
-                              truncated=z.clone(), batch_size=[n])  # fmt: skip
+            return TensorDict(
+                observation=self._next_first.clone(),
+                done=z,
+                terminated=z.clone(),
+                truncated=z.clone(),
+                batch_size=[n],
+            )
 
         def _step(self, td):
             obs, r, term, trunc, info = v.step(td["action"].numpy())
@@ -236,7 +274,9 @@ def _native_torchrl_env(v):
                 reward=torch.from_numpy(np.asarray(r, np.float32)).unsqueeze(-1),
                 done=torch.from_numpy(ended).unsqueeze(-1),
                 terminated=torch.from_numpy(term).unsqueeze(-1),
-                truncated=torch.from_numpy(trunc).unsqueeze(-1), batch_size=[n])  # fmt: skip
+                truncated=torch.from_numpy(trunc).unsqueeze(-1),
+                batch_size=[n],
+            )
 
         def _set_seed(self, seed):
             return seed
@@ -250,8 +290,12 @@ def main() -> None:
     ap.add_argument("--worlds", type=int, default=1024)
     ap.add_argument("--n-steps", type=int, default=64)
     ap.add_argument("--budget", type=int, default=1 << 20, help="env steps per learner")
-    ap.add_argument("--recipe-budget", type=int, default=1 << 14,
-                    help="env steps of the shipped SB3 recipe (it is slow)")  # fmt: skip
+    ap.add_argument(
+        "--recipe-budget",
+        type=int,
+        default=1 << 14,
+        help="env steps of the shipped SB3 recipe (it is slow)",
+    )
     ap.add_argument("--which", default=",".join(ROWS))
     args = ap.parse_args()
     which = [w for w in args.which.split(",") if w]
@@ -260,9 +304,11 @@ def main() -> None:
             ap.error(f"--which: unknown row {w!r}; valid: {', '.join(ROWS)}")
     from iarc_gym.training.native import _cpu_name
 
-    print(f"{_cpu_name()}, {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f}; "
-          f"{args.env}, {args.worlds} worlds x {args.n_steps} steps a rollout, "
-          f"budget {args.budget:,} env steps")  # fmt: skip
+    print(
+        f"{_cpu_name()}, {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f}; "
+        f"{args.env}, {args.worlds} worlds x {args.n_steps} steps a rollout, "
+        f"budget {args.budget:,} env steps"
+    )
     rates = {}
     for w in which:
         try:
@@ -270,7 +316,9 @@ def main() -> None:
         except ImportError as e:
             print(f"{w:11s} skipped: {e}")
             continue
-        ratio = f"{rates[w] / rates['env']:6.3f} of the env" if "env" in rates and w != "env" else ""
+        ratio = (
+            f"{rates[w] / rates['env']:6.3f} of the env" if "env" in rates and w != "env" else ""
+        )
         print(f"{w:11s} {rates[w]:11,.0f} env-steps/s  {ratio}", flush=True)
     print(f"load average after: {os.getloadavg()[0]:.1f}")
 

@@ -42,8 +42,15 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["NativePPOParams", "ActorCritic", "RunningStats", "read_native_params",
-           "train_native", "evaluate_native", "NATIVE_HYPERPARAMS"]  # fmt: skip
+__all__ = [
+    "NativePPOParams",
+    "ActorCritic",
+    "RunningStats",
+    "read_native_params",
+    "train_native",
+    "evaluate_native",
+    "NATIVE_HYPERPARAMS",
+]
 
 NATIVE_HYPERPARAMS = Path(__file__).resolve().parents[2] / "hyperparams" / "ppo_native.yml"
 """The native backend's hyperparameter file: one entry per env id, keys of
@@ -89,22 +96,32 @@ class NativePPOParams:
     clip_obs: float = 10.0
 
     def __post_init__(self) -> None:
-        for name, low, high in (("n_envs", 1, 1 << 16), ("n_steps", 1, 1 << 16),
-                                ("n_timesteps", 1, 10**11), ("n_epochs", 1, 1000),
-                                ("n_minibatches", 1, 1 << 16)):  # fmt: skip
+        for name, low, high in (
+            ("n_envs", 1, 1 << 16),
+            ("n_steps", 1, 1 << 16),
+            ("n_timesteps", 1, 10**11),
+            ("n_epochs", 1, 1000),
+            ("n_minibatches", 1, 1 << 16),
+        ):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not low <= v <= high:
                 raise ValueError(f"{name} must be an int in [{low}, {high}], got {v!r}")
         if self.n_minibatches > self.n_envs * self.n_steps:
-            raise ValueError(f"n_minibatches ({self.n_minibatches}) is more than the samples of "
-                             f"a rollout ({self.n_envs * self.n_steps})")  # fmt: skip
+            raise ValueError(
+                f"n_minibatches ({self.n_minibatches}) is more than the samples of "
+                f"a rollout ({self.n_envs * self.n_steps})"
+            )
         for name, low, high, low_open in (
-            ("gamma", 0.0, 1.0, True), ("gae_lambda", 0.0, 1.0, False),
-            ("learning_rate", 0.0, 1.0, True), ("clip_range", 0.0, 10.0, True),
-            ("ent_coef", 0.0, 10.0, False), ("vf_coef", 0.0, 100.0, False),
-            ("max_grad_norm", 0.0, 1e6, True), ("log_std_init", -20.0, 5.0, False),
+            ("gamma", 0.0, 1.0, True),
+            ("gae_lambda", 0.0, 1.0, False),
+            ("learning_rate", 0.0, 1.0, True),
+            ("clip_range", 0.0, 10.0, True),
+            ("ent_coef", 0.0, 10.0, False),
+            ("vf_coef", 0.0, 100.0, False),
+            ("max_grad_norm", 0.0, 1e6, True),
+            ("log_std_init", -20.0, 5.0, False),
             ("clip_obs", 0.0, 1e6, True),
-        ):  # fmt: skip
+        ):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
                 raise TypeError(f"{name} must be a number, got {v!r}")
@@ -113,8 +130,12 @@ class NativePPOParams:
                 side = "(" if low_open else "["
                 raise ValueError(f"{name} must be in {side}{low}, {high}], got {v}")
         arch = self.net_arch
-        if not isinstance(arch, (list, tuple)) or not 1 <= len(arch) <= 8 or not all(
-            isinstance(w, int) and not isinstance(w, bool) and 1 <= w <= 4096 for w in arch
+        if (
+            not isinstance(arch, (list, tuple))
+            or not 1 <= len(arch) <= 8
+            or not all(
+                isinstance(w, int) and not isinstance(w, bool) and 1 <= w <= 4096 for w in arch
+            )
         ):
             raise ValueError(f"net_arch must be 1 to 8 widths in [1, 4096], got {arch!r}")
         object.__setattr__(self, "net_arch", tuple(arch))
@@ -130,8 +151,9 @@ class NativePPOParams:
         return self.n_envs * self.n_steps
 
 
-def read_native_params(env_id: str, path: str | Path | None = None,
-                       overrides: dict[str, Any] | None = None) -> NativePPOParams:
+def read_native_params(
+    env_id: str, path: str | Path | None = None, overrides: dict[str, Any] | None = None
+) -> NativePPOParams:
     """``env_id``'s entry of the native hyperparameter file (``path``, default
     :data:`NATIVE_HYPERPARAMS`; plain YAML data) with ``overrides`` on top; an id without
     an entry takes the defaults. ``ValueError`` naming the file and key otherwise."""
@@ -153,7 +175,9 @@ def read_native_params(env_id: str, path: str | Path | None = None,
     known = {f.name for f in dataclasses.fields(NativePPOParams)}
     for k in entry:
         if k not in known:
-            raise ValueError(f"{where}: {env_id}: unknown key {k!r}; valid: {', '.join(sorted(known))}")
+            raise ValueError(
+                f"{where}: {env_id}: unknown key {k!r}; valid: {', '.join(sorted(known))}"
+            )
     if "n_timesteps" in entry and isinstance(entry["n_timesteps"], float):
         if not entry["n_timesteps"].is_integer():
             raise ValueError(f"{where}: {env_id}: n_timesteps must be a count")
@@ -198,8 +222,12 @@ class RunningStats:
     def card(self) -> dict[str, Any]:
         """The card's ``obs_normalization`` (the fields :class:`~iarc_gym.agents.learned.
         LearnedPolicy` applies)."""
-        return {"mean": [float(v) for v in self.mean], "var": [float(v) for v in self.var],
-                "clip": self.clip, "epsilon": self.epsilon}  # fmt: skip
+        return {
+            "mean": [float(v) for v in self.mean],
+            "var": [float(v) for v in self.var],
+            "clip": self.clip,
+            "epsilon": self.epsilon,
+        }
 
 
 def ActorCritic(n_obs: int, n_act: int, params: NativePPOParams):  # noqa: N802
@@ -255,8 +283,13 @@ def _make_vec(env_id: str, n: int, env_kwargs: dict[str, Any]):
 
     import iarc_gym  # noqa: F401  (registers the ids)
 
-    return gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point",
-                        autoreset_mode=AutoresetMode.SAME_STEP, **env_kwargs)  # fmt: skip
+    return gym.make_vec(
+        env_id,
+        num_envs=n,
+        vectorization_mode="vector_entry_point",
+        autoreset_mode=AutoresetMode.SAME_STEP,
+        **env_kwargs,
+    )
 
 
 def _check_spaces(env, env_id: str) -> tuple[int, int]:
@@ -264,8 +297,9 @@ def _check_spaces(env, env_id: str) -> tuple[int, int]:
 
     obs, act = env.single_observation_space, env.single_action_space
     if not isinstance(obs, spaces.Box) or len(obs.shape) != 1:
-        raise ValueError(f"the native backend trains on flat Box observations; {env_id} "
-                         f"gives {obs}")  # fmt: skip
+        raise ValueError(
+            f"the native backend trains on flat Box observations; {env_id} gives {obs}"
+        )
     if not isinstance(act, spaces.Box) or len(act.shape) != 1:
         raise ValueError(f"the native backend trains Box actions; {env_id} acts in {act}")
     if not (np.all(act.low == -1.0) and np.all(act.high == 1.0)):
@@ -273,8 +307,15 @@ def _check_spaces(env, env_id: str) -> tuple[int, int]:
     return obs.shape[0], act.shape[0]
 
 
-def evaluate_native(net, stats: RunningStats | None, env_id: str, env_kwargs: dict[str, Any],
-                    *, episodes: int, seed: int) -> dict[str, np.ndarray]:  # fmt: skip
+def evaluate_native(
+    net,
+    stats: RunningStats | None,
+    env_id: str,
+    env_kwargs: dict[str, Any],
+    *,
+    episodes: int,
+    seed: int,
+) -> dict[str, np.ndarray]:
     """``episodes`` episodes of the deterministic policy (the Gaussian's mean, clipped),
     one world each, from seeds ``seed, seed + 1, ...``: their return, length and final
     ``herded`` (when the env reports it), as arrays."""
@@ -311,11 +352,21 @@ def _norm(obs: np.ndarray, stats: RunningStats | None) -> np.ndarray:
     return x.astype(np.float32)
 
 
-def train_native(env_id: str, *, seed: int = 0, out: str | Path = "runs/run",
-                 params: NativePPOParams | None = None, env_kwargs: dict[str, Any] | None = None,
-                 eval_episodes: int = 16, n_evals: int = 10, progress: bool = True,
-                 torch_threads: int | None = None, first_seed: int | None = None,
-                 eval_seed: int | None = None, hyperparams_entry: dict | None = None) -> Path:  # fmt: skip
+def train_native(
+    env_id: str,
+    *,
+    seed: int = 0,
+    out: str | Path = "runs/run",
+    params: NativePPOParams | None = None,
+    env_kwargs: dict[str, Any] | None = None,
+    eval_episodes: int = 16,
+    n_evals: int = 10,
+    progress: bool = True,
+    torch_threads: int | None = None,
+    first_seed: int | None = None,
+    eval_seed: int | None = None,
+    hyperparams_entry: dict | None = None,
+) -> Path:
     """Train PPO on ``env_id`` with :class:`NativePPOParams` ``params`` (module
     docstring); returns ``OUT/model.zip``. World ``i`` starts from seed ``first_seed +
     i`` (default ``TRAIN_SEED_BASE + 100,000 x seed``); ``n_evals`` evaluations of
@@ -352,8 +403,9 @@ def train_native(env_id: str, *, seed: int = 0, out: str | Path = "runs/run",
     done_buf = torch.zeros((t_len, n))
     iterations = max(1, -(-p.n_timesteps // p.batch_size))
     eval_every = max(1, iterations // max(1, n_evals))
-    log: dict[str, list] = {k: [] for k in ("timesteps", "wall_s", "results", "ep_lengths",
-                                            "herded", "ep_rew_mean")}  # fmt: skip
+    log: dict[str, list] = {
+        k: [] for k in ("timesteps", "wall_s", "results", "ep_lengths", "herded", "ep_rew_mean")
+    }
     bar = _bar(iterations * p.batch_size, progress)
     ep_ret = np.zeros(n)
     recent: list[float] = []
@@ -398,8 +450,17 @@ def train_native(env_id: str, *, seed: int = 0, out: str | Path = "runs/run",
                 val_buf[t_len] = net.value(torch.from_numpy(_norm(obs, stats)))
             adv, ret = _gae(rew_buf, val_buf, done_buf, p.gamma, p.gae_lambda)
             net.train()
-            _update(net, opt, p, gen, obs_buf.reshape(-1, n_obs), act_buf.reshape(-1, n_act),
-                    logp_buf.reshape(-1), adv.reshape(-1), ret.reshape(-1))  # fmt: skip
+            _update(
+                net,
+                opt,
+                p,
+                gen,
+                obs_buf.reshape(-1, n_obs),
+                act_buf.reshape(-1, n_act),
+                logp_buf.reshape(-1),
+                adv.reshape(-1),
+                ret.reshape(-1),
+            )
             steps = (it + 1) * p.batch_size
             if bar is not None:
                 bar.update(p.batch_size)
@@ -408,28 +469,62 @@ def train_native(env_id: str, *, seed: int = 0, out: str | Path = "runs/run",
             if (it + 1) % eval_every == 0 or it + 1 == iterations:
                 t_eval = time.perf_counter()
                 wall = t_eval - t0
-                ev = evaluate_native(net, stats, env_id, env_kwargs, episodes=eval_episodes,
-                                     seed=eval_seed)  # fmt: skip
-                for k, v in (("timesteps", steps), ("wall_s", wall), ("results", ev["return"]),
-                             ("ep_lengths", ev["length"]), ("herded", ev["herded"]),
-                             ("ep_rew_mean", float(np.mean(recent)) if recent else math.nan)):
-                    log[k].append(v)  # fmt: skip
-                np.savez(out / "eval" / "evaluations.npz",
-                         **{k: np.asarray(v) for k, v in log.items()})  # fmt: skip
-                _save(net, stats, p, env, env_id, env_kwargs, out / "checkpoints" /
-                      f"model_{steps}_steps.zip", seed=seed, steps=steps, wall=wall,
-                      threads=threads, first=first, env_time=env_time,
-                      hyperparams_entry=hyperparams_entry, eval_seed=eval_seed,
-                      eval_episodes=eval_episodes)  # fmt: skip
+                ev = evaluate_native(
+                    net, stats, env_id, env_kwargs, episodes=eval_episodes, seed=eval_seed
+                )
+                for k, v in (
+                    ("timesteps", steps),
+                    ("wall_s", wall),
+                    ("results", ev["return"]),
+                    ("ep_lengths", ev["length"]),
+                    ("herded", ev["herded"]),
+                    ("ep_rew_mean", float(np.mean(recent)) if recent else math.nan),
+                ):
+                    log[k].append(v)
+                np.savez(
+                    out / "eval" / "evaluations.npz", **{k: np.asarray(v) for k, v in log.items()}
+                )
+                _save(
+                    net,
+                    stats,
+                    p,
+                    env,
+                    env_id,
+                    env_kwargs,
+                    out / "checkpoints" / f"model_{steps}_steps.zip",
+                    seed=seed,
+                    steps=steps,
+                    wall=wall,
+                    threads=threads,
+                    first=first,
+                    env_time=env_time,
+                    hyperparams_entry=hyperparams_entry,
+                    eval_seed=eval_seed,
+                    eval_episodes=eval_episodes,
+                )
                 t0 += time.perf_counter() - t_eval  # evaluations are not training time
     finally:
         if bar is not None:
             bar.close()
     wall = log["wall_s"][-1]
-    path = _save(net, stats, p, env, env_id, env_kwargs, out / "model.zip", seed=seed,
-                 steps=iterations * p.batch_size, wall=wall, threads=threads, first=first,
-                 env_time=env_time, hyperparams_entry=hyperparams_entry, eval_seed=eval_seed,
-                 eval_episodes=eval_episodes)  # fmt: skip
+    path = _save(
+        net,
+        stats,
+        p,
+        env,
+        env_id,
+        env_kwargs,
+        out / "model.zip",
+        seed=seed,
+        steps=iterations * p.batch_size,
+        wall=wall,
+        threads=threads,
+        first=first,
+        env_time=env_time,
+        hyperparams_entry=hyperparams_entry,
+        eval_seed=eval_seed,
+        eval_episodes=eval_episodes,
+    )
     env.close()
     _curves(out)
     return path
@@ -472,7 +567,7 @@ def _update(net, opt, p: NativePPOParams, gen, obs, act, logp_old, adv, ret) -> 
     for _ in range(p.n_epochs):
         perm = torch.randperm(total, generator=gen)
         for k in range(p.n_minibatches):
-            idx = perm[k * mb:(k + 1) * mb]
+            idx = perm[k * mb : (k + 1) * mb]
             x = obs[idx]
             mean = net.mean(x)
             logp = _logp(act[idx], mean, net.log_std)
@@ -516,13 +611,25 @@ def _save(net, stats, p: NativePPOParams, env, env_id, env_kwargs, path: Path, *
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        model = PPO("MlpPolicy", DummyVecEnv([_Spaces.E]), device="cpu", verbose=0,
-                    n_steps=p.n_steps, batch_size=max(2, p.batch_size // p.n_minibatches),
-                    n_epochs=p.n_epochs, gamma=p.gamma, gae_lambda=p.gae_lambda,
-                    learning_rate=p.learning_rate, clip_range=p.clip_range,
-                    ent_coef=p.ent_coef, vf_coef=p.vf_coef, max_grad_norm=p.max_grad_norm,
-                    policy_kwargs=dict(net_arch=dict(pi=arch, vf=arch), activation_fn=act,
-                                       log_std_init=p.log_std_init))  # fmt: skip
+        model = PPO(
+            "MlpPolicy",
+            DummyVecEnv([_Spaces.E]),
+            device="cpu",
+            verbose=0,
+            n_steps=p.n_steps,
+            batch_size=max(2, p.batch_size // p.n_minibatches),
+            n_epochs=p.n_epochs,
+            gamma=p.gamma,
+            gae_lambda=p.gae_lambda,
+            learning_rate=p.learning_rate,
+            clip_range=p.clip_range,
+            ent_coef=p.ent_coef,
+            vf_coef=p.vf_coef,
+            max_grad_norm=p.max_grad_norm,
+            policy_kwargs=dict(
+                net_arch=dict(pi=arch, vf=arch), activation_fn=act, log_std_init=p.log_std_init
+            ),
+        )
     model.policy.load_state_dict(net.state_dict())
     model.save(path)
     card = _card(p, env_id, env_kwargs, path, stats, **run)
@@ -531,31 +638,58 @@ def _save(net, stats, p: NativePPOParams, env, env_id, env_kwargs, path: Path, *
     return path
 
 
-def _card(p: NativePPOParams, env_id, env_kwargs, path: Path, stats, *, seed, steps, wall,
-          threads, first, env_time, hyperparams_entry, eval_seed, eval_episodes) -> dict:  # fmt: skip
+def _card(
+    p: NativePPOParams,
+    env_id,
+    env_kwargs,
+    path: Path,
+    stats,
+    *,
+    seed,
+    steps,
+    wall,
+    threads,
+    first,
+    env_time,
+    hyperparams_entry,
+    eval_seed,
+    eval_episodes,
+) -> dict:
     import stable_baselines3
     import torch
 
     from ..agents.learned import file_sha256
 
     return {
-        "algorithm": "ppo", "backend": "native", "env_id": env_id,
+        "algorithm": "ppo",
+        "backend": "native",
+        "env_id": env_id,
         "env_kwargs": _jsonable(env_kwargs),
-        "policy": "MlpPolicy", "hyperparams": hyperparams_entry or dataclasses.asdict(p),
-        "native_params": {k: (list(v) if isinstance(v, tuple) else v)
-                          for k, v in dataclasses.asdict(p).items()},
-        "residual": None, "obs_normalization": stats.card() if stats is not None else None,
-        "n_envs": p.n_envs, "steps": int(steps), "seed": seed,
+        "policy": "MlpPolicy",
+        "hyperparams": hyperparams_entry or dataclasses.asdict(p),
+        "native_params": {
+            k: (list(v) if isinstance(v, tuple) else v) for k, v in dataclasses.asdict(p).items()
+        },
+        "residual": None,
+        "obs_normalization": stats.card() if stats is not None else None,
+        "n_envs": p.n_envs,
+        "steps": int(steps),
+        "seed": seed,
         "train_seeds": [first, first + p.n_envs - 1],
         "train_seeds_note": "each world's generator goes on from its seed at every reset",
         "eval_during_training_seeds": [eval_seed, eval_seed + eval_episodes - 1],
-        "wall_time_s": round(float(wall), 1), "env_time_s": round(float(env_time), 1),
+        "wall_time_s": round(float(wall), 1),
+        "env_time_s": round(float(env_time), 1),
         "env_steps_per_s": round(steps / wall) if wall > 0 else None,
-        "cpu_count": os.cpu_count(), "cpu": _cpu_name(), "torch_threads": threads,
-        "python": platform.python_version(), "torch": torch.__version__,
-        "stable_baselines3": stable_baselines3.__version__, "numpy": np.__version__,
+        "cpu_count": os.cpu_count(),
+        "cpu": _cpu_name(),
+        "torch_threads": threads,
+        "python": platform.python_version(),
+        "torch": torch.__version__,
+        "stable_baselines3": stable_baselines3.__version__,
+        "numpy": np.__version__,
         "sha256": file_sha256(path),
-    }  # fmt: skip
+    }
 
 
 def _jsonable(v):
@@ -597,11 +731,13 @@ def _curves(out: Path) -> Path | None:
     have_herded = np.isfinite(d["herded"]).any()
     rows = 2 if have_herded else 1
     fig, axes = plt.subplots(rows, 2, figsize=(8, 2.8 * rows), dpi=110, squeeze=False)
-    for row, (key, label) in enumerate((("results", "evaluation return"),
-                                        ("herded", "herded (green edge)"))[:rows]):  # fmt: skip
+    for row, (key, label) in enumerate(
+        (("results", "evaluation return"), ("herded", "herded (green edge)"))[:rows]
+    ):
         y = d[key]
-        for col, (xk, xl) in enumerate((("timesteps", "environment steps"),
-                                        ("wall_s", "wall time, s"))):  # fmt: skip
+        for col, (xk, xl) in enumerate(
+            (("timesteps", "environment steps"), ("wall_s", "wall time, s"))
+        ):
             ax = axes[row, col]
             ax.plot(d[xk], np.nanmean(y, axis=1), marker="o", ms=3)
             ax.fill_between(d[xk], np.nanmin(y, axis=1), np.nanmax(y, axis=1), alpha=0.2)

@@ -179,7 +179,7 @@ def train(env_id: str, algo: str = "ppo", *, seed: int = 0, out: str | Path = "r
     out.mkdir(parents=True, exist_ok=True)
 
     import torch
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+    from stable_baselines3.common.callbacks import CallbackList
 
     from ..agents.learned import _algo_class
 
@@ -234,8 +234,10 @@ def train(env_id: str, algo: str = "ppo", *, seed: int = 0, out: str | Path = "r
         from sb3_contrib.common.maskable.callbacks import MaskableEvalCallback as Eval
     else:
         from stable_baselines3.common.callbacks import EvalCallback as Eval
+    ckpt_card = {"algorithm": algo, "env_id": env_id, "env_kwargs": env_kwargs, "policy": policy,
+                 "residual": residual, "seed": seed}  # fmt: skip
     callbacks = CallbackList([
-        CheckpointCallback(max(1, steps // 5 // n_slots), str(out / "checkpoints"), "model"),
+        _checkpoints(max(1, steps // 5 // n_slots), out / "checkpoints", ckpt_card),
         Eval(eval_env, n_eval_episodes=eval_episodes, eval_freq=every,
              log_path=str(out / "eval"), deterministic=True, verbose=0,
              callback_after_eval=None if on_eval is None else _after_eval(on_eval)),
@@ -316,6 +318,29 @@ def _actor_parameters(policy) -> list:
     return out + ([log_std] if isinstance(log_std, torch.nn.Parameter) else [])
 
 
+def _checkpoints(every: int, folder: Path, card: dict[str, Any]):
+    """A callback that saves the model every ``every`` calls as
+    ``folder/model_<steps>_steps.zip`` with its card beside it (``<stem>.json``: the
+    run's algorithm, env and residual, the steps so far and the observation statistics
+    of that moment), so that any checkpoint of a stopped run loads and evaluates as
+    :class:`~iarc_gym.agents.learned.LearnedPolicy` (with ``trust=True``)."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class _Checkpoints(BaseCallback):
+        def _on_step(self) -> bool:
+            if self.n_calls % every == 0:
+                folder.mkdir(parents=True, exist_ok=True)
+                path = folder / f"model_{self.num_timesteps}_steps.zip"
+                self.model.save(path)
+                c = dict(card, steps=int(self.num_timesteps),
+                         obs_normalization=_obs_normalization(self.model.get_env()),
+                         sha256=file_sha256(path))  # fmt: skip
+                path.with_suffix(".json").write_text(json.dumps(c, indent=2) + "\n")
+            return True
+
+    return _Checkpoints()
+
+
 def _after_eval(on_eval):
     """An SB3 callback that hands each evaluation's mean return to ``on_eval``."""
     from stable_baselines3.common.callbacks import BaseCallback
@@ -372,13 +397,17 @@ def add_parser(sub) -> None:
     """Add the ``train`` subcommand to an argparse subparsers object."""
     from ..checks import arg_count, arg_out
 
-    t = sub.add_parser("train", help="train a policy with Stable-Baselines3")
+    t = sub.add_parser("train", help="train a policy (Stable-Baselines3, or the native PPO)")
     t.add_argument("--env", required=True, help="env id, e.g. iarc_gym/Intercept-v0")
     t.add_argument("--algo", default="ppo", choices=["ppo", "sac", "maskable_ppo"])
+    t.add_argument("--backend", default="sb3", choices=BACKENDS,
+                   help="sb3: Stable-Baselines3 (every algorithm, --bc, --init); native: PPO "
+                   "on thousands of worlds of the native vector env, at the world's speed "
+                   "(hyperparams/ppo_native.yml)")  # fmt: skip
     t.add_argument("--seed", type=arg_count(99, 0), default=0, help="training seed, 0-99")
     t.add_argument("--steps", type=arg_count(MAX_STEPS, 0), default=None,
                    help="env steps (default: the file's; 0 only with --bc or --init)")  # fmt: skip
-    t.add_argument("--n-envs", type=arg_count(MAX_ENVS), default=None,
+    t.add_argument("--n-envs", type=arg_count(NATIVE_MAX_ENVS), default=None,
                    help="worlds (default: the file's)")  # fmt: skip
     t.add_argument("--hyperparams", default=None, help="RL Zoo yml (default hyperparams/ALGO.yml)")
     t.add_argument(
@@ -488,6 +517,57 @@ def _check_fits(model, start, env_id: str, name: str) -> None:
                          f"policy_kwargs ({detail})") from None  # fmt: skip
 
 
+NATIVE_MAX_ENVS = 1 << 16
+"""The most worlds of a ``--backend native`` run (``sb3``: :data:`MAX_ENVS`)."""
+
+BACKENDS = ("sb3", "native")
+"""``iarc-gym train --backend``: Stable-Baselines3, or :mod:`iarc_gym.training.native`."""
+
+
+def _cmd_native(args) -> int:
+    """``iarc-gym train --backend native``: checks the options the native PPO takes, then
+    trains (:func:`~iarc_gym.training.native.train_native`)."""
+    import gymnasium as gym
+
+    import iarc_gym  # noqa: F401  (registers the ids)
+
+    from ..checks import UsageError
+    from .native import read_native_params, train_native
+
+    try:
+        if args.algo != "ppo":
+            raise ValueError(f"--backend native trains ppo, not {args.algo}")
+        for flag, v in (("--bc", args.bc), ("--init", args.init),
+                        ("--critic-warmup", args.critic_warmup or None)):  # fmt: skip
+            if v is not None:
+                raise ValueError(f"{flag} is for --backend sb3")
+        if args.env == SELF_PLAY_ID:
+            raise ValueError(f"--backend native trains Gymnasium ids, not {SELF_PLAY_ID}")
+        gym.spec(args.env)
+        kw = parse_env_kwargs(args.env_kwargs)
+        over = {}
+        if args.steps is not None:
+            over["n_timesteps"] = args.steps
+        if args.n_envs is not None:
+            over["n_envs"] = args.n_envs
+        params = read_native_params(args.env, args.hyperparams, over)
+        from .native import _check_spaces, _make_vec
+
+        env = _make_vec(args.env, 1, kw)  # a bad env keyword or space fails here
+        try:
+            _check_spaces(env, args.env)
+        finally:
+            env.close()
+    except (ValueError, TypeError, gym.error.Error) as e:
+        raise UsageError(" ".join(str(e).split())) from None
+    path = train_native(args.env, seed=args.seed, out=args.out, params=params, env_kwargs=kw,
+                        eval_episodes=args.eval_episodes, progress=not args.quiet)  # fmt: skip
+    card = json.loads((path.parent / "card.json").read_text())
+    print(f"wrote {path} ({card['steps']} steps in {card['wall_time_s']} s, "
+          f"{card['env_steps_per_s']} env-steps/s) and its card")  # fmt: skip
+    return 0
+
+
 def cmd_train(args) -> int:
     import gymnasium as gym
 
@@ -495,6 +575,8 @@ def cmd_train(args) -> int:
 
     from ..checks import UsageError
 
+    if getattr(args, "backend", "sb3") == "native":
+        return _cmd_native(args)
     try:
         kw = parse_env_kwargs(args.env_kwargs)
         spec = read_hyperparams(args.algo, args.env, args.hyperparams)
@@ -506,6 +588,11 @@ def cmd_train(args) -> int:
             )
         if args.bc is not None and args.init is not None:
             raise ValueError("--bc and --init both give the starting network: pass one")
+        if args.n_envs is not None and args.n_envs > MAX_ENVS:
+            raise ValueError(
+                f"--n-envs must be <= {MAX_ENVS} with --backend sb3 (the native backend "
+                f"takes up to {NATIVE_MAX_ENVS})"
+            )
         if args.critic_warmup and args.init is None:
             raise ValueError("--critic-warmup needs --init (a policy whose critic to warm up)")
         if args.critic_warmup and args.algo == "sac":

@@ -236,6 +236,8 @@ def test_every_shipped_entry_builds_its_model_before_a_run():
     from iarc_gym.training.train import _dry_run, read_hyperparams
 
     for f in sorted((ROOT / "hyperparams").glob("*.yml")):
+        if f.stem == "ppo_native":  # the native backend's keys (tests/training/test_native.py)
+            continue
         algo = "maskable_ppo" if f.stem.startswith("maskable_ppo") else f.stem
         for env_id in yaml.safe_load(f.read_text()):
             spec = read_hyperparams(algo, env_id, f)
