@@ -35,6 +35,12 @@ def _register() -> None:
     for env_id, kw in ids.items():
         if env_id not in gym.registry:
             gym.register(id=env_id, **kw)
+    # the ladder of Mission 7a (iarc_gym/envs/ladder.py, docs/ladder.md)
+    from .envs.ladder import RUNGS
+
+    for rung in RUNGS:
+        if rung.id not in gym.registry:
+            gym.register(**rung.register_kwargs())
 
 
 _register()

@@ -103,16 +103,22 @@ def registered_names() -> list[str]:
 
 def names(env_id: str | None = None) -> list[str]:
     """The registered policy names and the shipped learned policies; with ``env_id``,
-    those that drive that env (a shipped policy: the env of its card)."""
+    those that drive that env (a shipped policy: the env of its card; on a rung of the ladder,
+    :mod:`iarc_gym.envs.ladder`, the scripted ones of the env it is a level of)."""
     from .learned import shipped_card, shipped_names
 
     every = sorted(set(_REGISTRY) | set(shipped_names()))
     if env_id is None:
         return every
+    from ..envs.ladder import base_id
+
+    base = base_id(env_id)  # a rung of the ladder: the scripted policies of its family's env
     out = []
     for n in every:
-        envs = _ENVS.get(n, MISSION_ENVS) if n in _REGISTRY else (shipped_card(n)["env_id"],)
-        if env_id in envs:
+        if n in _REGISTRY:
+            if env_id in _ENVS.get(n, MISSION_ENVS) or base in _ENVS.get(n, MISSION_ENVS):
+                out.append(n)
+        elif shipped_card(n)["env_id"] == env_id:
             out.append(n)
     return out
 

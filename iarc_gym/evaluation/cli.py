@@ -31,10 +31,19 @@ import time
 from pathlib import Path
 
 from ..checks import UsageError, arg_count, arg_out
+from ..envs.ladder import rung, rung_names
 
 __all__ = ["add_parser", "cmd_benchmark", "UsageError"]
 
-ENVS = ("Mission7a-v0", "Intercept-v0", "mission7b_v0", "X8Velocity-v0", "Mission7aMacro-v0")
+ENVS = (
+    "Mission7a-v0",
+    "Intercept-v0",
+    "mission7b_v0",
+    "X8Velocity-v0",
+    "Mission7aMacro-v0",
+    *rung_names(),
+)
+"""``--env`` choices: the suite's envs and the ladder's rungs (:mod:`iarc_gym.envs.ladder`)."""
 
 DEFAULT_EPISODES = 100
 """Episodes per policy of a named seed set without ``--episodes``."""
@@ -131,7 +140,8 @@ def _check(args) -> tuple[list[str], list[int], Path]:
     twice = sorted({p for p in policies if policies.count(p) > 1})
     if twice:
         raise UsageError(f"--policies names {', '.join(twice)} more than once")
-    valid = agents.names() + ([NO_UAV] if args.env == "Mission7a-v0" else [])
+    no_uav = args.env in ("Mission7a-v0", *rung_names("Mission7a"))
+    valid = agents.names() + ([NO_UAV] if no_uav else [])
     files = [p for p in policies if p not in valid and p.endswith(".zip") and Path(p).is_file()]
     if files and not args.trust_model:
         from ..agents.learned import TRUST_HINT
@@ -152,7 +162,8 @@ def _check(args) -> tuple[list[str], list[int], Path]:
     if args.env == "X8Velocity-v0" and (args.obs_mode != "truth" or args.uav_model != "kinematic"
                                         or args.rules != "firmware"):  # fmt: skip
         raise UsageError("X8Velocity-v0 flies the X8 itself: no --rules, --uav-model or --obs-mode")
-    if args.env in ("mission7b_v0", "Mission7aMacro-v0") and args.obs_mode != "truth":
+    if (args.env in ("mission7b_v0", "Mission7aMacro-v0", *rung_names("Mission7aMacro"))
+            and args.obs_mode != "truth"):  # fmt: skip
         raise UsageError(f"{args.env} is benchmarked with obs_mode truth")
     if args.env == "Intercept-v0":
         from ..sim.intercept import LAYOUTS
@@ -235,7 +246,9 @@ def _reporting(args):
     if args.env == "Intercept-v0":
         stats = dict(metrics=summary.INTERCEPT_METRICS, paired=("success", "time_to_contact"))
         return stats, summary.format_intercept_markdown, summary.plot_intercept
-    limit = get_rules(args.rules).time_limit
+    limit = (
+        rung(args.env).rules(args.rules) if args.env in rung_names() else get_rules(args.rules)
+    ).time_limit
     return {}, summary.format_markdown, lambda rows, out: summary.plot(rows, out, limit)
 
 

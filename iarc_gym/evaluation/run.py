@@ -26,6 +26,7 @@ from dataclasses import asdict, dataclass, fields
 import gymnasium as gym
 import numpy as np
 
+from ..envs.ladder import rung_names
 from ..sim import Edge, Fault
 
 __all__ = ["EpisodeJob", "JOB_ENVS", "EpisodeRow", "InterceptRow", "MatchRow", "ROW_FIELDS",
@@ -202,15 +203,23 @@ def mission7a_episodes(policy: str, seeds: Iterable[int], *, rules=None, uav_mod
     on Mission7a-v0, ``batch`` worlds at a time; returns the rows in seed order.
     :data:`NO_UAV` runs the arena without a UAV instead. ``env_id``
     ``"iarc_gym/Mission7aMacro-v0"`` runs a macro-action policy on the same worlds (a seed
-    makes the same arena in both; latencies are then per decision)."""
+    makes the same arena in both; latencies are then per decision); a rung of the ladder
+    (``"iarc_gym/Mission7a-Herd1-v0"``, :mod:`iarc_gym.envs.ladder`) runs its level, with
+    ``rules`` as the base of its changes (:data:`NO_UAV` too, on Mission7a-v0's rungs)."""
+    from ..envs.ladder import base_id, rung
+
     if policy == NO_UAV:
+        if base_id(env_id) != "iarc_gym/Mission7a-v0":
+            raise ValueError(f"{NO_UAV} runs on Mission7a-v0 and its rungs, not {env_id}")
+        if env_id != "iarc_gym/Mission7a-v0":
+            rules = rung(env_id).rules(rules)
         return no_uav_episodes(seeds, rules=rules, batch=batch, on_row=on_row, progress=progress)
 
     def make_row(seed, info, i, u, steps, lat, end):
         return _row(policy, seed, info, i, u.world_state(int(i)), steps, lat, end)
 
     kw = dict(rules=rules, uav_model=uav_model)
-    if env_id == "iarc_gym/Mission7a-v0":
+    if base_id(env_id) == "iarc_gym/Mission7a-v0":
         kw["obs_mode"] = obs_mode
     elif obs_mode != "truth":
         raise ValueError(f"{env_id} is benchmarked with obs_mode truth")
@@ -575,5 +584,12 @@ class EpisodeJob:
         return [r.as_dict() for r in rows]
 
 
-JOB_ENVS = ("Mission7a-v0", "Intercept-v0", "mission7b_v0", "X8Velocity-v0", "Mission7aMacro-v0")
-"""The envs an :class:`EpisodeJob` runs."""
+JOB_ENVS = (
+    "Mission7a-v0",
+    "Intercept-v0",
+    "mission7b_v0",
+    "X8Velocity-v0",
+    "Mission7aMacro-v0",
+    *rung_names(),
+)
+"""The envs an :class:`EpisodeJob` runs (the ladder's rungs as their family's env)."""
