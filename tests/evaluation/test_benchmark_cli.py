@@ -403,3 +403,26 @@ def test_quiet_still_says_how_many_episodes_ran_and_how_fast(tmp_path, capsys):
     assert line.startswith("ran 2 episodes in ") and "episodes/s); 0 rows were stored" in line
     assert main(args) == 0  # a rerun has nothing to run
     assert "ran 0 episodes in" in capsys.readouterr().out
+
+
+def test_benchmark_takes_the_ladders_ids(tmp_path, capsys):
+    """A rung of the ladder (iarc_gym/envs/ladder.py) runs its level: one target on
+    Mission7a-Herd1-v0, 120 s at most; the macro rungs refuse the camera."""
+    out = tmp_path / "b"
+    args = ["benchmark", "--env", "Mission7a-Herd1-v0", "--policies", "planner,no_uav",
+            "--episodes", "2", "--seed-set", "dev", "--out", str(out), "--quiet"]  # fmt: skip
+    assert main(args) == 0
+    rows = read(out / "episodes.csv")
+    assert [(r["policy"], r["seed"]) for r in rows] == [
+        ("planner", "0"), ("planner", "1"), ("no_uav", "0"), ("no_uav", "1")]  # fmt: skip
+    assert all(int(r["herded"]) + int(r["lost"]) <= 1 and float(r["time"]) <= 120.0 for r in rows)
+    assert [r["herded"] for r in rows[:2]] == ["1", "1"]
+    assert json.loads((out / "config.json").read_text())["env"] == "Mission7a-Herd1-v0"
+    assert main(["benchmark", "--env", "Mission7aMacro-Herd1-v0", "--policies", "planner_macro",
+                 "--obs-mode", "perception", "--out", str(tmp_path / "m")]) == 2  # fmt: skip
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1] == ("iarc-gym benchmark: error: Mission7aMacro-Herd1-v0 is benchmarked with "
+                       "obs_mode truth")  # fmt: skip
+    assert main(["benchmark", "--env", "Mission7aMacro-Herd1-v0", "--policies", "no_uav",
+                 "--out", str(tmp_path / "n")]) == 2  # fmt: skip
+    assert "unknown policy no_uav" in capsys.readouterr().err
