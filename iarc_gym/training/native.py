@@ -43,6 +43,7 @@ from typing import Any
 import numpy as np
 
 __all__ = [
+    "read_native_entry",
     "NativePPOParams",
     "ActorCritic",
     "RunningStats",
@@ -154,9 +155,18 @@ class NativePPOParams:
 def read_native_params(
     env_id: str, path: str | Path | None = None, overrides: dict[str, Any] | None = None
 ) -> NativePPOParams:
+    """The :class:`NativePPOParams` of :func:`read_native_entry`."""
+    return read_native_entry(env_id, path, overrides)[0]
+
+
+def read_native_entry(
+    env_id: str, path: str | Path | None = None, overrides: dict[str, Any] | None = None
+) -> tuple[NativePPOParams, dict[str, Any]]:
     """``env_id``'s entry of the native hyperparameter file (``path``, default
-    :data:`NATIVE_HYPERPARAMS`; plain YAML data) with ``overrides`` on top; an id without
-    an entry takes the defaults. ``ValueError`` naming the file and key otherwise."""
+    :data:`NATIVE_HYPERPARAMS`; plain YAML data) with ``overrides`` on top, as its
+    :class:`NativePPOParams` and its ``env_kwargs`` (a mapping of the env's keyword
+    arguments, as in RL Zoo's files); an id without an entry takes the defaults and no
+    keywords. ``ValueError`` naming the file and key otherwise."""
     from .hyperparams import load_yaml
 
     where = str(path) if path is not None else "hyperparams/ppo_native.yml"
@@ -172,12 +182,14 @@ def read_native_params(
         if not isinstance(entry, dict):
             raise ValueError(f"{where}: {env_id} must be a mapping of hyperparameters")
     entry = {**entry, **dict(overrides or {})}
+    env_kwargs = entry.pop("env_kwargs", None) or {}
+    if not isinstance(env_kwargs, dict) or not all(isinstance(k, str) for k in env_kwargs):
+        raise ValueError(f"{where}: {env_id}: env_kwargs must be a mapping of keyword names")
     known = {f.name for f in dataclasses.fields(NativePPOParams)}
     for k in entry:
         if k not in known:
-            raise ValueError(
-                f"{where}: {env_id}: unknown key {k!r}; valid: {', '.join(sorted(known))}"
-            )
+            valid = ", ".join(sorted(known | {"env_kwargs"}))
+            raise ValueError(f"{where}: {env_id}: unknown key {k!r}; valid: {valid}")
     if "n_timesteps" in entry and isinstance(entry["n_timesteps"], float):
         if not entry["n_timesteps"].is_integer():
             raise ValueError(f"{where}: {env_id}: n_timesteps must be a count")
@@ -185,7 +197,7 @@ def read_native_params(
     if isinstance(entry.get("net_arch"), list):
         entry["net_arch"] = tuple(entry["net_arch"])
     try:
-        return NativePPOParams(**entry)
+        return NativePPOParams(**entry), env_kwargs
     except (TypeError, ValueError) as e:
         raise type(e)(f"{where}: {env_id}: {e}") from None
 

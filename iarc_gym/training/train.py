@@ -532,7 +532,7 @@ def _cmd_native(args) -> int:
     import iarc_gym  # noqa: F401  (registers the ids)
 
     from ..checks import UsageError
-    from .native import read_native_params, train_native
+    from .native import read_native_entry, train_native
 
     try:
         if args.algo != "ppo":
@@ -550,7 +550,8 @@ def _cmd_native(args) -> int:
             over["n_timesteps"] = args.steps
         if args.n_envs is not None:
             over["n_envs"] = args.n_envs
-        params = read_native_params(args.env, args.hyperparams, over)
+        params, file_kw = read_native_entry(args.env, args.hyperparams, over)
+        kw = {**file_kw, **kw}
         from .native import _check_spaces, _make_vec
 
         env = _make_vec(args.env, 1, kw)  # a bad env keyword or space fails here

@@ -18,6 +18,7 @@ from iarc_gym.training.native import (  # noqa: E402
     NativePPOParams,
     RunningStats,
     _gae,
+    read_native_entry,
     read_native_params,
     train_native,
 )
@@ -84,6 +85,11 @@ def test_the_hyperparameter_file_is_plain_data_with_known_keys(tmp_path):
     f.write_text("iarc_gym/Mission7a-v0:\n  n_envs: 32\n  net_arch: [32, 32]\n")
     p = read_native_params("iarc_gym/Mission7a-v0", f, {"n_steps": 8})
     assert (p.n_envs, p.net_arch, p.n_steps) == (32, (32, 32), 8)
+    f.write_text("iarc_gym/Mission7a-v0:\n  env_kwargs:\n    shaping: {progress: 2.0}\n")
+    assert read_native_entry("iarc_gym/Mission7a-v0", f)[1] == {"shaping": {"progress": 2.0}}
+    f.write_text("iarc_gym/Mission7a-v0:\n  env_kwargs: [1, 2]\n")
+    with pytest.raises(ValueError, match="env_kwargs must be a mapping"):
+        read_native_entry("iarc_gym/Mission7a-v0", f)
     f.write_text("iarc_gym/Mission7a-v0:\n  n_env: 32\n")
     with pytest.raises(ValueError, match="unknown key 'n_env'"):
         read_native_params("iarc_gym/Mission7a-v0", f)
