@@ -35,6 +35,18 @@ iarc_gym/Mission7a-v0:
   ent_coef: 0.001
   policy_kwargs: "dict(net_arch=[256, 256])"
 
+iarc_gym/Mission7aMacro-Herd1-v0:
+  # the ladder's first macro rung (docs/ladder.md): a small MLP learns it from scratch in
+  # a couple of minutes on 2 cores
+  n_envs: 16
+  n_timesteps: !!float 3e5
+  policy: MlpPolicy
+  n_steps: 128
+  batch_size: 512
+  n_epochs: 4
+  gamma: 0.99
+  learning_rate: !!float 3e-4
+
 iarc_gym/X8Velocity-v0:
   # `iarc-gym train --bc x8_pd` first clones the actor from the x8_pd velocity loop
   # (behaviour cloning with DAgger); PPO then fine-tunes it with a small step size.
