@@ -32,6 +32,7 @@ import hashlib
 import inspect
 import json
 import math
+import textwrap
 from dataclasses import dataclass
 from typing import Any
 
@@ -244,15 +245,18 @@ _CLASSES: dict[str, type] = {}
 
 
 def _rung_doc(r: Rung, face: str) -> str:
+    """The docstring of a rung's env class: its description, what it changes, its version."""
     ch = ", ".join(f"{k}={v!r}" for k, v in r.changes)
-    return (
-        f"``{r.id}``: {r.description}\n\n{face} of :class:`{FAMILIES[r.family][0]}."
-        f"{FAMILIES[r.family][1]}` with the rules ``rules`` (default firmware) changed "
-        f"by {ch} (``docs/ladder.md``). Episodes end as there (the clock, "
-        f"{r.rules().time_limit:g} s, truncates); registered with max_episode_steps "
-        f"{r.max_episode_steps}.\n\n## Version History\n- v{r.version}: "
-        f"{'first release' if r.version == 0 else 'see docs/ladder.md'}.\n"
+    parts = (
+        f"``{r.id}``: {r.description}",
+        f"{face} of :class:`{FAMILIES[r.family][0]}.{FAMILIES[r.family][1]}` with the rules "
+        f"``rules`` (default firmware) changed by {ch} (``docs/ladder.md``). Spaces, rewards "
+        f"and options are as there; the clock ({r.rules().time_limit:g} s) truncates, and "
+        f"the id is registered with max_episode_steps {r.max_episode_steps}.",
     )
+    history = "first release" if r.version == 0 else "see docs/ladder.md"
+    body = "\n\n".join(textwrap.fill(p, 88) for p in parts)
+    return f"{body}\n\n## Version History\n- v{r.version}: {history}.\n"
 
 
 def _make_classes(r: Rung) -> None:

@@ -4,6 +4,7 @@ to the full mission, each pinned to its definition."""
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import json
 import math
 import pickle
@@ -68,6 +69,10 @@ def test_every_rung_is_registered_and_pinned():
         assert spec.max_episode_steps == r.max_episode_steps
         assert rung(r.id) is rung(r.name) is r and base_id(r.id) == r.base_id
     assert base_id("iarc_gym/Mission7a-v0") == "iarc_gym/Mission7a-v0"
+    # max_episode_steps is the clock over the worlds' default step
+    from iarc_gym.envs.mission7a import Mission7Batch
+
+    assert inspect.signature(Mission7Batch).parameters["dt"].default == ladder.DEFAULT_DT
     with pytest.raises(ValueError, match="unknown rung 'Mission7a-Herd2-v0'; valid: Mission7a-"):
         rung("Mission7a-Herd2-v0")
 
