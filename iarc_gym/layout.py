@@ -101,7 +101,16 @@ class ObsLayout:
         return obs[..., sl].reshape(obs.shape[:-1] + shape)
 
     def value(self, obs: np.ndarray, name: str) -> np.ndarray:
-        """Field ``name`` of ``obs`` in physical units (float64, times its scale)."""
+        """Field ``name`` of ``obs`` in physical units (float64, times its scale).
+
+        >>> layout = ObsLayout([ObsField("pos", (2,), -1.0, 1.0, "x, y over 10 m", 10.0),
+        ...                     ObsField("alt", (1,), 0.0, 1.0, "altitude over 3 m", 3.0)])
+        >>> obs = np.array([0.5, -0.25, 0.5], np.float32)
+        >>> layout.value(obs, "pos")
+        array([ 5. , -2.5])
+        >>> layout.value(obs, "alt")
+        array([1.5])
+        """
         return self.slice(obs, name).astype(np.float64) * np.asarray(self.field(name).scale)
 
     def unpack(self, obs: np.ndarray) -> dict[str, np.ndarray]:
@@ -129,8 +138,18 @@ class ObsLayout:
         return ObsLayout(self.fields + list(fields))
 
     def table(self) -> str:
-        """A markdown table of the layout (for docs)."""
-        rows = ["| field | shape | bounds | meaning |", "| --- | --- | --- | --- |"]
+        """A markdown table of the layout, one row per field in order (the env pages of
+        the documentation show it): its name, shape, bounds, the scale that turns it into
+        SI units (:meth:`value`) and its meaning.
+
+        >>> print(ObsLayout([ObsField("pos", (2,), -1.0, 1.0, "x, y over 10 m", 10.0)]).table())
+        | field | shape | bounds | scale | meaning |
+        | --- | --- | --- | --- | --- |
+        | `pos` | (2,) | [-1.0, 1.0] | 10 | x, y over 10 m |
+        """
+        rows = ["| field | shape | bounds | scale | meaning |", "| --- | --- | --- | --- | --- |"]
         for f in self.fields:
-            rows.append(f"| `{f.name}` | {f.shape} | [{f.low}, {f.high}] | {f.doc} |")
+            scale = ", ".join(f"{v:.4g}" for v in np.ravel(f.scale))
+            doc = f.doc.replace("|", "\\|")
+            rows.append(f"| `{f.name}` | {f.shape} | [{f.low}, {f.high}] | {scale} | {doc} |")
         return "\n".join(rows)

@@ -449,6 +449,15 @@ def get_rules(rules: str | MissionRules | None = None) -> MissionRules:
 
     Raises ``ValueError`` listing the valid names for an unknown preset and ``TypeError``
     for anything else.
+
+    >>> get_rules().name, get_rules("thesis").name
+    ('firmware', 'thesis')
+    >>> get_rules("firmware").replace(max_faults=3).max_faults
+    3
+    >>> get_rules("fast")
+    Traceback (most recent call last):
+        ...
+    ValueError: unknown rules preset 'fast'; valid presets: firmware, create2, thesis, rules_text
     """
     if rules is None:
         return _FIRMWARE
