@@ -98,7 +98,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     video.write(env.render())
     end = "terminated" if done and terminated else "time limit" if done else "stopped"
     print(
-        f"score {info['score']:+.0f}  herded {info['herded']}  lost {info['lost']}  "
+        f"score {info['score']:+.0f}  herded {info['herded']}  other edges {info['lost']}  "
         f"faults {info['faults']}  touches {info['touches']}  time {info['time']:.1f} s "
         f"({end})"
     )

@@ -373,10 +373,12 @@ class Mission7Batch(SeededWorlds):
         return world_state_dict(self, index)
 
     def render(self, index: int, size: int) -> np.ndarray:
-        """World ``index`` seen from above, (size, size, 3) uint8 RGB."""
+        """World ``index`` seen from above, (size, size, 3) uint8 RGB, with the legend
+        (:func:`~iarc_gym.render.topdown.render_topdown`, docs/rendering.md)."""
         from ..render.topdown import render_topdown
 
-        return render_topdown(self.world_state(index), self.rules, self.uav.body_radius, size=size)
+        ws = self.world_state(index)
+        return render_topdown(ws, self.rules, self.uav.body_radius, size=size, legend=True)
 
 
 class Mission7aEnv(TaskEnv):

@@ -2,7 +2,20 @@
 
 North (y = +10, side 0's green line) is up. Targets are drawn with a heading arrow and
 coloured by behaviour mode, obstacles with a ring whose thickness grows with their
-pole's height, each UAV as a cross with its altitude.
+pole's height, each UAV as a cross with its altitude. With ``legend=True`` (the envs'
+``render()``, so the demo video too) a strip under the arena names every colour in the
+words of the docs' tables (docs/rendering.md):
+
+- targets: red driving forward, orange in a noise turn, purple reversing (the 180 deg
+  turn), blue in a top-touch spin (45 deg); the arrow is the heading;
+- the green line (green, north; a target out through it is herded, +2000), the other
+  edges (-1000 each: red, south, which is UAV 1's green line in Mission 7b, and white,
+  east and west);
+- obstacles: black discs whose outer ring is thicker the taller the pole;
+- UAVs: a ring with a cross (UAV 0 blue, UAV 1 magenta) and the altitude in metres.
+
+The header gives the time, the score and the targets herded and out through the other
+edges.
 """
 
 from __future__ import annotations
@@ -41,6 +54,8 @@ _RED = (210, 50, 40)
 _WHITE = (255, 255, 255)
 _EDGE = (120, 120, 120)
 _TARGET = {0: (200, 60, 60), 1: (230, 130, 40), 2: (120, 60, 200), 3: (40, 120, 220)}
+"""Target colour by ``TargetMode``: FORWARD, NOISE, REVERSE, TOUCH."""
+_TARGET_WORDS = {0: "forward", 1: "noise turn", 2: "reversing", 3: "top-touch spin"}
 _OBSTACLE = (40, 40, 40)
 _UAV = ((20, 90, 220), (220, 30, 140))
 _TEXT = (20, 20, 20)
@@ -55,19 +70,34 @@ def _cv2():
 
 
 def render_topdown(
-    state: dict, rules: MissionRules, uav_radius: float = 0.3, size: int = 512
+    state: dict,
+    rules: MissionRules,
+    uav_radius: float = 0.3,
+    size: int = 512,
+    legend: bool = False,
 ) -> np.ndarray:
-    """An RGB image (size, size, 3) uint8 of one world's state dict (``world_state()``)."""
+    """An RGB image (size, size, 3) uint8 of one world's state dict (``world_state()``).
+
+    With ``legend`` the arena is drawn smaller, above a strip that names the colours
+    (module docstring); without, it fills the image.
+    """
     cv2 = _cv2()
     if size < 64:
         raise ValueError(f"size must be >= 64 px, got {size}")
     h = rules.half_size
     margin = 0.06 * size
-    scale = (size - 2 * margin) / rules.arena_size
+    font = cv2.FONT_HERSHEY_SIMPLEX
+    fs = size / 1100.0
+    n_uav = np.asarray(state["uav_pos"]).reshape(-1, 3).shape[0]
+    items = _legend_items(n_uav) if legend else []
+    lfs = max(fs, 0.3)  # legible at the sizes of the docs' animations
+    strip = _legend_layout(items, size, margin, lfs)[1] if legend else 0
+    scale = (size - 2 * margin - strip) / rules.arena_size
+    left = margin + 0.5 * (size - 2 * margin - rules.arena_size * scale)
     header = 0
 
     def px(x, y):
-        return (int(round(margin + (x + h) * scale)), int(round(header + margin + (h - y) * scale)))
+        return (int(round(left + (x + h) * scale)), int(round(header + margin + (h - y) * scale)))
 
     img = np.empty((size, size, 3), np.uint8)
     img[:] = _BG
@@ -96,23 +126,17 @@ def render_topdown(
     r_o = max(2, int(round(rules.obstacle_radius * scale)))
     for o in range(len(state["obstacle_pos"])):
         x, y = state["obstacle_pos"][o]
-        cv2.circle(img, px(x, y), r_o, _OBSTACLE, -1, cv2.LINE_AA)
         pole = float(state["pole_height"][o])
         ring = 1 + int(round(3 * pole / max(rules.pole_height_max, 1e-9)))
-        cv2.circle(img, px(x, y), r_o + 3, _OBSTACLE, ring, cv2.LINE_AA)
+        _obstacle(img, px(x, y), r_o, ring)
 
     upos = np.asarray(state["uav_pos"]).reshape(-1, 3)
     r_u = max(3, int(round(uav_radius * scale)))
-    font = cv2.FONT_HERSHEY_SIMPLEX
-    fs = size / 1100.0
     for k in range(upos.shape[0]):
         x, y, z = upos[k]
         col = _UAV[k % 2]
         c = px(x, y)
-        cv2.circle(img, c, r_u, col, 1 + size // 400, cv2.LINE_AA)
-        d = int(r_u * 0.7)
-        cv2.line(img, (c[0] - d, c[1] - d), (c[0] + d, c[1] + d), col, 1, cv2.LINE_AA)
-        cv2.line(img, (c[0] - d, c[1] + d), (c[0] + d, c[1] - d), col, 1, cv2.LINE_AA)
+        _uav(img, c, r_u, col, 1 + size // 400)
         cv2.putText(img, f"{z:.2f} m", (c[0] + r_u + 2, c[1] - r_u), font, fs, col, 1, cv2.LINE_AA)
 
     score = state["score"]
@@ -121,11 +145,88 @@ def render_topdown(
         if np.ndim(score) == 0
         else " / ".join(f"{float(v):+.0f}" for v in np.ravel(score))
     )
-    herded = np.ravel(state["herded"])
-    lost = np.ravel(state["lost"])
+    herded = " / ".join(str(int(v)) for v in np.ravel(state["herded"]))
+    lost = " / ".join(str(int(v)) for v in np.ravel(state["lost"]))
     text = (
-        f"t {float(state['time']):6.1f} s   score {score_txt}   "
-        f"herded {int(herded[0])}  lost {int(lost[0])}"
+        f"t {float(state['time']):6.1f} s   score {score_txt}   herded {herded}  other edges {lost}"
     )
     cv2.putText(img, text, (int(margin), int(margin * 0.7)), font, fs * 1.2, _TEXT, 1, cv2.LINE_AA)
+    if legend:
+        _draw_legend(img, items, size, margin, lfs)
     return img
+
+
+def _obstacle(img, c, r, ring) -> None:
+    cv2 = _cv2()
+    cv2.circle(img, c, r, _OBSTACLE, -1, cv2.LINE_AA)
+    cv2.circle(img, c, r + 3, _OBSTACLE, ring, cv2.LINE_AA)
+
+
+def _uav(img, c, r, col, width) -> None:
+    cv2 = _cv2()
+    cv2.circle(img, c, r, col, width, cv2.LINE_AA)
+    d = int(r * 0.7)
+    cv2.line(img, (c[0] - d, c[1] - d), (c[0] + d, c[1] + d), col, 1, cv2.LINE_AA)
+    cv2.line(img, (c[0] - d, c[1] + d), (c[0] + d, c[1] - d), col, 1, cv2.LINE_AA)
+
+
+def _legend_items(n_uav: int) -> list[tuple[str, tuple, str]]:
+    """(kind, colours, words) of each legend entry, in reading order."""
+    items: list[tuple[str, tuple, str]] = [("target", (_TARGET[m],), _TARGET_WORDS[m])
+                                           for m in sorted(_TARGET)]  # fmt: skip
+    items.append(("arrow", (_TEXT,), "heading"))
+    if n_uav > 1:
+        items += [("line", (_GREEN,), "UAV 0's green line"),
+                  ("line", (_RED,), "UAV 1's green line"),
+                  ("line", (_WHITE,), "other edges")]  # fmt: skip
+    else:
+        items += [("line", (_GREEN,), "green line"), ("line", (_RED, _WHITE), "other edges")]
+    items.append(("obstacle", (_OBSTACLE,), "obstacle, ring: pole height"))
+    for k in range(n_uav):
+        name = "UAV, altitude" if n_uav == 1 else f"UAV {k}"
+        items.append(("uav", (_UAV[k % 2],), name))
+    return items
+
+
+def _legend_layout(items, size, margin, fs):
+    """Each item's (x, row) and the strip's height: items flow left to right in rows."""
+    cv2 = _cv2()
+    (_, th), _ = cv2.getTextSize("Ag", cv2.FONT_HERSHEY_SIMPLEX, fs, 1)
+    sw = int(round(2.2 * th))  # swatch width
+    row_h = int(round(2.0 * th))
+    x, row, out = margin, 0, []
+    for _kind, cols, words in items:
+        (tw, _), _ = cv2.getTextSize(words, cv2.FONT_HERSHEY_SIMPLEX, fs, 1)
+        w = sw * len(cols) + 4 + tw + int(1.5 * th)
+        if x + w > size - margin and x > margin:
+            x, row = margin, row + 1
+        out.append((int(x), row))
+        x += w
+    return out, (row + 1) * row_h + int(0.5 * th), (sw, row_h, th)
+
+
+def _draw_legend(img, items, size, margin, fs) -> None:
+    cv2 = _cv2()
+    places, strip, (sw, row_h, th) = _legend_layout(items, size, margin, fs)
+    top = size - strip - int(0.5 * margin)
+    cv2.line(img, (int(margin), top), (int(size - margin), top), _GRID, 1)
+    r = max(2, th // 2)
+    for (kind, cols, words), (x, row) in zip(items, places, strict=True):
+        cy = top + int(0.5 * th) + row * row_h + row_h // 2
+        for i, col in enumerate(cols):
+            cx = x + i * sw + sw // 2
+            if kind == "target":
+                cv2.circle(img, (cx, cy), r + 1, col, -1, cv2.LINE_AA)
+            elif kind == "arrow":
+                cv2.arrowedLine(img, (cx - sw // 2 + 1, cy), (cx + sw // 2 - 1, cy), col, 1,
+                                cv2.LINE_AA, tipLength=0.4)  # fmt: skip
+            elif kind == "line":
+                cv2.line(img, (cx - sw // 2 + 1, cy), (cx + sw // 2 - 1, cy), col,
+                         max(2, size // 150))  # fmt: skip
+            elif kind == "obstacle":
+                _obstacle(img, (cx, cy), max(2, r - 1), 2)
+            else:
+                _uav(img, (cx, cy), r + 1, col, 1)
+        tx = x + sw * len(cols) + 4
+        cv2.putText(img, words, (tx, cy + th // 2), cv2.FONT_HERSHEY_SIMPLEX, fs, _TEXT, 1,
+                    cv2.LINE_AA)  # fmt: skip
