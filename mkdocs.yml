@@ -7,6 +7,9 @@ site_description: Gymnasium and PettingZoo environments for IARC Mission 7 UAV h
 docs_dir: docs
 site_dir: site
 strict: true
+# the animations' captions: read by the env pages' generator, not published
+exclude_docs: |
+  assets/envs/*.txt
 
 theme:
   name: material

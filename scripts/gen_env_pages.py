@@ -258,6 +258,7 @@ def render_page(env_id: str) -> EnvPage:
     """The page of one id (the env is built once, to read its spaces and layout)."""
     cls, env, doc, rows, example, registered = _describe(env_id)
     layout = getattr(getattr(env, "unwrapped", env), "layout", None)
+    draws = "rgb_array" in env.metadata.get("render_modes", [])
     env.close()
     out = [f"# {env_id}", ""]
     summary = inspect.cleandoc(doc or "").split("\n\n")[0].replace("\n", " ")
@@ -267,9 +268,13 @@ def render_page(env_id: str) -> EnvPage:
         out += [f"![{env_id}, flown by a policy](../{ASSETS}/{gif.name})", ""]
         caption = gif.with_suffix(".txt")
         if caption.exists():
-            out += [f"*{caption.read_text().strip()}*", ""]
-    else:
+            out += [f"*{caption.read_text().strip()} The colours: "
+                    "[Rendering and legend](../rendering.md).*", ""]  # fmt: skip
+    elif draws:
         out += ["*No animation yet: `python scripts/render_env_gifs.py` renders it.*", ""]
+    else:
+        out += ['*This env draws nothing (it has no `render_mode="rgb_array"`), so it has no '
+                "animation; `world_state()` gives its state.*", ""]  # fmt: skip
     out += ["| | |", "| --- | --- |"]
     out += [f"| {k} | {v} |" for k, v in rows]
     out += ["", "## Quick example", "",
