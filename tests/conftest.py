@@ -23,6 +23,8 @@ from extras import with_extra
 
 REQUIRE_ALL = "IARC_GYM_REQUIRE_ALL"
 MAY_SKIP = "sitl"
+BROWSER = "browser"
+"""Tests that need a headless Chromium, which no extra installs: they may skip."""
 
 
 def require_all() -> bool:
@@ -40,12 +42,15 @@ def pytest_configure(config):
     config.addinivalue_line(
         "markers", f"rllib: needs ray[rllib], which pins gymnasium {RLLIB_GYMNASIUM}"
     )
+    config.addinivalue_line("markers", f"{BROWSER}: needs a headless Chromium on the PATH")
 
 
 def may_skip(item) -> bool:
     """Whether a skip of ``item`` is allowed with IARC_GYM_REQUIRE_ALL: a ``sitl`` test,
     or an ``rllib`` test under a gymnasium other than the one RLlib pins."""
     if item.get_closest_marker(MAY_SKIP) is not None:
+        return True
+    if item.get_closest_marker(BROWSER) is not None:
         return True
     if item.get_closest_marker("rllib") is not None:
         return _newer_gymnasium()
@@ -70,7 +75,10 @@ def _name_the_extra(report, item, what: str) -> None:
     reason = _skip_reason(report)
     named = with_extra(reason)
     if named is None:
-        if item is not None and item.get_closest_marker(MAY_SKIP) is not None:
+        if item is not None and (
+            item.get_closest_marker(MAY_SKIP) is not None
+            or item.get_closest_marker(BROWSER) is not None
+        ):
             return
         report.outcome = "failed"
         report.longrepr = f"{what} was skipped without naming the extra that would run it: {reason}"

@@ -24,6 +24,10 @@ EXTRA_OF = {
     "motmetrics": "bench",
     "mavsdk": "clients",
     "mavsdk_grpc": "clients",
+    "mkdocs": "docs",
+    "material": "docs",
+    "mkdocstrings": "docs",
+    "mkdocstrings_handlers": "docs",
 }
 """The extra that installs each optional module (its longest dotted prefix decides)."""
 

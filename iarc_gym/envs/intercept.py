@@ -4,6 +4,21 @@ stationary cylindrical obstacles (the thesis' chapter 6 experiment as an env).
 :class:`InterceptBatch` holds B worlds and the task around them; :class:`InterceptEnv` is
 a batch of one and :class:`InterceptVectorEnv` (the registry's vector entry point) a
 batch of N, so both run the same kernels (:mod:`iarc_gym.sim.intercept`).
+
+Quick example: in the default ``grid49`` layout the UAV starts 2 m above the origin and
+the target 50 m away (positions in metres through the layout):
+
+>>> import gymnasium as gym
+>>> import iarc_gym
+>>> env = gym.make("iarc_gym/Intercept-v0")
+>>> obs, info = env.reset(seed=0)
+>>> env.unwrapped.layout.value(obs, "uav_pos").round(3)
+array([0., 0., 2.])
+>>> env.unwrapped.layout.value(obs, "target_pos").round(3)
+array([-30. ,  40. ,   0.1])
+>>> obs, reward, terminated, truncated, info = env.step([0.0, 0.0, 0.0])
+>>> terminated, info["is_success"], info["time"]
+(False, False, 0.1)
 """
 
 from __future__ import annotations

@@ -4,6 +4,21 @@
 actions, observation, reward, info); :class:`Mission7aEnv` and :class:`Mission7aVectorEnv`
 are its Gymnasium faces (:mod:`iarc_gym.envs.faces`), and Mission 7b's matches
 (:mod:`iarc_gym.multiagent.mission7b_v0`) run it with K = 2.
+
+Quick example: the UAV starts landed at (0, -9) m, and the layout reads observations in
+metres (docs/architecture.md):
+
+>>> import gymnasium as gym
+>>> import iarc_gym
+>>> env = gym.make("iarc_gym/Mission7a-v0")
+>>> obs, info = env.reset(seed=0)
+>>> obs.shape, env.action_space.shape
+((115,), (3,))
+>>> env.unwrapped.layout.value(obs, "uav_pos").round(3)
+array([ 0., -9.,  0.])
+>>> obs, reward, terminated, truncated, info = env.step([0.0, 0.0, 0.0])
+>>> reward, terminated, info["score"], info["herded"]
+(0.0, False, 0.0, 0)
 """
 
 from __future__ import annotations

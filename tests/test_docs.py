@@ -1,0 +1,147 @@
+"""The documentation site: a page per registered env id, small animations, and the
+strict build itself (scripts/gen_env_pages.py, mkdocs.yml; docs/contributing-docs.md)."""
+
+from __future__ import annotations
+
+import importlib.util
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import pytest
+
+import iarc_gym  # noqa: F401  (registers the ids)
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "scripts"))
+
+import gen_env_pages as gen  # noqa: E402
+
+
+def _registered() -> list[str]:
+    return [k for k in gym.registry if k.startswith("iarc_gym/")]
+
+
+def test_every_registered_id_has_a_generated_page():
+    pages = {p.env_id: p for p in gen.all_pages()}
+    assert set(_registered()) | {"mission7b_v0"} == set(pages)
+    for env_id, page in pages.items():
+        md = page.markdown
+        assert md.startswith(f"# {env_id}\n")
+        assert "## Keyword arguments" in md and "| argument | default |" in md
+        assert "| field | shape | bounds | scale | meaning |" in md  # ObsLayout.table()
+        assert "## Reward terms" in md and "## Specification" in md
+        assert f'"{env_id}"' in page.example or f"import {env_id}" in page.example
+    assert len({p.slug for p in pages.values()}) == len(pages)
+
+
+def test_a_newly_registered_id_gets_its_page_from_the_registry():
+    """An id registered later (with keyword arguments of its own) is documented with
+    nothing added to the generator: its spaces, its registered keywords, its example."""
+    env_id = "iarc_gym/DocsProbe-v0"
+    gym.register(id=env_id, entry_point="iarc_gym.envs.mission7a:Mission7aEnv",
+                 kwargs={"dt": 0.2})  # fmt: skip
+    try:
+        assert env_id in gen.all_ids()
+        page = gen.render_page(env_id)
+        assert page.path == "envs/docsprobe-v0.md"
+        assert "`dt=0.2`" in page.markdown and "| `dt` | `0.1` | `0.2` |" in page.markdown
+        gen.run_example(page)
+    finally:
+        del gym.registry[env_id]
+    assert env_id not in gen.all_ids()
+
+
+def test_a_failing_example_names_its_page():
+    page = gen.EnvPage("iarc_gym/Nope-v0", "nope-v0", "", "raise KeyError('boom')\n")
+    with pytest.raises(RuntimeError, match=r"envs/nope-v0\.md.*boom"):
+        gen.run_example(page)
+
+
+def test_docs_mentions_become_links_only_to_pages_that_exist_and_not_in_code():
+    text = "see `docs/rewards.md`, docs/nothing.md\n```\ndocs/rules.md\n```\n"
+    out = gen.link_docs(text, "../")
+    assert "[docs/rewards.md](../rewards.md)" in out
+    assert "docs/nothing.md" in out and "(../nothing.md)" not in out
+    assert "```\ndocs/rules.md\n```" in out
+
+
+def test_the_animations_are_small_loops_of_every_env_that_draws():
+    from PIL import Image
+
+    for env_id in gen.all_ids():
+        gif = gen.gif_path(env_id)
+        if env_id in gen.PETTINGZOO_IDS:
+            draws = True
+        else:
+            with gym.make(env_id) as env:
+                draws = "rgb_array" in env.metadata["render_modes"]
+        assert gif.exists() == draws, (env_id, gif)
+        if draws:
+            assert gif.stat().st_size < 2_000_000
+            with Image.open(gif) as im:
+                assert im.n_frames >= 32 and max(im.size) <= 512
+
+
+def _docs_tools():
+    for module in ("mkdocs", "material", "mkdocstrings", "mkdocstrings_handlers.python"):
+        if importlib.util.find_spec(module.split(".")[0]) is None:
+            pytest.skip(f"needs {module}: pip install 'iarc-gym[docs]'")
+
+
+def test_the_site_builds_strict(tmp_path):
+    """``mkdocs build --strict``, the README's command, into a temporary folder."""
+    _docs_tools()
+    site = tmp_path / "site"
+    t0 = time.monotonic()
+    run = subprocess.run(
+        [sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir", str(site)],
+        cwd=ROOT, capture_output=True, text=True, timeout=180,
+        env={**__import__("os").environ, "NO_MKDOCS_2_WARNING": "1"},
+    )  # fmt: skip
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert time.monotonic() - t0 < 180
+    for env_id in gen.all_ids():
+        assert (site / "envs" / gen.slug(env_id) / "index.html").exists(), env_id
+    index = (site / "index.html").read_text()
+    assert "About these docs" in index and 'href="rewards/"' in index
+    assert (site / "api" / "layout" / "index.html").exists()
+
+
+def test_a_broken_link_fails_the_strict_build(tmp_path):
+    """Strictness is real: the same configuration over a page with a dead link fails."""
+    _docs_tools()
+    docs = tmp_path / "docs"
+    shutil.copytree(ROOT / "docs", docs)
+    (docs / "x8.md").write_text((docs / "x8.md").read_text() + "\n[dead](no_such_page.md)\n")
+    cfg = (ROOT / "mkdocs.yml").read_text().replace("docs_dir: docs", f"docs_dir: {docs}")
+    cfg = cfg.replace("scripts/gen_env_pages.py", str(ROOT / "scripts" / "gen_env_pages.py"))
+    (tmp_path / "mkdocs.yml").write_text(cfg)
+    run = subprocess.run(
+        [sys.executable, "-m", "mkdocs", "build", "--strict", "-f", str(tmp_path / "mkdocs.yml"),
+         "--site-dir", str(tmp_path / "site")],
+        cwd=ROOT, capture_output=True, text=True, timeout=180,
+    )  # fmt: skip
+    assert run.returncode != 0
+    assert "no_such_page.md" in run.stdout + run.stderr
+
+
+@pytest.mark.browser
+def test_screenshot_of_an_env_page(tmp_path):
+    """A headless Chromium screenshot of a built env page (the animation shows)."""
+    browser = shutil.which("chromium") or shutil.which("chromium-browser")
+    if browser is None:
+        pytest.skip("needs a headless Chromium (chromium or chromium-browser on the PATH)")
+    _docs_tools()
+    site = tmp_path / "site"
+    subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir",
+                    str(site)], cwd=ROOT, check=True, capture_output=True, timeout=180)  # fmt: skip
+    shot = tmp_path / "page.png"
+    page = site / "envs" / "mission7a-v0" / "index.html"
+    subprocess.run([browser, "--headless", "--disable-gpu", "--no-sandbox",
+                    f"--screenshot={shot}", "--window-size=1200,1600", page.as_uri()],
+                   check=True, capture_output=True, timeout=120)  # fmt: skip
+    assert shot.exists() and shot.stat().st_size > 10_000
