@@ -31,6 +31,8 @@ POLICIES = {
     "iarc_gym/X8Velocity-v0": "x8_pd",
 }
 """The policy of an id's animation; any other id: ``planner``, else random actions."""
+PERIOD = {"iarc_gym/Intercept-v0": 0.4, "iarc_gym/X8Velocity-v0": 0.25}
+"""Simulated seconds between frames where 1.5 s would give a short episode few frames."""
 FRAMES = 80
 SEED = 0
 MAX_BYTES = 2_000_000
@@ -59,7 +61,7 @@ def _frames_gym(env_id: str, size: int):
     obs, info = env.reset(seed=SEED)
     dt = float(getattr(env.unwrapped, "dt", 0.1))
     macro = env.action_space.shape == ()  # one decision per frame (a skill)
-    every = 1 if macro else max(1, round(1.5 / dt))
+    every = 1 if macro else max(1, round(PERIOD.get(env_id, 1.5) / dt))
     frames = [env.render()]
     steps = 0
     while len(frames) < FRAMES:

@@ -214,7 +214,7 @@ class InterceptBatch(SeededWorlds):
     """
 
     n_agents = 1
-    render_modes = ()
+    render_modes = ("rgb_array",)
 
     def __init__(self, n_worlds: int, *, layout="grid49", density=0.005,
                  uav_model: str | UAVModel | None = None, dt: float = 0.1,
@@ -420,6 +420,14 @@ class InterceptBatch(SeededWorlds):
         d["time"] = float(d["time"])
         return d
 
+    def render(self, index: int, size: int) -> np.ndarray:
+        """World ``index`` seen from above with its legend, (size, size, 3) uint8 RGB
+        (:func:`~iarc_gym.render.intercept.render_intercept`, docs/rendering.md)."""
+        from ..render.intercept import render_intercept
+
+        return render_intercept(self.world_state(index), size, self.uav.body_radius,
+                                self.params.target_radius)  # fmt: skip
+
 
 OBSTACLE_TOP_MARGIN = 2.0
 """Intercept's obstacles are drawn up to this far above the camera, m (they are taller
@@ -613,12 +621,14 @@ class InterceptEnv(TaskEnv):
     | `camera_size` | None | (w, h) of the camera observation, px (downscaled), or None |
     | `perception` | None | an `iarc_gym.perception.PerceptionParams` (camera, detector, tracker) |
     | `degradations` | None | {name: severity 0-5}, see `iarc_gym.perception.degrade` |
+    | `render_mode` | None | None or "rgb_array" (top-down view with a legend, docs/rendering.md) |
+    | `render_size` | 512 | side of the rendered image, px |
 
     ## Version History
     - v0: first release.
     """
 
-    metadata = {"render_modes": [], "render_fps": 10}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
     task_class = InterceptBatch
 
 
@@ -630,6 +640,6 @@ class InterceptVectorEnv(TaskVectorEnv):
     its own camera, detector and tracker.
     """
 
-    metadata = {"render_modes": [], "render_fps": 10,
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10,
                 "autoreset_mode": TaskVectorEnv.metadata["autoreset_mode"]}  # fmt: skip
     task_class = InterceptBatch

@@ -74,7 +74,7 @@ class X8VelocityBatch(SeededWorlds):
     from ``rngs[i]`` (starting state and setpoints)."""
 
     n_agents = 1
-    render_modes = ()
+    render_modes = ("rgb_array",)
     scene = None
 
     def __init__(self, n_worlds: int, *, action_mode: str = "attitude",
@@ -259,6 +259,14 @@ class X8VelocityBatch(SeededWorlds):
         return dict(pos=self.pos[i].copy(), vel=self.vel[i].copy(), extra=self.extra[i].copy(),
                     v_ref=self.v_ref[i].copy(), time=float(self.time[i]))  # fmt: skip
 
+    def render(self, index: int, size: int) -> np.ndarray:
+        """World ``index``'s velocity against its setpoint, with a legend, (size, size, 3)
+        uint8 RGB (:func:`~iarc_gym.render.x8.render_x8_velocity`, docs/rendering.md)."""
+        from ..render.x8 import render_x8_velocity
+
+        return render_x8_velocity(self.world_state(index), self.max_setpoint_xy,
+                                  self.max_setpoint_z, size)  # fmt: skip
+
 
 class X8VelocityEnv(TaskEnv):
     """Track random world-frame velocity setpoints with the X8 plant, without crashing.
@@ -361,6 +369,8 @@ class X8VelocityEnv(TaskEnv):
     | `control_weight` | 0.1 | weight of the control cost |
     | `crash_penalty` | 100.0 | reward lost on termination |
     | `params` | `X8Params()` | the vehicle |
+    | `render_mode` | None | None or "rgb_array" (velocity and setpoint, docs/rendering.md) |
+    | `render_size` | 512 | side of the rendered image, px |
 
     ## Vectorised
     ``gym.make_vec("iarc_gym/X8Velocity-v0", num_envs=N,
@@ -372,7 +382,7 @@ class X8VelocityEnv(TaskEnv):
     - v0: initial version.
     """
 
-    metadata = {"render_modes": [], "render_fps": 20}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
     task_class = X8VelocityBatch
 
     @property
@@ -396,6 +406,6 @@ class X8VelocityVectorEnv(TaskVectorEnv):
     :mod:`iarc_gym.envs.faces` for ``num_envs``, ``max_episode_steps``, ``autoreset_mode``
     and ``reset_mask``); ``info`` holds (N,) arrays."""
 
-    metadata = {"render_modes": [], "render_fps": 20,
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 20,
                 "autoreset_mode": TaskVectorEnv.metadata["autoreset_mode"]}  # fmt: skip
     task_class = X8VelocityBatch

@@ -225,6 +225,8 @@ def _draw_legend(img, items, size, margin, fs) -> None:
                          max(2, size // 150))  # fmt: skip
             elif kind == "obstacle":
                 _obstacle(img, (cx, cy), max(2, r - 1), 2)
+            elif kind == "rect":
+                cv2.rectangle(img, (cx - sw // 2 + 1, cy - r), (cx + sw // 2 - 1, cy + r), col, 1)
             else:
                 _uav(img, (cx, cy), r + 1, col, 1)
         tx = x + sw * len(cols) + 4
