@@ -38,3 +38,10 @@ def test_rejects_tiny_images():
     env.reset(seed=0)
     with pytest.raises(ValueError, match="size"):
         render_intercept(env.unwrapped.world_state(), size=10)
+
+
+def test_gymnasium_render_check():
+    """Gymnasium's checker, render check included (it rebuilds the env per render mode)."""
+    from gymnasium.utils.env_checker import check_env
+
+    check_env(gym.make("iarc_gym/Intercept-v0", render_mode="rgb_array").unwrapped)

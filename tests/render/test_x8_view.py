@@ -36,3 +36,10 @@ def test_rejects_tiny_images():
     env.reset(seed=0)
     with pytest.raises(ValueError, match="size"):
         render_x8_velocity(env.unwrapped.world_state(), 3.0, 0.5, size=10)
+
+
+def test_gymnasium_render_check():
+    """Gymnasium's checker, render check included (it rebuilds the env per render mode)."""
+    from gymnasium.utils.env_checker import check_env
+
+    check_env(gym.make("iarc_gym/X8Velocity-v0", render_mode="rgb_array").unwrapped)
