@@ -33,6 +33,9 @@ plugins:
         python:
           paths: [.]
           options:
+            # the docstrings' few reStructuredText forms as markdown
+            extensions:
+              - scripts/griffe_rst.py:RstToMarkdown
             docstring_style: google
             # the project's docstrings document related parameters together ("x, y: ...")
             # and leave types to the signatures

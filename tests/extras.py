@@ -28,6 +28,7 @@ EXTRA_OF = {
     "material": "docs",
     "mkdocstrings": "docs",
     "mkdocstrings_handlers": "docs",
+    "griffe": "docs",
 }
 """The extra that installs each optional module (its longest dotted prefix decides)."""
 

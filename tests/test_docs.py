@@ -86,6 +86,22 @@ def test_the_animations_are_small_loops_of_every_env_that_draws():
                 assert im.n_frames >= 32 and max(im.size) <= 512
 
 
+def test_rst_forms_of_docstrings_become_markdown():
+    """scripts/griffe_rst.py, the API reference's docstring conversion."""
+    from extras import needs
+
+    needs("griffe")
+    import griffe_rst
+
+    text = "See :class:`~iarc_gym.rules.MissionRules` and :mod:`iarc_gym.layout`.\n"
+    text += "Frame::\n\n    y up\n    o--> x\n\nAfter.\n"
+    text += "=== ===\na   b\n=== ===\nx   y\n=== ===\n"
+    out = griffe_rst.convert(text)
+    assert "`MissionRules`" in out and "`iarc_gym.layout`" in out and ":class:" not in out
+    assert "Frame:\n\n```text\ny up\no--> x\n```\n\nAfter." in out
+    assert "```text\n=== ===\na   b\n=== ===\nx   y\n=== ===\n```" in out
+
+
 def _docs_tools():
     for module in ("mkdocs", "material", "mkdocstrings", "mkdocstrings_handlers.python"):
         if importlib.util.find_spec(module.split(".")[0]) is None:
