@@ -140,16 +140,27 @@ def _annotation_text(p: inspect.Parameter) -> str:
     return f"`{a if isinstance(a, str) else getattr(a, '__name__', repr(a))}`".replace("|", "\\|")
 
 
-def arguments_table(cls, registered: dict) -> str:
+def _parameters(cls, forwarded=None) -> list[inspect.Parameter]:
+    """The named parameters of ``cls``, then, where it takes ``**kwargs`` and hands them
+    to ``forwarded`` (a class), the keyword-only ones of ``forwarded``."""
+    params = list(inspect.signature(cls).parameters.values())
+    named = [p for p in params if p.kind not in (p.VAR_KEYWORD, p.VAR_POSITIONAL)]
+    if forwarded is not None and any(p.kind == p.VAR_KEYWORD for p in params):
+        seen = {p.name for p in named}
+        more = inspect.signature(forwarded).parameters.values()
+        named += [p for p in more if p.kind == p.KEYWORD_ONLY and p.name not in seen]
+    return named
+
+
+def arguments_table(cls, registered: dict, forwarded=None) -> str:
     """The keyword arguments of ``cls`` from its signature (the face's, for a task env:
-    ``iarc_gym.envs.faces``), with the defaults the id is registered with."""
-    sig = inspect.signature(cls)
+    ``iarc_gym.envs.faces``; with those of ``forwarded``, where ``cls`` hands its
+    ``**kwargs`` on), with the defaults the id is registered with."""
     reg_col = ["registered with"] if registered else []
     head = ["argument", "default", *reg_col, "type"]
     rows = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
-    for name, p in sig.parameters.items():
-        if p.kind in (p.VAR_KEYWORD, p.VAR_POSITIONAL):
-            continue
+    for p in _parameters(cls, forwarded):
+        name = p.name
         cells = [f"`{name}`", _default_text(p)]
         if registered:
             cells.append(f"`{registered[name]!r}`" if name in registered else "")
@@ -230,7 +241,7 @@ def _describe(env_id: str):
             ("import", f"`from iarc_gym.multiagent import {env_id}`"),
             ("API", "PettingZoo `parallel_env()`; `env()` is the AEC form"),
         ]  # fmt: skip
-        return type(env), env, mod.__doc__, rows, _example_pz(env_id), {}
+        return type(env), env, mod.__doc__, rows, _example_pz(env_id), {}, type(env.core)
     import gymnasium as gym
 
     import iarc_gym  # noqa: F401
@@ -251,12 +262,12 @@ def _describe(env_id: str):
         rows.append(("registered with", ", ".join(f"`{k}={v!r}`" for k, v in spec.kwargs.items())))
     if spec.max_episode_steps:
         rows.append(("max_episode_steps", f"{spec.max_episode_steps}"))
-    return cls, env, cls.__doc__, rows, _example_gym(env_id), dict(spec.kwargs)
+    return cls, env, cls.__doc__, rows, _example_gym(env_id), dict(spec.kwargs), None
 
 
 def render_page(env_id: str) -> EnvPage:
     """The page of one id (the env is built once, to read its spaces and layout)."""
-    cls, env, doc, rows, example, registered = _describe(env_id)
+    cls, env, doc, rows, example, registered, forwarded = _describe(env_id)
     layout = getattr(getattr(env, "unwrapped", env), "layout", None)
     draws = "rgb_array" in env.metadata.get("render_modes", [])
     env.close()
@@ -287,9 +298,10 @@ def render_page(env_id: str) -> EnvPage:
                 "SI units: the value times its scale).", "",
                 layout.table(), ""]  # fmt: skip
     out += ["## Keyword arguments", "",
-            f"From the signature of `{cls.__module__}.{cls.__name__}` (`help()` shows the "
-            "same); an unknown keyword is a `TypeError` that lists these.", "",
-            arguments_table(cls, registered), ""]  # fmt: skip
+            f"From the signature of `{cls.__module__}.{cls.__name__}`"
+            + (f" and of `{forwarded.__name__}`, which takes the others" if forwarded else "")
+            + "; an unknown keyword is a `TypeError` that lists the valid ones.", "",
+            arguments_table(cls, registered, forwarded), ""]  # fmt: skip
     section = reward_section(env_id)
     out += ["## Reward terms", ""]
     if section is None:

@@ -4,6 +4,7 @@ strict build itself (scripts/gen_env_pages.py, mkdocs.yml; docs/contributing-doc
 from __future__ import annotations
 
 import importlib.util
+import inspect
 import shutil
 import subprocess
 import sys
@@ -36,6 +37,16 @@ def test_every_registered_id_has_a_generated_page():
         assert "## Reward terms" in md and "## Specification" in md
         assert f'"{env_id}"' in page.example or f"import {env_id}" in page.example
     assert len({p.slug for p in pages.values()}) == len(pages)
+    # every keyword the env accepts is in its table, those it hands on included
+    from iarc_gym.multiagent.mission7b_v0 import Mission7bMatches, Mission7bParallelEnv
+
+    valid = ["render_mode", "render_size", *Mission7bParallelEnv._FACE, *Mission7bMatches._KWARGS]
+    for name in valid:
+        assert f"| `{name}` |" in pages["mission7b_v0"].markdown, name
+    for env_id in _registered():
+        cls = gen._describe(env_id)[0]
+        for name in inspect.signature(cls).parameters:
+            assert f"| `{name}` |" in pages[env_id].markdown, (env_id, name)
 
 
 def test_a_newly_registered_id_gets_its_page_from_the_registry():
