@@ -4,6 +4,21 @@ stationary cylindrical obstacles (the thesis' chapter 6 experiment as an env).
 :class:`InterceptBatch` holds B worlds and the task around them; :class:`InterceptEnv` is
 a batch of one and :class:`InterceptVectorEnv` (the registry's vector entry point) a
 batch of N, so both run the same kernels (:mod:`iarc_gym.sim.intercept`).
+
+Quick example: in the default ``grid49`` layout the UAV starts 2 m above the origin and
+the target 50 m away (positions in metres through the layout):
+
+>>> import gymnasium as gym
+>>> import iarc_gym
+>>> env = gym.make("iarc_gym/Intercept-v0")
+>>> obs, info = env.reset(seed=0)
+>>> env.unwrapped.layout.value(obs, "uav_pos").round(3)
+array([0., 0., 2.])
+>>> env.unwrapped.layout.value(obs, "target_pos").round(3)
+array([-30. ,  40. ,   0.1])
+>>> obs, reward, terminated, truncated, info = env.step([0.0, 0.0, 0.0])
+>>> terminated, info["is_success"], info["time"]
+(False, False, 0.1)
 """
 
 from __future__ import annotations
@@ -199,7 +214,7 @@ class InterceptBatch(SeededWorlds):
     """
 
     n_agents = 1
-    render_modes = ()
+    render_modes = ("rgb_array",)
 
     def __init__(self, n_worlds: int, *, layout="grid49", density=0.005,
                  uav_model: str | UAVModel | None = None, dt: float = 0.1,
@@ -405,6 +420,14 @@ class InterceptBatch(SeededWorlds):
         d["time"] = float(d["time"])
         return d
 
+    def render(self, index: int, size: int) -> np.ndarray:
+        """World ``index`` seen from above with its legend, (size, size, 3) uint8 RGB
+        (:func:`~iarc_gym.render.intercept.render_intercept`, docs/rendering.md)."""
+        from ..render.intercept import render_intercept
+
+        return render_intercept(self.world_state(index), size, self.uav.body_radius,
+                                self.params.target_radius)  # fmt: skip
+
 
 OBSTACLE_TOP_MARGIN = 2.0
 """Intercept's obstacles are drawn up to this far above the camera, m (they are taller
@@ -598,12 +621,14 @@ class InterceptEnv(TaskEnv):
     | `camera_size` | None | (w, h) of the camera observation, px (downscaled), or None |
     | `perception` | None | an `iarc_gym.perception.PerceptionParams` (camera, detector, tracker) |
     | `degradations` | None | {name: severity 0-5}, see `iarc_gym.perception.degrade` |
+    | `render_mode` | None | None or "rgb_array" (top-down view with a legend, docs/rendering.md) |
+    | `render_size` | 512 | side of the rendered image, px |
 
     ## Version History
     - v0: first release.
     """
 
-    metadata = {"render_modes": [], "render_fps": 10}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
     task_class = InterceptBatch
 
 
@@ -615,6 +640,6 @@ class InterceptVectorEnv(TaskVectorEnv):
     its own camera, detector and tracker.
     """
 
-    metadata = {"render_modes": [], "render_fps": 10,
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10,
                 "autoreset_mode": TaskVectorEnv.metadata["autoreset_mode"]}  # fmt: skip
     task_class = InterceptBatch
