@@ -96,6 +96,7 @@ nav:
       - Perception: perception.md
       - The X8 model: x8.md
       - Training: training.md
+      - The ladder: ladder.md
       - Benchmarking: benchmark.md
       - Scaling: scaling.md
       - MAVLink: mavlink.md
