@@ -255,6 +255,29 @@ class InterceptRow:
 INTERCEPT_ROW_FIELDS = [f.name for f in fields(InterceptRow)]
 
 
+OBS_KWARGS = ("obs_frame",)
+"""The env keywords of a learned policy's card that the benchmark's worlds take for it:
+they change what the policy observes, never the world, its rules or its scoring."""
+
+
+def policy_obs_kwargs(policy: str, trust: bool = False) -> dict:
+    """:data:`OBS_KWARGS` of the card of the learned policy ``policy`` (a shipped name, or
+    with ``trust`` a model file), so that a policy trained with ``obs_frame="relative"``
+    is benchmarked in that frame on the same arenas; {} for a scripted policy."""
+    from pathlib import Path
+
+    from ..agents import learned
+
+    if policy in learned.shipped_names():
+        card = learned.shipped_card(policy)
+    elif trust and Path(policy).is_file():
+        card = learned._card_of(Path(policy))[0] or {}
+    else:
+        return {}
+    env_kw = card.get("env_kwargs") or {}
+    return {k: env_kw[k] for k in OBS_KWARGS if k in env_kw}
+
+
 def _run(env_id: str, policy: str, seeds, make_row, batch: int, on_row, progress,
          trust: bool = False, **kw):  # fmt: skip
     """One episode per seed of ``policy`` on ``env_id``, ``batch`` worlds at a time; each
@@ -263,6 +286,7 @@ def _run(env_id: str, policy: str, seeds, make_row, batch: int, on_row, progress
     from .. import agents
 
     pkw = {"trust": True} if trust and policy not in agents.names() else {}
+    kw = {**kw, **policy_obs_kwargs(policy, trust)}
     seeds = [int(s) for s in seeds]
     rows: list = []
     for start in range(0, len(seeds), batch):
