@@ -8,6 +8,16 @@
   mission protocol (:mod:`.mission`) and battery (:class:`BatteryParams`,
   :mod:`.battery`).
 
+Each vehicle is a class of small parts, one module each. The adapter: its link and
+reader (:mod:`.vehicle_link`), safety supervisor (:mod:`.vehicle_supervisor`), guided
+flight (:mod:`.vehicle_flight`), parameters and RC (:mod:`.vehicle_params`). The
+simulated vehicle: its link (:mod:`.sim_link`), the personalities' data
+(:mod:`.sim_personality`), parameters (:mod:`.sim_params`), modes and arming
+(:mod:`.sim_modes`), flight (:mod:`.sim_flight`), setpoints (:mod:`.sim_setpoints`),
+commands (:mod:`.sim_commands`), missions and fences (:mod:`.sim_missions`), telemetry
+(:mod:`.sim_telemetry`). Pure helpers shared by both: :mod:`.frames`, :mod:`.modes`,
+:mod:`.limits`, :mod:`.safety`.
+
 pymavlink comes with the ``mavlink`` extra (``pip install 'iarc-gym[mavlink]'``); the
 names here import without it and raise an ``ImportError`` naming the extra when used.
 """

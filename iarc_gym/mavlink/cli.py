@@ -188,6 +188,12 @@ def cmd_fly(args: argparse.Namespace) -> int:
 def add_parsers(subparsers) -> None:
     """Add ``fly`` and ``sim-vehicle`` to ``subparsers`` (``add_subparsers()``'s result);
     each sets ``func`` to a handler returning the exit code."""
+    _add_fly(subparsers)
+    _add_sim_vehicle(subparsers)
+
+
+def _add_fly(subparsers) -> None:
+    """The ``fly`` subcommand: a policy flown on a MAVLink vehicle (:func:`cmd_fly`)."""
     from iarc_gym import agents
     from iarc_gym.rules import get_rules, preset_names
 
@@ -246,6 +252,9 @@ def add_parsers(subparsers) -> None:
     )
     f.set_defaults(func=cmd_fly)
 
+
+def _add_sim_vehicle(subparsers) -> None:
+    """The ``sim-vehicle`` subcommand: a simulated vehicle on UDP (:func:`cmd_sim_vehicle`)."""
     s = subparsers.add_parser("sim-vehicle", help="a simulated MAVLink vehicle on UDP")
     s.add_argument("--personality", default="arducopter", choices=["arducopter", "px4"])
     s.add_argument(
