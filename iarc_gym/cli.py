@@ -111,7 +111,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
 def cmd_reproduce_thesis(args: argparse.Namespace) -> int:
     import time
 
-    from iarc_gym.agents.thesis import (
+    from iarc_gym.evaluation.thesis import (
         ALL_LAWS,
         MC_LAWS,
         PAIRS,

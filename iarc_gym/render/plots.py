@@ -1,6 +1,6 @@
 """Plots of the thesis reproduction (matplotlib, imported lazily).
 
-Each function reads results of :func:`iarc_gym.agents.thesis.run_experiments` and writes
+Each function reads results of :func:`iarc_gym.evaluation.thesis.run_experiments` and writes
 small PNGs; none changes its input.
 """
 

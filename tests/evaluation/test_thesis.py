@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from iarc_gym.agents.laws import GuidancePolicy
-from iarc_gym.agents.thesis import (
+from iarc_gym.evaluation.thesis.experiments import (
     ThesisConfig,
     _Batch,
     _env,
