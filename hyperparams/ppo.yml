@@ -86,3 +86,20 @@ mission7b_v0:
   ent_coef: 0.0
   clip_range: 0.2
   policy_kwargs: "dict(net_arch=[256, 256], log_std_init=-1.5)"
+
+iarc_gym/Mission7a-Herd1-v0:
+  # from scratch (baselines/learned/from_scratch): the native backend's frame and terms
+  # (hyperparams/ppo_native.yml) on SB3's PPO, 64 worlds
+  env_kwargs:
+    obs_frame: relative
+    shaping: {progress: 5.0, proximity: 1.0}
+  normalize: "{'norm_obs': True, 'norm_reward': False}"
+  n_envs: 64
+  n_timesteps: !!float 1e6
+  policy: MlpPolicy
+  n_steps: 64
+  batch_size: 1024
+  n_epochs: 4
+  gamma: 0.995
+  learning_rate: !!float 3e-4
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.ReLU, log_std_init=-0.5)"

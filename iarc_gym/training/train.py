@@ -322,9 +322,11 @@ def _checkpoints(every: int, folder: Path, card: dict[str, Any]):
     """A callback that saves the model every ``every`` calls as
     ``folder/model_<steps>_steps.zip`` with its card beside it (``<stem>.json``: the
     run's algorithm, env and residual, the steps so far and the observation statistics
-    of that moment), so that any checkpoint of a stopped run loads and evaluates as
+    of that moment, the wall time since the callback was made), so that any checkpoint of a stopped run loads and evaluates as
     :class:`~iarc_gym.agents.learned.LearnedPolicy` (with ``trust=True``)."""
     from stable_baselines3.common.callbacks import BaseCallback
+
+    t0 = time.perf_counter()
 
     class _Checkpoints(BaseCallback):
         def _on_step(self) -> bool:
@@ -333,6 +335,7 @@ def _checkpoints(every: int, folder: Path, card: dict[str, Any]):
                 path = folder / f"model_{self.num_timesteps}_steps.zip"
                 self.model.save(path)
                 c = dict(card, steps=int(self.num_timesteps),
+                         wall_time_s=round(time.perf_counter() - t0, 1),
                          obs_normalization=_obs_normalization(self.model.get_env()),
                          sha256=file_sha256(path))  # fmt: skip
                 path.with_suffix(".json").write_text(json.dumps(c, indent=2) + "\n")
