@@ -49,7 +49,7 @@ import numpy as np
 __all__ = ["MissionRules", "PRESETS", "get_rules", "preset_names"]
 
 
-_BOOL_FIELDS = ("instant_turns", "uav_collision_is_fault")
+_BOOL_FIELDS = ("instant_turns", "uav_collision_is_fault", "fault_ends_match")
 _INT_FIELDS = ("n_targets", "n_obstacles", "max_faults", "success_herded", "contact_iterations")
 
 _INT_BOUNDS = (
@@ -166,6 +166,11 @@ class MissionRules:
     """If true a UAV-UAV collision is a fault of both UAVs (counted toward
     ``max_faults``); if false it is only flagged (``Fault.UAV_COLLISION`` in
     ``uav_fault_flags`` and ``uav_uav_latch``), for envs that penalise it instead."""
+    fault_ends_match: bool = False
+    """With several UAVs (7b): if true, a UAV that reaches ``max_faults`` ends the run of
+    every UAV; if false (each team's own run ends at its fault, as in 7a) it leaves the
+    world from the next step on (no contact, touch, block or fault; its side's score
+    stays as it was) and the run ends once every UAV has left. One UAV: the same."""
 
     # --- contact model (docs/rules.md, "Contact model"; thesis chapter 4) ---
     touch_tolerance: float = 0.05
@@ -383,6 +388,7 @@ class MissionRules:
         values["half_size"] = self.half_size
         values["instant_turns"] = 1.0 if self.instant_turns else 0.0
         values["uav_collision_is_fault"] = 1.0 if self.uav_collision_is_fault else 0.0
+        values["fault_ends_match"] = 1.0 if self.fault_ends_match else 0.0
         dtype = np.dtype([(k, np.float64) for k in values])
         rec = np.zeros(1, dtype=dtype)
         for k, v in values.items():

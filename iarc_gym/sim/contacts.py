@@ -3,7 +3,9 @@ docs/rules.md, "Target robot" and "UAV interactions").
 
 All ground bodies are discs: targets (radius ``target_radius``), obstacle robots
 (``obstacle_radius``) and every UAV whose underside is below a target's top plate
-(``uav_radius``; a UAV standing on the floor blocks). One step of contacts:
+(``uav_radius``; a UAV standing on the floor blocks) and that has not left the world (7b:
+:func:`~iarc_gym.sim.referee.left_mask`; it touches and blocks nothing). One step of
+contacts:
 
 1. Push apart (:func:`separate`): ``contact_iterations`` passes of pairwise projection.
    Two targets move half the overlap each; a target touching an obstacle or a low UAV
@@ -70,21 +72,22 @@ FREE_EPS = 1e-9
 
 
 @njit(cache=True, inline="always")
-def _solid(b, q, opos, upos, m, r_to, r_tu, low_z):
+def _solid(b, q, opos, upos, m, r_to, r_tu, low_z, gone):
     """Disc q of the bodies a target cannot move, inflated by the target's radius: the
     obstacles (q < m), then the UAVs standing below the top plates. Returns (x, y, R,
-    present); a UAV above ``low_z`` is not present."""
+    present); a UAV above ``low_z``, or one that has left the world (bit k of ``gone``,
+    :func:`~iarc_gym.sim.referee.left_mask`), is not present."""
     if q < m:
         return opos[b, q, 0], opos[b, q, 1], r_to, True
     k = q - m
-    return upos[b, k, 0], upos[b, k, 1], r_tu, upos[b, k, 2] < low_z
+    return upos[b, k, 0], upos[b, k, 1], r_tu, upos[b, k, 2] < low_z and not (gone >> k) & 1
 
 
 @njit(cache=True, inline="always")
-def _is_free(b, x, y, opos, upos, m, n_solid, r_to, r_tu, low_z):
+def _is_free(b, x, y, opos, upos, m, n_solid, r_to, r_tu, low_z, gone):
     """Whether (x, y) lies outside every solid disc (within ``FREE_EPS``)."""
     for q in range(n_solid):
-        cx, cy, rr, on = _solid(b, q, opos, upos, m, r_to, r_tu, low_z)
+        cx, cy, rr, on = _solid(b, q, opos, upos, m, r_to, r_tu, low_z, gone)
         if not on:
             continue
         dx = x - cx
@@ -96,7 +99,7 @@ def _is_free(b, x, y, opos, upos, m, n_solid, r_to, r_tu, low_z):
 
 
 @njit(cache=True, inline="always")
-def _project_out(b, i, tpos, opos, upos, r_to, r_tu, low_z):
+def _project_out(b, i, tpos, opos, upos, r_to, r_tu, low_z, gone):
     """Move target i of world b to the nearest point outside every obstacle and low UAV.
 
     These bodies do not yield to a target, so the target alone is moved, by the shortest
@@ -118,7 +121,7 @@ def _project_out(b, i, tpos, opos, upos, r_to, r_tu, low_z):
     fy = y
     inside = False
     for q in range(n_solid):
-        cx, cy, rr, on = _solid(b, q, opos, upos, m, r_to, r_tu, low_z)
+        cx, cy, rr, on = _solid(b, q, opos, upos, m, r_to, r_tu, low_z, gone)
         if not on:
             continue
         dx = x - cx
@@ -136,7 +139,7 @@ def _project_out(b, i, tpos, opos, upos, r_to, r_tu, low_z):
             deepest = s
             fx = px
             fy = py
-        if s < best and _is_free(b, px, py, opos, upos, m, n_solid, r_to, r_tu, low_z):
+        if s < best and _is_free(b, px, py, opos, upos, m, n_solid, r_to, r_tu, low_z, gone):
             best = s
             bx = px
             by = py
@@ -146,11 +149,11 @@ def _project_out(b, i, tpos, opos, upos, r_to, r_tu, low_z):
         # no single radial push clears every disc: the nearest free point is a crossing
         # of two rims
         for q in range(n_solid):
-            ax, ay, ra, on_a = _solid(b, q, opos, upos, m, r_to, r_tu, low_z)
+            ax, ay, ra, on_a = _solid(b, q, opos, upos, m, r_to, r_tu, low_z, gone)
             if not on_a:
                 continue
             for q2 in range(q + 1, n_solid):
-                cx, cy, rc, on_c = _solid(b, q2, opos, upos, m, r_to, r_tu, low_z)
+                cx, cy, rc, on_c = _solid(b, q2, opos, upos, m, r_to, r_tu, low_z, gone)
                 if not on_c:
                     continue
                 ex = cx - ax
@@ -167,7 +170,7 @@ def _project_out(b, i, tpos, opos, upos, r_to, r_tu, low_z):
                     py = ay + a * ey + sign * h * ex
                     dist = math.hypot(px - x, py - y)
                     if dist < best and _is_free(b, px, py, opos, upos, m, n_solid, r_to, r_tu,
-                                                low_z):  # fmt: skip
+                                                low_z, gone):  # fmt: skip
                         best = dist
                         bx = px
                         by = py
@@ -180,7 +183,7 @@ def _project_out(b, i, tpos, opos, upos, r_to, r_tu, low_z):
 
 
 @njit(cache=True, inline="always")
-def separate(b, tpos, in_play, opos, upos, uav_radius, p):
+def separate(b, tpos, in_play, opos, upos, uav_radius, gone, p):
     """Push overlapping bodies of world b apart (step 1 of the module docstring).
 
     Targets move neither obstacles nor UAVs, so the obstacles are settled first (among
@@ -203,7 +206,11 @@ def separate(b, tpos, in_play, opos, upos, uav_radius, p):
                 if _push(opos, o, opos, q, b, r_oo, 0.5):
                     moved = True
             for k in range(k_uavs):
-                if upos[b, k, 2] < low_z and _push(opos, o, upos, k, b, r_ou, 1.0):
+                if (
+                    upos[b, k, 2] < low_z
+                    and not (gone >> k) & 1
+                    and _push(opos, o, upos, k, b, r_ou, 1.0)
+                ):
                     moved = True
         if not moved:
             break
@@ -215,7 +222,7 @@ def separate(b, tpos, in_play, opos, upos, uav_radius, p):
             for j in range(i + 1, n):
                 if in_play[b, j] and _push(tpos, i, tpos, j, b, r_tt, 0.5):
                     moved = True
-            if _project_out(b, i, tpos, opos, upos, r_to, r_tu, low_z):
+            if _project_out(b, i, tpos, opos, upos, r_to, r_tu, low_z, gone):
                 moved = True
         if not moved:
             break
@@ -237,10 +244,10 @@ def _in_front(px, py, hx, hy, qx, qy, reach, cos_half):
 
 @njit(cache=True, inline="always")
 def bumpers(b, tpos, theading, tdir, tmode, tleft, trate, in_play, opos, oheading, ostopped,
-            upos, blocks, uav_radius, p):  # fmt: skip
+            upos, blocks, uav_radius, gone, p):  # fmt: skip
     """Front-bumper contacts of world b (step 2 of the module docstring); a reversal that
     a UAV's body started (nothing else in front of the bumper) counts a block of that UAV
-    in ``blocks`` (B, K)."""
+    in ``blocks`` (B, K). A UAV that has left (bit k of ``gone``) presses no bumper."""
     n = tpos.shape[1]
     m = opos.shape[1]
     k_uavs = upos.shape[1]
@@ -273,8 +280,10 @@ def bumpers(b, tpos, theading, tdir, tmode, tleft, trate, in_play, opos, oheadin
                     break
         if not hit:
             for k in range(k_uavs):
-                if upos[b, k, 2] < low_z and _in_front(
-                    x, y, hx, hy, upos[b, k, 0], upos[b, k, 1], r_tu, cos_half
+                if (
+                    upos[b, k, 2] < low_z
+                    and not (gone >> k) & 1
+                    and _in_front(x, y, hx, hy, upos[b, k, 0], upos[b, k, 1], r_tu, cos_half)
                 ):
                     hit = True
                     blocks[b, k] += 1
@@ -297,8 +306,10 @@ def bumpers(b, tpos, theading, tdir, tmode, tleft, trate, in_play, opos, oheadin
                     break
         if not hit:
             for k in range(k_uavs):
-                if upos[b, k, 2] < low_z and _in_front(
-                    x, y, hx, hy, upos[b, k, 0], upos[b, k, 1], r_ou, cos_half
+                if (
+                    upos[b, k, 2] < low_z
+                    and not (gone >> k) & 1
+                    and _in_front(x, y, hx, hy, upos[b, k, 0], upos[b, k, 1], r_ou, cos_half)
                 ):
                     hit = True
                     break
@@ -307,14 +318,17 @@ def bumpers(b, tpos, theading, tdir, tmode, tleft, trate, in_play, opos, oheadin
 
 @njit(cache=True, inline="always")
 def top_touches(b, tpos, theading, tdir, tmode, tleft, trate, in_play, upos, latch, touches,
-                uav_radius, p):  # fmt: skip
-    """Top touches of world b (step 3 of the module docstring)."""
+                uav_radius, gone, p):  # fmt: skip
+    """Top touches of world b (step 3 of the module docstring); a UAV that has left (bit k
+    of ``gone``) touches nothing."""
     n = tpos.shape[1]
     k_uavs = upos.shape[1]
     reach = p.target_radius + uav_radius
     lo = p.target_height - LOW_EPS
     hi = p.target_height + p.touch_tolerance
     for k in range(k_uavs):
+        if (gone >> k) & 1:
+            continue
         z = upos[b, k, 2]
         for j in range(n):
             on = False

@@ -11,8 +11,11 @@ chapter 4, "World Model").
   above the ``ceiling``; outside the arena for longer than ``outside_time_allowed``;
   two UAVs overlapping horizontally within ``uav_collision_height`` of each other (a
   fault only where ``uav_collision_is_fault``; otherwise just flagged).
-- The run ends (terminated) once any UAV has ``max_faults`` faults or no target is in
-  play, and is truncated at ``time_limit``.
+- The run ends (terminated) once no target is in play, or on faults: with
+  ``fault_ends_match`` once any UAV has ``max_faults`` faults, otherwise once every UAV
+  has (a UAV at ``max_faults`` has left the world: from the next step on it is judged for
+  no fault and its side scores no exit, :func:`left_mask`); it is truncated at
+  ``time_limit``. With one UAV the two readings are the same.
 """
 
 from __future__ import annotations
@@ -39,6 +42,19 @@ def _fault(b, k, bit, faults, flags):
 
 
 @njit(cache=True, inline="always")
+def left_mask(b, faults, p):
+    """The UAVs of world b that have left it, as bits (bit k: UAV k has ``max_faults``
+    faults; read at the start of a step, so a UAV takes part in the whole step of its
+    last fault and leaves after it). Only a run that goes on has any (7b with
+    ``fault_ends_match`` false: docs/rules.md, "UAV faults")."""
+    gone = 0
+    for k in range(faults.shape[1]):
+        if faults[b, k] >= p.max_faults:
+            gone |= 1 << k
+    return gone
+
+
+@njit(cache=True, inline="always")
 def uav_faults(
     b,
     upos,
@@ -52,14 +68,18 @@ def uav_faults(
     flags,
     uav_radius,
     dt,
+    gone,
     p,
 ):
-    """Count the faults of every UAV of world b (see the module docstring)."""
+    """Count the faults of every UAV of world b that has not left it (``gone``, the bits
+    of :func:`left_mask`; see the module docstring)."""
     k_uavs = upos.shape[1]
     m = opos.shape[1]
     reach = uav_radius + p.obstacle_radius
     h = p.half_size
     for k in range(k_uavs):
+        if (gone >> k) & 1:
+            continue
         x, y, z = upos[b, k, 0], upos[b, k, 1], upos[b, k, 2]
         for o in range(m):
             dx = x - opos[b, o, 0]
@@ -83,9 +103,11 @@ def uav_faults(
             outside_time[b, k] = 0.0
     reach_uu = 2.0 * uav_radius
     for k in range(k_uavs):
+        if (gone >> k) & 1:
+            continue
         hit = False
         for q in range(k_uavs):
-            if q == k:
+            if q == k or (gone >> q) & 1:
                 continue
             dx = upos[b, k, 0] - upos[b, q, 0]
             dy = upos[b, k, 1] - upos[b, q, 1]
@@ -101,8 +123,10 @@ def uav_faults(
 
 
 @njit(cache=True, inline="always")
-def exits(b, tpos, in_play, exit_edge, exit_time, edge_exits, herded, lost, score, t, p):
-    """Remove targets of world b that crossed an edge and score them per side."""
+def exits(b, tpos, in_play, exit_edge, exit_time, edge_exits, herded, lost, score, t, gone, p):
+    """Remove targets of world b that crossed an edge and score them per side; a side
+    whose UAV has left (``gone``, :func:`left_mask`) keeps its score, herded and lost
+    counts as they were."""
     n = tpos.shape[1]
     sides = score.shape[1]
     lim = p.half_size + p.exit_margin
@@ -123,6 +147,8 @@ def exits(b, tpos, in_play, exit_edge, exit_time, edge_exits, herded, lost, scor
         exit_time[b, j] = t
         edge_exits[b, edge] += 1
         for s in range(sides):
+            if (gone >> s) & 1:
+                continue
             goal = NORTH if s == 0 else SOUTH
             if edge == goal:
                 herded[b, s] += 1

@@ -13,6 +13,11 @@ by ``dt`` in one compiled call. The UAVs' motion is not simulated here: a vehicl
 4. referee: the clock, exits and score, the end of the run (:mod:`.referee`);
 5. the surface below each UAV for the vehicle's next step.
 
+A UAV that reached ``max_faults`` in an earlier step of a run that goes on (7b with
+``fault_ends_match`` false: docs/rules.md, "UAV faults") has left the world: steps 2 to 4
+pass it by (no fault, push, bumper, touch; its side scores nothing more), as the
+:func:`~iarc_gym.sim.referee.left_mask` of the step's start says.
+
 A world whose run has ended is left unchanged until it is reset.
 """
 
@@ -28,7 +33,7 @@ from .._jit import serial_and_parallel
 from ..rules import MissionRules, get_rules
 from .contacts import bumpers, separate, top_touches
 from .obstacles import advance_obstacle
-from .referee import exits
+from .referee import exits, left_mask
 from .referee import uav_faults as judge_uav_faults
 from .referee import uav_floor as surface_below
 from .state import WorldState
@@ -75,26 +80,32 @@ def step_world(b, dt, uav_radius, p, st):
                            tcount, key, dt, p)  # fmt: skip
     for o in range(opos.shape[1]):
         advance_obstacle(b, o, opos, obstacle_heading, obstacle_stopped, dt, p)
+    gone = left_mask(b, uav_faults, p)
     judge_uav_faults(b, upos, opos, pole_height, uav_obstacle_latch, uav_ceiling_latch,
                      uav_uav_latch, uav_outside_time, uav_faults, uav_fault_flags, uav_radius,
-                     dt, p)  # fmt: skip
-    separate(b, tpos, in_play, opos, upos, uav_radius, p)
+                     dt, gone, p)  # fmt: skip
+    separate(b, tpos, in_play, opos, upos, uav_radius, gone, p)
     bumpers(b, tpos, theading, tdir, tmode, tleft, trate, in_play, opos, obstacle_heading,
-            obstacle_stopped, upos, uav_blocks, uav_radius, p)  # fmt: skip
+            obstacle_stopped, upos, uav_blocks, uav_radius, gone, p)  # fmt: skip
     top_touches(b, tpos, theading, tdir, tmode, tleft, trate, in_play, upos, uav_touch_latch,
-                uav_touches, uav_radius, p)  # fmt: skip
+                uav_touches, uav_radius, gone, p)  # fmt: skip
     time[b] += dt
     exits(b, tpos, in_play, target_exit_edge, target_exit_time, edge_exits, herded, lost,
-          score, time[b], p)  # fmt: skip
+          score, time[b], gone, p)  # fmt: skip
     any_in_play = False
     for j in range(n):
         if in_play[b, j]:
             any_in_play = True
             break
-    fault_end = False
-    for k in range(upos.shape[1]):
+    k_uavs = upos.shape[1]
+    out = 0
+    for k in range(k_uavs):
         if uav_faults[b, k] >= p.max_faults:
-            fault_end = True
+            out += 1
+    if p.fault_ends_match != 0.0:
+        fault_end = out > 0
+    else:
+        fault_end = k_uavs > 0 and out == k_uavs
     terminated[b] = fault_end or not any_in_play
     truncated[b] = (not terminated[b]) and time[b] >= p.time_limit - EVENT_EPS
     surface_below(b, upos, tpos, in_play, uav_floor, uav_radius, p)

@@ -169,3 +169,60 @@ def test_no_uav_runs_have_one_scoring_side():
     assert w.state.score.shape == (1, 1)
     run(w, 30.0, dt=0.1)
     assert np.all(np.isfinite(w.state.target_pos))
+
+
+def _left_world(ends_match=False):
+    """Two UAVs, three quiet targets; UAV 1 faults above the ceiling at the first step."""
+    w = make_world(n_uavs=2, **quiet_rules(n_targets=3), fault_ends_match=ends_match)
+    w.state.uav_pos[0, 0] = (-5.0, -5.0, 2.0)
+    w.state.uav_pos[0, 1] = (5.0, 5.0, 3.5)
+    place_target(w, 0, 0.0, 0.0, 0.0)
+    place_target(w, 1, 3.0, 0.0, 0.0)
+    place_target(w, 2, -3.0, 0.0, 0.0)
+    w.step(0.1)
+    assert w.state.uav_fault_flags[0, 1] == Fault.CEILING
+    return w
+
+
+def test_a_fault_that_ends_the_match_ends_it_for_both():
+    w = _left_world(ends_match=True)
+    assert w.state.terminated[0]
+
+
+def test_a_uav_that_left_takes_no_part_and_its_side_scores_nothing_more():
+    w = _left_world()
+    s = w.state
+    assert not s.terminated[0] and s.uav_faults[0, 0] == 0
+    # on the floor in a target's path, under the other UAV, above the ceiling again:
+    # no block, no collision, no new fault
+    s.uav_pos[0, 1] = (0.6, 0.0, 0.0)
+    s.uav_pos[0, 0] = (0.6, 0.0, 0.25)
+    run(w, 1.0, dt=0.1)
+    assert s.uav_blocks[0, 1] == 0 and s.target_mode[0, 0] == 0  # drives on (FORWARD)
+    assert s.uav_faults[0, 1] == 1 and s.uav_fault_flags[0, 0] == 0
+    assert s.target_pos[0, 0, 0] > 0.25  # through where the body stands
+    s.uav_pos[0, 0] = (-5.0, -5.0, 2.0)
+    # a target out through the left UAV's green line scores for the other side only
+    place_target(w, 1, 0.0, -9.95, -math.pi / 2)
+    run(w, 0.5, dt=0.1)
+    assert s.edge_exits[0, Edge.SOUTH] == 1
+    np.testing.assert_array_equal(s.score[0], [-1000.0, 0.0])
+    np.testing.assert_array_equal(s.herded[0], [0, 0])
+    np.testing.assert_array_equal(s.lost[0], [1, 0])
+    # the match ends once the other UAV leaves too
+    s.uav_pos[0, 0, 2] = 3.5
+    w.step(0.1)
+    assert s.terminated[0] and s.uav_faults[0].tolist() == [1, 1]
+
+
+def test_a_uav_that_has_not_left_blocks_the_same_target():
+    """The control of the test above: the same body, not faulted, blocks."""
+    w = make_world(n_uavs=2, **quiet_rules(n_targets=3))
+    s = w.state
+    s.uav_pos[0, 0] = (-5.0, -5.0, 2.0)
+    s.uav_pos[0, 1] = (0.6, 0.0, 0.0)
+    place_target(w, 0, 0.0, 0.0, 0.0)
+    place_target(w, 1, 3.0, 0.0, 0.0)
+    place_target(w, 2, -3.0, 0.0, 0.0)
+    run(w, 1.0, dt=0.1)
+    assert s.uav_blocks[0, 1] == 1 and s.target_pos[0, 0, 0] < 0.25
