@@ -3,6 +3,7 @@
 iarc-gym demo [--policy pfpn] [--seed 0] [--rules firmware] [--out demo.mp4]
 iarc-gym reproduce-thesis [--out baselines/thesis] [--target-speed 1.5] [--seed 0] [--quiet]
 iarc-gym versus --blue POLICY --red POLICY --episodes N [--out versus]
+iarc-gym league [--policies A,B,...] [--seed-set eval] [--seeds 20] [--out league]
 iarc-gym benchmark --policies A,B --episodes N --seed-set eval --out DIR [--backend ray]
 iarc-gym train --algo ppo --env iarc_gym/Intercept-v0 --out DIR
 iarc-gym tune --algo ppo --env iarc_gym/Intercept-v0 --samples 8 --steps 200000 --out DIR
@@ -200,9 +201,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--quiet", action="store_true", help="no progress bars")
     r.set_defaults(func=cmd_reproduce_thesis)
     from iarc_gym.evaluation.cli import add_parser as add_benchmark
+    from iarc_gym.evaluation.league import add_parser as add_league
     from iarc_gym.versus import add_parser as add_versus
 
     add_versus(sub)
+    add_league(sub)
     add_benchmark(sub)
     from iarc_gym.mavlink.cli import add_parsers as add_mavlink
 

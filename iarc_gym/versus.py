@@ -12,7 +12,10 @@ Stable-Baselines3 model (``.zip``, with ``--trust-model``: loading one can run c
 a model trained on Mission7a-v0 (115 inputs) reads the first 115 values of the Mission 7b
 observation, which are Mission7a's layout in the agent's own frame.
 
-A match is won by the side with the higher score; equal scores are a draw.
+A match is won by the side with the higher score; equal scores are a draw. A UAV that
+faults leaves the match and keeps its score while the other plays on (``--on-fault
+leave``, the default; ``end``: the first fault ends the match for both; docs/rules.md,
+"UAV faults").
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from .checks import SEED_MAX, UsageError, arg_count, check_int, check_seed
-from .multiagent.mission7b_v0 import AGENTS, Mission7bMatches
+from .multiagent.mission7b_v0 import AGENTS, ON_FAULT_MODES, Mission7bMatches
 
 __all__ = ["MatchResult", "load_policy", "run_versus", "summarize"]
 
@@ -87,18 +90,30 @@ def load_policy(spec: str, rules=None, dt: float = 0.1, uav_model=None, *, trust
 
 def run_versus(blue: str, red: str, episodes: int = 10, seed: int = 0, parallel: int = 64,
                rules=None, dt: float = 0.1, uav_model=None, progress: bool = True,
-               on_result=None, trust: bool = False,
-               first_match: int = 0) -> list[MatchResult]:  # fmt: skip
+               on_result=None, trust: bool = False, first_match: int = 0,
+               seeds: list[int] | None = None,
+               on_fault: str = "leave") -> list[MatchResult]:  # fmt: skip
     """Play ``episodes`` matches of ``blue`` against ``red`` (module docstring): match i
-    on seed ``seed + i``, blue as ``uav_0`` when ``first_match + i`` is even (so a series
-    cut into pieces keeps its sides); ``on_result`` gets each :class:`MatchResult` as its
-    batch of matches ends."""
+    on seed ``seed + i`` (or ``seeds[i]``, when given: then ``len(seeds)`` matches), blue
+    as ``uav_0`` when ``first_match + i`` is even (so a series cut into pieces keeps its
+    sides); ``on_fault`` is the matches' (:data:`~iarc_gym.multiagent.mission7b_v0.
+    ON_FAULT_MODES`); ``on_result`` gets each :class:`MatchResult` as its batch of
+    matches ends."""
     if isinstance(first_match, bool) or not isinstance(first_match, int) or first_match < 0:
         raise ValueError(f"first_match must be an int >= 0, got {first_match!r}")
+    if seeds is not None:
+        seeds = [check_seed(s) for s in seeds]
+        if None in seeds:
+            raise TypeError("seeds must be ints >= 0, got None")
+        episodes = len(seeds)
     episodes = check_int("episodes", episodes, 1, MAX_MATCHES)
     parallel = check_int("parallel", parallel, 1, MAX_PARALLEL)
     if check_seed(seed) is None:
         raise TypeError("seed must be an int >= 0, got None")
+    if seeds is None:
+        seeds = [seed + i for i in range(episodes)]
+    if on_fault not in ON_FAULT_MODES:  # before any policy loads
+        raise ValueError(f"on_fault must be one of {ON_FAULT_MODES}, got {on_fault!r}")
     # one policy object per side and seat: a policy with memory keeps one per world
     pol = {
         (who, k): load_policy(spec, rules, dt, uav_model, trust=trust)
@@ -112,9 +127,9 @@ def run_versus(blue: str, red: str, episodes: int = 10, seed: int = 0, parallel:
     bar = tqdm(total=episodes, desc=f"{blue} vs {red}", unit="match", disable=not progress)
     for start in range(0, episodes, parallel):
         n = min(parallel, episodes - start)
-        m = Mission7bMatches(n, rules=rules, dt=dt, uav_model=uav_model)
+        m = Mission7bMatches(n, rules=rules, dt=dt, uav_model=uav_model, on_fault=on_fault)
         for i in range(n):
-            m.seed(i, seed + start + i)
+            m.seed(i, seeds[start + i])
         m.reset()
         blue_side = (first_match + start + np.arange(n)) % 2  # 0: blue is uav_0
         done = np.zeros(n, np.bool_)
@@ -138,7 +153,7 @@ def run_versus(blue: str, red: str, episodes: int = 10, seed: int = 0, parallel:
             r = 1 - b
             bs, rs = float(s.score[i, b]), float(s.score[i, r])
             results.append(MatchResult(
-                match=first_match + start + i, seed=seed + start + i, blue_side=AGENTS[b],
+                match=first_match + start + i, seed=seeds[start + i], blue_side=AGENTS[b],
                 blue_score=bs, red_score=rs,
                 blue_herded=int(s.herded[i, b]), red_herded=int(s.herded[i, r]),
                 blue_lost=int(s.lost[i, b]), red_lost=int(s.lost[i, r]),
@@ -245,6 +260,9 @@ def add_parser(sub) -> None:
     v.add_argument("--uav-model", default="kinematic")
     v.add_argument("--out", type=arg_prefix, default="versus",
                    help="output prefix for .json and .csv")  # fmt: skip
+    v.add_argument("--on-fault", choices=ON_FAULT_MODES, default="leave",
+                   help="leave: a UAV that faults leaves and the other plays on (default); "
+                   "end: the first fault ends the match")  # fmt: skip
     v.add_argument("--quiet", action="store_true", help="no progress bar")
     v.add_argument(
         "--trust-model",
@@ -297,7 +315,7 @@ def cmd_versus(args) -> int:
         return 2
     results = run_versus(args.blue, args.red, n, seed=seed, parallel=args.parallel,
                          rules=args.rules, uav_model=args.uav_model, progress=not args.quiet,
-                         trust=args.trust_model)  # fmt: skip
+                         trust=args.trust_model, on_fault=args.on_fault)  # fmt: skip
     summary = summarize(results)
     summary["seeds"] = described
     print(format_summary(args.blue, args.red, summary))

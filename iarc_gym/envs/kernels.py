@@ -7,7 +7,8 @@ over worlds, so one source serves a batch of one and a batch of thousands
 (:func:`~iarc_gym._jit.serial_and_parallel`), bit for bit:
 
 1. the vehicle model (:mod:`iarc_gym.vehicle`: the kinematic lag or the X8 plant and
-   controller) in the worlds of the ``active`` mask;
+   controller) in the worlds of the ``active`` mask; a UAV that has left a match that
+   goes on (7b, ``max_faults`` faults) is held where it is, at rest;
 2. the world (:func:`iarc_gym.sim.world.step_world`), where the run has not ended;
 3. the rewards of every side (docs/rewards.md): the score change over 1000 and the
    shaping terms ``fault``, ``forfeit``, ``progress`` and ``proximity`` (potential-based,
@@ -53,7 +54,7 @@ INFO_INT = ("herded", "lost", "faults", "touches", "blocks", "is_success")
 _TASK_FIELDS = ("score_scale", "shaping", "potential", "w_fault", "w_forfeit", "w_progress",
                 "w_proximity", "w_touch", "gamma", "forfeit_points", "half_size", "arena_size",
                 "ceiling", "vmax_xy", "vmax_z", "reverse_period", "time_limit", "obs_bound",
-                "success_herded")  # fmt: skip
+                "success_herded", "max_faults")  # fmt: skip
 
 
 def task_params(rules, uav_model, weights: dict, gamma: float, score_scale: float,
@@ -73,7 +74,7 @@ def task_params(rules, uav_model, weights: dict, gamma: float, score_scale: floa
         arena_size=rules.arena_size, ceiling=rules.ceiling, vmax_xy=uav_model.max_speed_xy,
         vmax_z=uav_model.max_speed_z, reverse_period=rules.reverse_period,
         time_limit=rules.time_limit, obs_bound=obs_bound,
-        success_herded=rules.success_herded,
+        success_herded=rules.success_herded, max_faults=rules.max_faults,
     )  # fmt: skip
     rec = np.zeros(1, np.dtype([(k, np.float64) for k in _TASK_FIELDS]))
     for k in _TASK_FIELDS:
@@ -134,12 +135,13 @@ def _numpy_sum_y(b, tpos):
 
 
 @njit(cache=True, inline="always")
-def potential(b, side, tpos, upos, in_play, terminated, tp):
+def potential(b, side, tpos, upos, in_play, terminated, faults, tp):
     """phi of side ``side`` in world b (docs/rewards.md, potential-based terms):
     ``w_progress`` x the mean target y (toward the side's green line) over the half
     size, less ``w_proximity`` x UAV side's distance to the nearest target in play over
-    the arena size (0 with none in play); 0 once the run has terminated."""
-    if terminated[b]:
+    the arena size (0 with none in play); 0 once the run has terminated or that side's
+    UAV has ``max_faults`` faults (its run has ended: in 7b it leaves the match)."""
+    if terminated[b] or (side < faults.shape[1] and faults[b, side] >= tp.max_faults):
         return 0.0
     y = _numpy_sum_y(b, tpos) / tpos.shape[1] / tp.half_size
     phi = tp.w_progress * (y if side == 0 else -y)
@@ -177,7 +179,7 @@ def _rewards(b, active, tpos, upos, in_play, faults, touches, score, terminated,
         left = count * tp.forfeit_points
     for s in range(phi_prev.shape[1]):
         if tp.potential != 0.0:
-            phi = potential(b, s, tpos, upos, in_play, terminated, tp)
+            phi = potential(b, s, tpos, upos, in_play, terminated, faults, tp)
         else:
             phi = 0.0
         if s < k_uavs:
@@ -185,8 +187,9 @@ def _rewards(b, active, tpos, upos, in_play, faults, touches, score, terminated,
             sh = 0.0
             if tp.w_fault != 0.0:
                 sh -= tp.w_fault * new_faults
-            if tp.w_forfeit != 0.0:
-                sh -= tp.w_forfeit * (left if (terminated[b] and new_faults > 0) else 0.0)
+            if tp.w_forfeit != 0.0:  # the fault that ended this UAV's run
+                ended = new_faults > 0 and (terminated[b] or faults[b, s] >= tp.max_faults)
+                sh -= tp.w_forfeit * (left if ended else 0.0)
             if tp.potential != 0.0:
                 sh += tp.gamma * phi - phi_prev[b, s]
             if tp.w_touch != 0.0:
@@ -231,6 +234,14 @@ def _observe_and_info(b, time, tpos, tdir, tmode, trev, in_play, opos, upos, uve
     for k in range(upos.shape[1]):
         fill_info(b, k, herded, lost, faults, touches, blocks, score, time, reward_score,
                   reward_shaping, info_f, info_i, tp)  # fmt: skip
+
+
+@njit(cache=True, inline="always")
+def _hold(b, k, uav_vel):
+    """UAV k of world b has left a match that goes on (7b: docs/rules.md, "UAV faults"):
+    it stays where it is, at rest."""
+    for c in range(3):
+        uav_vel[b, k, c] = 0.0
 
 
 @structref.register
@@ -283,15 +294,22 @@ def _fused_batch(args, active):
         p = tp[0]  # (records are read inside the loop: numba's parallel lowering wants it)
         act = active[b]
         if act:
+            running = not terminated[b] and not truncated[b]
             if kind == 0:
                 for k in range(uav_pos.shape[1]):
-                    kinematic_step_one(b, k, uav_pos, uav_vel, cmd, uav_floor, dt, decay, dv_xy,
-                                       dv_z)  # fmt: skip
+                    if running and uav_faults[b, k] >= p.max_faults:
+                        _hold(b, k, uav_vel)
+                    else:
+                        kinematic_step_one(b, k, uav_pos, uav_vel, cmd, uav_floor, dt, decay,
+                                           dv_xy, dv_z)  # fmt: skip
             elif kind == 1:
                 P = x8rec[0]
                 for k in range(uav_pos.shape[1]):
-                    x8_advance_one(b, k, uav_pos, uav_vel, extra, cmd, X8_VELOCITY, uav_floor, P,
-                                   n_sub, h, x8_decay)  # fmt: skip
+                    if running and uav_faults[b, k] >= p.max_faults:
+                        _hold(b, k, uav_vel)
+                    else:
+                        x8_advance_one(b, k, uav_pos, uav_vel, extra, cmd, X8_VELOCITY,
+                                       uav_floor, P, n_sub, h, x8_decay)  # fmt: skip
             if not terminated[b] and not truncated[b]:
                 step_world(b, dt, uav_radius, params[0], st)
         _rewards(b, act, target_pos, uav_pos, target_in_play, uav_faults, uav_touches, score,
@@ -331,7 +349,8 @@ def after_reset(mask, st, tk, tp, obs_k, off, obs):
             continue
         for s in range(score.shape[1]):
             prev_score[b, s] = score[b, s]
-            phi_prev[b, s] = potential(b, s, target_pos, uav_pos, target_in_play, terminated, p)
+            phi_prev[b, s] = potential(b, s, target_pos, uav_pos, target_in_play, terminated,
+                                       uav_faults, p)  # fmt: skip
         for k in range(uav_pos.shape[1]):
             prev_faults[b, k] = uav_faults[b, k]
             prev_touches[b, k] = uav_touches[b, k]
@@ -344,10 +363,11 @@ def after_reset(mask, st, tk, tp, obs_k, off, obs):
 
 
 @njit(cache=True)
-def potentials(target_pos, uav_pos, target_in_play, terminated, tp, out):
+def potentials(target_pos, uav_pos, target_in_play, terminated, faults, tp, out):
     """:func:`potential` of every world and side into ``out`` (B, S)."""
     p = tp[0]
     for b in range(out.shape[0]):
         for s in range(out.shape[1]):
-            out[b, s] = potential(b, s, target_pos, uav_pos, target_in_play, terminated, p)
+            out[b, s] = potential(b, s, target_pos, uav_pos, target_in_play, terminated, faults,
+                                  p)  # fmt: skip
     return out

@@ -306,8 +306,14 @@ class Mission7Batch(SeededWorlds):
                              f"{active.shape} dtype {active.dtype}")  # fmt: skip
         if self._veh[0] == kernels.VEHICLE_OTHER:
             s = self.state
+            # a UAV that has left a match that goes on is held at rest (as in the kernel)
+            held = (s.uav_faults >= self.rules.max_faults) & ~self.world.done[:, None]
+            held &= active[:, None]
+            kept = (s.uav_pos[held], s.uav_extra[held]) if held.any() else None
             self.uav.step(s.uav_pos, s.uav_vel, s.uav_extra, self._cmd, s.uav_floor, active,
                           self.dt)  # fmt: skip
+            if kept is not None:
+                s.uav_pos[held], s.uav_extra[held], s.uav_vel[held] = kept[0], kept[1], 0.0
         self._fused(self._args, active)
 
     def _potential(self) -> np.ndarray:
@@ -319,7 +325,7 @@ class Mission7Batch(SeededWorlds):
         s = self.state
         out = np.zeros((self._b, max(self._k, 1)))
         return kernels.potentials(s.target_pos, s.uav_pos, s.target_in_play, s.terminated,
-                                  self._tp, out)  # fmt: skip
+                                  s.uav_faults, self._tp, out)  # fmt: skip
 
     def observe(self, out: np.ndarray | None = None, k: int = 0,
                 side: int | None = None) -> np.ndarray:  # fmt: skip

@@ -18,15 +18,26 @@ frame (it equals ``uav_0``'s observation).
 Rewards: each side's own score change / 1000 (+2 for a target out through its green
 line, -1 for one out through any other edge, the opponent's green line included), plus
 optional shaping; ``zero_sum=True`` gives each agent its reward minus the opponent's.
-A UAV-UAV collision is a fault of both that ends the match (``uav_collision="end"``) or
-costs each ``collision_penalty`` (``"penalty"``). The match ends for both agents on any
-fault (terminated), when no target is in play (terminated), at 600 s or after
-``max_cycles`` steps (truncated).
+A UAV-UAV collision is a fault of both (``uav_collision="end"``) or costs each
+``collision_penalty`` and the match goes on (``"penalty"``).
+
+Faults (docs/rules.md, "UAV faults"): as in Mission7a-v0 a fault (up to the rules'
+``max_faults``) ends the team's own run. With ``on_fault="leave"`` (the default) the
+faulted agent leaves the match: it is terminated with its final reward (the fault and
+forfeit terms included) and removed from ``env.agents``, and its UAV takes no further
+part in the world (held at rest where it faulted; it touches, blocks and collides with
+nothing) while the other plays on. A side keeps the score it had when it left: targets
+that exit afterwards, through its green line or any other edge, no longer count for it
+(its run is over). ``on_fault="end"`` is the older rule: the match ends for both agents
+at the first UAV's last fault, so a side that faults while ahead keeps its win. The
+match ends (terminated) once both UAVs have left or no target is in play, and is
+truncated at 600 s or after ``max_cycles`` steps. A collision that faults both ends it
+in either mode.
 
 Arguments: ``render_mode`` (None, "rgb_array" or "human"), ``rules``, ``dt``, ``uav_model``,
 ``obs_format`` ("flat" or "dict"), ``shaping``, ``zero_sum``, ``uav_collision``,
-``collision_penalty``, ``max_cycles``, ``render_size``, ``obs_mode``, ``camera_size``,
-``perception``, ``degradations``.
+``collision_penalty``, ``on_fault`` ("leave" or "end"), ``max_cycles``, ``render_size``,
+``obs_mode``, ``camera_size``, ``perception``, ``degradations``.
 
 Observation modes (thesis chapter 5), as in Mission7a-v0: ``obs_mode="truth"`` (the
 default) is the above; ``"perception"``: each UAV has its own downward camera, detector
@@ -56,7 +67,7 @@ from ..rules import MissionRules, get_rules
 from ..vehicle import UAVModel
 
 __all__ = ["env", "parallel_env", "raw_env", "Mission7bParallelEnv", "Mission7bMatches",
-           "AGENTS", "COLLISION_MODES", "mission7b_layout"]  # fmt: skip
+           "AGENTS", "COLLISION_MODES", "ON_FAULT_MODES", "mission7b_layout"]  # fmt: skip
 
 AGENTS = ("uav_0", "uav_1")
 """Agent names; index k is side k (green line y = +10 for 0, y = -10 for 1)."""
@@ -64,6 +75,12 @@ AGENTS = ("uav_0", "uav_1")
 COLLISION_MODES = ("end", "penalty")
 """``uav_collision="end"``: a UAV-UAV collision is a fault of both and ends the match;
 ``"penalty"``: it costs each UAV ``collision_penalty`` reward and the match goes on."""
+
+ON_FAULT_MODES = ("leave", "end")
+"""``on_fault="leave"`` (the default): a UAV whose faults reach the rules' ``max_faults``
+leaves the match (its team's run ends, as a fault ends the run in 7a) and the other plays
+on; ``"end"``: the match ends for both (the rules' ``fault_ends_match``; docs/rules.md,
+"UAV faults")."""
 
 
 def mission7b_layout(rules, uav_model) -> ObsLayout:
@@ -86,10 +103,15 @@ class Mission7bMatches:
         uav_collision: one of :data:`COLLISION_MODES`.
         collision_penalty: reward each UAV loses per collision in ``"penalty"`` mode.
         max_cycles: optional step limit per match (truncation), on top of 600 s.
+        on_fault: one of :data:`ON_FAULT_MODES` (it sets the rules' ``fault_ends_match``).
 
     Rewards per side: the change of that side's score / 1000: +2 for a target out
     through its own green line, -1 for one out through any other edge (the opponent's
-    green line and the two white edges), plus shaping.
+    green line and the two white edges), plus shaping. With ``on_fault="leave"`` a seat
+    whose UAV has left (:meth:`left`) is paid its final reward at the step of its last
+    fault, then 0 until the match ends (its action is ignored, its UAV held at rest where
+    it left, its score kept as it was, its observation still the world seen from it); a
+    match is terminated once both UAVs have left or no target is in play.
     """
 
     n_agents = 2
@@ -98,11 +120,13 @@ class Mission7bMatches:
     def __init__(self, num_matches: int = 1, *, rules: str | MissionRules | None = None,
                  dt: float = 0.1, uav_model: str | UAVModel | None = None, shaping=None,
                  zero_sum: bool = False, uav_collision: str = "end",
-                 collision_penalty: float = 1.0,
-                 max_cycles: int | None = None) -> None:  # fmt: skip
+                 collision_penalty: float = 1.0, max_cycles: int | None = None,
+                 on_fault: str = "leave") -> None:  # fmt: skip
         if uav_collision not in COLLISION_MODES:
             raise ValueError(f"uav_collision must be one of {COLLISION_MODES}, "
                              f"got {uav_collision!r}")  # fmt: skip
+        if not isinstance(on_fault, str) or on_fault not in ON_FAULT_MODES:
+            raise ValueError(f"on_fault must be one of {ON_FAULT_MODES}, got {on_fault!r}")
         self.collision_penalty = check_number("collision_penalty", collision_penalty, 0.0, 1e6)
         self.max_cycles = (
             None if max_cycles is None else check_int("max_cycles", max_cycles, 1, 1 << 40)
@@ -111,8 +135,11 @@ class Mission7bMatches:
         r = get_rules(rules)
         if uav_collision == "penalty":
             r = r.replace(uav_collision_is_fault=False)
+        if r.fault_ends_match != (on_fault == "end"):
+            r = r.replace(fault_ends_match=on_fault == "end")
         self.zero_sum = bool(zero_sum)
         self.uav_collision = uav_collision
+        self.on_fault = on_fault
         self.batch = Mission7Batch(n, rules=r, dt=dt, uav_model=uav_model, shaping=shaping,
                                    n_uavs=2)  # fmt: skip
         self.rules, self.uav, self.dt = self.batch.rules, self.batch.uav, self.batch.dt
@@ -172,10 +199,16 @@ class Mission7bMatches:
         a[:, 1, :2] *= -1.0  # uav_1 acts in the frame turned by pi
         self.batch.set_actions(a)
 
+    def left(self) -> np.ndarray:
+        """(N, 2) bool: the UAV of seat k has left match i (its faults reached the rules'
+        ``max_faults``; with ``on_fault="end"`` that ends the match)."""
+        return self.batch.state.uav_faults >= self.rules.max_faults
+
     def step(self, active: np.ndarray | None = None) -> None:
         """Advance the matches in ``active`` (all running ones when ``None``)."""
         batch = self.batch
         active = ~batch.world.done if active is None else active & ~batch.world.done
+        gone = self.left()  # before the step: a seat leaving now gets its final reward
         batch.step(active)
         self._steps[active] += 1
         r = batch.reward_score + batch.reward_shaping
@@ -187,6 +220,7 @@ class Mission7bMatches:
         if self.zero_sum:
             r = np.stack([r[:, 0] - r[:, 1], r[:, 1] - r[:, 0]], axis=1)
         r[~active] = 0.0
+        r[gone] = 0.0
         self._rewards[:] = r
 
     def rewards(self) -> np.ndarray:
@@ -223,10 +257,12 @@ class Mission7bMatches:
 
     def info_arrays(self, agent: int = 0) -> dict[str, np.ndarray]:
         """Agent ``agent``'s (N,) arrays: score, herded, lost, faults, touches, time,
-        reward terms, is_success, reward, uav_collision (the collision flag)."""
+        reward terms, is_success, reward, uav_collision (the collision flag), left (its
+        UAV has left the match, :meth:`left`)."""
         d = self.batch.info_arrays(agent)
         d["reward"] = self._rewards[:, agent].copy()
         d["uav_collision"] = (self.batch.state.uav_fault_flags[:, agent] & 8) != 0
+        d["left"] = self.left()[:, agent]
         return d
 
     def infos(self) -> list[dict[str, np.ndarray]]:
@@ -273,6 +309,7 @@ class Mission7bParallelEnv(ParallelEnv):
         self.state_space = self.core.layout.box()
         self._np_random = None
         self._one = np.ones(1, np.bool_)
+        self._rest = np.zeros((1, 3))  # the ignored action of an agent that has left
 
     def observation_space(self, agent: str) -> spaces.Space:
         return self._obs_spaces[self._check_agent(agent)]
@@ -298,21 +335,38 @@ class Mission7bParallelEnv(ParallelEnv):
         return self._observations(0.0), self._infos()
 
     def step(self, actions: dict[str, Any]):
+        """Step the match with ``{agent: action}`` for every agent in :attr:`agents` (an
+        action for an agent that has left is ignored). Returns the dicts of the agents
+        that were in the match before the step: one that left at this step (its fault)
+        has its final reward and is terminated, and is no longer in :attr:`agents`."""
         if not self.agents:
             raise RuntimeError("the match has ended (no agents left); call reset()")
         if not isinstance(actions, dict):
             raise TypeError(f"actions must be a dict keyed by agent, got {type(actions).__name__}")
-        checked = {a: self.core.check_action(a, v)[None] for a, v in actions.items()}
+        unknown = [k for k in actions if k not in AGENTS]
+        if unknown:
+            raise ValueError(f"unknown agent(s) {unknown}; agents: {list(AGENTS)}")
+        live = self.agents
+        missing = [a for a in live if a not in actions]
+        if missing:
+            raise ValueError(f"missing action for agent(s) {missing}")
+        checked = {a: self.core.check_action(a, actions[a])[None] if a in live else self._rest
+                   for a in AGENTS}  # fmt: skip
         self.core.set_actions(checked)
         self.core.step(self._one)
         obs = self._observations(self.core.dt)
         te = bool(self.core.terminated()[0])
         tr = bool(self.core.truncated()[0]) and not te
-        rewards = {a: float(self.core.rewards()[0, k]) for k, a in enumerate(AGENTS)}
+        left = self.core.left()[0]
+        rew = self.core.rewards()[0]
         infos = self._infos()
-        if te or tr:
-            self.agents = []
-        return obs, rewards, {a: te for a in AGENTS}, {a: tr for a in AGENTS}, infos
+        k_of = {a: k for k, a in enumerate(AGENTS)}
+        terms = {a: te or bool(left[k_of[a]]) for a in live}
+        truncs = {a: tr and not terms[a] for a in live}
+        out = ({a: obs[a] for a in live}, {a: float(rew[k_of[a]]) for a in live}, terms,
+               truncs, {a: infos[a] for a in live})  # fmt: skip
+        self.agents = [a for a in live if not (terms[a] or truncs[a])]
+        return out
 
     def state(self) -> np.ndarray:
         return self.core.observe()[0, 0].copy()
@@ -352,7 +406,7 @@ class Mission7bParallelEnv(ParallelEnv):
 
 
 Mission7bMatches._KWARGS = ["rules", "dt", "uav_model", "shaping", "zero_sum", "uav_collision",
-                            "collision_penalty", "max_cycles"]  # fmt: skip
+                            "collision_penalty", "max_cycles", "on_fault"]  # fmt: skip
 
 
 class Mission7bAEC(parallel_to_aec_wrapper):

@@ -45,7 +45,12 @@ class ReferenceBatch(Mission7Batch):
         s = self.state
         if active is None:
             active = ~self.world.done
+        # a UAV that has left a match that goes on (7b) is held at rest
+        held = (s.uav_faults >= self.rules.max_faults) & ~self.world.done[:, None]
+        held &= active[:, None]
+        pos, extra = s.uav_pos[held], s.uav_extra[held]
         self.uav.step(s.uav_pos, s.uav_vel, s.uav_extra, self._cmd, s.uav_floor, active, self.dt)
+        s.uav_pos[held], s.uav_extra[held], s.uav_vel[held] = pos, extra, 0.0
         self.world.step(self.dt, active)
         self._rewards(active)
 
@@ -62,6 +67,7 @@ class ReferenceBatch(Mission7Batch):
                 d = np.where(s.target_in_play, d, np.inf).min(axis=1)
                 phi[:, side] -= wp * np.where(np.isfinite(d), d, 0.0) / self.rules.arena_size
         phi[s.terminated] = 0.0
+        phi[:, : self._k][s.uav_faults >= self.rules.max_faults] = 0.0  # its run has ended
         return phi
 
     def _rewards(self, active) -> None:
@@ -77,7 +83,9 @@ class ReferenceBatch(Mission7Batch):
                 shaping -= w["fault"] * new_faults
             if w.get("forfeit"):
                 left = s.target_in_play.sum(axis=1) * (-self.rules.points_other * 1e-3)
-                ended = s.terminated[:, None] & (new_faults > 0)
+                ended = (s.terminated[:, None] | (s.uav_faults >= self.rules.max_faults)) & (
+                    new_faults > 0
+                )
                 shaping -= w["forfeit"] * np.where(ended, left[:, None], 0.0)
             if w.get("progress") or w.get("proximity"):
                 phi = self._potential()
@@ -243,7 +251,9 @@ def test_vector_env_equals_the_reference(n, kwargs, steps):
 
 @pytest.mark.parametrize("kwargs", [dict(shaping=ALL_TERMS), dict(), dict(uav_model="x8"),
                                     dict(shaping=True, zero_sum=True,
-                                         uav_collision="penalty")])  # fmt: skip
+                                         uav_collision="penalty"),
+                                    dict(shaping=ALL_TERMS, on_fault="end"),
+                                    dict(uav_model="x8", on_fault="end")])  # fmt: skip
 def test_mission7b_matches_equal_the_reference(kwargs, monkeypatch):
     def run():
         m = m7b.Mission7bMatches(4, **kwargs)
@@ -263,6 +273,10 @@ def test_mission7b_matches_equal_the_reference(kwargs, monkeypatch):
         return rows
 
     fused = run()
+    # the actions fault UAVs: in the leave mode some seats play on alone
+    assert kwargs.get("on_fault") == "end" or any(
+        (row[4]["left"] != row[5]["left"]).any() for row in fused
+    )
     monkeypatch.setattr(m7b, "Mission7Batch", ReferenceBatch)
     reference = run()
     for t, (a, b) in enumerate(zip(fused, reference, strict=True)):

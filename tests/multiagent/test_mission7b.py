@@ -102,9 +102,10 @@ def test_mirrored_actions_give_mirrored_motion():
     a.seed(0, 1)
     a.reset()
     act = {"uav_0": np.array([[0.5, 0.2, 0.3]]), "uav_1": np.array([[0.1, -0.4, 0.2]])}
-    for _ in range(20):
+    for _ in range(5):  # (uav_1 backs out of the arena after about 10 steps)
         a.set_actions(act)
         a.step()
+    assert not a.left().any()
     s = a.batch.state
     # uav_1 commanded (0.1, -0.4) in its own frame: (-0.1, +0.4) in the world
     assert s.uav_vel[0, 1, 0] < 0 and s.uav_vel[0, 1, 1] > 0
@@ -120,10 +121,11 @@ def collide(mode):
     return env, env.step({a: np.zeros(3, np.float32) for a in AGENTS})
 
 
-def test_uav_collision_ends_the_match_by_default():
+def test_uav_collision_faults_both_and_ends_the_match_by_default():
     env, (obs, rew, te, tr, infos) = collide("end")
     assert all(te.values()) and env.agents == []
     assert infos["uav_0"]["faults"] == 1 and infos["uav_1"]["uav_collision"]
+    assert infos["uav_0"]["left"] and infos["uav_1"]["left"]
 
 
 def test_uav_collision_penalty_mode_goes_on():
@@ -189,6 +191,140 @@ def test_bad_actions_raise_clear_errors():
         mission7b_v0.parallel_env(uav_collision="bounce")
 
 
+@pytest.mark.parametrize("bad", ["stay", "LEAVE", 1, None])
+def test_a_bad_on_fault_is_a_value_error_naming_it(bad):
+    for make in (lambda: mission7b_v0.parallel_env(on_fault=bad),
+                 lambda: Mission7bMatches(2, on_fault=bad)):  # fmt: skip
+        with pytest.raises(ValueError, match=f"on_fault must be one of .*leave.*end.*{bad!r}"):
+            make()
+    assert mission7b_v0.ON_FAULT_MODES == ("leave", "end")
+
+
+def fault_uav_1(**kwargs):
+    """A match where uav_1 faults above the ceiling at the first step."""
+    env = mission7b_v0.parallel_env(**kwargs)
+    env.reset(seed=0)
+    s = env.core.batch.state
+    s.uav_pos[0, 1] = (4.0, 8.0, 3.5)
+    out = env.step({a: np.zeros(3, np.float32) for a in AGENTS})
+    return env, s, out
+
+
+def test_a_uav_that_faults_leaves_and_the_other_plays_on_and_scores():
+    env, s, (obs, rew, te, tr, infos) = fault_uav_1()
+    assert te == {"uav_0": False, "uav_1": True} and not any(tr.values())
+    assert env.agents == ["uav_0"] and set(obs) == set(rew) == set(infos) == set(AGENTS)
+    # its final reward: the fault and the forfeit of the 10 targets still in play
+    assert rew["uav_1"] == pytest.approx(-1.0 - 10 * 1.0) and rew["uav_0"] == 0.0
+    assert infos["uav_1"]["left"] and not infos["uav_0"]["left"]
+    held = s.uav_pos[0, 1].copy()
+    w = env.core.batch.world
+    w.place_target(0, 0, 0.0, 9.99, math.pi / 2)  # out through uav_0's green line
+    obs, rew, te, tr, infos = env.step({"uav_0": np.zeros(3, np.float32)})
+    assert set(obs) == set(rew) == set(te) == set(tr) == set(infos) == {"uav_0"}
+    assert rew["uav_0"] == pytest.approx(2.0) and infos["uav_0"]["herded"] == 1
+    assert not te["uav_0"] and env.agents == ["uav_0"]
+    # uav_1 kept its score (the exit is not counted against it), held at rest
+    assert s.score[0, 1] == 0.0 and s.lost[0, 1] == 0
+    np.testing.assert_array_equal(s.uav_pos[0, 1], held)
+    assert not s.uav_vel[0, 1].any()
+    # an action for the agent that left is ignored; one for the other is still needed
+    env.step({"uav_0": np.zeros(3, np.float32), "uav_1": np.ones(3, np.float32)})
+    np.testing.assert_array_equal(s.uav_pos[0, 1], held)
+    with pytest.raises(ValueError, match="missing action.*uav_0"):
+        env.step({"uav_1": np.zeros(3, np.float32)})
+    # uav_0 plays to the end: its own fault ends the match
+    s.uav_pos[0, 0, 2] = 3.5
+    obs, rew, te, tr, infos = env.step({"uav_0": np.zeros(3, np.float32)})
+    assert te == {"uav_0": True} and env.agents == []
+
+
+def test_on_fault_end_ends_the_match_for_both():
+    env, s, (obs, rew, te, tr, infos) = fault_uav_1(on_fault="end")
+    assert te == {"uav_0": True, "uav_1": True} and env.agents == []
+    assert (
+        env.core.rules.fault_ends_match and not mission7b_v0.parallel_env().rules.fault_ends_match
+    )
+    assert rew["uav_0"] == 0.0 and rew["uav_1"] == pytest.approx(-11.0)
+
+
+def test_the_api_tests_pass_with_agents_leaving():
+    """PettingZoo's API tests on matches where agents leave one at a time (random
+    actions fault the UAVs early: no obstacle margin, the ceiling low)."""
+    from iarc_gym.rules import get_rules
+
+    rules = get_rules("firmware").replace(ceiling=0.5, success_herded=1)
+    parallel_api_test(mission7b_v0.parallel_env(rules=rules), num_cycles=400)
+    api_test(mission7b_v0.env(rules=rules), num_cycles=200)
+    env = mission7b_v0.parallel_env(rules=rules)
+    env.reset(seed=1)
+    seen = []
+    while env.agents:
+        _, _, te, _, _ = env.step({a: env.action_space(a).sample() for a in env.agents})
+        seen.append(len(env.agents))
+    assert 1 in seen  # one agent played on alone for a while
+
+
+@pytest.mark.parametrize("on_fault", ["leave", "end"])
+def test_same_seed_same_match_bit_for_bit_in_both_modes(on_fault):
+    def play(seed):
+        env = mission7b_v0.parallel_env(on_fault=on_fault, shaping=True)
+        obs, _ = env.reset(seed=seed)
+        rng = np.random.default_rng(seed)
+        traj, rewards, alone = [], [], 0
+        for t in range(400):
+            if not env.agents:
+                break
+            a = {a: rng.uniform(-0.3, 0.3, 3).astype(np.float32) for a in env.agents}
+            if t > 50 and "uav_1" in a:
+                a["uav_1"][2] = 1.0  # uav_1 climbs through the ceiling
+            obs, rew, te, tr, infos = env.step(a)
+            alone += len(env.agents) == 1
+            traj += [o.tobytes() for o in obs.values()]
+            rewards += list(rew.values())
+        return traj, rewards, alone, env.world_state()
+
+    t1, r1, alone, w1 = play(7)
+    t2, r2, _, w2 = play(7)
+    assert t1 == t2 and r1 == r2
+    for k, v in w1.items():
+        assert np.array_equal(np.asarray(w2[k]), np.asarray(v), equal_nan=True), k
+    assert (alone > 10) == (on_fault == "leave")
+    assert play(8)[0] != t1
+
+
+def test_batched_matches_follow_the_leave_rule():
+    m = Mission7bMatches(2, zero_sum=True)
+    for i in range(2):
+        m.seed(i, 20 + i)
+    m.reset()
+    s = m.batch.state
+    s.uav_pos[0, 1, 2] = 3.5  # match 0: uav_1 faults
+    zero = np.zeros((2, 2, 3))
+    m.set_actions(zero)
+    m.step()
+    assert m.left().tolist() == [[False, True], [False, False]]
+    assert m.rewards()[0, 1] == pytest.approx(-11.0) and m.rewards()[0, 0] == pytest.approx(11.0)
+    assert not m.terminated().any()
+    m.batch.world.place_target(0, 0, 0.0, 9.99, math.pi / 2)
+    m.set_actions(np.ones((2, 2, 3)))
+    m.step()
+    # the seat that left: zero reward (not minus the other's), a finite observation
+    assert m.rewards()[0, 1] == 0.0 and m.rewards()[0, 0] == pytest.approx(2.0)
+    assert np.isfinite(m.observe()).all() and not m.terminated().any()
+    assert m.info_arrays(1)["left"].tolist() == [True, False]
+    s.uav_pos[0, 0, 2] = 3.5
+    m.set_actions(zero)
+    m.step()
+    assert m.terminated().tolist() == [True, False]
+    end = Mission7bMatches(2, on_fault="end")
+    end.reset()
+    end.batch.state.uav_pos[1, 0, 2] = 3.5
+    end.set_actions(zero)
+    end.step()
+    assert end.terminated().tolist() == [False, True]
+
+
 @pytest.mark.parametrize("bad, err", [(np.array([0.0, np.nan, 0.0]), ValueError),
                                       (np.zeros(5), ValueError), ("fast", TypeError)])  # fmt: skip
 def test_aec_bad_action_raises_at_its_agent_who_may_act_again(bad, err):
@@ -238,7 +374,10 @@ def test_supersuit_parameter_sharing_ppo_trains():
     needs("stable_baselines3")
     from stable_baselines3 import PPO
 
-    env = mission7b_v0.parallel_env(shaping=True, max_cycles=64)
+    # SuperSuit's vector env needs every agent in every step (its black_death_v3 wrapper
+    # would stand in for one that left, but ends a match only when terminated and
+    # truncated at once): the first fault ends the match
+    env = mission7b_v0.parallel_env(shaping=True, max_cycles=64, on_fault="end")
     venv = ss.pettingzoo_env_to_vec_env_v1(env)
     venv = ss.concat_vec_envs_v1(venv, 2, num_cpus=0, base_class="stable_baselines3")
     # SuperSuit's ConcatVecEnv has no seed(): seed torch instead of passing seed=

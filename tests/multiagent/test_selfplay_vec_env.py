@@ -70,3 +70,20 @@ def test_ppo_learns_a_few_steps_on_it():
                 device="cpu", seed=0)  # fmt: skip
     model.learn(128)
     assert model.num_timesteps >= 128
+
+
+def test_a_seat_whose_uav_left_is_paid_nothing_until_its_match_ends():
+    venv = SelfPlayVecEnv(1, seed=0)
+    venv.reset()
+    s = venv.task.batch.state
+    s.uav_pos[0, 1, 2] = 3.5  # uav_1 faults above the ceiling and leaves
+    zero = np.zeros((2, 3), np.float32)
+    obs, r, d, _ = venv.step(zero)
+    assert r.tolist() == pytest.approx([11.0, -11.0]) and not d.any()
+    for _ in range(3):
+        obs, r, d, _ = venv.step(np.ones((2, 3), np.float32))
+        assert r[1] == 0.0 and not d.any() and np.isfinite(obs).all()
+    s.uav_pos[0, 0, 2] = 3.5  # the other leaves too: the match ends for both seats
+    obs, r, d, infos = venv.step(zero)
+    assert d.all() and [i["left"] for i in infos] == [True, True]
+    assert infos[1]["episode"]["r"] == pytest.approx(-11.0)
