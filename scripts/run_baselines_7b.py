@@ -37,9 +37,11 @@ def run(argv: list[str] | None = None) -> int:
                     f"{s['blue_mean_faults']:.2f} |")  # fmt: skip
         print(rows[-1], flush=True)
     text = ("# Mission 7b baselines\n\nThe planner against each scripted policy, sides "
-            "swapped every match, on the evaluation seeds (firmware rules, kinematic UAVs, "
-            "a UAV-UAV collision ends the match as a fault of both). Regenerate with "
-            "`python scripts/run_baselines_7b.py`.\n\n" + "\n".join(rows) + "\n")  # fmt: skip
+            "swapped every match, on the evaluation seeds (firmware rules, kinematic UAVs; "
+            "a UAV that faults leaves the match with the score it had and the other plays "
+            "on, a UAV-UAV collision is a fault of both). Regenerate with "
+            "`python scripts/run_baselines_7b.py`; `league.md` is every policy against "
+            "every other.\n\n" + "\n".join(rows) + "\n")  # fmt: skip
     (out / "summary.md").write_text(text)
     return 0
 

@@ -94,9 +94,17 @@ def test_a_saved_sb3_model_plays(tmp_path):
         assert math.isfinite(r.blue_score) and math.isfinite(r.red_score)
         assert r.blue_score == 2000 * r.blue_herded - 1000 * r.blue_lost
         assert r.red_score == 2000 * r.red_herded - 1000 * r.red_lost
-        # the model's UAV leaves the arena: a fault that ends the match early
+        # the model's UAV leaves the arena (a fault): it leaves the match, and hover plays
+        # on to the clock
         assert r.blue_faults >= 1 and r.red_faults == 0
-        assert 0.0 < r.time < 60.0
+        assert r.time == pytest.approx(600.0)
+    # the older rule: the fault ends the match early
+    end = run_versus(str(path), "hover", episodes=2, seed=5, progress=False, trust=True,
+                     on_fault="end")  # fmt: skip
+    for r in end:
+        assert r.blue_faults >= 1 and r.red_faults == 0 and 0.0 < r.time < 60.0
+    with pytest.raises(ValueError, match="on_fault must be one of"):
+        run_versus("hover", "hover", episodes=2, progress=False, on_fault="stop")
 
 
 def test_versus_checks_out_and_policies_before_playing(tmp_path, capsys):

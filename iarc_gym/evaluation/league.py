@@ -30,11 +30,12 @@ import numpy as np
 __all__ = ["DEFAULT_POLICIES", "LeagueMatch", "Standing", "run_league", "standings",
            "bradley_terry", "wilson", "write_league"]  # fmt: skip
 
-DEFAULT_POLICIES = ("planner", "ppo_selfplay_7b", "rllib_selfplay_7b", "pfpn", "pfpn_safe", "pf",
-                    "true_pn", "greedy_touch", "hover")  # fmt: skip
+DEFAULT_POLICIES = ("planner", "ppo_selfplay_7b", "rllib_selfplay_7b", "pfpn", "pfpn_safe",
+                    "greedy_touch", "hover")  # fmt: skip
 """The Mission 7b policies of the suite: the herding planner, the two shipped self-play
-learners (residuals on the planner), the guidance laws of the 7b baselines and the two
-simple baselines."""
+learners (residuals on the planner), the PF-PN guidance law with and without its safety
+filter, and the two simple baselines (the other guidance laws play too, with
+``--policies``)."""
 
 DEFAULT_SEEDS = 20
 """Seeds per pair without ``--seeds`` (each played twice: 40 matches per pair)."""
