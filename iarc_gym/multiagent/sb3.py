@@ -7,7 +7,10 @@ both seats and learns from both sides' experience. A match that ends ends both i
 and restarts at once (SB3's convention: the returned observation is the new match's,
 ``info["terminal_observation"]`` the last one, ``info["episode"]`` the seat's return and
 length). With ``zero_sum=True`` (the default here) each seat is paid its score change
-minus the opponent's, so what one seat gains the other loses.
+minus the opponent's, so what one seat gains the other loses. A seat whose UAV faults
+(``on_fault="leave"``, the default) is paid its final reward at that step and 0 after it
+while the other plays on; its slot stays in the batch, its observation the world seen
+from its held UAV, and it is done when its match ends.
 
 With ``opponent=factory`` (``factory(env) -> policy``, e.g. ``lambda env:
 iarc_gym.agents.make("pfpn", env)``) the env shows N environments instead: in match i

@@ -258,11 +258,13 @@ def test_the_api_tests_pass_with_agents_leaving():
     api_test(mission7b_v0.env(rules=rules), num_cycles=200)
     env = mission7b_v0.parallel_env(rules=rules)
     env.reset(seed=1)
+    climb = {"uav_0": np.array([0, 0, 0.1], np.float32), "uav_1": np.array([0, 0, 1.0], np.float32)}
     seen = []
     while env.agents:
-        _, _, te, _, _ = env.step({a: env.action_space(a).sample() for a in env.agents})
-        seen.append(len(env.agents))
-    assert 1 in seen  # one agent played on alone for a while
+        env.step({a: climb[a] for a in env.agents})
+        seen.append(tuple(env.agents))
+    # uav_1 reaches the ceiling first; uav_0 plays on alone, then faults too
+    assert seen.count(("uav_0",)) > 10 and seen[-1] == () and ("uav_1",) not in seen
 
 
 @pytest.mark.parametrize("on_fault", ["leave", "end"])
