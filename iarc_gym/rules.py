@@ -153,7 +153,8 @@ class MissionRules:
     """Flying above this altitude is a fault, m."""
     max_faults: int = 1
     """The run ends at this many faults (obstacle or pole contacts, ceiling, leaving the
-    arena, UAV-UAV contact); the thesis ends it at the first."""
+    arena, UAV-UAV contact); the thesis ends it at the first. In 7b it is the UAV's own
+    run unless ``fault_ends_match``."""
     outside_time_allowed: float = 0.0
     """Time the UAV may spend outside the arena before that is a fault, s."""
     uav_start_inset: float = 1.0

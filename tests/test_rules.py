@@ -168,6 +168,7 @@ def test_consistency_limits_are_inclusive_where_the_bodies_only_touch():
         ("noise_turn_max", "0.1"),
         ("instant_turns", 1),
         ("uav_collision_is_fault", "yes"),
+        ("fault_ends_match", 1),
         ("name", 3),
     ],
 )

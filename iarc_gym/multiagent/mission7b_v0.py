@@ -73,7 +73,8 @@ AGENTS = ("uav_0", "uav_1")
 """Agent names; index k is side k (green line y = +10 for 0, y = -10 for 1)."""
 
 COLLISION_MODES = ("end", "penalty")
-"""``uav_collision="end"``: a UAV-UAV collision is a fault of both and ends the match;
+"""``uav_collision="end"``: a UAV-UAV collision is a fault of both (at the rules'
+``max_faults`` of 1 both leave, which ends the match);
 ``"penalty"``: it costs each UAV ``collision_penalty`` reward and the match goes on."""
 
 ON_FAULT_MODES = ("leave", "end")
