@@ -214,3 +214,24 @@ def test_bad_native_arguments_end_with_one_line_and_exit_2(tmp_path, capsys, arg
     assert main([*base, *argv, "--out", str(tmp_path / "x"), "--quiet"]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("iarc-gym train: error:") and msg in err and "\n" not in err
+
+
+def test_the_benchmark_flies_a_policy_in_the_frame_of_its_card(tmp_path):
+    from iarc_gym.evaluation.run import mission7a_episodes, policy_obs_kwargs
+
+    path = train_native(
+        "iarc_gym/Mission7a-Herd1-v0",
+        out=tmp_path / "rel",
+        params=NativePPOParams(**TINY),
+        env_kwargs={"obs_frame": "relative", "shaping": {"progress": 1.0}},
+        eval_episodes=1,
+        n_evals=1,
+        progress=False,
+    )
+    # only the observation's keyword goes with the policy, never its reward terms
+    assert policy_obs_kwargs(str(path), trust=True) == {"obs_frame": "relative"}
+    assert policy_obs_kwargs(str(path), trust=False) == {} and policy_obs_kwargs("planner") == {}
+    rows = mission7a_episodes(
+        str(path), [7, 8], trust=True, env_id="iarc_gym/Mission7a-Herd1-v0", batch=2
+    )
+    assert [r.seed for r in rows] == [7, 8] and all(r.steps > 0 for r in rows)
