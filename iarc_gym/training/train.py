@@ -321,9 +321,10 @@ def _actor_parameters(policy) -> list:
 def _checkpoints(every: int, folder: Path, card: dict[str, Any]):
     """A callback that saves the model every ``every`` calls as
     ``folder/model_<steps>_steps.zip`` with its card beside it (``<stem>.json``: the
-    run's algorithm, env and residual, the steps so far and the observation statistics
-    of that moment, the wall time since the callback was made), so that any checkpoint of a stopped run loads and evaluates as
-    :class:`~iarc_gym.agents.learned.LearnedPolicy` (with ``trust=True``)."""
+    run's algorithm, env and residual, the steps so far, the observation statistics of
+    that moment and the wall time since the callback was made), so that any checkpoint
+    of a stopped run loads and evaluates as :class:`~iarc_gym.agents.learned.
+    LearnedPolicy` (with ``trust=True``)."""
     from stable_baselines3.common.callbacks import BaseCallback
 
     t0 = time.perf_counter()
