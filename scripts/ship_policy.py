@@ -70,6 +70,41 @@ METRICS = {
 }  # fmt: skip
 
 
+RETRAIN = (
+    "What a retrain reproduces: on the same machine, the same build (the library versions "
+    "above) and the same thread count, identical parameters; on another CPU, the benchmark "
+    "figure within its interval, not bit-identical parameters (float reductions differ "
+    "between CPUs and BLAS builds), and another wall time."
+)
+"""The statement of a card README's "Reproducing" section (docs/training.md, "Cards and
+what a retrain reproduces")."""
+
+
+def machine_line(card: dict) -> str:
+    """The machine ``card`` was trained on, in words: its CPU model, cores, torch threads
+    and the library versions it records (``not recorded`` for what it lacks)."""
+    from iarc_gym.training.machine import LIBRARIES
+
+    cpu = card.get("cpu") or "CPU model not recorded"
+    cores = card.get("cpu_count")
+    threads = card.get("torch_threads")
+    parts = [cpu + (f", {cores} cores" if cores else "")]
+    if threads:
+        parts.append(f"{threads} torch thread{'s' if threads != 1 else ''}")
+    libs = [f"python {card['python']}"] if card.get("python") else []
+    libs += [f"{k} {card[k]}" for k in LIBRARIES if card.get(k)]
+    return "; ".join(parts) + ("; " + ", ".join(libs) if libs else "")
+
+
+def reproducing(card: dict, body: str) -> str:
+    """A card README's "Reproducing" section: ``body`` (the command, as Markdown), the
+    machine the card was trained on, its wall time there and :data:`RETRAIN`."""
+    wall = card.get("wall_time_s")
+    wall = f"{wall:,.0f} s" if isinstance(wall, (int, float)) else "not recorded"
+    return (f"## Reproducing\n\n{body}\n\n- trained on: {machine_line(card)}\n"
+            f"- wall time there: {wall} (seed {card.get('seed')})\n\n{RETRAIN}\n")  # fmt: skip
+
+
 def _cell(d, digits):
     if not np.isfinite(d["mean"]):
         return "-"
@@ -221,12 +256,7 @@ a row; `baselines/learned/{args.name}/`):
 | --- | --- |
 {hp}
 
-## Reproduce
-
-```bash
-{args.command}
-```
-"""
+{reproducing(card, f"```bash{chr(10)}{args.command}{chr(10)}```")}"""
     (dest / "README.md").write_text(readme)
     print(f"shipped {dest} ({size / 1e6:.2f} MB)")
     print(table)

@@ -42,6 +42,8 @@ from typing import Any
 
 import numpy as np
 
+from .machine import cpu_name as _cpu_name
+
 __all__ = [
     "read_native_entry",
     "NativePPOParams",
@@ -716,16 +718,6 @@ def _jsonable(v):
     if isinstance(v, (np.integer, np.floating, np.bool_)):
         return v.item()
     return v
-
-
-def _cpu_name() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def _curves(out: Path) -> Path | None:

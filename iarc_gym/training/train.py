@@ -25,8 +25,6 @@ suite's envs, with RL Zoo's hyperparameter files.
 from __future__ import annotations
 
 import json
-import os
-import platform
 import time
 from pathlib import Path
 from typing import Any
@@ -36,6 +34,7 @@ import numpy as np
 from ..agents.learned import file_sha256
 from ..seeds import EVAL_SEED_BASE, SET_SIZE
 from .hyperparams import MAX_ENVS, MAX_STEPS, Hyperparams, load_yaml, parse_hyperparams
+from .machine import machine_fields
 
 __all__ = ["TRAIN_SEED_BASE", "EVAL_DURING_TRAINING", "MAX_EPISODES", "load_hyperparams",
            "read_hyperparams", "train", "add_parser"]  # fmt: skip
@@ -259,12 +258,11 @@ def train(env_id: str, algo: str = "ppo", *, seed: int = 0, out: str | Path = "r
         "train_seeds_note": "each world's generator goes on from its seed at every reset",
         "eval_during_training_seeds": [EVAL_DURING_TRAINING,
                                        EVAL_DURING_TRAINING + min(eval_episodes, 16) - 1],
-        "wall_time_s": round(wall, 1), "cpu_count": os.cpu_count(), "torch_threads": torch_threads,
-        "python": platform.python_version(), "sha256": file_sha256(path),
+        "wall_time_s": round(wall, 1), "sha256": file_sha256(path),
+        # the machine and libraries: what a retrain reproduces (docs/training.md, "Cards
+        # and what a retrain reproduces")
+        **machine_fields(torch_threads, sb3_contrib=algo == "maskable_ppo"),
     }  # fmt: skip
-    import stable_baselines3
-
-    card["stable_baselines3"] = stable_baselines3.__version__
     (out / "card.json").write_text(json.dumps(card, indent=2) + "\n")
     _curve(out, imitation)
     return path
@@ -322,7 +320,8 @@ def _checkpoints(every: int, folder: Path, card: dict[str, Any]):
     """A callback that saves the model every ``every`` calls as
     ``folder/model_<steps>_steps.zip`` with its card beside it (``<stem>.json``: the
     run's algorithm, env and residual, the steps so far and the observation statistics
-    of that moment, the wall time since the callback was made), so that any checkpoint of a stopped run loads and evaluates as
+    of that moment, the wall time since the callback was made), so that any checkpoint
+    of a stopped run loads and evaluates as
     :class:`~iarc_gym.agents.learned.LearnedPolicy` (with ``trust=True``)."""
     from stable_baselines3.common.callbacks import BaseCallback
 
