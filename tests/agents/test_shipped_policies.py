@@ -57,6 +57,45 @@ def test_the_issue_s_policies_are_shipped():
             "maskable_ppo_macro_rl", "rllib_selfplay_7b"} <= set(NAMES)  # fmt: skip
 
 
+def _ship_policy():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "scripts" / "ship_policy.py"
+    spec = importlib.util.spec_from_file_location("ship_policy", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_a_card_readme_says_what_a_retrain_reproduces(name):
+    """The README's "Reproducing" section (scripts/ship_policy.py) names the machine and
+    says a retrain on another CPU gives the benchmark figure, not the parameters; no card
+    claims bit-identical parameters anywhere else (docs/training.md, "Cards and what a
+    retrain reproduces")."""
+    ship = _ship_policy()
+    readme = (shipped_dir() / name / "README.md").read_text()
+    head, sep, section = readme.partition("## Reproducing\n")
+    assert sep and "- trained on: " in section and "- wall time there: " in section
+    assert "the benchmark figure within its interval" in section
+    if _algorithm(name) not in RLLIB_ALGOS:
+        assert ship.RETRAIN in section
+    assert "bit-identical" not in head
+
+
+def test_the_reproducing_section_names_the_card_s_machine_and_wall_time():
+    card = {"cpu": "Some CPU", "cpu_count": 8, "torch_threads": 2, "python": "3.11.7",
+            "torch": "2.13.0+cpu", "numba": "0.68.1", "wall_time_s": 1234.5, "seed": 1}  # fmt: skip
+    ship = _ship_policy()
+    text = ship.reproducing(card, "```bash\ncmd\n```")
+    assert text.startswith("## Reproducing\n\n```bash\ncmd\n```")
+    machine = "Some CPU, 8 cores; 2 torch threads; python 3.11.7, torch 2.13.0+cpu, numba 0.68.1"
+    assert f"- trained on: {machine}\n" in text
+    assert "- wall time there: 1,234 s (seed 1)" in text and ship.RETRAIN in text
+    assert "CPU model not recorded" in ship.machine_line({"cpu_count": 2})
+
+
 @pytest.mark.rllib
 @pytest.mark.parametrize("name", RLLIB_NAMES)
 def test_a_shipped_rllib_policy_loads_by_name_and_plays(name):
