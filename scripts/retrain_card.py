@@ -87,7 +87,8 @@ def main(argv=None) -> int:
         herded = np.array([r.herded for r in rows], float)
         runs.append({"seed": seed, "wall_time_s": card["wall_time_s"],
                      "load_average_before": round(load, 2),
-                     "herded": float(herded.mean())})  # fmt: skip
+                     "herded": float(herded.mean()),
+                     "parameters_sha256": card["parameters_sha256"]})  # fmt: skip
         print(json.dumps(runs[-1]), flush=True)
         per.append(herded)
     mean, ci = pooled(per, np.random.default_rng(0))
@@ -110,7 +111,8 @@ def main(argv=None) -> int:
         "tolerance": TOLERANCE,
         "tolerance_note": TOLERANCE_NOTE,
         "accept": [round(v, 4) for v in accept],
-        "reproduces": "same machine, same build, same thread count: identical parameters; "
+        "reproduces": "same machine, same build, same thread count: identical parameters "
+        "(each seed's parameters_sha256); "
         "other CPUs: herded within accept, not bit-identical "
         "(float reductions differ between CPUs and BLAS builds)",
         "made_by": "python scripts/retrain_card.py",

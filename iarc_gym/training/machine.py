@@ -48,3 +48,25 @@ def machine_fields(torch_threads: int, *, sb3_contrib: bool = False) -> dict[str
             continue
         out[name] = library_version(name)
     return out
+
+
+def parameters_sha256(path: str | Path) -> str:
+    """The SHA-256 (hex) of a Stable-Baselines3 model file's network parameters: each
+    tensor of its ``policy.pth`` by name, in sorted order, name then raw bytes. Unlike the
+    file's own SHA-256 it ignores the zip's timestamps, so two runs that trained the same
+    parameters give the same digest. The file must be one of this user's (it is opened
+    with ``torch.load(weights_only=True)``, which loads tensors only)."""
+    import hashlib
+    import io
+    import zipfile
+
+    import torch
+
+    with zipfile.ZipFile(path) as z:
+        state = torch.load(io.BytesIO(z.read("policy.pth")), map_location="cpu",
+                           weights_only=True)  # fmt: skip
+    h = hashlib.sha256()
+    for name in sorted(state):
+        h.update(name.encode())
+        h.update(state[name].detach().cpu().contiguous().numpy().tobytes())
+    return h.hexdigest()

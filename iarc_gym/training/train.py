@@ -34,7 +34,7 @@ import numpy as np
 from ..agents.learned import file_sha256
 from ..seeds import EVAL_SEED_BASE, SET_SIZE
 from .hyperparams import MAX_ENVS, MAX_STEPS, Hyperparams, load_yaml, parse_hyperparams
-from .machine import machine_fields
+from .machine import machine_fields, parameters_sha256
 
 __all__ = ["TRAIN_SEED_BASE", "EVAL_DURING_TRAINING", "MAX_EPISODES", "load_hyperparams",
            "read_hyperparams", "train", "add_parser"]  # fmt: skip
@@ -259,6 +259,7 @@ def train(env_id: str, algo: str = "ppo", *, seed: int = 0, out: str | Path = "r
         "eval_during_training_seeds": [EVAL_DURING_TRAINING,
                                        EVAL_DURING_TRAINING + min(eval_episodes, 16) - 1],
         "wall_time_s": round(wall, 1), "sha256": file_sha256(path),
+        "parameters_sha256": parameters_sha256(path),
         # the machine and libraries: what a retrain reproduces (docs/training.md, "Cards
         # and what a retrain reproduces")
         **machine_fields(torch_threads, sb3_contrib=algo == "maskable_ppo"),

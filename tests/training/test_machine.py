@@ -4,11 +4,20 @@ from __future__ import annotations
 
 import os
 import platform
+import zipfile
 
 import numpy as np
+import pytest
 
+from iarc_gym.agents.learned import file_sha256
 from iarc_gym.training import native
-from iarc_gym.training.machine import LIBRARIES, cpu_name, library_version, machine_fields
+from iarc_gym.training.machine import (
+    LIBRARIES,
+    cpu_name,
+    library_version,
+    machine_fields,
+    parameters_sha256,
+)
 
 
 def test_the_fields_name_the_cpu_cores_threads_and_library_versions():
@@ -27,3 +36,28 @@ def test_a_library_that_is_not_installed_has_no_version():
 
 def test_the_native_backend_names_the_same_cpu():
     assert native._cpu_name() == cpu_name()
+
+
+def test_the_parameters_digest_ignores_the_file_and_follows_the_weights(tmp_path):
+    pytest.importorskip("torch")
+    pytest.importorskip("stable_baselines3")
+    import gymnasium as gym
+    import torch
+    from stable_baselines3 import PPO
+
+    model = PPO("MlpPolicy", gym.make("CartPole-v1"), seed=0, device="cpu")
+    model.save(tmp_path / "a.zip")
+    # the same entries in another file (a comment, written again): another file hash
+    with (
+        zipfile.ZipFile(tmp_path / "a.zip") as src,
+        zipfile.ZipFile(tmp_path / "b.zip", "w") as dst,
+    ):
+        for item in src.infolist():
+            dst.writestr(item.filename, src.read(item))
+        dst.comment = b"written again"
+    assert file_sha256(tmp_path / "a.zip") != file_sha256(tmp_path / "b.zip")
+    assert parameters_sha256(tmp_path / "a.zip") == parameters_sha256(tmp_path / "b.zip")
+    with torch.no_grad():
+        next(model.policy.parameters()).view(-1)[0] += 1e-6
+    model.save(tmp_path / "c.zip")
+    assert parameters_sha256(tmp_path / "c.zip") != parameters_sha256(tmp_path / "a.zip")
