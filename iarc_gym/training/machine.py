@@ -52,10 +52,11 @@ def machine_fields(torch_threads: int, *, sb3_contrib: bool = False) -> dict[str
 
 def parameters_sha256(path: str | Path) -> str:
     """The SHA-256 (hex) of a Stable-Baselines3 model file's network parameters: each
-    tensor of its ``policy.pth`` by name, in sorted order, name then raw bytes. Unlike the
-    file's own SHA-256 it ignores the zip's timestamps, so two runs that trained the same
-    parameters give the same digest. The file must be one of this user's (it is opened
-    with ``torch.load(weights_only=True)``, which loads tensors only)."""
+    tensor of its ``policy.pth`` by name, in sorted order, name then raw bytes. The file's
+    own SHA-256 differs from one save to the next; this reads the weights only, so two runs
+    that trained the same parameters give the same digest (docs/training.md, "Cards and
+    what a retrain reproduces"). The file must be one of this user's: it is opened with
+    ``torch.load(weights_only=True)``, which loads tensors only."""
     import hashlib
     import io
     import zipfile
