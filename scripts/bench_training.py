@@ -302,7 +302,7 @@ def main() -> None:
     for w in which:
         if w not in ROWS:
             ap.error(f"--which: unknown row {w!r}; valid: {', '.join(ROWS)}")
-    from iarc_gym.training.native import _cpu_name
+    from iarc_gym.training.machine import cpu_name as _cpu_name
 
     print(
         f"{_cpu_name()}, {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f}; "

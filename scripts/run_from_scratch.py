@@ -246,7 +246,7 @@ def main() -> None:
     import gymnasium as gym
 
     import iarc_gym  # noqa: F401
-    from iarc_gym.training.native import _cpu_name
+    from iarc_gym.training.machine import cpu_name as _cpu_name
 
     seeds = [int(s) for s in args.seeds.split(",")]
     only = [a for a in args.algos.split(",") if a]

@@ -34,7 +34,6 @@ import dataclasses
 import json
 import math
 import os
-import platform
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,7 +41,7 @@ from typing import Any
 
 import numpy as np
 
-from .machine import cpu_name as _cpu_name
+from .machine import machine_fields, parameters_sha256
 
 __all__ = [
     "read_native_entry",
@@ -669,8 +668,6 @@ def _card(
     eval_seed,
     eval_episodes,
 ) -> dict:
-    import stable_baselines3
-    import torch
 
     from ..agents.learned import file_sha256
 
@@ -695,14 +692,9 @@ def _card(
         "wall_time_s": round(float(wall), 1),
         "env_time_s": round(float(env_time), 1),
         "env_steps_per_s": round(steps / wall) if wall > 0 else None,
-        "cpu_count": os.cpu_count(),
-        "cpu": _cpu_name(),
-        "torch_threads": threads,
-        "python": platform.python_version(),
-        "torch": torch.__version__,
-        "stable_baselines3": stable_baselines3.__version__,
-        "numpy": np.__version__,
+        **machine_fields(threads),
         "sha256": file_sha256(path),
+        "parameters_sha256": parameters_sha256(path),
     }
 
 

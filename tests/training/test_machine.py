@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 
 from iarc_gym.agents.learned import file_sha256
-from iarc_gym.training import native
 from iarc_gym.training.machine import (
     LIBRARIES,
     cpu_name,
@@ -32,10 +31,6 @@ def test_the_fields_name_the_cpu_cores_threads_and_library_versions():
 def test_a_library_that_is_not_installed_has_no_version():
     assert library_version("numpy") == np.__version__
     assert library_version("no_such_module_of_iarc_gym") is None
-
-
-def test_the_native_backend_names_the_same_cpu():
-    assert native._cpu_name() == cpu_name()
 
 
 def test_the_parameters_digest_ignores_the_file_and_follows_the_weights(tmp_path):

@@ -123,6 +123,10 @@ def test_the_network_is_an_sb3_mlp_policy_and_its_file_acts_as_it_does(tmp_path)
     card = json.loads((out / "card.json").read_text())
     assert card["backend"] == "native" and card["algorithm"] == "ppo"
     assert card["sha256"] == file_sha256(path) and card["steps"] == 256
+    from iarc_gym.training.machine import cpu_name, parameters_sha256
+
+    assert card["cpu"] == cpu_name() and card["parameters_sha256"] == parameters_sha256(path)
+    assert {"torch", "numpy", "gymnasium", "numba", "stable_baselines3"} <= set(card)
     norm = card["obs_normalization"]
     assert len(norm["mean"]) == gym.make("iarc_gym/Mission7a-v0").observation_space.shape[0]
     # every checkpoint has its own card with the statistics of its moment
