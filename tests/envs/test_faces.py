@@ -291,8 +291,11 @@ CASES = [(i, f) for i in REGISTERED for f in GYM_FACES] + [
 
 
 def test_every_registered_env_is_covered():
-    assert set(REGISTERED) == {"iarc_gym/Mission7a-v0", "iarc_gym/Mission7aMacro-v0",
-                               "iarc_gym/Intercept-v0", "iarc_gym/X8Velocity-v0"}  # fmt: skip
+    from iarc_gym.envs.ladder import RUNGS
+
+    base = {"iarc_gym/Mission7a-v0", "iarc_gym/Mission7aMacro-v0", "iarc_gym/Intercept-v0",
+            "iarc_gym/X8Velocity-v0"}  # fmt: skip
+    assert set(REGISTERED) == base | {r.id for r in RUNGS}
 
 
 @pytest.mark.parametrize("dtype", BAD_DTYPES)

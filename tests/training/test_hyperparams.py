@@ -14,7 +14,8 @@ from iarc_gym.training import hyperparams as H
 pytest.importorskip("stable_baselines3")
 torch = pytest.importorskip("torch")
 ROOT = Path(__file__).resolve().parents[2]
-FILES = sorted((ROOT / "hyperparams").glob("*.yml"))
+# RL Zoo's format; ppo_native.yml holds the native backend's keys (tests/training/test_native.py)
+FILES = sorted(f for f in (ROOT / "hyperparams").glob("*.yml") if f.stem != "ppo_native")
 
 
 def _algo(path: Path) -> str:
