@@ -424,6 +424,27 @@ def train_native(
     recent: list[float] = []
     env_time = 0.0
     t0 = time.perf_counter()
+
+    def save(path: Path, steps: int, wall: float) -> Path:
+        return _save(
+            net,
+            stats,
+            p,
+            env,
+            env_id,
+            env_kwargs,
+            path,
+            seed=seed,
+            steps=steps,
+            wall=wall,
+            threads=threads,
+            first=first,
+            env_time=env_time,
+            hyperparams_entry=hyperparams_entry,
+            eval_seed=eval_seed,
+            eval_episodes=eval_episodes,
+        )
+
     obs, _ = env.reset(seed=[first + i for i in range(n)])
     try:
         for it in range(iterations):
@@ -497,47 +518,13 @@ def train_native(
                 np.savez(
                     out / "eval" / "evaluations.npz", **{k: np.asarray(v) for k, v in log.items()}
                 )
-                _save(
-                    net,
-                    stats,
-                    p,
-                    env,
-                    env_id,
-                    env_kwargs,
-                    out / "checkpoints" / f"model_{steps}_steps.zip",
-                    seed=seed,
-                    steps=steps,
-                    wall=wall,
-                    threads=threads,
-                    first=first,
-                    env_time=env_time,
-                    hyperparams_entry=hyperparams_entry,
-                    eval_seed=eval_seed,
-                    eval_episodes=eval_episodes,
-                )
+                save(out / "checkpoints" / f"model_{steps}_steps.zip", steps, wall)
                 t0 += time.perf_counter() - t_eval  # evaluations are not training time
     finally:
         if bar is not None:
             bar.close()
     wall = log["wall_s"][-1]
-    path = _save(
-        net,
-        stats,
-        p,
-        env,
-        env_id,
-        env_kwargs,
-        out / "model.zip",
-        seed=seed,
-        steps=iterations * p.batch_size,
-        wall=wall,
-        threads=threads,
-        first=first,
-        env_time=env_time,
-        hyperparams_entry=hyperparams_entry,
-        eval_seed=eval_seed,
-        eval_episodes=eval_episodes,
-    )
+    path = save(out / "model.zip", iterations * p.batch_size, wall)
     env.close()
     _curves(out)
     return path

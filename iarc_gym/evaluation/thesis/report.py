@@ -37,6 +37,20 @@ def _name(o) -> str:
     return Outcome(int(o)).name.lower()
 
 
+def _ratio_cells(sw: dict, c, v, laws) -> list[str]:
+    """The ratio cells of ``laws`` against ``pf`` in the sweep's cell (c, v)."""
+    ref = sw["grid"][(c, v, "pf")]
+    return [
+        _ratio_cell(
+            sw["grid"][(c, v, x)]["outcome"],
+            sw["grid"][(c, v, x)]["time"],
+            ref["outcome"],
+            ref["time"],
+        )
+        for x in laws
+    ]
+
+
 def _ratio_cell(o, t, o_ref, t_ref) -> str:
     """A grid time over pf's, or the outcome where one of them did not rendezvous."""
     if o != Outcome.RENDEZVOUS:
@@ -423,16 +437,7 @@ def _sweep_summary(cfg: ThesisConfig, sw: dict | None) -> str:
     for c, v in sw["cells"]:
         if c != cap or v == cfg.target_speed:
             continue
-        ref = sw["grid"][(c, v, "pf")]
-        cells = [
-            _ratio_cell(
-                sw["grid"][(c, v, x)]["outcome"],
-                sw["grid"][(c, v, x)]["time"],
-                ref["outcome"],
-                ref["time"],
-            )
-            for x in THESIS_LAWS[1:]
-        ]
+        cells = _ratio_cells(sw, c, v, THESIS_LAWS[1:])
         parts.append(f"at {v:g} m/s " + " / ".join(cells))
     return (": " + "; ".join(parts) + " (the sweep below)") if parts else ""
 
@@ -511,16 +516,7 @@ def _sweep_lines(cfg: ThesisConfig, sw: dict) -> list:
         "| --- | --- |" + " --- |" * (len(MC_LAWS) - 1),
     ]
     for c, v in sw["cells"]:
-        ref = sw["grid"][(c, v, "pf")]
-        cells = [
-            _ratio_cell(
-                sw["grid"][(c, v, x)]["outcome"],
-                sw["grid"][(c, v, x)]["time"],
-                ref["outcome"],
-                ref["time"],
-            )
-            for x in MC_LAWS[1:]
-        ]
+        cells = _ratio_cells(sw, c, v, MC_LAWS[1:])
         lines.append(f"| {c:g} | {v:g} | " + " | ".join(cells) + " |")
     lines += [
         "",
