@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 import gymnasium as gym
+import numpy as np
 import pytest
 
 import iarc_gym  # noqa: F401  (registers the ids)
@@ -157,18 +158,46 @@ def test_a_broken_link_fails_the_strict_build(tmp_path):
 
 
 @pytest.mark.browser
-def test_screenshot_of_an_env_page(tmp_path):
-    """A headless Chromium screenshot of a built env page (the animation shows)."""
+def test_the_served_site_in_a_headless_chromium(tmp_path):
+    """The built site served over HTTP, opened in headless Chromium: screenshots of the
+    index and of Mission7a-v0's page, whose DOM as Chromium built it holds the
+    animation and the spaces and layout tables; the browser fetched the animation."""
+    import functools
+    import http.server
+    import threading
+
     browser = shutil.which("chromium") or shutil.which("chromium-browser")
     if browser is None:
-        pytest.skip("needs a headless Chromium (chromium or chromium-browser on the PATH)")
+        pytest.skip("needs a headless Chromium (Debian's chromium package on the PATH)")
     _docs_tools()
     site = tmp_path / "site"
     subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir",
                     str(site)], cwd=ROOT, check=True, capture_output=True, timeout=180)  # fmt: skip
-    shot = tmp_path / "page.png"
-    page = site / "envs" / "mission7a-v0" / "index.html"
-    subprocess.run([browser, "--headless", "--disable-gpu", "--no-sandbox",
-                    f"--screenshot={shot}", "--window-size=1200,1600", page.as_uri()],
-                   check=True, capture_output=True, timeout=120)  # fmt: skip
-    assert shot.exists() and shot.stat().st_size > 10_000
+    fetched: list[str] = []
+
+    class Handler(http.server.SimpleHTTPRequestHandler):
+        def log_message(self, fmt, *args):  # noqa: D401 - record, do not print
+            fetched.append(self.path)
+
+    server = http.server.ThreadingHTTPServer(
+        ("127.0.0.1", 0), functools.partial(Handler, directory=str(site))
+    )
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    base = f"http://127.0.0.1:{server.server_address[1]}"
+    flags = [browser, "--headless", "--disable-gpu", "--no-sandbox", "--hide-scrollbars"]
+    try:
+        from PIL import Image
+
+        for name, url in (("index", f"{base}/"), ("env", f"{base}/envs/mission7a-v0/")):
+            shot = tmp_path / f"{name}.png"
+            subprocess.run([*flags, f"--screenshot={shot}", "--window-size=1200,1600", url],
+                           check=True, capture_output=True, timeout=120)  # fmt: skip
+            im = np.asarray(Image.open(shot).convert("L"), float)
+            assert im.shape == (1600, 1200) and im.std() > 10, name  # not a blank page
+        dom = subprocess.run([*flags, "--dump-dom", f"{base}/envs/mission7a-v0/"], check=True,
+                             capture_output=True, text=True, timeout=120).stdout  # fmt: skip
+    finally:
+        server.shutdown()
+    assert 'src="../../assets/envs/mission7a-v0.gif"' in dom
+    assert "action space" in dom and 'id="observation-layout"' in dom and "<table" in dom
+    assert "/assets/envs/mission7a-v0.gif" in fetched  # the browser loaded the animation
