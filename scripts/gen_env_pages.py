@@ -152,19 +152,60 @@ def _parameters(cls, forwarded=None) -> list[inspect.Parameter]:
     return named
 
 
+_ARGS_HEAD = re.compile(r"^\s*(Args|Arguments|Keyword arguments):\s*$")
+_ARG_LINE = re.compile(r"^(\s+)([A-Za-z_][A-Za-z0-9_, ]*):\s*(.*)$")
+
+
+def arg_docs(*objs) -> dict[str, str]:
+    """Each argument's text (what it is, its units and bounds) from the Google-style
+    ``Args:`` sections of the docstrings of ``objs`` and of the classes they derive from
+    (the first text of a name wins; ``x, y: ...`` documents both)."""
+    out: dict[str, str] = {}
+    for obj in objs:
+        for c in getattr(obj, "__mro__", (obj,)):
+            lines = inspect.cleandoc(getattr(c, "__doc__", None) or "").splitlines()
+            inside, indent, names = False, None, []
+            for line in lines:
+                if _ARGS_HEAD.match(line):
+                    inside, indent, names = True, None, []
+                    continue
+                if not inside:
+                    continue
+                if not line.strip():
+                    names = []
+                    continue
+                m = _ARG_LINE.match(line)
+                lead = len(line) - len(line.lstrip())
+                if m and (indent is None or lead == indent):
+                    indent = lead
+                    names = [n.strip() for n in m.group(2).split(",")]
+                    for n in names:
+                        out.setdefault(n, m.group(3).strip())
+                elif indent is not None and lead > indent and names:
+                    for n in names:
+                        if out.get(n) is not None and not out[n].endswith(line.strip()):
+                            out[n] = (out[n] + " " + line.strip()).strip()
+                elif lead <= (indent or 0):
+                    inside = False
+    return out
+
+
 def arguments_table(cls, registered: dict, forwarded=None) -> str:
     """The keyword arguments of ``cls`` from its signature (the face's, for a task env:
     ``iarc_gym.envs.faces``; with those of ``forwarded``, where ``cls`` hands its
-    ``**kwargs`` on), with the defaults the id is registered with."""
+    ``**kwargs`` on), with the defaults the id is registered with and each one's text
+    (meaning, units and bounds) from the docstrings' ``Args:`` sections."""
+    docs = arg_docs(cls, getattr(cls, "task_class", None) or cls, forwarded or cls)
     reg_col = ["registered with"] if registered else []
-    head = ["argument", "default", *reg_col, "type"]
+    head = ["argument", "default", *reg_col, "type", "meaning and bounds"]
     rows = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
     for p in _parameters(cls, forwarded):
         name = p.name
         cells = [f"`{name}`", _default_text(p)]
         if registered:
             cells.append(f"`{registered[name]!r}`" if name in registered else "")
-        rows.append("| " + " | ".join(cells + [_annotation_text(p)]) + " |")
+        text = docstring_markdown(docs.get(name, "")).replace("\n", " ").replace("|", "\\|")
+        rows.append("| " + " | ".join(cells + [_annotation_text(p), text]) + " |")
     return "\n".join(rows)
 
 

@@ -201,3 +201,14 @@ def test_the_served_site_in_a_headless_chromium(tmp_path):
     assert 'src="../../assets/envs/mission7a-v0.gif"' in dom
     assert "action space" in dom and 'id="observation-layout"' in dom and "<table" in dom
     assert "/assets/envs/mission7a-v0.gif" in fetched  # the browser loaded the animation
+
+
+def test_the_keyword_table_gives_each_arguments_meaning_and_bounds():
+    from iarc_gym.envs.mission7a import Mission7aEnv
+
+    rows = {r.split("|")[1].strip(): r for r in gen.arguments_table(Mission7aEnv, {}).splitlines()}
+    assert "in (0, 1]" in rows["`dt`"] and "[16, 4096]" in rows["`render_size`"]
+    assert '"perception"' in rows["`obs_mode`"]
+    # an Args entry of a base class documents the subclass's argument too
+    docs = gen.arg_docs(type("Sub", (Mission7aEnv,), {"__doc__": "Sub.\n\n    Args:\n        dt: mine.\n"}))
+    assert docs["dt"] == "mine." and "render_size" in docs

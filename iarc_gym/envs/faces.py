@@ -178,7 +178,25 @@ def _face_signature(cls, lead: list[inspect.Parameter]) -> inspect.Signature:
 
 
 class _Face:
-    """What the single and the vector face share: construction from the task."""
+    """What the single and the vector face share: construction from the task.
+
+    Args:
+        render_mode: None or one of the env's ``metadata["render_modes"]``
+            (``"rgb_array"``: a top-down image, uint8 RGB, ``render_size`` square).
+        obs_format: ``"flat"`` (a Box) or ``"dict"`` (a Dict of the layout's fields).
+        obs_mode: ``"truth"``, ``"perception"`` or ``"camera"`` (:data:`OBS_MODES`;
+            the last two where the task has a camera scene).
+        camera_size: (width, height) of the camera image, px, each from 8 to the
+            camera's own size (None: the camera's own); not with ``"truth"``.
+        perception: the camera, detector and tracker parameters (a
+            ``PerceptionParams`` or a mapping of its fields); not with ``"truth"``.
+        degradations: image degradations, a mapping such as ``{"motion_blur": 2,
+            "noise": 1}`` (``iarc_gym.perception.degrade``); not with ``"truth"``.
+        render_size: side of a rendered frame, px, in [16, 4096].
+        num_envs: worlds of the vector face, in [1, 1,048,576].
+        max_episode_steps: the vector face's step limit (None: the task's own clock).
+        autoreset_mode: the vector face's ``AutoresetMode``, NEXT_STEP or SAME_STEP.
+    """
 
     task_class: type | None = None
     _face_defaults = dict(obs_format="flat", obs_mode="truth", camera_size=None,
