@@ -210,5 +210,7 @@ def test_the_keyword_table_gives_each_arguments_meaning_and_bounds():
     assert "in (0, 1]" in rows["`dt`"] and "[16, 4096]" in rows["`render_size`"]
     assert '"perception"' in rows["`obs_mode`"]
     # an Args entry of a base class documents the subclass's argument too
-    docs = gen.arg_docs(type("Sub", (Mission7aEnv,), {"__doc__": "Sub.\n\n    Args:\n        dt: mine.\n"}))
+    docs = gen.arg_docs(
+        type("Sub", (Mission7aEnv,), {"__doc__": "Sub.\n\n    Args:\n        dt: mine.\n"})
+    )
     assert docs["dt"] == "mine." and "render_size" in docs
