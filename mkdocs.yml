@@ -85,9 +85,17 @@ markdown_extensions:
 nav:
   - Home: index.md
   - Environments: envs/index.md
+  - Tutorials:
+      - tutorials/index.md
+      - First run: tutorials/first_run.md
+      - Training with SB3 and RL Zoo: tutorials/training.md
+      - The benchmark: tutorials/benchmark.md
+      - A Mission 7b league: tutorials/league.md
+      - The simulated MAVLink vehicle: tutorials/mavlink.md
+      - Writing a new task: new_task.md
+      - Scaling on a Ray cluster: tutorials/ray_cluster.md
   - Guides:
       - Architecture: architecture.md
-      - A new task: new_task.md
       - Rules: rules.md
       - Rewards: rewards.md
       - Rendering and legend: rendering.md

@@ -9,6 +9,7 @@ import sys
 
 import gymnasium as gym
 import numpy as np
+import rl_zoo3  # noqa: F401  (RL Zoo, run below as `python -m rl_zoo3.train`: the `train` extra)
 
 import iarc_gym  # noqa: F401  (registers the iarc_gym/... ids)
 from iarc_gym.cli import main as iarc_gym_cli
