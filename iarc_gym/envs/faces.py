@@ -47,7 +47,7 @@ from ..checks import (
     resolve_seeds,
 )
 from .perception import PerceptionView
-from .task import keyword_names
+from .task import keyword_names, keyword_parameters
 
 __all__ = ["TaskEnv", "TaskVectorEnv", "Observation", "OBS_FORMATS", "OBS_MODES"]
 
@@ -171,9 +171,7 @@ def _face_signature(cls, lead: list[inspect.Parameter]) -> inspect.Signature:
     """The face's full signature: ``lead``, the task's keywords, then the face's."""
     kw = inspect.Parameter.KEYWORD_ONLY
     own = [inspect.Parameter(n, kw, default=d) for n, d in _face_kwargs(cls).items()]
-    names = keyword_names(cls.task_class)
-    task = list(inspect.signature(cls.task_class.__init__).parameters.values())
-    task = [p.replace(kind=kw) for p in task if p.name in names]
+    task = [p.replace(kind=kw) for p in keyword_parameters(cls.task_class)]
     return inspect.Signature(lead + task + own)
 
 

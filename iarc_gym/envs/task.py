@@ -24,7 +24,7 @@ from gymnasium.utils import seeding
 from ..checks import check_seed
 from ..layout import ObsLayout
 
-__all__ = ["Task", "SceneAdapter", "SeededWorlds", "keyword_names"]
+__all__ = ["Task", "SceneAdapter", "SeededWorlds", "keyword_names", "keyword_parameters"]
 
 
 @runtime_checkable
@@ -123,10 +123,31 @@ class SeededWorlds:
         self.rngs[index] = seeding.np_random(check_seed(seed))[0]
 
 
-def keyword_names(cls) -> list[str]:
-    """The keyword arguments users may give ``cls``'s constructor (after the world count;
-    without the names in its ``hidden_kwargs``)."""
-    params = list(inspect.signature(cls.__init__).parameters.values())[2:]
-    hidden = getattr(cls, "hidden_kwargs", ())
+def keyword_parameters(cls) -> list[inspect.Parameter]:
+    """The keyword parameters users may give ``cls``'s constructor (after the world
+    count; without the names in its ``hidden_kwargs``). A constructor that takes
+    ``**kwargs`` hands them on to its base class's, so the base's keywords follow its
+    own, up the classes until one takes no ``**kwargs``: a task that subclasses
+    :class:`~iarc_gym.envs.mission7a.Mission7Batch` with ``def __init__(self, n,
+    my_option=1, **kw)`` takes ``dt``, ``rules`` and the rest too."""
+    hidden = set(getattr(cls, "hidden_kwargs", ()))
     kinds = (inspect.Parameter.KEYWORD_ONLY, inspect.Parameter.POSITIONAL_OR_KEYWORD)
-    return [p.name for p in params if p.kind in kinds and p.name not in hidden]
+    out: list[inspect.Parameter] = []
+    seen: set[str] = set()
+    for klass in cls.__mro__:
+        init = klass.__dict__.get("__init__")
+        if init is None:
+            continue
+        params = list(inspect.signature(init).parameters.values())[2:]
+        for p in params:
+            if p.kind in kinds and p.name not in hidden and p.name not in seen:
+                out.append(p)
+                seen.add(p.name)
+        if not any(p.kind == inspect.Parameter.VAR_KEYWORD for p in params):
+            break
+    return out
+
+
+def keyword_names(cls) -> list[str]:
+    """The names of :func:`keyword_parameters`."""
+    return [p.name for p in keyword_parameters(cls)]
