@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..sim.intercept import Outcome
-from .topdown import _BG, _GRID, _TEXT, _UAV, _cv2, _draw_legend, _legend_layout, _uav
+from .topdown import _BG, _GRID, _TEXT, _UAV, _canvas, _draw_legend, _uav
 
 __all__ = ["render_intercept"]
 
@@ -41,14 +41,8 @@ def render_intercept(state: dict, size: int = 512, uav_radius: float = 0.3,
                      target_radius: float = 0.17) -> np.ndarray:  # fmt: skip
     """An RGB image (size, size, 3) uint8 of an Intercept world's state dict
     (``env.unwrapped.world_state()``), with its legend (module docstring)."""
-    cv2 = _cv2()
-    if size < 64:
-        raise ValueError(f"size must be >= 64 px, got {size}")
-    margin = 0.06 * size
-    fs = size / 1100.0
-    lfs = max(fs, 0.3)
     items = _items()
-    strip = _legend_layout(items, size, margin, lfs)[1]
+    cv2, margin, fs, lfs, strip = _canvas(size, items)
     lo = np.minimum(np.asarray(state["field_lo"], float), state["uav_pos"][:2]) - 2.0
     hi = np.maximum(np.asarray(state["field_hi"], float), state["uav_pos"][:2]) + 2.0
     span = float(max(hi - lo))

@@ -188,6 +188,18 @@ def _legend_items(n_uav: int) -> list[tuple[str, tuple, str]]:
     return items
 
 
+def _canvas(size: int, items) -> tuple:
+    """What a view with a legend strip starts from: ``(cv2, margin, font scale, legend
+    font scale, legend strip height)`` for a ``size`` px square image (>= 64 px)."""
+    cv2 = _cv2()
+    if size < 64:
+        raise ValueError(f"size must be >= 64 px, got {size}")
+    margin = 0.06 * size
+    fs = size / 1100.0
+    lfs = max(fs, 0.3)
+    return cv2, margin, fs, lfs, _legend_layout(items, size, margin, lfs)[1]
+
+
 def _legend_layout(items, size, margin, fs):
     """Each item's (x, row) and the strip's height: items flow left to right in rows."""
     cv2 = _cv2()

@@ -16,7 +16,7 @@ import math
 import numpy as np
 
 from ..vehicle.x8 import X8State
-from .topdown import _BG, _GREEN, _GRID, _TEXT, _UAV, _cv2, _draw_legend, _legend_layout
+from .topdown import _BG, _GREEN, _GRID, _TEXT, _UAV, _canvas, _draw_legend
 
 __all__ = ["render_x8_velocity"]
 
@@ -32,14 +32,8 @@ def render_x8_velocity(state: dict, max_xy: float, max_z: float, size: int = 512
     """An RGB image (size, size, 3) uint8 of an X8Velocity world's state dict
     (``env.unwrapped.world_state()``); ``max_xy`` and ``max_z`` are the setpoint bounds,
     m/s (module docstring)."""
-    cv2 = _cv2()
-    if size < 64:
-        raise ValueError(f"size must be >= 64 px, got {size}")
-    margin = 0.06 * size
-    fs = size / 1100.0
-    lfs = max(fs, 0.3)
     items = _items()
-    strip = _legend_layout(items, size, margin, lfs)[1]
+    cv2, margin, fs, lfs, strip = _canvas(size, items)
     img = np.empty((size, size, 3), np.uint8)
     img[:] = _BG
     avail = size - 2 * margin - strip
