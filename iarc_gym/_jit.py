@@ -34,8 +34,9 @@ def serial_and_parallel(fn):
     """(serial, parallel) numba dispatchers of ``fn``, each cached under its own name."""
 
     def compile_as(suffix: str, parallel: bool):
-        f = types.FunctionType(fn.__code__, fn.__globals__, fn.__name__ + suffix,
-                               fn.__defaults__, fn.__closure__)  # fmt: skip
+        f = types.FunctionType(
+            fn.__code__, fn.__globals__, fn.__name__ + suffix, fn.__defaults__, fn.__closure__
+        )
         f.__qualname__ = fn.__qualname__ + suffix
         f.__module__ = fn.__module__
         f.__doc__ = fn.__doc__

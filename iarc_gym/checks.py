@@ -16,10 +16,25 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["SEED_MAX", "UsageError", "arg_count", "arg_file", "arg_number", "arg_out",
-           "check_actions", "check_discrete_actions", "check_dt", "check_int", "check_kwargs",
-           "check_mask", "check_number", "check_params", "check_seed", "check_space_actions",
-           "resolve_seeds"]  # fmt: skip
+__all__ = [
+    "SEED_MAX",
+    "UsageError",
+    "arg_count",
+    "arg_file",
+    "arg_number",
+    "arg_out",
+    "check_actions",
+    "check_discrete_actions",
+    "check_dt",
+    "check_int",
+    "check_kwargs",
+    "check_mask",
+    "check_number",
+    "check_params",
+    "check_seed",
+    "check_space_actions",
+    "resolve_seeds",
+]
 
 SEED_MAX = 2**32 - 1
 """The largest seed a command takes: seeds fit in 32 bits, the range of every generator's
@@ -49,15 +64,16 @@ def check_params(name: str, value, cls):
         names = [f.name for f in dataclasses.fields(cls)]
         unknown = sorted(set(value) - set(names))
         if unknown:
-            raise ValueError(f"{name} has unknown {cls.__name__} fields {unknown}; valid: "
-                             f"{names}")  # fmt: skip
+            raise ValueError(f"{name} has unknown {cls.__name__} fields {unknown}; valid: {names}")
         return cls(**value)
-    raise TypeError(f"{name} must be {cls.__name__} or a mapping of its fields, "
-                    f"got {type(value).__name__}")  # fmt: skip
+    raise TypeError(
+        f"{name} must be {cls.__name__} or a mapping of its fields, got {type(value).__name__}"
+    )
 
 
-def check_number(name: str, value, low: float, high: float, *, low_open: bool = False,
-                 integer: bool = False) -> float | int:  # fmt: skip
+def check_number(
+    name: str, value, low: float, high: float, *, low_open: bool = False, integer: bool = False
+) -> float | int:
     """``value`` as a float (or int) within [low, high] (``(low, high]`` with ``low_open``).
 
     ``TypeError`` for a non-number (a string, a bool, None), ``ValueError`` out of range.
@@ -156,8 +172,9 @@ def _numbers(actions, shape: tuple[int, ...], who: str) -> np.ndarray:
             raise TypeError(f"{who} contains None; expected numbers of shape {tuple(shape)}")
         odd = sorted({type(x).__name__ for x in items if isinstance(x, _NOT_NUMBERS)})
         if odd:
-            raise TypeError(f"{who} contains {', '.join(odd)} values; actions are real "
-                            "numbers (float or int)")  # fmt: skip
+            raise TypeError(
+                f"{who} contains {', '.join(odd)} values; actions are real numbers (float or int)"
+            )
     try:
         a = np.asarray(actions)
     except (TypeError, ValueError) as e:
@@ -165,13 +182,13 @@ def _numbers(actions, shape: tuple[int, ...], who: str) -> np.ndarray:
     if a.dtype.kind not in "fiu":
         kind = _DTYPE_KINDS.get(a.dtype.kind, a.dtype.kind)
         what = str(a.dtype) if str(a.dtype) == kind else f"{a.dtype} ({kind})"
-        raise TypeError(f"{who} has dtype {what}; actions are real numbers: a float or int "
-                        "dtype")  # fmt: skip
+        raise TypeError(f"{who} has dtype {what}; actions are real numbers: a float or int dtype")
     return a
 
 
-def check_actions(actions, shape: tuple[int, ...], who: str = "action", *,
-                  finite: bool = True) -> np.ndarray:  # fmt: skip
+def check_actions(
+    actions, shape: tuple[int, ...], who: str = "action", *, finite: bool = True
+) -> np.ndarray:
     """``actions`` as float64 of exactly ``shape``, finite (unless ``finite`` is False:
     a face that hands them on to its task, which checks the values, checks only the
     dtype and the shape).
@@ -194,12 +211,12 @@ def check_actions(actions, shape: tuple[int, ...], who: str = "action", *,
 def _shown(values: np.ndarray, most: int = 5) -> str:
     """Up to ``most`` of ``values`` as they were given (``1e+30``, not a wrapped int)."""
     v = values.ravel().tolist()
-    return ", ".join(map(repr, v[:most])) + (f" and {len(v) - most} more" if len(v) > most
-                                              else "")  # fmt: skip
+    return ", ".join(map(repr, v[:most])) + (f" and {len(v) - most} more" if len(v) > most else "")
 
 
-def check_discrete_actions(actions, shape: tuple[int, ...], n: int, who: str = "action", *,
-                           start: int = 0) -> np.ndarray:  # fmt: skip
+def check_discrete_actions(
+    actions, shape: tuple[int, ...], n: int, who: str = "action", *, start: int = 0
+) -> np.ndarray:
     """``actions`` as int64 of exactly ``shape``, each an integer in [``start``,
     ``start + n``) (a ``Discrete(n, start)`` space's values).
 
@@ -222,8 +239,9 @@ def check_discrete_actions(actions, shape: tuple[int, ...], n: int, who: str = "
     return a.astype(np.int64)
 
 
-def check_space_actions(actions, space, lead: tuple[int, ...] = (), who: str = "action", *,
-                        finite: bool = False) -> np.ndarray:  # fmt: skip
+def check_space_actions(
+    actions, space, lead: tuple[int, ...] = (), who: str = "action", *, finite: bool = False
+) -> np.ndarray:
     """``actions`` of ``space`` (one agent's), batched along ``lead``, checked:
     :func:`check_discrete_actions` for a ``Discrete`` space (int64), else
     :func:`check_actions` of shape ``(*lead, *space.shape)`` (float64; ``finite`` as

@@ -69,8 +69,9 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from iarc_gym.vehicle import uav_model_names
 
     if args.uav_model not in uav_model_names():
-        raise UsageError(f"unknown --uav-model {args.uav_model}; valid: "
-                         f"{', '.join(uav_model_names())}")  # fmt: skip
+        raise UsageError(
+            f"unknown --uav-model {args.uav_model}; valid: {', '.join(uav_model_names())}"
+        )
 
     env = gym.make(
         "iarc_gym/Mission7a-v0",
@@ -179,8 +180,12 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--uav-model", default="kinematic", help="the vehicle: kinematic or x8")
     d.add_argument("--out", type=arg_file, default="demo.mp4", help="video file (.mp4 or .gif)")
     d.add_argument("--fps", type=arg_count(120), default=20, help="video frames per second")
-    d.add_argument("--speedup", type=arg_number(0.0, 1000.0, low_open=True), default=4.0,
-                   help="simulated seconds per video second")  # fmt: skip
+    d.add_argument(
+        "--speedup",
+        type=arg_number(0.0, 1000.0, low_open=True),
+        default=4.0,
+        help="simulated seconds per video second",
+    )
     d.add_argument("--size", type=arg_count(4096, low=16), default=512, help="frame side, px")
     d.add_argument("--quiet", action="store_true", help="no progress bar")
     d.set_defaults(func=cmd_demo)
@@ -190,14 +195,19 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", type=arg_out, default="baselines/thesis", help="output folder")
     r.add_argument("--target-speed", type=arg_number(0.0, 100.0), default=1.5, help="m/s")
     r.add_argument("--mc-motion", default="constant", choices=["constant", "random", "evasive"])
-    r.add_argument("--offsets", type=arg_count(10_000), default=50,
-                   help="UAV starts per density")  # fmt: skip
-    r.add_argument("--seed", type=arg_count(2**31, low=0), default=0,
-                   help="base seed of the worlds")  # fmt: skip
-    r.add_argument("--sweep-every", type=arg_count(10_000, low=0), default=5,
-                   help="the sensitivity sweep flies every N-th start (0: no sweep)")  # fmt: skip
-    r.add_argument("--threads", type=arg_count(1024), default=1,
-                   help="threads of the batch kernels")  # fmt: skip
+    r.add_argument("--offsets", type=arg_count(10_000), default=50, help="UAV starts per density")
+    r.add_argument(
+        "--seed", type=arg_count(2**31, low=0), default=0, help="base seed of the worlds"
+    )
+    r.add_argument(
+        "--sweep-every",
+        type=arg_count(10_000, low=0),
+        default=5,
+        help="the sensitivity sweep flies every N-th start (0: no sweep)",
+    )
+    r.add_argument(
+        "--threads", type=arg_count(1024), default=1, help="threads of the batch kernels"
+    )
     r.add_argument("--quiet", action="store_true", help="no progress bars")
     r.set_defaults(func=cmd_reproduce_thesis)
     from iarc_gym.evaluation.cli import add_parser as add_benchmark

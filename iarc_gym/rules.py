@@ -336,12 +336,16 @@ class MissionRules:
             )
             _require(
                 abs(r_oc - r_ts) >= r_t + r_o - 1e-12,
-                ("obstacle_circle_radius", "target_start_radius", "obstacle_radius",
-                 "target_radius"),
+                (
+                    "obstacle_circle_radius",
+                    "target_start_radius",
+                    "obstacle_radius",
+                    "target_radius",
+                ),
                 f"obstacles on obstacle_circle_radius {r_oc} and targets on "
                 f"target_start_radius {r_ts} overlap at the start (target 0 and obstacle 0 "
                 f"share a ray: {abs(r_oc - r_ts):.4g} m apart, need {r_t + r_o:.4g})",
-            )  # fmt: skip
+            )
         _ring_fits(m, r_oc, r_o, ("n_obstacles", "obstacle_circle_radius", "obstacle_radius"))
 
     # ------------------------------------------------------------------ derived values

@@ -20,8 +20,16 @@ from dataclasses import dataclass
 
 from .checks import SEED_MAX
 
-__all__ = ["EVAL_SEED_BASE", "SEED_SETS", "SET_SIZE", "SeedSet", "arg_seed_set",
-           "is_evaluation_seed", "parse_seed_set", "seed_set"]  # fmt: skip
+__all__ = [
+    "EVAL_SEED_BASE",
+    "SEED_SETS",
+    "SET_SIZE",
+    "SeedSet",
+    "arg_seed_set",
+    "is_evaluation_seed",
+    "parse_seed_set",
+    "seed_set",
+]
 
 EVAL_SEED_BASE = 1_000_000
 """The first seed of the evaluation set."""
@@ -57,15 +65,17 @@ class SeedSet:
             n = self.size
         if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= self.size:
             what = "episodes" if self.named else f"episodes of the range {self.name}"
-            raise ValueError(f"the number of {what} must be an int in [1, {self.size}], "
-                             f"got {n!r}")  # fmt: skip
+            raise ValueError(f"the number of {what} must be an int in [1, {self.size}], got {n!r}")
         return list(range(self.first, self.first + n))
 
     def settings(self) -> dict:
         """What a benchmark's settings record of the set: the name of a named set, the
         first seed of a range (a longer range from the same seed resumes)."""
-        return {"seed_set": self.name} if self.named else {"seed_set": "range",
-                                                           "first_seed": self.first}  # fmt: skip
+        return (
+            {"seed_set": self.name}
+            if self.named
+            else {"seed_set": "range", "first_seed": self.first}
+        )
 
     def describe(self, n: int) -> dict:
         """The set and the ``n`` seeds that ran, for a summary: ``name``, ``first``,
@@ -79,8 +89,14 @@ class SeedSet:
             self.name, "a range" + (", with evaluation seeds" if ev else "")
         )
         text = f"{self.name} ({what}): seeds {lo:,} to {hi:,}, {n:,} per policy"
-        return {"name": self.name, "first": lo, "last": hi, "count": n, "evaluation": ev,
-                "text": text}  # fmt: skip
+        return {
+            "name": self.name,
+            "first": lo,
+            "last": hi,
+            "count": n,
+            "evaluation": ev,
+            "text": text,
+        }
 
 
 def parse_seed_set(spec: str) -> SeedSet:
@@ -93,16 +109,20 @@ def parse_seed_set(spec: str) -> SeedSet:
         return SeedSet(spec, SEED_SETS[spec], SET_SIZE)
     m = _RANGE.fullmatch(spec.strip())
     if m is None:
-        raise ValueError(f"unknown seed set {spec!r}; valid: {', '.join(SEED_SETS)} or "
-                         "START:COUNT (e.g. 5000:200)")  # fmt: skip
+        raise ValueError(
+            f"unknown seed set {spec!r}; valid: {', '.join(SEED_SETS)} or "
+            "START:COUNT (e.g. 5000:200)"
+        )
     start, count = int(m[1]), int(m[2])
     if start < 0:
         raise ValueError(f"the seed set {spec}: START must be >= 0, got {start}")
     if not 1 <= count <= SET_SIZE:
         raise ValueError(f"the seed set {spec}: COUNT must be in [1, {SET_SIZE}], got {count}")
     if start + count - 1 > SEED_MAX:
-        raise ValueError(f"the seed set {spec}: its last seed {start + count - 1} is over "
-                         f"{SEED_MAX} (seeds are 32-bit)")  # fmt: skip
+        raise ValueError(
+            f"the seed set {spec}: its last seed {start + count - 1} is over "
+            f"{SEED_MAX} (seeds are 32-bit)"
+        )
     return SeedSet(f"{start}:{count}", start, count)
 
 

@@ -65,8 +65,15 @@ class MatchResult:
     winner: str
 
 
-def load_policy(spec: str, rules=None, dt: float = 0.1, uav_model=None, *, trust: bool = False,
-                algo: str | None = None) -> Callable[[np.ndarray], np.ndarray]:  # fmt: skip
+def load_policy(
+    spec: str,
+    rules=None,
+    dt: float = 0.1,
+    uav_model=None,
+    *,
+    trust: bool = False,
+    algo: str | None = None,
+) -> Callable[[np.ndarray], np.ndarray]:
     """A batched policy ``obs (n, 121) -> actions (n, 3)`` from a policy name (scripted or
     shipped) or a model file; a file that is not shipped needs ``trust=True``, and its
     algorithm comes from its card or ``algo`` (:mod:`iarc_gym.agents.learned`)."""
@@ -84,15 +91,27 @@ def load_policy(spec: str, rules=None, dt: float = 0.1, uav_model=None, *, trust
         else:
             policy = LearnedPolicy(proxy, spec, trust=trust, algo=algo)
         return lambda obs: np.asarray(policy(obs), np.float32).reshape(-1, 3)
-    raise ValueError(f"unknown policy {spec!r}: not a policy name ({', '.join(agents.names())}) "
-                     "nor a model file")  # fmt: skip
+    raise ValueError(
+        f"unknown policy {spec!r}: not a policy name ({', '.join(agents.names())}) nor a model file"
+    )
 
 
-def run_versus(blue: str, red: str, episodes: int = 10, seed: int = 0, parallel: int = 64,
-               rules=None, dt: float = 0.1, uav_model=None, progress: bool = True,
-               on_result=None, trust: bool = False, first_match: int = 0,
-               seeds: list[int] | None = None,
-               on_fault: str = "leave") -> list[MatchResult]:  # fmt: skip
+def run_versus(
+    blue: str,
+    red: str,
+    episodes: int = 10,
+    seed: int = 0,
+    parallel: int = 64,
+    rules=None,
+    dt: float = 0.1,
+    uav_model=None,
+    progress: bool = True,
+    on_result=None,
+    trust: bool = False,
+    first_match: int = 0,
+    seeds: list[int] | None = None,
+    on_fault: str = "leave",
+) -> list[MatchResult]:
     """Play ``episodes`` matches of ``blue`` against ``red`` (module docstring): match i
     on seed ``seed + i`` (or ``seeds[i]``, when given: then ``len(seeds)`` matches), blue
     as ``uav_0`` when ``first_match + i`` is even (so a series cut into pieces keeps its
@@ -120,7 +139,7 @@ def run_versus(blue: str, red: str, episodes: int = 10, seed: int = 0, parallel:
         for who, spec in (("blue", blue), ("red", red))
         for k in range(len(AGENTS))
     }
-    # fmt: skip
+
     from tqdm import tqdm
 
     results: list[MatchResult] = []
@@ -152,15 +171,23 @@ def run_versus(blue: str, red: str, episodes: int = 10, seed: int = 0, parallel:
             b = int(blue_side[i])
             r = 1 - b
             bs, rs = float(s.score[i, b]), float(s.score[i, r])
-            results.append(MatchResult(
-                match=first_match + start + i, seed=seeds[start + i], blue_side=AGENTS[b],
-                blue_score=bs, red_score=rs,
-                blue_herded=int(s.herded[i, b]), red_herded=int(s.herded[i, r]),
-                blue_lost=int(s.lost[i, b]), red_lost=int(s.lost[i, r]),
-                blue_faults=int(s.uav_faults[i, b]), red_faults=int(s.uav_faults[i, r]),
-                time=float(s.time[i]),
-                winner="blue" if bs > rs else "red" if rs > bs else "draw",
-            ))  # fmt: skip
+            results.append(
+                MatchResult(
+                    match=first_match + start + i,
+                    seed=seeds[start + i],
+                    blue_side=AGENTS[b],
+                    blue_score=bs,
+                    red_score=rs,
+                    blue_herded=int(s.herded[i, b]),
+                    red_herded=int(s.herded[i, r]),
+                    blue_lost=int(s.lost[i, b]),
+                    red_lost=int(s.lost[i, r]),
+                    blue_faults=int(s.uav_faults[i, b]),
+                    red_faults=int(s.uav_faults[i, r]),
+                    time=float(s.time[i]),
+                    winner="blue" if bs > rs else "red" if rs > bs else "draw",
+                )
+            )
             if on_result is not None:
                 on_result(results[-1])
     bar.close()
@@ -176,8 +203,7 @@ def summarize(results: list[MatchResult]) -> dict:
     out["draws"] = sum(r.winner == "draw" for r in results)
     for who in ("blue", "red"):
         for key in ("score", "herded", "lost", "faults"):
-            out[f"{who}_mean_{key}"] = float(np.mean([getattr(r, f"{who}_{key}")
-                                                      for r in results]))  # fmt: skip
+            out[f"{who}_mean_{key}"] = float(np.mean([getattr(r, f"{who}_{key}") for r in results]))
     for side in AGENTS:
         sub = [r for r in results if r.blue_side == side]
         if sub:
@@ -191,8 +217,9 @@ def write_results(results: list[MatchResult], summary: dict, prefix: str | Path)
     prefix = Path(prefix)
     prefix.parent.mkdir(parents=True, exist_ok=True)
     js = prefix.with_suffix(".json")
-    js.write_text(json.dumps({"summary": summary, "matches": [asdict(r) for r in results]},
-                             indent=2))  # fmt: skip
+    js.write_text(
+        json.dumps({"summary": summary, "matches": [asdict(r) for r in results]}, indent=2)
+    )
     cs = prefix.with_suffix(".csv")
     with cs.open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(asdict(results[0])))
@@ -231,8 +258,9 @@ def arg_prefix(text: str) -> str:
     if not text.strip():
         raise argparse.ArgumentTypeError("must name a file prefix, got an empty string")
     if os.path.isdir(text) or text.endswith(("/", os.sep)):
-        raise argparse.ArgumentTypeError(f"{text} is a folder; give a file prefix such as "
-                                         f"{os.path.join(text, 'versus')}")  # fmt: skip
+        raise argparse.ArgumentTypeError(
+            f"{text} is a folder; give a file prefix such as {os.path.join(text, 'versus')}"
+        )
     return text
 
 
@@ -245,24 +273,40 @@ def add_parser(sub) -> None:
     v.add_argument("--red", required=True, help="policy name or SB3 model path")
     from .seeds import arg_seed_set
 
-    v.add_argument("--episodes", type=arg_count(MAX_MATCHES), default=None,
-                   help=f"matches (default {DEFAULT_MATCHES}; with --seed-set START:COUNT, "
-                   "COUNT)")  # fmt: skip
+    v.add_argument(
+        "--episodes",
+        type=arg_count(MAX_MATCHES),
+        default=None,
+        help=f"matches (default {DEFAULT_MATCHES}; with --seed-set START:COUNT, COUNT)",
+    )
     seeds = v.add_mutually_exclusive_group()
-    seeds.add_argument("--seed", type=arg_count(SEED_MAX, low=0), default=None,
-                       help="match i plays seed SEED + i (default 0)")  # fmt: skip
-    seeds.add_argument("--seed-set", type=arg_seed_set, default=None,
-                       help="match i plays the i-th seed of eval, dev or a range "
-                       "START:COUNT")  # fmt: skip
-    v.add_argument("--parallel", type=arg_count(MAX_PARALLEL), default=64,
-                   help="matches run at once")  # fmt: skip
+    seeds.add_argument(
+        "--seed",
+        type=arg_count(SEED_MAX, low=0),
+        default=None,
+        help="match i plays seed SEED + i (default 0)",
+    )
+    seeds.add_argument(
+        "--seed-set",
+        type=arg_seed_set,
+        default=None,
+        help="match i plays the i-th seed of eval, dev or a range START:COUNT",
+    )
+    v.add_argument(
+        "--parallel", type=arg_count(MAX_PARALLEL), default=64, help="matches run at once"
+    )
     v.add_argument("--rules", default="firmware", choices=preset_names())
     v.add_argument("--uav-model", default="kinematic")
-    v.add_argument("--out", type=arg_prefix, default="versus",
-                   help="output prefix for .json and .csv")  # fmt: skip
-    v.add_argument("--on-fault", choices=ON_FAULT_MODES, default="leave",
-                   help="leave: a UAV that faults leaves and the other plays on (default); "
-                   "end: the first fault ends the match")  # fmt: skip
+    v.add_argument(
+        "--out", type=arg_prefix, default="versus", help="output prefix for .json and .csv"
+    )
+    v.add_argument(
+        "--on-fault",
+        choices=ON_FAULT_MODES,
+        default="leave",
+        help="leave: a UAV that faults leaves and the other plays on (default); "
+        "end: the first fault ends the match",
+    )
     v.add_argument("--quiet", action="store_true", help="no progress bar")
     v.add_argument(
         "--trust-model",
@@ -292,16 +336,15 @@ def _seeds(args) -> tuple[int, int, dict]:
     if sset is not None:
         n = args.episodes or (DEFAULT_MATCHES if sset.named else sset.size)
         if n > sset.size:
-            raise UsageError(f"--episodes {n} is more than the {sset.size} seeds of "
-                             f"--seed-set {sset.name}")  # fmt: skip
+            raise UsageError(
+                f"--episodes {n} is more than the {sset.size} seeds of --seed-set {sset.name}"
+            )
         return sset.first, n, sset.describe(n)
     seed, n = args.seed or 0, args.episodes or DEFAULT_MATCHES
     if seed + n - 1 > SEED_MAX:
-        raise UsageError(f"--seed {seed} with --episodes {n} goes past the last seed "
-                         f"{SEED_MAX}")  # fmt: skip
+        raise UsageError(f"--seed {seed} with --episodes {n} goes past the last seed {SEED_MAX}")
     text = f"--seed {seed}: seeds {seed:,} to {seed + n - 1:,}"
-    return seed, n, {"name": None, "first": seed, "last": seed + n - 1, "count": n,
-                     "text": text}  # fmt: skip
+    return seed, n, {"name": None, "first": seed, "last": seed + n - 1, "count": n, "text": text}
 
 
 def cmd_versus(args) -> int:
@@ -313,9 +356,18 @@ def cmd_versus(args) -> int:
     except (ValueError, TypeError, ImportError) as e:
         print(f"iarc-gym versus: error: {e}", file=sys.stderr)
         return 2
-    results = run_versus(args.blue, args.red, n, seed=seed, parallel=args.parallel,
-                         rules=args.rules, uav_model=args.uav_model, progress=not args.quiet,
-                         trust=args.trust_model, on_fault=args.on_fault)  # fmt: skip
+    results = run_versus(
+        args.blue,
+        args.red,
+        n,
+        seed=seed,
+        parallel=args.parallel,
+        rules=args.rules,
+        uav_model=args.uav_model,
+        progress=not args.quiet,
+        trust=args.trust_model,
+        on_fault=args.on_fault,
+    )
     summary = summarize(results)
     summary["seeds"] = described
     print(format_summary(args.blue, args.red, summary))

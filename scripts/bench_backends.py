@@ -85,10 +85,12 @@ def _startup(workers: list[int], repeat: int) -> None:
                 took[name].append((t1 - t0, t2 - t1, time.perf_counter() - t2))
         for name, runs in took.items():
             start_s, tasks_s, stop_s = (statistics.median(x) for x in zip(*runs, strict=True))
-            print(f"{name:8s} workers {w:3d}: start {start_s:5.2f} s, first tasks "
-                  f"{tasks_s:5.2f} s, stop {stop_s:5.2f} s, in all "
-                  f"{statistics.median(sum(r) for r in runs):5.2f} s "
-                  f"(median of {repeat})")  # fmt: skip
+            print(
+                f"{name:8s} workers {w:3d}: start {start_s:5.2f} s, first tasks "
+                f"{tasks_s:5.2f} s, stop {stop_s:5.2f} s, in all "
+                f"{statistics.median(sum(r) for r in runs):5.2f} s "
+                f"(median of {repeat})"
+            )
 
 
 def main() -> None:
@@ -124,9 +126,11 @@ def main() -> None:
     chunks = plan_chunks([args.policy], seed_set("dev", args.episodes), args.chunk_size)
     job(args.policy, list(chunks[0].seeds[:1]))  # compile (cached) before timing
     what = "no-op job" if args.noop else f"{args.env}, {args.policy}"
-    print(f"{what}: {args.episodes} episodes in {len(chunks)} chunks of "
-          f"{args.chunk_size}; {os.cpu_count()} CPUs, load average "
-          f"{os.getloadavg()[0]:.1f}")  # fmt: skip
+    print(
+        f"{what}: {args.episodes} episodes in {len(chunks)} chunks of "
+        f"{args.chunk_size}; {os.cpu_count()} CPUs, load average "
+        f"{os.getloadavg()[0]:.1f}"
+    )
     runs = [(b, w) for b in backends for w in ([None] if b == "serial" else workers)]
     reference, rounds = None, []  # rounds: {(backend, workers): wall time, s}
     for r in range(args.repeat):  # rounds of every run, so that a drift in speed hits all
@@ -136,8 +140,10 @@ def main() -> None:
             ray = connect_ray(w, None)[0] if backend == RUNNING else None
             kw = dict(backend="ray") if ray else dict(backend=backend, workers=w)
             t0 = time.perf_counter()
-            out = sorted(((c.first_index, rows) for c, rows in
-                          run_chunks(job, chunks, **kw)), key=lambda x: x[0])  # fmt: skip
+            out = sorted(
+                ((c.first_index, rows) for c, rows in run_chunks(job, chunks, **kw)),
+                key=lambda x: x[0],
+            )
             timed[backend, w] = time.perf_counter() - t0
             if ray:
                 disconnect_ray(ray)
@@ -154,9 +160,11 @@ def main() -> None:
         best = walls[backend, w]
         base = walls.get(("serial", None))
         speed = f", x{base / best:.2f} serial" if base else ""
-        print(f"{backend:11s} workers {w or 1:3d}: {best:8.2f} s, "
-              f"{args.episodes / best:8.1f} episodes/s, {len(chunks) / best:8.1f} "
-              f"chunks/s{speed}")  # fmt: skip
+        print(
+            f"{backend:11s} workers {w or 1:3d}: {best:8.2f} s, "
+            f"{args.episodes / best:8.1f} episodes/s, {len(chunks) / best:8.1f} "
+            f"chunks/s{speed}"
+        )
     for w in workers:
         for ray_backend in ("ray", RUNNING):
             if (ray_backend, w) in walls and ("processes", w) in walls:
@@ -164,11 +172,15 @@ def main() -> None:
                 paired = sorted(t[ray_backend, w] / t["processes", w] for t in rounds)
                 spread = ""
                 if len(rounds) > 1:
-                    spread = (f"; round by round {100 * (statistics.median(paired) - 1):+.1f}% "
-                              f"(median; {100 * (paired[0] - 1):+.1f}% to "
-                              f"{100 * (paired[-1] - 1):+.1f}%)")  # fmt: skip
-                print(f"{ray_backend} / processes wall time, {w} workers: {ratio:.3f} "
-                      f"({100 * (ratio - 1):+.1f}%, best against best){spread}")  # fmt: skip
+                    spread = (
+                        f"; round by round {100 * (statistics.median(paired) - 1):+.1f}% "
+                        f"(median; {100 * (paired[0] - 1):+.1f}% to "
+                        f"{100 * (paired[-1] - 1):+.1f}%)"
+                    )
+                print(
+                    f"{ray_backend} / processes wall time, {w} workers: {ratio:.3f} "
+                    f"({100 * (ratio - 1):+.1f}%, best against best){spread}"
+                )
     print("every run gave the serial rows")
 
 

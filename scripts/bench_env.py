@@ -85,8 +85,9 @@ def case_vector(args) -> dict:
 
     import iarc_gym  # noqa: F401
 
-    venv = gym.make_vec(ENV_ID, num_envs=args.n, vectorization_mode="vector_entry_point",
-                        uav_model=args.uav_model)  # fmt: skip
+    venv = gym.make_vec(
+        ENV_ID, num_envs=args.n, vectorization_mode="vector_entry_point", uav_model=args.uav_model
+    )
     venv.reset(seed=0)
     bank = np.random.default_rng(0).uniform(-1, 1, (16, args.n, 3)).astype(np.float32)
     for i in range(20):
@@ -187,8 +188,9 @@ def case_vmas(args) -> dict:
     import vmas
 
     torch.set_num_threads(os.cpu_count() or 1)
-    env = vmas.make_env("simple_tag", num_envs=args.n, device="cpu", continuous_actions=True,
-                        seed=0)  # fmt: skip
+    env = vmas.make_env(
+        "simple_tag", num_envs=args.n, device="cpu", continuous_actions=True, seed=0
+    )
     env.reset()
 
     def step(i):
@@ -199,9 +201,15 @@ def case_vmas(args) -> dict:
     return {"steps_per_s": n * args.n / el, "rss_mb": _rss_mb()}
 
 
-CASES = {"single": case_single, "vector": case_vector, "matches": case_matches,
-         "tick": case_tick, "cartpole": case_cartpole,
-         "mpe2": case_mpe2, "vmas": case_vmas}  # fmt: skip
+CASES = {
+    "single": case_single,
+    "vector": case_vector,
+    "matches": case_matches,
+    "tick": case_tick,
+    "cartpole": case_cartpole,
+    "mpe2": case_mpe2,
+    "vmas": case_vmas,
+}
 
 
 def run_case(case: str, seconds: float, n: int = 1, uav_model: str = "kinematic"):
@@ -220,10 +228,21 @@ def run_case(case: str, seconds: float, n: int = 1, uav_model: str = "kinematic"
 REPEAT = 1
 
 
-def _run_once(case: str, seconds: float, n: int = 1, uav_model: str = "kinematic",
-              env: dict | None = None):  # fmt: skip
-    cmd = [sys.executable, __file__, "--case", case, "--n", str(n), "--seconds", str(seconds),
-           "--uav-model", uav_model]  # fmt: skip
+def _run_once(
+    case: str, seconds: float, n: int = 1, uav_model: str = "kinematic", env: dict | None = None
+):
+    cmd = [
+        sys.executable,
+        __file__,
+        "--case",
+        case,
+        "--n",
+        str(n),
+        "--seconds",
+        str(seconds),
+        "--uav-model",
+        uav_model,
+    ]
     res = subprocess.run(cmd, capture_output=True, text=True, env=env)
     if res.returncode != 0:
         tail = res.stderr.strip().splitlines()[-1:] or ["?"]
@@ -245,14 +264,18 @@ def busy_rows(args) -> dict:
     """The vector env of :data:`BUSY_WORLDS` worlds (a parallel kernel) while a busy loop
     runs on every core, its threads waiting actively (``OMP_WAIT_POLICY=ACTIVE``) and as
     the package has them wait (passively: ``iarc_gym._jit``)."""
-    loops = [subprocess.Popen([sys.executable, "-c", "while True: pass"])
-             for _ in range(os.cpu_count() or 1)]  # fmt: skip
+    loops = [
+        subprocess.Popen([sys.executable, "-c", "while True: pass"])
+        for _ in range(os.cpu_count() or 1)
+    ]
     try:
         out = {}
         for policy in ("ACTIVE", "PASSIVE"):
             env = dict(os.environ, OMP_WAIT_POLICY=policy)
-            runs = [_run_once("vector", args.seconds, BUSY_WORLDS, args.uav_model, env)
-                    for _ in range(REPEAT)]  # fmt: skip
+            runs = [
+                _run_once("vector", args.seconds, BUSY_WORLDS, args.uav_model, env)
+                for _ in range(REPEAT)
+            ]
             ok = sorted((r for r in runs if "error" not in r), key=lambda r: r["steps_per_s"])
             row = dict(ok[len(ok) // 2], runs=[r["steps_per_s"] for r in ok]) if ok else runs[0]
             out[f"vector env, {BUSY_WORLDS} worlds, busy cores, {policy.lower()} wait"] = row
@@ -266,9 +289,11 @@ def busy_rows(args) -> dict:
 def speed_mode(args) -> None:
     global REPEAT
     REPEAT = args.repeat
-    print(f"Mission7a-v0 speed ({os.cpu_count()} cores, uav_model={args.uav_model}, "
-          f"random actions, {args.seconds:g} s per row, median of {REPEAT}; load average "
-          f"{' '.join(f'{x:.2f}' for x in os.getloadavg())})")  # fmt: skip
+    print(
+        f"Mission7a-v0 speed ({os.cpu_count()} cores, uav_model={args.uav_model}, "
+        f"random actions, {args.seconds:g} s per row, median of {REPEAT}; load average "
+        f"{' '.join(f'{x:.2f}' for x in os.getloadavg())})"
+    )
     rows = []
     single = run_case("single", args.seconds, 1, args.uav_model)
     rows.append(("gym.make single env", single))
@@ -300,8 +325,10 @@ def speed_mode(args) -> None:
         for n in args.worlds:
             vmas[n] = run_case("vmas", args.seconds, n)
             rows.append((f"anchor: VMAS simple_tag CPU, {n} worlds", vmas[n]))
-    print(f"{'case':42s} {'steps/s':>14s} {'peak RSS MB':>12s} {'after warm-up MB':>17s}"
-          f"  {'range' if REPEAT > 1 else ''}")  # fmt: skip
+    print(
+        f"{'case':42s} {'steps/s':>14s} {'peak RSS MB':>12s} {'after warm-up MB':>17s}"
+        f"  {'range' if REPEAT > 1 else ''}"
+    )
     for name, r in rows:
         if "error" in r:
             print(f"{name:42s} {'error: ' + r['error'][:60]}")
@@ -310,8 +337,10 @@ def speed_mode(args) -> None:
         spread = ""
         if len(r.get("runs", ())) > 1:
             spread = f"  {min(r['runs']):,.0f} - {max(r['runs']):,.0f}"
-        print(f"{name:42s} {r['steps_per_s']:14,.0f} {r['rss_mb']:12.0f} "
-              f"{'' if base is None else f'{base:.0f}':>17s}{spread}")  # fmt: skip
+        print(
+            f"{name:42s} {r['steps_per_s']:14,.0f} {r['rss_mb']:12.0f} "
+            f"{'' if base is None else f'{base:.0f}':>17s}{spread}"
+        )
 
     def ratio(a, b):
         if "steps_per_s" in a and "steps_per_s" in b:
@@ -320,20 +349,27 @@ def speed_mode(args) -> None:
 
     print("\nratios (same run)")
     if "mpe2" in anchors:
-        print(f"  single env / mpe2 simple_tag:          {ratio(single, anchors['mpe2']):8.1f}x"
-              "  (target >= 25x)")  # fmt: skip
-    print(f"  single env / CartPole-v1:              {ratio(single, anchors['cartpole']):8.2f}x"
-          "  (target >= 0.5)")  # fmt: skip
+        print(
+            f"  single env / mpe2 simple_tag:          {ratio(single, anchors['mpe2']):8.1f}x"
+            "  (target >= 25x)"
+        )
+    print(
+        f"  single env / CartPole-v1:              {ratio(single, anchors['cartpole']):8.2f}x"
+        "  (target >= 0.5)"
+    )
     for n in args.worlds:
         if n in vmas:
             print(f"  vector {n:5d} / VMAS simple_tag {n:5d}:  {ratio(vec[n], vmas[n]):8.1f}x")
     if busy:
         a, p = busy.values()
-        print(f"  busy cores, {BUSY_WORLDS} worlds: passive / active wait: {ratio(p, a):8.1f}x"
-              "  (the default against OpenMP's)")  # fmt: skip
+        print(
+            f"  busy cores, {BUSY_WORLDS} worlds: passive / active wait: {ratio(p, a):8.1f}x"
+            "  (the default against OpenMP's)"
+        )
     top = max(args.worlds)
-    print(f"  vector {top} / bare tick {top}:        {ratio(vec[top], tick):8.2f}x"
-          "  (target >= 0.6)")  # fmt: skip
+    print(
+        f"  vector {top} / bare tick {top}:        {ratio(vec[top], tick):8.2f}x  (target >= 0.6)"
+    )
     if 4096 in vec and "steps_per_s" in vec[4096]:
         print(
             f"  vector 4096: {vec[4096]['steps_per_s']:,.0f} env-steps/s in "
@@ -371,15 +407,21 @@ def exits_mode(args) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--exits", action="store_true", help="exits mode")
-    ap.add_argument("--busy", action="store_true",
-                    help=f"add the rows of {BUSY_WORLDS} worlds beside a busy loop on every "
-                    "core, the threads waiting actively and passively")  # fmt: skip
+    ap.add_argument(
+        "--busy",
+        action="store_true",
+        help=f"add the rows of {BUSY_WORLDS} worlds beside a busy loop on every "
+        "core, the threads waiting actively and passively",
+    )
     ap.add_argument("--seeds", type=int, default=200, help="worlds per preset (exits mode)")
     ap.add_argument("--seconds", type=float, default=4.0, help="time per speed row")
     ap.add_argument("--worlds", type=int, nargs="+", default=[1, 64, 1024, 4096])
     ap.add_argument("--uav-model", default="kinematic")
-    ap.add_argument("--no-other-model", action="store_true",
-                    help="skip the rows of the other UAV model (x8 or kinematic)")  # fmt: skip
+    ap.add_argument(
+        "--no-other-model",
+        action="store_true",
+        help="skip the rows of the other UAV model (x8 or kinematic)",
+    )
     ap.add_argument("--repeat", type=int, default=1, help="runs per row (median and range)")
     ap.add_argument("--quiet", action="store_true")
     ap.add_argument("--case", choices=sorted(CASES), help=argparse.SUPPRESS)

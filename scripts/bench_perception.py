@@ -171,8 +171,15 @@ def bench_track(args, rules) -> dict:
         print("\nTracking: needs motmetrics (pip install motmetrics); skipped")
         return {}
     out = {}
-    metrics = ["mota", "motp", "idf1", "num_switches", "num_objects", "num_misses",
-               "num_false_positives"]  # fmt: skip
+    metrics = [
+        "mota",
+        "motp",
+        "idf1",
+        "num_switches",
+        "num_objects",
+        "num_misses",
+        "num_false_positives",
+    ]
     for label, degr in (("clean", None), ("noise2+blur2", {"noise": 2, "motion_blur": 2})):
         accs = {v: mm.MOTAccumulator(auto_id=True) for v in ("centre", "whole")}
         sq: dict[str, list[float]] = {v: [] for v in accs}
@@ -196,8 +203,10 @@ def bench_track(args, rules) -> dict:
                 h_whole, h_centre = target_visibility(
                     ob.camera, frame.pose, ts.pos, ts.confirmed, rules
                 )
-                for view, gmask, hmask in (("centre", g_centre, h_centre),
-                                           ("whole", g_whole, h_whole)):  # fmt: skip
+                for view, gmask, hmask in (
+                    ("centre", g_centre, h_centre),
+                    ("whole", g_whole, h_whole),
+                ):
                     gi, hi = np.flatnonzero(gmask), np.flatnonzero(hmask)
                     g, h = ws["target_pos"][gi], ts.pos[hi]
                     d = np.hypot(g[:, None, 0] - h[None, :, 0], g[:, None, 1] - h[None, :, 1])
@@ -215,16 +224,22 @@ def bench_track(args, rules) -> dict:
             row = {k: float(sm[k].iloc[0]) for k in sm.columns}
             row["rmse"] = float(math.sqrt(np.mean(sq[view]))) if sq[view] else math.nan
             out[f"{label}/{view}"] = row
-    print(f"\nTracking in Mission7a-v0 ({args.seeds} seeds x {args.track_steps} steps at 10 Hz, "
-          "circle r 2.5 m at 2.5 m; world frame, 0.3 m gate). Objects: targets whose centre "
-          "is in the image (centre) or which are wholly in it (whole); hypotheses: confirmed "
-          "tracks predicted there by the same rule.")  # fmt: skip
-    print(f"{'condition':>20} {'objects':>8} {'MOTA':>7} {'MOTP m':>7} {'IDF1':>6} {'IDsw':>5} "
-          f"{'miss':>5} {'FP':>5} {'RMSE m':>7}")  # fmt: skip
+    print(
+        f"\nTracking in Mission7a-v0 ({args.seeds} seeds x {args.track_steps} steps at 10 Hz, "
+        "circle r 2.5 m at 2.5 m; world frame, 0.3 m gate). Objects: targets whose centre "
+        "is in the image (centre) or which are wholly in it (whole); hypotheses: confirmed "
+        "tracks predicted there by the same rule."
+    )
+    print(
+        f"{'condition':>20} {'objects':>8} {'MOTA':>7} {'MOTP m':>7} {'IDF1':>6} {'IDsw':>5} "
+        f"{'miss':>5} {'FP':>5} {'RMSE m':>7}"
+    )
     for label, r in out.items():
-        print(f"{label:>20} {int(r['num_objects']):8d} {r['mota']:7.3f} {r['motp']:7.4f} "
-              f"{r['idf1']:6.3f} {int(r['num_switches']):5d} {int(r['num_misses']):5d} "
-              f"{int(r['num_false_positives']):5d} {r['rmse']:7.4f}")  # fmt: skip
+        print(
+            f"{label:>20} {int(r['num_objects']):8d} {r['mota']:7.3f} {r['motp']:7.4f} "
+            f"{r['idf1']:6.3f} {int(r['num_switches']):5d} {int(r['num_misses']):5d} "
+            f"{int(r['num_false_positives']):5d} {r['rmse']:7.4f}"
+        )
     return out
 
 
@@ -261,10 +276,12 @@ def bench_speed(args, rules) -> dict:
             t_r, t_d, t_t = t_r + t1 - t0, t_d + t2 - t1, t_t + t3 - t2
         n = args.speed_frames
         fps = n / (t_r + t_d + t_t)
-        out[z] = dict(render_ms=1e3 * t_r / n, detect_ms=1e3 * t_d / n, track_ms=1e3 * t_t / n,
-                      fps=fps)  # fmt: skip
-        print(f"{z:10.1f} {1e3 * t_r / n:10.2f} {1e3 * t_d / n:10.2f} {1e3 * t_t / n:9.3f} "
-              f"{fps:7.0f}")  # fmt: skip
+        out[z] = dict(
+            render_ms=1e3 * t_r / n, detect_ms=1e3 * t_d / n, track_ms=1e3 * t_t / n, fps=fps
+        )
+        print(
+            f"{z:10.1f} {1e3 * t_r / n:10.2f} {1e3 * t_d / n:10.2f} {1e3 * t_t / n:9.3f} {fps:7.0f}"
+        )
     return out
 
 
@@ -278,10 +295,14 @@ def bench_score(args, rules) -> dict:
     names = agents.names()
     policies = (["pfpn"] if "pfpn" in names else []) + ["greedy_touch"]
     out = {}
-    print(f"\nMission 7a score, ground truth against perception ({args.seeds} seeds, "
-          f"{args.score_steps} steps at 10 Hz)")  # fmt: skip
-    print(f"{'policy':>13} {'observation':>12} {'score':>9} {'herded':>7} {'lost':>5} "
-          f"{'faults':>7} {'steps/s':>8}")  # fmt: skip
+    print(
+        f"\nMission 7a score, ground truth against perception ({args.seeds} seeds, "
+        f"{args.score_steps} steps at 10 Hz)"
+    )
+    print(
+        f"{'policy':>13} {'observation':>12} {'score':>9} {'herded':>7} {'lost':>5} "
+        f"{'faults':>7} {'steps/s':>8}"
+    )
     for policy in policies:
         for mode in ("truth", "perception"):
             res = []
@@ -301,15 +322,21 @@ def bench_score(args, rules) -> dict:
             out[f"{policy}/{mode}"] = dict(
                 score=r[0], herded=r[1], lost=r[2], faults=r[3], runs=res
             )
-            print(f"{policy:>13} {mode:>12} {r[0]:9.1f} {r[1]:7.2f} {r[2]:5.2f} {r[3]:7.2f} "
-                  f"{sps:8.0f}")  # fmt: skip
+            print(
+                f"{policy:>13} {mode:>12} {r[0]:9.1f} {r[1]:7.2f} {r[2]:5.2f} {r[3]:7.2f} "
+                f"{sps:8.0f}"
+            )
     return out
 
 
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--only", nargs="*", default=["detect", "track", "speed", "score"],
-                    choices=["detect", "track", "speed", "score"])  # fmt: skip
+    ap.add_argument(
+        "--only",
+        nargs="*",
+        default=["detect", "track", "speed", "score"],
+        choices=["detect", "track", "speed", "score"],
+    )
     ap.add_argument("--frames", type=int, default=40, help="detection scenes per altitude")
     ap.add_argument("--det-gate", type=float, default=0.1, help="detection match gate, m")
     ap.add_argument("--seeds", type=int, default=3)
@@ -326,8 +353,12 @@ def main(argv=None) -> dict:
     rules = get_rules("firmware")
     res = {}
     for name in args.only:
-        res[name] = {"detect": bench_detect, "track": bench_track, "speed": bench_speed,
-                     "score": bench_score}[name](args, rules)  # fmt: skip
+        res[name] = {
+            "detect": bench_detect,
+            "track": bench_track,
+            "speed": bench_speed,
+            "score": bench_score,
+        }[name](args, rules)
     if args.json:
         with open(args.json, "w") as f:
             json.dump(res, f, indent=1, default=str)

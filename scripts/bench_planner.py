@@ -70,8 +70,7 @@ def _lookahead(calls: int) -> np.ndarray:
     from iarc_gym.planning import LookaheadParams
 
     env = gym.make(ENV_ID)
-    pol = agents.make("planner_lookahead", env, params=LookaheadParams(horizon=20.0,
-                                                                       spread=True))  # fmt: skip
+    pol = agents.make("planner_lookahead", env, params=LookaheadParams(horizon=20.0, spread=True))
     obs, _ = env.reset(seed=0)
     out = np.empty(calls)
     for i in range(-30, calls):
@@ -113,8 +112,12 @@ def bench(repeat: int) -> None:
             add(f"batch 1 {form} median us/call", 1e6 * float(np.median(t)))
             add(f"batch 1 {form} p99 us/call", 1e6 * float(np.quantile(t, 0.99)))
         for n, (venv, seen) in big.items():
-            for form, threshold in (("kernel", None), ("kernel serial", 1 << 62),
-                                    ("kernel parallel", 1), ("reference", None)):  # fmt: skip
+            for form, threshold in (
+                ("kernel", None),
+                ("kernel serial", 1 << 62),
+                ("kernel parallel", 1),
+                ("reference", None),
+            ):
                 pol = _planners(venv, threshold)
                 fn = pol.reference_command if form == "reference" else pol.command
                 fn(seen[0])
@@ -148,11 +151,14 @@ def bench(repeat: int) -> None:
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=arg_count(100), default=1,
-                    help="runs of every row (median and range)")  # fmt: skip
+    ap.add_argument(
+        "--repeat", type=arg_count(100), default=1, help="runs of every row (median and range)"
+    )
     args = ap.parse_args(argv)
-    print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}; "
-          f"{os.cpu_count()} CPUs")  # fmt: skip
+    print(
+        f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}; "
+        f"{os.cpu_count()} CPUs"
+    )
     bench(args.repeat)
     print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 

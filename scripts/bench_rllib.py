@@ -44,8 +44,9 @@ def main() -> None:
     runners = [int(r) for r in args.runners.split(",")]
     print(f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f}")
     for n in sizes:
-        v = gym.make_vec("iarc_gym/Mission7a-v0", num_envs=n,
-                         vectorization_mode="vector_entry_point")  # fmt: skip
+        v = gym.make_vec(
+            "iarc_gym/Mission7a-v0", num_envs=n, vectorization_mode="vector_entry_point"
+        )
         rng = np.random.default_rng(0)
         k = max(1, args.steps // n)
         for what in ("zero", "random"):
@@ -66,8 +67,10 @@ def main() -> None:
         local.sample(num_timesteps=n * 4)  # warm-up
         t0 = time.perf_counter()
         steps = sum(len(e) for e in local.sample(num_timesteps=args.steps))
-        print(f"RLlib PPO sampling, {n:4d} worlds, the driver's runner: "
-              f"{steps / (time.perf_counter() - t0):9.0f} env-steps/s")  # fmt: skip
+        print(
+            f"RLlib PPO sampling, {n:4d} worlds, the driver's runner: "
+            f"{steps / (time.perf_counter() - t0):9.0f} env-steps/s"
+        )
         local.stop()
     remote = ray.remote(num_cpus=1)(SingleAgentEnvRunner)
     for n in sizes:
@@ -79,8 +82,9 @@ def main() -> None:
             got = ray.get([x.sample.remote(num_timesteps=args.steps) for x in actors])
             wall = time.perf_counter() - t0
             steps = sum(len(e) for eps in got for e in eps)
-            print(f"RLlib PPO sampling, {n:4d} worlds x {r} runners: {steps / wall:9.0f} "
-                  "env-steps/s")  # fmt: skip
+            print(
+                f"RLlib PPO sampling, {n:4d} worlds x {r} runners: {steps / wall:9.0f} env-steps/s"
+            )
             for x in actors:
                 ray.kill(x)
     for n in sizes:

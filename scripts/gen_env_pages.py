@@ -235,12 +235,14 @@ def _describe(env_id: str):
         rows = [
             ("agents", ", ".join(f"`{a}`" for a in env.possible_agents)),
             (f"action space (each; `{agent}`)", f"`{space_text(env.action_space(agent))}`"),
-            (f"observation space (each; `{agent}`)",
-             f"`{space_text(env.observation_space(agent))}`"),
+            (
+                f"observation space (each; `{agent}`)",
+                f"`{space_text(env.observation_space(agent))}`",
+            ),
             ("state space", f"`{space_text(env.state_space)}`"),
             ("import", f"`from iarc_gym.multiagent import {env_id}`"),
             ("API", "PettingZoo `parallel_env()`; `env()` is the AEC form"),
-        ]  # fmt: skip
+        ]
         return type(env), env, mod.__doc__, rows, _example_pz(env_id), {}, type(env.core)
     import gymnasium as gym
 
@@ -279,53 +281,88 @@ def render_page(env_id: str) -> EnvPage:
         out += [f"![{env_id}, flown by a policy](../{ASSETS}/{gif.name})", ""]
         caption = gif.with_suffix(".txt")
         if caption.exists():
-            out += [f"*{caption.read_text().strip()} The colours: "
-                    "[Rendering and legend](../rendering.md).*", ""]  # fmt: skip
+            out += [
+                f"*{caption.read_text().strip()} The colours: "
+                "[Rendering and legend](../rendering.md).*",
+                "",
+            ]
     elif draws:
         out += ["*No animation yet: `python scripts/render_env_gifs.py` renders it.*", ""]
     else:
-        out += ['*This env draws nothing (it has no `render_mode="rgb_array"`), so it has no '
-                "animation; `world_state()` gives its state.*", ""]  # fmt: skip
+        out += [
+            '*This env draws nothing (it has no `render_mode="rgb_array"`), so it has no '
+            "animation; `world_state()` gives its state.*",
+            "",
+        ]
     out += ["| | |", "| --- | --- |"]
     out += [f"| {k} | {v} |" for k, v in rows]
-    out += ["", "## Quick example", "",
-            "Run by the documentation build: a failing example fails it.", "",
-            "```python", example.rstrip(), "```", ""]  # fmt: skip
+    out += [
+        "",
+        "## Quick example",
+        "",
+        "Run by the documentation build: a failing example fails it.",
+        "",
+        "```python",
+        example.rstrip(),
+        "```",
+        "",
+    ]
     if layout is not None:
-        out += ["## Observation layout", "",
-                f"{layout.size} values, in this order (`env.unwrapped.layout`, "
-                "`iarc_gym.layout.ObsLayout`; `layout.value(obs, name)` reads a field in "
-                "SI units: the value times its scale).", "",
-                layout.table(), ""]  # fmt: skip
-    out += ["## Keyword arguments", "",
-            f"From the signature of `{cls.__module__}.{cls.__name__}`"
-            + (f" and of `{forwarded.__name__}`, which takes the others" if forwarded else "")
-            + "; an unknown keyword is a `TypeError` that lists the valid ones.", "",
-            arguments_table(cls, registered, forwarded), ""]  # fmt: skip
+        out += [
+            "## Observation layout",
+            "",
+            f"{layout.size} values, in this order (`env.unwrapped.layout`, "
+            "`iarc_gym.layout.ObsLayout`; `layout.value(obs, name)` reads a field in "
+            "SI units: the value times its scale).",
+            "",
+            layout.table(),
+            "",
+        ]
+    out += [
+        "## Keyword arguments",
+        "",
+        f"From the signature of `{cls.__module__}.{cls.__name__}`"
+        + (f" and of `{forwarded.__name__}`, which takes the others" if forwarded else "")
+        + "; an unknown keyword is a `TypeError` that lists the valid ones.",
+        "",
+        arguments_table(cls, registered, forwarded),
+        "",
+    ]
     section = reward_section(env_id)
     out += ["## Reward terms", ""]
     if section is None:
-        out += ["[docs/rewards.md](../rewards.md) has no section of its own for this id; "
-                "the class docstring's *Rewards* below gives them.", ""]  # fmt: skip
+        out += [
+            "[docs/rewards.md](../rewards.md) has no section of its own for this id; "
+            "the class docstring's *Rewards* below gives them.",
+            "",
+        ]
     else:
         heading, body = section
         body = re.sub(r"^(#+) ", lambda m: "#" + m.group(1) + " ", body, flags=re.M)
-        out += [f"From [docs/rewards.md, \"{heading}\"](../rewards.md#{_anchor(heading)}):",
-                "", link_docs(body, "../"), ""]  # fmt: skip
+        out += [
+            f'From [docs/rewards.md, "{heading}"](../rewards.md#{_anchor(heading)}):',
+            "",
+            link_docs(body, "../"),
+            "",
+        ]
     owner = cls.__module__ if env_id in PETTINGZOO_IDS else f"{cls.__module__}.{cls.__name__}"
-    out += ["## Specification", "", f"The docstring of `{owner}`.", "",
-            docstring_markdown(doc), ""]  # fmt: skip
+    out += ["## Specification", "", f"The docstring of `{owner}`.", "", docstring_markdown(doc), ""]
     return EnvPage(env_id, slug(env_id), "\n".join(out), example)
 
 
 def overview_page(pages: list[EnvPage]) -> str:
     """envs/index.md: every id with its summary line."""
-    out = ["# Environments", "",
-           "One page per registered id, generated from the code by "
-           "`scripts/gen_env_pages.py` at every build (an id registered in "
-           "`iarc_gym/__init__.py` gets its page with nothing else to write). "
-           "The colours of the animations: [the legend](../rendering.md).", "",
-           "| id | summary |", "| --- | --- |"]  # fmt: skip
+    out = [
+        "# Environments",
+        "",
+        "One page per registered id, generated from the code by "
+        "`scripts/gen_env_pages.py` at every build (an id registered in "
+        "`iarc_gym/__init__.py` gets its page with nothing else to write). "
+        "The colours of the animations: [the legend](../rendering.md).",
+        "",
+        "| id | summary |",
+        "| --- | --- |",
+    ]
     for p in pages:
         summary = p.markdown.split("\n")[2].replace("|", "\\|")
         out.append(f"| [`{p.env_id}`]({p.slug}.md) | {summary} |")

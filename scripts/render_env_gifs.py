@@ -108,8 +108,14 @@ def write_gif(frames: list[np.ndarray], path: Path, fps: int = 10) -> int:
     ims = [Image.fromarray(f) for f in frames]
     palette = ims[len(ims) // 2].quantize(colors=64, method=Image.Quantize.MEDIANCUT)
     pal = [im.quantize(palette=palette, dither=Image.Dither.NONE) for im in ims]
-    pal[0].save(path, save_all=True, append_images=pal[1:], duration=round(1000 / fps),
-                loop=0, optimize=True)  # fmt: skip
+    pal[0].save(
+        path,
+        save_all=True,
+        append_images=pal[1:],
+        duration=round(1000 / fps),
+        loop=0,
+        optimize=True,
+    )
     return path.stat().st_size
 
 

@@ -43,8 +43,10 @@ TOLERANCE_NOTE = (
 
 def command(steps: int, seed: int, n_envs: int = 16) -> str:
     """The training command of the recipe, for ``seed``."""
-    return (f"iarc-gym train --algo ppo --env {ENV} --steps {steps} --n-envs {n_envs} "
-            f"--seed {seed} --out runs/retrain_s{seed}")  # fmt: skip
+    return (
+        f"iarc-gym train --algo ppo --env {ENV} --steps {steps} --n-envs {n_envs} "
+        f"--seed {seed} --out runs/retrain_s{seed}"
+    )
 
 
 def pooled(per: list[np.ndarray], rng) -> tuple[float, list[float]]:
@@ -53,8 +55,9 @@ def pooled(per: list[np.ndarray], rng) -> tuple[float, list[float]]:
     boots = []
     for _ in range(2000):
         pick = rng.integers(0, len(per), len(per))
-        boots.append(np.mean([per[i][rng.integers(0, len(per[i]), len(per[i]))].mean()
-                              for i in pick]))  # fmt: skip
+        boots.append(
+            np.mean([per[i][rng.integers(0, len(per[i]), len(per[i]))].mean() for i in pick])
+        )
     lo, hi = np.percentile(boots, [2.5, 97.5])
     return float(np.mean([x.mean() for x in per])), [float(lo), float(hi)]
 
@@ -82,13 +85,19 @@ def main(argv=None) -> int:
         if cli(argv) != 0:
             raise SystemExit(f"training seed {seed} failed")
         card = json.loads((out / "card.json").read_text())
-        rows = mission7a_episodes(policy=str(out / "model.zip"), seeds=eval_seeds, trust=True,
-                                  env_id=ENV)  # fmt: skip
+        rows = mission7a_episodes(
+            policy=str(out / "model.zip"), seeds=eval_seeds, trust=True, env_id=ENV
+        )
         herded = np.array([r.herded for r in rows], float)
-        runs.append({"seed": seed, "wall_time_s": card["wall_time_s"],
-                     "load_average_before": round(load, 2),
-                     "herded": float(herded.mean()),
-                     "parameters_sha256": card["parameters_sha256"]})  # fmt: skip
+        runs.append(
+            {
+                "seed": seed,
+                "wall_time_s": card["wall_time_s"],
+                "load_average_before": round(load, 2),
+                "herded": float(herded.mean()),
+                "parameters_sha256": card["parameters_sha256"],
+            }
+        )
         print(json.dumps(runs[-1]), flush=True)
         per.append(herded)
     mean, ci = pooled(per, np.random.default_rng(0))

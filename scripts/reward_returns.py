@@ -39,8 +39,9 @@ def _crash(env_id, venv, n):
 
         def into_obstacle(obs):
             rel = lay.value(obs, "obstacle_rel")
-            d = np.where(lay.slice(obs, "obstacle_valid") > 0.5,
-                         np.linalg.norm(rel, axis=-1), np.inf)  # fmt: skip
+            d = np.where(
+                lay.slice(obs, "obstacle_valid") > 0.5, np.linalg.norm(rel, axis=-1), np.inf
+            )
             j = np.argmin(d, axis=1)
             r = rel[np.arange(len(obs)), j]
             a = np.zeros((len(obs), 3), np.float32)
@@ -78,8 +79,7 @@ def returns(env_id: str, n: int, **kwargs) -> dict[str, float]:
     """{policy: mean undiscounted return} over n development seeds."""
     out = {}
     for name in ("crash", "hover", "random", "competent"):
-        venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point",
-                            **kwargs)  # fmt: skip
+        venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kwargs)
         obs, _ = venv.reset(seed=list(range(SEED0, SEED0 + n)))
         pol = _policy(name, env_id, venv, n)
         ret, done = np.zeros(n), np.zeros(n, bool)
@@ -93,11 +93,14 @@ def returns(env_id: str, n: int, **kwargs) -> dict[str, float]:
 
 
 MODES = {
-    "iarc_gym/Mission7a-v0": {"default": {}, "shaping=False": {"shaping": False},
-                              "shaping=True": {"shaping": True}},
+    "iarc_gym/Mission7a-v0": {
+        "default": {},
+        "shaping=False": {"shaping": False},
+        "shaping=True": {"shaping": True},
+    },
     "iarc_gym/X8Velocity-v0": {"default": {}},
     "iarc_gym/Intercept-v0": {"default": {}},
-}  # fmt: skip
+}
 
 
 def main(argv=None) -> int:

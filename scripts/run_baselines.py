@@ -50,19 +50,43 @@ def run(argv: list[str] | None = None) -> int:
     if args.faults:
         for model in args.models:
             for preset in PRESETS:
-                cmd = ["benchmark", "--policies", "planner", "--rules", preset, "--uav-model",
-                       model, "--seed-set", "eval", "--episodes", str(FAULT_EPISODES),
-                       "--out", f"{args.out}/faults/{preset}_{model}", "--backend", "processes",
-                       "--quiet"]  # fmt: skip
+                cmd = [
+                    "benchmark",
+                    "--policies",
+                    "planner",
+                    "--rules",
+                    preset,
+                    "--uav-model",
+                    model,
+                    "--seed-set",
+                    "eval",
+                    "--episodes",
+                    str(FAULT_EPISODES),
+                    "--out",
+                    f"{args.out}/faults/{preset}_{model}",
+                    "--backend",
+                    "processes",
+                    "--quiet",
+                ]
                 print(f"faults {preset} {model}: iarc-gym {' '.join(cmd)}", flush=True)
                 if main(cmd) != 0:
                     return 1
         return 0
     for name in args.only:
         base = "hover" if "hover" in CONFIGS[name][1].split(",") else CONFIGS[name][1].split(",")[0]
-        cmd = ["benchmark", *CONFIGS[name], "--baseline", base, "--seed-set", "eval",
-               "--episodes", str(args.episodes), "--out", f"{args.out}/{name}",
-               "--quiet"]  # fmt: skip
+        cmd = [
+            "benchmark",
+            *CONFIGS[name],
+            "--baseline",
+            base,
+            "--seed-set",
+            "eval",
+            "--episodes",
+            str(args.episodes),
+            "--out",
+            f"{args.out}/{name}",
+            "--quiet",
+        ]
         print(f"{name}: iarc-gym {' '.join(cmd)}", flush=True)
         if main(cmd) != 0:
             return 1

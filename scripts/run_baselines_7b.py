@@ -25,23 +25,29 @@ def run(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default="baselines/mission7b")
     args = ap.parse_args(argv)
     out = Path(args.out)
-    rows = ["| planner against | matches | planner wins | losses | draws | planner mean score "
-            "| opponent mean score | planner faults / match |",
-            "| --- | --- | --- | --- | --- | --- | --- | --- |"]  # fmt: skip
+    rows = [
+        "| planner against | matches | planner wins | losses | draws | planner mean score "
+        "| opponent mean score | planner faults / match |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
     for opp in OPPONENTS:
         res = run_versus("planner", opp, args.episodes, seed=SEED_SETS["eval"], progress=False)
         s = summarize(res)
         write_results(res, s, out / f"planner_vs_{opp}")
-        rows.append(f"| `{opp}` | {s['episodes']} | {s['blue_wins']} | {s['red_wins']} | "
-                    f"{s['draws']} | {s['blue_mean_score']:.0f} | {s['red_mean_score']:.0f} | "
-                    f"{s['blue_mean_faults']:.2f} |")  # fmt: skip
+        rows.append(
+            f"| `{opp}` | {s['episodes']} | {s['blue_wins']} | {s['red_wins']} | "
+            f"{s['draws']} | {s['blue_mean_score']:.0f} | {s['red_mean_score']:.0f} | "
+            f"{s['blue_mean_faults']:.2f} |"
+        )
         print(rows[-1], flush=True)
-    text = ("# Mission 7b baselines\n\nThe planner against each scripted policy, sides "
-            "swapped every match, on the evaluation seeds (firmware rules, kinematic UAVs; "
-            "a UAV that faults leaves the match with the score it had and the other plays "
-            "on, a UAV-UAV collision is a fault of both). Regenerate with "
-            "`python scripts/run_baselines_7b.py`; `league.md` is every policy against "
-            "every other.\n\n" + "\n".join(rows) + "\n")  # fmt: skip
+    text = (
+        "# Mission 7b baselines\n\nThe planner against each scripted policy, sides "
+        "swapped every match, on the evaluation seeds (firmware rules, kinematic UAVs; "
+        "a UAV that faults leaves the match with the score it had and the other plays "
+        "on, a UAV-UAV collision is a fault of both). Regenerate with "
+        "`python scripts/run_baselines_7b.py`; `league.md` is every policy against "
+        "every other.\n\n" + "\n".join(rows) + "\n"
+    )
     (out / "summary.md").write_text(text)
     return 0
 

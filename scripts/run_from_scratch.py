@@ -240,8 +240,11 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1))
     ap.add_argument("--runs", default="runs/from_scratch")
     ap.add_argument("--out", default="baselines/learned/from_scratch")
-    ap.add_argument("--evaluate-only", action="store_true",
-                    help="evaluate and report the runs already under --runs")  # fmt: skip
+    ap.add_argument(
+        "--evaluate-only",
+        action="store_true",
+        help="evaluate and report the runs already under --runs",
+    )
     args = ap.parse_args()
     import gymnasium as gym
 
@@ -283,8 +286,10 @@ def main() -> None:
         jobs = []
     with ProcessPoolExecutor(args.jobs) as pool:
         for r in pool.map(_train, jobs):
-            print(f"trained {r['rung']} {r['label']} seed {r['seed']} in {r['wall_s']:.0f} s",
-                  flush=True)  # fmt: skip
+            print(
+                f"trained {r['rung']} {r['label']} seed {r['seed']} in {r['wall_s']:.0f} s",
+                flush=True,
+            )
             done.append(r)
     for rung in args.rungs.split(","):
         runs = [_evaluate(r, args.episodes) for r in done if r["rung"] == rung]

@@ -29,9 +29,25 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _benchmark(env, policies, episodes, out, extra):
-    cmd = [sys.executable, "-m", "iarc_gym.cli", "benchmark", "--env", env, "--policies",
-           ",".join(policies), "--episodes", str(episodes), "--seed-set", "eval", "--out",
-           str(out), "--trust-model", "--quiet", *extra]  # fmt: skip
+    cmd = [
+        sys.executable,
+        "-m",
+        "iarc_gym.cli",
+        "benchmark",
+        "--env",
+        env,
+        "--policies",
+        ",".join(policies),
+        "--episodes",
+        str(episodes),
+        "--seed-set",
+        "eval",
+        "--out",
+        str(out),
+        "--trust-model",
+        "--quiet",
+        *extra,
+    ]
     subprocess.run(cmd, check=True, cwd=ROOT)
     return json.loads((out / "summary.json").read_text())
 
@@ -50,10 +66,13 @@ def _pooled(out: Path, runs: list[str], metric: str, rng) -> dict:
     boots = []
     for _ in range(2000):
         pick = rng.integers(0, len(per), len(per))
-        boots.append(np.mean([per[i][rng.integers(0, len(per[i]), len(per[i]))].mean()
-                              for i in pick]))  # fmt: skip
-    return {"mean": float(np.mean([x.mean() for x in per])),
-            "ci95": [float(v) for v in np.percentile(boots, [2.5, 97.5])]}  # fmt: skip
+        boots.append(
+            np.mean([per[i][rng.integers(0, len(per[i]), len(per[i]))].mean() for i in pick])
+        )
+    return {
+        "mean": float(np.mean([x.mean() for x in per])),
+        "ci95": [float(v) for v in np.percentile(boots, [2.5, 97.5])],
+    }
 
 
 METRICS = {
@@ -101,8 +120,10 @@ def reproducing(card: dict, body: str) -> str:
     machine the card was trained on, its wall time there and :data:`RETRAIN`."""
     wall = card.get("wall_time_s")
     wall = f"{wall:,.0f} s" if isinstance(wall, (int, float)) else "not recorded"
-    return (f"## Reproducing\n\n{body}\n\n- trained on: {machine_line(card)}\n"
-            f"- wall time there: {wall} (seed {card.get('seed')})\n\n{RETRAIN}\n")  # fmt: skip
+    return (
+        f"## Reproducing\n\n{body}\n\n- trained on: {machine_line(card)}\n"
+        f"- wall time there: {wall} (seed {card.get('seed')})\n\n{RETRAIN}\n"
+    )
 
 
 def _cell(d, digits):
@@ -122,14 +143,21 @@ def main(argv=None) -> int:
     ap.add_argument("--episodes", type=int, default=100)
     ap.add_argument("--command", required=True, help="the training command, for the card")
     ap.add_argument("--note", default="", help="a paragraph for the card")
-    ap.add_argument("--extra", default="", help='more benchmark arguments, one string '
-                    '(e.g. "--opponent pfpn")')  # fmt: skip
-    ap.add_argument("--shield", default=None, choices=["safety"],
-                    help="ship the runs' models behind this shield (iarc_gym.agents.shield); "
-                    "each is benchmarked with it")  # fmt: skip
-    ap.add_argument("--work", default=None,
-                    help="the benchmark's folder, kept (a rerun resumes it); default a "
-                    "temporary one")  # fmt: skip
+    ap.add_argument(
+        "--extra", default="", help='more benchmark arguments, one string (e.g. "--opponent pfpn")'
+    )
+    ap.add_argument(
+        "--shield",
+        default=None,
+        choices=["safety"],
+        help="ship the runs' models behind this shield (iarc_gym.agents.shield); "
+        "each is benchmarked with it",
+    )
+    ap.add_argument(
+        "--work",
+        default=None,
+        help="the benchmark's folder, kept (a rerun resumes it); default a temporary one",
+    )
     args = ap.parse_args(argv)
 
     runs = [Path(r) for r in args.runs]
@@ -160,11 +188,15 @@ def main(argv=None) -> int:
     lines = [head, "| --- |" + " --- |" * len(cols)]
     for p in base + models:
         d = summary["policies"][p]
-        lines.append(f"| `{label.get(p, p)}` | " + " | ".join(_cell(d[k], g) for _, k, g in cols)
-                     + " |")  # fmt: skip
+        lines.append(
+            f"| `{label.get(p, p)}` | " + " | ".join(_cell(d[k], g) for _, k, g in cols) + " |"
+        )
     pooled = {k: _pooled(tmp, models, k, rng) for _, k, _ in cols}
-    lines.append(f"| **`{args.name}`, {len(models)} training seeds pooled** | "
-                 + " | ".join(_cell(pooled[k], g) for _, k, g in cols) + " |")  # fmt: skip
+    lines.append(
+        f"| **`{args.name}`, {len(models)} training seeds pooled** | "
+        + " | ".join(_cell(pooled[k], g) for _, k, g in cols)
+        + " |"
+    )
     table = "\n".join(lines)
     # rows with the runs' names, not this machine's paths
     rows = (tmp / "episodes.csv").read_text()
@@ -173,11 +205,12 @@ def main(argv=None) -> int:
     (out / "episodes.csv").write_text(rows)
     if not args.work:
         shutil.rmtree(tmp)
-    seeds_note = (f"{args.episodes} evaluation seeds (the `eval` set), "
-                  f"{len(models)} training seeds; intervals: bootstrap 95%, the pooled one "
-                  "resampling training seeds, then episodes")  # fmt: skip
-    (out / "summary.md").write_text(f"# `{args.name}` on {args.env}\n\n{seeds_note}.\n\n"
-                                    f"{table}\n")  # fmt: skip
+    seeds_note = (
+        f"{args.episodes} evaluation seeds (the `eval` set), "
+        f"{len(models)} training seeds; intervals: bootstrap 95%, the pooled one "
+        "resampling training seeds, then episodes"
+    )
+    (out / "summary.md").write_text(f"# `{args.name}` on {args.env}\n\n{seeds_note}.\n\n{table}\n")
 
     ship, card = runs[args.ship], dict(cards[args.ship])
     dest = ROOT / "policies" / args.name
@@ -196,8 +229,10 @@ def main(argv=None) -> int:
     extra = []
     if card.get("residual"):
         r = card["residual"]
-        extra.append(f"- **residual** on `{r['base']}`: the action is clip({r['base']}(obs) + "
-                     f"{r['scale']} x network(obs)) (`iarc_gym.agents.residual`)")  # fmt: skip
+        extra.append(
+            f"- **residual** on `{r['base']}`: the action is clip({r['base']}(obs) + "
+            f"{r['scale']} x network(obs)) (`iarc_gym.agents.residual`)"
+        )
     if card.get("shield"):
         extra.append(
             f"- **shield** `{card['shield']}`: every action passes through the safety "
@@ -206,17 +241,26 @@ def main(argv=None) -> int:
     if card.get("imitation"):
         im = card["imitation"]
         key, what = ("mse", "MSE") if "mse" in im else ("cross_entropy", "cross-entropy, nats,")
-        agree = (f"; the clone chose the expert's action on {im['agreement']:.0%} of the last "
-                 "round's states" if im.get("agreement") is not None else "")  # fmt: skip
-        extra.append(f"- **behaviour cloning** from `{im['expert']}` with DAgger "
-                     f"({im['params']['rounds']} rounds, {im['samples']} samples; {what} per fit "
-                     + ", ".join(f"{v:.2e}" for v in im[key]) + agree + ")")  # fmt: skip
+        agree = (
+            f"; the clone chose the expert's action on {im['agreement']:.0%} of the last "
+            "round's states"
+            if im.get("agreement") is not None
+            else ""
+        )
+        extra.append(
+            f"- **behaviour cloning** from `{im['expert']}` with DAgger "
+            f"({im['params']['rounds']} rounds, {im['samples']} samples; {what} per fit "
+            + ", ".join(f"{v:.2e}" for v in im[key])
+            + agree
+            + ")"
+        )
     if card.get("init"):
         i = card["init"]
         warm = card.get("critic_warmup_steps") or 0
-        extra.append(f"- **started from** `{i['policy']}` (SHA-256 `{str(i['sha256'])[:12]}...`)"
-                     + (f", its critic trained alone for {warm:,} env steps first" if warm
-                        else ""))  # fmt: skip
+        extra.append(
+            f"- **started from** `{i['policy']}` (SHA-256 `{str(i['sha256'])[:12]}...`)"
+            + (f", its critic trained alone for {warm:,} env steps first" if warm else "")
+        )
     if card.get("obs_normalization"):
         extra.append("- observations normalised with frozen statistics stored in `card.json`")
     extra_cli = f" {args.extra}" if args.extra else ""

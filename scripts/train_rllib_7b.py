@@ -44,15 +44,19 @@ def main() -> None:
         env_config["residual"] = {"base": args.base, "scale": args.scale}
     ray.init(num_cpus=max(2, args.env_runners + 1), include_dashboard=False, log_to_driver=False)
     cfg = (
-        mission7b_self_play(num_env_runners=args.env_runners, env_config=env_config,
-                            seed=args.seed)
+        mission7b_self_play(num_env_runners=args.env_runners, env_config=env_config, seed=args.seed)
         # a loaded machine may take minutes for a fragment: RLlib's default 60 s wait
         # would return an iteration without samples
         .env_runners(rollout_fragment_length=500, sample_timeout_s=900.0)
-        .training(lr=1e-4, gamma=0.995, train_batch_size_per_learner=2000,
-                  minibatch_size=500, num_epochs=5)
+        .training(
+            lr=1e-4,
+            gamma=0.995,
+            train_batch_size_per_learner=2000,
+            minibatch_size=500,
+            num_epochs=5,
+        )
         .rl_module(model_config=DefaultModelConfig(fcnet_hiddens=[128, 128]))
-    )  # fmt: skip
+    )
     algo = cfg.build_algo()
     if args.base:
         start_at_base(algo, log_std=args.log_std)
@@ -64,15 +68,33 @@ def main() -> None:
         runners = r.get("env_runners") or {}  # empty when no samples came back
         steps = int(runners.get("num_env_steps_sampled_lifetime", steps))
         ret = runners.get("episode_return_mean")
-        log.append({"iteration": it, "env_steps": steps, "episode_return_mean": ret,
-                    "wall_s": round(time.perf_counter() - t0, 1)})  # fmt: skip
+        log.append(
+            {
+                "iteration": it,
+                "env_steps": steps,
+                "episode_return_mean": ret,
+                "wall_s": round(time.perf_counter() - t0, 1),
+            }
+        )
         print(json.dumps(log[-1]), flush=True)
-        save_policy(algo, args.out, steps=steps, extra={
-            "training": {"command": "python scripts/train_rllib_7b.py " + " ".join(
-                f"--{k.replace('_', '-')} {v}" for k, v in vars(args).items() if k != "out"),
-                "iterations": it, "wall_time_s": log[-1]["wall_s"],
-                "cpu_count": os.cpu_count(), "self_play": "one module in both seats",
-                "log": log}})  # fmt: skip
+        save_policy(
+            algo,
+            args.out,
+            steps=steps,
+            extra={
+                "training": {
+                    "command": "python scripts/train_rllib_7b.py "
+                    + " ".join(
+                        f"--{k.replace('_', '-')} {v}" for k, v in vars(args).items() if k != "out"
+                    ),
+                    "iterations": it,
+                    "wall_time_s": log[-1]["wall_s"],
+                    "cpu_count": os.cpu_count(),
+                    "self_play": "one module in both seats",
+                    "log": log,
+                }
+            },
+        )
     algo.stop()
     ray.shutdown()
 

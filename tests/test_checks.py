@@ -17,22 +17,39 @@ from iarc_gym.checks import (
 )
 
 
-@pytest.mark.parametrize("good", [[0.5, -1, 0], (1, 2, 3), np.zeros(3, np.float16),
-                                  np.arange(3, dtype=np.int8), np.arange(3, dtype=np.uint64),
-                                  np.zeros(3, np.longdouble)])  # fmt: skip
+@pytest.mark.parametrize(
+    "good",
+    [
+        [0.5, -1, 0],
+        (1, 2, 3),
+        np.zeros(3, np.float16),
+        np.arange(3, dtype=np.int8),
+        np.arange(3, dtype=np.uint64),
+        np.zeros(3, np.longdouble),
+    ],
+)
 def test_floats_and_ints_of_any_width_are_actions(good):
     a = check_actions(good, (3,))
     assert a.dtype == np.float64 and a.shape == (3,)
     np.testing.assert_array_equal(a, np.asarray(good, np.float64))
 
 
-@pytest.mark.parametrize("bad, named", [
-    (None, "is None"), ([0.0, None, 0.0], "contains None"), (np.zeros(3, bool), "bool"),
-    ([True, 0.5, 0.0], "bool"),  # numpy would read it as [1.0, 0.5, 0.0]
-    (np.zeros(3, complex), "complex"), ([1j, 0, 0], "complex"),
-    (np.array(["1", "2", "3"]), "str"), (["0.5", 0, 0], "str"), ([b"1", 0, 0], "bytes"),
-    (np.zeros(3, object), "object"), (np.zeros(3, "datetime64[s]"), "datetime"),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    "bad, named",
+    [
+        (None, "is None"),
+        ([0.0, None, 0.0], "contains None"),
+        (np.zeros(3, bool), "bool"),
+        ([True, 0.5, 0.0], "bool"),  # numpy would read it as [1.0, 0.5, 0.0]
+        (np.zeros(3, complex), "complex"),
+        ([1j, 0, 0], "complex"),
+        (np.array(["1", "2", "3"]), "str"),
+        (["0.5", 0, 0], "str"),
+        ([b"1", 0, 0], "bytes"),
+        (np.zeros(3, object), "object"),
+        (np.zeros(3, "datetime64[s]"), "datetime"),
+    ],
+)
 def test_anything_else_is_a_type_error_that_names_it(bad, named):
     with pytest.raises(TypeError, match=named) as err:
         check_actions(bad, (3,))
@@ -52,8 +69,14 @@ def test_shape_and_values_are_value_errors():
 def test_discrete_actions_are_integers_shown_as_given():
     np.testing.assert_array_equal(check_discrete_actions([3.0, 0, 20], (3,), 21), [3, 0, 20])
     assert check_discrete_actions(np.uint8(7), (), 21).dtype == np.int64
-    for bad, msg in [(1e30, r"got 1e\+30"), (2.5, "integers in"), (np.inf, "got inf"),
-                     (-1, "got -1"), (2**64 - 1, str(2**64 - 1)), (21, "got 21")]:  # fmt: skip
+    for bad, msg in [
+        (1e30, r"got 1e\+30"),
+        (2.5, "integers in"),
+        (np.inf, "got inf"),
+        (-1, "got -1"),
+        (2**64 - 1, str(2**64 - 1)),
+        (21, "got 21"),
+    ]:
         dtype = np.uint64 if bad == 2**64 - 1 else None
         with pytest.raises(ValueError, match=msg) as err:
             check_discrete_actions(np.asarray(bad, dtype), (), 21)

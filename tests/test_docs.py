@@ -54,8 +54,7 @@ def test_a_newly_registered_id_gets_its_page_from_the_registry():
     """An id registered later (with keyword arguments of its own) is documented with
     nothing added to the generator: its spaces, its registered keywords, its example."""
     env_id = "iarc_gym/DocsProbe-v0"
-    gym.register(id=env_id, entry_point="iarc_gym.envs.mission7a:Mission7aEnv",
-                 kwargs={"dt": 0.2})  # fmt: skip
+    gym.register(id=env_id, entry_point="iarc_gym.envs.mission7a:Mission7aEnv", kwargs={"dt": 0.2})
     try:
         assert env_id in gen.all_ids()
         page = gen.render_page(env_id)
@@ -127,9 +126,12 @@ def test_the_site_builds_strict(tmp_path):
     t0 = time.monotonic()
     run = subprocess.run(
         [sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir", str(site)],
-        cwd=ROOT, capture_output=True, text=True, timeout=180,
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=180,
         env={**__import__("os").environ, "NO_MKDOCS_2_WARNING": "1"},
-    )  # fmt: skip
+    )
     assert run.returncode == 0, run.stdout + run.stderr
     assert time.monotonic() - t0 < 180
     for env_id in gen.all_ids():
@@ -149,10 +151,22 @@ def test_a_broken_link_fails_the_strict_build(tmp_path):
     cfg = cfg.replace("scripts/gen_env_pages.py", str(ROOT / "scripts" / "gen_env_pages.py"))
     (tmp_path / "mkdocs.yml").write_text(cfg)
     run = subprocess.run(
-        [sys.executable, "-m", "mkdocs", "build", "--strict", "-f", str(tmp_path / "mkdocs.yml"),
-         "--site-dir", str(tmp_path / "site")],
-        cwd=ROOT, capture_output=True, text=True, timeout=180,
-    )  # fmt: skip
+        [
+            sys.executable,
+            "-m",
+            "mkdocs",
+            "build",
+            "--strict",
+            "-f",
+            str(tmp_path / "mkdocs.yml"),
+            "--site-dir",
+            str(tmp_path / "site"),
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=180,
+    )
     assert run.returncode != 0
     assert "no_such_page.md" in run.stdout + run.stderr
 
@@ -171,8 +185,13 @@ def test_the_served_site_in_a_headless_chromium(tmp_path):
         pytest.skip("needs a headless Chromium (Debian's chromium package on the PATH)")
     _docs_tools()
     site = tmp_path / "site"
-    subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir",
-                    str(site)], cwd=ROOT, check=True, capture_output=True, timeout=180)  # fmt: skip
+    subprocess.run(
+        [sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir", str(site)],
+        cwd=ROOT,
+        check=True,
+        capture_output=True,
+        timeout=180,
+    )
     fetched: list[str] = []
 
     class Handler(http.server.SimpleHTTPRequestHandler):
@@ -190,12 +209,21 @@ def test_the_served_site_in_a_headless_chromium(tmp_path):
 
         for name, url in (("index", f"{base}/"), ("env", f"{base}/envs/mission7a-v0/")):
             shot = tmp_path / f"{name}.png"
-            subprocess.run([*flags, f"--screenshot={shot}", "--window-size=1200,1600", url],
-                           check=True, capture_output=True, timeout=120)  # fmt: skip
+            subprocess.run(
+                [*flags, f"--screenshot={shot}", "--window-size=1200,1600", url],
+                check=True,
+                capture_output=True,
+                timeout=120,
+            )
             im = np.asarray(Image.open(shot).convert("L"), float)
             assert im.shape == (1600, 1200) and im.std() > 10, name  # not a blank page
-        dom = subprocess.run([*flags, "--dump-dom", f"{base}/envs/mission7a-v0/"], check=True,
-                             capture_output=True, text=True, timeout=120).stdout  # fmt: skip
+        dom = subprocess.run(
+            [*flags, "--dump-dom", f"{base}/envs/mission7a-v0/"],
+            check=True,
+            capture_output=True,
+            text=True,
+            timeout=120,
+        ).stdout
     finally:
         server.shutdown()
     assert 'src="../../assets/envs/mission7a-v0.gif"' in dom

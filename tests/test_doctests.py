@@ -11,8 +11,12 @@ import importlib
 
 import pytest
 
-MODULES = ["iarc_gym.rules", "iarc_gym.layout", "iarc_gym.envs.mission7a",
-           "iarc_gym.envs.intercept"]  # fmt: skip
+MODULES = [
+    "iarc_gym.rules",
+    "iarc_gym.layout",
+    "iarc_gym.envs.mission7a",
+    "iarc_gym.envs.intercept",
+]
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -64,8 +64,11 @@ def imports(path: Path) -> list[tuple[str, int]]:
 
 
 def test_every_unit_has_a_layer():
-    units = {p.name if p.is_dir() else p.stem for p in PKG.iterdir()
-             if (p.is_dir() and (p / "__init__.py").exists()) or p.suffix == ".py"}  # fmt: skip
+    units = {
+        p.name if p.is_dir() else p.stem
+        for p in PKG.iterdir()
+        if (p.is_dir() and (p / "__init__.py").exists()) or p.suffix == ".py"
+    }
     assert units - {"__init__"} <= set(RANK), units - set(RANK)
 
 
@@ -74,6 +77,9 @@ def test_imports_point_down(path):
     me = unit_of(path.relative_to(PKG).with_suffix("").parts)
     if me == "__init__":
         return  # the package itself registers the env ids by name only
-    bad = [(u, line) for u, line in imports(path) if u != me and u != "__init__"
-           and RANK[u] >= RANK[me]]  # fmt: skip
+    bad = [
+        (u, line)
+        for u, line in imports(path)
+        if u != me and u != "__init__" and RANK[u] >= RANK[me]
+    ]
     assert not bad, f"{path.relative_to(PKG)} ({me}) imports upward or sideways: {bad}"

@@ -57,8 +57,10 @@ def test_readme_has_python_blocks_and_valid_directives():
 def test_readme_block_runs(line, directives, code, tmp_path, monkeypatch):
     run = prepared(directives, code)
     if run is None:
-        pytest.skip(f"README.md line {line}: readme-test skip (pip install 'iarc-gym[all]' "
-                    "does not run it either)")  # fmt: skip
+        pytest.skip(
+            f"README.md line {line}: readme-test skip (pip install 'iarc-gym[all]' "
+            "does not run it either)"
+        )
     for module in sorted(EXTRA_OF, key=len, reverse=True):
         if re.search(rf"^\s*(from|import) {re.escape(module)}\b", run, re.M):
             needs(module)

@@ -184,8 +184,14 @@ def test_numpy_numbers_are_accepted():
     assert r.n_targets == 10 and r.target_speed == 0.3
 
 
-BOUNDED = [("n_targets", 65), ("n_targets", 0), ("n_obstacles", 33),
-           ("contact_iterations", 10**9), ("contact_iterations", 0), ("max_faults", 0)]  # fmt: skip
+BOUNDED = [
+    ("n_targets", 65),
+    ("n_targets", 0),
+    ("n_obstacles", 33),
+    ("contact_iterations", 10**9),
+    ("contact_iterations", 0),
+    ("max_faults", 0),
+]
 
 
 @pytest.mark.parametrize("field, value", BOUNDED)

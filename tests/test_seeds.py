@@ -42,12 +42,23 @@ def test_a_range_is_its_own_set():
     )
 
 
-@pytest.mark.parametrize("spec, msg", [("-1:5", "START must be >= 0"), ("5:0", "COUNT"),
-                                       ("5:-2", "COUNT"), ("5:100001", "COUNT"),
-                                       ("4294967295:2", "32-bit"), ("1e3:5", "unknown"),
-                                       ("5", "unknown"), (":5", "unknown"), ("5:", "unknown"),
-                                       ("a:b", "unknown"), ("9" * 40 + ":1", "unknown"),
-                                       ("", "unknown")])  # fmt: skip
+@pytest.mark.parametrize(
+    "spec, msg",
+    [
+        ("-1:5", "START must be >= 0"),
+        ("5:0", "COUNT"),
+        ("5:-2", "COUNT"),
+        ("5:100001", "COUNT"),
+        ("4294967295:2", "32-bit"),
+        ("1e3:5", "unknown"),
+        ("5", "unknown"),
+        (":5", "unknown"),
+        ("5:", "unknown"),
+        ("a:b", "unknown"),
+        ("9" * 40 + ":1", "unknown"),
+        ("", "unknown"),
+    ],
+)
 def test_bad_ranges_are_named(spec, msg):
     import argparse
 

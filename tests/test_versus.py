@@ -18,8 +18,13 @@ def test_versus_swaps_sides_and_counts_results(tmp_path):
     assert [r.seed for r in res] == [3, 4, 5, 6]
     for r in res:
         assert r.blue_score == 2000 * r.blue_herded - 1000 * r.blue_lost
-        assert r.winner == ("blue" if r.blue_score > r.red_score else
-                            "red" if r.red_score > r.blue_score else "draw")  # fmt: skip
+        assert r.winner == (
+            "blue"
+            if r.blue_score > r.red_score
+            else "red"
+            if r.red_score > r.blue_score
+            else "draw"
+        )
     s = summarize(res)
     assert s["blue_wins"] + s["red_wins"] + s["draws"] == 4
     paths = write_results(res, s, tmp_path / "out" / "v")
@@ -55,8 +60,15 @@ def test_a_saved_sb3_model_plays(tmp_path):
     from iarc_gym.envs.sb3 import make_sb3_vec_env
     from iarc_gym.multiagent import AGENTS, Mission7bMatches
 
-    model = PPO("MlpPolicy", make_sb3_vec_env(num_envs=2, seed=0), n_steps=16, batch_size=32,
-                n_epochs=1, device="cpu", seed=0)  # fmt: skip
+    model = PPO(
+        "MlpPolicy",
+        make_sb3_vec_env(num_envs=2, seed=0),
+        n_steps=16,
+        batch_size=32,
+        n_epochs=1,
+        device="cpu",
+        seed=0,
+    )
     # an untrained policy's mean action is about 0 (it would hover): make it fly flat out
     # along its own +x, so that its matches end in an arena fault and hover's do not
     with torch.no_grad():
@@ -99,8 +111,9 @@ def test_a_saved_sb3_model_plays(tmp_path):
         assert r.blue_faults >= 1 and r.red_faults == 0
         assert r.time == pytest.approx(600.0)
     # the older rule: the fault ends the match early
-    end = run_versus(str(path), "hover", episodes=2, seed=5, progress=False, trust=True,
-                     on_fault="end")  # fmt: skip
+    end = run_versus(
+        str(path), "hover", episodes=2, seed=5, progress=False, trust=True, on_fault="end"
+    )
     for r in end:
         assert r.blue_faults >= 1 and r.red_faults == 0 and 0.0 < r.time < 60.0
     with pytest.raises(ValueError, match="on_fault must be one of"):
@@ -128,8 +141,7 @@ def test_versus_plays_a_named_seed_set_or_a_range_and_says_which(tmp_path, capsy
     assert [m["seed"] for m in data["matches"]] == [7, 8]  # COUNT matches of the range
     assert data["summary"]["seeds"]["name"] == "7:2"
     assert "on seed set 7:2 (a range): seeds 7 to 8" in capsys.readouterr().out
-    assert main(args + ["--seed-set", "eval", "--episodes", "1", "--out",
-                          str(tmp_path / "e")]) == 0  # fmt: skip
+    assert main(args + ["--seed-set", "eval", "--episodes", "1", "--out", str(tmp_path / "e")]) == 0
     assert json.loads((tmp_path / "e.json").read_text())["matches"][0]["seed"] == 1_000_000
     assert "eval (the held-out evaluation set)" in capsys.readouterr().out
     assert main(args + ["--seed", "3", "--episodes", "1", "--out", str(tmp_path / "s")]) == 0
@@ -137,18 +149,27 @@ def test_versus_plays_a_named_seed_set_or_a_range_and_says_which(tmp_path, capsy
     assert "--seed 3: seeds 3 to 3" in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("extra, msg", [
-    (["--episodes", "1e11"], "--episodes"), (["--episodes", "0"], "--episodes"),
-    (["--episodes", "100001"], "--episodes"), (["--parallel", "0"], "--parallel"),
-    (["--parallel", "5000"], "--parallel"), (["--seed", "-1"], "--seed"),
-    (["--seed", "1.5"], "--seed"), (["--seed", "4294967295", "--episodes", "2"], "last seed"),
-    (["--seed", "1", "--seed-set", "dev"], "not allowed with"),
-    (["--seed-set", "5:0"], "COUNT"), (["--seed-set", "dev:5"], "unknown seed set"),
-    (["--seed-set", "5:3", "--episodes", "4"], "more than the 3 seeds"),
-    (["--out", ""], "empty"), (["--out", "."], "is a folder"), (["--out", "x/"], "is a folder"),
-])  # fmt: skip
-def test_bad_versus_arguments_are_one_line_and_status_2(extra, msg, tmp_path, capsys,
-                                                        monkeypatch):  # fmt: skip
+@pytest.mark.parametrize(
+    "extra, msg",
+    [
+        (["--episodes", "1e11"], "--episodes"),
+        (["--episodes", "0"], "--episodes"),
+        (["--episodes", "100001"], "--episodes"),
+        (["--parallel", "0"], "--parallel"),
+        (["--parallel", "5000"], "--parallel"),
+        (["--seed", "-1"], "--seed"),
+        (["--seed", "1.5"], "--seed"),
+        (["--seed", "4294967295", "--episodes", "2"], "last seed"),
+        (["--seed", "1", "--seed-set", "dev"], "not allowed with"),
+        (["--seed-set", "5:0"], "COUNT"),
+        (["--seed-set", "dev:5"], "unknown seed set"),
+        (["--seed-set", "5:3", "--episodes", "4"], "more than the 3 seeds"),
+        (["--out", ""], "empty"),
+        (["--out", "."], "is a folder"),
+        (["--out", "x/"], "is a folder"),
+    ],
+)
+def test_bad_versus_arguments_are_one_line_and_status_2(extra, msg, tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     argv = ["versus", "--blue", "hover", "--red", "hover", "--quiet"]
     assert main(argv + extra) == 2
@@ -158,8 +179,12 @@ def test_bad_versus_arguments_are_one_line_and_status_2(extra, msg, tmp_path, ca
 
 
 def test_run_versus_checks_its_counts():
-    for kw, err in [(dict(episodes=1e11), TypeError), (dict(episodes=10**7), ValueError),
-                    (dict(parallel=0), ValueError), (dict(seed=-1), ValueError),
-                    (dict(seed=None), TypeError)]:  # fmt: skip
+    for kw, err in [
+        (dict(episodes=1e11), TypeError),
+        (dict(episodes=10**7), ValueError),
+        (dict(parallel=0), ValueError),
+        (dict(seed=-1), ValueError),
+        (dict(seed=None), TypeError),
+    ]:
         with pytest.raises(err, match=next(iter(kw))):
             run_versus("hover", "hover", **{"episodes": 1, **kw})

@@ -82,8 +82,17 @@ class GuidancePolicy:
         v = self.view.value
         r = v(obs, "uav_pos")
         o, radii, mask = self.view.intercept_obstacles(obs)
-        return reference_velocity(self.law, r, v(obs, "uav_vel"), v(obs, "target_pos"),
-                                  v(obs, "target_vel"), o, radii, mask, self.gp)  # fmt: skip
+        return reference_velocity(
+            self.law,
+            r,
+            v(obs, "uav_vel"),
+            v(obs, "target_pos"),
+            v(obs, "target_vel"),
+            o,
+            radii,
+            mask,
+            self.gp,
+        )
 
     def _mission7a(self, obs):
         ru, gp, n = self.rules, self.gp, obs.shape[0]

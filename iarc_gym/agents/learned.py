@@ -119,11 +119,13 @@ def _manifest(folder: Path) -> dict[str, str]:
     try:
         table = json.loads(path.read_text())
     except OSError:
-        raise ValueError(f"the shipped policies have no manifest {path}; refusing to load "
-                         "them") from None  # fmt: skip
+        raise ValueError(
+            f"the shipped policies have no manifest {path}; refusing to load them"
+        ) from None
     except (json.JSONDecodeError, UnicodeDecodeError) as e:
-        raise ValueError(f"the manifest {path} is not JSON ({e}); refusing to load a shipped "
-                         "policy") from None  # fmt: skip
+        raise ValueError(
+            f"the manifest {path} is not JSON ({e}); refusing to load a shipped policy"
+        ) from None
     if not isinstance(table, dict) or not all(
         isinstance(k, str) and isinstance(v, str) for k, v in table.items()
     ):
@@ -139,8 +141,9 @@ def _shipped_card_path(name: str) -> Path:
     path = folder / name / "card.json"
     want = _manifest(folder).get(name)
     if want is None:
-        raise ValueError(f"the shipped policy {name!r} is not in {folder / MANIFEST}; "
-                         "refusing to load it")  # fmt: skip
+        raise ValueError(
+            f"the shipped policy {name!r} is not in {folder / MANIFEST}; refusing to load it"
+        )
     digest = file_sha256(path)
     if digest != want:
         raise ValueError(
@@ -167,8 +170,9 @@ def read_card(path: str | Path, *, shipped: bool = False) -> dict[str, Any]:
     try:
         card = json.loads(text)
     except json.JSONDecodeError as e:
-        raise ValueError(f"the card {path} is not JSON: {e.msg} at line {e.lineno}, column "
-                         f"{e.colno}") from None  # fmt: skip
+        raise ValueError(
+            f"the card {path} is not JSON: {e.msg} at line {e.lineno}, column {e.colno}"
+        ) from None
     return check_card(card, path, shipped=shipped)
 
 
@@ -211,11 +215,15 @@ def check_card(card: Any, path: str | Path, *, shipped: bool = False) -> dict[st
     if algo is not None and (
         not isinstance(algo, str) or (algo not in ALGOS and algo not in RLLIB_ALGOS)
     ):
-        raise bad("algorithm", f"unknown algorithm {algo!r}; valid: "
-                  f"{', '.join((*ALGOS, *RLLIB_ALGOS))}")  # fmt: skip
+        raise bad(
+            "algorithm", f"unknown algorithm {algo!r}; valid: {', '.join((*ALGOS, *RLLIB_ALGOS))}"
+        )
     digest = card.get("sha256")
-    if shipped and not (isinstance(digest, str) and len(digest) == 64
-                        and all(c in "0123456789abcdef" for c in digest)):  # fmt: skip
+    if shipped and not (
+        isinstance(digest, str)
+        and len(digest) == 64
+        and all(c in "0123456789abcdef" for c in digest)
+    ):
         raise bad("sha256", f"must be 64 lowercase hex digits, got {digest!r}")
     if card.get("env_id") is not None and not isinstance(card["env_id"], str):
         raise bad("env_id", f"must be an env id, got {card['env_id']!r}")
@@ -241,22 +249,26 @@ def check_card(card: Any, path: str | Path, *, shipped: bool = False) -> dict[st
     if norm is not None:
         if not isinstance(norm, dict) or set(norm) != set(NORM_FIELDS):
             got = sorted(norm) if isinstance(norm, dict) else type(norm).__name__
-            raise bad("obs_normalization", f"must hold exactly {', '.join(NORM_FIELDS)}, "
-                      f"got {got}")  # fmt: skip
+            raise bad("obs_normalization", f"must hold exactly {', '.join(NORM_FIELDS)}, got {got}")
         for f in ("mean", "var"):
             if not _finite_list(norm[f]):
                 raise bad("obs_normalization", f"{f} must be a non-empty list of finite numbers")
         if len(norm["mean"]) != len(norm["var"]):
-            raise bad("obs_normalization", f"mean has {len(norm['mean'])} values and var "
-                      f"{len(norm['var'])}")  # fmt: skip
+            raise bad(
+                "obs_normalization",
+                f"mean has {len(norm['mean'])} values and var {len(norm['var'])}",
+            )
         if min(norm["var"]) < 0:
             raise bad("obs_normalization", "var must be >= 0")
         if not _finite(norm["clip"]) or norm["clip"] <= 0:
-            raise bad("obs_normalization", f"clip must be a finite number > 0, got "
-                      f"{norm['clip']!r}")  # fmt: skip
+            raise bad(
+                "obs_normalization", f"clip must be a finite number > 0, got {norm['clip']!r}"
+            )
         if not _finite(norm["epsilon"]) or norm["epsilon"] < 0:
-            raise bad("obs_normalization", f"epsilon must be a finite number >= 0, got "
-                      f"{norm['epsilon']!r}")  # fmt: skip
+            raise bad(
+                "obs_normalization",
+                f"epsilon must be a finite number >= 0, got {norm['epsilon']!r}",
+            )
     return card
 
 
@@ -270,8 +282,7 @@ def residual_chain(label: str, card: dict[str, Any]) -> list[str]:
     while res:
         base = res.get("base")
         if base in chain:
-            raise ValueError(f"the residual chain of {label} loops: "
-                             f"{' -> '.join([*chain, base])}")  # fmt: skip
+            raise ValueError(f"the residual chain of {label} loops: {' -> '.join([*chain, base])}")
         chain.append(base)
         if base not in shipped_names():
             break
@@ -292,8 +303,11 @@ def tree_sha256(folder: Path) -> str:
     """The SHA-256 of a folder: of each file's path (relative, '/'-separated) and SHA-256,
     in sorted order, one ``path sha256`` line each; hex."""
     folder = Path(folder)
-    lines = [f"{p.relative_to(folder).as_posix()} {file_sha256(p)}\n"
-             for p in sorted(folder.rglob("*")) if p.is_file()]  # fmt: skip
+    lines = [
+        f"{p.relative_to(folder).as_posix()} {file_sha256(p)}\n"
+        for p in sorted(folder.rglob("*"))
+        if p.is_file()
+    ]
     return hashlib.sha256("".join(lines).encode()).hexdigest()
 
 
@@ -397,8 +411,15 @@ class LearnedPolicy:
         deterministic: the mode of the action distribution (else a sample).
     """
 
-    def __init__(self, env, spec: str | Path, *, trust: bool = False, algo: str | None = None,
-                 deterministic: bool = True) -> None:  # fmt: skip
+    def __init__(
+        self,
+        env,
+        spec: str | Path,
+        *,
+        trust: bool = False,
+        algo: str | None = None,
+        deterministic: bool = True,
+    ) -> None:
         self.model, self.card = load_model(spec, trust=trust, algo=algo)
         self.deterministic = deterministic
         self.width = int(np.prod(self.model.observation_space.shape))
@@ -418,9 +439,11 @@ class LearnedPolicy:
         if norm:
             mean, var = np.asarray(norm["mean"], np.float64), np.asarray(norm["var"], np.float64)
             if mean.shape != (self.width,) or var.shape != (self.width,):
-                raise ValueError(f"the card {self._card_path(spec)}: field 'obs_normalization' "
-                                 f"holds {mean.size} values, but the model reads "
-                                 f"{self.width}")  # fmt: skip
+                raise ValueError(
+                    f"the card {self._card_path(spec)}: field 'obs_normalization' "
+                    f"holds {mean.size} values, but the model reads "
+                    f"{self.width}"
+                )
             self._norm = (mean, np.sqrt(var + float(norm["epsilon"])), float(norm["clip"]))
         self.base = None
         res = self.card.get("residual")
@@ -466,8 +489,9 @@ class LearnedPolicy:
         if self.base is not None:
             from .residual import combine
 
-            act = combine(self.base(obs.reshape(len(o), -1)), act, self.scale, self._low,
-                          self._high)  # fmt: skip
+            act = combine(
+                self.base(obs.reshape(len(o), -1)), act, self.scale, self._low, self._high
+            )
         if self.shield is not None:
             act = self.shield(obs.reshape(len(o), -1), act)
         return act[0] if single else act

@@ -40,8 +40,9 @@ def check_residual(base: Any, scale: Any) -> tuple[str, float]:
     return base, check_number("residual scale", scale, 0.0, 2.0, low_open=True)
 
 
-def combine(base_action: np.ndarray, residual: np.ndarray, scale: float, low: np.ndarray,
-            high: np.ndarray) -> np.ndarray:  # fmt: skip
+def combine(
+    base_action: np.ndarray, residual: np.ndarray, scale: float, low: np.ndarray, high: np.ndarray
+) -> np.ndarray:
     """``clip(base_action + scale * clip(residual, -1, 1), low, high)`` as float32;
     ``ValueError`` if the residual holds NaN or inf (the world is not stepped)."""
     r = np.asarray(residual, np.float64)

@@ -60,8 +60,11 @@ class RandomPolicy:
             return self.rng.uniform(-1.0, 1.0, shape).astype(np.float32)
         lead = np.shape(obs)[:-1]
         rows = int(np.prod(lead))
-        masks = (np.ones((rows, self.n), np.bool_) if self._masks is None
-                 else np.asarray(self._masks(), np.bool_).reshape(rows, self.n))  # fmt: skip
+        masks = (
+            np.ones((rows, self.n), np.bool_)
+            if self._masks is None
+            else np.asarray(self._masks(), np.bool_).reshape(rows, self.n)
+        )
         score = self.rng.random((rows, self.n)) * masks  # an allowed action scores > 0
         return np.argmax(score, axis=1).reshape(lead)
 

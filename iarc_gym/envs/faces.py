@@ -72,17 +72,25 @@ class Observation:
             :meth:`get`.
     """
 
-    def __init__(self, task, obs_format: str = "flat", obs_mode: str = "truth",
-                 camera_size=None, perception=None, degradations=None,
-                 bind: bool = True) -> None:  # fmt: skip
+    def __init__(
+        self,
+        task,
+        obs_format: str = "flat",
+        obs_mode: str = "truth",
+        camera_size=None,
+        perception=None,
+        degradations=None,
+        bind: bool = True,
+    ) -> None:
         if obs_format not in OBS_FORMATS:
             raise ValueError(f"obs_format must be one of {OBS_FORMATS}, got {obs_format!r}")
         if obs_mode not in OBS_MODES:
             raise ValueError(f"obs_mode must be one of {OBS_MODES}, got {obs_mode!r}")
         if obs_mode == "camera" and obs_format != "flat":
             raise ValueError('obs_mode="camera" gives an image; use obs_format="flat"')
-        if obs_mode == "truth" and not (camera_size is None and perception is None
-                                        and degradations is None):  # fmt: skip
+        if obs_mode == "truth" and not (
+            camera_size is None and perception is None and degradations is None
+        ):
             raise ValueError(
                 'camera_size, perception and degradations need obs_mode="perception" or "camera"'
             )
@@ -92,8 +100,10 @@ class Observation:
         b, a = task.n_worlds, task.n_agents
         self.views: list[PerceptionView] = []
         if obs_mode != "truth":
-            self.views = [PerceptionView(task, obs_mode, camera_size, perception, degradations,
-                                         agent=k) for k in range(a)]  # fmt: skip
+            self.views = [
+                PerceptionView(task, obs_mode, camera_size, perception, degradations, agent=k)
+                for k in range(a)
+            ]
         self.layout = self.views[0].layout if obs_mode == "perception" else task.layout
         if obs_mode == "camera":
             self.space = self.views[0].space()
@@ -104,8 +114,9 @@ class Observation:
         self._pobs = np.zeros((a, b, self.layout.size), np.float32)
         self._fast = obs_mode == "truth" and obs_format == "flat" and a == 1
         binder = getattr(task, "bind_observation", None) if bind else None
-        self._bound = bool(binder is not None and obs_mode != "camera" and a == 1
-                           and binder(self._truth))  # fmt: skip
+        self._bound = bool(
+            binder is not None and obs_mode != "camera" and a == 1 and binder(self._truth)
+        )
 
     def reset(self, mask: np.ndarray) -> None:
         """Forget the tracks of the worlds in ``mask`` (they start a new episode)."""
@@ -131,8 +142,9 @@ class Observation:
         else:
             flat = [truth[k].copy() for k in range(a)]
         if self.format == "dict":
-            return [{n: np.ascontiguousarray(v) for n, v in self.layout.unpack(f).items()}
-                    for f in flat]  # fmt: skip
+            return [
+                {n: np.ascontiguousarray(v) for n, v in self.layout.unpack(f).items()} for f in flat
+            ]
         return flat
 
     def first(self, dt) -> Any:
@@ -181,8 +193,14 @@ class _Face:
     """What the single and the vector face share: construction from the task."""
 
     task_class: type | None = None
-    _face_defaults = dict(obs_format="flat", obs_mode="truth", camera_size=None,
-                          perception=None, degradations=None, render_size=512)  # fmt: skip
+    _face_defaults = dict(
+        obs_format="flat",
+        obs_mode="truth",
+        camera_size=None,
+        perception=None,
+        degradations=None,
+        render_size=512,
+    )
 
     def _build(self, n: int, render_mode, kwargs: dict, lead=("render_mode",)) -> None:
         if self.task_class is None:
@@ -222,8 +240,9 @@ class TaskEnv(_Face, gym.Env):
     def __init_subclass__(cls, **kw) -> None:
         super().__init_subclass__(**kw)
         if cls.task_class is not None and "__init__" not in cls.__dict__:
-            p = inspect.Parameter("render_mode", inspect.Parameter.POSITIONAL_OR_KEYWORD,
-                                  default=None)  # fmt: skip
+            p = inspect.Parameter(
+                "render_mode", inspect.Parameter.POSITIONAL_OR_KEYWORD, default=None
+            )
             cls.__signature__ = _face_signature(cls, [p])
 
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
@@ -292,17 +311,23 @@ class TaskEnv(_Face, gym.Env):
 class TaskVectorEnv(_Face, VectorEnv):
     """N worlds of a task as a native Gymnasium ``VectorEnv`` (module docstring)."""
 
-    metadata: dict[str, Any] = {"render_modes": [], "render_fps": 10,
-                                "autoreset_mode": AutoresetMode.NEXT_STEP}  # fmt: skip
-    _face_defaults = dict(_Face._face_defaults, max_episode_steps=None,
-                          autoreset_mode=AutoresetMode.NEXT_STEP)  # fmt: skip
+    metadata: dict[str, Any] = {
+        "render_modes": [],
+        "render_fps": 10,
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
+    }
+    _face_defaults = dict(
+        _Face._face_defaults, max_episode_steps=None, autoreset_mode=AutoresetMode.NEXT_STEP
+    )
 
     def __init_subclass__(cls, **kw) -> None:
         super().__init_subclass__(**kw)
         if cls.task_class is not None:
             pk = inspect.Parameter.POSITIONAL_OR_KEYWORD
-            lead = [inspect.Parameter("num_envs", pk, default=1),
-                    inspect.Parameter("render_mode", pk, default=None)]  # fmt: skip
+            lead = [
+                inspect.Parameter("num_envs", pk, default=1),
+                inspect.Parameter("render_mode", pk, default=None),
+            ]
             cls.__signature__ = _face_signature(cls, lead)
 
     def __init__(self, num_envs: int = 1, render_mode: str | None = None, **kwargs: Any) -> None:
@@ -331,8 +356,9 @@ class TaskVectorEnv(_Face, VectorEnv):
         self._autoreset = np.zeros(n, np.bool_)
         self._steps = np.zeros(n, np.int64)
 
-    def reset(self, *, seed: int | list[int | None] | None = None,
-              options: dict[str, Any] | None = None):  # fmt: skip
+    def reset(
+        self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
+    ):
         n = self.num_envs
         options = dict(options or {})
         mask = np.ones(n, np.bool_)
@@ -357,8 +383,9 @@ class TaskVectorEnv(_Face, VectorEnv):
         if not self._started:
             raise RuntimeError("call reset() before step()")
         task = self.task
-        task.set_actions(check_space_actions(actions, self.single_action_space, (self.num_envs,),
-                                             "actions"))  # fmt: skip
+        task.set_actions(
+            check_space_actions(actions, self.single_action_space, (self.num_envs,), "actions")
+        )
         resetting = self._autoreset.copy()
         active = ~resetting
         task.step(active)
@@ -385,8 +412,9 @@ class TaskVectorEnv(_Face, VectorEnv):
                 final_obs[i] = row(obs, i)
             self._reset_worlds(ended)
             obs = self.obs.get(np.where(ended, 0.0, np.nan))[0]
-            infos = dict(final_obs=final_obs, _final_obs=ended, final_info=final_info,
-                         _final_info=ended)  # fmt: skip
+            infos = dict(
+                final_obs=final_obs, _final_obs=ended, final_info=final_info, _final_info=ended
+            )
         return obs, rewards, terminated, truncated, {**self._infos(), **infos}
 
     def _reset_worlds(self, mask: np.ndarray) -> None:

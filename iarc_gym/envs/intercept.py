@@ -97,20 +97,30 @@ class InterceptTaskParams:
     def __post_init__(self) -> None:
         check_int("InterceptTaskParams.n_observed", self.n_observed, 1, 64)
         for name in ("pos_scale", "vel_scale", "obs_bound"):
-            check_number(f"InterceptTaskParams.{name}", getattr(self, name), 0.0, 1e6,
-                         low_open=True)  # fmt: skip
+            check_number(
+                f"InterceptTaskParams.{name}", getattr(self, name), 0.0, 1e6, low_open=True
+            )
         for name in ("success_reward", "failure_reward", "time_penalty"):
             check_number(f"InterceptTaskParams.{name}", getattr(self, name), -1e6, 1e6)
         check_number("InterceptTaskParams.approach_weight", self.approach_weight, 0.0, 1e6)
 
 
-OBS_FIELDS = ("uav_pos", "uav_vel", "target_pos", "target_vel", "obstacle_rel",
-              "obstacle_radius", "obstacle_valid", "time")  # fmt: skip
+OBS_FIELDS = (
+    "uav_pos",
+    "uav_vel",
+    "target_pos",
+    "target_vel",
+    "obstacle_rel",
+    "obstacle_radius",
+    "obstacle_valid",
+    "time",
+)
 """The fields of the Intercept observation, in the order of the kernel's offsets."""
 
 
-def intercept_layout(tp: InterceptTaskParams | None = None,
-                     params: InterceptParams | None = None) -> ObsLayout:  # fmt: skip
+def intercept_layout(
+    tp: InterceptTaskParams | None = None, params: InterceptParams | None = None
+) -> ObsLayout:
     """The Intercept-v0 observation layout with K = ``tp.n_observed`` nearest obstacles."""
     tp = tp or InterceptTaskParams()
     k, b, ps, vs = tp.n_observed, tp.obs_bound, tp.pos_scale, tp.vel_scale
@@ -130,13 +140,22 @@ def intercept_layout(tp: InterceptTaskParams | None = None,
     )  # fmt: skip
 
 
-def _observe_batch(off, out, upos, uvel, tpos, tvel, opos, orad, nobs, time, k_obs, ps, vs,
-                   tl, bnd, active):  # fmt: skip
+def _observe_batch(
+    off, out, upos, uvel, tpos, tvel, opos, orad, nobs, time, k_obs, ps, vs, tl, bnd, active
+):
     """Fill the rows of ``out`` (B, size) where ``active`` (B,) holds: UAV pos/vel, target
     pos/vel, the K nearest obstacles' (by surface distance) relative x, y, radius and
     validity, time; ``off`` holds the offsets of :data:`OBS_FIELDS` in the layout."""
     p_upos, p_uvel, p_tpos, p_tvel, p_rel, p_rad, p_val, p_time = (
-        off[0], off[1], off[2], off[3], off[4], off[5], off[6], off[7])  # fmt: skip
+        off[0],
+        off[1],
+        off[2],
+        off[3],
+        off[4],
+        off[5],
+        off[6],
+        off[7],
+    )
     for b in prange(out.shape[0]):
         if not active[b]:
             continue
@@ -216,12 +235,20 @@ class InterceptBatch(SeededWorlds):
     n_agents = 1
     render_modes = ("rgb_array",)
 
-    def __init__(self, n_worlds: int, *, layout="grid49", density=0.005,
-                 uav_model: str | UAVModel | None = None, dt: float = 0.1,
-                 params: InterceptParams | None = None,
-                 task_params: InterceptTaskParams | None = None, uav_start=None,
-                 target_speed: float | None = None,
-                 target_motion: str | None = None) -> None:  # fmt: skip
+    def __init__(
+        self,
+        n_worlds: int,
+        *,
+        layout="grid49",
+        density=0.005,
+        uav_model: str | UAVModel | None = None,
+        dt: float = 0.1,
+        params: InterceptParams | None = None,
+        task_params: InterceptTaskParams | None = None,
+        uav_start=None,
+        target_speed: float | None = None,
+        target_motion: str | None = None,
+    ) -> None:
         b = check_int("n_worlds", n_worlds, 1, 1 << 20)
         self.params = InterceptParams() if params is None else params
         if not isinstance(self.params, InterceptParams):
@@ -363,8 +390,9 @@ class InterceptBatch(SeededWorlds):
         failed = (out == Outcome.CRASH) | (out == Outcome.OBSTACLE)
         r += np.where(active & failed, tp.failure_reward, 0.0)
         if tp.approach_weight:
-            phi = np.where(out == Outcome.RUNNING,
-                           -tp.approach_weight * self._distance() / self._d0, 0.0)  # fmt: skip
+            phi = np.where(
+                out == Outcome.RUNNING, -tp.approach_weight * self._distance() / self._d0, 0.0
+            )
             r += np.where(active, phi - self._phi, 0.0)
             self._phi = np.where(active, phi, self._phi)
         self.reward[:] = r
@@ -380,10 +408,24 @@ class InterceptBatch(SeededWorlds):
             active = np.ones(self.n_worlds, np.bool_)
         kernel = _observe_parallel if self.n_worlds >= 256 else _observe_serial
         s, tp = self.state, self.task_params
-        kernel(self._offsets, out, s.uav_pos, s.uav_vel, s.target_pos, s.target_vel,
-               s.obstacle_pos, s.obstacle_radius, s.n_obstacles, s.time, int(tp.n_observed),
-               tp.pos_scale, tp.vel_scale, self.params.time_limit, tp.obs_bound,
-               np.ascontiguousarray(active, np.bool_))  # fmt: skip
+        kernel(
+            self._offsets,
+            out,
+            s.uav_pos,
+            s.uav_vel,
+            s.target_pos,
+            s.target_vel,
+            s.obstacle_pos,
+            s.obstacle_radius,
+            s.n_obstacles,
+            s.time,
+            int(tp.n_observed),
+            tp.pos_scale,
+            tp.vel_scale,
+            self.params.time_limit,
+            tp.obs_bound,
+            np.ascontiguousarray(active, np.bool_),
+        )
         return out
 
     def rewards(self) -> np.ndarray:
@@ -425,8 +467,9 @@ class InterceptBatch(SeededWorlds):
         (:func:`~iarc_gym.render.intercept.render_intercept`, docs/rendering.md)."""
         from ..render.intercept import render_intercept
 
-        return render_intercept(self.world_state(index), size, self.uav.body_radius,
-                                self.params.target_radius)  # fmt: skip
+        return render_intercept(
+            self.world_state(index), size, self.uav.body_radius, self.params.target_radius
+        )
 
 
 OBSTACLE_TOP_MARGIN = 2.0
@@ -455,10 +498,13 @@ class InterceptScene:
         self.centre = np.array([0.5 * (x0 + x1), 0.5 * (y0 + y1)])
         self.size = max(x1 - x0, y1 - y0)
         bp = batch.params
-        self.rules = MissionRules().replace(n_targets=1, success_herded=1,
-                                            target_radius=bp.target_radius,
-                                            target_height=bp.target_height,
-                                            arena_size=self.size)  # fmt: skip
+        self.rules = MissionRules().replace(
+            n_targets=1,
+            success_herded=1,
+            target_radius=bp.target_radius,
+            target_height=bp.target_height,
+            arena_size=self.size,
+        )
 
     def perception_params(self, pp):
         extent = max(pp.scene.floor_extent, 0.5 * self.size + FLOOR_MARGIN)
@@ -477,12 +523,18 @@ class InterceptScene:
         v = s.target_vel[i, :2]
         speed = math.hypot(v[0], v[1])
         radius = s.obstacle_radius[i, :n]
-        return dict(uav_pos=uav, euler=uav_euler(self.batch.uav, s.uav_extra[i, 0]),
-                    uav_vel=s.uav_vel[i, 0], target_pos=(s.target_pos[i, :2] - c)[None],
-                    target_dir=(v / speed if speed > 0 else np.zeros(2))[None],
-                    target_in_play=np.ones(1, np.bool_), obstacle_pos=s.obstacle_pos[i, :n] - c,
-                    pole_height=np.full(n, max(float(uav[2]), 0.0) + OBSTACLE_TOP_MARGIN),
-                    obstacle_radius=radius, pole_radius=radius)  # fmt: skip
+        return dict(
+            uav_pos=uav,
+            euler=uav_euler(self.batch.uav, s.uav_extra[i, 0]),
+            uav_vel=s.uav_vel[i, 0],
+            target_pos=(s.target_pos[i, :2] - c)[None],
+            target_dir=(v / speed if speed > 0 else np.zeros(2))[None],
+            target_in_play=np.ones(1, np.bool_),
+            obstacle_pos=s.obstacle_pos[i, :n] - c,
+            pole_height=np.full(n, max(float(uav[2]), 0.0) + OBSTACLE_TOP_MARGIN),
+            obstacle_radius=radius,
+            pole_radius=radius,
+        )
 
     def fill_tracks(self, out, layout, tracks, params, agent: int) -> None:
         """Overwrite the one-target fields of ``out`` (layout.size,) with tracker slot 0.
@@ -640,6 +692,9 @@ class InterceptVectorEnv(TaskVectorEnv):
     its own camera, detector and tracker.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 10,
-                "autoreset_mode": TaskVectorEnv.metadata["autoreset_mode"]}  # fmt: skip
+    metadata = {
+        "render_modes": ["rgb_array"],
+        "render_fps": 10,
+        "autoreset_mode": TaskVectorEnv.metadata["autoreset_mode"],
+    }
     task_class = InterceptBatch

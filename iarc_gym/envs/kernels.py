@@ -39,9 +39,22 @@ from ..vehicle.x8 import X8Model, X8Params
 from ..vehicle.x8 import _advance_one as x8_advance_one
 from .obs import fill_goal_obs
 
-__all__ = ["VEHICLE_OTHER", "VEHICLE_KINEMATIC", "VEHICLE_X8", "INFO_FLOAT", "INFO_INT",
-           "task_params", "vehicle_params", "potential", "fill_info", "fused_step",
-           "after_reset", "potentials", "StepArgs", "new_step_args"]  # fmt: skip
+__all__ = [
+    "VEHICLE_OTHER",
+    "VEHICLE_KINEMATIC",
+    "VEHICLE_X8",
+    "INFO_FLOAT",
+    "INFO_INT",
+    "task_params",
+    "vehicle_params",
+    "potential",
+    "fill_info",
+    "fused_step",
+    "after_reset",
+    "potentials",
+    "StepArgs",
+    "new_step_args",
+]
 
 VEHICLE_OTHER, VEHICLE_KINEMATIC, VEHICLE_X8 = -1, 0, 1
 """Which vehicle model the fused step runs: another model moves the UAVs itself first."""
@@ -51,31 +64,63 @@ INFO_FLOAT = ("score", "time", "reward_score", "reward_shaping")
 INFO_INT = ("herded", "lost", "faults", "touches", "blocks", "is_success")
 """The integer columns of the info buffer (K, B, 6) int64, in order (is_success 0/1)."""
 
-_TASK_FIELDS = ("score_scale", "shaping", "potential", "w_fault", "w_forfeit", "w_progress",
-                "w_proximity", "w_touch", "gamma", "forfeit_points", "half_size", "arena_size",
-                "ceiling", "vmax_xy", "vmax_z", "reverse_period", "time_limit", "obs_bound",
-                "success_herded", "max_faults")  # fmt: skip
+_TASK_FIELDS = (
+    "score_scale",
+    "shaping",
+    "potential",
+    "w_fault",
+    "w_forfeit",
+    "w_progress",
+    "w_proximity",
+    "w_touch",
+    "gamma",
+    "forfeit_points",
+    "half_size",
+    "arena_size",
+    "ceiling",
+    "vmax_xy",
+    "vmax_z",
+    "reverse_period",
+    "time_limit",
+    "obs_bound",
+    "success_herded",
+    "max_faults",
+)
 
 
-def task_params(rules, uav_model, weights: dict, gamma: float, score_scale: float,
-                obs_bound: float) -> np.ndarray:  # fmt: skip
+def task_params(
+    rules, uav_model, weights: dict, gamma: float, score_scale: float, obs_bound: float
+) -> np.ndarray:
     """The task's numbers as a one-element numpy record for the kernels: the reward
     ``score_scale`` (reward per point), the shaping weights (0 for a term not in use) and
     ``gamma``, the forfeit per target in play (-points_other x score_scale), and the
     scales of the observation (docs/rewards.md; :mod:`iarc_gym.envs.obs`)."""
-    w = {k: float(weights.get(k, 0.0)) for k in ("fault", "forfeit", "progress", "proximity",
-                                                 "touch")}  # fmt: skip
+    w = {
+        k: float(weights.get(k, 0.0))
+        for k in ("fault", "forfeit", "progress", "proximity", "touch")
+    }
     values = dict(
-        score_scale=score_scale, shaping=1.0 if weights else 0.0,
+        score_scale=score_scale,
+        shaping=1.0 if weights else 0.0,
         potential=1.0 if (w["progress"] or w["proximity"]) else 0.0,
-        w_fault=w["fault"], w_forfeit=w["forfeit"], w_progress=w["progress"],
-        w_proximity=w["proximity"], w_touch=w["touch"], gamma=gamma,
-        forfeit_points=-rules.points_other * score_scale, half_size=rules.half_size,
-        arena_size=rules.arena_size, ceiling=rules.ceiling, vmax_xy=uav_model.max_speed_xy,
-        vmax_z=uav_model.max_speed_z, reverse_period=rules.reverse_period,
-        time_limit=rules.time_limit, obs_bound=obs_bound,
-        success_herded=rules.success_herded, max_faults=rules.max_faults,
-    )  # fmt: skip
+        w_fault=w["fault"],
+        w_forfeit=w["forfeit"],
+        w_progress=w["progress"],
+        w_proximity=w["proximity"],
+        w_touch=w["touch"],
+        gamma=gamma,
+        forfeit_points=-rules.points_other * score_scale,
+        half_size=rules.half_size,
+        arena_size=rules.arena_size,
+        ceiling=rules.ceiling,
+        vmax_xy=uav_model.max_speed_xy,
+        vmax_z=uav_model.max_speed_z,
+        reverse_period=rules.reverse_period,
+        time_limit=rules.time_limit,
+        obs_bound=obs_bound,
+        success_herded=rules.success_herded,
+        max_faults=rules.max_faults,
+    )
     rec = np.zeros(1, np.dtype([(k, np.float64) for k in _TASK_FIELDS]))
     for k in _TASK_FIELDS:
         rec[0][k] = float(values[k])
@@ -95,8 +140,15 @@ def vehicle_params(uav_model, dt: float) -> tuple[tuple, np.ndarray]:
         _X8_DEFAULT_RECORD = X8Params().record()
     if type(uav_model) is KinematicUAV:
         p = uav_model.params
-        veh = (VEHICLE_KINEMATIC, math.exp(-dt / p.tau), p.max_accel_xy * dt,
-               p.max_accel_z * dt, 1, 0.0, 0.0)  # fmt: skip
+        veh = (
+            VEHICLE_KINEMATIC,
+            math.exp(-dt / p.tau),
+            p.max_accel_xy * dt,
+            p.max_accel_z * dt,
+            1,
+            0.0,
+            0.0,
+        )
         return veh, _X8_DEFAULT_RECORD
     if type(uav_model) is X8Model:
         n, h, decay = uav_model.substeps(dt)
@@ -157,9 +209,25 @@ def potential(b, side, tpos, upos, in_play, terminated, faults, tp):
 
 
 @njit(cache=True, inline="always")
-def _rewards(b, active, tpos, upos, in_play, faults, touches, score, terminated, prev_score,
-             prev_faults, prev_touches, phi_prev, reward_score, reward_shaping, reward,
-             tp):  # fmt: skip
+def _rewards(
+    b,
+    active,
+    tpos,
+    upos,
+    in_play,
+    faults,
+    touches,
+    score,
+    terminated,
+    prev_score,
+    prev_faults,
+    prev_touches,
+    phi_prev,
+    reward_score,
+    reward_shaping,
+    reward,
+    tp,
+):
     """World b's rewards of every UAV (docs/rewards.md): ``reward_score`` (the score
     change x score_scale), ``reward_shaping`` (the terms in use, in their order; 0 where
     the world was not active) and their sum ``reward``; then the previous-step values."""
@@ -205,8 +273,22 @@ def _rewards(b, active, tpos, upos, in_play, faults, touches, score, terminated,
 
 
 @njit(cache=True, inline="always")
-def fill_info(b, k, herded, lost, faults, touches, blocks, score, time, reward_score,
-              reward_shaping, info_f, info_i, tp):  # fmt: skip
+def fill_info(
+    b,
+    k,
+    herded,
+    lost,
+    faults,
+    touches,
+    blocks,
+    score,
+    time,
+    reward_score,
+    reward_shaping,
+    info_f,
+    info_i,
+    tp,
+):
     """UAV k's info of world b into the info buffers (:data:`INFO_FLOAT`,
     :data:`INFO_INT`; Mission7a-v0's Info)."""
     info_f[k, b, 0] = score[b, k]
@@ -222,18 +304,75 @@ def fill_info(b, k, herded, lost, faults, touches, blocks, score, time, reward_s
 
 
 @njit(cache=True, inline="always")
-def _observe_and_info(b, time, tpos, tdir, tmode, trev, in_play, opos, upos, uvel, herded, lost,
-                      faults, touches, blocks, score, reward_score, reward_shaping, info_f,
-                      info_i, tp, obs_k, off, obs):  # fmt: skip
+def _observe_and_info(
+    b,
+    time,
+    tpos,
+    tdir,
+    tmode,
+    trev,
+    in_play,
+    opos,
+    upos,
+    uvel,
+    herded,
+    lost,
+    faults,
+    touches,
+    blocks,
+    score,
+    reward_score,
+    reward_shaping,
+    info_f,
+    info_i,
+    tp,
+    obs_k,
+    off,
+    obs,
+):
     """World b's bound observation (UAV obs_k's, its own frame; none when obs_k < 0) and
     the info of every UAV."""
     if obs_k >= 0:
-        fill_goal_obs(b, obs_k, obs_k, off, obs, time, tpos, tdir, tmode, trev, in_play, opos,
-                      upos, uvel, tp.half_size, tp.ceiling, tp.vmax_xy, tp.vmax_z,
-                      tp.reverse_period, tp.time_limit, tp.obs_bound)  # fmt: skip
+        fill_goal_obs(
+            b,
+            obs_k,
+            obs_k,
+            off,
+            obs,
+            time,
+            tpos,
+            tdir,
+            tmode,
+            trev,
+            in_play,
+            opos,
+            upos,
+            uvel,
+            tp.half_size,
+            tp.ceiling,
+            tp.vmax_xy,
+            tp.vmax_z,
+            tp.reverse_period,
+            tp.time_limit,
+            tp.obs_bound,
+        )
     for k in range(upos.shape[1]):
-        fill_info(b, k, herded, lost, faults, touches, blocks, score, time, reward_score,
-                  reward_shaping, info_f, info_i, tp)  # fmt: skip
+        fill_info(
+            b,
+            k,
+            herded,
+            lost,
+            faults,
+            touches,
+            blocks,
+            score,
+            time,
+            reward_score,
+            reward_shaping,
+            info_f,
+            info_i,
+            tp,
+        )
 
 
 @njit(cache=True, inline="always")
@@ -258,8 +397,20 @@ class StepArgs(structref.StructRefProxy):
     about 4 us per call to hand over one by one (:func:`new_step_args`)."""
 
 
-_STEP_ARGS = ("a_veh", "a_x8rec", "a_dt", "a_uav_radius", "a_params", "a_world", "a_extra",
-              "a_task", "a_tp", "a_obs_k", "a_off", "a_obs")  # fmt: skip
+_STEP_ARGS = (
+    "a_veh",
+    "a_x8rec",
+    "a_dt",
+    "a_uav_radius",
+    "a_params",
+    "a_world",
+    "a_extra",
+    "a_task",
+    "a_tp",
+    "a_obs_k",
+    "a_off",
+    "a_obs",
+)
 structref.define_proxy(StepArgs, StepArgsType, list(_STEP_ARGS))
 
 
@@ -300,25 +451,76 @@ def _fused_batch(args, active):
                     if running and uav_faults[b, k] >= p.max_faults:
                         _hold(b, k, uav_vel)
                     else:
-                        kinematic_step_one(b, k, uav_pos, uav_vel, cmd, uav_floor, dt, decay,
-                                           dv_xy, dv_z)  # fmt: skip
+                        kinematic_step_one(
+                            b, k, uav_pos, uav_vel, cmd, uav_floor, dt, decay, dv_xy, dv_z
+                        )
             elif kind == 1:
                 P = x8rec[0]
                 for k in range(uav_pos.shape[1]):
                     if running and uav_faults[b, k] >= p.max_faults:
                         _hold(b, k, uav_vel)
                     else:
-                        x8_advance_one(b, k, uav_pos, uav_vel, extra, cmd, X8_VELOCITY,
-                                       uav_floor, P, n_sub, h, x8_decay)  # fmt: skip
+                        x8_advance_one(
+                            b,
+                            k,
+                            uav_pos,
+                            uav_vel,
+                            extra,
+                            cmd,
+                            X8_VELOCITY,
+                            uav_floor,
+                            P,
+                            n_sub,
+                            h,
+                            x8_decay,
+                        )
             if not terminated[b] and not truncated[b]:
                 step_world(b, dt, uav_radius, params[0], st)
-        _rewards(b, act, target_pos, uav_pos, target_in_play, uav_faults, uav_touches, score,
-                 terminated, prev_score, prev_faults, prev_touches, phi_prev, reward_score,
-                 reward_shaping, reward, p)  # fmt: skip
-        _observe_and_info(b, time, target_pos, target_dir, target_mode, target_reverse_elapsed,
-                          target_in_play, obstacle_pos, uav_pos, uav_vel, herded, lost,
-                          uav_faults, uav_touches, uav_blocks, score, reward_score,
-                          reward_shaping, info_f, info_i, p, obs_k, off, obs)  # fmt: skip
+        _rewards(
+            b,
+            act,
+            target_pos,
+            uav_pos,
+            target_in_play,
+            uav_faults,
+            uav_touches,
+            score,
+            terminated,
+            prev_score,
+            prev_faults,
+            prev_touches,
+            phi_prev,
+            reward_score,
+            reward_shaping,
+            reward,
+            p,
+        )
+        _observe_and_info(
+            b,
+            time,
+            target_pos,
+            target_dir,
+            target_mode,
+            target_reverse_elapsed,
+            target_in_play,
+            obstacle_pos,
+            uav_pos,
+            uav_vel,
+            herded,
+            lost,
+            uav_faults,
+            uav_touches,
+            uav_blocks,
+            score,
+            reward_score,
+            reward_shaping,
+            info_f,
+            info_i,
+            p,
+            obs_k,
+            off,
+            obs,
+        )
 
 
 _fused_serial, _fused_parallel = serial_and_parallel(_fused_batch)
@@ -349,17 +551,40 @@ def after_reset(mask, st, tk, tp, obs_k, off, obs):
             continue
         for s in range(score.shape[1]):
             prev_score[b, s] = score[b, s]
-            phi_prev[b, s] = potential(b, s, target_pos, uav_pos, target_in_play, terminated,
-                                       uav_faults, p)  # fmt: skip
+            phi_prev[b, s] = potential(
+                b, s, target_pos, uav_pos, target_in_play, terminated, uav_faults, p
+            )
         for k in range(uav_pos.shape[1]):
             prev_faults[b, k] = uav_faults[b, k]
             prev_touches[b, k] = uav_touches[b, k]
             reward_score[b, k] = 0.0
             reward_shaping[b, k] = 0.0
-        _observe_and_info(b, time, target_pos, target_dir, target_mode, target_reverse_elapsed,
-                          target_in_play, obstacle_pos, uav_pos, uav_vel, herded, lost,
-                          uav_faults, uav_touches, uav_blocks, score, reward_score,
-                          reward_shaping, info_f, info_i, p, obs_k, off, obs)  # fmt: skip
+        _observe_and_info(
+            b,
+            time,
+            target_pos,
+            target_dir,
+            target_mode,
+            target_reverse_elapsed,
+            target_in_play,
+            obstacle_pos,
+            uav_pos,
+            uav_vel,
+            herded,
+            lost,
+            uav_faults,
+            uav_touches,
+            uav_blocks,
+            score,
+            reward_score,
+            reward_shaping,
+            info_f,
+            info_i,
+            p,
+            obs_k,
+            off,
+            obs,
+        )
 
 
 @njit(cache=True)
@@ -368,6 +593,5 @@ def potentials(target_pos, uav_pos, target_in_play, terminated, faults, tp, out)
     p = tp[0]
     for b in range(out.shape[0]):
         for s in range(out.shape[1]):
-            out[b, s] = potential(b, s, target_pos, uav_pos, target_in_play, terminated, faults,
-                                  p)  # fmt: skip
+            out[b, s] = potential(b, s, target_pos, uav_pos, target_in_play, terminated, faults, p)
     return out

@@ -38,8 +38,16 @@ from typing import Any
 
 from ..rules import MissionRules, get_rules
 
-__all__ = ["Rung", "RUNGS", "SOLVED_SHARE", "DEFAULT_DT", "FAMILIES", "rung", "rung_names",
-           "base_id"]  # fmt: skip
+__all__ = [
+    "Rung",
+    "RUNGS",
+    "SOLVED_SHARE",
+    "DEFAULT_DT",
+    "FAMILIES",
+    "rung",
+    "rung_names",
+    "base_id",
+]
 
 SOLVED_SHARE = 0.9
 """A rung is solved at this mean share of its targets herded out through the green line."""
@@ -49,11 +57,14 @@ DEFAULT_DT = 0.1
 clock over this."""
 
 FAMILIES = {
-    "Mission7a": ("iarc_gym.envs.mission7a", "Mission7aEnv", "Mission7aVectorEnv",
-                  "Mission7Batch"),
-    "Mission7aMacro": ("iarc_gym.envs.mission7a_macro", "Mission7aMacroEnv",
-                       "Mission7aMacroVectorEnv", "MacroBatch"),
-}  # fmt: skip
+    "Mission7a": ("iarc_gym.envs.mission7a", "Mission7aEnv", "Mission7aVectorEnv", "Mission7Batch"),
+    "Mission7aMacro": (
+        "iarc_gym.envs.mission7a_macro",
+        "Mission7aMacroEnv",
+        "Mission7aMacroVectorEnv",
+        "MacroBatch",
+    ),
+}
 """Family -> (module, single env, vector env, task) of the env a rung is a level of."""
 
 
@@ -94,8 +105,10 @@ class Rung:
         ru = self.rules()  # the changes must make valid rules
         steps = math.ceil(ru.time_limit / DEFAULT_DT - 1e-9)
         if self.max_episode_steps != steps:
-            raise ValueError(f"Rung {self.level}: max_episode_steps {self.max_episode_steps} "
-                             f"is not the clock over {DEFAULT_DT} s ({steps})")  # fmt: skip
+            raise ValueError(
+                f"Rung {self.level}: max_episode_steps {self.max_episode_steps} "
+                f"is not the clock over {DEFAULT_DT} s ({steps})"
+            )
 
     @property
     def name(self) -> str:
@@ -138,11 +151,18 @@ class Rung:
         the changes give on the firmware preset (the description is not part of it)."""
         ru = dataclasses.asdict(self.rules())
         del ru["name"]
-        return {"id": self.id, "family": self.family, "level": self.level,
-                "version": self.version, "changes": dict(self.changes),
-                "max_episode_steps": self.max_episode_steps, "solved_share": SOLVED_SHARE,
-                "entry_point": self.entry_point, "vector_entry_point": self.vector_entry_point,
-                "rules": ru}  # fmt: skip
+        return {
+            "id": self.id,
+            "family": self.family,
+            "level": self.level,
+            "version": self.version,
+            "changes": dict(self.changes),
+            "max_episode_steps": self.max_episode_steps,
+            "solved_share": SOLVED_SHARE,
+            "entry_point": self.entry_point,
+            "vector_entry_point": self.vector_entry_point,
+            "rules": ru,
+        }
 
     def fingerprint(self) -> str:
         """SHA-256 (hex) of :meth:`definition` as sorted JSON."""
@@ -151,9 +171,12 @@ class Rung:
 
     def register_kwargs(self) -> dict[str, Any]:
         """The keywords of ``gymnasium.register`` for this rung."""
-        return dict(id=self.id, entry_point=self.entry_point,
-                    vector_entry_point=self.vector_entry_point,
-                    max_episode_steps=self.max_episode_steps)  # fmt: skip
+        return dict(
+            id=self.id,
+            entry_point=self.entry_point,
+            vector_entry_point=self.vector_entry_point,
+            max_episode_steps=self.max_episode_steps,
+        )
 
 
 def _success(n: int) -> int:
@@ -161,14 +184,32 @@ def _success(n: int) -> int:
     return math.ceil(SOLVED_SHARE * n - 1e-9)
 
 
-_HERD1 = (("n_targets", 1), ("n_obstacles", 0), ("time_limit", 120.0),
-          ("success_herded", _success(1)))  # fmt: skip
-_HERD3 = (("n_targets", 3), ("n_obstacles", 0), ("time_limit", 300.0),
-          ("success_herded", _success(3)))  # fmt: skip
-_HERD3_OBSTACLES = (("n_targets", 3), ("n_obstacles", 4), ("time_limit", 300.0),
-                    ("max_faults", 3), ("success_herded", _success(3)))  # fmt: skip
-_HERD10 = (("n_targets", 10), ("n_obstacles", 4), ("time_limit", 600.0), ("max_faults", 3),
-           ("success_herded", _success(10)))  # fmt: skip
+_HERD1 = (
+    ("n_targets", 1),
+    ("n_obstacles", 0),
+    ("time_limit", 120.0),
+    ("success_herded", _success(1)),
+)
+_HERD3 = (
+    ("n_targets", 3),
+    ("n_obstacles", 0),
+    ("time_limit", 300.0),
+    ("success_herded", _success(3)),
+)
+_HERD3_OBSTACLES = (
+    ("n_targets", 3),
+    ("n_obstacles", 4),
+    ("time_limit", 300.0),
+    ("max_faults", 3),
+    ("success_herded", _success(3)),
+)
+_HERD10 = (
+    ("n_targets", 10),
+    ("n_obstacles", 4),
+    ("time_limit", 600.0),
+    ("max_faults", 3),
+    ("success_herded", _success(10)),
+)
 
 _TEXT = {
     "Herd1": "One target and no obstacles, 120 s. The target starts 1 m east of the centre "
@@ -190,16 +231,17 @@ _TEXT = {
 }
 """What each level is and what solving it takes (the macro rungs add their actions)."""
 
-_MACRO = (" Actions: Mission7aMacro-v0's, a touch or a block of target slot i or a wait "
-          "(Discrete(2 n_targets + 1)), each flown by the herding planner's skills with "
-          "obstacle and pole avoidance on.")  # fmt: skip
+_MACRO = (
+    " Actions: Mission7aMacro-v0's, a touch or a block of target slot i or a wait "
+    "(Discrete(2 n_targets + 1)), each flown by the herding planner's skills with "
+    "obstacle and pole avoidance on."
+)
 
 
 def _rung(family: str, level: str, changes, version: int = 0) -> Rung:
     text = _TEXT[level] + (_MACRO if family == "Mission7aMacro" else "")
     time_limit = dict(changes)["time_limit"]
-    return Rung(family, level, version, text, changes,
-                math.ceil(time_limit / DEFAULT_DT - 1e-9))  # fmt: skip
+    return Rung(family, level, version, text, changes, math.ceil(time_limit / DEFAULT_DT - 1e-9))
 
 
 RUNGS: tuple[Rung, ...] = (
@@ -272,14 +314,22 @@ def _make_classes(r: Rung) -> None:
     __init__.__signature__ = inspect.signature(base_task.__init__)
     made = {}
     for suffix, base, doc in (
-        ("Batch", base_task, f"The task of ``{r.id}``: :class:`{module}.{task}` on the rung's "
-         "rules (``rules`` is the base they are applied to)."),
+        (
+            "Batch",
+            base_task,
+            f"The task of ``{r.id}``: :class:`{module}.{task}` on the rung's "
+            "rules (``rules`` is the base they are applied to).",
+        ),
         ("Env", getattr(mod, single), _rung_doc(r, "The single env")),
         ("VectorEnv", getattr(mod, vector), _rung_doc(r, "The native vector env")),
-    ):  # fmt: skip
+    ):
         name = r.stem + suffix
-        ns: dict[str, Any] = {"__module__": __name__, "__qualname__": name, "__doc__": doc,
-                              "rung": r}  # fmt: skip
+        ns: dict[str, Any] = {
+            "__module__": __name__,
+            "__qualname__": name,
+            "__doc__": doc,
+            "rung": r,
+        }
         if suffix == "Batch":
             __init__.__qualname__ = f"{name}.__init__"
             ns["__init__"] = __init__

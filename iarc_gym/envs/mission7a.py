@@ -51,8 +51,15 @@ from .obs import (
 )
 from .task import SeededWorlds
 
-__all__ = ["Mission7Batch", "Mission7aEnv", "Mission7aVectorEnv", "Mission7Scene",
-           "SHAPING_TERMS", "resolve_shaping", "world_state_dict"]  # fmt: skip
+__all__ = [
+    "Mission7Batch",
+    "Mission7aEnv",
+    "Mission7aVectorEnv",
+    "Mission7Scene",
+    "SHAPING_TERMS",
+    "resolve_shaping",
+    "world_state_dict",
+]
 
 SHAPING_TERMS = {
     "fault": "-weight x the number of new faults this step (on by default)",
@@ -150,11 +157,16 @@ class Mission7Scene:
         from ..perception import uav_euler
 
         s = self.batch.state
-        return dict(uav_pos=s.uav_pos[i, agent], euler=uav_euler(self.batch.uav,
-                    s.uav_extra[i, agent]), uav_vel=s.uav_vel[i, agent],
-                    target_pos=s.target_pos[i], target_dir=s.target_dir[i],
-                    target_in_play=s.target_in_play[i], obstacle_pos=s.obstacle_pos[i],
-                    pole_height=s.pole_height[i])  # fmt: skip
+        return dict(
+            uav_pos=s.uav_pos[i, agent],
+            euler=uav_euler(self.batch.uav, s.uav_extra[i, agent]),
+            uav_vel=s.uav_vel[i, agent],
+            target_pos=s.target_pos[i],
+            target_dir=s.target_dir[i],
+            target_in_play=s.target_in_play[i],
+            obstacle_pos=s.obstacle_pos[i],
+            pole_height=s.pole_height[i],
+        )
 
     def fill_tracks(self, out, layout, tracks, params, agent: int) -> None:
         fill_perception_targets(out, layout, tracks, self.rules, params, side=agent)
@@ -179,10 +191,18 @@ class Mission7Batch(SeededWorlds):
     hidden_kwargs = ("n_uavs",)
     render_modes = ("rgb_array",)
 
-    def __init__(self, n_worlds: int, *, rules: str | MissionRules | None = None,
-                 dt: float = 0.1, uav_model: str | UAVModel | None = None, shaping=None,
-                 shaping_gamma: float = SHAPING_GAMMA, obs_frame: str = "goal",
-                 n_uavs: int = 1) -> None:  # fmt: skip
+    def __init__(
+        self,
+        n_worlds: int,
+        *,
+        rules: str | MissionRules | None = None,
+        dt: float = 0.1,
+        uav_model: str | UAVModel | None = None,
+        shaping=None,
+        shaping_gamma: float = SHAPING_GAMMA,
+        obs_frame: str = "goal",
+        n_uavs: int = 1,
+    ) -> None:
         if obs_frame not in OBS_FRAMES:
             raise ValueError(f"obs_frame must be one of {OBS_FRAMES}, got {obs_frame!r}")
         self.rules = get_rules(rules)
@@ -190,8 +210,13 @@ class Mission7Batch(SeededWorlds):
         self.uav = make_uav_model(uav_model)
         self.shaping = resolve_shaping(shaping)
         self.shaping_gamma = check_number("shaping_gamma", shaping_gamma, 0.0, 1.0, low_open=True)
-        self.world = World(n_worlds, n_uavs, self.rules, uav_radius=self.uav.body_radius,
-                           extra_size=self.uav.extra_size)  # fmt: skip
+        self.world = World(
+            n_worlds,
+            n_uavs,
+            self.rules,
+            uav_radius=self.uav.body_radius,
+            extra_size=self.uav.extra_size,
+        )
         self._b, self._k = self.world.n_worlds, self.world.n_uavs
         self.state = self.world.state
         """The :class:`~iarc_gym.sim.WorldState` (the world's arrays, SI units)."""
@@ -220,11 +245,21 @@ class Mission7Batch(SeededWorlds):
         # observation of every world in the same call as the world's step
         self._info_f = np.zeros((k, b, len(kernels.INFO_FLOAT)))
         self._info_i = np.zeros((k, b, len(kernels.INFO_INT)), np.int64)
-        self._tk = (self._cmd, self._prev_score, self._prev_faults, self._prev_touches,
-                    self._phi, self.reward_score, self.reward_shaping, self._reward,
-                    self._info_f, self._info_i)  # fmt: skip
-        self._tp = kernels.task_params(self.rules, self.uav, self.shaping, self.shaping_gamma,
-                                       SCORE_SCALE, POS_BOUND)  # fmt: skip
+        self._tk = (
+            self._cmd,
+            self._prev_score,
+            self._prev_faults,
+            self._prev_touches,
+            self._phi,
+            self.reward_score,
+            self.reward_shaping,
+            self._reward,
+            self._info_f,
+            self._info_i,
+        )
+        self._tp = kernels.task_params(
+            self.rules, self.uav, self.shaping, self.shaping_gamma, SCORE_SCALE, POS_BOUND
+        )
         self._veh, self._x8rec = kernels.vehicle_params(self.uav, self.dt)
         self._fused = kernels.fused_step(b >= PARALLEL_THRESHOLD)
         self._obs_k = -1  # no bound observation buffer
@@ -235,10 +270,20 @@ class Mission7Batch(SeededWorlds):
     def _pack_args(self) -> None:
         """The fused step's arguments but ``active`` (all fixed arrays), in one object."""
         w = self.world
-        self._args = kernels.new_step_args(self._veh, self._x8rec, self.dt, w.uav_radius,
-                                           w.params, w.packed, self.state.uav_extra, self._tk,
-                                           self._tp, self._obs_k, self._obs_off,
-                                           self._obs_out)  # fmt: skip
+        self._args = kernels.new_step_args(
+            self._veh,
+            self._x8rec,
+            self.dt,
+            w.uav_radius,
+            w.params,
+            w.packed,
+            self.state.uav_extra,
+            self._tk,
+            self._tp,
+            self._obs_k,
+            self._obs_off,
+            self._obs_out,
+        )
         self._action_shape = (self._b, 3) if self._k == 1 else (self._b, self._k, 3)
         self._vmax_xy, self._vmax_z = float(self.uav.max_speed_xy), float(self.uav.max_speed_z)
         self._actions_3d = (self._b, self._k, 3)
@@ -270,8 +315,15 @@ class Mission7Batch(SeededWorlds):
             mask = np.ones(self.n_worlds, np.bool_)
         self.world.reset(mask, rngs=self.rngs)
         self.uav.reset(mask, s.uav_pos, s.uav_vel, s.uav_extra)
-        kernels.after_reset(np.asarray(mask, np.bool_), self.world.packed, self._tk, self._tp,
-                            self._obs_k, self._obs_off, self._obs_out)  # fmt: skip
+        kernels.after_reset(
+            np.asarray(mask, np.bool_),
+            self.world.packed,
+            self._tk,
+            self._tp,
+            self._obs_k,
+            self._obs_off,
+            self._obs_out,
+        )
 
     def bind_observation(self, out: np.ndarray) -> bool:
         """Have every later :meth:`step` and :meth:`reset` write UAV 0's observations of
@@ -279,9 +331,15 @@ class Mission7Batch(SeededWorlds):
         compiled call as the world's step; fills it now. False (nothing bound) where the
         task cannot: the relative frame, or K > 1. The face that binds a buffer reads it
         instead of calling :meth:`observe`, and must not change the state in between."""
-        ok = (self.obs_frame == "goal" and self._k == 1 and isinstance(out, np.ndarray)
-              and out.dtype == np.float32 and out.shape == (self._b, self.layout.size)
-              and out.flags.c_contiguous and out.flags.writeable)  # fmt: skip
+        ok = (
+            self.obs_frame == "goal"
+            and self._k == 1
+            and isinstance(out, np.ndarray)
+            and out.dtype == np.float32
+            and out.shape == (self._b, self.layout.size)
+            and out.flags.c_contiguous
+            and out.flags.writeable
+        )
         if ok:
             self._obs_out, self._obs_off, self._obs_k = out, self._offsets, 0
             self._pack_args()
@@ -314,19 +372,23 @@ class Mission7Batch(SeededWorlds):
         never pass one.) ``ValueError`` if ``active`` is not a (B,) bool array."""
         if active is None:
             active = ~self.world.done
-        elif not (type(active) is np.ndarray and active.dtype == np.bool_
-                  and active.shape == (self._b,)):  # fmt: skip
+        elif not (
+            type(active) is np.ndarray and active.dtype == np.bool_ and active.shape == (self._b,)
+        ):
             active = np.asarray(active)
-            raise ValueError(f"active must be a ({self._b},) bool array, got shape "
-                             f"{active.shape} dtype {active.dtype}")  # fmt: skip
+            raise ValueError(
+                f"active must be a ({self._b},) bool array, got shape "
+                f"{active.shape} dtype {active.dtype}"
+            )
         if self._veh[0] == kernels.VEHICLE_OTHER:
             s = self.state
             # a UAV that has left a match that goes on is held at rest (as in the kernel)
             held = (s.uav_faults >= self.rules.max_faults) & ~self.world.done[:, None]
             held &= active[:, None]
             kept = (s.uav_pos[held], s.uav_extra[held]) if held.any() else None
-            self.uav.step(s.uav_pos, s.uav_vel, s.uav_extra, self._cmd, s.uav_floor, active,
-                          self.dt)  # fmt: skip
+            self.uav.step(
+                s.uav_pos, s.uav_vel, s.uav_extra, self._cmd, s.uav_floor, active, self.dt
+            )
             if kept is not None:
                 s.uav_pos[held], s.uav_extra[held], s.uav_vel[held] = kept[0], kept[1], 0.0
         self._fused(self._args, active)
@@ -339,18 +401,21 @@ class Mission7Batch(SeededWorlds):
         the run has terminated (:func:`~iarc_gym.envs.kernels.potential`)."""
         s = self.state
         out = np.zeros((self._b, max(self._k, 1)))
-        return kernels.potentials(s.target_pos, s.uav_pos, s.target_in_play, s.terminated,
-                                  s.uav_faults, self._tp, out)  # fmt: skip
+        return kernels.potentials(
+            s.target_pos, s.uav_pos, s.target_in_play, s.terminated, s.uav_faults, self._tp, out
+        )
 
-    def observe(self, out: np.ndarray | None = None, k: int = 0,
-                side: int | None = None) -> np.ndarray:  # fmt: skip
+    def observe(
+        self, out: np.ndarray | None = None, k: int = 0, side: int | None = None
+    ) -> np.ndarray:
         """Flat observations (B, layout.size) float32 of UAV k in side's frame (its own)."""
         if out is None:
             out = np.empty((self.n_worlds, self.layout.size), np.float32)
         side = k if side is None else side
         if self.obs_frame == "relative":
-            return fill_relative_obs(out, self.layout, self.state, k, side, self.rules, self.uav,
-                                     self._relative_args)  # fmt: skip
+            return fill_relative_obs(
+                out, self.layout, self.state, k, side, self.rules, self.uav, self._relative_args
+            )
         fill_mission_obs(out, self._offsets, self.state, k, side, self.rules, self.uav)
         return out
 
@@ -386,9 +451,18 @@ class Mission7Batch(SeededWorlds):
         """World ``index``'s :meth:`info_arrays` as Python scalars."""
         f = self._info_f[agent, index].tolist()
         herded, lost, faults, touches, blocks, success = self._info_i[agent, index].tolist()
-        return {"score": f[0], "herded": herded, "lost": lost, "faults": faults,
-                "touches": touches, "blocks": blocks, "time": f[1], "reward_score": f[2],
-                "reward_shaping": f[3], "is_success": success != 0}  # fmt: skip
+        return {
+            "score": f[0],
+            "herded": herded,
+            "lost": lost,
+            "faults": faults,
+            "touches": touches,
+            "blocks": blocks,
+            "time": f[1],
+            "reward_score": f[2],
+            "reward_shaping": f[3],
+            "is_success": success != 0,
+        }
 
     def world_state(self, index: int = 0) -> dict[str, Any]:
         return world_state_dict(self, index)
@@ -553,6 +627,9 @@ class Mission7aVectorEnv(TaskVectorEnv):
     tracker; a world's tracks are forgotten when it resets.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 10,
-                "autoreset_mode": TaskVectorEnv.metadata["autoreset_mode"]}  # fmt: skip
+    metadata = {
+        "render_modes": ["rgb_array"],
+        "render_fps": 10,
+        "autoreset_mode": TaskVectorEnv.metadata["autoreset_mode"],
+    }
     task_class = Mission7Batch

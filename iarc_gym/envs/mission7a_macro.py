@@ -71,12 +71,20 @@ class MacroBatch:
     scene = None
     n_agents = 1
 
-    def __init__(self, n_worlds: int, *, rules: str | MissionRules | None = None,
-                 uav_model: str | UAVModel | None = None, shaping=None,
-                 n_targets: int | None = None, n_obstacles: int | None = None,
-                 airborne: bool = False, time_limit: float | None = None,
-                 max_faults: int | None = None,
-                 macro: MacroParams | Mapping | None = None) -> None:  # fmt: skip
+    def __init__(
+        self,
+        n_worlds: int,
+        *,
+        rules: str | MissionRules | None = None,
+        uav_model: str | UAVModel | None = None,
+        shaping=None,
+        n_targets: int | None = None,
+        n_obstacles: int | None = None,
+        airborne: bool = False,
+        time_limit: float | None = None,
+        max_faults: int | None = None,
+        macro: MacroParams | Mapping | None = None,
+    ) -> None:
         r = get_rules(rules)
         changes: dict[str, Any] = {}
         if n_targets is not None:
@@ -85,20 +93,21 @@ class MacroBatch:
         if n_obstacles is not None:
             changes["n_obstacles"] = check_int("n_obstacles", n_obstacles, 0, r.n_obstacles)
         if time_limit is not None:
-            changes["time_limit"] = check_number("time_limit", time_limit, 0.0, r.time_limit,
-                                                 low_open=True)  # fmt: skip
+            changes["time_limit"] = check_number(
+                "time_limit", time_limit, 0.0, r.time_limit, low_open=True
+            )
         if max_faults is not None:
             changes["max_faults"] = check_int("max_faults", max_faults, 1, 1000)
         if not isinstance(airborne, bool):
             raise TypeError(f"airborne must be a bool, got {airborne!r}")
         if isinstance(macro, Mapping) and isinstance(macro.get("skills"), Mapping):
-            macro = {**macro, "skills": check_params("macro.skills", macro["skills"],
-                                                     SkillParams)}  # fmt: skip
+            macro = {**macro, "skills": check_params("macro.skills", macro["skills"], SkillParams)}
         self.p = check_params("macro", macro, MacroParams)
         self.rules = dataclasses.replace(r, **changes) if changes else r
         self.airborne = airborne
-        self.inner = Mission7Batch(n_worlds, rules=self.rules, uav_model=uav_model,
-                                   shaping=shaping, obs_frame="relative")  # fmt: skip
+        self.inner = Mission7Batch(
+            n_worlds, rules=self.rules, uav_model=uav_model, shaping=shaping, obs_frame="relative"
+        )
         self.dt = self.inner.dt
         self.uav_model = self.inner.uav
         self.layout = self.inner.layout
@@ -110,8 +119,9 @@ class MacroBatch:
         self._reward = np.zeros(b)
         self.skill_steps = np.zeros(b, np.int64)
         self.skill_done = np.zeros(b, np.bool_)
-        self._skill_rec = plan_record(PlannerParams(skills=self.p.skills), self.rules,
-                                      self.uav_model.body_radius, False)  # fmt: skip
+        self._skill_rec = plan_record(
+            PlannerParams(skills=self.p.skills), self.rules, self.uav_model.body_radius, False
+        )
 
     @property
     def n_worlds(self) -> int:
@@ -199,15 +209,28 @@ class MacroBatch:
         tvel = np.where(moving[:, None], ru.target_speed * head, 0.0)
         spot = tp + sp.block_ahead * head
         obst = s.obstacle_pos
-        ovel = np.where(s.obstacle_stopped[..., None], 0.0,
-                        obstacle_velocity(obst, ru.obstacle_speed))  # fmt: skip
+        ovel = np.where(
+            s.obstacle_stopped[..., None], 0.0, obstacle_velocity(obst, ru.obstacle_speed)
+        )
         reach = np.full(obst.shape[1], ru.obstacle_radius + self.uav_model.body_radius)
         out = np.empty((b, 3))
         skills_kernel(b >= PARALLEL_THRESHOLD)(
-            c(kind, np.int64), c(s.uav_pos[:, 0]), c(s.uav_vel[:, 0]), tp, tvel, ~moving, head,
-            spot, mode == TargetMode.REVERSE, c(anchor), c(obst), ovel, reach, self._skill_rec,
+            c(kind, np.int64),
+            c(s.uav_pos[:, 0]),
+            c(s.uav_vel[:, 0]),
+            tp,
+            tvel,
+            ~moving,
+            head,
+            spot,
+            mode == TargetMode.REVERSE,
+            c(anchor),
+            c(obst),
+            ovel,
+            reach,
+            self._skill_rec,
             out,
-        )  # fmt: skip
+        )
         return out
 
     def observe(self, out: np.ndarray | None = None) -> np.ndarray:
@@ -306,8 +329,11 @@ class Mission7aMacroVectorEnv(TaskVectorEnv):
     """N Mission7aMacro-v0 worlds stepped together (see :class:`Mission7aMacroEnv`);
     ``action_masks()`` is (N, 2 n_targets + 1)."""
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 10,
-                "autoreset_mode": TaskVectorEnv.metadata["autoreset_mode"]}  # fmt: skip
+    metadata = {
+        "render_modes": ["rgb_array"],
+        "render_fps": 10,
+        "autoreset_mode": TaskVectorEnv.metadata["autoreset_mode"],
+    }
     task_class = MacroBatch
 
     def action_masks(self) -> np.ndarray:

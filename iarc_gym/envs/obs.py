@@ -20,16 +20,37 @@ from .._jit import serial_and_parallel
 from ..layout import ObsField, ObsLayout
 from ..sim import TargetMode
 
-__all__ = ["OBS_FRAMES", "relative_layout", "relative_order", "fill_relative_obs", "POS_BOUND",
-           "mission7a_layout", "opponent_fields", "fill_mission_obs", "fill_perception_targets",
-           "KERNEL_FIELDS", "fill_goal_obs", "RELATIVE_FIELDS", "fill_relative_one",
-           "relative_args"]  # fmt: skip
+__all__ = [
+    "OBS_FRAMES",
+    "relative_layout",
+    "relative_order",
+    "fill_relative_obs",
+    "POS_BOUND",
+    "mission7a_layout",
+    "opponent_fields",
+    "fill_mission_obs",
+    "fill_perception_targets",
+    "KERNEL_FIELDS",
+    "fill_goal_obs",
+    "RELATIVE_FIELDS",
+    "fill_relative_one",
+    "relative_args",
+]
 
 POS_BOUND = 2.0
 """Bound of normalised positions and velocities (values are clipped to it)."""
 
-KERNEL_FIELDS = ("uav_pos", "uav_vel", "target_pos", "target_heading", "target_in_play",
-                 "target_mode", "target_reverse_in", "obstacle_pos", "time_left")  # fmt: skip
+KERNEL_FIELDS = (
+    "uav_pos",
+    "uav_vel",
+    "target_pos",
+    "target_heading",
+    "target_in_play",
+    "target_mode",
+    "target_reverse_in",
+    "obstacle_pos",
+    "time_left",
+)
 """The fields :func:`fill_mission_obs` writes, in the order of its offsets array."""
 
 
@@ -84,8 +105,29 @@ def _clip(v, b):
 
 
 @njit(cache=True, inline="always")
-def fill_goal_obs(i, k, side, off, out, time, tpos, tdir, tmode, trev, in_play, opos, upos,
-                  uvel, half, ceiling, vmax_xy, vmax_z, rev_period, time_limit, bound):  # fmt: skip
+def fill_goal_obs(
+    i,
+    k,
+    side,
+    off,
+    out,
+    time,
+    tpos,
+    tdir,
+    tmode,
+    trev,
+    in_play,
+    opos,
+    upos,
+    uvel,
+    half,
+    ceiling,
+    vmax_xy,
+    vmax_z,
+    rev_period,
+    time_limit,
+    bound,
+):
     """Write UAV k's observation of world i into ``out[i]``, in side's goal-oriented frame
     (:func:`mission7a_layout`; the module docstring gives the scales); ``off`` holds the
     offsets of :data:`KERNEL_FIELDS` in the layout."""
@@ -94,7 +136,16 @@ def fill_goal_obs(i, k, side, off, out, time, tpos, tdir, tmode, trev, in_play, 
     n = tpos.shape[1]
     m = opos.shape[1]
     p_upos, p_uvel, p_pos, p_head, p_play, p_mode, p_rev, p_obs, p_time = (
-        off[0], off[1], off[2], off[3], off[4], off[5], off[6], off[7], off[8])  # fmt: skip
+        off[0],
+        off[1],
+        off[2],
+        off[3],
+        off[4],
+        off[5],
+        off[6],
+        off[7],
+        off[8],
+    )
     out[i, p_upos] = _clip(sg * upos[i, k, 0] / half, b)
     out[i, p_upos + 1] = _clip(sg * upos[i, k, 1] / half, b)
     out[i, p_upos + 2] = _clip(upos[i, k, 2] / ceiling, b)
@@ -126,33 +177,92 @@ def fill_goal_obs(i, k, side, off, out, time, tpos, tdir, tmode, trev, in_play, 
     out[i, p_time] = max(0.0, min(1.0, (time_limit - time[i]) / time_limit))
 
 
-def _fill_batch(k, side, off, out, time, tpos, tdir, tmode, trev, in_play, opos, upos, uvel,
-                half, ceiling, vmax_xy, vmax_z, rev_period, time_limit, bound):  # fmt: skip
+def _fill_batch(
+    k,
+    side,
+    off,
+    out,
+    time,
+    tpos,
+    tdir,
+    tmode,
+    trev,
+    in_play,
+    opos,
+    upos,
+    uvel,
+    half,
+    ceiling,
+    vmax_xy,
+    vmax_z,
+    rev_period,
+    time_limit,
+    bound,
+):
     """Write UAV k's observation of every world into ``out`` (B, size), in side's frame
     (:func:`fill_goal_obs`)."""
     for i in prange(out.shape[0]):
-        fill_goal_obs(i, k, side, off, out, time, tpos, tdir, tmode, trev, in_play, opos,
-                      upos, uvel, half, ceiling, vmax_xy, vmax_z, rev_period, time_limit,
-                      bound)  # fmt: skip
+        fill_goal_obs(
+            i,
+            k,
+            side,
+            off,
+            out,
+            time,
+            tpos,
+            tdir,
+            tmode,
+            trev,
+            in_play,
+            opos,
+            upos,
+            uvel,
+            half,
+            ceiling,
+            vmax_xy,
+            vmax_z,
+            rev_period,
+            time_limit,
+            bound,
+        )
 
 
 _fill_serial, _fill_parallel = serial_and_parallel(_fill_batch)
 
 
-def fill_mission_obs(out: np.ndarray, offsets: np.ndarray, state, k: int, side: int, rules,
-                     uav_model) -> None:  # fmt: skip
+def fill_mission_obs(
+    out: np.ndarray, offsets: np.ndarray, state, k: int, side: int, rules, uav_model
+) -> None:
     """Fill ``out`` (B, size) float32 with UAV k's observations, seen from ``side``'s
     goal-oriented frame; ``offsets`` = ``layout.offsets(KERNEL_FIELDS)``."""
     kernel = _fill_parallel if out.shape[0] >= 256 else _fill_serial
-    kernel(k, side, offsets, out, state.time, state.target_pos, state.target_dir,
-           state.target_mode, state.target_reverse_elapsed, state.target_in_play,
-           state.obstacle_pos, state.uav_pos, state.uav_vel, rules.half_size, rules.ceiling,
-           uav_model.max_speed_xy, uav_model.max_speed_z, rules.reverse_period,
-           rules.time_limit, POS_BOUND)  # fmt: skip
+    kernel(
+        k,
+        side,
+        offsets,
+        out,
+        state.time,
+        state.target_pos,
+        state.target_dir,
+        state.target_mode,
+        state.target_reverse_elapsed,
+        state.target_in_play,
+        state.obstacle_pos,
+        state.uav_pos,
+        state.uav_vel,
+        rules.half_size,
+        rules.ceiling,
+        uav_model.max_speed_xy,
+        uav_model.max_speed_z,
+        rules.reverse_period,
+        rules.time_limit,
+        POS_BOUND,
+    )
 
 
-def fill_perception_targets(obs: np.ndarray, layout: ObsLayout, tracks, rules, params,
-                            side: int = 0) -> None:  # fmt: skip
+def fill_perception_targets(
+    obs: np.ndarray, layout: ObsLayout, tracks, rules, params, side: int = 0
+) -> None:
     """Overwrite the target fields of one flat observation ``obs`` (layout.size,) with the
     confirmed tracks, in side's goal-oriented frame (turned by pi for side 1), in place.
 
@@ -237,23 +347,68 @@ def relative_order(state, k: int) -> np.ndarray:
     return np.argsort(np.where(state.target_in_play, dist, np.inf), axis=1, kind="stable")
 
 
-RELATIVE_FIELDS = ("uav_pos", "uav_vel", "time_left", "target_valid", "target_rel",
-                   "target_dist", "target_vel", "target_heading", "target_mode",
-                   "target_reverse_in", "target_noise_in", "target_turn_left",
-                   "target_to_green", "obstacle_rel", "obstacle_vel", "pole_height")  # fmt: skip
+RELATIVE_FIELDS = (
+    "uav_pos",
+    "uav_vel",
+    "time_left",
+    "target_valid",
+    "target_rel",
+    "target_dist",
+    "target_vel",
+    "target_heading",
+    "target_mode",
+    "target_reverse_in",
+    "target_noise_in",
+    "target_turn_left",
+    "target_to_green",
+    "obstacle_rel",
+    "obstacle_vel",
+    "pole_height",
+)
 """The fields of :func:`relative_layout`, in the order of the relative kernel's offsets."""
 
 
 @njit(cache=True, inline="always")
-def fill_relative_one(i, k, side, off, sc, out, order, time, tpos, tdir, tmode, trev, tnoise,
-                      tleft, in_play, opos, oheading, ostopped, pole, upos, uvel):  # fmt: skip
+def fill_relative_one(
+    i,
+    k,
+    side,
+    off,
+    sc,
+    out,
+    order,
+    time,
+    tpos,
+    tdir,
+    tmode,
+    trev,
+    tnoise,
+    tleft,
+    in_play,
+    opos,
+    oheading,
+    ostopped,
+    pole,
+    upos,
+    uvel,
+):
     """Write UAV k's :func:`relative_layout` observation of world i into ``out[i]``, in
     side's goal frame (turned by pi for side 1). ``off``: the offsets of
     :data:`RELATIVE_FIELDS`; ``sc``: the scales (:func:`_relative_scales`); ``order[i]``
     is scratch for the slots' target indices (:func:`relative_order`: in play nearest
     first, ties by index, then out of play)."""
-    (half, arena, ceiling, vxy, vz, time_limit, rev_period, noise_period, rev_duration,
-     b) = sc[0], sc[1], sc[2], sc[3], sc[4], sc[5], sc[6], sc[7], sc[8], sc[9]  # fmt: skip
+    (half, arena, ceiling, vxy, vz, time_limit, rev_period, noise_period, rev_duration, b) = (
+        sc[0],
+        sc[1],
+        sc[2],
+        sc[3],
+        sc[4],
+        sc[5],
+        sc[6],
+        sc[7],
+        sc[8],
+        sc[9],
+    )
     (p_upos, p_uvel, p_time, p_valid, p_rel, p_dist, p_vel, p_head, p_mode, p_rev, p_noise,
      p_turn, p_green, p_orel, p_ovel, p_pole) = (off[0], off[1], off[2], off[3], off[4],
                                                  off[5], off[6], off[7], off[8], off[9],
@@ -322,12 +477,53 @@ def fill_relative_one(i, k, side, off, sc, out, order, time, tpos, tdir, tmode, 
         out[i, p_pole + o] = min(max(pole[i, o] / ceiling, 0.0), 1.0)
 
 
-def _relative_batch(k, side, off, sc, out, order, time, tpos, tdir, tmode, trev, tnoise, tleft,
-                    in_play, opos, oheading, ostopped, pole, upos, uvel):  # fmt: skip
+def _relative_batch(
+    k,
+    side,
+    off,
+    sc,
+    out,
+    order,
+    time,
+    tpos,
+    tdir,
+    tmode,
+    trev,
+    tnoise,
+    tleft,
+    in_play,
+    opos,
+    oheading,
+    ostopped,
+    pole,
+    upos,
+    uvel,
+):
     """:func:`fill_relative_one` for every world of ``out`` (B, size)."""
     for i in prange(out.shape[0]):
-        fill_relative_one(i, k, side, off, sc, out, order, time, tpos, tdir, tmode, trev, tnoise,
-                          tleft, in_play, opos, oheading, ostopped, pole, upos, uvel)  # fmt: skip
+        fill_relative_one(
+            i,
+            k,
+            side,
+            off,
+            sc,
+            out,
+            order,
+            time,
+            tpos,
+            tdir,
+            tmode,
+            trev,
+            tnoise,
+            tleft,
+            in_play,
+            opos,
+            oheading,
+            ostopped,
+            pole,
+            upos,
+            uvel,
+        )
 
 
 _relative_serial, _relative_parallel = serial_and_parallel(_relative_batch)
@@ -335,9 +531,20 @@ _relative_serial, _relative_parallel = serial_and_parallel(_relative_batch)
 
 def _relative_scales(rules, uav_model) -> np.ndarray:
     """The scales :func:`fill_relative_one` reads, in its order (m, m/s, s)."""
-    return np.array([rules.half_size, rules.arena_size, rules.ceiling, uav_model.max_speed_xy,
-                     uav_model.max_speed_z, rules.time_limit, rules.reverse_period,
-                     rules.noise_period, rules.reverse_duration, POS_BOUND])  # fmt: skip
+    return np.array(
+        [
+            rules.half_size,
+            rules.arena_size,
+            rules.ceiling,
+            uav_model.max_speed_xy,
+            uav_model.max_speed_z,
+            rules.time_limit,
+            rules.reverse_period,
+            rules.noise_period,
+            rules.reverse_duration,
+            POS_BOUND,
+        ]
+    )
 
 
 def relative_args(layout: ObsLayout, rules, uav_model) -> tuple[np.ndarray, np.ndarray]:
@@ -348,8 +555,16 @@ def relative_args(layout: ObsLayout, rules, uav_model) -> tuple[np.ndarray, np.n
     return off, _relative_scales(rules, uav_model)
 
 
-def fill_relative_obs(out: np.ndarray, layout: ObsLayout, state, k: int, side: int, rules,
-                      uav_model, args: tuple | None = None) -> np.ndarray:  # fmt: skip
+def fill_relative_obs(
+    out: np.ndarray,
+    layout: ObsLayout,
+    state,
+    k: int,
+    side: int,
+    rules,
+    uav_model,
+    args: tuple | None = None,
+) -> np.ndarray:
     """UAV k's :func:`relative_layout` observation of every world into ``out`` (B, size)
     float32, in side's goal frame (turned by pi for side 1), compiled
     (:func:`fill_relative_one`); returns ``out``. ``args``: :func:`relative_args` of the
@@ -358,8 +573,26 @@ def fill_relative_obs(out: np.ndarray, layout: ObsLayout, state, k: int, side: i
     off, scales = args if args is not None else relative_args(layout, rules, uav_model)
     order = np.empty(s.target_in_play.shape, np.int64)
     kernel = _relative_parallel if out.shape[0] >= 256 else _relative_serial
-    kernel(k, side, off, scales, out, order, s.time, s.target_pos,
-           s.target_dir, s.target_mode, s.target_reverse_elapsed, s.target_noise_elapsed,
-           s.target_maneuver_left, s.target_in_play, s.obstacle_pos, s.obstacle_heading,
-           s.obstacle_stopped, s.pole_height, s.uav_pos, s.uav_vel)  # fmt: skip
+    kernel(
+        k,
+        side,
+        off,
+        scales,
+        out,
+        order,
+        s.time,
+        s.target_pos,
+        s.target_dir,
+        s.target_mode,
+        s.target_reverse_elapsed,
+        s.target_noise_elapsed,
+        s.target_maneuver_left,
+        s.target_in_play,
+        s.obstacle_pos,
+        s.obstacle_heading,
+        s.obstacle_stopped,
+        s.pole_height,
+        s.uav_pos,
+        s.uav_vel,
+    )
     return out

@@ -40,7 +40,7 @@ def perception_layout(base: ObsLayout, n_slots: int) -> ObsLayout:
                 1.0,
                 "position standard deviation over sigma_scale_m (1 for an empty slot)",
             ),
-        ]  # fmt: skip
+        ]
     )
 
 
@@ -56,8 +56,9 @@ class PerceptionView:
         agent: the UAV whose camera this is.
     """
 
-    def __init__(self, task, mode: str, camera_size=None, params=None, degradations=None,
-                 agent: int = 0) -> None:  # fmt: skip
+    def __init__(
+        self, task, mode: str, camera_size=None, params=None, degradations=None, agent: int = 0
+    ) -> None:
         from ..perception import observer as po
 
         scene = getattr(task, "scene", None)
@@ -92,8 +93,13 @@ class PerceptionView:
     def _frame_args(self, i: int):
         c = self.scene.camera_inputs(i, self.agent)
         pose = self.observers[i].camera.pose(c["uav_pos"], c["euler"])
-        args = (c["target_pos"], c["target_dir"], c["target_in_play"], c["obstacle_pos"],
-                c["pole_height"])  # fmt: skip
+        args = (
+            c["target_pos"],
+            c["target_dir"],
+            c["target_in_play"],
+            c["obstacle_pos"],
+            c["pole_height"],
+        )
         kw = dict(obstacle_radius=c.get("obstacle_radius"), pole_radius=c.get("pole_radius"))
         return pose, args, c["uav_vel"], kw
 

@@ -80,8 +80,7 @@ class SB3VecEnv(VecEnv):
         """Keep ``actions`` ((num_envs, *action shape), a real numeric dtype) for
         :meth:`step_wait`, checked now: a ``TypeError`` or ``ValueError`` as the vector
         env's (:func:`~iarc_gym.checks.check_space_actions`), and nothing is kept."""
-        self._actions = check_space_actions(actions, self.action_space, (self.num_envs,),
-                                            "actions")  # fmt: skip
+        self._actions = check_space_actions(actions, self.action_space, (self.num_envs,), "actions")
 
     def step_wait(self):
         if self._actions is None:
@@ -151,8 +150,12 @@ class SB3VecEnv(VecEnv):
         return self.venv.world_state(index)
 
 
-def make_sb3_vec_env(env_id: str = "iarc_gym/Mission7a-v0", num_envs: int = 8,
-                     seed: int | None = None, **env_kwargs: Any) -> SB3VecEnv:  # fmt: skip
+def make_sb3_vec_env(
+    env_id: str = "iarc_gym/Mission7a-v0",
+    num_envs: int = 8,
+    seed: int | None = None,
+    **env_kwargs: Any,
+) -> SB3VecEnv:
     """An SB3 ``VecEnv`` of ``num_envs`` worlds of the env ``env_id`` (any id of the suite
     with a native vector env), in one batch; ``env_kwargs`` are the env's arguments."""
     if not isinstance(env_id, str):

@@ -18,8 +18,13 @@ from ..vehicle.x8 import X8Model, X8Params, X8State, hover_speed
 from .faces import TaskEnv, TaskVectorEnv
 from .task import SeededWorlds
 
-__all__ = ["X8VelocityEnv", "X8VelocityVectorEnv", "X8VelocityBatch", "ACTION_MODES",
-           "x8_velocity_layout"]  # fmt: skip
+__all__ = [
+    "X8VelocityEnv",
+    "X8VelocityVectorEnv",
+    "X8VelocityBatch",
+    "ACTION_MODES",
+    "x8_velocity_layout",
+]
 
 ACTION_MODES = ("attitude", "rotor_speeds")
 OBS_BOUND = 10.0
@@ -49,8 +54,9 @@ _BOUNDS = dict(
 )
 
 
-def x8_velocity_layout(max_setpoint_xy: float = 3.0, start_altitude: float = 10.0,
-                       setpoint_period: float = 4.0) -> ObsLayout:  # fmt: skip
+def x8_velocity_layout(
+    max_setpoint_xy: float = 3.0, start_altitude: float = 10.0, setpoint_period: float = 4.0
+) -> ObsLayout:
     """The X8Velocity-v0 observation layout (the table of the env's docstring)."""
     b, v = OBS_BOUND, max_setpoint_xy
     return ObsLayout(
@@ -77,16 +83,30 @@ class X8VelocityBatch(SeededWorlds):
     render_modes = ("rgb_array",)
     scene = None
 
-    def __init__(self, n_worlds: int, *, action_mode: str = "attitude",
-                 params: X8Params | None = None, dt: float = 0.05,
-                 episode_seconds: float = 20.0, setpoint_period: float = 4.0,
-                 max_setpoint_xy: float = 3.0, max_setpoint_z: float = 0.5,
-                 hold_fraction: float = 0.0, max_yaw_rate: float = math.pi / 2,
-                 start_altitude: float = 10.0,
-                 box_half_size: float = 100.0, ceiling: float = 20.0, tilt_limit: float = 1.0,
-                 crash_speed: float = 1.0, alive_bonus: float = 1.0,
-                 tracking_weight: float = 1.0, tracking_scale: float = 1.0,
-                 control_weight: float = 0.1, crash_penalty: float = 100.0) -> None:  # fmt: skip
+    def __init__(
+        self,
+        n_worlds: int,
+        *,
+        action_mode: str = "attitude",
+        params: X8Params | None = None,
+        dt: float = 0.05,
+        episode_seconds: float = 20.0,
+        setpoint_period: float = 4.0,
+        max_setpoint_xy: float = 3.0,
+        max_setpoint_z: float = 0.5,
+        hold_fraction: float = 0.0,
+        max_yaw_rate: float = math.pi / 2,
+        start_altitude: float = 10.0,
+        box_half_size: float = 100.0,
+        ceiling: float = 20.0,
+        tilt_limit: float = 1.0,
+        crash_speed: float = 1.0,
+        alive_bonus: float = 1.0,
+        tracking_weight: float = 1.0,
+        tracking_scale: float = 1.0,
+        control_weight: float = 0.1,
+        crash_penalty: float = 100.0,
+    ) -> None:
         if action_mode not in ACTION_MODES:
             raise ValueError(f"action_mode must be one of {ACTION_MODES}, got {action_mode!r}")
         if params is not None and not isinstance(params, X8Params):
@@ -107,8 +127,9 @@ class X8VelocityBatch(SeededWorlds):
             self.hover_action = np.array([0.0, 0.0, 0.0, 2.0 * hover_thrust - 1.0])
         else:
             self.hover_action = np.full(4, 2.0 * hover_speed(p) / p.rotor_speed_max - 1.0)
-        self.layout = x8_velocity_layout(self.max_setpoint_xy, self.start_altitude,
-                                         self.setpoint_period)  # fmt: skip
+        self.layout = x8_velocity_layout(
+            self.max_setpoint_xy, self.start_altitude, self.setpoint_period
+        )
         self.action_space = spaces.Box(-1.0, 1.0, (4,), np.float32)
         self._init_rngs(n)
         self.pos = np.zeros((n, 3))
@@ -159,8 +180,7 @@ class X8VelocityBatch(SeededWorlds):
             self._draw_setpoint(i)
         for t in self.terms.values():
             t[mask] = 0.0
-        for flag in (self.tilted, self.crashed, self.outside, self._terminated,
-                     self._truncated):  # fmt: skip
+        for flag in (self.tilted, self.crashed, self.outside, self._terminated, self._truncated):
             flag[mask] = False
 
     def set_actions(self, actions) -> None:
@@ -191,8 +211,9 @@ class X8VelocityBatch(SeededWorlds):
         theta = self.extra[:, X8State.THETA]
         tilted = np.maximum(np.abs(phi), np.abs(theta)) > self.tilt_limit
         crashed = (self.pos[:, 2] <= self.floor) & (vz_before < -self.crash_speed)
-        outside = (np.maximum(np.abs(self.pos[:, 0]), np.abs(self.pos[:, 1]))
-                   > self.box_half_size) | (self.pos[:, 2] > self.ceiling)  # fmt: skip
+        outside = (
+            np.maximum(np.abs(self.pos[:, 0]), np.abs(self.pos[:, 1])) > self.box_half_size
+        ) | (self.pos[:, 2] > self.ceiling)
         terminated = tilted | crashed | outside
         truncated = ~terminated & (self.time >= self.episode_seconds - 1e-9)
         err = np.linalg.norm(self.vel - self.v_ref, axis=1)
@@ -205,9 +226,13 @@ class X8VelocityBatch(SeededWorlds):
         }
         for k, v in terms.items():
             self.terms[k][active] = v[active]
-        for dst, src in ((self.tilted, tilted), (self.crashed, crashed),
-                         (self.outside, outside), (self._terminated, terminated),
-                         (self._truncated, truncated)):  # fmt: skip
+        for dst, src in (
+            (self.tilted, tilted),
+            (self.crashed, crashed),
+            (self.outside, outside),
+            (self._terminated, terminated),
+            (self._truncated, truncated),
+        ):
             dst[active] = src[active]
 
     def rewards(self) -> np.ndarray:
@@ -245,10 +270,15 @@ class X8VelocityBatch(SeededWorlds):
         """Per-world info: the reward terms, ``v_ref``, ``speed_error``, ``time``, ``pos``
         and the termination flags ``tilted``, ``crashed``, ``outside``."""
         out: dict[str, np.ndarray] = {k: v.copy() for k, v in self.terms.items()}
-        out.update(v_ref=self.v_ref.copy(), time=self.time.copy(), pos=self.pos.copy(),
-                   speed_error=np.linalg.norm(self.vel - self.v_ref, axis=1),
-                   tilted=self.tilted.copy(), crashed=self.crashed.copy(),
-                   outside=self.outside.copy())  # fmt: skip
+        out.update(
+            v_ref=self.v_ref.copy(),
+            time=self.time.copy(),
+            pos=self.pos.copy(),
+            speed_error=np.linalg.norm(self.vel - self.v_ref, axis=1),
+            tilted=self.tilted.copy(),
+            crashed=self.crashed.copy(),
+            outside=self.outside.copy(),
+        )
         return out
 
     def world_state(self, index: int = 0) -> dict[str, Any]:
@@ -256,16 +286,22 @@ class X8VelocityBatch(SeededWorlds):
         attitude, body rates and rotor speeds, :class:`~iarc_gym.vehicle.X8State`),
         ``v_ref`` (3,) m/s, ``time`` s."""
         i = int(index)
-        return dict(pos=self.pos[i].copy(), vel=self.vel[i].copy(), extra=self.extra[i].copy(),
-                    v_ref=self.v_ref[i].copy(), time=float(self.time[i]))  # fmt: skip
+        return dict(
+            pos=self.pos[i].copy(),
+            vel=self.vel[i].copy(),
+            extra=self.extra[i].copy(),
+            v_ref=self.v_ref[i].copy(),
+            time=float(self.time[i]),
+        )
 
     def render(self, index: int, size: int) -> np.ndarray:
         """World ``index``'s velocity against its setpoint, with a legend, (size, size, 3)
         uint8 RGB (:func:`~iarc_gym.render.x8.render_x8_velocity`, docs/rendering.md)."""
         from ..render.x8 import render_x8_velocity
 
-        return render_x8_velocity(self.world_state(index), self.max_setpoint_xy,
-                                  self.max_setpoint_z, size)  # fmt: skip
+        return render_x8_velocity(
+            self.world_state(index), self.max_setpoint_xy, self.max_setpoint_z, size
+        )
 
 
 class X8VelocityEnv(TaskEnv):
@@ -406,6 +442,9 @@ class X8VelocityVectorEnv(TaskVectorEnv):
     :mod:`iarc_gym.envs.faces` for ``num_envs``, ``max_episode_steps``, ``autoreset_mode``
     and ``reset_mask``); ``info`` holds (N,) arrays."""
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 20,
-                "autoreset_mode": TaskVectorEnv.metadata["autoreset_mode"]}  # fmt: skip
+    metadata = {
+        "render_modes": ["rgb_array"],
+        "render_fps": 20,
+        "autoreset_mode": TaskVectorEnv.metadata["autoreset_mode"],
+    }
     task_class = X8VelocityBatch

@@ -45,10 +45,21 @@ from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["BACKENDS", "CHUNK_FORMAT", "CONNECT_TIMEOUT_S", "DEFAULT_CHUNK_SIZE", "Chunk",
-           "ChunkStore",
-           "RAY_HINT", "check_ray_address", "connect_ray", "disconnect_ray", "plan_chunks",
-           "run_chunks", "start_local_ray"]  # fmt: skip
+__all__ = [
+    "BACKENDS",
+    "CHUNK_FORMAT",
+    "CONNECT_TIMEOUT_S",
+    "DEFAULT_CHUNK_SIZE",
+    "Chunk",
+    "ChunkStore",
+    "RAY_HINT",
+    "check_ray_address",
+    "connect_ray",
+    "disconnect_ray",
+    "plan_chunks",
+    "run_chunks",
+    "start_local_ray",
+]
 
 BACKENDS = ("serial", "processes", "ray")
 """The engines that run chunks."""
@@ -81,8 +92,12 @@ class Chunk:
         return f"{self.first_index:06d}-{self.first_index + len(self.seeds) - 1:06d}.csv"
 
 
-def plan_chunks(policies: Sequence[str], seeds: Sequence[int], size: int = DEFAULT_CHUNK_SIZE,
-                done: set[tuple[str, int]] | frozenset = frozenset()) -> list[Chunk]:  # fmt: skip
+def plan_chunks(
+    policies: Sequence[str],
+    seeds: Sequence[int],
+    size: int = DEFAULT_CHUNK_SIZE,
+    done: set[tuple[str, int]] | frozenset = frozenset(),
+) -> list[Chunk]:
     """The chunks that run ``policies`` on ``seeds`` (the first ``len(seeds)`` seeds of a
     seed set, so seed ``seeds[i]`` is episode ``i``), leaving out the (policy, seed) pairs
     in ``done``: for each policy in order, each block ``[k * size, (k + 1) * size)`` of
@@ -142,8 +157,15 @@ class ChunkStore:
     episode i has seed ``base + i``.
     """
 
-    def __init__(self, root: Path | str, fields: Sequence[str], *, settings: dict | None = None,
-                 types: dict[str, type] | None = None, base: int = 0) -> None:  # fmt: skip
+    def __init__(
+        self,
+        root: Path | str,
+        fields: Sequence[str],
+        *,
+        settings: dict | None = None,
+        types: dict[str, type] | None = None,
+        base: int = 0,
+    ) -> None:
         self.root, self.fields = Path(root), list(fields)
         self.settings = dict(settings or {})
         self.types = {k: types.get(k, str) for k in self.fields} if types else {}
@@ -159,9 +181,14 @@ class ChunkStore:
         return path.with_suffix(".json")
 
     def _description(self, chunk: Chunk) -> dict:
-        return {"format": CHUNK_FORMAT, "policy": chunk.policy,
-                "first_index": chunk.first_index, "seeds": [int(s) for s in chunk.seeds],
-                "columns": self.fields, "settings": self.settings}  # fmt: skip
+        return {
+            "format": CHUNK_FORMAT,
+            "policy": chunk.policy,
+            "first_index": chunk.first_index,
+            "seeds": [int(s) for s in chunk.seeds],
+            "columns": self.fields,
+            "settings": self.settings,
+        }
 
     @staticmethod
     def _digest(description: dict, data: bytes) -> str:
@@ -223,12 +250,14 @@ class ChunkStore:
         run's ``description``: what differs between them, else what its rows show."""
         if not isinstance(stored, dict) or "sha256" not in stored:
             return "an unreadable hash file"
-        for key, what in (("format", "written by another version"),
-                          ("policy", "written for another policy"),
-                          ("first_index", "written for other episodes"),
-                          ("seeds", "written for other seeds"),
-                          ("columns", "written with other columns"),
-                          ("settings", "written with other settings")):  # fmt: skip
+        for key, what in (
+            ("format", "written by another version"),
+            ("policy", "written for another policy"),
+            ("first_index", "written for other episodes"),
+            ("seeds", "written for other seeds"),
+            ("columns", "written with other columns"),
+            ("settings", "written with other settings"),
+        ):
             if stored.get(key) != description[key]:
                 return what
         if not data.endswith(b"\n"):
@@ -258,8 +287,7 @@ class ChunkStore:
         except (OSError, ValueError):
             stored = None
         description = self._description(chunk)
-        if not isinstance(stored, dict) or stored.get("sha256") != self._digest(description,
-                                                                                 data):  # fmt: skip
+        if not isinstance(stored, dict) or stored.get("sha256") != self._digest(description, data):
             return None, f"does not match its hash ({self._why(stored, description, data)})"
         try:
             reader = csv.DictReader(io.StringIO(data.decode("utf-8"), newline=""))
@@ -268,8 +296,9 @@ class ChunkStore:
             return None, f"does not read as CSV ({e})"
         if reader.fieldnames != self.fields:
             return None, "has other columns than this benchmark's rows"
-        if [(r["policy"], r["seed"]) for r in rows] != [(chunk.policy, str(s))
-                                                        for s in chunk.seeds]:  # fmt: skip
+        if [(r["policy"], r["seed"]) for r in rows] != [
+            (chunk.policy, str(s)) for s in chunk.seeds
+        ]:
             return None, "holds other episodes than its name says"
         for r in rows:
             bad = "a row has more cells than columns" if None in r else self._bad_value(r)
@@ -307,8 +336,10 @@ class ChunkStore:
                 for r in rows:
                     key = (r["policy"], r["seed"])
                     if key in seen:
-                        raise ValueError(f"{r['policy']} seed {r['seed']} is stored twice: in "
-                                         f"{seen[key]} and {name}")  # fmt: skip
+                        raise ValueError(
+                            f"{r['policy']} seed {r['seed']} is stored twice: in "
+                            f"{seen[key]} and {name}"
+                        )
                     seen[key] = name
                 out += rows
         return out, rejected
@@ -375,10 +406,15 @@ def _init_process(done=None) -> None:
     _DONE = done
 
 
-def run_chunks(job: Callable, chunks: Sequence[Chunk], *, backend: str = "serial",
-               workers: int | None = None, address: str | None = None,
-               progress: Callable[[int], None] | None = None,
-               ) -> Iterator[tuple[Chunk, list[dict]]]:  # fmt: skip
+def run_chunks(
+    job: Callable,
+    chunks: Sequence[Chunk],
+    *,
+    backend: str = "serial",
+    workers: int | None = None,
+    address: str | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> Iterator[tuple[Chunk, list[dict]]]:
     """Run each chunk as ``job(policy, seeds, first_index)`` (rows as dicts) on
     ``backend``; yields (chunk, rows) in the order the chunks finish. ``workers`` is the
     number of processes (``processes``; default the CPU count) or of CPUs of a local Ray
@@ -388,8 +424,9 @@ def run_chunks(job: Callable, chunks: Sequence[Chunk], *, backend: str = "serial
     chunk raises its exception; the chunks yielded before it are complete."""
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; valid: {', '.join(BACKENDS)}")
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
-                                or workers < 1):  # fmt: skip
+    if workers is not None and (
+        isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
+    ):
         raise ValueError(f"workers must be an int >= 1, got {workers!r}")
     if backend == "serial" and workers not in (None, 1):
         raise ValueError("the serial backend runs one worker; use --backend processes or ray")
@@ -414,8 +451,12 @@ def _run_processes(job, chunks, workers, progress):
 
     ctx = mp.get_context("spawn")  # no inherited threads or compiled-code state
     counter = ctx.Value("d", 0.0)  # episodes done in the workers, in fractions
-    pool = ProcessPoolExecutor(max_workers=min(workers, len(chunks)), mp_context=ctx,
-                               initializer=_init_process, initargs=(counter,))  # fmt: skip
+    pool = ProcessPoolExecutor(
+        max_workers=min(workers, len(chunks)),
+        mp_context=ctx,
+        initializer=_init_process,
+        initargs=(counter,),
+    )
     told = 0.0
 
     def tell() -> None:
@@ -482,10 +523,12 @@ def check_ray_address(address: str, timeout: float = CONNECT_TIMEOUT_S) -> None:
         method = CLIENT_PROBE if address.startswith("ray://") else GCS_PROBE
         why = _grpc_answer(f"{host}:{port}", method, max(0.5, timeout - (time.monotonic() - t0)))
     if why is not None:
-        raise ConnectionError(f"no Ray cluster answers at {address} ({host}:{port}: {why}, "
-                              f"after {time.monotonic() - t0:.1f} s); start one with `ray start "
-                              "--head`, or leave --ray-address and $RAY_ADDRESS unset for a "
-                              "local Ray")  # fmt: skip
+        raise ConnectionError(
+            f"no Ray cluster answers at {address} ({host}:{port}: {why}, "
+            f"after {time.monotonic() - t0:.1f} s); start one with `ray start "
+            "--head`, or leave --ray-address and $RAY_ADDRESS unset for a "
+            "local Ray"
+        )
 
 
 GCS_PROBE = "/ray.rpc.NodeInfoGcsService/GetClusterId"
@@ -501,8 +544,11 @@ def _grpc_answer(target: str, method: str, timeout: float) -> str | None:
     except ImportError:
         return None
 
-    dead = (grpc.StatusCode.UNIMPLEMENTED, grpc.StatusCode.UNAVAILABLE,
-            grpc.StatusCode.DEADLINE_EXCEEDED)  # fmt: skip
+    dead = (
+        grpc.StatusCode.UNIMPLEMENTED,
+        grpc.StatusCode.UNAVAILABLE,
+        grpc.StatusCode.DEADLINE_EXCEEDED,
+    )
     with grpc.insecure_channel(target) as channel:
         try:
             channel.unary_unary(method)(b"", timeout=timeout)
@@ -569,14 +615,18 @@ def start_local_ray(cpus: int) -> None:
         from ray._private.node import Node
         from ray._private.parameter import RayParams
 
-        params = RayParams(num_cpus=cpus, include_dashboard=False, no_monitor=True,
-                           include_log_monitor=False, _system_config=_LOCAL_CONFIG)  # fmt: skip
+        params = RayParams(
+            num_cpus=cpus,
+            include_dashboard=False,
+            no_monitor=True,
+            include_log_monitor=False,
+            _system_config=_LOCAL_CONFIG,
+        )
     except (ImportError, AttributeError, TypeError):
         ray.init(num_cpus=cpus, include_dashboard=False, _system_config=_LOCAL_CONFIG, **_DRIVER)
         return
     _ensure_auth_token()
-    node = Node(params, head=True, shutdown_at_exit=False, spawn_reaper=True,
-                ray_init_cluster=True)  # fmt: skip
+    node = Node(params, head=True, shutdown_at_exit=False, spawn_reaper=True, ray_init_cluster=True)
     try:
         ray.init(address=node.address, **_DRIVER)
     except BaseException:
@@ -606,8 +656,7 @@ def disconnect_ray(ray) -> None:
     GCS)."""
     ray.shutdown()
     while _LOCAL_NODES:
-        _LOCAL_NODES.pop().kill_all_processes(check_alive=False, allow_graceful=True,
-                                              wait=True)  # fmt: skip
+        _LOCAL_NODES.pop().kill_all_processes(check_alive=False, allow_graceful=True, wait=True)
 
 
 def _run_ray(job, chunks, workers, address, progress):

@@ -78,39 +78,68 @@ def add_parser(sub) -> None:
         required=True,
         help="comma-separated policy names (or model files, with --trust-model)",
     )
-    b.add_argument("--trust-model", action="store_true",
-                   help="load model files that are not shipped policies; a Stable-Baselines3 "
-                   ".zip holds pickled objects that can run code: only files you "
-                   "trust")  # fmt: skip
-    b.add_argument("--episodes", type=arg_count(SET_SIZE), default=None,
-                   help=f"episodes (seeds) per policy, the set's first ones (default "
-                   f"{DEFAULT_EPISODES}; with a range START:COUNT, COUNT)")  # fmt: skip
-    b.add_argument("--seed-set", type=arg_seed_set, default="eval",
-                   help="eval (the held-out evaluation set), dev, or a range START:COUNT of "
-                   "seeds START to START + COUNT - 1")  # fmt: skip
+    b.add_argument(
+        "--trust-model",
+        action="store_true",
+        help="load model files that are not shipped policies; a Stable-Baselines3 "
+        ".zip holds pickled objects that can run code: only files you "
+        "trust",
+    )
+    b.add_argument(
+        "--episodes",
+        type=arg_count(SET_SIZE),
+        default=None,
+        help=f"episodes (seeds) per policy, the set's first ones (default "
+        f"{DEFAULT_EPISODES}; with a range START:COUNT, COUNT)",
+    )
+    b.add_argument(
+        "--seed-set",
+        type=arg_seed_set,
+        default="eval",
+        help="eval (the held-out evaluation set), dev, or a range START:COUNT of "
+        "seeds START to START + COUNT - 1",
+    )
     b.add_argument("--out", required=True, type=arg_out, help="output folder")
     b.add_argument("--env", default="Mission7a-v0", choices=ENVS)
     b.add_argument("--rules", default="firmware", choices=preset_names())
     b.add_argument("--uav-model", default="kinematic")
     b.add_argument("--obs-mode", default="truth", choices=["truth", "perception"])
-    b.add_argument("--opponent", default="pfpn",
-                   help="mission7b_v0 only: the policy every one plays against")  # fmt: skip
+    b.add_argument(
+        "--opponent", default="pfpn", help="mission7b_v0 only: the policy every one plays against"
+    )
     b.add_argument(
         "--layout",
         default="random",
         help="Intercept-v0 only: its layout (random: the Monte Carlo field)",
     )
     b.add_argument("--baseline", default=None, help="policy the others are compared with")
-    b.add_argument("--batch", type=arg_count(MAX_BATCH), default=None,
-                   help="worlds stepped at once (default: a whole chunk)")  # fmt: skip
-    b.add_argument("--backend", default="serial", choices=BACKENDS,
-                   help="where the chunks run: this process, local processes, or Ray")  # fmt: skip
-    b.add_argument("--workers", type=arg_count(MAX_WORKERS), default=None,
-                   help="processes (default: the CPU count), or a local Ray's CPUs")  # fmt: skip
-    b.add_argument("--ray-address", default=None,
-                   help="a Ray cluster (default $RAY_ADDRESS, else a local Ray)")  # fmt: skip
-    b.add_argument("--chunk-size", type=arg_count(SET_SIZE), default=DEFAULT_CHUNK_SIZE,
-                   help="episodes per chunk: the unit of work and of resume")  # fmt: skip
+    b.add_argument(
+        "--batch",
+        type=arg_count(MAX_BATCH),
+        default=None,
+        help="worlds stepped at once (default: a whole chunk)",
+    )
+    b.add_argument(
+        "--backend",
+        default="serial",
+        choices=BACKENDS,
+        help="where the chunks run: this process, local processes, or Ray",
+    )
+    b.add_argument(
+        "--workers",
+        type=arg_count(MAX_WORKERS),
+        default=None,
+        help="processes (default: the CPU count), or a local Ray's CPUs",
+    )
+    b.add_argument(
+        "--ray-address", default=None, help="a Ray cluster (default $RAY_ADDRESS, else a local Ray)"
+    )
+    b.add_argument(
+        "--chunk-size",
+        type=arg_count(SET_SIZE),
+        default=DEFAULT_CHUNK_SIZE,
+        help="episodes per chunk: the unit of work and of resume",
+    )
     b.add_argument("--quiet", action="store_true", help="no progress bar")
     b.set_defaults(func=cmd_benchmark)
 
@@ -149,21 +178,27 @@ def _check(args) -> tuple[list[str], list[int], Path]:
         raise UsageError(f"refusing to load {files[0]}: {TRUST_HINT}")
     unknown = [p for p in policies if p not in valid and p not in files]
     if not policies or unknown:
-        raise UsageError(f"unknown policy {', '.join(unknown) or '(none)'}; valid policies: "
-                         f"{', '.join(valid)}")  # fmt: skip
+        raise UsageError(
+            f"unknown policy {', '.join(unknown) or '(none)'}; valid policies: {', '.join(valid)}"
+        )
     if args.baseline is not None and args.baseline not in policies:
         raise UsageError(f"--baseline {args.baseline} is not among --policies")
     if args.uav_model not in uav_model_names():
-        raise UsageError(f"unknown --uav-model {args.uav_model}; valid: "
-                         f"{', '.join(uav_model_names())}")  # fmt: skip
+        raise UsageError(
+            f"unknown --uav-model {args.uav_model}; valid: {', '.join(uav_model_names())}"
+        )
     if args.env == "mission7b_v0" and args.opponent not in agents.names():
-        raise UsageError(f"unknown --opponent {args.opponent}; valid policies: "
-                         f"{', '.join(agents.names())}")  # fmt: skip
-    if args.env == "X8Velocity-v0" and (args.obs_mode != "truth" or args.uav_model != "kinematic"
-                                        or args.rules != "firmware"):  # fmt: skip
+        raise UsageError(
+            f"unknown --opponent {args.opponent}; valid policies: {', '.join(agents.names())}"
+        )
+    if args.env == "X8Velocity-v0" and (
+        args.obs_mode != "truth" or args.uav_model != "kinematic" or args.rules != "firmware"
+    ):
         raise UsageError("X8Velocity-v0 flies the X8 itself: no --rules, --uav-model or --obs-mode")
-    if (args.env in ("mission7b_v0", "Mission7aMacro-v0", *rung_names("Mission7aMacro"))
-            and args.obs_mode != "truth"):  # fmt: skip
+    if (
+        args.env in ("mission7b_v0", "Mission7aMacro-v0", *rung_names("Mission7aMacro"))
+        and args.obs_mode != "truth"
+    ):
         raise UsageError(f"{args.env} is benchmarked with obs_mode truth")
     if args.env == "Intercept-v0":
         from ..sim.intercept import LAYOUTS
@@ -192,8 +227,9 @@ def _check(args) -> tuple[list[str], list[int], Path]:
     sset = args.seed_set
     n = args.episodes if args.episodes is not None else None if not sset.named else DEFAULT_EPISODES
     if n is not None and n > sset.size:
-        raise UsageError(f"--episodes {n} is more than the {sset.size} seeds of --seed-set "
-                         f"{sset.name}")  # fmt: skip
+        raise UsageError(
+            f"--episodes {n} is more than the {sset.size} seeds of --seed-set {sset.name}"
+        )
     seeds = sset.seeds(n)
     out = Path(args.out)
     try:
@@ -210,8 +246,9 @@ def _check(args) -> tuple[list[str], list[int], Path]:
         except (OSError, ValueError):
             raise UsageError(f"{cfg} is not a benchmark's settings file") from None
         if old != _settings(args):
-            raise UsageError(f"{out} holds a benchmark with other settings ({old}); "
-                             "use another --out")  # fmt: skip
+            raise UsageError(
+                f"{out} holds a benchmark with other settings ({old}); use another --out"
+            )
     return policies, seeds, out
 
 
@@ -219,10 +256,16 @@ def _job(args):
     """The :class:`~iarc_gym.evaluation.run.EpisodeJob` of ``args``."""
     from .run import EpisodeJob
 
-    return EpisodeJob(env=args.env, rules=args.rules, uav_model=args.uav_model,
-                      obs_mode=args.obs_mode, opponent=args.opponent, layout=args.layout,
-                      batch=batch_size(args.batch, args.chunk_size),
-                      trust=args.trust_model)  # fmt: skip
+    return EpisodeJob(
+        env=args.env,
+        rules=args.rules,
+        uav_model=args.uav_model,
+        obs_mode=args.obs_mode,
+        opponent=args.opponent,
+        layout=args.layout,
+        batch=batch_size(args.batch, args.chunk_size),
+        trust=args.trust_model,
+    )
 
 
 def batch_size(batch: int | None, chunk_size: int) -> int:
@@ -258,16 +301,22 @@ def _report(rejected: list[tuple[str, str]]) -> None:
     for name, why in rejected[:MAX_NAMED]:
         print(f"iarc-gym benchmark: chunk {name} {why}: rerunning", file=sys.stderr)
     if len(rejected) > MAX_NAMED:
-        print(f"iarc-gym benchmark: and {len(rejected) - MAX_NAMED} more chunks that do not "
-              "match their hashes: rerunning", file=sys.stderr)  # fmt: skip
+        print(
+            f"iarc-gym benchmark: and {len(rejected) - MAX_NAMED} more chunks that do not "
+            "match their hashes: rerunning",
+            file=sys.stderr,
+        )
 
 
 def _legacy(out: Path, store) -> None:
     """Say that an ``episodes.csv`` written before chunk files existed (``OUT`` without
     ``chunks/``) is not resumed from: its rows carry no hash, so they are run again."""
     if not store.root.exists() and (out / "episodes.csv").exists():
-        print(f"iarc-gym benchmark: {out / 'episodes.csv'} has no chunk hashes (an earlier "
-              "version's): rerunning its episodes", file=sys.stderr)  # fmt: skip
+        print(
+            f"iarc-gym benchmark: {out / 'episodes.csv'} has no chunk hashes (an earlier "
+            "version's): rerunning its episodes",
+            file=sys.stderr,
+        )
 
 
 def _write_csv(path: Path, fields: list[str], rows: list[dict]) -> None:
@@ -298,8 +347,13 @@ def cmd_benchmark(args) -> int:
 
     policies, seeds, out = _check(args)  # UsageError: one line, status 2 (iarc_gym.cli)
     job = _job(args)
-    store = ChunkStore(out / "chunks", job.fields, settings=_settings(args), types=job.types,
-                       base=args.seed_set.first)  # fmt: skip
+    store = ChunkStore(
+        out / "chunks",
+        job.fields,
+        settings=_settings(args),
+        types=job.types,
+        base=args.seed_set.first,
+    )
     _legacy(out, store)
     try:
         stored, rejected = store.load(policies)
@@ -309,8 +363,11 @@ def cmd_benchmark(args) -> int:
     for name, _ in rejected:
         store.discard(name)
     for name in store.ignored:
-        print(f"iarc-gym benchmark: {store.root / name} is not named as a chunk "
-              "(FIRST-LAST.csv): ignored", file=sys.stderr)  # fmt: skip
+        print(
+            f"iarc-gym benchmark: {store.root / name} is not named as a chunk "
+            "(FIRST-LAST.csv): ignored",
+            file=sys.stderr,
+        )
     from tqdm import tqdm
 
     from .summary import replace_text, summarize, write_summary
@@ -322,13 +379,23 @@ def cmd_benchmark(args) -> int:
     total = sum(len(c.seeds) for c in chunks)
     written = 0
     t0 = time.monotonic()
-    with tqdm(total=total, desc=f"benchmark ({args.backend})", unit=" episodes",
-              bar_format=BAR_FORMAT, disable=args.quiet) as bar:  # fmt: skip
+    with tqdm(
+        total=total,
+        desc=f"benchmark ({args.backend})",
+        unit=" episodes",
+        bar_format=BAR_FORMAT,
+        disable=args.quiet,
+    ) as bar:
         bar.set_postfix_str(f"rows 0/{total}")
         try:
-            for c, rows in run_chunks(job, chunks, backend=args.backend, workers=args.workers,
-                                      address=args.ray_address,
-                                      progress=bar.update):  # fmt: skip
+            for c, rows in run_chunks(
+                job,
+                chunks,
+                backend=args.backend,
+                workers=args.workers,
+                address=args.ray_address,
+                progress=bar.update,
+            ):
                 store.write(c, rows)
                 written += len(rows)
                 bar.set_postfix_str(f"rows {written}/{total}, {c.policy}")
@@ -348,8 +415,10 @@ def cmd_benchmark(args) -> int:
     if late:  # changed while this run ran: never summarised
         _report(late)
         return _fail("chunk files changed during the run; run the command again", 1)
-    rows = sorted((r for r in rows if r["policy"] in rank and int(r["seed"]) in wanted),
-                  key=lambda r: (rank[r["policy"]], int(r["seed"])))  # fmt: skip
+    rows = sorted(
+        (r for r in rows if r["policy"] in rank and int(r["seed"]) in wanted),
+        key=lambda r: (rank[r["policy"]], int(r["seed"])),
+    )
     path = out / "episodes.csv"
     _write_csv(path, job.fields, rows)
     summary = summarize(rows, baseline=args.baseline or policies[0], **stats)
@@ -359,8 +428,12 @@ def cmd_benchmark(args) -> int:
     if not args.quiet:
         print((out / "summary.md").read_text())
     took = time.monotonic() - t0
-    print(f"ran {written} episodes in {took:.1f} s ({written / max(took, 1e-9):.2f} "
-          f"episodes/s); {len(stored)} rows were stored already")  # fmt: skip
-    print(f"wrote {path} and {', '.join(p.name for p in files)} in {out}; seed set "
-          f"{summary['seeds']['text']}")  # fmt: skip
+    print(
+        f"ran {written} episodes in {took:.1f} s ({written / max(took, 1e-9):.2f} "
+        f"episodes/s); {len(stored)} rows were stored already"
+    )
+    print(
+        f"wrote {path} and {', '.join(p.name for p in files)} in {out}; seed set "
+        f"{summary['seeds']['text']}"
+    )
     return 0

@@ -27,11 +27,26 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["DEFAULT_POLICIES", "LeagueMatch", "Standing", "run_league", "standings",
-           "bradley_terry", "wilson", "write_league"]  # fmt: skip
+__all__ = [
+    "DEFAULT_POLICIES",
+    "LeagueMatch",
+    "Standing",
+    "run_league",
+    "standings",
+    "bradley_terry",
+    "wilson",
+    "write_league",
+]
 
-DEFAULT_POLICIES = ("planner", "ppo_selfplay_7b", "rllib_selfplay_7b", "pfpn", "pfpn_safe",
-                    "greedy_touch", "hover")  # fmt: skip
+DEFAULT_POLICIES = (
+    "planner",
+    "ppo_selfplay_7b",
+    "rllib_selfplay_7b",
+    "pfpn",
+    "pfpn_safe",
+    "greedy_touch",
+    "hover",
+)
 """The Mission 7b policies of the suite: the herding planner, the two shipped self-play
 learners (residuals on the planner), the PF-PN guidance law with and without its safety
 filter, and the two simple baselines (the other guidance laws play too, with
@@ -106,8 +121,9 @@ def wilson(k: int, n: int, z: float = Z95) -> tuple[float, float]:
     return max(0.0, mid - half), min(1.0, mid + half)
 
 
-def bradley_terry(wins: np.ndarray, prior_draws: float = PRIOR_DRAWS, tol: float = 1e-12,
-                  max_iter: int = 100_000) -> np.ndarray:  # fmt: skip
+def bradley_terry(
+    wins: np.ndarray, prior_draws: float = PRIOR_DRAWS, tol: float = 1e-12, max_iter: int = 100_000
+) -> np.ndarray:
     """Ratings (Elo scale, mean :data:`ELO_MEAN`) of the Bradley-Terry model fitted by
     maximum likelihood to ``wins`` ((P, P): ``wins[i, j]`` the matches i won against j,
     a draw counted half to each), after ``prior_draws`` virtual draws per pair that has
@@ -127,8 +143,9 @@ def bradley_terry(wins: np.ndarray, prior_draws: float = PRIOR_DRAWS, tol: float
     total = w.sum(axis=1)
     g = np.ones(p)
     for _ in range(max_iter):
-        new = np.where(total > 0, total / np.maximum((n / (g[:, None] + g[None, :])).sum(1),
-                                                     1e-300), 0.0)  # fmt: skip
+        new = np.where(
+            total > 0, total / np.maximum((n / (g[:, None] + g[None, :])).sum(1), 1e-300), 0.0
+        )
         new /= math.exp(np.mean(np.log(np.maximum(new, 1e-300))))
         done = np.max(np.abs(np.log(np.maximum(new, 1e-300)) - np.log(g))) < tol
         g = new
@@ -138,19 +155,21 @@ def bradley_terry(wins: np.ndarray, prior_draws: float = PRIOR_DRAWS, tol: float
     return r - r.mean() + ELO_MEAN
 
 
-def standings(policies: list[str], matches: list[LeagueMatch]) -> tuple[list[Standing],
-                                                                        np.ndarray]:  # fmt: skip
+def standings(policies: list[str], matches: list[LeagueMatch]) -> tuple[list[Standing], np.ndarray]:
     """The standings, best rating first, and the (P, P) record ``wins[i, j]`` (matches
     policy i won against j; draws as halves) in the order of ``policies``."""
     idx = {name: i for i, name in enumerate(policies)}
     p = len(policies)
     wins = np.zeros((p, p))
-    rec = {name: {"w": 0, "d": 0, "l": 0, "score": [], "herded": [], "faults": []}
-           for name in policies}  # fmt: skip
+    rec = {
+        name: {"w": 0, "d": 0, "l": 0, "score": [], "herded": [], "faults": []} for name in policies
+    }
     for m in matches:
         i, j = idx[m.a], idx[m.b]
-        for me, score, herded, faults in ((m.a, m.a_score, m.a_herded, m.a_faults),
-                                          (m.b, m.b_score, m.b_herded, m.b_faults)):  # fmt: skip
+        for me, score, herded, faults in (
+            (m.a, m.a_score, m.a_herded, m.a_faults),
+            (m.b, m.b_score, m.b_herded, m.b_faults),
+        ):
             rec[me]["score"].append(score)
             rec[me]["herded"].append(herded)
             rec[me]["faults"].append(faults)
@@ -172,19 +191,38 @@ def standings(policies: list[str], matches: list[LeagueMatch]) -> tuple[list[Sta
         if n == 0:
             continue
         lo, hi = wilson(r["w"], n)
-        out.append(Standing(policy=name, matches=n, wins=r["w"], draws=r["d"], losses=r["l"],
-                            win_rate=r["w"] / n, win_rate_low=lo, win_rate_high=hi,
-                            mean_score=float(np.mean(r["score"])),
-                            mean_herded=float(np.mean(r["herded"])),
-                            faults_per_match=float(np.mean(r["faults"])),
-                            rating=float(ratings[idx[name]])))  # fmt: skip
+        out.append(
+            Standing(
+                policy=name,
+                matches=n,
+                wins=r["w"],
+                draws=r["d"],
+                losses=r["l"],
+                win_rate=r["w"] / n,
+                win_rate_low=lo,
+                win_rate_high=hi,
+                mean_score=float(np.mean(r["score"])),
+                mean_herded=float(np.mean(r["herded"])),
+                faults_per_match=float(np.mean(r["faults"])),
+                rating=float(ratings[idx[name]]),
+            )
+        )
     out.sort(key=lambda s: (-s.rating, s.policy))
     return out, wins
 
 
-def run_league(policies: list[str], seeds: list[int], *, rules=None, uav_model=None,
-               on_fault: str = "leave", parallel: int = 64, trust: bool = False,
-               progress: bool = True, log=None) -> list[LeagueMatch]:  # fmt: skip
+def run_league(
+    policies: list[str],
+    seeds: list[int],
+    *,
+    rules=None,
+    uav_model=None,
+    on_fault: str = "leave",
+    parallel: int = 64,
+    trust: bool = False,
+    progress: bool = True,
+    log=None,
+) -> list[LeagueMatch]:
     """Every pair of ``policies`` (in their order: the first is ``a``) on every seed of
     ``seeds``, twice: ``a`` as ``uav_0``, then as ``uav_1``. ``log(text)`` gets a line per
     pair as it ends."""
@@ -196,16 +234,35 @@ def run_league(policies: list[str], seeds: list[int], *, rules=None, uav_model=N
     out: list[LeagueMatch] = []
     for a, b in itertools.combinations(policies, 2):
         t0 = time.perf_counter()
-        res = run_versus(a, b, seeds=twice, parallel=parallel, rules=rules,
-                         uav_model=uav_model, progress=progress, trust=trust,
-                         on_fault=on_fault)  # fmt: skip
+        res = run_versus(
+            a,
+            b,
+            seeds=twice,
+            parallel=parallel,
+            rules=rules,
+            uav_model=uav_model,
+            progress=progress,
+            trust=trust,
+            on_fault=on_fault,
+        )
         for r in res:
             win = {"blue": "a", "red": "b"}.get(r.winner, "draw")
-            out.append(LeagueMatch(a=a, b=b, seed=r.seed, a_side=r.blue_side,
-                                   a_score=r.blue_score, b_score=r.red_score,
-                                   a_herded=r.blue_herded, b_herded=r.red_herded,
-                                   a_faults=r.blue_faults, b_faults=r.red_faults, time=r.time,
-                                   winner=win))  # fmt: skip
+            out.append(
+                LeagueMatch(
+                    a=a,
+                    b=b,
+                    seed=r.seed,
+                    a_side=r.blue_side,
+                    a_score=r.blue_score,
+                    b_score=r.red_score,
+                    a_herded=r.blue_herded,
+                    b_herded=r.red_herded,
+                    a_faults=r.blue_faults,
+                    b_faults=r.red_faults,
+                    time=r.time,
+                    winner=win,
+                )
+            )
         if log is not None:
             w = sum(r.winner == "blue" for r in res)
             lo = sum(r.winner == "red" for r in res)
@@ -220,8 +277,13 @@ def _fmt_rate(s: Standing) -> str:
     return f"{s.win_rate:.2f} [{s.win_rate_low:.2f}, {s.win_rate_high:.2f}]"
 
 
-def league_markdown(policies: list[str], table: list[Standing], wins: np.ndarray,
-                    matches: list[LeagueMatch], settings: dict) -> str:  # fmt: skip
+def league_markdown(
+    policies: list[str],
+    table: list[Standing],
+    wins: np.ndarray,
+    matches: list[LeagueMatch],
+    settings: dict,
+) -> str:
     """The league's page: the standings, then each pair's record."""
     n_pairs = len(policies) * (len(policies) - 1) // 2
     lines = [
@@ -249,9 +311,11 @@ def league_markdown(policies: list[str], table: list[Standing], wins: np.ndarray
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for r, s in enumerate(table, 1):
-        lines.append(f"| {r} | `{s.policy}` | {s.rating:.0f} | {s.matches} | {s.wins} | "
-                     f"{s.draws} | {s.losses} | {_fmt_rate(s)} | {s.mean_score:.0f} | "
-                     f"{s.mean_herded:.2f} | {s.faults_per_match:.2f} |")  # fmt: skip
+        lines.append(
+            f"| {r} | `{s.policy}` | {s.rating:.0f} | {s.matches} | {s.wins} | "
+            f"{s.draws} | {s.losses} | {_fmt_rate(s)} | {s.mean_score:.0f} | "
+            f"{s.mean_herded:.2f} | {s.faults_per_match:.2f} |"
+        )
     if settings.get("skipped"):
         lines += [
             "",
@@ -261,11 +325,16 @@ def league_markdown(policies: list[str], table: list[Standing], wins: np.ndarray
         ]
     order = [s.policy for s in table]
     idx = {name: i for i, name in enumerate(policies)}
-    lines += ["", "## Head to head", "",
-              "Points of the row's policy against the column's (wins + draws / 2, of "
-              f"{2 * settings['seeds']['count']} matches).", "",
-              "| | " + " | ".join(f"`{p}`" for p in order) + " |",
-              "| --- |" + " --- |" * len(order)]  # fmt: skip
+    lines += [
+        "",
+        "## Head to head",
+        "",
+        "Points of the row's policy against the column's (wins + draws / 2, of "
+        f"{2 * settings['seeds']['count']} matches).",
+        "",
+        "| | " + " | ".join(f"`{p}`" for p in order) + " |",
+        "| --- |" + " --- |" * len(order),
+    ]
     for p in order:
         cells = []
         for q in order:
@@ -275,8 +344,9 @@ def league_markdown(policies: list[str], table: list[Standing], wins: np.ndarray
     return "\n".join(lines) + "\n"
 
 
-def write_league(prefix: str | Path, policies: list[str], matches: list[LeagueMatch],
-                 settings: dict) -> list[Path]:  # fmt: skip
+def write_league(
+    prefix: str | Path, policies: list[str], matches: list[LeagueMatch], settings: dict
+) -> list[Path]:
     """Write ``prefix.md``, ``prefix.csv`` (one row per match) and ``prefix.json``."""
     prefix = Path(prefix)
     prefix.parent.mkdir(parents=True, exist_ok=True)
@@ -290,10 +360,18 @@ def write_league(prefix: str | Path, policies: list[str], matches: list[LeagueMa
         for m in matches:
             w.writerow(asdict(m))
     js = prefix.with_suffix(".json")
-    js.write_text(json.dumps({"settings": settings, "policies": policies,
-                              "standings": [asdict(s) for s in table],
-                              "wins": wins.tolist(),
-                              "matches": [asdict(m) for m in matches]}, indent=1))  # fmt: skip
+    js.write_text(
+        json.dumps(
+            {
+                "settings": settings,
+                "policies": policies,
+                "standings": [asdict(s) for s in table],
+                "wins": wins.tolist(),
+                "matches": [asdict(m) for m in matches],
+            },
+            indent=1,
+        )
+    )
     return [md, cs, js]
 
 
@@ -311,22 +389,34 @@ def add_parser(sub) -> None:
         default=",".join(DEFAULT_POLICIES),
         help="comma-separated policy names (default: the suite's 7b policies)",
     )
-    g.add_argument("--seed-set", type=arg_seed_set, default=parse_seed_set("eval"),
-                   help="eval (default), dev or a range START:COUNT")  # fmt: skip
-    g.add_argument("--seeds", type=arg_count(10_000), default=None,
-                   help=f"seeds of the set per pair, each played on both sides (default "
-                   f"{DEFAULT_SEEDS}; with a range START:COUNT, COUNT)")  # fmt: skip
+    g.add_argument(
+        "--seed-set",
+        type=arg_seed_set,
+        default=parse_seed_set("eval"),
+        help="eval (default), dev or a range START:COUNT",
+    )
+    g.add_argument(
+        "--seeds",
+        type=arg_count(10_000),
+        default=None,
+        help=f"seeds of the set per pair, each played on both sides (default "
+        f"{DEFAULT_SEEDS}; with a range START:COUNT, COUNT)",
+    )
     g.add_argument("--rules", default="firmware", choices=preset_names())
     g.add_argument("--uav-model", default="kinematic")
     g.add_argument("--on-fault", choices=ON_FAULT_MODES, default="leave")
-    g.add_argument("--parallel", type=arg_count(MAX_PARALLEL), default=64,
-                   help="matches run at once")  # fmt: skip
-    g.add_argument("--out", type=arg_prefix, default="league",
-                   help="output prefix for .md, .csv and .json")  # fmt: skip
+    g.add_argument(
+        "--parallel", type=arg_count(MAX_PARALLEL), default=64, help="matches run at once"
+    )
+    g.add_argument(
+        "--out", type=arg_prefix, default="league", help="output prefix for .md, .csv and .json"
+    )
     g.add_argument("--quiet", action="store_true", help="no progress bars")
-    g.add_argument("--skip-missing", action="store_true",
-                   help="leave out a policy that does not load here (named in OUT.md) "
-                   "instead of stopping")  # fmt: skip
+    g.add_argument(
+        "--skip-missing",
+        action="store_true",
+        help="leave out a policy that does not load here (named in OUT.md) instead of stopping",
+    )
     g.add_argument(
         "--trust-model",
         action="store_true",
@@ -346,8 +436,9 @@ def cmd_league(args) -> int:
     sset = args.seed_set
     n = args.seeds or (DEFAULT_SEEDS if sset.named else sset.size)
     if n > sset.size:
-        raise UsageError(f"--seeds {n} is more than the {sset.size} seeds of --seed-set "
-                         f"{sset.name}")  # fmt: skip
+        raise UsageError(
+            f"--seeds {n} is more than the {sset.size} seeds of --seed-set {sset.name}"
+        )
     try:
         check_out_prefix(args.out)
     except ValueError as e:
@@ -365,19 +456,32 @@ def cmd_league(args) -> int:
         raise UsageError(f"a league needs at least two policies that load, got {playing}")
     seeds = sset.seeds(n)
     t0 = time.perf_counter()
-    matches = run_league(playing, seeds, rules=args.rules, uav_model=args.uav_model,
-                         on_fault=args.on_fault, parallel=args.parallel,
-                         trust=args.trust_model, progress=not args.quiet,
-                         log=lambda s: print(s, flush=True))  # fmt: skip
+    matches = run_league(
+        playing,
+        seeds,
+        rules=args.rules,
+        uav_model=args.uav_model,
+        on_fault=args.on_fault,
+        parallel=args.parallel,
+        trust=args.trust_model,
+        progress=not args.quiet,
+        log=lambda s: print(s, flush=True),
+    )
     command = (
         f"iarc-gym league --seed-set {sset.name} --seeds {n} --rules {args.rules} "
         f"--uav-model {args.uav_model} --on-fault {args.on_fault} --out {args.out}"
     )
     if args.policies != ",".join(DEFAULT_POLICIES):
         command += f" --policies {args.policies}"
-    settings = {"seeds": sset.describe(n), "rules": args.rules, "uav_model": args.uav_model,
-                "on_fault": args.on_fault, "skipped": skipped, "command": command,
-                "wall_s": round(time.perf_counter() - t0, 1)}  # fmt: skip
+    settings = {
+        "seeds": sset.describe(n),
+        "rules": args.rules,
+        "uav_model": args.uav_model,
+        "on_fault": args.on_fault,
+        "skipped": skipped,
+        "command": command,
+        "wall_s": round(time.perf_counter() - t0, 1),
+    }
     for p in write_league(args.out, playing, matches, settings):
         print(f"wrote {p}")
     table, _ = standings(playing, matches)

@@ -29,10 +29,23 @@ import numpy as np
 from ..envs.ladder import rung_names
 from ..sim import Edge, Fault
 
-__all__ = ["EpisodeJob", "JOB_ENVS", "EpisodeRow", "InterceptRow", "MatchRow", "ROW_FIELDS",
-           "INTERCEPT_ROW_FIELDS", "MATCH_ROW_FIELDS", "X8_ROW_FIELDS", "X8Protocol", "X8Row",
-           "mission7a_episodes", "intercept_episodes", "mission7b_matches",
-           "x8_episodes"]  # fmt: skip
+__all__ = [
+    "EpisodeJob",
+    "JOB_ENVS",
+    "EpisodeRow",
+    "InterceptRow",
+    "MatchRow",
+    "ROW_FIELDS",
+    "INTERCEPT_ROW_FIELDS",
+    "MATCH_ROW_FIELDS",
+    "X8_ROW_FIELDS",
+    "X8Protocol",
+    "X8Row",
+    "mission7a_episodes",
+    "intercept_episodes",
+    "mission7b_matches",
+    "x8_episodes",
+]
 
 SUCCESS_HERDED = 4
 """The time-to figure of a row is the time at which this many targets were herded."""
@@ -118,25 +131,33 @@ ROW_FIELDS = [f.name for f in fields(EpisodeRow)]
 """The columns of ``episodes.csv``, in order."""
 
 
-def _row(policy: str, seed: int, info: dict, i: int, ws: dict, steps: int, lat: list,
-         end: str) -> EpisodeRow:  # fmt: skip
+def _row(
+    policy: str, seed: int, info: dict, i: int, ws: dict, steps: int, lat: list, end: str
+) -> EpisodeRow:
     flags = int(ws["uav_fault_flags"])
     out = (ws["target_exit_edge"] == int(Edge.NORTH)) & ~ws["target_in_play"]
     times = np.sort(ws["target_exit_time"][out])
     mean, p99 = _latency(lat)
     return EpisodeRow(
-        policy=policy, seed=int(seed), herded=int(info["herded"][i]), lost=int(info["lost"][i]),
-        score=float(info["score"][i]), faults=int(info["faults"][i]),
+        policy=policy,
+        seed=int(seed),
+        herded=int(info["herded"][i]),
+        lost=int(info["lost"][i]),
+        score=float(info["score"][i]),
+        faults=int(info["faults"][i]),
         faults_obstacle=int(bool(flags & Fault.OBSTACLE)),
         faults_ceiling=int(bool(flags & Fault.CEILING)),
-        faults_arena=int(bool(flags & Fault.OUT_OF_ARENA)), touches=int(info["touches"][i]),
+        faults_arena=int(bool(flags & Fault.OUT_OF_ARENA)),
+        touches=int(info["touches"][i]),
         blocks=int(info["blocks"][i]),
         time_to_4=float(times[SUCCESS_HERDED - 1]) if len(times) >= SUCCESS_HERDED else np.nan,
-        time=round(float(info["time"][i]), 6), steps=steps,
+        time=round(float(info["time"][i]), 6),
+        steps=steps,
         end=end,
-        latency_mean_ms=mean, latency_p99_ms=p99,
+        latency_mean_ms=mean,
+        latency_p99_ms=p99,
         herded_times=";".join(f"{t:.1f}" for t in times),
-    )  # fmt: skip
+    )
 
 
 NO_UAV_DT = 0.1
@@ -147,10 +168,14 @@ NO_UAV = "no_uav"
 the same seeds (what the targets do by themselves)."""
 
 
-def no_uav_episodes(seeds: Iterable[int], *, rules=None, batch: int = 32,
-                    on_row: Callable[[EpisodeRow], None] | None = None,
-                    progress: Callable[[float], None] | None = None,
-                    ) -> list[EpisodeRow]:  # fmt: skip
+def no_uav_episodes(
+    seeds: Iterable[int],
+    *,
+    rules=None,
+    batch: int = 32,
+    on_row: Callable[[EpisodeRow], None] | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> list[EpisodeRow]:
     """One 600 s run per seed of the world with no UAV (:data:`NO_UAV`), seeded as
     Mission7a-v0 seeds its world (the same targets' noise and the same pole heights)."""
     from gymnasium.utils import seeding
@@ -176,16 +201,27 @@ def no_uav_episodes(seeds: Iterable[int], *, rules=None, batch: int = 32,
             out = (st.target_exit_edge[i] == int(Edge.NORTH)) & ~st.target_in_play[i]
             times = np.sort(st.target_exit_time[i][out])
             r = EpisodeRow(
-                policy=NO_UAV, seed=seed, herded=int(st.herded[i, 0]), lost=int(st.lost[i, 0]),
-                score=float(st.score[i, 0]), faults=0, faults_obstacle=0, faults_ceiling=0,
-                faults_arena=0, touches=0, blocks=0,
-                time_to_4=float(times[SUCCESS_HERDED - 1]) if len(times) >= SUCCESS_HERDED
+                policy=NO_UAV,
+                seed=seed,
+                herded=int(st.herded[i, 0]),
+                lost=int(st.lost[i, 0]),
+                score=float(st.score[i, 0]),
+                faults=0,
+                faults_obstacle=0,
+                faults_ceiling=0,
+                faults_arena=0,
+                touches=0,
+                blocks=0,
+                time_to_4=float(times[SUCCESS_HERDED - 1])
+                if len(times) >= SUCCESS_HERDED
                 else np.nan,
-                time=round(float(st.time[i]), 6), steps=steps,
+                time=round(float(st.time[i]), 6),
+                steps=steps,
                 end="terminated" if st.terminated[i] else "truncated",
-                latency_mean_ms=0.0, latency_p99_ms=0.0,
+                latency_mean_ms=0.0,
+                latency_p99_ms=0.0,
                 herded_times=";".join(f"{t:.1f}" for t in times),
-            )  # fmt: skip
+            )
             rows.append(r)
             if on_row is not None:
                 on_row(r)
@@ -193,12 +229,19 @@ def no_uav_episodes(seeds: Iterable[int], *, rules=None, batch: int = 32,
     return rows
 
 
-def mission7a_episodes(policy: str, seeds: Iterable[int], *, rules=None, uav_model=None,
-                       obs_mode: str = "truth", batch: int = 32,
-                       on_row: Callable[[EpisodeRow], None] | None = None,
-                       progress: Callable[[float], None] | None = None, trust: bool = False,
-                       env_id: str = "iarc_gym/Mission7a-v0",
-                       ) -> list[EpisodeRow]:  # fmt: skip
+def mission7a_episodes(
+    policy: str,
+    seeds: Iterable[int],
+    *,
+    rules=None,
+    uav_model=None,
+    obs_mode: str = "truth",
+    batch: int = 32,
+    on_row: Callable[[EpisodeRow], None] | None = None,
+    progress: Callable[[float], None] | None = None,
+    trust: bool = False,
+    env_id: str = "iarc_gym/Mission7a-v0",
+) -> list[EpisodeRow]:
     """Run ``policy`` (a name of :func:`iarc_gym.agents.names`) for one episode per seed
     on Mission7a-v0, ``batch`` worlds at a time; returns the rows in seed order.
     :data:`NO_UAV` runs the arena without a UAV instead. ``env_id``
@@ -278,8 +321,17 @@ def policy_obs_kwargs(policy: str, trust: bool = False) -> dict:
     return {k: env_kw[k] for k in OBS_KWARGS if k in env_kw}
 
 
-def _run(env_id: str, policy: str, seeds, make_row, batch: int, on_row, progress,
-         trust: bool = False, **kw):  # fmt: skip
+def _run(
+    env_id: str,
+    policy: str,
+    seeds,
+    make_row,
+    batch: int,
+    on_row,
+    progress,
+    trust: bool = False,
+    **kw,
+):
     """One episode per seed of ``policy`` on ``env_id``, ``batch`` worlds at a time; each
     finished episode becomes ``make_row(seed, info, i, venv, steps, latencies, end)``.
     ``policy`` may be a model file (``.zip``) when ``trust`` is true."""
@@ -310,9 +362,9 @@ def _run(env_id: str, policy: str, seeds, make_row, batch: int, on_row, progress
             credit.step(steps, running)
             for i in np.flatnonzero(running & (te | tr)):
                 end = "terminated" if te[i] else "truncated"
-                got[i] = r = make_row(chunk[i], info, i, venv.unwrapped, int(steps[i]),
-                                      lat[: steps[i]],
-                                      end)  # fmt: skip
+                got[i] = r = make_row(
+                    chunk[i], info, i, venv.unwrapped, int(steps[i]), lat[: steps[i]], end
+                )
                 running[i] = False
                 if on_row is not None:
                     on_row(r)
@@ -327,11 +379,18 @@ def _latency(lat) -> tuple[float, float]:
     return (float(ms.mean()), float(np.percentile(ms, 99))) if ms.size else (0.0, 0.0)
 
 
-def intercept_episodes(policy: str, seeds: Iterable[int], *, layout: str = "random",
-                       uav_model=None, obs_mode: str = "truth", batch: int = 32,
-                       on_row: Callable[[InterceptRow], None] | None = None,
-                       progress: Callable[[float], None] | None = None, trust: bool = False,
-                       ) -> list[InterceptRow]:  # fmt: skip
+def intercept_episodes(
+    policy: str,
+    seeds: Iterable[int],
+    *,
+    layout: str = "random",
+    uav_model=None,
+    obs_mode: str = "truth",
+    batch: int = 32,
+    on_row: Callable[[InterceptRow], None] | None = None,
+    progress: Callable[[float], None] | None = None,
+    trust: bool = False,
+) -> list[InterceptRow]:
     """Run ``policy`` for one Intercept-v0 episode per seed (``layout``, random target
     motion with ``"random"``); returns the rows in seed order."""
     from ..sim.intercept import Outcome
@@ -340,19 +399,25 @@ def intercept_episodes(policy: str, seeds: Iterable[int], *, layout: str = "rand
         mean, p99 = _latency(lat)
         ttc = float(info["time_to_contact"][i])
         return InterceptRow(
-            policy=policy, seed=int(seed), success=int(bool(info["is_success"][i])),
+            policy=policy,
+            seed=int(seed),
+            success=int(bool(info["is_success"][i])),
             outcome=Outcome(int(info["outcome"][i])).name.lower(),
             time_to_contact=ttc if np.isfinite(ttc) else np.nan,
             path_length=round(float(info["path_length"][i]), 6),
-            min_clearance=float(info["min_clearance"][i]), time=round(float(info["time"][i]), 6),
-            steps=steps, latency_mean_ms=mean, latency_p99_ms=p99,
-        )  # fmt: skip
+            min_clearance=float(info["min_clearance"][i]),
+            time=round(float(info["time"][i]), 6),
+            steps=steps,
+            latency_mean_ms=mean,
+            latency_p99_ms=p99,
+        )
 
     kw = dict(layout=layout, uav_model=uav_model, obs_mode=obs_mode)
     if layout == "random":
         kw["target_motion"] = "random"
-    return _run("iarc_gym/Intercept-v0", policy, seeds, make_row, batch, on_row, progress, trust,
-                **kw)  # fmt: skip
+    return _run(
+        "iarc_gym/Intercept-v0", policy, seeds, make_row, batch, on_row, progress, trust, **kw
+    )
 
 
 @dataclass(frozen=True)
@@ -381,11 +446,19 @@ class MatchRow:
 MATCH_ROW_FIELDS = [f.name for f in fields(MatchRow)]
 
 
-def mission7b_matches(policy: str, opponent: str, seeds: list[int], *, rules=None,
-                      uav_model=None, batch: int = 32,
-                      on_row: Callable[[MatchRow], None] | None = None,
-                      progress: Callable[[float], None] | None = None,
-                      trust: bool = False, first_match: int = 0) -> list[MatchRow]:  # fmt: skip
+def mission7b_matches(
+    policy: str,
+    opponent: str,
+    seeds: list[int],
+    *,
+    rules=None,
+    uav_model=None,
+    batch: int = 32,
+    on_row: Callable[[MatchRow], None] | None = None,
+    progress: Callable[[float], None] | None = None,
+    trust: bool = False,
+    first_match: int = 0,
+) -> list[MatchRow]:
     """``policy`` against ``opponent`` in Mission 7b, one match per seed of the
     consecutive ``seeds``, ``batch`` matches at once (:func:`iarc_gym.versus.run_versus`);
     ``seeds[0]`` is match ``first_match`` of the series (the sides alternate by match)."""
@@ -396,21 +469,40 @@ def mission7b_matches(policy: str, opponent: str, seeds: list[int], *, rules=Non
     rows: list[MatchRow] = []
 
     def on_result(m):
-        r = MatchRow(policy=policy, opponent=opponent, seed=m.seed, side=m.blue_side,
-                     result={"blue": "win", "red": "loss"}.get(m.winner, "draw"),
-                     win=int(m.winner == "blue"), score=m.blue_score,
-                     opponent_score=m.red_score, herded=m.blue_herded, lost=m.blue_lost,
-                     faults=m.blue_faults, opponent_faults=m.red_faults,
-                     time=round(m.time, 6))  # fmt: skip
+        r = MatchRow(
+            policy=policy,
+            opponent=opponent,
+            seed=m.seed,
+            side=m.blue_side,
+            result={"blue": "win", "red": "loss"}.get(m.winner, "draw"),
+            win=int(m.winner == "blue"),
+            score=m.blue_score,
+            opponent_score=m.red_score,
+            herded=m.blue_herded,
+            lost=m.blue_lost,
+            faults=m.blue_faults,
+            opponent_faults=m.red_faults,
+            time=round(m.time, 6),
+        )
         rows.append(r)
         if on_row is not None:
             on_row(r)
         if progress is not None:
             progress(1)
 
-    run_versus(policy, opponent, len(seeds), seed=seeds[0], parallel=batch, rules=rules,
-               uav_model=uav_model, progress=False, on_result=on_result, trust=trust,
-               first_match=first_match)  # fmt: skip
+    run_versus(
+        policy,
+        opponent,
+        len(seeds),
+        seed=seeds[0],
+        parallel=batch,
+        rules=rules,
+        uav_model=uav_model,
+        progress=False,
+        on_result=on_result,
+        trust=trust,
+        first_match=first_match,
+    )
     return rows
 
 
@@ -461,10 +553,16 @@ class X8Row:
 X8_ROW_FIELDS = [f.name for f in fields(X8Row)]
 
 
-def x8_episodes(policy: str, seeds: Iterable[int], *, protocol: X8Protocol | None = None,
-                batch: int = 32, on_row: Callable[[X8Row], None] | None = None,
-                progress: Callable[[float], None] | None = None, trust: bool = False,
-                ) -> list[X8Row]:  # fmt: skip
+def x8_episodes(
+    policy: str,
+    seeds: Iterable[int],
+    *,
+    protocol: X8Protocol | None = None,
+    batch: int = 32,
+    on_row: Callable[[X8Row], None] | None = None,
+    progress: Callable[[float], None] | None = None,
+    trust: bool = False,
+) -> list[X8Row]:
     """Fly ``policy`` through :class:`X8Protocol` on X8Velocity-v0 (attitude actions),
     one flight per seed, ``batch`` at a time; the setpoint is the protocol's, written
     into the task before every observation. Returns the rows in seed order."""
@@ -523,15 +621,18 @@ def x8_episodes(policy: str, seeds: Iterable[int], *, protocol: X8Protocol | Non
             failed = not alive[i]
             nan = np.nan
             r = X8Row(
-                policy=policy, seed=seed, failed=int(failed),
+                policy=policy,
+                seed=seed,
+                failed=int(failed),
                 hover_drift=nan if failed else float(drift[i, 2]),
                 hover_drift_xy=nan if failed else float(drift[i, 0]),
                 hover_drift_z=nan if failed else float(drift[i, 1]),
                 rise_time=nan if failed else float(rise),
                 overshoot=nan if failed else float(v.max() - 1.0),
                 step_error=nan if failed else float(err[i]),
-                latency_mean_ms=mean, latency_p99_ms=p99,
-            )  # fmt: skip
+                latency_mean_ms=mean,
+                latency_p99_ms=p99,
+            )
             rows.append(r)
             if on_row is not None:
                 on_row(r)
@@ -570,8 +671,9 @@ class EpisodeJob:
     @property
     def row_class(self) -> type:
         """The dataclass of this env's rows."""
-        return {"Intercept-v0": InterceptRow, "mission7b_v0": MatchRow,
-                "X8Velocity-v0": X8Row}.get(self.env, EpisodeRow)  # fmt: skip
+        return {"Intercept-v0": InterceptRow, "mission7b_v0": MatchRow, "X8Velocity-v0": X8Row}.get(
+            self.env, EpisodeRow
+        )
 
     @property
     def fields(self) -> list[str]:
@@ -583,8 +685,13 @@ class EpisodeJob:
         """Each column's type (``int``, ``float`` or ``str``)."""
         return typing.get_type_hints(self.row_class)
 
-    def __call__(self, policy: str, seeds: list[int], first_index: int = 0,
-                 progress: Callable[[float], None] | None = None) -> list[dict]:  # fmt: skip
+    def __call__(
+        self,
+        policy: str,
+        seeds: list[int],
+        first_index: int = 0,
+        progress: Callable[[float], None] | None = None,
+    ) -> list[dict]:
         try:
             return self._rows(policy, [int(s) for s in seeds], first_index, progress)
         except (TypeError, ValueError) as e:  # a policy for another env: say which
@@ -593,18 +700,36 @@ class EpisodeJob:
     def _rows(self, policy, seeds, first_index, progress) -> list[dict]:
         kw = dict(batch=self.batch, trust=self.trust, progress=progress)
         if self.env == "mission7b_v0":
-            rows = mission7b_matches(policy, self.opponent, seeds, rules=self.rules,
-                                     uav_model=self.uav_model, first_match=first_index,
-                                     **kw)  # fmt: skip
+            rows = mission7b_matches(
+                policy,
+                self.opponent,
+                seeds,
+                rules=self.rules,
+                uav_model=self.uav_model,
+                first_match=first_index,
+                **kw,
+            )
         elif self.env == "X8Velocity-v0":
             rows = x8_episodes(policy, seeds, **kw)
         elif self.env == "Intercept-v0":
-            rows = intercept_episodes(policy, seeds, layout=self.layout, uav_model=self.uav_model,
-                                      obs_mode=self.obs_mode, **kw)  # fmt: skip
+            rows = intercept_episodes(
+                policy,
+                seeds,
+                layout=self.layout,
+                uav_model=self.uav_model,
+                obs_mode=self.obs_mode,
+                **kw,
+            )
         else:
-            rows = mission7a_episodes(policy, seeds, rules=self.rules, uav_model=self.uav_model,
-                                      obs_mode=self.obs_mode, env_id=f"iarc_gym/{self.env}",
-                                      **kw)  # fmt: skip
+            rows = mission7a_episodes(
+                policy,
+                seeds,
+                rules=self.rules,
+                uav_model=self.uav_model,
+                obs_mode=self.obs_mode,
+                env_id=f"iarc_gym/{self.env}",
+                **kw,
+            )
         return [r.as_dict() for r in rows]
 
 

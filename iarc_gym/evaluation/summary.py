@@ -20,12 +20,19 @@ __all__ = ["METRICS", "summarize", "write_summary", "format_markdown", "plot", "
 METRICS = ("herded", "lost", "score", "faults", "touches", "blocks", "time_to_4", "latency_p99_ms")
 """The per-episode figures summarised (``time_to_4`` over the episodes that reached it)."""
 
-INTERCEPT_METRICS = ("success", "time_to_contact", "path_length", "min_clearance",
-                     "latency_p99_ms")  # fmt: skip
+INTERCEPT_METRICS = ("success", "time_to_contact", "path_length", "min_clearance", "latency_p99_ms")
 """Intercept-v0's figures (``time_to_contact`` over the episodes with a contact)."""
 
-X8_METRICS = ("failed", "hover_drift", "hover_drift_xy", "hover_drift_z", "rise_time",
-              "overshoot", "step_error", "latency_p99_ms")  # fmt: skip
+X8_METRICS = (
+    "failed",
+    "hover_drift",
+    "hover_drift_xy",
+    "hover_drift_z",
+    "rise_time",
+    "overshoot",
+    "step_error",
+    "latency_p99_ms",
+)
 """X8Velocity-v0's figures (:class:`~iarc_gym.evaluation.run.X8Row`; over the flights
 that did not fail, ``failed`` over all)."""
 
@@ -57,7 +64,6 @@ def summarize(
     metrics: tuple[str, ...] = METRICS,
     paired: tuple[str, ...] = PAIRED,
 ) -> dict:
-    # fmt: skip
     """Per policy: the episode count, the fault rate (Mission 7), and each of ``metrics``
     as ``{"mean", "ci95", "n"}``; with ``baseline``, the paired difference policy -
     baseline of each of ``paired`` over the seeds both ran, ``{"mean", "ci95", "n"}``."""
@@ -73,16 +79,22 @@ def summarize(
         for m in metrics:
             x = np.array([float(r[m]) for r in eps])
             x = x[np.isfinite(x)]
-            d[m] = {"mean": float(x.mean()) if x.size else math.nan, "ci95": _ci(x, rng),
-                    "n": int(x.size)}  # fmt: skip
+            d[m] = {
+                "mean": float(x.mean()) if x.size else math.nan,
+                "ci95": _ci(x, rng),
+                "n": int(x.size),
+            }
         if baseline is not None and baseline in by and p != baseline:
             common = sorted(set(by[p]) & set(by[baseline]))
             d["vs_baseline"] = {}
             for m in paired:
                 x = np.array([float(by[p][s][m]) - float(by[baseline][s][m]) for s in common])
                 x = x[np.isfinite(x)]  # pairs where both have the figure
-                d["vs_baseline"][m] = {"mean": float(x.mean()) if x.size else math.nan,
-                                       "ci95": _ci(x, rng), "n": int(x.size)}  # fmt: skip
+                d["vs_baseline"][m] = {
+                    "mean": float(x.mean()) if x.size else math.nan,
+                    "ci95": _ci(x, rng),
+                    "n": int(x.size),
+                }
         out["policies"][p] = d
     return out
 
@@ -124,13 +136,18 @@ def _table(summary: dict, title: str, unit: str, columns, paired=()) -> str:
         lines.append(f"| `{p}` | {d['episodes']} | {cells} |")
     diffs = [(p, d["vs_baseline"]) for p, d in summary["policies"].items() if "vs_baseline" in d]
     if paired and summary.get("baseline") and diffs:
-        lines += ["", f"Paired differences against `{summary['baseline']}` (same seeds):", "",
-                  "| policy | seeds | " + " | ".join(h for h, _, _ in paired) + " |",
-                  "| --- | --- |" + " --- |" * len(paired)]  # fmt: skip
+        lines += [
+            "",
+            f"Paired differences against `{summary['baseline']}` (same seeds):",
+            "",
+            "| policy | seeds | " + " | ".join(h for h, _, _ in paired) + " |",
+            "| --- | --- |" + " --- |" * len(paired),
+        ]
         for p, v in diffs:
             n = v[paired[0][1]]["n"]
-            lines.append(f"| `{p}` | {n} | " + " | ".join(_fmt(v[k], g) for _, k, g in paired)
-                         + " |")  # fmt: skip
+            lines.append(
+                f"| `{p}` | {n} | " + " | ".join(_fmt(v[k], g) for _, k, g in paired) + " |"
+            )
     return "\n".join(lines) + "\n"
 
 
@@ -143,15 +160,24 @@ MISSION7_COLUMNS = (("herded", "herded", 2), ("other edges", "lost", 2), ("score
 
 def format_markdown(summary: dict, title: str = "Benchmark") -> str:
     """A Mission7a-v0 summary as markdown tables (means [95% interval])."""
-    return _table(summary, title, "episode", MISSION7_COLUMNS, MISSION7_COLUMNS[:2]
-                  + (("score", "score", 0), ("faults", "faults", 2)))  # fmt: skip
+    return _table(
+        summary,
+        title,
+        "episode",
+        MISSION7_COLUMNS,
+        MISSION7_COLUMNS[:2] + (("score", "score", 0), ("faults", "faults", 2)),
+    )
 
 
 def format_intercept_markdown(summary: dict, title: str = "Benchmark") -> str:
     """An Intercept-v0 summary as markdown (means [95% interval])."""
-    cols = (("success", "success", 2), ("time to contact, s", "time_to_contact", 1),
-            ("path length, m", "path_length", 1), ("smallest clearance, m", "min_clearance", 2),
-            ("p99 decision latency, ms", "latency_p99_ms", 3))  # fmt: skip
+    cols = (
+        ("success", "success", 2),
+        ("time to contact, s", "time_to_contact", 1),
+        ("path length, m", "path_length", 1),
+        ("smallest clearance, m", "min_clearance", 2),
+        ("p99 decision latency, ms", "latency_p99_ms", 3),
+    )
     return _table(
         summary, title, "episode", cols, cols[:1] + (("time to contact, s", "time_to_contact", 1),)
     )
@@ -161,8 +187,11 @@ def format_x8_markdown(summary: dict, title: str = "Benchmark") -> str:
     """An X8Velocity-v0 summary as markdown (means [95% interval]; drifts in cm)."""
     for d in summary["policies"].values():
         for k in ("hover_drift", "hover_drift_xy", "hover_drift_z"):
-            d[k + "_cm"] = {**d[k], "mean": 100 * d[k]["mean"],
-                            "ci95": tuple(100 * v for v in d[k]["ci95"])}  # fmt: skip
+            d[k + "_cm"] = {
+                **d[k],
+                "mean": 100 * d[k]["mean"],
+                "ci95": tuple(100 * v for v in d[k]["ci95"]),
+            }
     cols = (("failed", "failed", 2), ("hover drift, cm", "hover_drift_cm", 2),
             ("horizontal, cm", "hover_drift_xy_cm", 2), ("vertical, cm", "hover_drift_z_cm", 2),
             ("1 m/s step: 10-90% rise, s", "rise_time", 2), ("overshoot", "overshoot", 3),
@@ -173,8 +202,14 @@ def format_x8_markdown(summary: dict, title: str = "Benchmark") -> str:
 
 def format_match_markdown(summary: dict, title: str = "Benchmark") -> str:
     """A Mission 7b summary as markdown (means [95% interval])."""
-    cols = (("wins", "win", 2), ("score", "score", 0), ("opponent's score", "opponent_score", 0),
-            ("herded", "herded", 2), ("lost", "lost", 2), ("faults", "faults", 2))  # fmt: skip
+    cols = (
+        ("wins", "win", 2),
+        ("score", "score", 0),
+        ("opponent's score", "opponent_score", 0),
+        ("herded", "herded", 2),
+        ("lost", "lost", 2),
+        ("faults", "faults", 2),
+    )
     return _table(summary, title, "match", cols)
 
 

@@ -242,8 +242,9 @@ def reference_velocity(
             v = clip_speed(att, p.speed_max)
             if obstacles is None:
                 return v
-            return clip_speed(safety_filter(v, r, r_dot, obstacles, radii, mask, p.safety),
-                              p.speed_max)  # fmt: skip
+            return clip_speed(
+                safety_filter(v, r, r_dot, obstacles, radii, mask, p.safety), p.speed_max
+            )
         scaled = law == "pfpn"
     else:
         if law == "augmented_pn" and t_ddot is not None:

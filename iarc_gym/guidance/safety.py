@@ -48,8 +48,15 @@ from numba import njit
 from ..checks import check_int, check_number
 from ._checks import as_finite
 
-__all__ = ["SafetyParams", "allowed_closing", "barrier_one", "barrier_batch", "braking_barrier",
-           "safety_filter", "velocity_obstacle"]  # fmt: skip
+__all__ = [
+    "SafetyParams",
+    "allowed_closing",
+    "barrier_one",
+    "barrier_batch",
+    "braking_barrier",
+    "safety_filter",
+    "velocity_obstacle",
+]
 
 
 @dataclass(frozen=True)
@@ -181,8 +188,26 @@ def allowed_closing(g, accel, gap_gain, push_gain):
 
 
 @njit(cache=True, inline="always")
-def barrier_one(v, rx, ry, rvx, rvy, o, o_vel, rad, valid, margin, lag, accel, gap_gain,
-                push_gain, watch, passes, floor, watch_lagged):  # fmt: skip
+def barrier_one(
+    v,
+    rx,
+    ry,
+    rvx,
+    rvy,
+    o,
+    o_vel,
+    rad,
+    valid,
+    margin,
+    lag,
+    accel,
+    gap_gain,
+    push_gain,
+    watch,
+    passes,
+    floor,
+    watch_lagged,
+):
     """The braking barrier of one command (module docstring), in place: ``v`` (>= 2,) m/s,
     its x and y capped; the UAV at (``rx``, ``ry``) m moving at (``rvx``, ``rvy``) m/s;
     obstacles ``o`` (M, 2) m moving at ``o_vel`` (M, 2) m/s (the closing speeds are taken
@@ -231,14 +256,47 @@ def barrier_one(v, rx, ry, rvx, rvy, o, o_vel, rad, valid, margin, lag, accel, g
 
 
 @njit(cache=True)
-def barrier_batch(v, r, r_dot, o, o_vel, rad, valid, margin, lag, accel, gap_gain, push_gain,
-                  watch, passes, floor, watch_lagged):  # fmt: skip
+def barrier_batch(
+    v,
+    r,
+    r_dot,
+    o,
+    o_vel,
+    rad,
+    valid,
+    margin,
+    lag,
+    accel,
+    gap_gain,
+    push_gain,
+    watch,
+    passes,
+    floor,
+    watch_lagged,
+):
     """:func:`barrier_one` of each world i, in place: v, r, r_dot (n, 2), o and o_vel
     (n, M, 2), rad and valid (n, M)."""
     for i in range(v.shape[0]):
-        barrier_one(v[i], r[i, 0], r[i, 1], r_dot[i, 0], r_dot[i, 1], o[i], o_vel[i], rad[i],
-                    valid[i], margin, lag, accel, gap_gain, push_gain, watch, passes, floor,
-                    watch_lagged)  # fmt: skip
+        barrier_one(
+            v[i],
+            r[i, 0],
+            r[i, 1],
+            r_dot[i, 0],
+            r_dot[i, 1],
+            o[i],
+            o_vel[i],
+            rad[i],
+            valid[i],
+            margin,
+            lag,
+            accel,
+            gap_gain,
+            push_gain,
+            watch,
+            passes,
+            floor,
+            watch_lagged,
+        )
 
 
 def _inputs(v, r, obstacles, radii, mask):
@@ -290,8 +348,9 @@ def velocity_obstacle(v, r, obstacles, radii=None, mask=None, params=None):
     p = _params(params)
     out, lead, vf, rf, of, radf, valf = _inputs(v, r, obstacles, radii, mask)
     boxed = np.zeros(vf.shape[0], np.bool_)
-    _velocity_obstacle(vf, rf, of, radf, valf, p.margin, p.lag, p.brake_accel, p.edge,
-                       p.speed_eps, boxed)  # fmt: skip
+    _velocity_obstacle(
+        vf, rf, of, radf, valf, p.margin, p.lag, p.brake_accel, p.edge, p.speed_eps, boxed
+    )
     out[..., :2] = vf.reshape(lead + (2,))
     return out, boxed.reshape(lead)
 
@@ -304,9 +363,24 @@ def braking_barrier(v, r, r_dot, obstacles, radii=None, mask=None, params=None):
     out, lead, vf, rf, of, radf, valf = _inputs(v, r, obstacles, radii, mask)
     r_dot = as_finite("r_dot (UAV velocity)", r_dot, 1)
     rdf = np.ascontiguousarray(np.broadcast_to(r_dot[..., :2], lead + (2,)).reshape(-1, 2))
-    barrier_batch(vf, rf, rdf, of, np.zeros_like(of), radf, valf, p.barrier_margin, p.lag,
-                  p.barrier_accel, p.gap_gain, p.push_gain, p.watch, p.passes, 0.0,
-                  False)  # fmt: skip
+    barrier_batch(
+        vf,
+        rf,
+        rdf,
+        of,
+        np.zeros_like(of),
+        radf,
+        valf,
+        p.barrier_margin,
+        p.lag,
+        p.barrier_accel,
+        p.gap_gain,
+        p.push_gain,
+        p.watch,
+        p.passes,
+        0.0,
+        False,
+    )
     out[..., :2] = vf.reshape(lead + (2,))
     return out
 

@@ -104,8 +104,15 @@ class VehicleLimits:
             v = getattr(self, f.name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ValueError(f"VehicleLimits.{f.name} must be a finite number, got {v!r}")
-        for name in ("ceiling_m", "arena_half_size_m", "max_speed_xy", "max_speed_z",
-                     "brake_accel", "guard_gain", "guard_lookahead_s"):  # fmt: skip
+        for name in (
+            "ceiling_m",
+            "arena_half_size_m",
+            "max_speed_xy",
+            "max_speed_z",
+            "brake_accel",
+            "guard_gain",
+            "guard_lookahead_s",
+        ):
             if getattr(self, name) <= 0:
                 raise ValueError(f"VehicleLimits.{name} must be positive")
         if self.fence_margin_m < 0 or self.floor_m >= self.ceiling_m:
@@ -228,8 +235,9 @@ def param_range(personality, name: str, limits: VehicleLimits) -> tuple[float, f
     return None if r is None else (float(r[0]), float(r[1]))
 
 
-def param_problem(personality, name: str, value: float, integer: bool,
-                  limits: VehicleLimits) -> str | None:  # fmt: skip
+def param_problem(
+    personality, name: str, value: float, integer: bool, limits: VehicleLimits
+) -> str | None:
     """Why ``value`` may not be written to parameter ``name`` (not finite, not a whole
     number for an integer parameter, outside :func:`param_range`), or None."""
     v = float(value)

@@ -278,11 +278,35 @@ class MissionStore:
         cur = int(mission_type == MISSION and seq == self.current)
         it = replace(items[seq], seq=seq, current=cur)
         if as_int:
-            args = (peer[0], peer[1], it.seq, it.frame, it.command, it.current, it.autocontinue,
-                    *it.params, it.x, it.y, it.z, mission_type)  # fmt: skip
+            args = (
+                peer[0],
+                peer[1],
+                it.seq,
+                it.frame,
+                it.command,
+                it.current,
+                it.autocontinue,
+                *it.params,
+                it.x,
+                it.y,
+                it.z,
+                mission_type,
+            )
             return [("mission_item_int", args)]
-        args = (peer[0], peer[1], it.seq, it.frame, it.command, it.current, it.autocontinue,
-                *it.params, it.x * 1e-7, it.y * 1e-7, it.z, mission_type)  # fmt: skip
+        args = (
+            peer[0],
+            peer[1],
+            it.seq,
+            it.frame,
+            it.command,
+            it.current,
+            it.autocontinue,
+            *it.params,
+            it.x * 1e-7,
+            it.y * 1e-7,
+            it.z,
+            mission_type,
+        )
         return [("mission_item", args)]
 
     def on_clear(self, peer, mission_type: int) -> list:

@@ -66,8 +66,17 @@ from ..layout import ObsLayout
 from ..rules import MissionRules, get_rules
 from ..vehicle import UAVModel
 
-__all__ = ["env", "parallel_env", "raw_env", "Mission7bParallelEnv", "Mission7bMatches",
-           "AGENTS", "COLLISION_MODES", "ON_FAULT_MODES", "mission7b_layout"]  # fmt: skip
+__all__ = [
+    "env",
+    "parallel_env",
+    "raw_env",
+    "Mission7bParallelEnv",
+    "Mission7bMatches",
+    "AGENTS",
+    "COLLISION_MODES",
+    "ON_FAULT_MODES",
+    "mission7b_layout",
+]
 
 AGENTS = ("uav_0", "uav_1")
 """Agent names; index k is side k (green line y = +10 for 0, y = -10 for 1)."""
@@ -118,14 +127,24 @@ class Mission7bMatches:
     n_agents = 2
     render_modes = ("rgb_array", "human")
 
-    def __init__(self, num_matches: int = 1, *, rules: str | MissionRules | None = None,
-                 dt: float = 0.1, uav_model: str | UAVModel | None = None, shaping=None,
-                 zero_sum: bool = False, uav_collision: str = "end",
-                 collision_penalty: float = 1.0, max_cycles: int | None = None,
-                 on_fault: str = "leave") -> None:  # fmt: skip
+    def __init__(
+        self,
+        num_matches: int = 1,
+        *,
+        rules: str | MissionRules | None = None,
+        dt: float = 0.1,
+        uav_model: str | UAVModel | None = None,
+        shaping=None,
+        zero_sum: bool = False,
+        uav_collision: str = "end",
+        collision_penalty: float = 1.0,
+        max_cycles: int | None = None,
+        on_fault: str = "leave",
+    ) -> None:
         if uav_collision not in COLLISION_MODES:
-            raise ValueError(f"uav_collision must be one of {COLLISION_MODES}, "
-                             f"got {uav_collision!r}")  # fmt: skip
+            raise ValueError(
+                f"uav_collision must be one of {COLLISION_MODES}, got {uav_collision!r}"
+            )
         if not isinstance(on_fault, str) or on_fault not in ON_FAULT_MODES:
             raise ValueError(f"on_fault must be one of {ON_FAULT_MODES}, got {on_fault!r}")
         self.collision_penalty = check_number("collision_penalty", collision_penalty, 0.0, 1e6)
@@ -141,8 +160,9 @@ class Mission7bMatches:
         self.zero_sum = bool(zero_sum)
         self.uav_collision = uav_collision
         self.on_fault = on_fault
-        self.batch = Mission7Batch(n, rules=r, dt=dt, uav_model=uav_model, shaping=shaping,
-                                   n_uavs=2)  # fmt: skip
+        self.batch = Mission7Batch(
+            n, rules=r, dt=dt, uav_model=uav_model, shaping=shaping, n_uavs=2
+        )
         self.rules, self.uav, self.dt = self.batch.rules, self.batch.uav, self.batch.dt
         self.layout = mission7b_layout(self.rules, self.uav)
         self.action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
@@ -193,8 +213,10 @@ class Mission7bMatches:
             missing = [a for a in AGENTS if a not in actions]
             if missing:
                 raise ValueError(f"missing action for agent(s) {missing}")
-            a = np.stack([check_actions(actions[name], (n, 3), f"action of {name}")
-                          for name in AGENTS], axis=1)  # fmt: skip
+            a = np.stack(
+                [check_actions(actions[name], (n, 3), f"action of {name}") for name in AGENTS],
+                axis=1,
+            )
         else:
             a = check_actions(actions, (n, 2, 3)).copy()
         a[:, 1, :2] *= -1.0  # uav_1 acts in the frame turned by pi
@@ -280,22 +302,37 @@ class Mission7bMatches:
 class Mission7bParallelEnv(ParallelEnv):
     """The Mission 7b parallel env (module docstring)."""
 
-    metadata = {"name": "mission7b_v0", "render_modes": ["rgb_array", "human"], "render_fps": 10,
-                "is_parallelizable": True}  # fmt: skip
+    metadata = {
+        "name": "mission7b_v0",
+        "render_modes": ["rgb_array", "human"],
+        "render_fps": 10,
+        "is_parallelizable": True,
+    }
     _FACE = ("obs_format", "obs_mode", "camera_size", "perception", "degradations")
 
-    def __init__(self, render_mode: str | None = None, *, obs_format: str = "flat",
-                 render_size: int = 512, obs_mode: str = "truth",
-                 camera_size: tuple[int, int] | None = None, perception=None,
-                 degradations: dict[str, int] | None = None, **kwargs: Any) -> None:  # fmt: skip
+    def __init__(
+        self,
+        render_mode: str | None = None,
+        *,
+        obs_format: str = "flat",
+        render_size: int = 512,
+        obs_mode: str = "truth",
+        camera_size: tuple[int, int] | None = None,
+        perception=None,
+        degradations: dict[str, int] | None = None,
+        **kwargs: Any,
+    ) -> None:
         valid = ["render_mode", "render_size", *self._FACE, *Mission7bMatches._KWARGS]
         check_kwargs("mission7b_v0", kwargs, valid)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be None or one of "
-                             f"{self.metadata['render_modes']}, got {render_mode!r}")  # fmt: skip
+            raise ValueError(
+                f"render_mode must be None or one of "
+                f"{self.metadata['render_modes']}, got {render_mode!r}"
+            )
         self.core = Mission7bMatches(1, **kwargs)
-        self.obs = Observation(self.core, obs_format, obs_mode, camera_size, perception,
-                               degradations)  # fmt: skip
+        self.obs = Observation(
+            self.core, obs_format, obs_mode, camera_size, perception, degradations
+        )
         self.render_mode = render_mode
         self.render_size = check_int("render_size", render_size, 16, 4096)
         self.obs_format, self.obs_mode = obs_format, obs_mode
@@ -351,8 +388,10 @@ class Mission7bParallelEnv(ParallelEnv):
         missing = [a for a in live if a not in actions]
         if missing:
             raise ValueError(f"missing action for agent(s) {missing}")
-        checked = {a: self.core.check_action(a, actions[a])[None] if a in live else self._rest
-                   for a in AGENTS}  # fmt: skip
+        checked = {
+            a: self.core.check_action(a, actions[a])[None] if a in live else self._rest
+            for a in AGENTS
+        }
         self.core.set_actions(checked)
         self.core.step(self._one)
         obs = self._observations(self.core.dt)
@@ -364,8 +403,13 @@ class Mission7bParallelEnv(ParallelEnv):
         k_of = {a: k for k, a in enumerate(AGENTS)}
         terms = {a: te or bool(left[k_of[a]]) for a in live}
         truncs = {a: tr and not terms[a] for a in live}
-        out = ({a: obs[a] for a in live}, {a: float(rew[k_of[a]]) for a in live}, terms,
-               truncs, {a: infos[a] for a in live})  # fmt: skip
+        out = (
+            {a: obs[a] for a in live},
+            {a: float(rew[k_of[a]]) for a in live},
+            terms,
+            truncs,
+            {a: infos[a] for a in live},
+        )
         self.agents = [a for a in live if not (terms[a] or truncs[a])]
         return out
 
@@ -402,12 +446,23 @@ class Mission7bParallelEnv(ParallelEnv):
         return out
 
     def _infos(self) -> dict[str, dict[str, Any]]:
-        return {a: {key: val[0].item() for key, val in d.items()}
-                for a, d in zip(AGENTS, self.core.infos(), strict=True)}  # fmt: skip
+        return {
+            a: {key: val[0].item() for key, val in d.items()}
+            for a, d in zip(AGENTS, self.core.infos(), strict=True)
+        }
 
 
-Mission7bMatches._KWARGS = ["rules", "dt", "uav_model", "shaping", "zero_sum", "uav_collision",
-                            "collision_penalty", "max_cycles", "on_fault"]  # fmt: skip
+Mission7bMatches._KWARGS = [
+    "rules",
+    "dt",
+    "uav_model",
+    "shaping",
+    "zero_sum",
+    "uav_collision",
+    "collision_penalty",
+    "max_cycles",
+    "on_fault",
+]
 
 
 class Mission7bAEC(parallel_to_aec_wrapper):

@@ -49,9 +49,14 @@ class SelfPlayVecEnv(VecEnv):
     Match i is seeded with ``seed + i`` at the first reset, and its generator goes on
     from there."""
 
-    def __init__(self, num_matches: int = 8, seed: int | None = None, *,
-                 opponent: Callable[[Any], Callable] | None = None,
-                 **kwargs: Any) -> None:  # fmt: skip
+    def __init__(
+        self,
+        num_matches: int = 8,
+        seed: int | None = None,
+        *,
+        opponent: Callable[[Any], Callable] | None = None,
+        **kwargs: Any,
+    ) -> None:
         n = check_int("num_matches", num_matches, 1, 1 << 16)
         check_kwargs("SelfPlayVecEnv", kwargs, list(Mission7bMatches._KWARGS))
         kwargs.setdefault("zero_sum", True)
@@ -137,8 +142,7 @@ class SelfPlayVecEnv(VecEnv):
                 d["agent"] = AGENTS[k]
                 d["terminal_observation"] = obs[i].copy()
                 d["TimeLimit.truncated"] = bool(tr[m] and not te[m])
-                d["episode"] = {"r": float(self._returns[i]), "l": int(self._lengths[i]),
-                                "t": t}  # fmt: skip
+                d["episode"] = {"r": float(self._returns[i]), "l": int(self._lengths[i]), "t": t}
             self._returns[dones] = 0.0
             self._lengths[dones] = 0
             self.task.reset(ended)

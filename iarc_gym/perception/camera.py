@@ -223,9 +223,18 @@ class Camera:
         sees it, max = inf when the horizon is in view."""
         w, h = self.width - 0.5, self.height - 0.5
         px = np.array(
-            [[-0.5, -0.5], [w, -0.5], [w, h], [-0.5, h], [self.cx, -0.5], [self.cx, h],
-             [-0.5, self.cy], [w, self.cy], [self.cx, self.cy]]
-        )  # fmt: skip
+            [
+                [-0.5, -0.5],
+                [w, -0.5],
+                [w, h],
+                [-0.5, h],
+                [self.cx, -0.5],
+                [self.cx, h],
+                [-0.5, self.cy],
+                [w, self.cy],
+                [self.cx, self.cy],
+            ]
+        )
         pts = self.backproject_to_plane(pose, px, plane_z)
         hit = np.all(np.isfinite(pts), axis=-1)
         if not hit.any():

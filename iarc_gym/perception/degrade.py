@@ -53,8 +53,15 @@ class DegradeParams:
     """JPEG quality, 0-100."""
 
     def __post_init__(self) -> None:
-        for name in ("exposure_s", "shake_px", "defocus_sigma_px", "noise_sigma",
-                     "exposure_stops", "exposure_gamma", "jpeg_quality"):  # fmt: skip
+        for name in (
+            "exposure_s",
+            "shake_px",
+            "defocus_sigma_px",
+            "noise_sigma",
+            "exposure_stops",
+            "exposure_gamma",
+            "jpeg_quality",
+        ):
             if len(getattr(self, name)) != MAX_SEVERITY + 1:
                 raise ValueError(f"DegradeParams.{name} needs {MAX_SEVERITY + 1} levels")
         if self.exposure_sign not in (1, -1):
@@ -70,8 +77,9 @@ def check_degradations(spec) -> dict[str, int]:
     if spec is None:
         return {}
     if not isinstance(spec, Mapping):
-        raise TypeError(f"degradations must be a mapping of name to severity, got "
-                        f"{type(spec).__name__}")  # fmt: skip
+        raise TypeError(
+            f"degradations must be a mapping of name to severity, got {type(spec).__name__}"
+        )
     out = {}
     for name, sev in spec.items():
         if name not in DEGRADATIONS:
@@ -112,8 +120,12 @@ class Degrader:
     def __bool__(self) -> bool:
         return bool(self.levels)
 
-    def apply(self, image: np.ndarray, rng: np.random.Generator | None = None,
-              image_velocity_px_s=(0.0, 0.0)) -> np.ndarray:  # fmt: skip
+    def apply(
+        self,
+        image: np.ndarray,
+        rng: np.random.Generator | None = None,
+        image_velocity_px_s=(0.0, 0.0),
+    ) -> np.ndarray:
         """The degraded copy of ``image`` (H, W, 3) uint8 RGB.
 
         Args:

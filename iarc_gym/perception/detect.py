@@ -86,15 +86,23 @@ class DetectorParams:
 
     def __post_init__(self) -> None:
         if self.method not in _METHODS:
-            raise ValueError(f"DetectorParams.method must be one of {list(_METHODS)}, got "
-                             f"{self.method!r}")  # fmt: skip
+            raise ValueError(
+                f"DetectorParams.method must be one of {list(_METHODS)}, got {self.method!r}"
+            )
         if self.blur_ksize < 1 or self.blur_ksize % 2 == 0:
-            raise ValueError(f"DetectorParams.blur_ksize must be odd and >= 1, got "
-                             f"{self.blur_ksize}")  # fmt: skip
+            raise ValueError(
+                f"DetectorParams.blur_ksize must be odd and >= 1, got {self.blur_ksize}"
+            )
         if not 0.0 <= self.radius_tolerance < 1.0:
             raise ValueError("DetectorParams.radius_tolerance must be in [0, 1)")
-        for name in ("dp", "canny_high", "accumulator", "min_dist_factor", "hough_min_dist_factor",
-                     "centre_sigma_px"):  # fmt: skip
+        for name in (
+            "dp",
+            "canny_high",
+            "accumulator",
+            "min_dist_factor",
+            "hough_min_dist_factor",
+            "centre_sigma_px",
+        ):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"DetectorParams.{name} must be finite and > 0, got {v}")

@@ -131,16 +131,33 @@ class PerceptionObserver:
         self.last = None
 
     # ------------------------------------------------------------------ images
-    def image(self, pose: CameraPose, target_pos, target_dir, target_in_play, obstacle_pos,
-              pole_height, uav_vel=(0.0, 0.0, 0.0), obstacle_radius=None,
-              pole_radius=None) -> np.ndarray:  # fmt: skip
+    def image(
+        self,
+        pose: CameraPose,
+        target_pos,
+        target_dir,
+        target_in_play,
+        obstacle_pos,
+        pole_height,
+        uav_vel=(0.0, 0.0, 0.0),
+        obstacle_radius=None,
+        pole_radius=None,
+    ) -> np.ndarray:
         """The camera image (H, W, 3) uint8 RGB, degraded if degradations are on (a new
         array when degraded, else an internal buffer overwritten by the next call).
         ``obstacle_radius`` and ``pole_radius`` (M,) m: per-obstacle radii, None for the
         rules' and the scene's (see :meth:`SceneRenderer.render`)."""
-        img = self.renderer.render(pose, target_pos, target_dir, target_in_play, obstacle_pos,
-                                   pole_height, out=self._buf, obstacle_radius=obstacle_radius,
-                                   pole_radius=pole_radius)  # fmt: skip
+        img = self.renderer.render(
+            pose,
+            target_pos,
+            target_dir,
+            target_in_play,
+            obstacle_pos,
+            pole_height,
+            out=self._buf,
+            obstacle_radius=obstacle_radius,
+            pole_radius=pole_radius,
+        )
         if self.degrader:
             img = self.degrader.apply(img, self.rng, self.image_velocity(pose, uav_vel))
         return img
@@ -160,13 +177,32 @@ class PerceptionObserver:
         return (-cam.f * vc[0] / depth, -cam.f * vc[1] / depth)
 
     # ------------------------------------------------------------------ pipeline
-    def step(self, pose: CameraPose, target_pos, target_dir, target_in_play, obstacle_pos,
-             pole_height, dt: float, uav_vel=(0.0, 0.0, 0.0), obstacle_radius=None,
-             pole_radius=None) -> Frame:  # fmt: skip
+    def step(
+        self,
+        pose: CameraPose,
+        target_pos,
+        target_dir,
+        target_in_play,
+        obstacle_pos,
+        pole_height,
+        dt: float,
+        uav_vel=(0.0, 0.0, 0.0),
+        obstacle_radius=None,
+        pole_radius=None,
+    ) -> Frame:
         """Render, detect and track one frame taken ``dt`` s after the previous one (the
         arguments as in :meth:`image`)."""
-        img = self.image(pose, target_pos, target_dir, target_in_play, obstacle_pos, pole_height,
-                         uav_vel, obstacle_radius, pole_radius)  # fmt: skip
+        img = self.image(
+            pose,
+            target_pos,
+            target_dir,
+            target_in_play,
+            obstacle_pos,
+            pole_height,
+            uav_vel,
+            obstacle_radius,
+            pole_radius,
+        )
         det = self.detector.detect(img, pose)
         self.track(det, pose, dt)
         self.last = Frame(img, pose, det, self.tracker.tracks())
@@ -202,8 +238,9 @@ def check_camera_size(camera_size, params: PerceptionParams | None = None) -> tu
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
             raise TypeError(f"camera_size must hold ints, got {camera_size!r}")
     if not (8 <= w <= cp.width and 8 <= h <= cp.height):
-        raise ValueError(f"camera_size must be within [8, {cp.width}] x [8, {cp.height}] px, got "
-                         f"{camera_size!r}")  # fmt: skip
+        raise ValueError(
+            f"camera_size must be within [8, {cp.width}] x [8, {cp.height}] px, got {camera_size!r}"
+        )
     return (int(w), int(h))
 
 

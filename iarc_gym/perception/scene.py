@@ -238,12 +238,23 @@ class SceneRenderer:
             rect[:, 0] = np.clip(rect[:, 0], x0 - 1.0, x1 + 1.0)
             rect[:, 1] = np.clip(rect[:, 1], y0 - 1.0, y1 + 1.0)
             self._fill_world_polygon(out, pose, rect, self._strip_colors[i])
-        self._draw_robots(out, pose, fp, target_pos, target_dir, target_in_play, obstacle_pos,
-                          pole_height, obstacle_radius, pole_radius)  # fmt: skip
+        self._draw_robots(
+            out,
+            pose,
+            fp,
+            target_pos,
+            target_dir,
+            target_in_play,
+            obstacle_pos,
+            pole_height,
+            obstacle_radius,
+            pole_radius,
+        )
         return out
 
-    def _draw_robots(self, img, pose, fp, tpos, tdir, in_play, opos, pole_h, orad=None,
-                     prad=None) -> None:  # fmt: skip
+    def _draw_robots(
+        self, img, pose, fp, tpos, tdir, in_play, opos, pole_h, orad=None, prad=None
+    ) -> None:
         r = self.rules
         tpos = np.asarray(tpos, float).reshape(-1, 2)
         tdir = np.asarray(tdir, float).reshape(-1, 2)
@@ -252,8 +263,10 @@ class SceneRenderer:
         pole_h = np.asarray(pole_h, float).reshape(-1)
         m = len(opos)
         if not (len(tdir) == len(tpos) == len(in_play)) or len(pole_h) != m:
-            raise ValueError("target_pos, target_dir, target_in_play (and obstacle_pos, "
-                             "pole_height) must have matching lengths")  # fmt: skip
+            raise ValueError(
+                "target_pos, target_dir, target_in_play (and obstacle_pos, "
+                "pole_height) must have matching lengths"
+            )
         orad = None if orad is None else np.broadcast_to(np.asarray(orad, float), (m,))
         prad = None if prad is None else np.broadcast_to(np.asarray(prad, float), (m,))
         x0, x1, y0, y1 = fp
@@ -262,11 +275,20 @@ class SceneRenderer:
         if orad is not None:
             oreach = np.maximum(r.target_radius, orad) + self.p.cull_margin
         with np.errstate(invalid="ignore"):
-            tv = (in_play & (tpos[:, 0] > x0 - reach) & (tpos[:, 0] < x1 + reach)
-                  & (tpos[:, 1] > y0 - reach) & (tpos[:, 1] < y1 + reach))  # fmt: skip
+            tv = (
+                in_play
+                & (tpos[:, 0] > x0 - reach)
+                & (tpos[:, 0] < x1 + reach)
+                & (tpos[:, 1] > y0 - reach)
+                & (tpos[:, 1] < y1 + reach)
+            )
             pad = oreach + self.p.pole_reach * np.maximum(np.nan_to_num(pole_h), 0.0)
-            ov = ((opos[:, 0] > x0 - pad) & (opos[:, 0] < x1 + pad)
-                  & (opos[:, 1] > y0 - pad) & (opos[:, 1] < y1 + pad))  # fmt: skip
+            ov = (
+                (opos[:, 0] > x0 - pad)
+                & (opos[:, 0] < x1 + pad)
+                & (opos[:, 1] > y0 - pad)
+                & (opos[:, 1] < y1 + pad)
+            )
         tj = np.flatnonzero(tv)
         oj = np.flatnonzero(ov)
         if tj.size == 0 and oj.size == 0:
@@ -279,9 +301,11 @@ class SceneRenderer:
         od = (opos[oj, 0] - pose.position[0]) * g[0] + (opos[oj, 1] - pose.position[1]) * g[1]
         top = np.where(np.isfinite(pole_h[oj]), np.maximum(pole_h[oj], h), h)
         od = od + np.minimum((h - pose.position[2]) * g[2], (top - pose.position[2]) * g[2])
-        order = sorted([(d, 0, j) for d, j in zip(td, tj, strict=True)]
-                       + [(d, 1, j) for d, j in zip(od, oj, strict=True)],
-                       key=lambda t: -t[0])  # fmt: skip
+        order = sorted(
+            [(d, 0, j) for d, j in zip(td, tj, strict=True)]
+            + [(d, 1, j) for d, j in zip(od, oj, strict=True)],
+            key=lambda t: -t[0],
+        )
         tgt_px = self._target_pixels(pose, tpos[tj], tdir[tj]) if tj.size else None
         slot = {int(j): i for i, j in enumerate(tj)}
         for _, kind, j in order:
@@ -292,9 +316,14 @@ class SceneRenderer:
                 else:
                     self._draw_target_px(img, pts, j)
             else:
-                self._draw_obstacle(img, pose, opos[j], pole_h[j],
-                                    None if orad is None else float(orad[j]),
-                                    None if prad is None else float(prad[j]))  # fmt: skip
+                self._draw_obstacle(
+                    img,
+                    pose,
+                    opos[j],
+                    pole_h[j],
+                    None if orad is None else float(orad[j]),
+                    None if prad is None else float(prad[j]),
+                )
 
     def _target_pixels(self, pose, xy, d):
         """Fixed-point pixels (T, P, 2) of every drawn vertex of targets ``xy`` (T, 2), or
@@ -318,8 +347,9 @@ class SceneRenderer:
         n = self._unit.shape[0]
         t = xy.shape[0]
         pts = np.empty((t, 4 * n + 4, 3))
-        for i, (rad, z) in enumerate(((R, 0.0), (R, h), (p.body_fraction * R, h),
-                                      (p.plate_fraction * R, h))):  # fmt: skip
+        for i, (rad, z) in enumerate(
+            ((R, 0.0), (R, h), (p.body_fraction * R, h), (p.plate_fraction * R, h))
+        ):
             pts[:, i * n : (i + 1) * n, :2] = xy[:, None, :] + rad * self._unit[None]
             pts[:, i * n : (i + 1) * n, 2] = z
         nrm = np.hypot(d[:, 0], d[:, 1])
@@ -342,8 +372,7 @@ class SceneRenderer:
         hull = cv2.convexHull(uv[: 2 * n])
         cv2.fillConvexPoly(img, hull, p.bumper_rgb, line, _SHIFT)
         cv2.fillConvexPoly(img, uv[2 * n : 3 * n], p.body_rgb, line, _SHIFT)
-        cv2.fillConvexPoly(img, uv[3 * n : 4 * n], p.plate_rgb[j % len(p.plate_rgb)], line,
-                           _SHIFT)  # fmt: skip
+        cv2.fillConvexPoly(img, uv[3 * n : 4 * n], p.plate_rgb[j % len(p.plate_rgb)], line, _SHIFT)
         cv2.fillConvexPoly(img, uv[4 * n :], p.mark_rgb, line, _SHIFT)
 
     def _cylinder_points(self, pose, xy, radius, z0, z1, unit=None):

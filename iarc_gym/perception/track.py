@@ -72,10 +72,18 @@ class TrackerParams:
 
     def __post_init__(self) -> None:
         if not isinstance(self.max_tracks, (int, np.integer)) or self.max_tracks < 1:
-            raise ValueError(f"TrackerParams.max_tracks must be an int >= 1, got "
-                             f"{self.max_tracks}")  # fmt: skip
-        for name in ("accel_psd", "meas_sigma_min", "init_vel_sigma", "gate_chi2", "gate_min_m",
-                     "gate_max_m", "max_unseen_s", "max_pos_sigma", "in_view_miss_s"):  # fmt: skip
+            raise ValueError(f"TrackerParams.max_tracks must be an int >= 1, got {self.max_tracks}")
+        for name in (
+            "accel_psd",
+            "meas_sigma_min",
+            "init_vel_sigma",
+            "gate_chi2",
+            "gate_min_m",
+            "gate_max_m",
+            "max_unseen_s",
+            "max_pos_sigma",
+            "in_view_miss_s",
+        ):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"TrackerParams.{name} must be finite and > 0, got {v}")

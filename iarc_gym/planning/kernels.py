@@ -34,12 +34,33 @@ from ..sim import TargetMode
 from .predict import noise_drift_rate, noise_spread
 from .skills import DIRECTION_EPS
 
-__all__ = ["PLAN_FIELDS", "layout_args", "plan_record", "plan_one", "plan_kernel", "touch_one",
-           "block_one", "hold_one", "safe_one", "skills_one", "skills_kernel"]  # fmt: skip
+__all__ = [
+    "PLAN_FIELDS",
+    "layout_args",
+    "plan_record",
+    "plan_one",
+    "plan_kernel",
+    "touch_one",
+    "block_one",
+    "hold_one",
+    "safe_one",
+    "skills_one",
+    "skills_kernel",
+]
 
-PLAN_FIELDS = ("uav_pos", "uav_vel", "target_pos", "target_heading", "target_in_play",
-               "target_mode", "target_reverse_in", "obstacle_pos", "time_left", "opponent_pos",
-               "opponent_vel")  # fmt: skip
+PLAN_FIELDS = (
+    "uav_pos",
+    "uav_vel",
+    "target_pos",
+    "target_heading",
+    "target_in_play",
+    "target_mode",
+    "target_reverse_in",
+    "obstacle_pos",
+    "time_left",
+    "opponent_pos",
+    "opponent_vel",
+)
 """The observation fields the planner reads, in the order of :func:`layout_args`' offsets
 (the last two only in Mission 7b)."""
 
@@ -88,16 +109,21 @@ def plan_record(params, rules, body_radius: float, camera: bool) -> np.ndarray:
             if isinstance(v, (bool, int, float)):
                 values[f.name] = float(v)
     # the times that follow the rules (spins, none with instant turns) and the noise's drift
-    values.update(touch_time=params.touch_time(rules), block_time=params.block_time(rules),
-                  leg_time=params.leg_time(rules), noise_drift=noise_drift_rate(rules),
-                  noise_sigma=float(noise_spread(rules, rules.noise_period)))  # fmt: skip
+    values.update(
+        touch_time=params.touch_time(rules),
+        block_time=params.block_time(rules),
+        leg_time=params.leg_time(rules),
+        noise_drift=noise_drift_rate(rules),
+        noise_sigma=float(noise_spread(rules, rules.noise_period)),
+    )
     rr = rules.kernel_params()
     for k in rr.dtype.names:
         if k in values:
             raise ValueError(f"planner parameter {k!r} has the name of a rule")
         values[k] = float(rr[0][k])
-    values.update(body_radius=float(body_radius), camera=1.0 if camera else 0.0,
-                  direction_eps=DIRECTION_EPS)  # fmt: skip
+    values.update(
+        body_radius=float(body_radius), camera=1.0 if camera else 0.0, direction_eps=DIRECTION_EPS
+    )
     rec = np.zeros(1, np.dtype([(k, np.float64) for k in values]))
     for k, v in values.items():
         rec[0][k] = v
@@ -210,9 +236,26 @@ def safe_one(v, ux, uy, uz, uvx, uvy, uvz, have_vel, o, o_vel, rad, valid, p):
     reaches ``rad`` (M,) m, then the arena's edges (``half_size - arena_inset``) and the
     ceiling; ``have_vel``: whether the UAV's velocity (uvx, uvy, uvz) m/s is known."""
     lag = p.lag if have_vel else 0.0
-    barrier_one(v, ux, uy, uvx if have_vel else 0.0, uvy if have_vel else 0.0, o, o_vel, rad,
-                valid, p.min_gap, lag, p.brake_accel, p.gap_gain, p.repulsion_gain,
-                p.watch_distance, int(p.filter_passes), p.direction_eps, True)  # fmt: skip
+    barrier_one(
+        v,
+        ux,
+        uy,
+        uvx if have_vel else 0.0,
+        uvy if have_vel else 0.0,
+        o,
+        o_vel,
+        rad,
+        valid,
+        p.min_gap,
+        lag,
+        p.brake_accel,
+        p.gap_gain,
+        p.repulsion_gain,
+        p.watch_distance,
+        int(p.filter_passes),
+        p.direction_eps,
+        True,
+    )
     lim = p.half_size - p.arena_inset
     for c in range(2):
         u = ux if c == 0 else uy
@@ -240,8 +283,15 @@ def _target(b, j, obs, off, scale, p, bpos, bhead, bknown, bmode, balive, bage):
     """Target j of world b as the planner reads it: (x, y, heading x, y, in play, heading
     known, mode); with the camera the memory's beliefs, else the observation."""
     if p.camera != 0.0:  # the beliefs: tracks and remembered targets
-        return (bpos[b, j, 0], bpos[b, j, 1], bhead[b, j, 0], bhead[b, j, 1], balive[b, j],
-                bknown[b, j], bmode[b, j])  # fmt: skip
+        return (
+            bpos[b, j, 0],
+            bpos[b, j, 1],
+            bhead[b, j, 0],
+            bhead[b, j, 1],
+            balive[b, j],
+            bknown[b, j],
+            bmode[b, j],
+        )
     play = obs[b, off[_O_PLAY] + j] > 0.5
     o = off[_O_MODE] + 4 * j
     mode = 0
@@ -250,20 +300,29 @@ def _target(b, j, obs, off, scale, p, bpos, bhead, bknown, bmode, balive, bage):
             mode = k
     i = off[_O_TP] + 2 * j
     h = off[_O_TH] + 2 * j
-    return (_val(obs, scale, b, i), _val(obs, scale, b, i + 1), np.float64(obs[b, h]),
-            np.float64(obs[b, h + 1]), play, play, mode)  # fmt: skip
+    return (
+        _val(obs, scale, b, i),
+        _val(obs, scale, b, i + 1),
+        np.float64(obs[b, h]),
+        np.float64(obs[b, h + 1]),
+        play,
+        play,
+        mode,
+    )
 
 
 @njit(cache=True, inline="always")
-def _terms(b, j, obs, off, scale, p, ux, uy, elapsed, bpos, bhead, bknown, bmode, balive, bage,
-           tab):  # fmt: skip
+def _terms(
+    b, j, obs, off, scale, p, ux, uy, elapsed, bpos, bhead, bknown, bmode, balive, bage, tab
+):
     """What the planner predicts of target j of world b (module docstring of
     :mod:`~iarc_gym.planning.strategies`) into row j of ``tab`` (N, 16), its columns
     (flags as 1.0 / 0.0): the cost before the candidacy, need, urgent, known, moving,
     block, the heading that counts (x, y), the block's spot (x, y), the velocity (x, y),
     the position (x, y), the mode and the distance from the UAV."""
-    tx, ty, thx, thy, play, known, mode = _target(b, j, obs, off, scale, p, bpos, bhead,
-                                                  bknown, bmode, balive, bage)  # fmt: skip
+    tx, ty, thx, thy, play, known, mode = _target(
+        b, j, obs, off, scale, p, bpos, bhead, bknown, bmode, balive, bage
+    )
     if p.camera != 0.0:  # the camera sees no timer: the shared clock
         rev_in = p.reverse_period - elapsed % p.reverse_period
     else:
@@ -284,8 +343,9 @@ def _terms(b, j, obs, off, scale, p, ux, uy, elapsed, bpos, bhead, bknown, bmode
     bias = -0.5 * p.noise_drift * min(max((half - ty) / v_t, 0.0), p.leg_time)
     off_n = (_off_north(hx, hy) - bias) % (2.0 * math.pi)
     k_touch = _touches_needed(off_n, p.touch_angle, p.heading_tolerance)
-    k_after = _touches_needed((off_n - math.pi) % (2.0 * math.pi), p.touch_angle,
-                              p.heading_tolerance)  # fmt: skip
+    k_after = _touches_needed(
+        (off_n - math.pi) % (2.0 * math.pi), p.touch_angle, p.heading_tolerance
+    )
     cost_touch = k_touch * p.touch_time
     cost_block = p.block_time + k_after * p.touch_time
     lead = v_t * rev_in if soon else 0.0
@@ -336,8 +396,27 @@ def _terms(b, j, obs, off, scale, p, ux, uy, elapsed, bpos, bhead, bknown, bmode
 
 
 @njit(cache=True)
-def plan_one(b, obs, off, scale, p, loop, force, prev_target, prev_tl, bpos, bhead, bknown,
-             bmode, balive, bage, cmd, cost, target, blocking):  # fmt: skip
+def plan_one(
+    b,
+    obs,
+    off,
+    scale,
+    p,
+    loop,
+    force,
+    prev_target,
+    prev_tl,
+    bpos,
+    bhead,
+    bknown,
+    bmode,
+    balive,
+    bage,
+    cmd,
+    cost,
+    target,
+    blocking,
+):
     """World b's decision and command (``GreedyPlanner.command``): ``cost[b]`` (N,) each
     candidate's cost (inf: none), ``target[b]`` (-1: none), ``blocking[b]`` and the
     filtered velocity ``cmd[b]`` (3,) m/s; ``prev_target[b]`` and ``prev_tl[b]`` (the
@@ -353,13 +432,17 @@ def plan_one(b, obs, off, scale, p, loop, force, prev_target, prev_tl, bpos, bhe
     prev_tl[b] = tl_raw
     tab = np.empty((n_t, _N_COLS))
     for j in range(n_t):
-        _terms(b, j, obs, off, scale, p, ux, uy, elapsed, bpos, bhead, bknown, bmode, balive,
-               bage, tab)  # fmt: skip
+        _terms(
+            b, j, obs, off, scale, p, ux, uy, elapsed, bpos, bhead, bknown, bmode, balive, bage, tab
+        )
         known = tab[j, _C_KNOWN] != 0.0
         moving = tab[j, _C_MOVING] != 0.0
         held = j == prev
-        if (tab[j, _C_NEED] != 0.0 or (tab[j, _C_URGENT] != 0.0 and known)
-                or (held and known and not moving)):  # fmt: skip
+        if (
+            tab[j, _C_NEED] != 0.0
+            or (tab[j, _C_URGENT] != 0.0 and known)
+            or (held and known and not moving)
+        ):
             c = tab[j, _C_COST]
             cost[b, j] = c - p.commit_bonus if held else c
         else:
@@ -384,8 +467,19 @@ def plan_one(b, obs, off, scale, p, loop, force, prev_target, prev_tl, bpos, bhe
         tx, ty = t[_C_X], t[_C_Y]
         if t[_C_BLOCK] != 0.0:
             blocking[b] = True
-            v[0], v[1], v[2] = block_one(ux, uy, uz, tx, ty, t[_C_HX], t[_C_HY], t[_C_SX],
-                                         t[_C_SY], t[_C_MODE] == _REVERSE, p)  # fmt: skip
+            v[0], v[1], v[2] = block_one(
+                ux,
+                uy,
+                uz,
+                tx,
+                ty,
+                t[_C_HX],
+                t[_C_HY],
+                t[_C_SX],
+                t[_C_SY],
+                t[_C_MODE] == _REVERSE,
+                p,
+            )
         else:
             spinning = t[_C_MOVING] == 0.0
             if p.instant_turns != 0.0:  # no spin to see: on the plate means touched
@@ -418,8 +512,9 @@ def plan_one(b, obs, off, scale, p, loop, force, prev_target, prev_tl, bpos, bhe
             px /= max(w, 1.0)
             py /= max(w, 1.0)
         inner = p.half_size - p.idle_inset
-        v[0], v[1], v[2] = hold_one(ux, uy, uz, min(max(px, -inner), inner),
-                                    min(max(py, -inner), inner), p)  # fmt: skip
+        v[0], v[1], v[2] = hold_one(
+            ux, uy, uz, min(max(px, -inner), inner), min(max(py, -inner), inner), p
+        )
     # the filter: the obstacles, in Mission 7b the other UAV too
     n_b = n_o + (1 if off[_O_OPP] >= 0 else 0)
     o = np.empty((n_b, 2))
@@ -441,21 +536,70 @@ def plan_one(b, obs, off, scale, p, loop, force, prev_target, prev_tl, bpos, bhe
         o_vel[n_o, 0] = _val(obs, scale, b, off[_O_OVEL])
         o_vel[n_o, 1] = _val(obs, scale, b, off[_O_OVEL] + 1)
         rad[n_o] = 2.0 * p.body_radius
-    safe_one(v, ux, uy, uz, _val(obs, scale, b, off[_O_UVEL]),
-             _val(obs, scale, b, off[_O_UVEL] + 1), _val(obs, scale, b, off[_O_UVEL] + 2), True,
-             o, o_vel, rad, valid, p)  # fmt: skip
+    safe_one(
+        v,
+        ux,
+        uy,
+        uz,
+        _val(obs, scale, b, off[_O_UVEL]),
+        _val(obs, scale, b, off[_O_UVEL] + 1),
+        _val(obs, scale, b, off[_O_UVEL] + 2),
+        True,
+        o,
+        o_vel,
+        rad,
+        valid,
+        p,
+    )
 
 
-def _plan_batch(obs, off, scale, rec, loop, force, prev_target, prev_tl, bpos, bhead, bknown,
-                bmode, balive, bage, cmd, cost, target, blocking):  # fmt: skip
+def _plan_batch(
+    obs,
+    off,
+    scale,
+    rec,
+    loop,
+    force,
+    prev_target,
+    prev_tl,
+    bpos,
+    bhead,
+    bknown,
+    bmode,
+    balive,
+    bage,
+    cmd,
+    cost,
+    target,
+    blocking,
+):
     """:func:`plan_one` of every world (the arguments of :func:`plan_one`; ``rec`` the
     record of :func:`plan_record`)."""
     for b in prange(obs.shape[0]):
         p = rec[0]  # (records are read inside the loop: numba's parallel lowering wants it;
         # the world's index is cast, so that the serial and the parallel kernel, whose
         # prange index is unsigned, call one compiled per-world function)
-        plan_one(np.int64(b), obs, off, scale, p, loop, force, prev_target, prev_tl, bpos, bhead,
-                 bknown, bmode, balive, bage, cmd, cost, target, blocking)  # fmt: skip
+        plan_one(
+            np.int64(b),
+            obs,
+            off,
+            scale,
+            p,
+            loop,
+            force,
+            prev_target,
+            prev_tl,
+            bpos,
+            bhead,
+            bknown,
+            bmode,
+            balive,
+            bage,
+            cmd,
+            cost,
+            target,
+            blocking,
+        )
 
 
 _plan_serial, _plan_parallel = serial_and_parallel(_plan_batch)
@@ -470,26 +614,82 @@ def plan_kernel(parallel: bool):
 
 
 @njit(cache=True)
-def skills_one(b, kind, uav, uav_vel, t_pos, t_vel, spinning, t_head, spot, reversing, anchor,
-               obst, obst_vel, reach, valid, p, out):  # fmt: skip
+def skills_one(
+    b,
+    kind,
+    uav,
+    uav_vel,
+    t_pos,
+    t_vel,
+    spinning,
+    t_head,
+    spot,
+    reversing,
+    anchor,
+    obst,
+    obst_vel,
+    reach,
+    valid,
+    p,
+    out,
+):
     """World b's skill command of :func:`_skills_batch`, into ``out[b]``."""
     ux, uy, uz = uav[b, 0], uav[b, 1], uav[b, 2]
     v = out[b]
     if kind[b] == 0:
-        v[0], v[1], v[2] = touch_one(ux, uy, uz, t_pos[b, 0], t_pos[b, 1], t_vel[b, 0],
-                                     t_vel[b, 1], spinning[b], p)  # fmt: skip
+        v[0], v[1], v[2] = touch_one(
+            ux, uy, uz, t_pos[b, 0], t_pos[b, 1], t_vel[b, 0], t_vel[b, 1], spinning[b], p
+        )
     elif kind[b] == 1:
-        v[0], v[1], v[2] = block_one(ux, uy, uz, t_pos[b, 0], t_pos[b, 1], t_head[b, 0],
-                                     t_head[b, 1], spot[b, 0], spot[b, 1], reversing[b],
-                                     p)  # fmt: skip
+        v[0], v[1], v[2] = block_one(
+            ux,
+            uy,
+            uz,
+            t_pos[b, 0],
+            t_pos[b, 1],
+            t_head[b, 0],
+            t_head[b, 1],
+            spot[b, 0],
+            spot[b, 1],
+            reversing[b],
+            p,
+        )
     else:
         v[0], v[1], v[2] = hold_one(ux, uy, uz, anchor[b, 0], anchor[b, 1], p)
-    safe_one(v, ux, uy, uz, uav_vel[b, 0], uav_vel[b, 1], uav_vel[b, 2], True, obst[b],
-             obst_vel[b], reach, valid, p)  # fmt: skip
+    safe_one(
+        v,
+        ux,
+        uy,
+        uz,
+        uav_vel[b, 0],
+        uav_vel[b, 1],
+        uav_vel[b, 2],
+        True,
+        obst[b],
+        obst_vel[b],
+        reach,
+        valid,
+        p,
+    )
 
 
-def _skills_batch(kind, uav, uav_vel, t_pos, t_vel, spinning, t_head, spot, reversing, anchor,
-                  obst, obst_vel, reach, rec, out):  # fmt: skip
+def _skills_batch(
+    kind,
+    uav,
+    uav_vel,
+    t_pos,
+    t_vel,
+    spinning,
+    t_head,
+    spot,
+    reversing,
+    anchor,
+    obst,
+    obst_vel,
+    reach,
+    rec,
+    out,
+):
     """Mission7aMacro-v0's skill commands (:mod:`iarc_gym.envs.mission7a_macro`), m/s,
     into ``out`` (B, 3): per world ``kind`` 0 a touch of the target at ``t_pos`` (B, 2)
     moving at ``t_vel`` (``spinning``), 1 a block on ``spot`` ahead of it (heading
@@ -497,8 +697,25 @@ def _skills_batch(kind, uav, uav_vel, t_pos, t_vel, spinning, t_head, spot, reve
     ``obst`` (B, M, 2) moving at ``obst_vel``, reaches ``reach`` (M,) m."""
     valid = np.ones(reach.shape[0], np.bool_)
     for b in prange(kind.shape[0]):
-        skills_one(np.int64(b), kind, uav, uav_vel, t_pos, t_vel, spinning, t_head, spot, reversing,
-                   anchor, obst, obst_vel, reach, valid, rec[0], out)  # fmt: skip
+        skills_one(
+            np.int64(b),
+            kind,
+            uav,
+            uav_vel,
+            t_pos,
+            t_vel,
+            spinning,
+            t_head,
+            spot,
+            reversing,
+            anchor,
+            obst,
+            obst_vel,
+            reach,
+            valid,
+            rec[0],
+            out,
+        )
 
 
 _skills_serial, _skills_parallel = serial_and_parallel(_skills_batch)

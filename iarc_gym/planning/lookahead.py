@@ -96,8 +96,14 @@ class LookaheadPlanner(VelocityPolicy):
         seed: the seed of the noise samples.
     """
 
-    def __init__(self, env, rollout, params: LookaheadParams | None = None,
-                 planner: PlannerParams | None = None, seed: int = 0) -> None:  # fmt: skip
+    def __init__(
+        self,
+        env,
+        rollout,
+        params: LookaheadParams | None = None,
+        planner: PlannerParams | None = None,
+        seed: int = 0,
+    ) -> None:
         self.greedy = GreedyPlanner(env, planner)
         self.view: EnvView = self.greedy.view
         self.p = params or LookaheadParams()
@@ -161,13 +167,19 @@ class LookaheadPlanner(VelocityPolicy):
         lead = calls if lead else 0
         steps = lead + max(1, round(p.horizon / self.dt))
         self._round = dict(
-            plans=plans, batch=batch, start=batch.state.score[:, 0].copy(),
-            force=np.repeat(plans.reshape(-1), m), steps=steps,
+            plans=plans,
+            batch=batch,
+            start=batch.state.score[:, 0].copy(),
+            force=np.repeat(plans.reshape(-1), m),
+            steps=steps,
             chunk=-(-steps // calls) if lead else steps,
-            lead=np.repeat(now, k * m), lead_steps=lead, done=0,
-            planner=GreedyPlanner(_Face(batch), self.greedy.p), time_left=self._time_left.copy(),
+            lead=np.repeat(now, k * m),
+            lead_steps=lead,
+            done=0,
+            planner=GreedyPlanner(_Face(batch), self.greedy.p),
+            time_left=self._time_left.copy(),
             buf=np.empty((batch.n_worlds, batch.layout.size), np.float32),
-        )  # fmt: skip
+        )
 
     def _advance(self) -> None:
         """Fly the round's copies one chunk on; at its end, adopt its plans."""
@@ -258,8 +270,15 @@ class LookaheadPlanner(VelocityPolicy):
         s.uav_ceiling_latch[:] = False
         s.uav_uav_latch[:] = False
         s.uav_outside_time[:] = 0.0
-        for name in ("uav_faults", "uav_fault_flags", "uav_touches", "uav_blocks", "edge_exits",
-                     "herded", "lost"):  # fmt: skip
+        for name in (
+            "uav_faults",
+            "uav_fault_flags",
+            "uav_touches",
+            "uav_blocks",
+            "edge_exits",
+            "herded",
+            "lost",
+        ):
             getattr(s, name)[:] = 0
         s.score[:] = 0.0
         s.terminated[:] = False

@@ -130,8 +130,11 @@ class TargetMemory:
         phase = np.mod(self.time, ru.reverse_period)
         reversing = (phase < ru.reverse_duration) & (self.time >= ru.reverse_period - 1e-9)
         drives = ~reversing[:, None] & (t >= self.spin_until)
-        self.pos += np.where((drives & self.known & self.alive)[..., None],
-                             ru.target_speed * dt[:, None, None] * self.head, 0.0)  # fmt: skip
+        self.pos += np.where(
+            (drives & self.known & self.alive)[..., None],
+            ru.target_speed * dt[:, None, None] * self.head,
+            0.0,
+        )
         # the shared clock: every target reverses
         k = np.floor(self.time / ru.reverse_period).astype(np.int64)
         flip = k > self.period
@@ -139,8 +142,9 @@ class TargetMemory:
         if flip.any():
             self.head[flip] *= -1.0
             self.settle_until[flip] = np.maximum(
-                self.settle_until[flip], (k[flip] * ru.reverse_period
-                                          + ru.reverse_duration + p.settle)[:, None])  # fmt: skip
+                self.settle_until[flip],
+                (k[flip] * ru.reverse_period + ru.reverse_duration + p.settle)[:, None],
+            )
         self._link(pos, play)
         # this UAV's own touch or block of its target
         if target is not None:
@@ -259,8 +263,14 @@ class TargetMemory:
         j = np.where(have, target, 0)
         idx = np.arange(n)
         ahead = ((uav[:, :2] - self.pos[idx, j]) * self.head[idx, j]).sum(-1) > 0
-        bumped = (have & (z < 0.05) & (d[idx, j] < p.bump_reach) & ahead & self.known[idx, j]
-                  & (t[:, 0] >= self.spin_until[idx, j]))  # fmt: skip
+        bumped = (
+            have
+            & (z < 0.05)
+            & (d[idx, j] < p.bump_reach)
+            & ahead
+            & self.known[idx, j]
+            & (t[:, 0] >= self.spin_until[idx, j])
+        )
         if bumped.any():
             w, sl = idx[bumped], j[bumped]
             self.head[w, sl] *= -1.0

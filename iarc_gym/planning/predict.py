@@ -12,8 +12,15 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["off_north", "touches_needed", "exit_in", "noise_drift_rate", "noise_spread", "aim_bias",
-           "rotate"]  # fmt: skip
+__all__ = [
+    "off_north",
+    "touches_needed",
+    "exit_in",
+    "noise_drift_rate",
+    "noise_spread",
+    "aim_bias",
+    "rotate",
+]
 
 NORTH = 0.5 * np.pi
 
@@ -84,7 +91,7 @@ def exit_in(pos: np.ndarray, vel: np.ndarray, half: float) -> tuple[np.ndarray, 
             (half - pos[..., 1]) / vel[..., 1],
             np.where(vel[..., 1] < 0, (-half - pos[..., 1]) / vel[..., 1], np.inf),
         )
-    # fmt: skip
+
     t = np.minimum(tx, ty)
     edge = np.where(ty <= tx, np.where(vel[..., 1] > 0, 0, 1), np.where(vel[..., 0] > 0, 2, 3))
     return t, np.where(np.isfinite(t), edge, -1)

@@ -18,8 +18,16 @@ import numpy as np
 
 from ..guidance.safety import barrier_batch
 
-__all__ = ["SkillParams", "DIRECTION_EPS", "approach", "touch", "block", "hold", "safe",
-           "obstacle_velocity"]  # fmt: skip
+__all__ = [
+    "SkillParams",
+    "DIRECTION_EPS",
+    "approach",
+    "touch",
+    "block",
+    "hold",
+    "safe",
+    "obstacle_velocity",
+]
 
 
 DIRECTION_EPS = 1e-9
@@ -142,8 +150,7 @@ def hold(uav, point, p: SkillParams) -> np.ndarray:
     return v
 
 
-def safe(v, uav, obstacles, obstacle_vel, reach, half, p: SkillParams,
-         uav_vel=None) -> np.ndarray:  # fmt: skip
+def safe(v, uav, obstacles, obstacle_vel, reach, half, p: SkillParams, uav_vel=None) -> np.ndarray:
     """``v`` (n, 3) filtered. Obstacles (n, M, 2), moving at ``obstacle_vel`` (n, M, 2):
     the speed closing on each is capped at what can still be braked, at ``brake_accel``,
     before the gap between the surfaces (``reach``, a number or (M,): the sum of the
@@ -161,14 +168,24 @@ def safe(v, uav, obstacles, obstacle_vel, reach, half, p: SkillParams,
     n, m = obstacles.shape[:2]
     vh = np.ascontiguousarray(v[:, :2])
     lag, rdot = (0.0, np.zeros((n, 2))) if uav_vel is None else (p.lag, uav_vel[:, :2])
-    barrier_batch(vh, np.ascontiguousarray(uav[:, :2], np.float64),
-                  np.ascontiguousarray(rdot, np.float64),
-                  np.ascontiguousarray(obstacles, np.float64),
-                  np.ascontiguousarray(np.broadcast_to(obstacle_vel, (n, m, 2)), np.float64),
-                  np.ascontiguousarray(np.broadcast_to(np.asarray(reach, np.float64), (n, m))),
-                  np.ones((n, m), np.bool_), p.min_gap, lag, p.brake_accel, p.gap_gain,
-                  p.repulsion_gain, p.watch_distance, int(p.filter_passes), DIRECTION_EPS,
-                  True)  # fmt: skip
+    barrier_batch(
+        vh,
+        np.ascontiguousarray(uav[:, :2], np.float64),
+        np.ascontiguousarray(rdot, np.float64),
+        np.ascontiguousarray(obstacles, np.float64),
+        np.ascontiguousarray(np.broadcast_to(obstacle_vel, (n, m, 2)), np.float64),
+        np.ascontiguousarray(np.broadcast_to(np.asarray(reach, np.float64), (n, m))),
+        np.ones((n, m), np.bool_),
+        p.min_gap,
+        lag,
+        p.brake_accel,
+        p.gap_gain,
+        p.repulsion_gain,
+        p.watch_distance,
+        int(p.filter_passes),
+        DIRECTION_EPS,
+        True,
+    )
     v[:, :2] = vh
     lim = half - p.arena_inset
     for c in range(2):
@@ -179,12 +196,14 @@ def safe(v, uav, obstacles, obstacle_vel, reach, half, p: SkillParams,
                 np.minimum(np.sqrt(2.0 * p.brake_accel * np.maximum(g, 0)), p.gap_gain * g),
                 p.repulsion_gain * g,
             )
-            v[:, c] = sgn * np.minimum(sgn * v[:, c], allowed)  # fmt: skip
+            v[:, c] = sgn * np.minimum(sgn * v[:, c], allowed)
     if p.ceiling_brake and uav_vel is not None:
         g = p.max_altitude - uav[:, 2] - p.lag * np.maximum(uav_vel[:, 2], 0.0)
-        up = np.where(g > 0, np.minimum(np.sqrt(2.0 * p.brake_accel * np.maximum(g, 0.0)),
-                                        p.gap_gain * g), p.repulsion_gain * g)  # fmt: skip
+        up = np.where(
+            g > 0,
+            np.minimum(np.sqrt(2.0 * p.brake_accel * np.maximum(g, 0.0)), p.gap_gain * g),
+            p.repulsion_gain * g,
+        )
         v[:, 2] = np.minimum(v[:, 2], up)
-    v[:, 2] = np.where(uav[:, 2] > p.max_altitude, np.minimum(v[:, 2], -p.ceiling_descent),
-                       v[:, 2])  # fmt: skip
+    v[:, 2] = np.where(uav[:, 2] > p.max_altitude, np.minimum(v[:, 2], -p.ceiling_descent), v[:, 2])
     return v

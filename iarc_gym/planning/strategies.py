@@ -47,8 +47,9 @@ planner costs about 1.5 us per world on one core, and a parallel region tens of
 microseconds to start and join (its threads waiting passively, :mod:`iarc_gym._jit`), so
 below this the serial kernel is as fast (docs/benchmark.md, "The planner")."""
 
-SEARCH_LOOP = np.array([[0.0, 0.0], [0.4, 0.3], [0.0, 0.5], [-0.4, 0.3], [-0.4, -0.3],
-                        [0.0, -0.5], [0.4, -0.3]])  # fmt: skip
+SEARCH_LOOP = np.array(
+    [[0.0, 0.0], [0.4, 0.3], [0.0, 0.5], [-0.4, 0.3], [-0.4, -0.3], [0.0, -0.5], [0.4, -0.3]]
+)
 """Where the UAV looks for targets with the camera, over the half size (a loop around the
 centre, where the targets start and spend the most time)."""
 
@@ -157,12 +158,14 @@ class GreedyPlanner(VelocityPolicy):
         if self.camera:
             a = self.p.search_altitude
             top = min(a + 0.15, self.rules.ceiling - 0.1)
-            sp = dataclasses.replace(self.p.skills, cruise_altitude=a,
-                                     clear_altitude=self.p.camera_clear_altitude,
-                                     max_altitude=max(top, self.p.skills.max_altitude),
-                                     ceiling_brake=True)  # fmt: skip
-            self.p = dataclasses.replace(self.p, skills=sp,
-                                         travel_speed=self.p.camera_travel_speed)  # fmt: skip
+            sp = dataclasses.replace(
+                self.p.skills,
+                cruise_altitude=a,
+                clear_altitude=self.p.camera_clear_altitude,
+                max_altitude=max(top, self.p.skills.max_altitude),
+                ceiling_brake=True,
+            )
+            self.p = dataclasses.replace(self.p, skills=sp, travel_speed=self.p.camera_travel_speed)
         body = self.view.uav_model.body_radius
         self.memory = TargetMemory(self.rules, body, self.p.memory) if self.camera else None
         self._target = np.zeros(0, np.int64)
@@ -171,9 +174,14 @@ class GreedyPlanner(VelocityPolicy):
         self._rec = plan_record(self.p, self.rules, body, self.camera)
         self._n_targets = int(self._off[-2])
         self._no_force = np.zeros(0, np.int64)
-        self._no_beliefs = (np.zeros((1, 1, 2)), np.zeros((1, 1, 2)), np.zeros((1, 1), np.bool_),
-                            np.zeros((1, 1), np.int64), np.zeros((1, 1), np.bool_),
-                            np.zeros((1, 1)))  # fmt: skip
+        self._no_beliefs = (
+            np.zeros((1, 1, 2)),
+            np.zeros((1, 1, 2)),
+            np.zeros((1, 1), np.bool_),
+            np.zeros((1, 1), np.int64),
+            np.zeros((1, 1), np.bool_),
+            np.zeros((1, 1)),
+        )
 
     def command(self, obs: np.ndarray, force: np.ndarray | None = None) -> np.ndarray:
         """(n, 3) velocity commands, m/s, for (n, size) observations. ``force`` (n,): a
@@ -212,8 +220,21 @@ class GreedyPlanner(VelocityPolicy):
         self.target = np.empty(n, np.int64)
         self.blocking = np.empty(n, np.bool_)
         kernel = plan_kernel(n >= self.parallel_threshold)
-        kernel(obs, self._off, self._scale, self._rec, SEARCH_LOOP, force, self._target,
-               self._time_left, *beliefs, cmd, self.cost, self.target, self.blocking)  # fmt: skip
+        kernel(
+            obs,
+            self._off,
+            self._scale,
+            self._rec,
+            SEARCH_LOOP,
+            force,
+            self._target,
+            self._time_left,
+            *beliefs,
+            cmd,
+            self.cost,
+            self.target,
+            self.blocking,
+        )
         return cmd
 
     def _beliefs(self, obs: np.ndarray) -> tuple:
@@ -224,13 +245,23 @@ class GreedyPlanner(VelocityPolicy):
         elapsed = self.rules.time_limit - val(obs, "time_left")[:, 0]
         last = self._target if self._target.shape == (n,) else None
         tp, th, known, mode = self.memory.update(
-            elapsed, val(obs, "uav_pos"), val(obs, "target_pos"),
+            elapsed,
+            val(obs, "uav_pos"),
+            val(obs, "target_pos"),
             lay.slice(obs, "target_heading").astype(np.float64),
-            lay.slice(obs, "target_in_play") > 0.5, lay.slice(obs, "target_seen") > 0.5, last,
-        )  # fmt: skip
+            lay.slice(obs, "target_in_play") > 0.5,
+            lay.slice(obs, "target_seen") > 0.5,
+            last,
+        )
         c = np.ascontiguousarray
-        return (c(tp, np.float64), c(th, np.float64), c(known, np.bool_), c(mode, np.int64),
-                c(self.memory.alive, np.bool_), c(self.memory.age, np.float64))  # fmt: skip
+        return (
+            c(tp, np.float64),
+            c(th, np.float64),
+            c(known, np.bool_),
+            c(mode, np.int64),
+            c(self.memory.alive, np.bool_),
+            c(self.memory.age, np.float64),
+        )
 
     def reference_command(self, obs: np.ndarray, force: np.ndarray | None = None) -> np.ndarray:
         """(n, 3) velocity commands, m/s, for (n, size) observations. ``force`` (n,): a
@@ -253,8 +284,9 @@ class GreedyPlanner(VelocityPolicy):
         elapsed = ru.time_limit - val(obs, "time_left")[:, :1]
         known = play
         if self.camera:  # the camera sees no timer or mode: the memory's firmware model
-            rev_in = np.broadcast_to(ru.reverse_period - np.mod(elapsed, ru.reverse_period),
-                                     rev_in.shape)  # fmt: skip
+            rev_in = np.broadcast_to(
+                ru.reverse_period - np.mod(elapsed, ru.reverse_period), rev_in.shape
+            )
             last = self._target if self._target.shape == (n,) else None
             tp, th, known, mode = self.memory.update(
                 elapsed[:, 0], uav, tp, th, play, lay.slice(obs, "target_seen") > 0.5, last
@@ -276,8 +308,9 @@ class GreedyPlanner(VelocityPolicy):
         bias = aim_bias(half - tp[..., 1], v_t, noise_drift_rate(ru), leg)
         off = np.mod(off_north(head) - bias, 2 * np.pi)
         k_touch = touches_needed(off, ru.touch_angle, p.heading_tolerance)
-        k_after_block = touches_needed(np.mod(off - np.pi, 2 * np.pi), ru.touch_angle,
-                                       p.heading_tolerance)  # fmt: skip
+        k_after_block = touches_needed(
+            np.mod(off - np.pi, 2 * np.pi), ru.touch_angle, p.heading_tolerance
+        )
         t_touch = p.touch_time(ru)
         cost_touch = k_touch * t_touch
         cost_block = p.block_time(ru) + k_after_block * t_touch
@@ -289,7 +322,7 @@ class GreedyPlanner(VelocityPolicy):
             np.linalg.norm(spot[:, :, None] - obst[:, None], axis=-1).min(axis=-1, initial=np.inf)
             > p.block_clearance
         ) & (np.abs(spot).max(axis=-1) < half - p.block_clearance)
-        # fmt: skip
+
         use_block = moving & spot_ok & (cost_block < cost_touch)
         if self.camera:  # on the floor the camera sees nothing: touches only
             use_block[:] = False
@@ -334,7 +367,8 @@ class GreedyPlanner(VelocityPolicy):
         body = self.view.uav_model.body_radius
         if ru.instant_turns:  # no spin to see: on the plate means touched, so climb off it
             on_plate = (uav[:, 2] <= ru.target_height + ru.touch_tolerance) & (
-                dist[idx, j] < ru.target_radius + body)  # fmt: skip
+                dist[idx, j] < ru.target_radius + body
+            )
             spinning = spinning | on_plate
         tj, vj = tp[idx, j], t_vel[idx, j]
         blk = have & use_block[idx, j]

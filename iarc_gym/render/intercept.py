@@ -25,20 +25,29 @@ __all__ = ["render_intercept"]
 _TARGET = (210, 50, 40)
 _OBSTACLE = (110, 110, 110)
 _FIELD = (60, 60, 60)
-_OUTCOMES = {Outcome.RUNNING: "running", Outcome.RENDEZVOUS: "rendezvous",
-             Outcome.CRASH: "crash into the target", Outcome.OBSTACLE: "obstacle contact",
-             Outcome.TIMEOUT: "time limit"}  # fmt: skip
+_OUTCOMES = {
+    Outcome.RUNNING: "running",
+    Outcome.RENDEZVOUS: "rendezvous",
+    Outcome.CRASH: "crash into the target",
+    Outcome.OBSTACLE: "obstacle contact",
+    Outcome.TIMEOUT: "time limit",
+}
 """The header's words for each :class:`~iarc_gym.sim.intercept.Outcome`."""
 
 
 def _items() -> list[tuple[str, tuple, str]]:
-    return [("target", (_TARGET,), "target"), ("arrow", (_TEXT,), "its velocity"),
-            ("target", (_OBSTACLE,), "obstacle"), ("uav", (_UAV[0],), "UAV, altitude"),
-            ("rect", (_FIELD,), "the target's field")]  # fmt: skip
+    return [
+        ("target", (_TARGET,), "target"),
+        ("arrow", (_TEXT,), "its velocity"),
+        ("target", (_OBSTACLE,), "obstacle"),
+        ("uav", (_UAV[0],), "UAV, altitude"),
+        ("rect", (_FIELD,), "the target's field"),
+    ]
 
 
-def render_intercept(state: dict, size: int = 512, uav_radius: float = 0.3,
-                     target_radius: float = 0.17) -> np.ndarray:  # fmt: skip
+def render_intercept(
+    state: dict, size: int = 512, uav_radius: float = 0.3, target_radius: float = 0.17
+) -> np.ndarray:
     """An RGB image (size, size, 3) uint8 of an Intercept world's state dict
     (``env.unwrapped.world_state()``), with its legend (module docstring)."""
     cv2 = _cv2()
@@ -73,8 +82,7 @@ def render_intercept(state: dict, size: int = 512, uav_radius: float = 0.3,
     for (x, y), r in zip(state["obstacle_pos"][:n], state["obstacle_radius"][:n], strict=True):
         cv2.circle(img, px(x, y), max(2, int(round(r * scale))), _OBSTACLE, -1, cv2.LINE_AA)
     tx, ty = state["target_pos"][:2]
-    cv2.circle(img, px(tx, ty), max(3, int(round(target_radius * scale))), _TARGET, -1,
-               cv2.LINE_AA)  # fmt: skip
+    cv2.circle(img, px(tx, ty), max(3, int(round(target_radius * scale))), _TARGET, -1, cv2.LINE_AA)
     v = np.asarray(state["target_vel"][:2], float)
     if np.hypot(*v) > 1e-9:
         tip = np.array([tx, ty]) + 3.0 * v / np.hypot(*v)
@@ -84,12 +92,10 @@ def render_intercept(state: dict, size: int = 512, uav_radius: float = 0.3,
     c = px(x, y)
     _uav(img, c, r_u, _UAV[0], 1 + size // 400)
     font = cv2.FONT_HERSHEY_SIMPLEX
-    cv2.putText(img, f"{z:.2f} m", (c[0] + r_u + 2, c[1] - r_u), font, fs, _UAV[0], 1,
-                cv2.LINE_AA)  # fmt: skip
+    cv2.putText(img, f"{z:.2f} m", (c[0] + r_u + 2, c[1] - r_u), font, fs, _UAV[0], 1, cv2.LINE_AA)
     dist = float(np.linalg.norm(np.asarray(state["uav_pos"], float) - state["target_pos"]))
     outcome = _OUTCOMES.get(int(state["outcome"]), str(int(state["outcome"])))
     text = f"t {float(state['time']):6.1f} s   to target {dist:5.1f} m   {outcome}"
-    cv2.putText(img, text, (int(margin), int(margin * 0.7)), font, fs * 1.2, _TEXT, 1,
-                cv2.LINE_AA)  # fmt: skip
+    cv2.putText(img, text, (int(margin), int(margin * 0.7)), font, fs * 1.2, _TEXT, 1, cv2.LINE_AA)
     _draw_legend(img, items, size, margin, lfs)
     return img

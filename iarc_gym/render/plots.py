@@ -49,8 +49,13 @@ def _paths(ax, run, laws, only=None):
         if only is not None and law not in only:
             continue
         k = min(int(round(run["time"][i] / 0.1)), len(traj) - 1)
-        ax.plot(traj[: k + 1, i, 0], traj[: k + 1, i, 1], color=_COLOURS[law], lw=1.2,
-                label=f"{law} ({run['time'][i]:.1f} s)")  # fmt: skip
+        ax.plot(
+            traj[: k + 1, i, 0],
+            traj[: k + 1, i, 1],
+            color=_COLOURS[law],
+            lw=1.2,
+            label=f"{law} ({run['time'][i]:.1f} s)",
+        )
         ax.plot(traj[k, i, 0], traj[k, i, 1], "k*", ms=6)
     ax.plot(tgt[:, 0, 0], tgt[:, 0, 1], "k--", lw=0.8, label="target")
 
@@ -113,8 +118,9 @@ def thesis_figures(res: dict, out_dir) -> list[Path]:
     ax.plot([0, lim], [0, lim], "k-", lw=0.8)
     ax.set_xlabel("pf time to contact (s)")
     ax.set_ylabel("time to contact (s)")
-    ax.set_title(f"Monte Carlo (failures at {lim:.0f} s): below the line, faster than pf",
-                 fontsize=8)  # fmt: skip
+    ax.set_title(
+        f"Monte Carlo (failures at {lim:.0f} s): below the line, faster than pf", fontsize=8
+    )
     ax.legend(fontsize=7)
     written.append(out_dir / "mc_scatter.png")
     fig.savefig(written[-1], dpi=_DPI, bbox_inches="tight")

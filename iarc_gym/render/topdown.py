@@ -41,8 +41,11 @@ def show(img: np.ndarray, title: str, wait_ms: int = 1) -> bool:
         if not _WARNED[0]:
             import warnings
 
-            warnings.warn("render_mode='human' needs OpenCV with a GUI (opencv-python); "
-                          "this OpenCV is headless, so nothing is shown", stacklevel=3)  # fmt: skip
+            warnings.warn(
+                "render_mode='human' needs OpenCV with a GUI (opencv-python); "
+                "this OpenCV is headless, so nothing is shown",
+                stacklevel=3,
+            )
             _WARNED[0] = True
         return False
 
@@ -172,13 +175,16 @@ def _uav(img, c, r, col, width) -> None:
 
 def _legend_items(n_uav: int) -> list[tuple[str, tuple, str]]:
     """(kind, colours, words) of each legend entry, in reading order."""
-    items: list[tuple[str, tuple, str]] = [("target", (_TARGET[m],), _TARGET_WORDS[m])
-                                           for m in sorted(_TARGET)]  # fmt: skip
+    items: list[tuple[str, tuple, str]] = [
+        ("target", (_TARGET[m],), _TARGET_WORDS[m]) for m in sorted(_TARGET)
+    ]
     items.append(("arrow", (_TEXT,), "heading"))
     if n_uav > 1:
-        items += [("line", (_GREEN,), "UAV 0's green line"),
-                  ("line", (_RED,), "UAV 1's green line"),
-                  ("line", (_WHITE,), "other edges")]  # fmt: skip
+        items += [
+            ("line", (_GREEN,), "UAV 0's green line"),
+            ("line", (_RED,), "UAV 1's green line"),
+            ("line", (_WHITE,), "other edges"),
+        ]
     else:
         items += [("line", (_GREEN,), "green line"), ("line", (_RED, _WHITE), "other edges")]
     items.append(("obstacle", (_OBSTACLE,), "obstacle, ring: pole height"))
@@ -218,11 +224,19 @@ def _draw_legend(img, items, size, margin, fs) -> None:
             if kind == "target":
                 cv2.circle(img, (cx, cy), r + 1, col, -1, cv2.LINE_AA)
             elif kind == "arrow":
-                cv2.arrowedLine(img, (cx - sw // 2 + 1, cy), (cx + sw // 2 - 1, cy), col, 1,
-                                cv2.LINE_AA, tipLength=0.4)  # fmt: skip
+                cv2.arrowedLine(
+                    img,
+                    (cx - sw // 2 + 1, cy),
+                    (cx + sw // 2 - 1, cy),
+                    col,
+                    1,
+                    cv2.LINE_AA,
+                    tipLength=0.4,
+                )
             elif kind == "line":
-                cv2.line(img, (cx - sw // 2 + 1, cy), (cx + sw // 2 - 1, cy), col,
-                         max(2, size // 150))  # fmt: skip
+                cv2.line(
+                    img, (cx - sw // 2 + 1, cy), (cx + sw // 2 - 1, cy), col, max(2, size // 150)
+                )
             elif kind == "obstacle":
                 _obstacle(img, (cx, cy), max(2, r - 1), 2)
             elif kind == "rect":
@@ -230,5 +244,6 @@ def _draw_legend(img, items, size, margin, fs) -> None:
             else:
                 _uav(img, (cx, cy), r + 1, col, 1)
         tx = x + sw * len(cols) + 4
-        cv2.putText(img, words, (tx, cy + th // 2), cv2.FONT_HERSHEY_SIMPLEX, fs, _TEXT, 1,
-                    cv2.LINE_AA)  # fmt: skip
+        cv2.putText(
+            img, words, (tx, cy + th // 2), cv2.FONT_HERSHEY_SIMPLEX, fs, _TEXT, 1, cv2.LINE_AA
+        )

@@ -24,8 +24,11 @@ _VEL = _UAV[0]
 
 
 def _items() -> list[tuple[str, tuple, str]]:
-    return [("line", (_VEL,), "X8 velocity"), ("line", (_GREEN,), "setpoint v_ref"),
-            ("line", (_GRID,), "rings: 1 m/s; disc: setpoints' range")]  # fmt: skip
+    return [
+        ("line", (_VEL,), "X8 velocity"),
+        ("line", (_GREEN,), "setpoint v_ref"),
+        ("line", (_GRID,), "rings: 1 m/s; disc: setpoints' range"),
+    ]
 
 
 def render_x8_velocity(state: dict, max_xy: float, max_z: float, size: int = 512) -> np.ndarray:
@@ -77,17 +80,23 @@ def render_x8_velocity(state: dict, max_xy: float, max_z: float, size: int = 512
 
     cv2.rectangle(img, (x0, top), (x0 + bar_w, bot), _GRID, 1)
     cv2.line(img, (x0, mid), (x0 + bar_w, mid), _GRID, 1)
-    cv2.rectangle(img, (x0 + bar_w // 4, min(mid, pz(vel[2]))),
-                  (x0 + 3 * bar_w // 4, max(mid, pz(vel[2]))), _VEL, -1)  # fmt: skip
+    cv2.rectangle(
+        img,
+        (x0 + bar_w // 4, min(mid, pz(vel[2]))),
+        (x0 + 3 * bar_w // 4, max(mid, pz(vel[2]))),
+        _VEL,
+        -1,
+    )
     cv2.line(img, (x0, pz(ref[2])), (x0 + bar_w, pz(ref[2])), _GREEN, w)
     font = cv2.FONT_HERSHEY_SIMPLEX
     cv2.putText(img, "vz", (x0 + 2, bot - 4), font, fs, _TEXT, 1, cv2.LINE_AA)
     extra = np.asarray(state["extra"], float)
     roll, pitch = (math.degrees(extra[X8State.PHI]), math.degrees(extra[X8State.THETA]))
     err = float(np.linalg.norm(vel - ref))
-    text = (f"t {float(state['time']):5.1f} s  alt {float(state['pos'][2]):5.1f} m  "
-            f"|v - v_ref| {err:4.2f} m/s  roll {roll:+5.1f}  pitch {pitch:+5.1f} deg")  # fmt: skip
-    cv2.putText(img, text, (int(margin * 0.5), int(margin * 0.7)), font, fs, _TEXT, 1,
-                cv2.LINE_AA)  # fmt: skip
+    text = (
+        f"t {float(state['time']):5.1f} s  alt {float(state['pos'][2]):5.1f} m  "
+        f"|v - v_ref| {err:4.2f} m/s  roll {roll:+5.1f}  pitch {pitch:+5.1f} deg"
+    )
+    cv2.putText(img, text, (int(margin * 0.5), int(margin * 0.7)), font, fs, _TEXT, 1, cv2.LINE_AA)
     _draw_legend(img, items, size, margin, lfs)
     return img

@@ -169,8 +169,9 @@ def _project_out(b, i, tpos, opos, upos, r_to, r_tu, low_z, gone):
                     px = ax + a * ex - sign * h * ey
                     py = ay + a * ey + sign * h * ex
                     dist = math.hypot(px - x, py - y)
-                    if dist < best and _is_free(b, px, py, opos, upos, m, n_solid, r_to, r_tu,
-                                                low_z, gone):  # fmt: skip
+                    if dist < best and _is_free(
+                        b, px, py, opos, upos, m, n_solid, r_to, r_tu, low_z, gone
+                    ):
                         best = dist
                         bx = px
                         by = py
@@ -243,8 +244,24 @@ def _in_front(px, py, hx, hy, qx, qy, reach, cos_half):
 
 
 @njit(cache=True, inline="always")
-def bumpers(b, tpos, theading, tdir, tmode, tleft, trate, in_play, opos, oheading, ostopped,
-            upos, blocks, uav_radius, gone, p):  # fmt: skip
+def bumpers(
+    b,
+    tpos,
+    theading,
+    tdir,
+    tmode,
+    tleft,
+    trate,
+    in_play,
+    opos,
+    oheading,
+    ostopped,
+    upos,
+    blocks,
+    uav_radius,
+    gone,
+    p,
+):
     """Front-bumper contacts of world b (step 2 of the module docstring); a reversal that
     a UAV's body started (nothing else in front of the bumper) counts a block of that UAV
     in ``blocks`` (B, K). A UAV that has left (bit k of ``gone``) presses no bumper."""
@@ -295,8 +312,9 @@ def bumpers(b, tpos, theading, tdir, tmode, tleft, trate, in_play, opos, oheadin
         hx, hy = math.cos(oheading[b, o]), math.sin(oheading[b, o])
         hit = False
         for j in range(n):
-            if in_play[b, j] and _in_front(x, y, hx, hy, tpos[b, j, 0], tpos[b, j, 1], r_to,
-                                           cos_half):  # fmt: skip
+            if in_play[b, j] and _in_front(
+                x, y, hx, hy, tpos[b, j, 0], tpos[b, j, 1], r_to, cos_half
+            ):
                 hit = True
                 break
         if not hit:
@@ -317,8 +335,9 @@ def bumpers(b, tpos, theading, tdir, tmode, tleft, trate, in_play, opos, oheadin
 
 
 @njit(cache=True, inline="always")
-def top_touches(b, tpos, theading, tdir, tmode, tleft, trate, in_play, upos, latch, touches,
-                uav_radius, gone, p):  # fmt: skip
+def top_touches(
+    b, tpos, theading, tdir, tmode, tleft, trate, in_play, upos, latch, touches, uav_radius, gone, p
+):
     """Top touches of world b (step 3 of the module docstring); a UAV that has left (bit k
     of ``gone``) touches nothing."""
     n = tpos.shape[1]

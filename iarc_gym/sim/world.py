@@ -76,22 +76,78 @@ def step_world(b, dt, uav_radius, p, st):
     key = rng_key[b]
     for j in range(n):
         if in_play[b, j]:
-            advance_target(b, j, tpos, theading, tdir, tmode, tleft, trate, tnoise, trev,
-                           tcount, key, dt, p)  # fmt: skip
+            advance_target(
+                b, j, tpos, theading, tdir, tmode, tleft, trate, tnoise, trev, tcount, key, dt, p
+            )
     for o in range(opos.shape[1]):
         advance_obstacle(b, o, opos, obstacle_heading, obstacle_stopped, dt, p)
     gone = left_mask(b, uav_faults, p)
-    judge_uav_faults(b, upos, opos, pole_height, uav_obstacle_latch, uav_ceiling_latch,
-                     uav_uav_latch, uav_outside_time, uav_faults, uav_fault_flags, uav_radius,
-                     dt, gone, p)  # fmt: skip
+    judge_uav_faults(
+        b,
+        upos,
+        opos,
+        pole_height,
+        uav_obstacle_latch,
+        uav_ceiling_latch,
+        uav_uav_latch,
+        uav_outside_time,
+        uav_faults,
+        uav_fault_flags,
+        uav_radius,
+        dt,
+        gone,
+        p,
+    )
     separate(b, tpos, in_play, opos, upos, uav_radius, gone, p)
-    bumpers(b, tpos, theading, tdir, tmode, tleft, trate, in_play, opos, obstacle_heading,
-            obstacle_stopped, upos, uav_blocks, uav_radius, gone, p)  # fmt: skip
-    top_touches(b, tpos, theading, tdir, tmode, tleft, trate, in_play, upos, uav_touch_latch,
-                uav_touches, uav_radius, gone, p)  # fmt: skip
+    bumpers(
+        b,
+        tpos,
+        theading,
+        tdir,
+        tmode,
+        tleft,
+        trate,
+        in_play,
+        opos,
+        obstacle_heading,
+        obstacle_stopped,
+        upos,
+        uav_blocks,
+        uav_radius,
+        gone,
+        p,
+    )
+    top_touches(
+        b,
+        tpos,
+        theading,
+        tdir,
+        tmode,
+        tleft,
+        trate,
+        in_play,
+        upos,
+        uav_touch_latch,
+        uav_touches,
+        uav_radius,
+        gone,
+        p,
+    )
     time[b] += dt
-    exits(b, tpos, in_play, target_exit_edge, target_exit_time, edge_exits, herded, lost,
-          score, time[b], gone, p)  # fmt: skip
+    exits(
+        b,
+        tpos,
+        in_play,
+        target_exit_edge,
+        target_exit_time,
+        edge_exits,
+        herded,
+        lost,
+        score,
+        time[b],
+        gone,
+        p,
+    )
     any_in_play = False
     for j in range(n):
         if in_play[b, j]:

@@ -37,10 +37,23 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-__all__ = ["ACTIVATIONS", "OPTIMIZERS", "EXTRACTORS", "POLICIES", "NORMALIZE_KEYS",
-           "MAX_ENVS", "MAX_STEPS", "Hyperparams", "load_yaml", "parse_expression",
-           "parse_hyperparams", "policy_kwargs", "normalize_kwargs", "residual_of",
-           "schedule"]  # fmt: skip
+__all__ = [
+    "ACTIVATIONS",
+    "OPTIMIZERS",
+    "EXTRACTORS",
+    "POLICIES",
+    "NORMALIZE_KEYS",
+    "MAX_ENVS",
+    "MAX_STEPS",
+    "Hyperparams",
+    "load_yaml",
+    "parse_expression",
+    "parse_hyperparams",
+    "policy_kwargs",
+    "normalize_kwargs",
+    "residual_of",
+    "schedule",
+]
 
 MAX_ENVS = 4096
 """The most worlds of one training run (``n_envs``, ``--n-envs``)."""
@@ -51,9 +64,26 @@ MAX_STEPS = 10_000_000_000
 MAX_TEXT = 4000
 """The longest ``policy_kwargs`` or ``normalize`` text read (characters)."""
 
-ACTIVATIONS = ("CELU", "ELU", "GELU", "Hardswish", "Hardtanh", "Identity", "LeakyReLU",
-               "Mish", "PReLU", "ReLU", "ReLU6", "SELU", "SiLU", "Sigmoid", "Softplus",
-               "Softsign", "Tanh", "Tanhshrink")  # fmt: skip
+ACTIVATIONS = (
+    "CELU",
+    "ELU",
+    "GELU",
+    "Hardswish",
+    "Hardtanh",
+    "Identity",
+    "LeakyReLU",
+    "Mish",
+    "PReLU",
+    "ReLU",
+    "ReLU6",
+    "SELU",
+    "SiLU",
+    "Sigmoid",
+    "Softplus",
+    "Softsign",
+    "Tanh",
+    "Tanhshrink",
+)
 """The ``torch.nn`` activations ``activation_fn`` may name, written ``Tanh``, ``nn.Tanh``,
 ``th.nn.Tanh`` or ``torch.nn.Tanh``."""
 
@@ -89,8 +119,16 @@ _PREFIXES = {
 _DATA_KEYS = ("optimizer_kwargs", "features_extractor_kwargs", "net_arch")
 _SET_BY_TRAIN = ("env", "seed", "device", "tensorboard_log", "verbose")
 _UNSUPPORTED = ("frame_stack", "callback", "vec_env_wrapper")
-_ZOO_KEYS = ("n_envs", "n_timesteps", "policy", "policy_kwargs", "normalize", "env_wrapper",
-             "env_kwargs", *_UNSUPPORTED)  # fmt: skip
+_ZOO_KEYS = (
+    "n_envs",
+    "n_timesteps",
+    "policy",
+    "policy_kwargs",
+    "normalize",
+    "env_wrapper",
+    "env_kwargs",
+    *_UNSUPPORTED,
+)
 
 
 @dataclass(frozen=True)
@@ -130,8 +168,11 @@ def load_yaml(text: str, where: str) -> Any:
         problem = getattr(e, "problem", None) or str(e).splitlines()[0]
         mark = getattr(e, "problem_mark", None)
         line = f" (line {mark.line + 1})" if mark is not None else ""
-        hint = ("; tags such as !!python/ name code and are refused"
-                if "tag" in problem or "constructor" in problem else "")  # fmt: skip
+        hint = (
+            "; tags such as !!python/ name code and are refused"
+            if "tag" in problem or "constructor" in problem
+            else ""
+        )
         problem = " ".join(str(problem).split())
         raise ValueError(f"{where} is not plain YAML data: {problem}{line}{hint}") from None
 
@@ -170,8 +211,10 @@ def _dotted(node: ast.AST, where: str) -> str:
         parts.append(node.attr)
         node = node.value
     if not isinstance(node, ast.Name):
-        raise ValueError(f"{where}: an attribute of {type(node).__name__.lower()} is not "
-                         "allowed (only names such as nn.Tanh)")  # fmt: skip
+        raise ValueError(
+            f"{where}: an attribute of {type(node).__name__.lower()} is not "
+            "allowed (only names such as nn.Tanh)"
+        )
     parts.append(node.id)
     dotted = ".".join(reversed(parts))
     if any(p.startswith("_") for p in parts):
@@ -205,16 +248,21 @@ def _node(node: ast.AST, where: str) -> Any:
         return out
     if isinstance(node, ast.Call):
         if not (isinstance(node.func, ast.Name) and node.func.id == "dict"):
-            what = _dotted(node.func, where) if isinstance(node.func, (ast.Name, ast.Attribute)) \
-                else type(node.func).__name__.lower()  # fmt: skip
+            what = (
+                _dotted(node.func, where)
+                if isinstance(node.func, (ast.Name, ast.Attribute))
+                else type(node.func).__name__.lower()
+            )
             raise ValueError(f"{where}: calling {what} is not allowed (only dict(...))")
         if node.args or any(k.arg is None for k in node.keywords):
             raise ValueError(f"{where}: dict(...) takes key=value arguments only")
         return {k.arg: _node(k.value, _where(where, k.arg)) for k in node.keywords}
     if isinstance(node, (ast.Name, ast.Attribute)):
         return Name(_dotted(node, where))
-    raise ValueError(f"{where}: {type(node).__name__} is not allowed (only dict(...), "
-                     "literals and the allow-listed names)")  # fmt: skip
+    raise ValueError(
+        f"{where}: {type(node).__name__} is not allowed (only dict(...), "
+        "literals and the allow-listed names)"
+    )
 
 
 def _plain(v: Any) -> Any:
@@ -259,17 +307,24 @@ def _data(v: Any, where: str) -> Any:
                 raise ValueError(f"{where}: a mapping's keys must be strings, got {k!r}")
         return {k: _data(x, _where(where, k)) for k, x in v.items()}
     if isinstance(v, Name):
-        raise ValueError(f"{where}: the name {v.dotted!r} is not allowed here (names only "
-                         f"for {', '.join(_PREFIXES)})")  # fmt: skip
+        raise ValueError(
+            f"{where}: the name {v.dotted!r} is not allowed here (names only "
+            f"for {', '.join(_PREFIXES)})"
+        )
     if isinstance(v, str):
-        hint = (" (YAML reads 3e-4 as text: write 3.0e-4 or !!float 3e-4)"
-                if _looks_numeric(v) else "")  # fmt: skip
-        raise ValueError(f"{where}: text {v!r} is not allowed here; only numbers, booleans, "
-                         f"null, lists and mappings{hint}")  # fmt: skip
+        hint = (
+            " (YAML reads 3e-4 as text: write 3.0e-4 or !!float 3e-4)" if _looks_numeric(v) else ""
+        )
+        raise ValueError(
+            f"{where}: text {v!r} is not allowed here; only numbers, booleans, "
+            f"null, lists and mappings{hint}"
+        )
     if isinstance(v, float):
         raise ValueError(f"{where}: {v!r} is not a finite number")
-    raise ValueError(f"{where}: a {type(v).__name__} is not allowed; only numbers, booleans, "
-                     "null, lists and mappings")  # fmt: skip
+    raise ValueError(
+        f"{where}: a {type(v).__name__} is not allowed; only numbers, booleans, "
+        "null, lists and mappings"
+    )
 
 
 def _resolve(key: str, v: Any, where: str):
@@ -277,14 +332,21 @@ def _resolve(key: str, v: Any, where: str):
     dotted = v.dotted if isinstance(v, Name) else v
     if not isinstance(dotted, str):
         raise ValueError(f"{where} must name a class, got {v!r}")
-    allowed = {"activation_fn": ACTIVATIONS, "optimizer_class": tuple(OPTIMIZERS),
-               "features_extractor_class": EXTRACTORS}[key]  # fmt: skip
-    name = next((dotted[len(p):] for p in _PREFIXES[key]
-                 if dotted.startswith(p) and dotted[len(p):] in allowed), None)  # fmt: skip
-    if name is None or (key == "optimizer_class" and name == "RMSpropTFLike"
-                        and dotted != name):  # fmt: skip
-        raise ValueError(f"{where}: {dotted!r} is not an allowed name; valid: "
-                         f"{', '.join(allowed)}")  # fmt: skip
+    allowed = {
+        "activation_fn": ACTIVATIONS,
+        "optimizer_class": tuple(OPTIMIZERS),
+        "features_extractor_class": EXTRACTORS,
+    }[key]
+    name = next(
+        (
+            dotted[len(p) :]
+            for p in _PREFIXES[key]
+            if dotted.startswith(p) and dotted[len(p) :] in allowed
+        ),
+        None,
+    )
+    if name is None or (key == "optimizer_class" and name == "RMSpropTFLike" and dotted != name):
+        raise ValueError(f"{where}: {dotted!r} is not an allowed name; valid: {', '.join(allowed)}")
     import importlib
 
     if key == "activation_fn":
@@ -304,8 +366,7 @@ def _net_arch(v: Any, where: str):
         if not isinstance(x, (list, tuple)) or not all(
             isinstance(n, int) and not isinstance(n, bool) and 1 <= n <= 65536 for n in x
         ):
-            raise ValueError(f"{w} must be a list of layer widths (ints in [1, 65536]), "
-                             f"got {x!r}")  # fmt: skip
+            raise ValueError(f"{w} must be a list of layer widths (ints in [1, 65536]), got {x!r}")
         return list(x)
 
     if isinstance(v, dict):
@@ -314,8 +375,10 @@ def _net_arch(v: Any, where: str):
             raise ValueError(f"{where} maps pi, vf or qf to layer widths, got {bad}")
         return {k: widths(x, f"{where}: {k}") for k, x in v.items()}
     if isinstance(v, (list, tuple)) and v and isinstance(v[0], dict):
-        raise ValueError(f"{where}: a list holding dict(pi=..., vf=...) is the old form; "
-                         "write net_arch=dict(pi=[...], vf=[...])")  # fmt: skip
+        raise ValueError(
+            f"{where}: a list holding dict(pi=..., vf=...) is the old form; "
+            "write net_arch=dict(pi=[...], vf=[...])"
+        )
     return widths(v, where)
 
 
@@ -366,8 +429,10 @@ def normalize_kwargs(value: Any, where: str = "normalize") -> dict[str, Any] | N
             raise ValueError(f"{w} must be a number >= 0, got {v!r}")
     kw = {"norm_obs": True, "norm_reward": False, "clip_obs": 10.0, **value}
     if kw["norm_reward"] or not kw["norm_obs"]:
-        raise ValueError(f"{where}: iarc-gym train normalises observations only "
-                         "(norm_obs true, norm_reward false)")  # fmt: skip
+        raise ValueError(
+            f"{where}: iarc-gym train normalises observations only "
+            "(norm_obs true, norm_reward false)"
+        )
     out = {k: kw[k] for k in ("norm_obs", "norm_reward", "clip_obs")}
     if "epsilon" in kw:
         out["epsilon"] = kw["epsilon"]
@@ -392,8 +457,9 @@ def schedule(value: Any, where: str):
         from stable_baselines3.common.utils import LinearSchedule
 
         return LinearSchedule(start, 0.0, 1.0)
-    raise ValueError(f"{where} must be a number or a linear schedule lin_<start> "
-                     f"(e.g. lin_3e-4), got {value!r}")  # fmt: skip
+    raise ValueError(
+        f"{where} must be a number or a linear schedule lin_<start> (e.g. lin_3e-4), got {value!r}"
+    )
 
 
 def _algo_value(key: str, v: Any, where: str) -> Any:
@@ -401,8 +467,12 @@ def _algo_value(key: str, v: Any, where: str) -> Any:
     if key in SCHEDULE_KEYS:
         return schedule(v, where)
     if key == "ent_coef" and isinstance(v, str):
-        if v == "auto" or (v.startswith("auto_") and _looks_numeric(v[5:])
-                           and math.isfinite(float(v[5:])) and float(v[5:]) > 0):  # fmt: skip
+        if v == "auto" or (
+            v.startswith("auto_")
+            and _looks_numeric(v[5:])
+            and math.isfinite(float(v[5:]))
+            and float(v[5:]) > 0
+        ):
             return v
         raise ValueError(f"{where} must be a number, auto or auto_<start>, got {v!r}")
     if key == "target_entropy" and v == "auto":
@@ -410,9 +480,14 @@ def _algo_value(key: str, v: Any, where: str) -> Any:
     if key == "train_freq":
         if isinstance(v, int) and not isinstance(v, bool) and v >= 1:
             return v
-        if (isinstance(v, (list, tuple)) and len(v) == 2 and isinstance(v[0], int)
-                and not isinstance(v[0], bool) and v[0] >= 1
-                and v[1] in ("step", "episode")):  # fmt: skip
+        if (
+            isinstance(v, (list, tuple))
+            and len(v) == 2
+            and isinstance(v[0], int)
+            and not isinstance(v[0], bool)
+            and v[0] >= 1
+            and v[1] in ("step", "episode")
+        ):
             return (v[0], v[1])
         raise ValueError(f"{where} must be a count or [count, step|episode], got {v!r}")
     return _data(v, where)
@@ -467,25 +542,31 @@ def parse_hyperparams(hp: dict[str, Any], algo: str, where: str = "") -> Hyperpa
     from ..agents.learned import _algo_class
 
     if not isinstance(hp, dict):
-        raise ValueError(f"{where or 'the entry'} must be a mapping of hyperparameters, got "
-                         f"{type(hp).__name__}")  # fmt: skip
+        raise ValueError(
+            f"{where or 'the entry'} must be a mapping of hyperparameters, got {type(hp).__name__}"
+        )
     for k in hp:
         if not isinstance(k, str):
             raise ValueError(f"{_where(where, repr(k))}: keys must be strings")
     for k in _UNSUPPORTED:
         if hp.get(k) is not None:
-            raise ValueError(f"{_where(where, k)}: not supported by iarc-gym train (it names "
-                             "code to run or changes the observation); remove it")  # fmt: skip
+            raise ValueError(
+                f"{_where(where, k)}: not supported by iarc-gym train (it names "
+                "code to run or changes the observation); remove it"
+            )
     policy = hp.get("policy", "MlpPolicy")
     if policy not in POLICIES:
-        raise ValueError(f"{_where(where, 'policy')} must be one of {', '.join(POLICIES)}, "
-                         f"got {policy!r}")  # fmt: skip
+        raise ValueError(
+            f"{_where(where, 'policy')} must be one of {', '.join(POLICIES)}, got {policy!r}"
+        )
     n_envs = _count(hp.get("n_envs", 8), _where(where, "n_envs"), MAX_ENVS)
     n_timesteps = _count(hp.get("n_timesteps", 100_000), _where(where, "n_timesteps"), MAX_STEPS)
     env_kwargs = hp.get("env_kwargs") or {}
     if not isinstance(env_kwargs, dict) or not all(isinstance(k, str) for k in env_kwargs):
-        raise ValueError(f"{_where(where, 'env_kwargs')} must be a mapping of keyword "
-                         f"arguments, got {env_kwargs!r}")  # fmt: skip
+        raise ValueError(
+            f"{_where(where, 'env_kwargs')} must be a mapping of keyword "
+            f"arguments, got {env_kwargs!r}"
+        )
     try:
         residual = residual_of(hp.get("env_wrapper"))
     except (TypeError, ValueError) as e:
@@ -503,6 +584,14 @@ def parse_hyperparams(hp: dict[str, Any], algo: str, where: str = "") -> Hyperpa
         if k not in params:
             raise ValueError(f"{w}: {algo} takes no keyword {k!r}")
         algo_kwargs[k] = _algo_value(k, v, w)
-    return Hyperparams(policy=policy, policy_kwargs=pk, algo_kwargs=algo_kwargs, n_envs=n_envs,
-                       n_timesteps=n_timesteps, normalize=norm, env_kwargs=dict(env_kwargs),
-                       residual=residual, raw=_plain_tree(hp))  # fmt: skip
+    return Hyperparams(
+        policy=policy,
+        policy_kwargs=pk,
+        algo_kwargs=algo_kwargs,
+        n_envs=n_envs,
+        n_timesteps=n_timesteps,
+        normalize=norm,
+        env_kwargs=dict(env_kwargs),
+        residual=residual,
+        raw=_plain_tree(hp),
+    )

@@ -123,8 +123,9 @@ def _fit(policy, obs, act, p, rng, torch, masks=None):
     return loss_sum / len(x)
 
 
-def behaviour_clone(model, venv, expert_name: str, params: ImitationParams | None = None,
-                    seed: int = 0):  # fmt: skip
+def behaviour_clone(
+    model, venv, expert_name: str, params: ImitationParams | None = None, seed: int = 0
+):
     """Fit ``model``'s actor to the expert ``expert_name`` on ``venv`` (an SB3 ``VecEnv``
     of the suite: Box actions, or Discrete ones with ``action_masks()`` for a MaskablePPO
     ``model``; module docstring). Returns ``(VecNormalize, report)``: ``venv`` with the
@@ -164,8 +165,12 @@ def behaviour_clone(model, venv, expert_name: str, params: ImitationParams | Non
             masks = np.concatenate([masks, m2])
         obs, act = np.concatenate([obs, o2]), np.concatenate([act, a2])
         loss.append(_fit(model.policy, scaled(obs), act, p, rng, torch, masks))
-    report = {"expert": expert_name, "cross_entropy" if discrete else "mse": loss,
-              "samples": int(len(obs)), "params": p.as_dict()}  # fmt: skip
+    report = {
+        "expert": expert_name,
+        "cross_entropy" if discrete else "mse": loss,
+        "samples": int(len(obs)),
+        "params": p.as_dict(),
+    }
     if discrete:
         report["agreement"] = agreement
     return norm, report

@@ -40,9 +40,12 @@ def machine_fields(torch_threads: int, *, sb3_contrib: bool = False) -> dict[str
     """A card's machine fields: ``cpu`` (model name), ``cpu_count`` (logical cores),
     ``torch_threads``, and the versions of ``python`` and of :data:`LIBRARIES`
     (``sb3_contrib`` only where the run used it)."""
-    out: dict[str, Any] = {"cpu": cpu_name(), "cpu_count": os.cpu_count(),
-                           "torch_threads": int(torch_threads),
-                           "python": platform.python_version()}  # fmt: skip
+    out: dict[str, Any] = {
+        "cpu": cpu_name(),
+        "cpu_count": os.cpu_count(),
+        "torch_threads": int(torch_threads),
+        "python": platform.python_version(),
+    }
     for name in LIBRARIES:
         if name == "sb3_contrib" and not sb3_contrib:
             continue
@@ -64,8 +67,7 @@ def parameters_sha256(path: str | Path) -> str:
     import torch
 
     with zipfile.ZipFile(path) as z:
-        state = torch.load(io.BytesIO(z.read("policy.pth")), map_location="cpu",
-                           weights_only=True)  # fmt: skip
+        state = torch.load(io.BytesIO(z.read("policy.pth")), map_location="cpu", weights_only=True)
     h = hashlib.sha256()
     for name in sorted(state):
         h.update(name.encode())

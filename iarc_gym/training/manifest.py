@@ -40,9 +40,19 @@ import time
 from pathlib import Path
 from typing import Any
 
-__all__ = ["MANIFEST", "EXPERIMENT", "KEY_ENV", "key_path", "restore_files", "checkpoint_files",
-           "unverified_files", "write_manifest", "check_manifest", "ManifestRefresher",
-           "ManifestCallback"]  # fmt: skip
+__all__ = [
+    "MANIFEST",
+    "EXPERIMENT",
+    "KEY_ENV",
+    "key_path",
+    "restore_files",
+    "checkpoint_files",
+    "unverified_files",
+    "write_manifest",
+    "check_manifest",
+    "ManifestRefresher",
+    "ManifestCallback",
+]
 
 MANIFEST = "manifest.json"
 """The manifest's name in a run's folder ``OUT``."""
@@ -159,10 +169,13 @@ def write_manifest(out: str | Path, unverified=()) -> Path:
         "format": FORMAT,
         "experiment": EXPERIMENT,
         "files": {p.relative_to(out).as_posix(): _sha256(p) for p in restore_files(exp)},
-        "checkpoints": {rel: _sha256(p) for p in checkpoint_files(exp)
-                        if (rel := p.relative_to(out).as_posix()) not in keep},
+        "checkpoints": {
+            rel: _sha256(p)
+            for p in checkpoint_files(exp)
+            if (rel := p.relative_to(out).as_posix()) not in keep
+        },
         "unverified": sorted(keep),
-    }  # fmt: skip
+    }
     data = {**body, "hmac": _sign(_key(create=True), body)}
     path = out / MANIFEST
     tmp = out / f".{MANIFEST}.tmp"
@@ -180,11 +193,14 @@ def check_manifest(out: str | Path) -> list[str]:
     changed, or marked unverified. Reads no file with pickle."""
     out = Path(out)
     path = out / MANIFEST
-    hint = ("resume only a run this user's iarc-gym tune wrote, or pass --trust-model "
-            "if you trust the folder (Ray unpickles its files: they can run code)")  # fmt: skip
+    hint = (
+        "resume only a run this user's iarc-gym tune wrote, or pass --trust-model "
+        "if you trust the folder (Ray unpickles its files: they can run code)"
+    )
     if not path.is_file():
-        raise ValueError(f"{out} has no {MANIFEST}, so nothing says iarc-gym tune wrote its "
-                         f"trials; {hint}")  # fmt: skip
+        raise ValueError(
+            f"{out} has no {MANIFEST}, so nothing says iarc-gym tune wrote its trials; {hint}"
+        )
     try:
         data = json.loads(path.read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:

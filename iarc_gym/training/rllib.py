@@ -25,9 +25,19 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["MISSION7A", "MISSION7B", "SHARED", "RLLIB_HINT", "make_mission7a", "make_mission7b",
-           "register_envs", "mission7a_ppo", "mission7b_self_play", "save_policy",
-           "start_at_base"]  # fmt: skip
+__all__ = [
+    "MISSION7A",
+    "MISSION7B",
+    "SHARED",
+    "RLLIB_HINT",
+    "make_mission7a",
+    "make_mission7b",
+    "register_envs",
+    "mission7a_ppo",
+    "mission7b_self_play",
+    "save_policy",
+    "start_at_base",
+]
 
 MISSION7A = "iarc_gym_rllib/Mission7a-v0"
 MISSION7B = "iarc_gym_rllib/mission7b_v0"
@@ -49,8 +59,9 @@ def make_mission7a(config: dict[str, Any] | None = None):
     n = kw.pop("num_envs", None)
     if n is None:
         return gym.make("iarc_gym/Mission7a-v0", **kw)
-    return gym.make_vec("iarc_gym/Mission7a-v0", num_envs=int(n),
-                        vectorization_mode="vector_entry_point", **kw)  # fmt: skip
+    return gym.make_vec(
+        "iarc_gym/Mission7a-v0", num_envs=int(n), vectorization_mode="vector_entry_point", **kw
+    )
 
 
 def make_mission7b(config: dict[str, Any] | None = None):
@@ -124,9 +135,14 @@ def _ppo():
     return PPOConfig()
 
 
-def mission7a_ppo(*, num_env_runners: int = 0, num_envs_per_env_runner: int = 64,
-                  env_config: dict[str, Any] | None = None, seed: int = 0,
-                  rollout_fragment_length: int = 32):  # fmt: skip
+def mission7a_ppo(
+    *,
+    num_env_runners: int = 0,
+    num_envs_per_env_runner: int = 64,
+    env_config: dict[str, Any] | None = None,
+    seed: int = 0,
+    rollout_fragment_length: int = 32,
+):
     """A PPO configuration on :data:`MISSION7A`: ``num_env_runners`` runners (0: the
     driver's own) of one native vector env of ``num_envs_per_env_runner`` worlds each;
     a train batch is one fragment of every world of every runner, learned in 5 epochs of
@@ -139,20 +155,28 @@ def mission7a_ppo(*, num_env_runners: int = 0, num_envs_per_env_runner: int = 64
         _ppo()
         # the env clips actions to its action space, [-1, 1], itself: RLlib's per-world
         # unsquash (an identity on that box) would cost a third of the sampling time
-        .environment(MISSION7A, env_config=dict(env_config or {}), normalize_actions=False,
-                     clip_actions=False)
-        .env_runners(num_env_runners=num_env_runners,
-                     num_envs_per_env_runner=num_envs_per_env_runner,
-                     gym_env_vectorize_mode="vector_entry_point",
-                     rollout_fragment_length=rollout_fragment_length)
-        .training(train_batch_size_per_learner=batch, minibatch_size=max(1, batch // 4),
-                  num_epochs=5)
+        .environment(
+            MISSION7A,
+            env_config=dict(env_config or {}),
+            normalize_actions=False,
+            clip_actions=False,
+        )
+        .env_runners(
+            num_env_runners=num_env_runners,
+            num_envs_per_env_runner=num_envs_per_env_runner,
+            gym_env_vectorize_mode="vector_entry_point",
+            rollout_fragment_length=rollout_fragment_length,
+        )
+        .training(
+            train_batch_size_per_learner=batch, minibatch_size=max(1, batch // 4), num_epochs=5
+        )
         .debugging(seed=seed)
-    )  # fmt: skip
+    )
 
 
-def mission7b_self_play(*, num_env_runners: int = 0, env_config: dict[str, Any] | None = None,
-                        seed: int = 0):  # fmt: skip
+def mission7b_self_play(
+    *, num_env_runners: int = 0, env_config: dict[str, Any] | None = None, seed: int = 0
+):
     """A PPO configuration on :data:`MISSION7B` where both agents act with the one module
     :data:`SHARED` (self-play: the policy learns from both seats of every match)."""
     register_envs()
@@ -201,8 +225,14 @@ def start_at_base(algo, *, log_std: float = -1.5, module_id: str | None = None) 
 ENV_IDS = {MISSION7A: "iarc_gym/Mission7a-v0", MISSION7B: "mission7b_v0"}
 
 
-def save_policy(algo, out, *, module_id: str | None = None, steps: int | None = None,
-                extra: dict[str, Any] | None = None):  # fmt: skip
+def save_policy(
+    algo,
+    out,
+    *,
+    module_id: str | None = None,
+    steps: int | None = None,
+    extra: dict[str, Any] | None = None,
+):
     """Write ``algo``'s module ``module_id`` (default: the single-agent module, or
     :data:`SHARED` for self-play) to ``out/module/`` and its card to ``out/card.json``
     (algorithm ``rllib_ppo``, the env id and keyword arguments, the steps, the folder's
@@ -231,10 +261,19 @@ def save_policy(algo, out, *, module_id: str | None = None, steps: int | None = 
     algo.get_module(module_id).save_to_path(str(out / "module"))
     env_kwargs = dict(cfg.env_config)
     residual = env_kwargs.pop("residual", None)
-    card = {"algorithm": "rllib_ppo", "env_id": ENV_IDS[cfg.env], "env_kwargs": env_kwargs,
-            "residual": residual, "module_id": module_id, "steps": steps,
-            "seed": cfg.seed, "ray": ray.__version__, "python": platform.python_version(),
-            "sha256": tree_sha256(out / "module"), **dict(extra or {})}  # fmt: skip
+    card = {
+        "algorithm": "rllib_ppo",
+        "env_id": ENV_IDS[cfg.env],
+        "env_kwargs": env_kwargs,
+        "residual": residual,
+        "module_id": module_id,
+        "steps": steps,
+        "seed": cfg.seed,
+        "ray": ray.__version__,
+        "python": platform.python_version(),
+        "sha256": tree_sha256(out / "module"),
+        **dict(extra or {}),
+    }
     (out / "card.json").write_text(json.dumps(card, indent=2, default=str) + "\n")
     if (out.parent / MANIFEST).is_file() or out.parent.resolve() == shipped_dir().resolve():
         update_manifest(out.parent, out.name)

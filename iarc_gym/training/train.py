@@ -36,8 +36,15 @@ from ..seeds import EVAL_SEED_BASE, SET_SIZE
 from .hyperparams import MAX_ENVS, MAX_STEPS, Hyperparams, load_yaml, parse_hyperparams
 from .machine import machine_fields, parameters_sha256
 
-__all__ = ["TRAIN_SEED_BASE", "EVAL_DURING_TRAINING", "MAX_EPISODES", "load_hyperparams",
-           "read_hyperparams", "train", "add_parser"]  # fmt: skip
+__all__ = [
+    "TRAIN_SEED_BASE",
+    "EVAL_DURING_TRAINING",
+    "MAX_EPISODES",
+    "load_hyperparams",
+    "read_hyperparams",
+    "train",
+    "add_parser",
+]
 
 TRAIN_SEED_BASE = 2_000_000
 """The first training seed (the evaluation set is 1,000,000 to 1,099,999)."""
@@ -65,20 +72,20 @@ def load_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> 
         raise ValueError(f"cannot read the hyperparameter file {path}: {e}") from None
     table = load_yaml(text, str(path)) or {}
     if not isinstance(table, dict):
-        raise ValueError(f"{path} must map env ids to hyperparameters, got "
-                         f"{type(table).__name__}")  # fmt: skip
+        raise ValueError(f"{path} must map env ids to hyperparameters, got {type(table).__name__}")
     if env_id not in table:
-        raise ValueError(f"{path} has no entry for {env_id}; it has "
-                         f"{', '.join(map(str, table))}")  # fmt: skip
+        raise ValueError(f"{path} has no entry for {env_id}; it has {', '.join(map(str, table))}")
     entry = table[env_id]
     if not isinstance(entry, dict):
-        raise ValueError(f"{path}: {env_id} must be a mapping of hyperparameters, got "
-                         f"{type(entry).__name__}")  # fmt: skip
+        raise ValueError(
+            f"{path}: {env_id} must be a mapping of hyperparameters, got {type(entry).__name__}"
+        )
     return dict(entry)
 
 
-def read_hyperparams(algo: str, env_id: str, path: str | Path | None = None,
-                     overrides: dict[str, Any] | None = None) -> Hyperparams:  # fmt: skip
+def read_hyperparams(
+    algo: str, env_id: str, path: str | Path | None = None, overrides: dict[str, Any] | None = None
+) -> Hyperparams:
     """``env_id``'s entry of the file (:func:`load_hyperparams`) with ``overrides``
     merged, checked through the closed grammar of :mod:`iarc_gym.training.hyperparams`;
     its ``ValueError`` names the file, the entry and the key."""
@@ -93,8 +100,12 @@ def _obs_normalization(venv) -> dict[str, Any] | None:
     rms = getattr(venv, "obs_rms", None)
     if rms is None:
         return None
-    return {"mean": [float(v) for v in rms.mean], "var": [float(v) for v in rms.var],
-            "clip": float(venv.clip_obs), "epsilon": float(venv.epsilon)}  # fmt: skip
+    return {
+        "mean": [float(v) for v in rms.mean],
+        "var": [float(v) for v in rms.var],
+        "clip": float(venv.clip_obs),
+        "epsilon": float(venv.epsilon),
+    }
 
 
 SELF_PLAY_ID = "mission7b_v0"
@@ -114,24 +125,40 @@ def _make_envs(env_id, n_envs, first, n_eval, env_kwargs):
         def opponent(env):
             return agents.make(EVAL_OPPONENT, env)
 
-        return (SelfPlayVecEnv(n_envs, seed=first, **env_kwargs),
-                SelfPlayVecEnv(n_eval, seed=EVAL_DURING_TRAINING, opponent=opponent,
-                               **env_kwargs))  # fmt: skip
+        return (
+            SelfPlayVecEnv(n_envs, seed=first, **env_kwargs),
+            SelfPlayVecEnv(n_eval, seed=EVAL_DURING_TRAINING, opponent=opponent, **env_kwargs),
+        )
     from ..envs.sb3 import make_sb3_vec_env
 
-    return (make_sb3_vec_env(env_id, num_envs=n_envs, seed=first, **env_kwargs),
-            make_sb3_vec_env(env_id, num_envs=n_eval, seed=EVAL_DURING_TRAINING,
-                             **env_kwargs))  # fmt: skip
+    return (
+        make_sb3_vec_env(env_id, num_envs=n_envs, seed=first, **env_kwargs),
+        make_sb3_vec_env(env_id, num_envs=n_eval, seed=EVAL_DURING_TRAINING, **env_kwargs),
+    )
 
 
-def train(env_id: str, algo: str = "ppo", *, seed: int = 0, out: str | Path = "runs/run",
-          steps: int | None = None, n_envs: int | None = None,
-          env_kwargs: dict[str, Any] | None = None, hyperparams: str | Path | None = None,
-          eval_episodes: int = 16, n_evals: int = 10, progress: bool = True,
-          torch_threads: int = 1, bc: str | None = None,
-          bc_params=None, overrides: dict[str, Any] | None = None,
-          on_eval=None, init: str | None = None, trust: bool = False,
-          critic_warmup: int = 0) -> Path:  # fmt: skip
+def train(
+    env_id: str,
+    algo: str = "ppo",
+    *,
+    seed: int = 0,
+    out: str | Path = "runs/run",
+    steps: int | None = None,
+    n_envs: int | None = None,
+    env_kwargs: dict[str, Any] | None = None,
+    hyperparams: str | Path | None = None,
+    eval_episodes: int = 16,
+    n_evals: int = 10,
+    progress: bool = True,
+    torch_threads: int = 1,
+    bc: str | None = None,
+    bc_params=None,
+    overrides: dict[str, Any] | None = None,
+    on_eval=None,
+    init: str | None = None,
+    trust: bool = False,
+    critic_warmup: int = 0,
+) -> Path:
     """Train ``algo`` on ``env_id`` (module docstring); returns the model's path. With
     ``bc`` (an expert policy's name) the actor is first cloned from it
     (:mod:`iarc_gym.training.imitation`, ``bc_params``), and ``steps=0`` keeps the clone.
@@ -202,8 +229,9 @@ def train(env_id: str, algo: str = "ppo", *, seed: int = 0, out: str | Path = "r
         tb = str(out / "tb")
     except ImportError:
         tb = None
-    model = _algo_class(algo)(policy, venv, seed=seed, device="cpu", tensorboard_log=tb,
-                              verbose=0, **kwargs)  # fmt: skip
+    model = _algo_class(algo)(
+        policy, venv, seed=seed, device="cpu", tensorboard_log=tb, verbose=0, **kwargs
+    )
     t0 = time.perf_counter()
     imitation = None
     if bc:
@@ -212,14 +240,14 @@ def train(env_id: str, algo: str = "ppo", *, seed: int = 0, out: str | Path = "r
         from .imitation import behaviour_clone
 
         venv, imitation = behaviour_clone(model, venv, bc, bc_params, seed=seed)
-        eval_env = VecNormalize(eval_env, training=False, norm_obs=True, norm_reward=False,
-                                clip_obs=venv.clip_obs)  # fmt: skip
+        eval_env = VecNormalize(
+            eval_env, training=False, norm_obs=True, norm_reward=False, clip_obs=venv.clip_obs
+        )
         eval_env.obs_rms = venv.obs_rms.copy()
         model.set_env(venv)
     started_from = None
     if init:
-        venv, eval_env, started_from = _start_from(model, venv, eval_env, init, trust, algo,
-                                                   env_id)  # fmt: skip
+        venv, eval_env, started_from = _start_from(model, venv, eval_env, init, trust, algo, env_id)
     n_slots = venv.num_envs
     if critic_warmup:
         actor = _actor_parameters(model.policy)
@@ -233,37 +261,63 @@ def train(env_id: str, algo: str = "ppo", *, seed: int = 0, out: str | Path = "r
         from sb3_contrib.common.maskable.callbacks import MaskableEvalCallback as Eval
     else:
         from stable_baselines3.common.callbacks import EvalCallback as Eval
-    ckpt_card = {"algorithm": algo, "env_id": env_id, "env_kwargs": env_kwargs, "policy": policy,
-                 "residual": residual, "seed": seed}  # fmt: skip
-    callbacks = CallbackList([
-        _checkpoints(max(1, steps // 5 // n_slots), out / "checkpoints", ckpt_card),
-        Eval(eval_env, n_eval_episodes=eval_episodes, eval_freq=every,
-             log_path=str(out / "eval"), deterministic=True, verbose=0,
-             callback_after_eval=None if on_eval is None else _after_eval(on_eval)),
-    ])  # fmt: skip
+    ckpt_card = {
+        "algorithm": algo,
+        "env_id": env_id,
+        "env_kwargs": env_kwargs,
+        "policy": policy,
+        "residual": residual,
+        "seed": seed,
+    }
+    callbacks = CallbackList(
+        [
+            _checkpoints(max(1, steps // 5 // n_slots), out / "checkpoints", ckpt_card),
+            Eval(
+                eval_env,
+                n_eval_episodes=eval_episodes,
+                eval_freq=every,
+                log_path=str(out / "eval"),
+                deterministic=True,
+                verbose=0,
+                callback_after_eval=None if on_eval is None else _after_eval(on_eval),
+            ),
+        ]
+    )
     if steps > 0:
-        model.learn(steps, callback=callbacks, progress_bar=progress,
-                    reset_num_timesteps=not critic_warmup)  # fmt: skip
+        model.learn(
+            steps, callback=callbacks, progress_bar=progress, reset_num_timesteps=not critic_warmup
+        )
     wall = time.perf_counter() - t0
     path = out / "model.zip"
     model.tensorboard_log = None  # the file keeps no path of the machine it was made on
     model.save(path)
     card = {
-        "algorithm": algo, "env_id": env_id, "env_kwargs": env_kwargs, "policy": policy,
-        "hyperparams": {k: v for k, v in hp.items()}, "residual": residual,
-        "obs_normalization": _obs_normalization(venv), "imitation": imitation,
-        "init": started_from, "critic_warmup_steps": critic_warmup,
-        "n_envs": n_envs, "steps": steps,
-        "seed": seed, "train_seeds": [first, first + n_envs - 1],
+        "algorithm": algo,
+        "env_id": env_id,
+        "env_kwargs": env_kwargs,
+        "policy": policy,
+        "hyperparams": {k: v for k, v in hp.items()},
+        "residual": residual,
+        "obs_normalization": _obs_normalization(venv),
+        "imitation": imitation,
+        "init": started_from,
+        "critic_warmup_steps": critic_warmup,
+        "n_envs": n_envs,
+        "steps": steps,
+        "seed": seed,
+        "train_seeds": [first, first + n_envs - 1],
         "train_seeds_note": "each world's generator goes on from its seed at every reset",
-        "eval_during_training_seeds": [EVAL_DURING_TRAINING,
-                                       EVAL_DURING_TRAINING + min(eval_episodes, 16) - 1],
-        "wall_time_s": round(wall, 1), "sha256": file_sha256(path),
+        "eval_during_training_seeds": [
+            EVAL_DURING_TRAINING,
+            EVAL_DURING_TRAINING + min(eval_episodes, 16) - 1,
+        ],
+        "wall_time_s": round(wall, 1),
+        "sha256": file_sha256(path),
         "parameters_sha256": parameters_sha256(path),
         # the machine and libraries: what a retrain reproduces (docs/training.md, "Cards
         # and what a retrain reproduces")
         **machine_fields(torch_threads, sb3_contrib=algo == "maskable_ppo"),
-    }  # fmt: skip
+    }
     (out / "card.json").write_text(json.dumps(card, indent=2) + "\n")
     _curve(out, imitation)
     return path
@@ -282,8 +336,14 @@ def _start_from(model, venv, eval_env, init, trust, algo, env_id):
     if stats:
         envs = []
         for env in (venv, eval_env):
-            norm = VecNormalize(env, training=False, norm_obs=True, norm_reward=False,
-                                clip_obs=stats["clip"], epsilon=stats["epsilon"])  # fmt: skip
+            norm = VecNormalize(
+                env,
+                training=False,
+                norm_obs=True,
+                norm_reward=False,
+                clip_obs=stats["clip"],
+                epsilon=stats["epsilon"],
+            )
             norm.obs_rms.mean = np.asarray(stats["mean"], np.float64)
             norm.obs_rms.var = np.asarray(stats["var"], np.float64)
             envs.append(norm)
@@ -300,8 +360,10 @@ def _load_init(init, trust, algo, env_id):
 
     start, card = load_model(init, trust=trust)
     if card.get("algorithm") != algo or card.get("env_id", env_id) != env_id:
-        raise ValueError(f"init {init!r} is {card.get('algorithm')} on {card.get('env_id')}; "
-                         f"this run trains {algo} on {env_id}")  # fmt: skip
+        raise ValueError(
+            f"init {init!r} is {card.get('algorithm')} on {card.get('env_id')}; "
+            f"this run trains {algo} on {env_id}"
+        )
     if card.get("residual"):
         raise ValueError(f"init {init!r} is a residual policy; fine-tune it with its own wrapper")
     return start, card
@@ -334,10 +396,13 @@ def _checkpoints(every: int, folder: Path, card: dict[str, Any]):
                 folder.mkdir(parents=True, exist_ok=True)
                 path = folder / f"model_{self.num_timesteps}_steps.zip"
                 self.model.save(path)
-                c = dict(card, steps=int(self.num_timesteps),
-                         wall_time_s=round(time.perf_counter() - t0, 1),
-                         obs_normalization=_obs_normalization(self.model.get_env()),
-                         sha256=file_sha256(path))  # fmt: skip
+                c = dict(
+                    card,
+                    steps=int(self.num_timesteps),
+                    wall_time_s=round(time.perf_counter() - t0, 1),
+                    obs_normalization=_obs_normalization(self.model.get_env()),
+                    sha256=file_sha256(path),
+                )
                 path.with_suffix(".json").write_text(json.dumps(c, indent=2) + "\n")
             return True
 
@@ -374,8 +439,9 @@ def _curve(out: Path, imitation: dict | None = None) -> Path | None:
         fig, ax = plt.subplots(figsize=(5, 3.2), dpi=110)
         ax.semilogy(n, imitation[key], marker="o")
         ax.set_xlabel("steps of data: the expert, then DAgger rounds")
-        ax.set_ylabel("action MSE on the data" if key == "mse"
-                      else "cross-entropy on the data, nats")  # fmt: skip
+        ax.set_ylabel(
+            "action MSE on the data" if key == "mse" else "cross-entropy on the data, nats"
+        )
         ax.grid(alpha=0.3)
         fig.tight_layout()
         fig.savefig(out / "curve.png")
@@ -403,15 +469,27 @@ def add_parser(sub) -> None:
     t = sub.add_parser("train", help="train a policy (Stable-Baselines3, or the native PPO)")
     t.add_argument("--env", required=True, help="env id, e.g. iarc_gym/Intercept-v0")
     t.add_argument("--algo", default="ppo", choices=["ppo", "sac", "maskable_ppo"])
-    t.add_argument("--backend", default="sb3", choices=BACKENDS,
-                   help="sb3: Stable-Baselines3 (every algorithm, --bc, --init); native: PPO "
-                   "on thousands of worlds of the native vector env, at the world's speed "
-                   "(hyperparams/ppo_native.yml)")  # fmt: skip
+    t.add_argument(
+        "--backend",
+        default="sb3",
+        choices=BACKENDS,
+        help="sb3: Stable-Baselines3 (every algorithm, --bc, --init); native: PPO "
+        "on thousands of worlds of the native vector env, at the world's speed "
+        "(hyperparams/ppo_native.yml)",
+    )
     t.add_argument("--seed", type=arg_count(99, 0), default=0, help="training seed, 0-99")
-    t.add_argument("--steps", type=arg_count(MAX_STEPS, 0), default=None,
-                   help="env steps (default: the file's; 0 only with --bc or --init)")  # fmt: skip
-    t.add_argument("--n-envs", type=arg_count(NATIVE_MAX_ENVS), default=None,
-                   help="worlds (default: the file's)")  # fmt: skip
+    t.add_argument(
+        "--steps",
+        type=arg_count(MAX_STEPS, 0),
+        default=None,
+        help="env steps (default: the file's; 0 only with --bc or --init)",
+    )
+    t.add_argument(
+        "--n-envs",
+        type=arg_count(NATIVE_MAX_ENVS),
+        default=None,
+        help="worlds (default: the file's)",
+    )
     t.add_argument("--hyperparams", default=None, help="RL Zoo yml (default hyperparams/ALGO.yml)")
     t.add_argument(
         "--env-kwargs",
@@ -421,9 +499,13 @@ def add_parser(sub) -> None:
         help="env keyword arguments, values as YAML (e.g. obs_frame=relative)",
     )
     t.add_argument("--eval-episodes", type=arg_count(MAX_EPISODES), default=16)
-    t.add_argument("--bc", default=None, metavar="EXPERT",
-                   help="clone the actor from this policy first (behaviour cloning with "
-                   "DAgger); --steps 0 keeps the clone")  # fmt: skip
+    t.add_argument(
+        "--bc",
+        default=None,
+        metavar="EXPERT",
+        help="clone the actor from this policy first (behaviour cloning with "
+        "DAgger); --steps 0 keeps the clone",
+    )
     for flag, field_, what, low in (
         ("--bc-steps", "steps", "steps of the expert's flights", 1),
         ("--bc-rounds", "rounds", "DAgger rounds", 0),
@@ -431,17 +513,33 @@ def add_parser(sub) -> None:
         ("--bc-epochs", "epochs", "passes over the data per fit", 1),
     ):
         high = 100 if field_ == "rounds" else 10**7  # ImitationParams' bounds
-        t.add_argument(flag, type=arg_count(high, low), default=None, dest=f"bc_{field_}",
-                       help=f"with --bc: {what} (default: ImitationParams')")  # fmt: skip
-    t.add_argument("--init", default=None, metavar="POLICY",
-                   help="start from this shipped policy's networks (or a model file, with "
-                   "--trust-model) and its observation statistics")  # fmt: skip
-    t.add_argument("--trust-model", action="store_true",
-                   help="with --init FILE: load a model file that is not shipped (it is "
-                   "pickled Python and can run code)")  # fmt: skip
-    t.add_argument("--critic-warmup", type=arg_count(MAX_STEPS, 0), default=0, metavar="STEPS",
-                   help="with --init: train the value network alone this many env steps "
-                   "first")  # fmt: skip
+        t.add_argument(
+            flag,
+            type=arg_count(high, low),
+            default=None,
+            dest=f"bc_{field_}",
+            help=f"with --bc: {what} (default: ImitationParams')",
+        )
+    t.add_argument(
+        "--init",
+        default=None,
+        metavar="POLICY",
+        help="start from this shipped policy's networks (or a model file, with "
+        "--trust-model) and its observation statistics",
+    )
+    t.add_argument(
+        "--trust-model",
+        action="store_true",
+        help="with --init FILE: load a model file that is not shipped (it is "
+        "pickled Python and can run code)",
+    )
+    t.add_argument(
+        "--critic-warmup",
+        type=arg_count(MAX_STEPS, 0),
+        default=0,
+        metavar="STEPS",
+        help="with --init: train the value network alone this many env steps first",
+    )
     t.add_argument("--out", type=arg_out, required=True, help="output folder")
     t.add_argument("--quiet", action="store_true", help="no progress bar")
     t.set_defaults(func=cmd_train)
@@ -463,8 +561,15 @@ def parse_env_kwargs(items: list[str]) -> dict[str, Any]:
     return kw
 
 
-def _dry_run(spec: Hyperparams, algo: str, env_id: str, env_kwargs: dict[str, Any],
-             n_envs: int, init=None, init_name: str = "") -> None:  # fmt: skip
+def _dry_run(
+    spec: Hyperparams,
+    algo: str,
+    env_id: str,
+    env_kwargs: dict[str, Any],
+    n_envs: int,
+    init=None,
+    init_name: str = "",
+) -> None:
     """Build the run's model (its worlds, its policy and algorithm keywords) without
     training, so that a bad env keyword, policy keyword or algorithm keyword, or an
     ``init`` model whose networks do not fit, fails before the run with a ``ValueError``;
@@ -489,13 +594,19 @@ def _dry_run(spec: Hyperparams, algo: str, env_id: str, env_kwargs: dict[str, An
 
                 venv = ResidualVecEnv(venv, **spec.residual)
             try:
-                model = _algo_class(algo)(spec.policy, venv, device="cpu", verbose=0,
-                                          policy_kwargs=spec.policy_kwargs,
-                                          **spec.algo_kwargs)  # fmt: skip
+                model = _algo_class(algo)(
+                    spec.policy,
+                    venv,
+                    device="cpu",
+                    verbose=0,
+                    policy_kwargs=spec.policy_kwargs,
+                    **spec.algo_kwargs,
+                )
             except (TypeError, AssertionError) as e:
                 msg = " ".join(str(e).split()) or type(e).__name__
-                raise ValueError(f"the hyperparameters do not build a {algo} model: {msg}") \
-                    from None  # fmt: skip
+                raise ValueError(
+                    f"the hyperparameters do not build a {algo} model: {msg}"
+                ) from None
             if init is not None:
                 _check_fits(model, init[0], env_id, init_name)
         finally:
@@ -507,17 +618,22 @@ def _check_fits(model, start, env_id: str, name: str) -> None:
     observation and gives the action of ``model``, with the same networks."""
     have, want = start.observation_space.shape, model.observation_space.shape
     if have != want:
-        raise ValueError(f"--init {name} reads observations of shape {have}; {env_id} with "
-                         f"these env keyword arguments gives {want}")  # fmt: skip
+        raise ValueError(
+            f"--init {name} reads observations of shape {have}; {env_id} with "
+            f"these env keyword arguments gives {want}"
+        )
     if start.action_space != model.action_space:
-        raise ValueError(f"--init {name} acts in {start.action_space}; this run's action "
-                         f"space is {model.action_space}")  # fmt: skip
+        raise ValueError(
+            f"--init {name} acts in {start.action_space}; this run's action "
+            f"space is {model.action_space}"
+        )
     try:
         model.policy.load_state_dict(start.policy.state_dict())
     except RuntimeError as e:
         detail = " ".join(str(e).split())[:300]
-        raise ValueError(f"--init {name} has another network than the hyperparameters' "
-                         f"policy_kwargs ({detail})") from None  # fmt: skip
+        raise ValueError(
+            f"--init {name} has another network than the hyperparameters' policy_kwargs ({detail})"
+        ) from None
 
 
 NATIVE_MAX_ENVS = 1 << 16
@@ -540,8 +656,11 @@ def _cmd_native(args) -> int:
     try:
         if args.algo != "ppo":
             raise ValueError(f"--backend native trains ppo, not {args.algo}")
-        for flag, v in (("--bc", args.bc), ("--init", args.init),
-                        ("--critic-warmup", args.critic_warmup or None)):  # fmt: skip
+        for flag, v in (
+            ("--bc", args.bc),
+            ("--init", args.init),
+            ("--critic-warmup", args.critic_warmup or None),
+        ):
             if v is not None:
                 raise ValueError(f"{flag} is for --backend sb3")
         if args.env == SELF_PLAY_ID:
@@ -564,11 +683,20 @@ def _cmd_native(args) -> int:
             env.close()
     except (ValueError, TypeError, gym.error.Error) as e:
         raise UsageError(" ".join(str(e).split())) from None
-    path = train_native(args.env, seed=args.seed, out=args.out, params=params, env_kwargs=kw,
-                        eval_episodes=args.eval_episodes, progress=not args.quiet)  # fmt: skip
+    path = train_native(
+        args.env,
+        seed=args.seed,
+        out=args.out,
+        params=params,
+        env_kwargs=kw,
+        eval_episodes=args.eval_episodes,
+        progress=not args.quiet,
+    )
     card = json.loads((path.parent / "card.json").read_text())
-    print(f"wrote {path} ({card['steps']} steps in {card['wall_time_s']} s, "
-          f"{card['env_steps_per_s']} env-steps/s) and its card")  # fmt: skip
+    print(
+        f"wrote {path} ({card['steps']} steps in {card['wall_time_s']} s, "
+        f"{card['env_steps_per_s']} env-steps/s) and its card"
+    )
     return 0
 
 
@@ -619,8 +747,11 @@ def cmd_train(args) -> int:
                     f"--bc expert {args.bc!r} does not drive {args.env}; experts for it: "
                     f"{', '.join(agents.names(args.env))}"
                 )
-        bc_set = {k: getattr(args, f"bc_{k}") for k in _BC_FIELDS
-                  if getattr(args, f"bc_{k}", None) is not None}  # fmt: skip
+        bc_set = {
+            k: getattr(args, f"bc_{k}")
+            for k in _BC_FIELDS
+            if getattr(args, f"bc_{k}", None) is not None
+        }
         if bc_set and args.bc is None:
             raise ValueError("--bc-steps, --bc-rounds, --bc-round-steps and --bc-epochs need --bc")
         bc_params = None
@@ -635,11 +766,23 @@ def cmd_train(args) -> int:
         _dry_run(spec, args.algo, args.env, env_kwargs, n_envs, init, args.init)
     except (ValueError, TypeError, gym.error.Error) as e:
         raise UsageError(" ".join(str(e).split())) from None
-    path = train(args.env, args.algo, seed=args.seed, out=args.out, steps=args.steps,
-                 n_envs=args.n_envs, env_kwargs=kw, hyperparams=args.hyperparams,
-                 eval_episodes=args.eval_episodes, progress=not args.quiet,
-                 bc=args.bc, bc_params=bc_params, init=args.init, trust=args.trust_model,
-                 critic_warmup=args.critic_warmup)  # fmt: skip
+    path = train(
+        args.env,
+        args.algo,
+        seed=args.seed,
+        out=args.out,
+        steps=args.steps,
+        n_envs=args.n_envs,
+        env_kwargs=kw,
+        hyperparams=args.hyperparams,
+        eval_episodes=args.eval_episodes,
+        progress=not args.quiet,
+        bc=args.bc,
+        bc_params=bc_params,
+        init=args.init,
+        trust=args.trust_model,
+        critic_warmup=args.critic_warmup,
+    )
     card = json.loads((path.parent / "card.json").read_text())
     print(f"wrote {path} ({card['steps']} steps in {card['wall_time_s']} s) and its card")
     return 0

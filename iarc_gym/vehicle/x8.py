@@ -263,14 +263,37 @@ def _advance_one(b, k, pos, vel, ex, cmd, mode, floor, P, n_sub, h, decay):
         # controller (zero-order hold over the substep)
         if mode == _VELOCITY:
             u1, u2, u3, u4 = velocity_controller(
-                vx, vy, vz, phi, theta, psi, p, q, r, psit,
-                cmd[b, k, 0], cmd[b, k, 1], cmd[b, k, 2], r_cmd, P,
-            )  # fmt: skip
+                vx,
+                vy,
+                vz,
+                phi,
+                theta,
+                psi,
+                p,
+                q,
+                r,
+                psit,
+                cmd[b, k, 0],
+                cmd[b, k, 1],
+                cmd[b, k, 2],
+                r_cmd,
+                P,
+            )
         elif mode == _ATTITUDE:
             u1, u2, u3, u4 = attitude_controller(
-                phi, theta, psi, p, q, r, psit,
-                cmd[b, k, 0], cmd[b, k, 1], r_cmd, cmd[b, k, 3], P,
-            )  # fmt: skip
+                phi,
+                theta,
+                psi,
+                p,
+                q,
+                r,
+                psit,
+                cmd[b, k, 0],
+                cmd[b, k, 1],
+                r_cmd,
+                cmd[b, k, 3],
+                P,
+            )
         else:
             u1 = min(max(cmd[b, k, 0], 0.0), P.rotor_speed_max)
             u2 = min(max(cmd[b, k, 1], 0.0), P.rotor_speed_max)

@@ -20,8 +20,15 @@ sb3 = pytest.importorskip("stable_baselines3")
 def _saved(tmp_path, env_id="iarc_gym/Intercept-v0"):
     from iarc_gym.envs.sb3 import make_sb3_vec_env
 
-    model = sb3.PPO("MlpPolicy", make_sb3_vec_env(env_id, num_envs=2, seed=0), n_steps=16,
-                    batch_size=32, n_epochs=1, device="cpu", seed=0)  # fmt: skip
+    model = sb3.PPO(
+        "MlpPolicy",
+        make_sb3_vec_env(env_id, num_envs=2, seed=0),
+        n_steps=16,
+        batch_size=32,
+        n_epochs=1,
+        device="cpu",
+        seed=0,
+    )
     path = tmp_path / "model.zip"
     model.save(path)
     return model, path
@@ -59,8 +66,12 @@ def test_a_shipped_policy_loads_by_name_only_while_its_hash_matches(tmp_path, mo
     folder = tmp_path / "policies" / "ppo_test"
     folder.mkdir(parents=True)
     (folder / "model.zip").write_bytes(path.read_bytes())
-    card = {"algorithm": "ppo", "env_id": "iarc_gym/Intercept-v0", "env_kwargs": {},
-            "sha256": learned.file_sha256(folder / "model.zip")}  # fmt: skip
+    card = {
+        "algorithm": "ppo",
+        "env_id": "iarc_gym/Intercept-v0",
+        "env_kwargs": {},
+        "sha256": learned.file_sha256(folder / "model.zip"),
+    }
     (folder / "card.json").write_text(json.dumps(card))
     learned.update_manifest(tmp_path / "policies", "ppo_test")
     monkeypatch.setattr(learned, "shipped_dir", lambda: tmp_path / "policies")
@@ -119,8 +130,13 @@ def _shipped(tmp_path, monkeypatch, name="ppo_test", **card_fields):
     folder = root / name
     folder.mkdir(parents=True)
     (folder / "model.zip").write_bytes(path.read_bytes())
-    card = {"algorithm": "ppo", "env_id": "iarc_gym/Intercept-v0", "env_kwargs": {},
-            "sha256": learned.file_sha256(folder / "model.zip"), **card_fields}  # fmt: skip
+    card = {
+        "algorithm": "ppo",
+        "env_id": "iarc_gym/Intercept-v0",
+        "env_kwargs": {},
+        "sha256": learned.file_sha256(folder / "model.zip"),
+        **card_fields,
+    }
     (folder / "card.json").write_text(json.dumps(card))
     learned.update_manifest(root, name)
     monkeypatch.setattr(learned, "shipped_dir", lambda: root)
@@ -135,8 +151,9 @@ def test_a_swapped_model_with_a_card_to_match_is_refused_and_never_loads(tmp_pat
     agents.make("ppo_test", env)  # as shipped, it loads
     marker = tmp_path / "ran"
     _evil_zip(folder / "model.zip", marker)
-    (folder / "card.json").write_text(json.dumps(dict(card, sha256=learned.file_sha256(
-        folder / "model.zip"))))  # fmt: skip
+    (folder / "card.json").write_text(
+        json.dumps(dict(card, sha256=learned.file_sha256(folder / "model.zip")))
+    )
     want = f"the card {folder / 'card.json'} does not match its SHA-256 in .*MANIFEST.json"
     with pytest.raises(ValueError, match=want):
         agents.make("ppo_test", env)
@@ -157,7 +174,7 @@ def test_a_swapped_model_with_a_card_to_match_is_refused_and_never_loads(tmp_pat
                 "clip": 10.0,
                 "epsilon": 1e-8,
             }
-        },  # fmt: skip
+        },
         {"algorithm": "sac"},
     ],
     ids=["residual", "shield", "obs_normalization", "algorithm"],

@@ -9,8 +9,12 @@ from iarc_gym import agents
 
 
 def test_random_picks_only_allowed_skills():
-    venv = gym.make_vec("iarc_gym/Mission7aMacro-v0", num_envs=4, n_targets=3,
-                        vectorization_mode="vector_entry_point")  # fmt: skip
+    venv = gym.make_vec(
+        "iarc_gym/Mission7aMacro-v0",
+        num_envs=4,
+        n_targets=3,
+        vectorization_mode="vector_entry_point",
+    )
     venv.reset(seed=0)
     masks = venv.unwrapped.action_masks()
     masks[:, :3] = False  # as if no target were in play: only blocks and the wait

@@ -49,12 +49,15 @@ def test_the_residual_moves_the_command_by_scale_of_the_range():
     np.testing.assert_allclose(sent[0], np.clip(base + [0.3, -0.3, 0, 0], -1, 1), atol=1e-6)
 
 
-@pytest.mark.parametrize("kw, err, msg", [
-    (dict(base="nope"), ValueError, "unknown residual base"),
-    (dict(base=3), TypeError, "policy name"),
-    (dict(scale=0.0), ValueError, "scale"),
-    (dict(scale=float("nan")), ValueError, "scale"),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    "kw, err, msg",
+    [
+        (dict(base="nope"), ValueError, "unknown residual base"),
+        (dict(base=3), TypeError, "policy name"),
+        (dict(scale=0.0), ValueError, "scale"),
+        (dict(scale=float("nan")), ValueError, "scale"),
+    ],
+)
 def test_bad_residual_arguments_are_named(kw, err, msg):
     with pytest.raises(err, match=msg):
         ResidualAction(gym.make("iarc_gym/Intercept-v0"), **kw)
@@ -65,8 +68,9 @@ def test_the_vector_wrapper_matches_the_single_one_world_by_world():
     from iarc_gym.agents.residual import ResidualVecEnv
     from iarc_gym.envs.sb3 import make_sb3_vec_env
 
-    venv = ResidualVecEnv(make_sb3_vec_env("iarc_gym/Intercept-v0", num_envs=3, seed=10),
-                          base="pfpn", scale=0.5)  # fmt: skip
+    venv = ResidualVecEnv(
+        make_sb3_vec_env("iarc_gym/Intercept-v0", num_envs=3, seed=10), base="pfpn", scale=0.5
+    )
     obs = venv.reset()
     rng = np.random.default_rng(0)
     acts = rng.uniform(-1, 1, (20, 3, 3)).astype(np.float32)
@@ -85,12 +89,20 @@ def test_a_learned_policy_with_a_residual_card_adds_its_base(tmp_path):
     from iarc_gym.agents.learned import LearnedPolicy
     from iarc_gym.envs.sb3 import make_sb3_vec_env
 
-    model = sb3.PPO("MlpPolicy", make_sb3_vec_env("iarc_gym/Intercept-v0", num_envs=2, seed=0),
-                    n_steps=16, batch_size=32, n_epochs=1, device="cpu", seed=0)  # fmt: skip
+    model = sb3.PPO(
+        "MlpPolicy",
+        make_sb3_vec_env("iarc_gym/Intercept-v0", num_envs=2, seed=0),
+        n_steps=16,
+        batch_size=32,
+        n_epochs=1,
+        device="cpu",
+        seed=0,
+    )
     path = tmp_path / "model.zip"
     model.save(path)
-    (tmp_path / "card.json").write_text(json.dumps(
-        {"algorithm": "ppo", "residual": {"base": "pfpn", "scale": 0.5}}))  # fmt: skip
+    (tmp_path / "card.json").write_text(
+        json.dumps({"algorithm": "ppo", "residual": {"base": "pfpn", "scale": 0.5}})
+    )
     env = gym.make("iarc_gym/Intercept-v0")
     pol = LearnedPolicy(env, path, trust=True)
     obs, _ = env.reset(seed=4)
@@ -107,18 +119,31 @@ def test_a_residual_chain_that_loops_is_refused_by_name(tmp_path, monkeypatch, c
     from iarc_gym.agents import learned
     from iarc_gym.envs.sb3 import make_sb3_vec_env
 
-    model = sb3.PPO("MlpPolicy", make_sb3_vec_env("iarc_gym/Intercept-v0", num_envs=2, seed=0),
-                    n_steps=16, batch_size=32, n_epochs=1, device="cpu", seed=0)  # fmt: skip
+    model = sb3.PPO(
+        "MlpPolicy",
+        make_sb3_vec_env("iarc_gym/Intercept-v0", num_envs=2, seed=0),
+        n_steps=16,
+        batch_size=32,
+        n_epochs=1,
+        device="cpu",
+        seed=0,
+    )
     root = tmp_path / "policies"
     for i, name in enumerate(chain):
         folder = root / name
         folder.mkdir(parents=True)
         model.save(folder / "model.zip")
         base = chain[(i + 1) % len(chain)]
-        (folder / "card.json").write_text(json.dumps({
-            "algorithm": "ppo", "env_id": "iarc_gym/Intercept-v0",
-            "residual": {"base": base, "scale": 0.5},
-            "sha256": learned.file_sha256(folder / "model.zip")}))  # fmt: skip
+        (folder / "card.json").write_text(
+            json.dumps(
+                {
+                    "algorithm": "ppo",
+                    "env_id": "iarc_gym/Intercept-v0",
+                    "residual": {"base": base, "scale": 0.5},
+                    "sha256": learned.file_sha256(folder / "model.zip"),
+                }
+            )
+        )
         learned.update_manifest(root, name)
     monkeypatch.setattr(learned, "shipped_dir", lambda: root)
     env = gym.make("iarc_gym/Intercept-v0")
@@ -127,7 +152,8 @@ def test_a_residual_chain_that_loops_is_refused_by_name(tmp_path, monkeypatch, c
         agents.make("loop_a", env)
     path = tmp_path / "model.zip"  # a file standing on the loop is refused as well
     model.save(path)
-    (tmp_path / "card.json").write_text(json.dumps(
-        {"algorithm": "ppo", "residual": {"base": "loop_a", "scale": 0.5}}))  # fmt: skip
+    (tmp_path / "card.json").write_text(
+        json.dumps({"algorithm": "ppo", "residual": {"base": "loop_a", "scale": 0.5}})
+    )
     with pytest.raises(ValueError, match=f"loops: {path} -> {loop}$"):
         learned.LearnedPolicy(env, path, trust=True)

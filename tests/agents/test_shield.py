@@ -35,9 +35,17 @@ def test_pfpn_safe_is_the_shield_on_pfpn_s_attraction():
     for _ in range(300):
         o = obs[None].astype(np.float64)
         v = view.value
-        att = reference_velocity("pfpn_safe", v(o, "uav_pos"), v(o, "uav_vel"),
-                                 v(o, "target_pos"), v(o, "target_vel"), None, None, None,
-                                 safe.gp)  # fmt: skip
+        att = reference_velocity(
+            "pfpn_safe",
+            v(o, "uav_pos"),
+            v(o, "uav_vel"),
+            v(o, "target_pos"),
+            v(o, "target_vel"),
+            None,
+            None,
+            None,
+            safe.gp,
+        )
         a_att = view.to_action(att)[0]
         want = safe(obs)
         np.testing.assert_allclose(shield(obs, a_att), want, atol=1e-6)
@@ -121,9 +129,13 @@ def test_the_shield_saves_the_runs_its_network_loses_on_an_obstacle():
     """Development seeds on which the shipped network alone touches an obstacle (a few cm
     of penetration): behind the shield it reaches the target with clearance left."""
     seeds = [4, 12]
-    venv = gym.make_vec("iarc_gym/Intercept-v0", num_envs=len(seeds),
-                        vectorization_mode="vector_entry_point", layout="random",
-                        target_motion="random")  # fmt: skip
+    venv = gym.make_vec(
+        "iarc_gym/Intercept-v0",
+        num_envs=len(seeds),
+        vectorization_mode="vector_entry_point",
+        layout="random",
+        target_motion="random",
+    )
     shielded = agents.make("ppo_intercept_shielded", venv)
     bare = agents.make("ppo_intercept_shielded", venv)
     bare.shield = None

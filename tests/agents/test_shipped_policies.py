@@ -53,8 +53,14 @@ def test_the_manifest_holds_every_shipped_card_and_nothing_else():
 
 
 def test_the_issue_s_policies_are_shipped():
-    assert {"ppo_intercept", "bc_x8velocity", "ppo_selfplay_7b", "maskable_ppo_macro",
-            "maskable_ppo_macro_rl", "rllib_selfplay_7b"} <= set(NAMES)  # fmt: skip
+    assert {
+        "ppo_intercept",
+        "bc_x8velocity",
+        "ppo_selfplay_7b",
+        "maskable_ppo_macro",
+        "maskable_ppo_macro_rl",
+        "rllib_selfplay_7b",
+    } <= set(NAMES)
 
 
 def _ship_policy():
@@ -85,8 +91,16 @@ def test_a_card_readme_says_what_a_retrain_reproduces(name):
 
 
 def test_the_reproducing_section_names_the_card_s_machine_and_wall_time():
-    card = {"cpu": "Some CPU", "cpu_count": 8, "torch_threads": 2, "python": "3.11.7",
-            "torch": "2.13.0+cpu", "numba": "0.68.1", "wall_time_s": 1234.5, "seed": 1}  # fmt: skip
+    card = {
+        "cpu": "Some CPU",
+        "cpu_count": 8,
+        "torch_threads": 2,
+        "python": "3.11.7",
+        "torch": "2.13.0+cpu",
+        "numba": "0.68.1",
+        "wall_time_s": 1234.5,
+        "seed": 1,
+    }
     ship = _ship_policy()
     text = ship.reproducing(card, "```bash\ncmd\n```")
     assert text.startswith("## Reproducing\n\n```bash\ncmd\n```")
@@ -190,8 +204,12 @@ def _herded_on_dev_arenas(names) -> dict[str, float]:
     (seeds 0 to 5), 180 s runs of Mission7aMacro-v0."""
     herded = {}
     for name in names:
-        venv = gym.make_vec("iarc_gym/Mission7aMacro-v0", num_envs=6, time_limit=180.0,
-                            vectorization_mode="vector_entry_point")  # fmt: skip
+        venv = gym.make_vec(
+            "iarc_gym/Mission7aMacro-v0",
+            num_envs=6,
+            time_limit=180.0,
+            vectorization_mode="vector_entry_point",
+        )
         obs, _ = venv.reset(seed=list(range(6)))
         herded[name] = mean_herded(name, venv, obs)
     return herded

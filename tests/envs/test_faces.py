@@ -34,8 +34,9 @@ def same_states(a, b) -> bool:
     )
 
 
-@pytest.mark.parametrize("task", [Mission7Batch(2), InterceptBatch(2), X8VelocityBatch(2),
-                                  Mission7bMatches(2)])  # fmt: skip
+@pytest.mark.parametrize(
+    "task", [Mission7Batch(2), InterceptBatch(2), X8VelocityBatch(2), Mission7bMatches(2)]
+)
 def test_every_task_implements_the_protocol(task):
     assert isinstance(task, Task)
     assert task.n_worlds == 2 and task.n_agents in (1, 2)
@@ -55,8 +56,9 @@ def test_vector_actions_of_another_shape_raise_and_change_nothing(env_id, bad):
     venv = vec(env_id)
     venv.reset(seed=0)
     a = venv.action_space.sample()  # (N, d)
-    wrong = {"transposed": a.T, "flat": a.reshape(-1), "padded": a[:, None, :],
-             "short": a[:-1]}[bad]  # fmt: skip
+    wrong = {"transposed": a.T, "flat": a.reshape(-1), "padded": a[:, None, :], "short": a[:-1]}[
+        bad
+    ]
     before = snapshot(venv)
     with pytest.raises(ValueError, match="shape"):
         venv.step(wrong)
@@ -107,9 +109,18 @@ def test_x8velocity_refuses_to_step_after_its_episode_ended():
 
 
 @pytest.mark.parametrize("env_id", IDS)
-@pytest.mark.parametrize("dt, err", [(1e6, ValueError), (0.0, ValueError), (-0.1, ValueError),
-                                     (float("nan"), ValueError), ("0.1", TypeError),
-                                     (True, TypeError), (None, TypeError)])  # fmt: skip
+@pytest.mark.parametrize(
+    "dt, err",
+    [
+        (1e6, ValueError),
+        (0.0, ValueError),
+        (-0.1, ValueError),
+        (float("nan"), ValueError),
+        ("0.1", TypeError),
+        (True, TypeError),
+        (None, TypeError),
+    ],
+)
 def test_dt_is_a_bounded_number(env_id, dt, err):
     with pytest.raises(err, match="dt"):
         gym.make(env_id, dt=dt)
@@ -117,10 +128,15 @@ def test_dt_is_a_bounded_number(env_id, dt, err):
         vec(env_id, dt=dt)
 
 
-@pytest.mark.parametrize("kw, err", [(dict(episode_seconds="20"), TypeError),
-                                     (dict(tilt_limit=True), TypeError),
-                                     (dict(max_setpoint_xy=1e9), ValueError),
-                                     (dict(crash_penalty=float("inf")), ValueError)])  # fmt: skip
+@pytest.mark.parametrize(
+    "kw, err",
+    [
+        (dict(episode_seconds="20"), TypeError),
+        (dict(tilt_limit=True), TypeError),
+        (dict(max_setpoint_xy=1e9), ValueError),
+        (dict(crash_penalty=float("inf")), ValueError),
+    ],
+)
 def test_x8velocity_options_are_named_bounded_numbers(kw, err):
     with pytest.raises(err, match=next(iter(kw))):
         gym.make("iarc_gym/X8Velocity-v0", **kw)
@@ -293,8 +309,12 @@ CASES = [(i, f) for i in REGISTERED for f in GYM_FACES] + [
 def test_every_registered_env_is_covered():
     from iarc_gym.envs.ladder import RUNGS
 
-    base = {"iarc_gym/Mission7a-v0", "iarc_gym/Mission7aMacro-v0", "iarc_gym/Intercept-v0",
-            "iarc_gym/X8Velocity-v0"}  # fmt: skip
+    base = {
+        "iarc_gym/Mission7a-v0",
+        "iarc_gym/Mission7aMacro-v0",
+        "iarc_gym/Intercept-v0",
+        "iarc_gym/X8Velocity-v0",
+    }
     assert set(REGISTERED) == base | {r.id for r in RUNGS}
 
 
@@ -317,9 +337,14 @@ def test_discrete_actions_are_integers_and_shown_as_given(face):
     step, good, states = _face("iarc_gym/Mission7aMacro-v0", face)
     shape = np.shape(good)
     before = states()
-    for value, msg in [(1e30, r"got 1e\+30"), (2.5, r"integers in \[0, 20\], got 2\.5"),
-                       (-1, r"in \[0, 20\], got -1"), (21, "got 21"),
-                       (float("nan"), "got nan"), (2**63 + 5, str(2**63 + 5))]:  # fmt: skip
+    for value, msg in [
+        (1e30, r"got 1e\+30"),
+        (2.5, r"integers in \[0, 20\], got 2\.5"),
+        (-1, r"in \[0, 20\], got -1"),
+        (21, "got 21"),
+        (float("nan"), "got nan"),
+        (2**63 + 5, str(2**63 + 5)),
+    ]:
         dtype = np.uint64 if value == 2**63 + 5 else None
         with pytest.raises(ValueError, match=msg) as err:
             step(np.full(shape, value, dtype))

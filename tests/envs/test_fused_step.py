@@ -62,8 +62,10 @@ class ReferenceBatch(Mission7Batch):
         for side in range(phi.shape[1]):
             phi[:, side] = w * (y if side == 0 else -y)
             if wp and side < self._k:
-                d = np.hypot(s.target_pos[:, :, 0] - s.uav_pos[:, side, None, 0],
-                             s.target_pos[:, :, 1] - s.uav_pos[:, side, None, 1])  # fmt: skip
+                d = np.hypot(
+                    s.target_pos[:, :, 0] - s.uav_pos[:, side, None, 0],
+                    s.target_pos[:, :, 1] - s.uav_pos[:, side, None, 1],
+                )
                 d = np.where(s.target_in_play, d, np.inf).min(axis=1)
                 phi[:, side] -= wp * np.where(np.isfinite(d), d, 0.0) / self.rules.arena_size
         phi[s.terminated] = 0.0
@@ -213,8 +215,10 @@ def test_single_env_equals_the_reference(kwargs):
 
 
 def test_single_env_with_perception_and_camera_equals_the_reference():
-    for kwargs, steps in ((dict(obs_mode="perception", shaping=ALL_TERMS), 60),
-                          (dict(obs_mode="camera", camera_size=(64, 48)), 20)):  # fmt: skip
+    for kwargs, steps in (
+        (dict(obs_mode="perception", shaping=ALL_TERMS), 60),
+        (dict(obs_mode="camera", camera_size=(64, 48)), 20),
+    ):
         env, ref = Mission7aEnv(**kwargs), ReferenceEnv(**kwargs)
         same(env.reset(seed=1), ref.reset(seed=1), "reset")
         rng = np.random.default_rng(1)
@@ -245,15 +249,24 @@ def test_vector_env_equals_the_reference(n, kwargs, steps):
         a = actions(rng, (n, 3))
         same(env.step(a), ref.step(a), f"step {t}")
     mask = np.arange(n) % 2 == 0
-    same(env.reset(options={"reset_mask": mask}), ref.reset(options={"reset_mask": mask}),
-         "masked reset")  # fmt: skip
+    same(
+        env.reset(options={"reset_mask": mask}),
+        ref.reset(options={"reset_mask": mask}),
+        "masked reset",
+    )
 
 
-@pytest.mark.parametrize("kwargs", [dict(shaping=ALL_TERMS), dict(), dict(uav_model="x8"),
-                                    dict(shaping=True, zero_sum=True,
-                                         uav_collision="penalty"),
-                                    dict(shaping=ALL_TERMS, on_fault="end"),
-                                    dict(uav_model="x8", on_fault="end")])  # fmt: skip
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        dict(shaping=ALL_TERMS),
+        dict(),
+        dict(uav_model="x8"),
+        dict(shaping=True, zero_sum=True, uav_collision="penalty"),
+        dict(shaping=ALL_TERMS, on_fault="end"),
+        dict(uav_model="x8", on_fault="end"),
+    ],
+)
 def test_mission7b_matches_equal_the_reference(kwargs, monkeypatch):
     def run():
         m = m7b.Mission7bMatches(4, **kwargs)
@@ -265,8 +278,16 @@ def test_mission7b_matches_equal_the_reference(kwargs, monkeypatch):
         for _ in range(200):
             m.set_actions(actions(rng, (4, 2, 3)))
             m.step()
-            rows.append((m.observe().copy(), m.rewards().copy(), m.terminated(),
-                         m.truncated(), m.info_arrays(0), m.info_arrays(1)))  # fmt: skip
+            rows.append(
+                (
+                    m.observe().copy(),
+                    m.rewards().copy(),
+                    m.terminated(),
+                    m.truncated(),
+                    m.info_arrays(0),
+                    m.info_arrays(1),
+                )
+            )
             done = m.terminated() | m.truncated()
             if done.any():
                 m.reset(done)

@@ -17,8 +17,9 @@ ENV_ID = "iarc_gym/Intercept-v0"
 
 def test_gymnasium_check_env():
     check_env(gym.make(ENV_ID).unwrapped, skip_render_check=True)
-    check_env(gym.make(ENV_ID, layout="random", target_motion="random").unwrapped,
-              skip_render_check=True)  # fmt: skip
+    check_env(
+        gym.make(ENV_ID, layout="random", target_motion="random").unwrapped, skip_render_check=True
+    )
 
 
 def test_sb3_check_env():

@@ -86,11 +86,10 @@ def test_a_rung_is_pinned_to_its_definition_and_a_change_needs_a_new_version(r):
         f"the definition of {r.id} changed (now {json.dumps(now, sort_keys=True)}): a changed "
         f"rung is a new task, so bump its version in iarc_gym/envs/ladder.py "
         f"(-v{r.version} -> -v{r.version + 1}) and pin the new id in tests/envs/test_ladder.py"
-    )  # fmt: skip
+    )
 
 
-@pytest.mark.parametrize("field,value", [("time_limit", 90.0), ("n_targets", 2),
-                                         ("max_faults", 2)])  # fmt: skip
+@pytest.mark.parametrize("field,value", [("time_limit", 90.0), ("n_targets", 2), ("max_faults", 2)])
 def test_any_change_of_a_definition_changes_its_fingerprint(field, value):
     r = RUNGS[0]
     changes = tuple((k, v) for k, v in r.changes if k != field) + ((field, value),)
@@ -231,9 +230,14 @@ def test_rules_is_the_base_the_changes_apply_to():
         gym.make("iarc_gym/Mission7a-Herd3-v0", rules="nope")
 
 
-@pytest.mark.parametrize("env_id,n", [("iarc_gym/Mission7a-Herd1-v0", 1),
-                                      ("iarc_gym/Mission7a-Herd3-v0", 3),
-                                      ("iarc_gym/Mission7a-Herd10-v0", 9)])  # fmt: skip
+@pytest.mark.parametrize(
+    "env_id,n",
+    [
+        ("iarc_gym/Mission7a-Herd1-v0", 1),
+        ("iarc_gym/Mission7a-Herd3-v0", 3),
+        ("iarc_gym/Mission7a-Herd10-v0", 9),
+    ],
+)
 def test_an_episode_is_a_success_at_90_percent_of_its_targets_herded(env_id, n):
     env = gym.make(env_id)
     env.reset(seed=0)
@@ -284,11 +288,14 @@ def test_the_scripted_policies_of_a_family_drive_its_rungs():
     assert "planner" not in agents.names("iarc_gym/Mission7aMacro-Herd1-v0")
 
 
-@pytest.mark.parametrize("env_id,policy,herded", [
-    ("iarc_gym/Mission7a-Herd1-v0", "planner", 4),
-    ("iarc_gym/Mission7a-Herd3-v0", "planner", 11),
-    ("iarc_gym/Mission7aMacro-Herd1-v0", "planner_macro", 4),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    "env_id,policy,herded",
+    [
+        ("iarc_gym/Mission7a-Herd1-v0", "planner", 4),
+        ("iarc_gym/Mission7a-Herd3-v0", "planner", 11),
+        ("iarc_gym/Mission7aMacro-Herd1-v0", "planner_macro", 4),
+    ],
+)
 def test_the_planner_herds_on_the_small_rungs(env_id, policy, herded):
     """The scripted expert on four development seeds, a target of 1 or 3 and no obstacles:
     at least ``herded`` targets in all (of 4 or 12), no faults."""

@@ -185,8 +185,15 @@ def test_nan_or_inf_action_raises_and_leaves_the_world_unchanged(bad):
         np.testing.assert_array_equal(np.asarray(after[k]), np.asarray(v), err_msg=k)
 
 
-@pytest.mark.parametrize("bad, err", [(np.zeros(2), ValueError), (np.zeros((2, 3)), ValueError),
-                                      ("abc", TypeError), ([[1, 2], [3]], ValueError)])  # fmt: skip
+@pytest.mark.parametrize(
+    "bad, err",
+    [
+        (np.zeros(2), ValueError),
+        (np.zeros((2, 3)), ValueError),
+        ("abc", TypeError),
+        ([[1, 2], [3]], ValueError),
+    ],
+)
 def test_unreadable_action_shape_raises(bad, err):
     env = gym.make(ENV_ID)
     env.reset(seed=0)

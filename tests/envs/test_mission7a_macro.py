@@ -84,8 +84,15 @@ def test_a_wait_lasts_its_time_and_masks_name_the_targets_in_play():
 
 
 def test_curriculum_options():
-    env = gym.make(ENV_ID, n_targets=3, n_obstacles=0, airborne=True, time_limit=30.0,
-                   max_faults=3, macro=MacroParams(replan=None))  # fmt: skip
+    env = gym.make(
+        ENV_ID,
+        n_targets=3,
+        n_obstacles=0,
+        airborne=True,
+        time_limit=30.0,
+        max_faults=3,
+        macro=MacroParams(replan=None),
+    )
     obs, _ = env.reset(seed=0)
     t = env.unwrapped.task
     assert env.action_space == gym.spaces.Discrete(7)
@@ -155,7 +162,8 @@ def test_maskable_ppo_trains_on_the_sb3_adapter():
     venv = make_sb3_vec_env(ENV_ID, num_envs=4, seed=0, time_limit=60.0)
     masks = get_action_masks(venv)
     assert masks.shape == (4, 21)
-    model = sb3_contrib.MaskablePPO("MlpPolicy", venv, n_steps=16, batch_size=32, n_epochs=1,
-                                    seed=0, device="cpu")  # fmt: skip
+    model = sb3_contrib.MaskablePPO(
+        "MlpPolicy", venv, n_steps=16, batch_size=32, n_epochs=1, seed=0, device="cpu"
+    )
     model.learn(64)
     assert model.num_timesteps >= 64

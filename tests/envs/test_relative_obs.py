@@ -50,8 +50,9 @@ def test_targets_are_relative_to_the_uav_nearest_first_with_what_the_goal_frame_
     mode = ws["target_mode"][order]
     moving = (mode == TargetMode.FORWARD) | (mode == TargetMode.NOISE)
     vel = lay.value(obs, "target_vel")
-    np.testing.assert_allclose(vel[moving], ru.target_speed * ws["target_dir"][order][moving],
-                               atol=1e-6)  # fmt: skip
+    np.testing.assert_allclose(
+        vel[moving], ru.target_speed * ws["target_dir"][order][moving], atol=1e-6
+    )
     assert (vel[~moving] == 0).all()
     np.testing.assert_allclose(lay.value(obs, "pole_height"), ws["pole_height"], atol=1e-6)
     np.testing.assert_allclose(
@@ -63,8 +64,9 @@ def test_targets_are_relative_to_the_uav_nearest_first_with_what_the_goal_frame_
         lay.value(obs, "target_to_green"), ru.half_size - ws["target_pos"][order, 1], atol=1e-5
     )
     turning = lay.value(obs, "target_turn_left")
-    np.testing.assert_allclose(turning[~moving], ws["target_maneuver_left"][order][~moving],
-                               atol=1e-5)  # fmt: skip
+    np.testing.assert_allclose(
+        turning[~moving], ws["target_maneuver_left"][order][~moving], atol=1e-5
+    )
 
 
 def test_targets_out_of_play_are_padding_at_the_end():
@@ -88,8 +90,9 @@ def test_the_second_side_sees_its_own_goal_frame():
     lay = b.layout
     np.testing.assert_allclose(lay.slice(o0, "uav_pos"), lay.slice(o1, "uav_pos"), atol=1e-6)
     # the targets start point-symmetric about the centre: each side sees the same field
-    np.testing.assert_allclose(np.sort(lay.slice(o0, "target_dist")),
-                               np.sort(lay.slice(o1, "target_dist")), atol=1e-5)  # fmt: skip
+    np.testing.assert_allclose(
+        np.sort(lay.slice(o0, "target_dist")), np.sort(lay.slice(o1, "target_dist")), atol=1e-5
+    )
 
 
 def test_bad_frames_are_named():
@@ -122,11 +125,20 @@ def reference_relative_obs(layout, state, k, side, rules, uav_model):
     mode = np.zeros(play.shape + (4,))
     np.put_along_axis(mode, s.target_mode.astype(np.int64)[..., None], 1.0, axis=-1)
     fields = {
-        "uav_pos": np.clip(np.concatenate([sg * upos[:, :2] / h, upos[:, 2:] / rules.ceiling],
-                                          axis=1), -b, b),
-        "uav_vel": np.clip(np.concatenate([sg * s.uav_vel[:, k, :2] / uav_model.max_speed_xy,
-                                           s.uav_vel[:, k, 2:] / uav_model.max_speed_z], axis=1),
-                           -b, b),
+        "uav_pos": np.clip(
+            np.concatenate([sg * upos[:, :2] / h, upos[:, 2:] / rules.ceiling], axis=1), -b, b
+        ),
+        "uav_vel": np.clip(
+            np.concatenate(
+                [
+                    sg * s.uav_vel[:, k, :2] / uav_model.max_speed_xy,
+                    s.uav_vel[:, k, 2:] / uav_model.max_speed_z,
+                ],
+                axis=1,
+            ),
+            -b,
+            b,
+        ),
         "time_left": np.clip(1.0 - s.time[:, None] / rules.time_limit, 0.0, 1.0),
         "target_valid": np.take_along_axis(play, order, axis=1).astype(np.float64),
         "target_rel": np.clip(tk(rel / h), -b, b),
@@ -134,18 +146,24 @@ def reference_relative_obs(layout, state, k, side, rules, uav_model):
         "target_vel": tk(tvel),
         "target_heading": tk(sg * s.target_dir),
         "target_mode": tk(mode),
-        "target_reverse_in": tk(np.clip(1.0 - s.target_reverse_elapsed / rules.reverse_period,
-                                        0.0, 1.0)),
-        "target_noise_in": tk(np.clip(1.0 - s.target_noise_elapsed / rules.noise_period,
-                                      0.0, 1.0)),
-        "target_turn_left": tk(np.where(moving, 0.0, np.clip(s.target_maneuver_left
-                                        / rules.reverse_duration, 0.0, 1.0))),
+        "target_reverse_in": tk(
+            np.clip(1.0 - s.target_reverse_elapsed / rules.reverse_period, 0.0, 1.0)
+        ),
+        "target_noise_in": tk(np.clip(1.0 - s.target_noise_elapsed / rules.noise_period, 0.0, 1.0)),
+        "target_turn_left": tk(
+            np.where(
+                moving, 0.0, np.clip(s.target_maneuver_left / rules.reverse_duration, 0.0, 1.0)
+            )
+        ),
         "target_to_green": tk(np.clip((h - sg * s.target_pos[..., 1]) / a, 0.0, b)),
         "obstacle_rel": np.clip(sg * (s.obstacle_pos - upos[:, None, :2]) / h, -b, b),
-        "obstacle_vel": np.where(s.obstacle_stopped[..., None], 0.0, sg * np.stack(
-            [np.cos(s.obstacle_heading), np.sin(s.obstacle_heading)], axis=-1)),
+        "obstacle_vel": np.where(
+            s.obstacle_stopped[..., None],
+            0.0,
+            sg * np.stack([np.cos(s.obstacle_heading), np.sin(s.obstacle_heading)], axis=-1),
+        ),
         "pole_height": np.clip(s.pole_height / rules.ceiling, 0.0, 1.0),
-    }  # fmt: skip
+    }
     assert set(fields) == set(layout.names)
     for name, v in fields.items():
         o = layout.offset(name)

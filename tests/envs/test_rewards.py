@@ -57,16 +57,20 @@ def test_a_fault_that_ends_the_run_costs_the_fault_and_every_target_in_play():
     assert info["score"] == 0.0  # the referee's score is unchanged
     assert sum(x[0] for x in rows) == pytest.approx(-11.0)
     # shaping=False: the score alone
-    rows, *_ = _run(gym.make("iarc_gym/Mission7a-v0", shaping=False),
-                    lambda o: np.array([0, 0, 1], np.float32))  # fmt: skip
+    rows, *_ = _run(
+        gym.make("iarc_gym/Mission7a-v0", shaping=False), lambda o: np.array([0, 0, 1], np.float32)
+    )
     assert sum(x[0] for x in rows) == 0.0
 
 
 def test_potential_terms_telescope_over_a_run():
     """With gamma 1 the progress and proximity terms sum to phi(end) - phi(start); phi is
     0 once the run has terminated, and a truncated run keeps its last phi."""
-    env = gym.make("iarc_gym/Mission7a-v0", shaping={"progress": 1.0, "proximity": 2.0,
-                   "fault": 0.0, "forfeit": 0.0}, max_episode_steps=300)  # fmt: skip
+    env = gym.make(
+        "iarc_gym/Mission7a-v0",
+        shaping={"progress": 1.0, "proximity": 2.0, "fault": 0.0, "forfeit": 0.0},
+        max_episode_steps=300,
+    )
     from iarc_gym import agents
 
     pol = agents.make("planner", env)
@@ -110,9 +114,13 @@ def test_intercept_approach_term_sums_to_its_weight_over_every_run():
     from iarc_gym.envs.intercept import InterceptTaskParams
 
     for w in (1.0, 2.5):
-        env = gym.make("iarc_gym/Intercept-v0", task_params=InterceptTaskParams(approach_weight=w,
-                       time_penalty=0.0, success_reward=0.0, failure_reward=0.0),
-                       max_episode_steps=200)  # fmt: skip
+        env = gym.make(
+            "iarc_gym/Intercept-v0",
+            task_params=InterceptTaskParams(
+                approach_weight=w, time_penalty=0.0, success_reward=0.0, failure_reward=0.0
+            ),
+            max_episode_steps=200,
+        )
         rows, te, tr = _run(env, lambda o: np.array([0.3, 1.0, 0.0], np.float32), seed=3)
         total = sum(x[0] for x in rows)
         if te:  # the run ended: phi = 0 at the end

@@ -23,10 +23,16 @@ def test_sb3_check_env(mode):
     sb3_checker.check_env(X8VelocityEnv(action_mode=mode), warn=True)
 
 
-@pytest.mark.parametrize("bad, err", [([np.nan, 0, 0, 0], ValueError),
-                                      ([0, np.inf, 0, 0], ValueError), ([0, 0, 0], ValueError),
-                                      ([[0, 0], [0, 0, 0]], ValueError),
-                                      ("abc", TypeError)])  # fmt: skip
+@pytest.mark.parametrize(
+    "bad, err",
+    [
+        ([np.nan, 0, 0, 0], ValueError),
+        ([0, np.inf, 0, 0], ValueError),
+        ([0, 0, 0], ValueError),
+        ([[0, 0], [0, 0, 0]], ValueError),
+        ("abc", TypeError),
+    ],
+)
 def test_bad_actions_raise(bad, err):
     env = X8VelocityEnv()
     env.reset(seed=0)
@@ -111,8 +117,9 @@ def test_vector_env_equals_single_envs_and_autoresets():
     import iarc_gym  # noqa: F401
 
     n, steps = 3, 120
-    venv = gym.make_vec("iarc_gym/X8Velocity-v0", num_envs=n,
-                        vectorization_mode="vector_entry_point")  # fmt: skip
+    venv = gym.make_vec(
+        "iarc_gym/X8Velocity-v0", num_envs=n, vectorization_mode="vector_entry_point"
+    )
     assert venv.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
     rng = np.random.default_rng(0)
     acts = rng.uniform(-1, 1, (steps, n, 4)).astype(np.float32)

@@ -56,15 +56,23 @@ def test_plan_cuts_each_policy_on_a_fixed_grid_of_episode_indices():
     seeds = list(range(100, 110))
     chunks = plan_chunks(["a", "b"], seeds, 4)
     assert [(c.policy, c.first_index, c.seeds) for c in chunks] == [
-        ("a", 0, (100, 101, 102, 103)), ("a", 4, (104, 105, 106, 107)), ("a", 8, (108, 109)),
-        ("b", 0, (100, 101, 102, 103)), ("b", 4, (104, 105, 106, 107)), ("b", 8, (108, 109)),
-    ]  # fmt: skip
+        ("a", 0, (100, 101, 102, 103)),
+        ("a", 4, (104, 105, 106, 107)),
+        ("a", 8, (108, 109)),
+        ("b", 0, (100, 101, 102, 103)),
+        ("b", 4, (104, 105, 106, 107)),
+        ("b", 8, (108, 109)),
+    ]
     done = {("a", 101), ("a", 104), ("a", 105), ("a", 106), ("a", 107), ("b", 109)}
     left = plan_chunks(["a", "b"], seeds, 4, done)
     assert [(c.policy, c.first_index, c.seeds) for c in left] == [
-        ("a", 0, (100,)), ("a", 2, (102, 103)), ("a", 8, (108, 109)),
-        ("b", 0, (100, 101, 102, 103)), ("b", 4, (104, 105, 106, 107)), ("b", 8, (108,)),
-    ]  # fmt: skip
+        ("a", 0, (100,)),
+        ("a", 2, (102, 103)),
+        ("a", 8, (108, 109)),
+        ("b", 0, (100, 101, 102, 103)),
+        ("b", 4, (104, 105, 106, 107)),
+        ("b", 8, (108,)),
+    ]
     assert chunks[0].name == "000000-000003.csv"
     for bad in (0, -1, 2.0, True):
         with pytest.raises(ValueError, match="chunk size"):
@@ -79,17 +87,23 @@ TYPES = {"policy": str, "seed": int, "x": float}
 def test_chunk_files_are_whole_checked_and_read_back(tmp_path):
     store = ChunkStore(tmp_path / "chunks", ["policy", "seed", "x"], types=TYPES, base=10)
     c = Chunk("../odd/model.zip", 2, (12, 13))
-    rows = [{"policy": c.policy, "seed": 12, "x": 0.1},
-            {"policy": c.policy, "seed": 13, "x": 1e-300}]  # fmt: skip
+    rows = [
+        {"policy": c.policy, "seed": 12, "x": 0.1},
+        {"policy": c.policy, "seed": 13, "x": 1e-300},
+    ]
     path = store.write(c, rows)
     assert path.parent.parent == tmp_path / "chunks" and ".." not in path.parent.name
     assert sorted(p.name for p in path.parent.iterdir()) == [
         "000002-000003.csv",
         "000002-000003.json",
     ]  # no temp
-    assert store.load([c.policy]) == ([{"policy": c.policy, "seed": "12", "x": "0.1"},
-                                       {"policy": c.policy, "seed": "13", "x": "1e-300"}],
-                                      [])  # fmt: skip
+    assert store.load([c.policy]) == (
+        [
+            {"policy": c.policy, "seed": "12", "x": "0.1"},
+            {"policy": c.policy, "seed": "13", "x": "1e-300"},
+        ],
+        [],
+    )
     with pytest.raises(ValueError, match="not its seeds"):
         store.write(Chunk("p", 0, (1, 2)), rows)
     with pytest.raises(ValueError, match="x 'fast' is not a float"):
@@ -103,14 +117,23 @@ def test_chunk_files_are_whole_checked_and_read_back(tmp_path):
     assert got == [] and len(rejected) == 1 and "other columns" in rejected[0][1]
     moved = ChunkStore(tmp_path / "chunks", ["policy", "seed", "x"], types=TYPES, base=11)
     assert "other seeds" in moved.load([c.policy])[1][0][1]
-    other = ChunkStore(tmp_path / "chunks", ["policy", "seed", "x"], types=TYPES, base=10,
-                       settings={"env": "Intercept-v0"})  # fmt: skip
+    other = ChunkStore(
+        tmp_path / "chunks",
+        ["policy", "seed", "x"],
+        types=TYPES,
+        base=10,
+        settings={"env": "Intercept-v0"},
+    )
     assert "other settings" in other.load([c.policy])[1][0][1]
 
 
 def _store(tmp_path):
-    store = ChunkStore(tmp_path / "chunks", ["policy", "seed", "x"], types=TYPES,
-                       settings={"env": "Mission7a-v0", "seed_set": "dev"})  # fmt: skip
+    store = ChunkStore(
+        tmp_path / "chunks",
+        ["policy", "seed", "x"],
+        types=TYPES,
+        settings={"env": "Mission7a-v0", "seed_set": "dev"},
+    )
     chunks = [Chunk("p", 0, (0, 1)), Chunk("p", 2, (2, 3))]
     for c in chunks:
         store.write(c, [{"policy": "p", "seed": s, "x": s / 10} for s in c.seeds])
@@ -138,8 +161,10 @@ def test_a_chunk_that_does_not_match_its_hash_is_rejected_and_named(tmp_path):
     assert "unreadable hash file" in store.load(["p"])[1][0][1]
     store.discard("p/000000-000001.csv")
     assert not a.exists() and not store.hash_path(a).exists()
-    assert store.load(["p"]) == ([{"policy": "p", "seed": s, "x": x}
-                                  for s, x in (("2", "0.2"), ("3", "0.3"))], [])  # fmt: skip
+    assert store.load(["p"]) == (
+        [{"policy": "p", "seed": s, "x": x} for s, x in (("2", "0.2"), ("3", "0.3"))],
+        [],
+    )
 
 
 def test_a_chunk_with_a_forged_hash_is_still_read_back_value_by_value(tmp_path):
@@ -148,13 +173,15 @@ def test_a_chunk_with_a_forged_hash_is_still_read_back_value_by_value(tmp_path):
     store, (a, _) = _store(tmp_path)
     data = a.read_bytes().replace(b"p,1,0.1", b"p,1,fast")
     record = js.loads(store.hash_path(a).read_text())
-    description = {k: record[k] for k in ("format", "policy", "first_index", "seeds",
-                                          "columns", "settings")}  # fmt: skip
+    description = {
+        k: record[k] for k in ("format", "policy", "first_index", "seeds", "columns", "settings")
+    }
     record["sha256"] = store._digest(description, data)  # a hash that matches the edit
     a.write_bytes(data)
     store.hash_path(a).write_text(js.dumps(record))
-    assert store.load(["p"])[1] == [("p/000000-000001.csv", "holds a value that does not "
-                                     "read back (x 'fast' is not a float)")]  # fmt: skip
+    assert store.load(["p"])[1] == [
+        ("p/000000-000001.csv", "holds a value that does not read back (x 'fast' is not a float)")
+    ]
 
 
 def test_an_interrupted_write_leaves_no_chunk_that_looks_whole(tmp_path, monkeypatch):
@@ -171,21 +198,21 @@ def test_an_interrupted_write_leaves_no_chunk_that_looks_whole(tmp_path, monkeyp
         store.write(Chunk("p", 0, (0, 1)), [{"policy": "p", "seed": s, "x": 7.0} for s in (0, 1)])
     monkeypatch.setattr(os, "replace", real)
     rows, rejected = store.load(["p"])  # the new rows under the old hash: not used
-    assert rejected == [("p/000000-000001.csv", "does not match its hash (its rows were "
-                         "changed)")]  # fmt: skip
+    assert rejected == [("p/000000-000001.csv", "does not match its hash (its rows were changed)")]
     assert not [p for p in a.parent.iterdir() if ".tmp" in p.name]  # leftovers removed
     (a.parent / "notes.csv").write_text("policy,seed,x\n")
-    assert store.load(["p"])[1][0][0] == "p/000000-000001.csv" and store.ignored == [
-        "p/notes.csv"]  # fmt: skip
+    assert store.load(["p"])[1][0][0] == "p/000000-000001.csv" and store.ignored == ["p/notes.csv"]
 
 
 def test_run_chunks_refuses_bad_settings():
     job = EpisodeJob()
     c = [Chunk("hover", 0, (0,))]
-    for kw, msg in [(dict(backend="dask"), "unknown backend"),
-                    (dict(backend="serial", workers=2), "serial backend"),
-                    (dict(backend="processes", workers=0), "workers"),
-                    (dict(backend="processes", address="h:1"), "ray backend only")]:  # fmt: skip
+    for kw, msg in [
+        (dict(backend="dask"), "unknown backend"),
+        (dict(backend="serial", workers=2), "serial backend"),
+        (dict(backend="processes", workers=0), "workers"),
+        (dict(backend="processes", address="h:1"), "ray backend only"),
+    ]:
         with pytest.raises(ValueError, match=msg):
             list(run_chunks(job, c, **kw))
     with pytest.raises(ValueError, match="unknown env"):
@@ -220,19 +247,24 @@ def test_the_ray_backend_without_ray_is_a_usage_error(tmp_path, capsys, monkeypa
     import importlib.util
 
     real = importlib.util.find_spec
-    monkeypatch.setattr(importlib.util, "find_spec",
-                        lambda n, *a: None if n == "ray" else real(n, *a))  # fmt: skip
-    assert main(["benchmark", "--policies", "hover", "--out", str(tmp_path / "b"),
-                 "--backend", "ray"]) == 2  # fmt: skip
+    monkeypatch.setattr(
+        importlib.util, "find_spec", lambda n, *a: None if n == "ray" else real(n, *a)
+    )
+    assert (
+        main(["benchmark", "--policies", "hover", "--out", str(tmp_path / "b"), "--backend", "ray"])
+        == 2
+    )
     assert "pip install 'iarc-gym[ray]'" in capsys.readouterr().err
 
 
 def test_backend_arguments_are_checked_before_anything_runs(tmp_path, capsys):
     out = str(tmp_path / "b")
-    for extra, msg in [(["--workers", "2"], "--workers needs"),
-                       (["--backend", "processes", "--workers", "0"], "argument --workers"),
-                       (["--ray-address", "h:1"], "--ray-address needs"),
-                       (["--chunk-size", "0"], "argument --chunk-size")]:  # fmt: skip
+    for extra, msg in [
+        (["--workers", "2"], "--workers needs"),
+        (["--backend", "processes", "--workers", "0"], "argument --workers"),
+        (["--ray-address", "h:1"], "--ray-address needs"),
+        (["--chunk-size", "0"], "argument --chunk-size"),
+    ]:
         assert main(["benchmark", "--policies", "hover", "--out", out, *extra]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and msg in err[0]
@@ -281,8 +313,18 @@ def test_without_grpc_the_address_check_is_the_tcp_connection(monkeypatch):
         listener.close()
 
 
-BENCH = ["benchmark", "--policies", "hover,greedy_touch", "--episodes", "12", "--seed-set",
-         "dev", "--chunk-size", "4", "--quiet"]  # fmt: skip
+BENCH = [
+    "benchmark",
+    "--policies",
+    "hover,greedy_touch",
+    "--episodes",
+    "12",
+    "--seed-set",
+    "dev",
+    "--chunk-size",
+    "4",
+    "--quiet",
+]
 
 
 @pytest.fixture(scope="module")
@@ -308,8 +350,12 @@ def test_serial_rows_are_ordered_by_policy_then_seed_with_one_file_per_chunk(ser
         (p, s) for p in ("hover", "greedy_touch") for s in range(12)
     ]
     files = sorted(p.relative_to(serial_run) for p in (serial_run / "chunks").glob("*/*"))
-    want = [f"chunks/{p}/{a:06d}-{a + 3:06d}.{ext}" for p in ("greedy_touch", "hover")
-            for a in (0, 4, 8) for ext in ("csv", "json")]  # fmt: skip
+    want = [
+        f"chunks/{p}/{a:06d}-{a + 3:06d}.{ext}"
+        for p in ("greedy_touch", "hover")
+        for a in (0, 4, 8)
+        for ext in ("csv", "json")
+    ]
     assert [str(f) for f in files] == want
 
 
@@ -354,9 +400,29 @@ def test_mission7b_sides_go_by_match_index_across_chunks(tmp_path):
     out = {}
     for size in ("1", "4"):
         out[size] = tmp_path / size
-        assert main(["benchmark", "--env", "mission7b_v0", "--policies", "hover", "--opponent",
-                     "hover", "--episodes", "4", "--seed-set", "dev", "--chunk-size", size,
-                     "--out", str(out[size]), "--quiet"]) == 0  # fmt: skip
+        assert (
+            main(
+                [
+                    "benchmark",
+                    "--env",
+                    "mission7b_v0",
+                    "--policies",
+                    "hover",
+                    "--opponent",
+                    "hover",
+                    "--episodes",
+                    "4",
+                    "--seed-set",
+                    "dev",
+                    "--chunk-size",
+                    size,
+                    "--out",
+                    str(out[size]),
+                    "--quiet",
+                ]
+            )
+            == 0
+        )
     rows = read(out["1"] / "episodes.csv")
     assert [r["side"] for r in rows] == ["uav_0", "uav_1", "uav_0", "uav_1"]
     assert rows == read(out["4"] / "episodes.csv")  # match rows hold no timing
@@ -374,11 +440,25 @@ def test_ray_checks_a_live_cluster_address(ray_session):
 
 def test_a_learned_policy_gives_the_same_rows_in_processes(tmp_path, tiny_model):
     path = tiny_model
-    args = ["benchmark", "--env", "Intercept-v0", "--policies", f"pfpn,{path}", "--episodes",
-            "6", "--chunk-size", "3", "--seed-set", "dev", "--trust-model", "--quiet"]  # fmt: skip
+    args = [
+        "benchmark",
+        "--env",
+        "Intercept-v0",
+        "--policies",
+        f"pfpn,{path}",
+        "--episodes",
+        "6",
+        "--chunk-size",
+        "3",
+        "--seed-set",
+        "dev",
+        "--trust-model",
+        "--quiet",
+    ]
     assert main(args + ["--out", str(tmp_path / "s")]) == 0
-    assert main(args + ["--out", str(tmp_path / "p"), "--backend", "processes",
-                        "--workers", "2"]) == 0  # fmt: skip
+    assert (
+        main(args + ["--out", str(tmp_path / "p"), "--backend", "processes", "--workers", "2"]) == 0
+    )
     a, b = read(tmp_path / "s" / "episodes.csv"), read(tmp_path / "p" / "episodes.csv")
     assert len(a) == 12 and {r["policy"] for r in a} == {"pfpn", str(path)}
     assert untimed(a) == untimed(b)
@@ -433,8 +513,13 @@ def test_the_ray_backend_starts_its_own_lean_local_ray_and_stops_it_or_joins_aut
         (Path(tmp) / "ray" / "ray_current_cluster").write_text(session)
         env = dict(os.environ, RAY_TMPDIR=tmp, RAY_USAGE_STATS_ENABLED="0")
         env.pop("RAY_ADDRESS", None)
-        done = subprocess.run([sys.executable, "-c", LOCAL_RAY_RUN], env=env, text=True,
-                              capture_output=True, timeout=240)  # fmt: skip
+        done = subprocess.run(
+            [sys.executable, "-c", LOCAL_RAY_RUN],
+            env=env,
+            text=True,
+            capture_output=True,
+            timeout=240,
+        )
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     assert done.returncode == 0, done.stderr[-3000:]
@@ -485,9 +570,17 @@ def halves(policy, seeds, first_index=0, progress=None):
 def test_local_backends_pass_on_the_fractions_of_episodes_their_jobs_report(backend):
     got = []
     chunks = plan_chunks(["p"], list(range(10)), 4)
-    rows = [r for _, rs in run_chunks(halves, chunks, backend=backend,
-                                      workers=2 if backend == "processes" else None,
-                                      progress=got.append) for r in rs]  # fmt: skip
+    rows = [
+        r
+        for _, rs in run_chunks(
+            halves,
+            chunks,
+            backend=backend,
+            workers=2 if backend == "processes" else None,
+            progress=got.append,
+        )
+        for r in rs
+    ]
     assert len(rows) == 10 and math.isclose(sum(got), 10.0, abs_tol=1e-9)
     if backend == "serial":
         assert got == [0.5] * 20

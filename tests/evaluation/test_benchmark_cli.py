@@ -18,8 +18,20 @@ def read(path):
 
 def test_benchmark_writes_rows_summary_and_plots_and_resumes(tmp_path, capsys):
     out = tmp_path / "b"
-    args = ["benchmark", "--policies", "hover,greedy_touch", "--episodes", "2", "--seed-set",
-            "dev", "--out", str(out), "--quiet", "--batch", "2"]  # fmt: skip
+    args = [
+        "benchmark",
+        "--policies",
+        "hover,greedy_touch",
+        "--episodes",
+        "2",
+        "--seed-set",
+        "dev",
+        "--out",
+        str(out),
+        "--quiet",
+        "--batch",
+        "2",
+    ]
     assert main(args) == 0
     rows = read(out / "episodes.csv")
     assert sorted((r["policy"], r["seed"]) for r in rows) == [
@@ -51,31 +63,108 @@ def test_bad_arguments_exit_2_with_one_line_before_anything_runs(tmp_path, capsy
     blocker.write_text("")
     assert main(["benchmark", "--policies", "hover", "--out", str(blocker / "x")]) == 2
     assert "is a file, so" in capsys.readouterr().err
-    assert main(["benchmark", "--policies", "hover", "--episodes", "1", "--seed-set", "dev",
-                 "--out", str(out), "--quiet"]) == 0  # fmt: skip
-    assert main(["benchmark", "--policies", "hover", "--episodes", "1", "--seed-set", "dev",
-                 "--rules", "thesis", "--out", str(out), "--quiet"]) == 2  # fmt: skip
+    assert (
+        main(
+            [
+                "benchmark",
+                "--policies",
+                "hover",
+                "--episodes",
+                "1",
+                "--seed-set",
+                "dev",
+                "--out",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
+    assert (
+        main(
+            [
+                "benchmark",
+                "--policies",
+                "hover",
+                "--episodes",
+                "1",
+                "--seed-set",
+                "dev",
+                "--rules",
+                "thesis",
+                "--out",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 2
+    )
     assert "other settings" in capsys.readouterr().err
 
 
 def test_benchmark_on_intercept(tmp_path):
     out = tmp_path / "i"
-    assert main(["benchmark", "--env", "Intercept-v0", "--policies", "pf,pfpn", "--episodes", "2",
-                 "--seed-set", "dev", "--out", str(out), "--quiet"]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "benchmark",
+                "--env",
+                "Intercept-v0",
+                "--policies",
+                "pf,pfpn",
+                "--episodes",
+                "2",
+                "--seed-set",
+                "dev",
+                "--out",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     rows = read(out / "episodes.csv")
     assert len(rows) == 4 and {"success", "time_to_contact"} <= set(rows[0])
     summary = json.loads((out / "summary.json").read_text())
     assert summary["settings"]["layout"] == "random"
     assert "success" in summary["policies"]["pfpn"]
     assert (out / "time_to_contact.png").stat().st_size > 0
-    assert main(["benchmark", "--env", "Intercept-v0", "--policies", "pf", "--layout", "nope",
-                 "--out", str(tmp_path / "j")]) == 2  # fmt: skip
+    assert (
+        main(
+            [
+                "benchmark",
+                "--env",
+                "Intercept-v0",
+                "--policies",
+                "pf",
+                "--layout",
+                "nope",
+                "--out",
+                str(tmp_path / "j"),
+            ]
+        )
+        == 2
+    )
 
 
 def test_benchmark_on_mission7b_plays_matches_against_the_opponent(tmp_path):
     out = tmp_path / "m"
-    args = ["benchmark", "--env", "mission7b_v0", "--policies", "hover", "--opponent", "hover",
-            "--episodes", "2", "--seed-set", "dev", "--out", str(out), "--quiet"]  # fmt: skip
+    args = [
+        "benchmark",
+        "--env",
+        "mission7b_v0",
+        "--policies",
+        "hover",
+        "--opponent",
+        "hover",
+        "--episodes",
+        "2",
+        "--seed-set",
+        "dev",
+        "--out",
+        str(out),
+        "--quiet",
+    ]
     assert main(args) == 0
     rows = read(out / "episodes.csv")
     assert [(r["seed"], r["side"]) for r in rows] == [("0", "uav_0"), ("1", "uav_1")]
@@ -131,14 +220,41 @@ def test_benchmark_on_x8_velocity_measures_the_hover_hold_and_a_step(tmp_path, c
         == 2
     )
     assert "pfpn" in capsys.readouterr().err
-    assert main(["benchmark", "--env", "X8Velocity-v0", "--policies", "x8_pd", "--rules",
-                 "thesis", "--out", str(tmp_path / "z"), "--quiet"]) == 2  # fmt: skip
+    assert (
+        main(
+            [
+                "benchmark",
+                "--env",
+                "X8Velocity-v0",
+                "--policies",
+                "x8_pd",
+                "--rules",
+                "thesis",
+                "--out",
+                str(tmp_path / "z"),
+                "--quiet",
+            ]
+        )
+        == 2
+    )
 
 
 def test_a_model_file_is_benchmarked_only_with_trust_model(tmp_path, capsys, tiny_model):
     path = tiny_model
-    args = ["benchmark", "--env", "Intercept-v0", "--policies", f"pfpn,{path}", "--episodes",
-            "2", "--seed-set", "dev", "--out", str(tmp_path / "b"), "--quiet"]  # fmt: skip
+    args = [
+        "benchmark",
+        "--env",
+        "Intercept-v0",
+        "--policies",
+        f"pfpn,{path}",
+        "--episodes",
+        "2",
+        "--seed-set",
+        "dev",
+        "--out",
+        str(tmp_path / "b"),
+        "--quiet",
+    ]
     assert main(args) == 2
     assert "arbitrary code" in capsys.readouterr().err
     assert main(args + ["--trust-model"]) == 0
@@ -190,9 +306,22 @@ def test_benchmark_on_the_macro_env_plays_the_same_arenas(tmp_path):
 
 # --- every chunk carries its hash: a chunk that does not match is named and rerun ------
 
-MATCHES = ["benchmark", "--env", "mission7b_v0", "--policies", "hover,random", "--opponent",
-           "random", "--episodes", "4", "--seed-set", "dev", "--chunk-size", "2",
-           "--quiet"]  # fmt: skip
+MATCHES = [
+    "benchmark",
+    "--env",
+    "mission7b_v0",
+    "--policies",
+    "hover,random",
+    "--opponent",
+    "random",
+    "--episodes",
+    "4",
+    "--seed-set",
+    "dev",
+    "--chunk-size",
+    "2",
+    "--quiet",
+]
 """Mission 7b rows hold no wall-time measurements, so reruns compare bit for bit."""
 
 
@@ -248,19 +377,22 @@ TAMPER = {  # what is done to OUT/chunks, and the chunks named with why
 
 
 @pytest.mark.parametrize("case", list(TAMPER))
-def test_a_chunk_that_does_not_match_its_hash_is_named_and_rerun(case, clean_run, tmp_path,
-                                                                 capsys):  # fmt: skip
+def test_a_chunk_that_does_not_match_its_hash_is_named_and_rerun(case, clean_run, tmp_path, capsys):
     out = tmp_path / "b"
     shutil.copytree(clean_run, out)
     (out / "episodes.csv").unlink()  # it must come back from the chunks alone
     tamper, named = TAMPER[case]
-    kept = {p: p.read_bytes() for p in (out / "chunks").glob("*/*.csv")
-            if p.relative_to(out / "chunks").as_posix() not in named}  # fmt: skip
+    kept = {
+        p: p.read_bytes()
+        for p in (out / "chunks").glob("*/*.csv")
+        if p.relative_to(out / "chunks").as_posix() not in named
+    }
     tamper(out / "chunks")
     assert main(MATCHES + ["--out", str(out)]) == 0
     err = capsys.readouterr().err.strip().splitlines()
-    assert sorted(err) == sorted(f"iarc-gym benchmark: chunk {n} {why}: rerunning"
-                                 for n, why in named.items())  # fmt: skip
+    assert sorted(err) == sorted(
+        f"iarc-gym benchmark: chunk {n} {why}: rerunning" for n, why in named.items()
+    )
     assert (out / "episodes.csv").read_bytes() == (clean_run / "episodes.csv").read_bytes()
     assert (out / "summary.json").read_bytes() == (clean_run / "summary.json").read_bytes()
     assert "999999" not in (out / "summary.md").read_text()
@@ -268,8 +400,10 @@ def test_a_chunk_that_does_not_match_its_hash_is_named_and_rerun(case, clean_run
     for n in named:  # rewritten with their hashes
         p = out / "chunks" / n
         assert p.read_bytes() == (clean_run / "chunks" / n).read_bytes()
-        assert p.with_suffix(".json").read_bytes() == (clean_run / "chunks" / n).with_suffix(
-            ".json").read_bytes()  # fmt: skip
+        assert (
+            p.with_suffix(".json").read_bytes()
+            == (clean_run / "chunks" / n).with_suffix(".json").read_bytes()
+        )
     assert main(MATCHES + ["--out", str(out)]) == 0  # now every chunk matches
     assert capsys.readouterr().err == ""
 
@@ -288,8 +422,20 @@ def test_chunks_of_an_earlier_version_without_hashes_are_rerun(clean_run, tmp_pa
 
 
 def test_an_edited_mission7a_chunk_is_rerun_and_the_others_kept(tmp_path, capsys):
-    args = ["benchmark", "--policies", "hover,random", "--episodes", "4", "--seed-set", "dev",
-            "--chunk-size", "2", "--quiet", "--out", str(tmp_path / "b")]  # fmt: skip
+    args = [
+        "benchmark",
+        "--policies",
+        "hover,random",
+        "--episodes",
+        "4",
+        "--seed-set",
+        "dev",
+        "--chunk-size",
+        "2",
+        "--quiet",
+        "--out",
+        str(tmp_path / "b"),
+    ]
     assert main(args) == 0
     clean = read(tmp_path / "b" / "episodes.csv")
     chunk = tmp_path / "b" / "chunks" / "hover" / "000000-000001.csv"
@@ -312,17 +458,31 @@ def test_an_edited_mission7a_chunk_is_rerun_and_the_others_kept(tmp_path, capsys
 
 def test_a_seed_range_runs_its_seeds_says_so_and_resumes(tmp_path, capsys):
     out = tmp_path / "r"
-    args = ["benchmark", "--policies", "hover", "--seed-set", "5:3", "--chunk-size", "2",
-            "--out", str(out)]  # fmt: skip
+    args = [
+        "benchmark",
+        "--policies",
+        "hover",
+        "--seed-set",
+        "5:3",
+        "--chunk-size",
+        "2",
+        "--out",
+        str(out),
+    ]
     assert main(args) == 0  # not --quiet: the summary is printed, after the progress bar
     printed = capsys.readouterr()
     assert "rows 3/3" in printed.err and "episodes/s" in printed.err  # the progress bar
     assert "ran 3 episodes in" in printed.out
     assert [r["seed"] for r in read(out / "episodes.csv")] == ["5", "6", "7"]
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["seeds"] == {"name": "5:3", "first": 5, "last": 7, "count": 3,
-                                "evaluation": False,
-                                "text": "5:3 (a range): seeds 5 to 7, 3 per policy"}  # fmt: skip
+    assert summary["seeds"] == {
+        "name": "5:3",
+        "first": 5,
+        "last": 7,
+        "count": 3,
+        "evaluation": False,
+        "text": "5:3 (a range): seeds 5 to 7, 3 per policy",
+    }
     assert summary["settings"]["seed_set"] == "range" and summary["settings"]["first_seed"] == 5
     line = "Seed set 5:3 (a range): seeds 5 to 7, 3 per policy."
     assert line in (out / "summary.md").read_text() and line in printed.out
@@ -339,8 +499,10 @@ def test_a_seed_range_runs_its_seeds_says_so_and_resumes(tmp_path, capsys):
 
 def test_the_evaluation_set_is_the_default_and_named(tmp_path, capsys):
     out = tmp_path / "e"
-    assert main(["benchmark", "--policies", "hover", "--episodes", "1", "--out", str(out),
-                 "--quiet"]) == 0  # fmt: skip
+    assert (
+        main(["benchmark", "--policies", "hover", "--episodes", "1", "--out", str(out), "--quiet"])
+        == 0
+    )
     assert read(out / "episodes.csv")[0]["seed"] == "1000000"
     seeds = json.loads((out / "summary.json").read_text())["seeds"]
     assert seeds["name"] == "eval" and seeds["evaluation"] and seeds["first"] == 1_000_000
@@ -409,20 +571,63 @@ def test_benchmark_takes_the_ladders_ids(tmp_path, capsys):
     """A rung of the ladder (iarc_gym/envs/ladder.py) runs its level: one target on
     Mission7a-Herd1-v0, 120 s at most; the macro rungs refuse the camera."""
     out = tmp_path / "b"
-    args = ["benchmark", "--env", "Mission7a-Herd1-v0", "--policies", "planner,no_uav",
-            "--episodes", "2", "--seed-set", "dev", "--out", str(out), "--quiet"]  # fmt: skip
+    args = [
+        "benchmark",
+        "--env",
+        "Mission7a-Herd1-v0",
+        "--policies",
+        "planner,no_uav",
+        "--episodes",
+        "2",
+        "--seed-set",
+        "dev",
+        "--out",
+        str(out),
+        "--quiet",
+    ]
     assert main(args) == 0
     rows = read(out / "episodes.csv")
     assert [(r["policy"], r["seed"]) for r in rows] == [
-        ("planner", "0"), ("planner", "1"), ("no_uav", "0"), ("no_uav", "1")]  # fmt: skip
+        ("planner", "0"),
+        ("planner", "1"),
+        ("no_uav", "0"),
+        ("no_uav", "1"),
+    ]
     assert all(int(r["herded"]) + int(r["lost"]) <= 1 and float(r["time"]) <= 120.0 for r in rows)
     assert [r["herded"] for r in rows[:2]] == ["1", "1"]
     assert json.loads((out / "config.json").read_text())["env"] == "Mission7a-Herd1-v0"
-    assert main(["benchmark", "--env", "Mission7aMacro-Herd1-v0", "--policies", "planner_macro",
-                 "--obs-mode", "perception", "--out", str(tmp_path / "m")]) == 2  # fmt: skip
+    assert (
+        main(
+            [
+                "benchmark",
+                "--env",
+                "Mission7aMacro-Herd1-v0",
+                "--policies",
+                "planner_macro",
+                "--obs-mode",
+                "perception",
+                "--out",
+                str(tmp_path / "m"),
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err.strip().splitlines()
-    assert err[-1] == ("iarc-gym benchmark: error: Mission7aMacro-Herd1-v0 is benchmarked with "
-                       "obs_mode truth")  # fmt: skip
-    assert main(["benchmark", "--env", "Mission7aMacro-Herd1-v0", "--policies", "no_uav",
-                 "--out", str(tmp_path / "n")]) == 2  # fmt: skip
+    assert err[-1] == (
+        "iarc-gym benchmark: error: Mission7aMacro-Herd1-v0 is benchmarked with obs_mode truth"
+    )
+    assert (
+        main(
+            [
+                "benchmark",
+                "--env",
+                "Mission7aMacro-Herd1-v0",
+                "--policies",
+                "no_uav",
+                "--out",
+                str(tmp_path / "n"),
+            ]
+        )
+        == 2
+    )
     assert "unknown policy no_uav" in capsys.readouterr().err

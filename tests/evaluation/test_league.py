@@ -57,16 +57,30 @@ def test_bradley_terry_is_the_maximum_likelihood_fit():
 
 def _match(a, b, winner, seed=0):
     sa, sb = {"a": (2000.0, 0.0), "b": (0.0, 2000.0), "draw": (0.0, 0.0)}[winner]
-    return LeagueMatch(a=a, b=b, seed=seed, a_side="uav_0", a_score=sa, b_score=sb,
-                       a_herded=int(sa > 0), b_herded=int(sb > 0), a_faults=0, b_faults=0,
-                       time=600.0, winner=winner)  # fmt: skip
+    return LeagueMatch(
+        a=a,
+        b=b,
+        seed=seed,
+        a_side="uav_0",
+        a_score=sa,
+        b_score=sb,
+        a_herded=int(sa > 0),
+        b_herded=int(sb > 0),
+        a_faults=0,
+        b_faults=0,
+        time=600.0,
+        winner=winner,
+    )
 
 
 def test_standings_do_not_depend_on_the_order_of_the_matches():
     rng = random.Random(0)
     pols = ["x", "y", "z"]
-    matches = [_match(a, b, rng.choice(["a", "b", "draw"]), s)
-               for s in range(15) for a, b in (("x", "y"), ("x", "z"), ("y", "z"))]  # fmt: skip
+    matches = [
+        _match(a, b, rng.choice(["a", "b", "draw"]), s)
+        for s in range(15)
+        for a, b in (("x", "y"), ("x", "z"), ("y", "z"))
+    ]
     table, wins = standings(pols, matches)
     shuffled = matches[:]
     rng.shuffle(shuffled)
@@ -83,19 +97,37 @@ def test_standings_do_not_depend_on_the_order_of_the_matches():
 
 def test_each_pair_plays_each_seed_on_both_sides():
     matches = run_league(["hover", "true_pn"], [5, 6], progress=False)
-    assert [(m.seed, m.a_side) for m in matches] == [(5, "uav_0"), (5, "uav_1"), (6, "uav_0"),
-                                                     (6, "uav_1")]  # fmt: skip
+    assert [(m.seed, m.a_side) for m in matches] == [
+        (5, "uav_0"),
+        (5, "uav_1"),
+        (6, "uav_0"),
+        (6, "uav_1"),
+    ]
     # true_pn faults at once and leaves with the score it had; hover plays on to the clock
-    assert all(m.b_faults >= 1 and m.b_score == 0.0 and m.time == pytest.approx(600.0)
-               for m in matches)  # fmt: skip
+    assert all(
+        m.b_faults >= 1 and m.b_score == 0.0 and m.time == pytest.approx(600.0) for m in matches
+    )
     with pytest.raises(ValueError, match="two different policies"):
         run_league(["hover", "hover"], [5], progress=False)
 
 
 def test_the_command_writes_the_table_and_the_raw_matches(tmp_path, capsys):
     out = tmp_path / "league"
-    assert main(["league", "--policies", "hover,true_pn", "--seed-set", "7:1", "--out",
-                 str(out), "--quiet"]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "league",
+                "--policies",
+                "hover,true_pn",
+                "--seed-set",
+                "7:1",
+                "--out",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     md = (tmp_path / "league.md").read_text()
     assert "| rank | policy | rating |" in md and "`hover`" in md and "2 matches" in md
     data = json.loads((tmp_path / "league.json").read_text())
@@ -104,11 +136,14 @@ def test_the_command_writes_the_table_and_the_raw_matches(tmp_path, capsys):
     assert len(rows) == 3 and rows[0].startswith("a,b,seed,a_side")
 
 
-@pytest.mark.parametrize("argv, msg", [
-    (["--policies", "hover,nope"], "policy nope"),
-    (["--policies", "hover,hover"], "twice"),
-    (["--seed-set", "7:2", "--seeds", "3"], "more than the 2 seeds"),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    "argv, msg",
+    [
+        (["--policies", "hover,nope"], "policy nope"),
+        (["--policies", "hover,hover"], "twice"),
+        (["--seed-set", "7:2", "--seeds", "3"], "more than the 2 seeds"),
+    ],
+)
 def test_bad_arguments_are_one_line_errors_and_nothing_runs(tmp_path, capsys, argv, msg):
     out = tmp_path / "league"
     assert main(["league", "--out", str(out), "--quiet", *argv]) == 2

@@ -8,9 +8,21 @@ from iarc_gym.evaluation.summary import format_markdown, summarize
 
 
 def rows(policy, scores, herded):
-    return [dict(policy=policy, seed=s, score=v, herded=h, lost=0, faults=0, touches=0,
-                 blocks=0, time_to_4=float("nan"), latency_p99_ms=0.1)
-            for s, (v, h) in enumerate(zip(scores, herded, strict=True))]  # fmt: skip
+    return [
+        dict(
+            policy=policy,
+            seed=s,
+            score=v,
+            herded=h,
+            lost=0,
+            faults=0,
+            touches=0,
+            blocks=0,
+            time_to_4=float("nan"),
+            latency_p99_ms=0.1,
+        )
+        for s, (v, h) in enumerate(zip(scores, herded, strict=True))
+    ]
 
 
 def test_means_intervals_and_paired_differences():

@@ -24,8 +24,9 @@ from iarc_gym.sim.intercept import Outcome
 
 def test_every_failure_counts_as_the_time_limit():
     out = [Outcome.RENDEZVOUS, Outcome.CRASH, Outcome.OBSTACLE, Outcome.TIMEOUT]
-    np.testing.assert_array_equal(censored_times(out, [10.0, 5.0, 3.0, 90.0], 200.0),
-                                  [10.0, 200.0, 200.0, 200.0])  # fmt: skip
+    np.testing.assert_array_equal(
+        censored_times(out, [10.0, 5.0, 3.0, 90.0], 200.0), [10.0, 200.0, 200.0, 200.0]
+    )
 
 
 def test_compare_hand_computed():
@@ -68,9 +69,15 @@ def test_batch_driver_equals_the_vector_env_bit_for_bit():
     for key in got:
         np.testing.assert_array_equal(got[key], again[key])
     # the same worlds in the Gymnasium vector env, reset after each episode, first ends kept
-    env = _env(12, cfg, layout="random", density=np.tile(worlds["density"], 2),
-               uav_start=np.tile(worlds["uav_start"], (2, 1)),
-               target_speed=np.repeat([1.0, 2.0], 6), target_motion=cfg.mc_motion)  # fmt: skip
+    env = _env(
+        12,
+        cfg,
+        layout="random",
+        density=np.tile(worlds["density"], 2),
+        uav_start=np.tile(worlds["uav_start"], (2, 1)),
+        target_speed=np.repeat([1.0, 2.0], 6),
+        target_motion=cfg.mc_motion,
+    )
     pols = [GuidancePolicy(env, law, gp) for law in laws]
     obs, _ = env.reset(seed=[int(s) for s in batch.seeds])
     first = np.zeros(12, np.int64)
@@ -91,8 +98,12 @@ def test_batches_of_one_run_must_share_a_layout():
     from iarc_gym.envs.intercept import InterceptTaskParams
 
     a = _Batch(_env(1, cfg, layout="grid49"), ["pf"], [GuidanceParams()], [0])
-    b = _Batch(_env(1, cfg, layout="grid49", task_params=InterceptTaskParams(n_observed=4)),
-               ["pf"], [GuidanceParams()], [0])  # fmt: skip
+    b = _Batch(
+        _env(1, cfg, layout="grid49", task_params=InterceptTaskParams(n_observed=4)),
+        ["pf"],
+        [GuidanceParams()],
+        [0],
+    )
     with pytest.raises(ValueError, match="layout"):
         _run([a, b])
 

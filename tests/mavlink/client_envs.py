@@ -117,8 +117,10 @@ def _venv(root: Path, requirement: str, exe_name: str) -> Path:
         venv.EnvBuilder(with_pip=True, clear=True).create(env)
         r = subprocess.run(
             [str(env / "bin" / "python"), "-m", "pip", "install", "--quiet", requirement],
-            capture_output=True, text=True, timeout=INSTALL_TIMEOUT_S,
-        )  # fmt: skip
+            capture_output=True,
+            text=True,
+            timeout=INSTALL_TIMEOUT_S,
+        )
     except (OSError, subprocess.SubprocessError) as e:
         raise ClientUnavailable(f"could not make the {name} environment in {env}: {e}") from e
     if r.returncode != 0 or not exe.exists():
@@ -140,10 +142,15 @@ class Client:
 
     def __init__(self, argv, cwd=None, stdin=False):
         self.proc = subprocess.Popen(
-            [str(a) for a in argv], cwd=cwd, text=True, bufsize=1,
+            [str(a) for a in argv],
+            cwd=cwd,
+            text=True,
+            bufsize=1,
             stdin=subprocess.PIPE if stdin else subprocess.DEVNULL,
-            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True,
-        )  # fmt: skip
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
         self.lines: list[str] = []
         self.steps: dict[str, dict] = {}
         self.errors: list[str] = []

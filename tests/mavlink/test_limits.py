@@ -138,8 +138,21 @@ def test_a_takeoff_above_the_ceiling_is_denied_in_flight(personality, p7):
 @pytest.mark.parametrize("personality", ["arducopter", "px4"])
 def test_a_takeoff_to_the_ceiling_is_flown_and_stops_there(personality):
     sim, rec = vehicle(personality)
-    sim.handle(msg("command_long", 1, 1, 176, 0, 1, *((4, 0) if personality == "arducopter"
-                                                       else (4, 3)), 0, 0, 0, 0))  # fmt: skip
+    sim.handle(
+        msg(
+            "command_long",
+            1,
+            1,
+            176,
+            0,
+            1,
+            *((4, 0) if personality == "arducopter" else (4, 3)),
+            0,
+            0,
+            0,
+            0,
+        )
+    )
     sim.handle(msg("command_long", 1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0))
     # ArduCopter: param7 above home; PX4 over COMMAND_LONG: AMSL (home is at 0 m AMSL)
     sim.handle(msg("command_long", 1, 1, 22, 0, 0, 0, 0, 0, 0, 0, 3.0))
@@ -173,10 +186,46 @@ def test_reposition_change_speed_and_setpoints_beyond_the_envelope(personality):
     n = sim.setpoints_received
     pos_only = 0b110111111000
     for frame, xyz in ((1, (0.0, 0.0, -5.0)), (1, (40.0, 0.0, -1.5)), (1, (0.0, 0.0, 1e38))):
-        sim.handle(msg("set_position_target_local_ned", 0, 1, 1, frame, pos_only, *xyz,
-                       0, 0, 0, 0, 0, 0, 0, 0))  # fmt: skip
-    sim.handle(msg("set_position_target_global_int", 0, 1, 1, 6, pos_only,
-                   int(lat * 1e7), int(lon * 1e7), 50.0, 0, 0, 0, 0, 0, 0, 0, 0))  # fmt: skip
+        sim.handle(
+            msg(
+                "set_position_target_local_ned",
+                0,
+                1,
+                1,
+                frame,
+                pos_only,
+                *xyz,
+                0,
+                0,
+                0,
+                0,
+                0,
+                0,
+                0,
+                0,
+            )
+        )
+    sim.handle(
+        msg(
+            "set_position_target_global_int",
+            0,
+            1,
+            1,
+            6,
+            pos_only,
+            int(lat * 1e7),
+            int(lon * 1e7),
+            50.0,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+        )
+    )
     assert sim.setpoints_received == n
     assert sum("setpoint dropped" in t for t in sim.statustext) == 4
 
@@ -209,8 +258,26 @@ def test_mission_items_beyond_the_envelope_are_refused_at_upload(personality):
         sim.handle(msg("mission_count", 1, 1, len(items), 0))
         for seq, (cmd, q2, x, z) in enumerate(items):
             x = int(round(x * 1e7)) if seq < first else x
-            sim.handle(msg("mission_item_int", 1, 1, seq, 6, cmd, 0, 1, 0, q2, 0, 0,
-                           x, int(lon * 1e7), z, 0))  # fmt: skip
+            sim.handle(
+                msg(
+                    "mission_item_int",
+                    1,
+                    1,
+                    seq,
+                    6,
+                    cmd,
+                    0,
+                    1,
+                    0,
+                    q2,
+                    0,
+                    0,
+                    x,
+                    int(lon * 1e7),
+                    z,
+                    0,
+                )
+            )
         return [a[2] for n, a in rec.sent if n == "mission_ack"][-1]
 
     assert upload(16, 2.0, 4.0) == 12  # MAV_MISSION_INVALID_PARAM7: above the ceiling
@@ -250,17 +317,38 @@ def test_an_attitude_target_never_carries_the_vehicle_out(personality):
 _BAD = [math.nan, math.inf, -math.inf, 1e38, -1e38, 1e6, -1e6, 0.0, -1.0]
 NUM = st.one_of(st.sampled_from(_BAD), st.floats(-40.0, 40.0, allow_nan=False))
 SMALL = st.floats(-1.2, 1.2, allow_nan=False)
-MASKS = [0b110111111000, 0b110111000111, 0b110000111111, 0b110111000000, 0, 0b100111111011,
-         0b010111000111]  # fmt: skip
+MASKS = [
+    0b110111111000,
+    0b110111000111,
+    0b110000111111,
+    0b110111000000,
+    0,
+    0b100111111011,
+    0b010111000111,
+]
 ACTION = st.tuples(
-    st.sampled_from(["takeoff", "takeoff_int", "reposition", "reposition_int", "speed",
-                     "local", "global", "attitude", "param", "mission", "mode", "arm",
-                     "wait"]),
+    st.sampled_from(
+        [
+            "takeoff",
+            "takeoff_int",
+            "reposition",
+            "reposition_int",
+            "speed",
+            "local",
+            "global",
+            "attitude",
+            "param",
+            "mission",
+            "mode",
+            "arm",
+            "wait",
+        ]
+    ),
     st.lists(NUM, min_size=9, max_size=9),
     st.integers(0, 2**16),
     st.tuples(SMALL, SMALL, SMALL),
     st.integers(5, 150),
-)  # fmt: skip
+)
 START = st.tuples(
     st.booleans(),
     st.floats(0.0, 1.0),
@@ -304,11 +392,13 @@ def _message(sim, kind, n, pick, angles):
     if kind in ("reposition", "reposition_int"):
         flags = pick % 2
         if kind == "reposition":
-            return [msg("command_long", 1, 1, 192, 0, -1, flags, 0, n[4], lat(n[0]), lon(n[1]),
-                        n[2])]  # fmt: skip
+            return [
+                msg("command_long", 1, 1, 192, 0, -1, flags, 0, n[4], lat(n[0]), lon(n[1]), n[2])
+            ]
         x, y = _int32(lat(n[0]) * 1e7), _int32(lon(n[1]) * 1e7)
-        return [msg("command_int", 1, 1, frames[pick % 4], 192, 0, 0, -1, flags, 0, n[4],
-                    x, y, n[2])]  # fmt: skip
+        return [
+            msg("command_int", 1, 1, frames[pick % 4], 192, 0, 0, -1, flags, 0, n[4], x, y, n[2])
+        ]
     if kind == "speed":
         return [msg("command_long", 1, 1, 178, 0, pick % 5, n[0], -1, 0, 0, 0, 0)]
     if kind == "local":
@@ -317,16 +407,41 @@ def _message(sim, kind, n, pick, angles):
         return [msg("set_position_target_local_ned", 0, 1, 1, frame, mask, *n[:9], n[0], n[1])]
     if kind == "global":
         mask = MASKS[(pick >> 2) % len(MASKS)]
-        return [msg("set_position_target_global_int", 0, 1, 1, frames[pick % 4], mask,
-                    _int32(lat(n[0]) * 1e7), _int32(lon(n[1]) * 1e7), n[2], *n[3:9], n[0],
-                    n[1])]  # fmt: skip
+        return [
+            msg(
+                "set_position_target_global_int",
+                0,
+                1,
+                1,
+                frames[pick % 4],
+                mask,
+                _int32(lat(n[0]) * 1e7),
+                _int32(lon(n[1]) * 1e7),
+                n[2],
+                *n[3:9],
+                n[0],
+                n[1],
+            )
+        ]
     if kind == "attitude":
         q = [float(v) for v in quaternion_from_euler(angles[0] / 3, angles[1] / 3, angles[2])]
         if pick % 7 == 0:
             q = n[:4]  # raw, maybe not finite
         mask = [0, 0b111, 64, 128][pick % 4]
-        return [msg("set_attitude_target", 0, 1, 1, mask, q, n[4], n[5], n[6],
-                    n[7] if pick % 3 else abs(angles[2]))]  # fmt: skip
+        return [
+            msg(
+                "set_attitude_target",
+                0,
+                1,
+                1,
+                mask,
+                q,
+                n[4],
+                n[5],
+                n[6],
+                n[7] if pick % 3 else abs(angles[2]),
+            )
+        ]
     if kind == "param":
         names = sorted(sim.param_table)
         name = names[pick % len(names)]
@@ -341,8 +456,26 @@ def _message(sim, kind, n, pick, angles):
             cmd = 16 if seq < first else cmds[(pick >> (2 * seq)) % 4]
             frame = 2 if cmd == 178 else frames[(pick >> seq) % 4]
             x, y = _int32(lat(n[3 + seq]) * 1e7), _int32(lon(n[6 + seq % 3]) * 1e7)
-            out.append(msg("mission_item_int", 1, 1, seq, frame, cmd, 0, 1, n[seq], n[seq + 1],
-                           0, 0, x, y, n[(seq + 2) % 9], 0))  # fmt: skip
+            out.append(
+                msg(
+                    "mission_item_int",
+                    1,
+                    1,
+                    seq,
+                    frame,
+                    cmd,
+                    0,
+                    1,
+                    n[seq],
+                    n[seq + 1],
+                    0,
+                    0,
+                    x,
+                    y,
+                    n[(seq + 2) % 9],
+                    0,
+                )
+            )
         out.append(msg("command_long", 1, 1, 300, 0, 0, 0, 0, 0, 0, 0, 0))
         return out
     if kind == "mode":
@@ -370,8 +503,9 @@ def _check_state(sim) -> None:
         assert 0 < v <= (lim.max_speed_xy if k == 1 else lim.max_speed_z)
 
 
-@settings(max_examples=120, deadline=None, derandomize=True,
-          suppress_health_check=[HealthCheck.too_slow])  # fmt: skip
+@settings(
+    max_examples=120, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow]
+)
 @given(
     personality=st.sampled_from(["arducopter", "px4"]),
     start=START,
@@ -389,8 +523,11 @@ def test_no_message_takes_the_vehicle_out_of_the_envelope(personality, start, ac
         table = ARDUCOPTER_MODES if personality == "arducopter" else PX4_MODES
         modes = [m for m in sorted(table) if m not in ("AUTO", "AUTO.MISSION")]
         lo, hi = sim.limits.low + 0.5, sim.limits.high - 0.5
-        put_in_flight(sim, modes[pick % len(modes)],
-                      (lo[0] + fx * (hi[0] - lo[0]), lo[1] + fy * (hi[1] - lo[1]), z))  # fmt: skip
+        put_in_flight(
+            sim,
+            modes[pick % len(modes)],
+            (lo[0] + fx * (hi[0] - lo[0]), lo[1] + fy * (hi[1] - lo[1]), z),
+        )
     lo, hi = sim.limits.low, sim.limits.high
     for kind, n, pick, angles, ticks in actions:
         for m in _message(sim, kind, n, pick, angles):

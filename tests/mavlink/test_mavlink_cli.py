@@ -48,8 +48,12 @@ def test_sim_vehicle_bad_arguments(capsys, args, words):
 
 
 def test_sim_vehicle_port_0_needs_listen(capsys):
-    usage_error(capsys, ["sim-vehicle", "--port", "0", "--duration", "0.1"],
-                "iarc-gym sim-vehicle: error:", "--listen")  # fmt: skip
+    usage_error(
+        capsys,
+        ["sim-vehicle", "--port", "0", "--duration", "0.1"],
+        "iarc-gym sim-vehicle: error:",
+        "--listen",
+    )
 
 
 def test_sim_vehicle_runs_and_stops(capsys):
@@ -92,8 +96,11 @@ def test_fly_needs_its_flags(capsys):
     base = ["fly", "--connect", "udpin:127.0.0.1:1"]
     usage_error(capsys, base + ["--policy", "hover"], "iarc-gym fly: error:", "--hil")
     usage_error(capsys, base + ["--hil"], "--allow-actuation")
-    usage_error(capsys, ["fly", "--connect", "/dev/ttyUSB0", "--hil", "--allow-actuation"],
-                "allow_non_loopback")  # fmt: skip
+    usage_error(
+        capsys,
+        ["fly", "--connect", "/dev/ttyUSB0", "--hil", "--allow-actuation"],
+        "allow_non_loopback",
+    )
     # the ceiling of the rules: a takeoff at 3 m would be a fault
     usage_error(capsys, FLY + ["--takeoff-altitude", "3"], "--takeoff-altitude", "ceiling")
 

@@ -25,8 +25,9 @@ O = GeoOrigin(31.0, -97.0, 100.0)
 
 def item(seq, command=16, frame=3, north=0.0, east=0.0, z=2.0, p1=0.0, mt=MISSION):
     lat, lon, _ = O.to_geodetic((north, east, 0.0))
-    return MissionItem(seq, frame, command, 0, 1, (p1, 0.0, 0.0, 0.0), round(lat * 1e7),
-                       round(lon * 1e7), z, mt)  # fmt: skip
+    return MissionItem(
+        seq, frame, command, 0, 1, (p1, 0.0, 0.0, 0.0), round(lat * 1e7), round(lon * 1e7), z, mt
+    )
 
 
 def names(out):

@@ -118,8 +118,7 @@ def test_mavproxy_flies_guided(make_sim, personality, mavproxy_exe, tmp_path):
     passes PX4's mode tuple where a number belongs and sends nothing)."""
     sim = make_sim(personality, time_scale=CLIENT_SCALE)
     ardu = personality == "arducopter"
-    argv = [mavproxy_exe, f"--master=udpout:127.0.0.1:{sim.port}",
-            f"--state-basedir={tmp_path}"]  # fmt: skip
+    argv = [mavproxy_exe, f"--master=udpout:127.0.0.1:{sim.port}", f"--state-basedir={tmp_path}"]
     c = Client(argv, cwd=tmp_path, stdin=True)
     try:
         wait_output(c, "online system 1", DEADLINE)
@@ -135,8 +134,11 @@ def test_mavproxy_flies_guided(make_sim, personality, mavproxy_exe, tmp_path):
         if ardu:  # one setpoint: flown for GUID_TIMEOUT, then a stop
             c.send("velocity 1 0 0")  # forward; the nose points east (ENU yaw 0)
             wait_until(lambda: sim.velocity_enu[0] > 0.7, timeout=DEADLINE, what="moving east")
-            wait_until(lambda: abs(sim.velocity_enu[0]) < 0.1 and sim.target is None,
-                       timeout=DEADLINE, what="the stop after GUID_TIMEOUT")  # fmt: skip
+            wait_until(
+                lambda: abs(sim.velocity_enu[0]) < 0.1 and sim.target is None,
+                timeout=DEADLINE,
+                what="the stop after GUID_TIMEOUT",
+            )
         else:  # OFFBOARD needs a stream: MAVProxy repeats the command
             wait_until(lambda: sim.mode == "AUTO.LOITER", timeout=DEADLINE, what="the takeoff end")
             c.send("repeat add 0.1 velocity 0 0 0")
@@ -157,8 +159,11 @@ def test_mavproxy_flies_guided(make_sim, personality, mavproxy_exe, tmp_path):
         c.send(f"param show {name}")
         wait_output(c, f"{name}", DEADLINE)
         c.send("mode land" if ardu else "long DO_SET_MODE 1 4 6")  # AUTO.LAND
-        wait_until(lambda: sim.mode == ("LAND" if ardu else "AUTO.LAND"), timeout=DEADLINE,
-                   what="the land mode")  # fmt: skip
+        wait_until(
+            lambda: sim.mode == ("LAND" if ardu else "AUTO.LAND"),
+            timeout=DEADLINE,
+            what="the land mode",
+        )
         c.send("repeat clean")
         wait_until(lambda: not sim.armed, timeout=DEADLINE, what="landed and disarmed")
         wait_output(c, "DISARMED", DEADLINE)

@@ -28,8 +28,18 @@ NAN3 = (math.nan,) * 3
 LIM = GuidanceLimits(5.0, 2.5, 1.5, 1.5, 2.0, 3.0, 2.0, 1.0)
 
 
-def local(ap, frame, mask, p=(0, 0, 0), v=(0, 0, 0), a=(0, 0, 0), yaw=0.0, rate=0.0,
-          here=(0.0, 0.0, 0.0), heading=math.pi / 2):  # fmt: skip
+def local(
+    ap,
+    frame,
+    mask,
+    p=(0, 0, 0),
+    v=(0, 0, 0),
+    a=(0, 0, 0),
+    yaw=0.0,
+    rate=0.0,
+    here=(0.0, 0.0, 0.0),
+    heading=math.pi / 2,
+):
     return local_ned_target(ap, frame, mask, p, v, a, yaw, rate, here, heading)
 
 
@@ -95,11 +105,35 @@ def test_global_int_relative_and_amsl():
     o = GeoOrigin(31.0, -97.0, 100.0)
     lat, lon, _ = o.to_geodetic((4.0, -3.0, 0.0))  # 4 m north, 3 m west
     for ap in (ARDU, PX4):
-        t = global_int_target(ap, 6, POS_ONLY, round(lat * 1e7), round(lon * 1e7), 2.0,
-                              (0, 0, 0), (0, 0, 0), 0, 0, o, 100.0)  # fmt: skip
+        t = global_int_target(
+            ap,
+            6,
+            POS_ONLY,
+            round(lat * 1e7),
+            round(lon * 1e7),
+            2.0,
+            (0, 0, 0),
+            (0, 0, 0),
+            0,
+            0,
+            o,
+            100.0,
+        )
         np.testing.assert_allclose(t.pos, (-3.0, 4.0, 2.0), atol=0.02)
-        t = global_int_target(ap, 5, POS_ONLY, round(lat * 1e7), round(lon * 1e7), 102.5,
-                              (0, 0, 0), (0, 0, 0), 0, 0, o, 100.0)  # fmt: skip
+        t = global_int_target(
+            ap,
+            5,
+            POS_ONLY,
+            round(lat * 1e7),
+            round(lon * 1e7),
+            102.5,
+            (0, 0, 0),
+            (0, 0, 0),
+            0,
+            0,
+            o,
+            100.0,
+        )
         assert t.pos[2] == pytest.approx(2.5)
         with pytest.raises(SetpointError, match="terrain"):
             global_int_target(ap, 11, POS_ONLY, 0, 0, 1, NAN3, NAN3, 0, 0, o, 100.0)
@@ -135,8 +169,9 @@ def test_guidance_follows_position_velocity_and_acceleration():
     assert cmd[2] == pytest.approx(2.5)  # climb limit
     cmd = guidance_velocity(Target(vel=(1.0, 0.0, -0.5)), here, v0, 0.0, here, LIM)
     np.testing.assert_allclose(cmd, (1.0, 0.0, -0.5, 0.0))
-    cmd = guidance_velocity(Target(acc=(1.0, math.nan, math.nan)), here, np.array([0.5, 0, 0]),
-                            0.0, here, LIM)  # fmt: skip
+    cmd = guidance_velocity(
+        Target(acc=(1.0, math.nan, math.nan)), here, np.array([0.5, 0, 0]), 0.0, here, LIM
+    )
     assert cmd[0] == pytest.approx(0.5 + 1.0 / LIM.vel_gain)
     cmd = guidance_velocity(Target(yaw=1.0), here, v0, 0.0, here, LIM)
     assert cmd[3] == pytest.approx(LIM.yaw_rate_max)

@@ -18,27 +18,56 @@ from mavlink_helpers import DEADLINE, wait_until
 
 from iarc_gym.mavlink._deps import mavutil
 
-HANDLED = ["HEARTBEAT", "COMMAND_LONG", "COMMAND_INT", "SET_MODE", "REQUEST_DATA_STREAM",
-           "SET_POSITION_TARGET_LOCAL_NED", "SET_POSITION_TARGET_GLOBAL_INT",
-           "SET_ATTITUDE_TARGET", "RC_CHANNELS_OVERRIDE", "PARAM_REQUEST_LIST",
-           "PARAM_REQUEST_READ", "PARAM_SET", "MISSION_REQUEST_LIST", "MISSION_COUNT",
-           "MISSION_ITEM_INT", "MISSION_ITEM", "MISSION_REQUEST_INT", "MISSION_REQUEST",
-           "MISSION_CLEAR_ALL", "MISSION_SET_CURRENT", "MISSION_ACK", "TIMESYNC",
-           "FILE_TRANSFER_PROTOCOL", "SYSTEM_TIME"]  # fmt: skip
+HANDLED = [
+    "HEARTBEAT",
+    "COMMAND_LONG",
+    "COMMAND_INT",
+    "SET_MODE",
+    "REQUEST_DATA_STREAM",
+    "SET_POSITION_TARGET_LOCAL_NED",
+    "SET_POSITION_TARGET_GLOBAL_INT",
+    "SET_ATTITUDE_TARGET",
+    "RC_CHANNELS_OVERRIDE",
+    "PARAM_REQUEST_LIST",
+    "PARAM_REQUEST_READ",
+    "PARAM_SET",
+    "MISSION_REQUEST_LIST",
+    "MISSION_COUNT",
+    "MISSION_ITEM_INT",
+    "MISSION_ITEM",
+    "MISSION_REQUEST_INT",
+    "MISSION_REQUEST",
+    "MISSION_CLEAR_ALL",
+    "MISSION_SET_CURRENT",
+    "MISSION_ACK",
+    "TIMESYNC",
+    "FILE_TRANSFER_PROTOCOL",
+    "SYSTEM_TIME",
+]
 FLOATS = [math.nan, math.inf, -math.inf, 0.0, -0.0, 1e38, -1e38, 1e-45, 1.0, -1.0, 400.0]
-INT_BOUNDS = {"uint8_t": (0, 255), "int8_t": (-128, 127), "uint16_t": (0, 65535),
-              "int16_t": (-32768, 32767), "uint32_t": (0, 2**32 - 1),
-              "int32_t": (-(2**31), 2**31 - 1), "uint64_t": (0, 2**64 - 1),
-              "int64_t": (-(2**63), 2**63 - 1)}  # fmt: skip
+INT_BOUNDS = {
+    "uint8_t": (0, 255),
+    "int8_t": (-128, 127),
+    "uint16_t": (0, 65535),
+    "int16_t": (-32768, 32767),
+    "uint32_t": (0, 2**32 - 1),
+    "int32_t": (-(2**31), 2**31 - 1),
+    "uint64_t": (0, 2**64 - 1),
+    "int64_t": (-(2**63), 2**63 - 1),
+}
 COMMANDS = [11, 20, 22, 21, 176, 178, 192, 300, 400, 410, 511, 512, 520, 0, 65535]
 """Modes, RTL, takeoff, land, change speed, reposition, mission start, arm, home,
 intervals, ..."""
 CHUNK = 25
 """Datagrams sent before waiting for the vehicle to read them all: far below what its
 socket's receive buffer holds, so none is dropped however slowly it reads."""
-SMALL = {"coordinate_frame": [0, 1, 3, 5, 6, 7, 8, 9, 11, 255], "frame": [0, 2, 3, 5, 6, 11],
-         "mission_type": [0, 1, 2, 255], "seq": [0, 1, 2, 3, 65535],
-         "count": [0, 1, 3, 65535]}  # fmt: skip
+SMALL = {
+    "coordinate_frame": [0, 1, 3, 5, 6, 7, 8, 9, 11, 255],
+    "frame": [0, 2, 3, 5, 6, 11],
+    "mission_type": [0, 1, 2, 255],
+    "seq": [0, 1, 2, 3, 65535],
+    "count": [0, 1, 3, 65535],
+}
 """Fields drawn from the values that reach the deeper paths (besides random ones)."""
 
 
@@ -63,8 +92,9 @@ def _value(rng, ftype, name, system_id):
 
 
 def _message(rng, mav, name, system_id):
-    msg_cls = getattr(__import__(type(mav).__module__, fromlist=["x"]),
-                      f"MAVLink_{name.lower()}_message")  # fmt: skip
+    msg_cls = getattr(
+        __import__(type(mav).__module__, fromlist=["x"]), f"MAVLink_{name.lower()}_message"
+    )
     args = []
     lengths = dict(zip(msg_cls.ordered_fieldnames, msg_cls.array_lengths, strict=True))
     for fname, ftype in zip(msg_cls.fieldnames, msg_cls.fieldtypes, strict=True):
@@ -115,12 +145,14 @@ def _waiting(sock) -> int:
 @pytest.mark.parametrize("personality", ["arducopter", "px4"])
 def test_no_packet_stops_the_vehicle(make_sim, personality):
     sim = make_sim(personality, time_scale=20.0)
-    gcs = mavutil().mavlink_connection(f"udpout:127.0.0.1:{sim.port}", source_system=255,
-                                       source_component=190)  # fmt: skip
+    gcs = mavutil().mavlink_connection(
+        f"udpout:127.0.0.1:{sim.port}", source_system=255, source_component=190
+    )
     try:
         n = 50_000  # per personality: 100,000 in all
-        packets = _packets(gcs.mav, n, seed=1 if personality == "px4" else 0,
-                           system_id=int(sim.p.system_id))  # fmt: skip
+        packets = _packets(
+            gcs.mav, n, seed=1 if personality == "px4" else 0, system_id=int(sim.p.system_id)
+        )
         before = sum(sim.received_types.values())
         sock = sim.conn.port
         for i in range(0, n, CHUNK):
@@ -153,8 +185,9 @@ def test_no_packet_stops_the_vehicle(make_sim, personality):
 
 
 def _gcs(sim):
-    return mavutil().mavlink_connection(f"udpout:127.0.0.1:{sim.port}", source_system=255,
-                                        source_component=190)  # fmt: skip
+    return mavutil().mavlink_connection(
+        f"udpout:127.0.0.1:{sim.port}", source_system=255, source_component=190
+    )
 
 
 def _ack(gcs, command, seen=None):
@@ -176,8 +209,9 @@ def test_nan_means_unused_where_mavlink_says_so_and_denied_elsewhere(make_sim):
     try:
         gcs.mav.heartbeat_send(6, 8, 0, 0, 4)
         # ARM with NaN in the unused force field (what MAVSDK sends): answered
-        gcs.mav.command_long_send(1, 1, 400, 0, 1.0, math.nan, math.nan, math.nan, math.nan,
-                                  math.nan, math.nan)  # fmt: skip
+        gcs.mav.command_long_send(
+            1, 1, 400, 0, 1.0, math.nan, math.nan, math.nan, math.nan, math.nan, math.nan
+        )
         assert _ack(gcs, 400) is not None
         # a message id of inf: denied, with a STATUSTEXT, and the vehicle goes on
         gcs.mav.command_long_send(1, 1, 511, 0, math.inf, 1e6, 0, 0, 0, 0, 0)
@@ -186,8 +220,9 @@ def test_nan_means_unused_where_mavlink_says_so_and_denied_elsewhere(make_sim):
         assert any("511" in t for t in sim.statustext)
         # a NaN velocity setpoint is dropped, with a STATUSTEXT
         n = sim.setpoints_received
-        gcs.mav.set_position_target_local_ned_send(0, 1, 1, 1, 0b110111000111, 0, 0, 0,
-                                                   math.nan, 0, 0, 0, 0, 0, 0, 0)  # fmt: skip
+        gcs.mav.set_position_target_local_ned_send(
+            0, 1, 1, 1, 0b110111000111, 0, 0, 0, math.nan, 0, 0, 0, 0, 0, 0, 0
+        )
         end = time.monotonic() + 5.0
         while time.monotonic() < end and not any("setpoint dropped" in t for t in sim.statustext):
             time.sleep(0.01)

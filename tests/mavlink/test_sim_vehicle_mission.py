@@ -47,9 +47,23 @@ def upload(g, sim, items, mission_type=MISSION):
         g.seen.remove(m)
         cmd, frame, n, e, alt, *p1 = items[m.seq]
         lat, lon, _ = sim.origin.to_geodetic((n, e, 0.0))
-        g.mav.mission_item_int_send(1, 1, m.seq, frame, cmd, 0, 1, (p1 or [0.0])[0], 0, 0, 0,
-                                    round(lat * 1e7), round(lon * 1e7), alt,
-                                    mission_type)  # fmt: skip
+        g.mav.mission_item_int_send(
+            1,
+            1,
+            m.seq,
+            frame,
+            cmd,
+            0,
+            1,
+            (p1 or [0.0])[0],
+            0,
+            0,
+            0,
+            round(lat * 1e7),
+            round(lon * 1e7),
+            alt,
+            mission_type,
+        )
         if m.seq == len(items) - 1:
             ack = g.recv("MISSION_ACK")
             assert ack is not None
@@ -136,8 +150,9 @@ def test_an_uploaded_fence_drops_targets_beyond_it_and_acts_on_a_breach(make_sim
     control = "GUIDED" if personality == "arducopter" else "OFFBOARD"
     put_in_flight(sim, control)
     # a position target beyond the fence: dropped with a STATUSTEXT
-    g.mav.set_position_target_local_ned_send(0, 1, 1, 1, 0b110111111000, 5.0, 0, -1.5, 0, 0,
-                                             0, 0, 0, 0, 0, 0)  # fmt: skip
+    g.mav.set_position_target_local_ned_send(
+        0, 1, 1, 1, 0b110111111000, 5.0, 0, -1.5, 0, 0, 0, 0, 0, 0, 0, 0
+    )
 
     def dropped():
         g.velocity()  # PX4 wants the stream to go on
@@ -158,8 +173,9 @@ def test_an_uploaded_fence_drops_targets_beyond_it_and_acts_on_a_breach(make_sim
         with sim._lock:
             sim.param_table["FENCE_ENABLE"] = (0, 6)
             sim._enter_mode("GUIDED")
-        g.mav.set_position_target_local_ned_send(0, 1, 1, 1, 0b110111111000, 5.0, 0, -1.5,
-                                                 0, 0, 0, 0, 0, 0, 0, 0)  # fmt: skip
+        g.mav.set_position_target_local_ned_send(
+            0, 1, 1, 1, 0b110111111000, 5.0, 0, -1.5, 0, 0, 0, 0, 0, 0, 0, 0
+        )
         wait_until(lambda: sim.target is not None and sim.target.has_position, what="taken")
 
 
@@ -209,9 +225,23 @@ def test_do_change_speed_sets_the_speed_of_the_next_waypoints(make_sim, gcs, per
         cmd, frame, n, e, alt = items[m.seq]
         lat, lon, _ = sim.origin.to_geodetic((n, e, 0.0))
         p2 = 0.4 if cmd == 178 else 0.0  # m/s
-        g.mav.mission_item_int_send(1, 1, m.seq, frame, cmd, 0, 1, 1.0 if cmd == 178 else 0,
-                                    p2, -1 if cmd == 178 else 0, 0, round(lat * 1e7),
-                                    round(lon * 1e7), alt, MISSION)  # fmt: skip
+        g.mav.mission_item_int_send(
+            1,
+            1,
+            m.seq,
+            frame,
+            cmd,
+            0,
+            1,
+            1.0 if cmd == 178 else 0,
+            p2,
+            -1 if cmd == 178 else 0,
+            0,
+            round(lat * 1e7),
+            round(lon * 1e7),
+            alt,
+            MISSION,
+        )
         if m.seq == len(items) - 1:
             break
     ack = g.recv("MISSION_ACK")

@@ -38,8 +38,9 @@ def test_local_position_target_flies_there(make_sim, gcs, personality):
     n0 = sim.setpoints_received
 
     def send():
-        g.mav.set_position_target_local_ned_send(0, 1, 1, 1, POS_ONLY, 2.0, -1.0, -2.0,
-                                                 0, 0, 0, 0, 0, 0, 0, 0)  # fmt: skip
+        g.mav.set_position_target_local_ned_send(
+            0, 1, 1, 1, POS_ONLY, 2.0, -1.0, -2.0, 0, 0, 0, 0, 0, 0, 0, 0
+        )
 
     send()
     streaming(send, near(sim, (-1.0, 2.0, 2.0)))  # NED (2, -1, -2) is ENU (-1, 2, 2)
@@ -52,8 +53,9 @@ def test_body_offset_position_and_yaw_on_arducopter(make_sim, gcs):
     g = gcs(sim)
     put_in_flight(sim, "GUIDED", (1.0, 1.0, 1.5))  # heading east (ENU yaw 0)
     # 2 m ahead of the vehicle, turning to face north (90 deg left: yaw -pi/2 relative)
-    g.mav.set_position_target_local_ned_send(0, 1, 1, 9, POS_YAW, 2.0, 0.0, 0.0, 0, 0, 0,
-                                             0, 0, 0, -math.pi / 2, 0)  # fmt: skip
+    g.mav.set_position_target_local_ned_send(
+        0, 1, 1, 9, POS_YAW, 2.0, 0.0, 0.0, 0, 0, 0, 0, 0, 0, -math.pi / 2, 0
+    )
     wait_until(near(sim, (3.0, 1.0, 1.5)), what="2 m ahead")
     wait_until(lambda: abs(sim._extra[0, 0, 2] - math.pi / 2) < 0.05, what="facing north")
 
@@ -66,8 +68,9 @@ def test_velocity_in_body_frame_follows_the_heading(make_sim, gcs, personality):
         sim._extra[0, 0, 2] = sim._extra[0, 0, 10] = math.pi / 2  # facing north (ENU)
 
     def send():
-        g.mav.set_position_target_local_ned_send(0, 1, 1, 8, VEL_ONLY, 0, 0, 0, 1.0, 0, 0,
-                                                 0, 0, 0, 0, 0)  # fmt: skip
+        g.mav.set_position_target_local_ned_send(
+            0, 1, 1, 8, VEL_ONLY, 0, 0, 0, 1.0, 0, 0, 0, 0, 0, 0, 0
+        )
 
     streaming(send, lambda: sim.velocity_enu[1] > 0.8)  # forward is north
     assert abs(sim.velocity_enu[0]) < 0.2
@@ -80,9 +83,9 @@ def test_global_int_target_is_relative_to_home(make_sim, gcs, personality):
     lat, lon, _ = sim.origin.to_geodetic((3.0, -2.0, 0.0))  # 3 m north, 2 m west
 
     def send():
-        g.mav.set_position_target_global_int_send(0, 1, 1, 6, POS_ONLY, round(lat * 1e7),
-                                                  round(lon * 1e7), 2.5, 0, 0, 0, 0, 0, 0,
-                                                  0, 0)  # fmt: skip
+        g.mav.set_position_target_global_int_send(
+            0, 1, 1, 6, POS_ONLY, round(lat * 1e7), round(lon * 1e7), 2.5, 0, 0, 0, 0, 0, 0, 0, 0
+        )
 
     send()
     streaming(send, near(sim, (-2.0, 3.0, 2.5), tol=0.15))
@@ -99,8 +102,7 @@ def test_a_setpoint_it_cannot_read_is_dropped_with_a_statustext(
     g = gcs(sim)
     put_in_flight(sim, control(personality))
     n0 = sim.setpoints_received
-    g.mav.set_position_target_local_ned_send(0, 1, 1, frame, mask, 1, 1, 1, 1, 1, 1, 0, 0,
-                                             0, 0, 0)  # fmt: skip
+    g.mav.set_position_target_local_ned_send(0, 1, 1, frame, mask, 1, 1, 1, 1, 1, 1, 0, 0, 0, 0, 0)
     assert g.recv("STATUSTEXT", cond=lambda m: "setpoint dropped" in m.text) is not None
     assert sim.setpoints_received == n0 and sim.target is None and sim.error is None
 

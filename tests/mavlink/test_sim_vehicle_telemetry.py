@@ -17,13 +17,30 @@ from iarc_gym.mavlink.sim_vehicle import SimVehicleParams
 FAST = 20.0
 PREARM = 268435456
 DEFAULT_STREAMS = {
-    "arducopter": {"SYS_STATUS", "GPS_RAW_INT", "MISSION_CURRENT", "LOCAL_POSITION_NED",
-                   "GLOBAL_POSITION_INT", "ATTITUDE", "VFR_HUD", "SYSTEM_TIME",
-                   "BATTERY_STATUS"},
-    "px4": {"SYS_STATUS", "ATTITUDE", "ATTITUDE_QUATERNION", "LOCAL_POSITION_NED",
-            "GLOBAL_POSITION_INT", "GPS_RAW_INT", "VFR_HUD", "BATTERY_STATUS", "HOME_POSITION",
-            "EXTENDED_SYS_STATE"},
-}  # fmt: skip
+    "arducopter": {
+        "SYS_STATUS",
+        "GPS_RAW_INT",
+        "MISSION_CURRENT",
+        "LOCAL_POSITION_NED",
+        "GLOBAL_POSITION_INT",
+        "ATTITUDE",
+        "VFR_HUD",
+        "SYSTEM_TIME",
+        "BATTERY_STATUS",
+    },
+    "px4": {
+        "SYS_STATUS",
+        "ATTITUDE",
+        "ATTITUDE_QUATERNION",
+        "LOCAL_POSITION_NED",
+        "GLOBAL_POSITION_INT",
+        "GPS_RAW_INT",
+        "VFR_HUD",
+        "BATTERY_STATUS",
+        "HOME_POSITION",
+        "EXTENDED_SYS_STATE",
+    },
+}
 
 
 def listen_until(g, done):
@@ -232,10 +249,11 @@ def test_home_position_is_announced_when_home_is_set(make_sim, gcs, personality)
     assert ready is not None, "the not-ready period did not end"
     if personality == "arducopter":  # PX4 streams it anyway: only ArduPilot's is unasked
         assert g.nothing_before(
-            "HOME_POSITION", lambda m: True,
+            "HOME_POSITION",
+            lambda m: True,
             probe=lambda: g.mav.command_long_send(1, 1, 520, 0, 1, 0, 0, 0, 0, 0, 0),
             answer=lambda m: m.get_type() == "COMMAND_ACK" and m.command == 520,
-        )  # fmt: skip
+        )
     sim.position_valid = True
     home = g.recv("HOME_POSITION")
     assert home is not None and not any(c == 512 for c, _ in sim.commands)  # not asked

@@ -159,8 +159,10 @@ def test_same_seed_same_match():
         traj = [obs["uav_0"], obs["uav_1"]]
         for _ in range(120):  # gentle flight near the start: no fault, past the first noise
             assert env.agents
-            a = {a: (rng.uniform(-0.05, 0.05, 3) + [0, 0, 0.1]).astype(np.float32)
-                 for a in env.agents}  # fmt: skip
+            a = {
+                a: (rng.uniform(-0.05, 0.05, 3) + [0, 0, 0.1]).astype(np.float32)
+                for a in env.agents
+            }
             obs, *_ = env.step(a)
             traj += [obs["uav_0"], obs["uav_1"]]
         return np.array(traj)
@@ -193,8 +195,10 @@ def test_bad_actions_raise_clear_errors():
 
 @pytest.mark.parametrize("bad", ["stay", "LEAVE", 1, None])
 def test_a_bad_on_fault_is_a_value_error_naming_it(bad):
-    for make in (lambda: mission7b_v0.parallel_env(on_fault=bad),
-                 lambda: Mission7bMatches(2, on_fault=bad)):  # fmt: skip
+    for make in (
+        lambda: mission7b_v0.parallel_env(on_fault=bad),
+        lambda: Mission7bMatches(2, on_fault=bad),
+    ):
         with pytest.raises(ValueError, match=f"on_fault must be one of .*leave.*end.*{bad!r}"):
             make()
     assert mission7b_v0.ON_FAULT_MODES == ("leave", "end")
@@ -327,8 +331,10 @@ def test_batched_matches_follow_the_leave_rule():
     assert end.terminated().tolist() == [False, True]
 
 
-@pytest.mark.parametrize("bad, err", [(np.array([0.0, np.nan, 0.0]), ValueError),
-                                      (np.zeros(5), ValueError), ("fast", TypeError)])  # fmt: skip
+@pytest.mark.parametrize(
+    "bad, err",
+    [(np.array([0.0, np.nan, 0.0]), ValueError), (np.zeros(5), ValueError), ("fast", TypeError)],
+)
 def test_aec_bad_action_raises_at_its_agent_who_may_act_again(bad, err):
     env = mission7b_v0.env()
     env.reset(seed=0)
@@ -386,7 +392,6 @@ def test_supersuit_parameter_sharing_ppo_trains():
     import torch
 
     torch.manual_seed(0)
-    model = PPO("MlpPolicy", venv, n_steps=64, batch_size=64, n_epochs=1, verbose=0,
-                device="cpu")  # fmt: skip
+    model = PPO("MlpPolicy", venv, n_steps=64, batch_size=64, n_epochs=1, verbose=0, device="cpu")
     model.learn(300)
     assert model.num_timesteps >= 256

@@ -50,8 +50,7 @@ def test_zero_sum_seats_and_a_finished_match_restarts_both_seats():
 
 
 def test_against_an_opponent_the_learner_alternates_sides():
-    venv = SelfPlayVecEnv(4, seed=3, opponent=lambda env: agents.make("hover", env),
-                          max_cycles=5)  # fmt: skip
+    venv = SelfPlayVecEnv(4, seed=3, opponent=lambda env: agents.make("hover", env), max_cycles=5)
     obs = venv.reset()
     assert obs.shape == (4, venv.layout.size)
     for _ in range(5):
@@ -66,8 +65,15 @@ def test_against_an_opponent_the_learner_alternates_sides():
 def test_ppo_learns_a_few_steps_on_it():
     from stable_baselines3 import PPO
 
-    model = PPO("MlpPolicy", SelfPlayVecEnv(2, seed=0), n_steps=32, batch_size=64, n_epochs=1,
-                device="cpu", seed=0)  # fmt: skip
+    model = PPO(
+        "MlpPolicy",
+        SelfPlayVecEnv(2, seed=0),
+        n_steps=32,
+        batch_size=64,
+        n_epochs=1,
+        device="cpu",
+        seed=0,
+    )
     model.learn(128)
     assert model.num_timesteps >= 128
 

@@ -19,8 +19,9 @@ def scene():
     pose = cam.pose([0.3, 0.2, 1.5], [0.0, 0.0, 0.4])
     tpos = np.array([[0.3, 0.2], [0.9, 0.5], [-0.2, -0.3]])
     tdir = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0]])
-    img = SceneRenderer(RULES, cam).render(pose, tpos, tdir, np.ones(3, bool),
-                                           np.array([[5.0, 5.0]]), np.array([1.0]))  # fmt: skip
+    img = SceneRenderer(RULES, cam).render(
+        pose, tpos, tdir, np.ones(3, bool), np.array([[5.0, 5.0]]), np.array([1.0])
+    )
     return cam, pose, tpos, img
 
 
@@ -59,8 +60,12 @@ def test_motion_blur_smears_along_the_image_motion(scene):
 
 def test_defocus_removes_detail_more_with_severity(scene):
     img = scene[3]
-    sharp = [cv2.Laplacian(cv2.cvtColor(Degrader({"defocus": s}).apply(img), cv2.COLOR_RGB2GRAY),
-                           cv2.CV_64F).var() for s in range(6)]  # fmt: skip
+    sharp = [
+        cv2.Laplacian(
+            cv2.cvtColor(Degrader({"defocus": s}).apply(img), cv2.COLOR_RGB2GRAY), cv2.CV_64F
+        ).var()
+        for s in range(6)
+    ]
     assert all(a > b for a, b in zip(sharp, sharp[1:], strict=False))
 
 

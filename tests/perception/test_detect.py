@@ -104,8 +104,12 @@ def test_obstacle_robots_are_not_targets(kit):
 def test_sky_facing_or_grounded_camera_gives_no_detection(kit):
     cam, ren, det = kit
     tpos = [[0.0, 0.0]]
-    for uav, euler in (([0, 0, 2.0], [math.pi, 0, 0]), ([0, 0, 2.0], [0, math.pi / 2, 0]),
-                       ([0, 0, 0.05], [0, 0, 0]), ([0, 0, 0.0], [0, 0, 0])):  # fmt: skip
+    for uav, euler in (
+        ([0, 0, 2.0], [math.pi, 0, 0]),
+        ([0, 0, 2.0], [0, math.pi / 2, 0]),
+        ([0, 0, 0.05], [0, 0, 0]),
+        ([0, 0, 0.0], [0, 0, 0]),
+    ):
         pose = cam.pose(uav, euler)
         img = render(ren, pose, tpos)
         assert img.shape == (480, 640, 3) and img.dtype == np.uint8

@@ -133,8 +133,9 @@ def test_vector_env_equals_single_envs(mode):
     kw = {"camera_size": (64, 48)} if mode == "camera" else {}
     kw.update(layout="random", target_motion="random", degradations={"noise": 2})
     n, seeds = 3, [4, 5, 6]
-    venv = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="vector_entry_point",
-                        obs_mode=mode, **kw)  # fmt: skip
+    venv = gym.make_vec(
+        ENV_ID, num_envs=n, vectorization_mode="vector_entry_point", obs_mode=mode, **kw
+    )
     singles = [gym.make(ENV_ID, obs_mode=mode, **kw) for _ in range(n)]
     ov, _ = venv.reset(seed=seeds)
     os_ = np.stack([e.reset(seed=sd)[0] for e, sd in zip(singles, seeds, strict=True)])
@@ -187,8 +188,7 @@ def test_truth_mode_is_unchanged():
     for name, v in default.unwrapped.world_state().items():
         np.testing.assert_array_equal(v, perc.unwrapped.world_state()[name])
     vd = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point")
-    vt = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point",
-                      obs_mode="truth")  # fmt: skip
+    vt = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point", obs_mode="truth")
     assert vd.unwrapped.perception is None and vd.single_observation_space.shape == (45,)
     np.testing.assert_array_equal(vd.reset(seed=1)[0], vt.reset(seed=1)[0])
     acts = np.stack([act, act])
@@ -200,8 +200,7 @@ def test_bad_options_are_rejected():
     with pytest.raises(ValueError, match="truth.*perception.*camera"):
         gym.make(ENV_ID, obs_mode="lidar")
     with pytest.raises(ValueError, match="obs_mode"):
-        gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point",
-                     obs_mode="lidar")  # fmt: skip
+        gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point", obs_mode="lidar")
     with pytest.raises(ValueError, match="camera_size"):
         gym.make(ENV_ID, camera_size=(84, 84))
     with pytest.raises(ValueError, match="camera_size"):
@@ -219,8 +218,13 @@ def test_renderer_default_radii_are_the_rules():
     cam = Camera()
     r = SceneRenderer(rules, cam)
     pose = cam.pose((0.3, 0.1, 1.5), (0.05, -0.04, 0.3))
-    args = (np.array([[0.2, 0.4]]), np.array([[1.0, 0.0]]), np.array([True]),
-            np.array([[-0.3, 0.0], [0.6, -0.5]]), np.array([1.0, 2.5]))  # fmt: skip
+    args = (
+        np.array([[0.2, 0.4]]),
+        np.array([[1.0, 0.0]]),
+        np.array([True]),
+        np.array([[-0.3, 0.0], [0.6, -0.5]]),
+        np.array([1.0, 2.5]),
+    )
     default = r.render(pose, *args)
     same = r.render(pose, *args, obstacle_radius=np.full(2, rules.obstacle_radius))
     np.testing.assert_array_equal(default, same)

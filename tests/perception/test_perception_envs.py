@@ -116,8 +116,9 @@ def test_truth_mode_is_unchanged_and_bad_options_are_rejected():
 @pytest.mark.parametrize("mode", ["perception", "camera"])
 def test_vector_env_matches_single_envs(mode):
     kw = {"camera_size": (64, 48)} if mode == "camera" else {}
-    venv = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point",
-                        obs_mode=mode, **kw)  # fmt: skip
+    venv = gym.make_vec(
+        ENV_ID, num_envs=2, vectorization_mode="vector_entry_point", obs_mode=mode, **kw
+    )
     assert venv.single_observation_space.shape == ((145,) if mode == "perception" else (48, 64, 3))
     single = gym.make(ENV_ID, obs_mode=mode, **kw)
     ov, _ = venv.reset(seed=[4, 5])
@@ -136,10 +137,13 @@ def test_mission7b_perception_passes_the_parallel_api_test():
 
     from iarc_gym.multiagent import mission7b_v0
 
-    parallel_api_test(mission7b_v0.parallel_env(obs_mode="perception", max_cycles=40),
-                      num_cycles=50)  # fmt: skip
-    parallel_api_test(mission7b_v0.parallel_env(obs_mode="camera", camera_size=(32, 24),
-                                                max_cycles=10), num_cycles=12)  # fmt: skip
+    parallel_api_test(
+        mission7b_v0.parallel_env(obs_mode="perception", max_cycles=40), num_cycles=50
+    )
+    parallel_api_test(
+        mission7b_v0.parallel_env(obs_mode="camera", camera_size=(32, 24), max_cycles=10),
+        num_cycles=12,
+    )
 
 
 def test_mission7b_perception_is_in_each_agents_own_frame():
@@ -186,8 +190,9 @@ def test_camera_pose_follows_the_x8_attitude():
 
 
 def test_vector_masked_reset_keeps_the_other_worlds_tracks():
-    venv = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point",
-                        obs_mode="perception")  # fmt: skip
+    venv = gym.make_vec(
+        ENV_ID, num_envs=2, vectorization_mode="vector_entry_point", obs_mode="perception"
+    )
     venv.reset(seed=[1, 2])
     for i in range(2):
         venv.unwrapped.task.state.uav_pos[i, 0] = (0.0, 0.0, 2.5)

@@ -37,8 +37,12 @@ def _same(kernel: GreedyPlanner, ref: GreedyPlanner, obs: np.ndarray, force=None
 def _fly(env_kwargs: dict, steps: int, worlds: int = 3) -> dict:
     """Fly the kernel planner on a Mission7a-v0 vector env, checking it against the
     reference at every step; what it did, for the caller to judge."""
-    venv = gym.make_vec("iarc_gym/Mission7a-v0", num_envs=worlds,
-                        vectorization_mode="vector_entry_point", **env_kwargs)  # fmt: skip
+    venv = gym.make_vec(
+        "iarc_gym/Mission7a-v0",
+        num_envs=worlds,
+        vectorization_mode="vector_entry_point",
+        **env_kwargs,
+    )
     k, r = GreedyPlanner(venv), GreedyPlanner(venv)
     obs, _ = venv.reset(seed=list(range(11, 11 + worlds)))
     seen = {"targets": set(), "blocks": 0, "idle": 0}
@@ -82,9 +86,13 @@ def test_it_equals_the_reference_flying_either_side_of_mission7b():
 
 
 def test_it_equals_the_reference_with_the_camera():
-    venv = gym.make_vec("iarc_gym/Mission7a-v0", num_envs=2,
-                        vectorization_mode="vector_entry_point", obs_mode="perception",
-                        camera_size=(64, 48))  # fmt: skip
+    venv = gym.make_vec(
+        "iarc_gym/Mission7a-v0",
+        num_envs=2,
+        vectorization_mode="vector_entry_point",
+        obs_mode="perception",
+        camera_size=(64, 48),
+    )
     k, r = GreedyPlanner(venv), GreedyPlanner(venv)
     assert k.camera
     obs, _ = venv.reset(seed=[5, 6])
@@ -114,8 +122,9 @@ def _random_obs(layout, rng, n: int) -> np.ndarray:
 
 @pytest.mark.parametrize("env_id", ["Mission7a-v0", "mission7b"])
 def test_it_equals_the_reference_on_random_observations_and_forced_targets(env_id):
-    env = mission7b_v0.parallel_env() if env_id == "mission7b" else gym.make(
-        "iarc_gym/Mission7a-v0")  # fmt: skip
+    env = (
+        mission7b_v0.parallel_env() if env_id == "mission7b" else gym.make("iarc_gym/Mission7a-v0")
+    )
     k, r = GreedyPlanner(env), GreedyPlanner(env)
     rng = np.random.default_rng(7)
     n, n_t = 64, k.rules.n_targets
@@ -136,8 +145,9 @@ def test_it_equals_the_reference_on_random_observations_and_forced_targets(env_i
 
 
 def test_a_batch_of_one_equals_a_batch_of_n_and_serial_equals_parallel():
-    venv = gym.make_vec("iarc_gym/Mission7a-v0", num_envs=24,
-                        vectorization_mode="vector_entry_point")  # fmt: skip
+    venv = gym.make_vec(
+        "iarc_gym/Mission7a-v0", num_envs=24, vectorization_mode="vector_entry_point"
+    )
     batch = GreedyPlanner(venv)
     batch.parallel_threshold = 2  # the batch on the parallel kernel, the singles serial
     singles = [GreedyPlanner(venv) for _ in range(24)]
@@ -155,8 +165,17 @@ def test_a_batch_of_one_equals_a_batch_of_n_and_serial_equals_parallel():
         n = o.shape[0]
         res = (np.empty((n, 3)), np.empty((n, 10)), np.empty(n, np.int64), np.empty(n, np.bool_))
         prev = (np.full(n, -1, np.int64), np.full(n, np.inf))
-        plan_kernel(par)(o, batch._off, batch._scale, batch._rec, SEARCH_LOOP,
-                         np.full(n, -1, np.int64), *prev, *batch._no_beliefs, *res)  # fmt: skip
+        plan_kernel(par)(
+            o,
+            batch._off,
+            batch._scale,
+            batch._rec,
+            SEARCH_LOOP,
+            np.full(n, -1, np.int64),
+            *prev,
+            *batch._no_beliefs,
+            *res,
+        )
         out[par] = res
     for a, b in zip(out[False], out[True], strict=True):
         np.testing.assert_array_equal(a, b)
@@ -197,8 +216,23 @@ def test_the_macro_skills_kernel_equals_the_numpy_skills():
     want = safe(want, uav, obst, ovel, reach, rules.half_size, sp, uvel)
     for par in (False, True):
         got = np.empty((b, 3))
-        skills_kernel(par)(kind, uav, uvel, tp, tvel, spinning, head, spot, rev, anchor, obst,
-                           ovel, reach, rec, got)  # fmt: skip
+        skills_kernel(par)(
+            kind,
+            uav,
+            uvel,
+            tp,
+            tvel,
+            spinning,
+            head,
+            spot,
+            rev,
+            anchor,
+            obst,
+            ovel,
+            reach,
+            rec,
+            got,
+        )
         np.testing.assert_allclose(got, want, rtol=0, atol=TOL)
 
 

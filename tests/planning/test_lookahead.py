@@ -31,8 +31,9 @@ def test_a_copy_rebuilt_from_the_observation_observes_the_same():
     lay = env.unwrapped.layout
     for name in lay.names:
         if name != "time_left":  # a copy's clock starts at 0; nothing reads it
-            np.testing.assert_allclose(lay.slice(copy, name), np.stack([lay.slice(obs, name)] * 3),
-                                       atol=1e-6, err_msg=name)  # fmt: skip
+            np.testing.assert_allclose(
+                lay.slice(copy, name), np.stack([lay.slice(obs, name)] * 3), atol=1e-6, err_msg=name
+            )
     # the noise the observation does not show is sampled per copy
     assert len(set(batch.state.rng_key.tolist())) == 3
 
@@ -78,8 +79,9 @@ def test_with_the_camera_or_an_opponent_it_is_the_greedy_planner():
     assert not agents.make("planner_lookahead", par).active
 
 
-@pytest.mark.parametrize("bad", [dict(candidates=0), dict(samples=1.5), dict(horizon=0.0),
-                                 dict(replan=-1.0)])  # fmt: skip
+@pytest.mark.parametrize(
+    "bad", [dict(candidates=0), dict(samples=1.5), dict(horizon=0.0), dict(replan=-1.0)]
+)
 def test_bad_params_are_named(bad):
     with pytest.raises(ValueError, match=next(iter(bad))):
         LookaheadParams(**bad)

@@ -22,8 +22,9 @@ def _seen(mem, t, pos, head, uav=HIGH, target=None):
 
 def _unseen(mem, t, uav=HIGH, target=None):
     z = np.zeros((1, 1, 2))
-    return mem.update(np.array([t]), uav, z, z, np.ones((1, 1), bool), np.zeros((1, 1), bool),
-                      target)  # fmt: skip
+    return mem.update(
+        np.array([t]), uav, z, z, np.ones((1, 1), bool), np.zeros((1, 1), bool), target
+    )
 
 
 def test_an_unseen_target_drives_on_at_target_speed():
@@ -59,8 +60,9 @@ def test_a_top_touch_turns_the_belief_clockwise_once_per_contact():
     np.testing.assert_allclose(head[0, 0], [np.cos(a), np.sin(a)], atol=1e-12)
     assert mode[0, 0] == TargetMode.TOUCH
     # still on the plate after the spin: the same contact, no second touch
-    _, head2, *_ = _unseen(mem, 3.1 + RULES.touch_duration + 0.1, uav=on_plate,
-                           target=np.array([0]))  # fmt: skip
+    _, head2, *_ = _unseen(
+        mem, 3.1 + RULES.touch_duration + 0.1, uav=on_plate, target=np.array([0])
+    )
     np.testing.assert_allclose(head2[0, 0], head[0, 0])
     # a UAV above the touch band touches nothing
     mem2 = TargetMemory(RULES, 0.3)
@@ -82,9 +84,14 @@ def test_a_landed_uav_ahead_of_its_target_reverses_it():
 def test_a_new_episode_forgets():
     mem = TargetMemory(RULES, 0.3)
     _seen(mem, 30.0, [0.0, 0.0], [0.0, 1.0])
-    pos, head, known, _ = mem.update(np.array([0.2]), HIGH, np.full((1, 1, 2), 3.0),
-                                     np.zeros((1, 1, 2)), np.ones((1, 1), bool),
-                                     np.zeros((1, 1), bool))  # fmt: skip
+    pos, head, known, _ = mem.update(
+        np.array([0.2]),
+        HIGH,
+        np.full((1, 1, 2), 3.0),
+        np.zeros((1, 1, 2)),
+        np.ones((1, 1), bool),
+        np.zeros((1, 1), bool),
+    )
     assert not known[0, 0]  # the clock went back: the old heading is forgotten
     np.testing.assert_allclose(pos[0, 0], [3.0, 3.0])  # the tracker's position instead
 
@@ -93,10 +100,17 @@ def test_a_new_episode_forgets():
 def test_the_beliefs_stay_in_the_arena(n):
     mem = TargetMemory(RULES, 0.3)
     one = np.ones((n, 1), bool)
-    mem.update(np.full(n, 1.0), np.tile(HIGH, (n, 1)), np.full((n, 1, 2), 9.9),
-               np.tile([[[1.0, 0.0]]], (n, 1, 1)), one, one)  # fmt: skip
-    pos, *_ = mem.update(np.full(n, 15.0), np.tile(HIGH, (n, 1)), np.zeros((n, 1, 2)),
-                         np.zeros((n, 1, 2)), one, ~one)  # fmt: skip
+    mem.update(
+        np.full(n, 1.0),
+        np.tile(HIGH, (n, 1)),
+        np.full((n, 1, 2), 9.9),
+        np.tile([[[1.0, 0.0]]], (n, 1, 1)),
+        one,
+        one,
+    )
+    pos, *_ = mem.update(
+        np.full(n, 15.0), np.tile(HIGH, (n, 1)), np.zeros((n, 1, 2)), np.zeros((n, 1, 2)), one, ~one
+    )
     assert (np.abs(pos) <= RULES.half_size).all()
 
 

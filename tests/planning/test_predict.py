@@ -31,8 +31,10 @@ def test_off_north_is_the_clockwise_turn_to_north(heading, off):
     assert math.degrees(off_north(unit(heading))) == pytest.approx(off % 360, abs=1e-9)
 
 
-@pytest.mark.parametrize("off_deg, k", [(0, 0), (20, 0), (340, 0), (45, 1), (90, 2),
-                                        (180, 4), (300, 7), (67, 1), (68, 2)])  # fmt: skip
+@pytest.mark.parametrize(
+    "off_deg, k",
+    [(0, 0), (20, 0), (340, 0), (45, 1), (90, 2), (180, 4), (300, 7), (67, 1), (68, 2)],
+)
 def test_touches_needed_brings_the_heading_within_tolerance(off_deg, k):
     got = int(touches_needed(np.array(math.radians(off_deg)), Q, math.pi / 8))
     assert got == k

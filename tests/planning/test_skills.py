@@ -33,8 +33,9 @@ def test_a_moving_obstacle_is_judged_by_the_relative_speed():
 
 def test_arena_edges_and_ceiling():
     uav = np.array([[9.5, -9.5, 2.5]])
-    out = safe(np.array([[3.0, -3.0, 1.0]]), uav, np.zeros((1, 0, 2)), np.zeros((1, 0, 2)),
-               REACH, 10.0, P)  # fmt: skip
+    out = safe(
+        np.array([[3.0, -3.0, 1.0]]), uav, np.zeros((1, 0, 2)), np.zeros((1, 0, 2)), REACH, 10.0, P
+    )
     assert out[0, 0] < 0 < out[0, 1] and out[0, 2] < 0
 
 
@@ -47,8 +48,9 @@ def test_touch_descends_only_over_a_driving_target_and_block_lands_ahead():
     assert v[2, 0] < 0  # far: flies toward it
     head = np.array([[0.0, 1.0]])
     spot = np.array([[0.0, P.block_ahead]])
-    b = block(np.array([[0.0, P.block_ahead, 1.0]]), np.zeros((1, 2)), head, spot,
-              np.array([False]), P)  # fmt: skip
+    b = block(
+        np.array([[0.0, P.block_ahead, 1.0]]), np.zeros((1, 2)), head, spot, np.array([False]), P
+    )
     assert b[0, 2] == -P.descend_speed  # over the spot ahead of it: down to the floor
 
 
@@ -61,16 +63,25 @@ def test_the_ceiling_brake_stops_a_climb_below_max_altitude_after_the_lag():
 
     model = make_uav_model("kinematic")
     for brake in (True, False):
-        sp = dataclasses.replace(SkillParams(), cruise_altitude=2.7, max_altitude=2.85,
-                                 ceiling_brake=brake)  # fmt: skip
+        sp = dataclasses.replace(
+            SkillParams(), cruise_altitude=2.7, max_altitude=2.85, ceiling_brake=brake
+        )
         pos = np.array([[[0.0, 0.0, 0.1]]])
         vel = np.zeros((1, 1, 3))
         extra = np.zeros((1, 1, model.extra_size))
         top = 0.0
         for _ in range(100):
             v = hold(pos[:, 0], np.zeros((1, 2)), sp)
-            v = safe(v, pos[:, 0], np.full((1, 1, 2), 50.0), np.zeros((1, 1, 2)), 0.5, 10.0, sp,
-                     vel[:, 0])  # fmt: skip
+            v = safe(
+                v,
+                pos[:, 0],
+                np.full((1, 1, 2), 50.0),
+                np.zeros((1, 1, 2)),
+                0.5,
+                10.0,
+                sp,
+                vel[:, 0],
+            )
             model.step(pos, vel, extra, v[:, None], np.zeros((1, 1)), np.ones(1, bool), 0.1)
             top = max(top, pos[0, 0, 2])
         if brake:

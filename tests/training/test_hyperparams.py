@@ -59,8 +59,15 @@ def test_every_shipped_entry_loads_to_the_objects_it_gave_before(path, env_id):
         assert spec.normalize == {k: old[k] for k in ("norm_obs", "norm_reward", "clip_obs")}
     else:
         assert spec.normalize is None
-    zoo = {"n_envs", "n_timesteps", "policy", "policy_kwargs", "normalize", "env_wrapper",
-           "env_kwargs"}  # fmt: skip
+    zoo = {
+        "n_envs",
+        "n_timesteps",
+        "policy",
+        "policy_kwargs",
+        "normalize",
+        "env_wrapper",
+        "env_kwargs",
+    }
     assert spec.algo_kwargs == {k: v for k, v in raw.items() if k not in zoo}
     assert spec.n_envs == raw["n_envs"] and spec.n_timesteps == int(raw["n_timesteps"])
     assert spec.env_kwargs == (raw.get("env_kwargs") or {}) and spec.raw == raw
@@ -69,18 +76,28 @@ def test_every_shipped_entry_loads_to_the_objects_it_gave_before(path, env_id):
 def test_rl_zoo_text_and_plain_mappings_give_the_same_keywords():
     from stable_baselines3.common.sb2_compat.rmsprop_tf_like import RMSpropTFLike
 
-    text = ("dict(net_arch=dict(pi=[64, 64], vf=[32]), activation_fn=nn.ReLU, "
-            "optimizer_class=th.optim.AdamW, optimizer_kwargs=dict(eps=1e-5, "
-            "betas=(0.9, 0.99)), log_std_init=-2, ortho_init=False)")  # fmt: skip
-    want = {"net_arch": {"pi": [64, 64], "vf": [32]}, "activation_fn": torch.nn.ReLU,
-            "optimizer_class": torch.optim.AdamW,
-            "optimizer_kwargs": {"eps": 1e-5, "betas": (0.9, 0.99)}, "log_std_init": -2,
-            "ortho_init": False}  # fmt: skip
+    text = (
+        "dict(net_arch=dict(pi=[64, 64], vf=[32]), activation_fn=nn.ReLU, "
+        "optimizer_class=th.optim.AdamW, optimizer_kwargs=dict(eps=1e-5, "
+        "betas=(0.9, 0.99)), log_std_init=-2, ortho_init=False)"
+    )
+    want = {
+        "net_arch": {"pi": [64, 64], "vf": [32]},
+        "activation_fn": torch.nn.ReLU,
+        "optimizer_class": torch.optim.AdamW,
+        "optimizer_kwargs": {"eps": 1e-5, "betas": (0.9, 0.99)},
+        "log_std_init": -2,
+        "ortho_init": False,
+    }
     assert H.policy_kwargs(text) == want
-    mapping = {"net_arch": {"pi": [64, 64], "vf": [32]}, "activation_fn": "ReLU",
-               "optimizer_class": "torch.optim.AdamW",
-               "optimizer_kwargs": {"eps": 1e-5, "betas": (0.9, 0.99)}, "log_std_init": -2,
-               "ortho_init": False}  # fmt: skip
+    mapping = {
+        "net_arch": {"pi": [64, 64], "vf": [32]},
+        "activation_fn": "ReLU",
+        "optimizer_class": "torch.optim.AdamW",
+        "optimizer_kwargs": {"eps": 1e-5, "betas": (0.9, 0.99)},
+        "log_std_init": -2,
+        "ortho_init": False,
+    }
     assert H.policy_kwargs(mapping) == want
     for name in H.ACTIVATIONS:
         assert H.policy_kwargs(f"dict(activation_fn=nn.{name})")["activation_fn"] is getattr(
@@ -90,9 +107,16 @@ def test_rl_zoo_text_and_plain_mappings_give_the_same_keywords():
         RMSpropTFLike
     )
     assert H.normalize_kwargs("{'norm_obs': True, 'norm_reward': False}") == {
-        "norm_obs": True, "norm_reward": False, "clip_obs": 10.0}  # fmt: skip
+        "norm_obs": True,
+        "norm_reward": False,
+        "clip_obs": 10.0,
+    }
     assert H.normalize_kwargs({"clip_obs": 5.0, "epsilon": 1e-6}) == {
-        "norm_obs": True, "norm_reward": False, "clip_obs": 5.0, "epsilon": 1e-6}  # fmt: skip
+        "norm_obs": True,
+        "norm_reward": False,
+        "clip_obs": 5.0,
+        "epsilon": 1e-6,
+    }
     assert H.normalize_kwargs(True)["norm_obs"] and H.normalize_kwargs(False) is None
 
 
@@ -101,8 +125,11 @@ def test_a_tuner_s_numpy_samples_are_numbers_and_the_card_stays_json():
 
     import numpy as np
 
-    spec = H.parse_hyperparams({"n_epochs": np.int64(5), "gamma": np.float64(0.9),
-                                "n_envs": np.int64(4)}, "ppo", "f.yml: E")  # fmt: skip
+    spec = H.parse_hyperparams(
+        {"n_epochs": np.int64(5), "gamma": np.float64(0.9), "n_envs": np.int64(4)},
+        "ppo",
+        "f.yml: E",
+    )
     assert spec.algo_kwargs == {"n_epochs": 5, "gamma": 0.9} and spec.n_envs == 4
     assert type(spec.algo_kwargs["n_epochs"]) is int
     assert json.loads(json.dumps(spec.raw)) == {"n_epochs": 5, "gamma": 0.9, "n_envs": 4}
@@ -115,17 +142,24 @@ def test_linear_schedules_fall_from_their_start_to_zero():
     assert isinstance(s, LinearSchedule)
     assert s(1.0) == pytest.approx(3e-4) and s(0.5) == pytest.approx(1.5e-4) and s(0.0) == 0
     assert H.schedule(0.2, "clip_range") == 0.2
-    spec = H.parse_hyperparams({"learning_rate": "lin_1e-3", "clip_range": "lin_0.2",
-                                "n_steps": 64}, "ppo", "f.yml: E")  # fmt: skip
+    spec = H.parse_hyperparams(
+        {"learning_rate": "lin_1e-3", "clip_range": "lin_0.2", "n_steps": 64}, "ppo", "f.yml: E"
+    )
     assert spec.algo_kwargs["learning_rate"](0.5) == pytest.approx(5e-4)
     assert spec.algo_kwargs["clip_range"](1.0) == pytest.approx(0.2)
     for bad in ("lin_", "lin_x", "lin_-1", "lin_nan", "cos_3e-4", "3e-4"):
         with pytest.raises(ValueError, match="learning_rate"):
             H.parse_hyperparams({"learning_rate": bad}, "ppo", "f.yml: E")
-    sac = H.parse_hyperparams({"ent_coef": "auto_0.1", "target_entropy": "auto",
-                               "train_freq": [1, "episode"]}, "sac", "f.yml: E")  # fmt: skip
-    assert sac.algo_kwargs == {"ent_coef": "auto_0.1", "target_entropy": "auto",
-                               "train_freq": (1, "episode")}  # fmt: skip
+    sac = H.parse_hyperparams(
+        {"ent_coef": "auto_0.1", "target_entropy": "auto", "train_freq": [1, "episode"]},
+        "sac",
+        "f.yml: E",
+    )
+    assert sac.algo_kwargs == {
+        "ent_coef": "auto_0.1",
+        "target_entropy": "auto",
+        "train_freq": (1, "episode"),
+    }
 
 
 @pytest.mark.parametrize(
@@ -204,8 +238,17 @@ def test_a_code_payload_in_a_file_is_refused_and_never_runs(tmp_path, capsys, ke
     for cmd in (["train", "--steps", "64"], ["tune", "--samples", "1", "--steps", "64"]):
         if cmd[0] == "tune":
             pytest.importorskip("ray")
-        rc = main([*cmd, "--env", "iarc_gym/Intercept-v0", "--hyperparams", str(f),
-                   "--out", str(tmp_path / "out")])  # fmt: skip
+        rc = main(
+            [
+                *cmd,
+                "--env",
+                "iarc_gym/Intercept-v0",
+                "--hyperparams",
+                str(f),
+                "--out",
+                str(tmp_path / "out"),
+            ]
+        )
         err = capsys.readouterr().err.strip()
         assert rc == 2 and not marker.exists()
         assert err.startswith(f"iarc-gym {cmd[0]}: error: {f}: iarc_gym/Intercept-v0: {key}")
@@ -216,23 +259,55 @@ def test_a_code_payload_in_a_file_is_refused_and_never_runs(tmp_path, capsys, ke
 def test_a_python_tag_in_a_file_is_refused_and_never_runs(tmp_path, capsys):
     marker = tmp_path / "ran"
     f = tmp_path / "hp.yml"
-    f.write_text("iarc_gym/Intercept-v0:\n  n_envs: !!python/object/apply:os.system\n"
-                 f"    ['touch {marker}']\n")  # fmt: skip
-    assert main(["train", "--env", "iarc_gym/Intercept-v0", "--hyperparams", str(f),
-                 "--out", str(tmp_path / "out")]) == 2  # fmt: skip
+    f.write_text(
+        "iarc_gym/Intercept-v0:\n  n_envs: !!python/object/apply:os.system\n"
+        f"    ['touch {marker}']\n"
+    )
+    assert (
+        main(
+            [
+                "train",
+                "--env",
+                "iarc_gym/Intercept-v0",
+                "--hyperparams",
+                str(f),
+                "--out",
+                str(tmp_path / "out"),
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err.strip()
     assert not marker.exists() and "\n" not in err
     assert err.startswith(f"iarc-gym train: error: {f} is not plain YAML data")
     assert "python/object/apply:os.system" in err
 
 
-@pytest.mark.parametrize("tag", ["!!python/object/apply:os.system", "!!python/name:os.system",
-                                 "!!python/object/new:subprocess.Popen"])  # fmt: skip
+@pytest.mark.parametrize(
+    "tag",
+    [
+        "!!python/object/apply:os.system",
+        "!!python/name:os.system",
+        "!!python/object/new:subprocess.Popen",
+    ],
+)
 def test_a_python_tag_in_env_kwargs_is_refused_and_never_runs(tmp_path, capsys, tag):
     marker = tmp_path / "ran"
     item = f"layout={tag} [['touch', '{marker}']]"
-    assert main(["train", "--env", "iarc_gym/Intercept-v0", "--env-kwargs", item,
-                 "--out", str(tmp_path / "out")]) == 2  # fmt: skip
+    assert (
+        main(
+            [
+                "train",
+                "--env",
+                "iarc_gym/Intercept-v0",
+                "--env-kwargs",
+                item,
+                "--out",
+                str(tmp_path / "out"),
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err.strip()
     assert not marker.exists() and "\n" not in err
     assert err.startswith("iarc-gym train: error: --env-kwargs layout is not plain YAML data")

@@ -38,8 +38,9 @@ def test_the_clone_follows_the_expert_on_states_it_never_saw():
         return float(np.median(((got - expert(probe)) ** 2).sum(axis=1)))
 
     before = error(lambda o: o)
-    norm, report = behaviour_clone(model, venv, "x8_pd", ImitationParams(steps=1500, rounds=0,
-                                                                         epochs=10))  # fmt: skip
+    norm, report = behaviour_clone(
+        model, venv, "x8_pd", ImitationParams(steps=1500, rounds=0, epochs=10)
+    )
     assert not norm.training and not norm.norm_reward and report["samples"] == 8 * 1500
     mean = norm.obs_rms.mean.copy()
     norm.step(np.zeros((8, 4), np.float32))  # frozen: stepping does not move them
@@ -74,10 +75,17 @@ def test_a_maskable_policy_clones_the_planners_skill_choices():
     from iarc_gym.envs.sb3 import make_sb3_vec_env
     from iarc_gym.training.imitation import ImitationParams, behaviour_clone
 
-    venv = make_sb3_vec_env("iarc_gym/Mission7aMacro-v0", num_envs=8, seed=5, n_targets=3,
-                            time_limit=60.0, airborne=True)  # fmt: skip
-    model = MaskablePPO("MlpPolicy", venv, device="cpu", seed=0,
-                        policy_kwargs=dict(net_arch=[64, 64]))  # fmt: skip
+    venv = make_sb3_vec_env(
+        "iarc_gym/Mission7aMacro-v0",
+        num_envs=8,
+        seed=5,
+        n_targets=3,
+        time_limit=60.0,
+        airborne=True,
+    )
+    model = MaskablePPO(
+        "MlpPolicy", venv, device="cpu", seed=0, policy_kwargs=dict(net_arch=[64, 64])
+    )
     p = ImitationParams(steps=40, rounds=1, round_steps=20, epochs=40, batch_size=64)
     _, report = behaviour_clone(model, venv, "planner_macro", p)
     ce = report["cross_entropy"]

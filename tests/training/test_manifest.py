@@ -52,10 +52,12 @@ def _run(tmp_path, name="out"):
 def test_the_files_a_resume_reads_are_listed(tmp_path):
     out = _run(tmp_path)
     rel = [p.relative_to(out).as_posix() for p in M.restore_files(out / "trials")]
-    assert rel == ["trials/_trial_0/params.pkl",
-                   "trials/basic-variant-state-2026-01-01_00-00-00.json",
-                   "trials/experiment_state-2026-01-01_00-00-00.json",
-                   "trials/tuner.pkl"]  # fmt: skip
+    assert rel == [
+        "trials/_trial_0/params.pkl",
+        "trials/basic-variant-state-2026-01-01_00-00-00.json",
+        "trials/experiment_state-2026-01-01_00-00-00.json",
+        "trials/tuner.pkl",
+    ]
     rel = [p.relative_to(out).as_posix() for p in M.checkpoint_files(out / "trials")]
     assert rel == ["trials/_trial_0/checkpoint_000000/model.zip"]
 
@@ -66,8 +68,9 @@ def test_a_written_manifest_checks_and_its_key_is_the_owner_s_only(tmp_path, key
     M.check_manifest(out)
     assert key.stat().st_mode & 0o777 == 0o600
     data = json.loads((out / M.MANIFEST).read_text())
-    assert set(data["files"]) == {p.relative_to(out).as_posix()
-                                  for p in M.restore_files(out / "trials")}  # fmt: skip
+    assert set(data["files"]) == {
+        p.relative_to(out).as_posix() for p in M.restore_files(out / "trials")
+    }
     assert list(data["checkpoints"]) == ["trials/_trial_0/checkpoint_000000/model.zip"]
     assert M.check_manifest(out) == [] and M.unverified_files(out) == set()
     # files Tune deleted after the last refresh are nothing Ray can read
@@ -128,8 +131,10 @@ def test_a_checkpoint_the_manifest_does_not_vouch_for_stays_unverified(tmp_path)
     (exp / "checkpoint_000001").mkdir()
     (exp / "checkpoint_000001" / "model.zip").write_bytes(b"late")
     doubtful = M.check_manifest(out)
-    assert doubtful == ["trials/_trial_0/checkpoint_000000/model.zip",
-                        "trials/_trial_0/checkpoint_000001/model.zip"]  # fmt: skip
+    assert doubtful == [
+        "trials/_trial_0/checkpoint_000000/model.zip",
+        "trials/_trial_0/checkpoint_000001/model.zip",
+    ]
     M.write_manifest(out, doubtful)
     M.write_manifest(out)  # the refreshes of the resumed run keep the mark
     assert M.unverified_files(out) == set(doubtful)
@@ -154,8 +159,21 @@ def test_a_manifest_of_another_user_is_refused(tmp_path, monkeypatch):
 def _tune(tmp_path, out, *extra):
     from iarc_gym.cli import main
 
-    return main(["tune", "--env", "iarc_gym/Intercept-v0", "--samples", "1", "--steps", "64",
-                 "--out", str(out), "--quiet", *extra])  # fmt: skip
+    return main(
+        [
+            "tune",
+            "--env",
+            "iarc_gym/Intercept-v0",
+            "--samples",
+            "1",
+            "--steps",
+            "64",
+            "--out",
+            str(out),
+            "--quiet",
+            *extra,
+        ]
+    )
 
 
 def test_tune_refuses_a_crafted_tuner_pkl_before_ray_reads_it(tmp_path, capsys):

@@ -34,8 +34,17 @@ def test_the_retrain_card_states_its_recipe_machine_and_band():
     lo, hi = card["ci95"]
     assert 0 <= card["accept"][0] <= lo <= card["herded"] <= hi <= card["accept"][1] <= 1
     assert card["accept"][0] >= 0.5  # a band a policy that herds nothing cannot reach
-    for key in ("cpu", "cpu_count", "torch_threads", "python", "numpy", "torch",
-                "stable_baselines3", "gymnasium", "numba"):  # fmt: skip
+    for key in (
+        "cpu",
+        "cpu_count",
+        "torch_threads",
+        "python",
+        "numpy",
+        "torch",
+        "stable_baselines3",
+        "gymnasium",
+        "numba",
+    ):
         assert card["machine"][key], key
 
 
@@ -54,9 +63,12 @@ def test_a_retrain_herds_within_the_card_s_band(tmp_path):
     if {k: trained.get(k) for k in card["machine"]} == card["machine"]:
         # the card's own machine, build and thread count: the very parameters
         assert trained["parameters_sha256"] == card["training_seeds"][0]["parameters_sha256"]
-    rows = mission7a_episodes(policy=str(out / "model.zip"), seeds=seed_set("eval", 32),
-                              trust=True, env_id=card["env_id"])  # fmt: skip
+    rows = mission7a_episodes(
+        policy=str(out / "model.zip"), seeds=seed_set("eval", 32), trust=True, env_id=card["env_id"]
+    )
     herded = float(np.mean([r.herded for r in rows]))
     lo, hi = card["accept"]
-    assert lo <= herded <= hi, (f"a retrain herded {herded:.3f} on the first 32 evaluation "
-                                f"seeds, outside the card's band [{lo}, {hi}]")  # fmt: skip
+    assert lo <= herded <= hi, (
+        f"a retrain herded {herded:.3f} on the first 32 evaluation "
+        f"seeds, outside the card's band [{lo}, {hi}]"
+    )

@@ -18,8 +18,10 @@ def rllib(ray_session):
     import gymnasium
 
     if gymnasium.__version__ != RLLIB_GYMNASIUM:
-        pytest.skip(f"RLlib pins gymnasium {RLLIB_GYMNASIUM}; this is {gymnasium.__version__} "
-                    f"(pip install 'iarc-gym[rllib]' installs that gymnasium)")  # fmt: skip
+        pytest.skip(
+            f"RLlib pins gymnasium {RLLIB_GYMNASIUM}; this is {gymnasium.__version__} "
+            f"(pip install 'iarc-gym[rllib]' installs that gymnasium)"
+        )
     return pytest.importorskip("ray.rllib")
 
 
@@ -88,8 +90,7 @@ def test_mission7b_self_play_maps_both_agents_to_one_module(rllib):
     runner.stop()
 
 
-def test_a_trained_policy_is_saved_with_its_card_and_loads_by_name(rllib, tmp_path,
-                                                                   monkeypatch):  # fmt: skip
+def test_a_trained_policy_is_saved_with_its_card_and_loads_by_name(rllib, tmp_path, monkeypatch):
     import gymnasium as gym
 
     from iarc_gym import agents
@@ -122,7 +123,8 @@ def test_a_trained_policy_is_saved_with_its_card_and_loads_by_name(rllib, tmp_pa
     assert one.shape == (3,)  # matrix product of 1 row may round otherwise than of 3)
     np.testing.assert_allclose(one, a[1], rtol=1e-5, atol=1e-7)
     assert json.loads((shipped / learned.MANIFEST).read_text()) == {
-        "rllib_test": learned.file_sha256(shipped / "rllib_test" / "card.json")}  # fmt: skip
+        "rllib_test": learned.file_sha256(shipped / "rllib_test" / "card.json")
+    }
     (shipped / "rllib_test" / "module" / "extra").write_text("tampered")
     with pytest.raises(ValueError, match="SHA-256"):
         agents.make("rllib_test", venv)
@@ -159,10 +161,11 @@ def test_a_self_play_policy_ships_with_its_residual(rllib, tmp_path, monkeypatch
     from iarc_gym.training.rllib import SHARED, mission7b_self_play, save_policy
     from iarc_gym.versus import load_policy
 
-    cfg = (mission7b_self_play(env_config={"residual": {"base": "hover", "scale": 0.5}})
-           .env_runners(rollout_fragment_length=50)
-           .training(train_batch_size_per_learner=100, minibatch_size=50,
-                     num_epochs=1))  # fmt: skip
+    cfg = (
+        mission7b_self_play(env_config={"residual": {"base": "hover", "scale": 0.5}})
+        .env_runners(rollout_fragment_length=50)
+        .training(train_batch_size_per_learner=100, minibatch_size=50, num_epochs=1)
+    )
     algo = cfg.build_algo()
     try:
         algo.train()

@@ -23,14 +23,31 @@ def test_train_writes_a_model_its_card_checkpoints_and_a_curve(tmp_path):
     from iarc_gym.seeds import is_evaluation_seed
 
     out = tmp_path / "run"
-    rc = main(["train", "--algo", "ppo", "--env", "iarc_gym/Intercept-v0", "--steps", "4096",
-               "--n-envs", "8", "--eval-episodes", "4", "--out", str(out), "--quiet"])  # fmt: skip
+    rc = main(
+        [
+            "train",
+            "--algo",
+            "ppo",
+            "--env",
+            "iarc_gym/Intercept-v0",
+            "--steps",
+            "4096",
+            "--n-envs",
+            "8",
+            "--eval-episodes",
+            "4",
+            "--out",
+            str(out),
+            "--quiet",
+        ]
+    )
     assert rc == 0
     card = json.loads((out / "card.json").read_text())
     assert card["algorithm"] == "ppo" and card["env_id"] == "iarc_gym/Intercept-v0"
     assert card["sha256"] == file_sha256(out / "model.zip") and card["steps"] == 4096
-    assert not any(is_evaluation_seed(s) for s in range(card["train_seeds"][0],
-                                                        card["train_seeds"][1] + 1))  # fmt: skip
+    assert not any(
+        is_evaluation_seed(s) for s in range(card["train_seeds"][0], card["train_seeds"][1] + 1)
+    )
     assert (out / "curve.png").stat().st_size > 0 and list((out / "checkpoints").glob("*.zip"))
     assert (out / "eval" / "evaluations.npz").is_file()
     env = gym.make("iarc_gym/Intercept-v0")
@@ -44,9 +61,27 @@ def test_maskable_ppo_trains_the_macro_env(tmp_path):
     from iarc_gym.cli import main
 
     out = tmp_path / "macro"
-    rc = main(["train", "--algo", "maskable_ppo", "--env", "iarc_gym/Mission7aMacro-v0",
-               "--steps", "256", "--n-envs", "4", "--eval-episodes", "2", "--env-kwargs",
-               "n_targets=2", "time_limit=30", "--out", str(out), "--quiet"])  # fmt: skip
+    rc = main(
+        [
+            "train",
+            "--algo",
+            "maskable_ppo",
+            "--env",
+            "iarc_gym/Mission7aMacro-v0",
+            "--steps",
+            "256",
+            "--n-envs",
+            "4",
+            "--eval-episodes",
+            "2",
+            "--env-kwargs",
+            "n_targets=2",
+            "time_limit=30",
+            "--out",
+            str(out),
+            "--quiet",
+        ]
+    )
     assert rc == 0
     card = json.loads((out / "card.json").read_text())
     assert card["env_kwargs"] == {"n_targets": 2, "time_limit": 30}
@@ -98,8 +133,12 @@ def test_bad_output_folders_end_with_one_line_and_exit_2(tmp_path, capsys):
 
     f = tmp_path / "file"
     f.write_text("not a folder")
-    for out, msg in [(str(f), "is a file, not a folder"), (str(f / "x"), "is a file, so"),
-                     ("", "must name a folder"), ("  ", "must name a folder")]:  # fmt: skip
+    for out, msg in [
+        (str(f), "is a file, not a folder"),
+        (str(f / "x"), "is a file, so"),
+        ("", "must name a folder"),
+        ("  ", "must name a folder"),
+    ]:
         assert main(["train", "--env", "iarc_gym/Intercept-v0", "--out", out, "--quiet"]) == 2
         err = capsys.readouterr().err.strip()
         assert err.startswith("iarc-gym train: error: argument --out:") and msg in err, err
@@ -114,13 +153,20 @@ def _ppo_file(tmp_path, name, env_kwargs=None, net_arch=(256, 256)):
     from iarc_gym.envs.sb3 import make_sb3_vec_env
 
     venv = make_sb3_vec_env("iarc_gym/Mission7a-v0", num_envs=2, seed=0, **(env_kwargs or {}))
-    model = PPO("MlpPolicy", venv, n_steps=16, batch_size=32, device="cpu",
-                policy_kwargs={"net_arch": list(net_arch)})  # fmt: skip
+    model = PPO(
+        "MlpPolicy",
+        venv,
+        n_steps=16,
+        batch_size=32,
+        device="cpu",
+        policy_kwargs={"net_arch": list(net_arch)},
+    )
     folder = tmp_path / name
     folder.mkdir()
     model.save(folder / "model.zip")
-    (folder / "card.json").write_text(json.dumps({"algorithm": "ppo",
-                                                  "env_id": "iarc_gym/Mission7a-v0"}))  # fmt: skip
+    (folder / "card.json").write_text(
+        json.dumps({"algorithm": "ppo", "env_id": "iarc_gym/Mission7a-v0"})
+    )
     return folder / "model.zip"
 
 
@@ -136,15 +182,32 @@ def _ppo_file(tmp_path, name, env_kwargs=None, net_arch=(256, 256)):
         ),
     ],
 )
-def test_an_init_model_that_does_not_fit_is_refused_before_the_run(tmp_path, capsys, made_with,
-                                                                   run_with, msg):  # fmt: skip
+def test_an_init_model_that_does_not_fit_is_refused_before_the_run(
+    tmp_path, capsys, made_with, run_with, msg
+):
     from iarc_gym.cli import main
 
     path = _ppo_file(tmp_path, "init", **made_with)
     out = tmp_path / "out"
-    assert main(["train", "--env", "iarc_gym/Mission7a-v0", "--init", str(path),
-                 "--trust-model", "--steps", "0", *run_with, "--out", str(out),
-                 "--quiet"]) == 2  # fmt: skip
+    assert (
+        main(
+            [
+                "train",
+                "--env",
+                "iarc_gym/Mission7a-v0",
+                "--init",
+                str(path),
+                "--trust-model",
+                "--steps",
+                "0",
+                *run_with,
+                "--out",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err.strip()
     assert err.startswith(f"iarc-gym train: error: --init {path}") and msg in err, err
     assert "\n" not in err and not out.exists()
@@ -155,29 +218,83 @@ def test_hyperparameters_that_do_not_build_a_model_are_refused_before_the_run(tm
 
     hp = tmp_path / "hp.yml"
     hp.write_text("iarc_gym/Intercept-v0:\n  n_envs: 2\n  policy_kwargs: {bogus_key: 1}\n")
-    assert main(["train", "--env", "iarc_gym/Intercept-v0", "--hyperparams", str(hp),
-                 "--out", str(tmp_path / "out")]) == 2  # fmt: skip
+    assert (
+        main(
+            [
+                "train",
+                "--env",
+                "iarc_gym/Intercept-v0",
+                "--hyperparams",
+                str(hp),
+                "--out",
+                str(tmp_path / "out"),
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err.strip()
     assert "do not build a ppo model" in err and "bogus_key" in err and "\n" not in err
     hp.write_text("iarc_gym/Intercept-v0:\n  n_envs: 2\n  n_stepz: 64\n")
-    assert main(["train", "--env", "iarc_gym/Intercept-v0", "--hyperparams", str(hp),
-                 "--out", str(tmp_path / "out")]) == 2  # fmt: skip
+    assert (
+        main(
+            [
+                "train",
+                "--env",
+                "iarc_gym/Intercept-v0",
+                "--hyperparams",
+                str(hp),
+                "--out",
+                str(tmp_path / "out"),
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err.strip()
-    assert err == (f"iarc-gym train: error: {hp}: iarc_gym/Intercept-v0: n_stepz: ppo takes "
-                   "no keyword 'n_stepz'")  # fmt: skip
+    assert err == (
+        f"iarc-gym train: error: {hp}: iarc_gym/Intercept-v0: n_stepz: ppo takes "
+        "no keyword 'n_stepz'"
+    )
     assert not (tmp_path / "out").exists()
 
 
 def test_rl_zoo_trains_and_enjoys_with_the_shipped_hyperparameters(tmp_path):
     pytest.importorskip("rl_zoo3")
-    common = ["--algo", "ppo", "--env", "iarc_gym/Intercept-v0", "--gym-packages", "iarc_gym",
-              "-f", str(tmp_path)]  # fmt: skip
-    subprocess.run([sys.executable, "-m", "rl_zoo3.train", *common, "--conf-file",
-                    str(ROOT / "hyperparams" / "ppo.yml"), "-n", "4096", "--eval-freq", "-1"],
-                   check=True, cwd=tmp_path, capture_output=True, timeout=300)  # fmt: skip
+    common = [
+        "--algo",
+        "ppo",
+        "--env",
+        "iarc_gym/Intercept-v0",
+        "--gym-packages",
+        "iarc_gym",
+        "-f",
+        str(tmp_path),
+    ]
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "rl_zoo3.train",
+            *common,
+            "--conf-file",
+            str(ROOT / "hyperparams" / "ppo.yml"),
+            "-n",
+            "4096",
+            "--eval-freq",
+            "-1",
+        ],
+        check=True,
+        cwd=tmp_path,
+        capture_output=True,
+        timeout=300,
+    )
     assert list(tmp_path.glob("ppo/iarc_gym-Intercept-v0_1/*.zip"))
-    subprocess.run([sys.executable, "-m", "rl_zoo3.enjoy", *common, "-n", "200", "--no-render"],
-                   check=True, cwd=tmp_path, capture_output=True, timeout=300)  # fmt: skip
+    subprocess.run(
+        [sys.executable, "-m", "rl_zoo3.enjoy", *common, "-n", "200", "--no-render"],
+        check=True,
+        cwd=tmp_path,
+        capture_output=True,
+        timeout=300,
+    )
 
 
 def test_init_starts_from_a_policy_and_the_critic_warmup_leaves_its_actor(tmp_path, capsys):
@@ -191,15 +308,28 @@ def test_init_starts_from_a_policy_and_the_critic_warmup_leaves_its_actor(tmp_pa
     from iarc_gym.agents.learned import file_sha256
     from iarc_gym.cli import main
 
-    env = ["--algo", "maskable_ppo", "--env", "iarc_gym/Mission7aMacro-v0", "--n-envs", "4",
-           "--eval-episodes", "2", "--env-kwargs", "n_targets=2", "time_limit=30",
-           "--quiet"]  # fmt: skip
+    env = [
+        "--algo",
+        "maskable_ppo",
+        "--env",
+        "iarc_gym/Mission7aMacro-v0",
+        "--n-envs",
+        "4",
+        "--eval-episodes",
+        "2",
+        "--env-kwargs",
+        "n_targets=2",
+        "time_limit=30",
+        "--quiet",
+    ]
     base = tmp_path / "base"
     assert main(["train", *env, "--steps", "256", "--out", str(base)]) == 0
     init = ["--init", str(base / "model.zip"), "--trust-model"]
     warm, tuned = tmp_path / "warm", tmp_path / "tuned"
-    assert main(["train", *env, *init, "--critic-warmup", "256", "--steps", "0",
-                 "--out", str(warm)]) == 0  # fmt: skip
+    assert (
+        main(["train", *env, *init, "--critic-warmup", "256", "--steps", "0", "--out", str(warm)])
+        == 0
+    )
     assert main(["train", *env, *init, "--steps", "256", "--out", str(tuned)]) == 0
 
     def nets(folder):
@@ -217,13 +347,27 @@ def test_init_starts_from_a_policy_and_the_critic_warmup_leaves_its_actor(tmp_pa
     assert cards[1]["critic_warmup_steps"] == 256
     assert cards[1]["obs_normalization"] == cards[0]["obs_normalization"]
 
-    for argv, msg in [(init[:2], "refusing to load"),
-                      ([*init, "--bc", "planner_macro"], "pass one"),
-                      (["--critic-warmup", "64"], "needs --init")]:  # fmt: skip
+    for argv, msg in [
+        (init[:2], "refusing to load"),
+        ([*init, "--bc", "planner_macro"], "pass one"),
+        (["--critic-warmup", "64"], "needs --init"),
+    ]:
         assert main(["train", *env, *argv, "--steps", "0", "--out", str(tmp_path / "x")]) == 2
         assert msg in capsys.readouterr().err
-    assert main(["train", "--env", "iarc_gym/Intercept-v0", *init, "--out",
-                 str(tmp_path / "y"), "--quiet"]) == 2  # fmt: skip
+    assert (
+        main(
+            [
+                "train",
+                "--env",
+                "iarc_gym/Intercept-v0",
+                *init,
+                "--out",
+                str(tmp_path / "y"),
+                "--quiet",
+            ]
+        )
+        == 2
+    )
     assert "is maskable_ppo on iarc_gym/Mission7aMacro-v0" in capsys.readouterr().err
 
 

@@ -45,11 +45,14 @@ def test_search_spaces_are_checked(ray_session):
     for algo, space in DEFAULT_SPACES.items():
         assert set(parse_space(space)) == set(space), algo
     assert parse_space({"gamma": 0.99}) == {"gamma": 0.99}
-    for bad, msg in [({}, "non-empty"), ({"lr": {"normal": [0, 1]}}, "one of"),
-                     ({"lr": {"loguniform": [0, 1]}}, "lo > 0"),
-                     ({"lr": {"uniform": [1, 1]}}, "lo < hi"),
-                     ({"n": {"randint": [1.5, 4]}}, "integers"),
-                     ({"g": {"choice": []}}, "non-empty list")]:  # fmt: skip
+    for bad, msg in [
+        ({}, "non-empty"),
+        ({"lr": {"normal": [0, 1]}}, "one of"),
+        ({"lr": {"loguniform": [0, 1]}}, "lo > 0"),
+        ({"lr": {"uniform": [1, 1]}}, "lo < hi"),
+        ({"n": {"randint": [1.5, 4]}}, "integers"),
+        ({"g": {"choice": []}}, "non-empty list"),
+    ]:
         with pytest.raises(ValueError, match=msg):
             parse_space(bad)
 
@@ -58,8 +61,9 @@ def test_tune_without_ray_names_the_extra(tmp_path, capsys, monkeypatch):
     import importlib.util
 
     real = importlib.util.find_spec
-    monkeypatch.setattr(importlib.util, "find_spec",
-                        lambda n, *a: None if n == "ray" else real(n, *a))  # fmt: skip
+    monkeypatch.setattr(
+        importlib.util, "find_spec", lambda n, *a: None if n == "ray" else real(n, *a)
+    )
     assert main(["tune", "--env", "iarc_gym/Intercept-v0", "--out", str(tmp_path / "t")]) == 2
     assert "pip install 'iarc-gym[ray]'" in capsys.readouterr().err
 
@@ -103,16 +107,32 @@ def test_tune_refuses_an_output_that_is_a_file_and_a_tagged_or_coded_space(tmp_p
     marker = tmp_path / "ran"
     space = tmp_path / "space.yml"
     for text, msg in [
-        (f"gamma: !!python/object/apply:os.system ['touch {marker}']\n",
-         f"--space {space} is not plain YAML data"),
-        ('policy_kwargs: {choice: ["dict(net_arch=[64])", '
-         f"\"__import__('os').system('touch {marker}')\"]}}\n",
-         "--space policy_kwargs: "),
+        (
+            f"gamma: !!python/object/apply:os.system ['touch {marker}']\n",
+            f"--space {space} is not plain YAML data",
+        ),
+        (
+            'policy_kwargs: {choice: ["dict(net_arch=[64])", '
+            f"\"__import__('os').system('touch {marker}')\"]}}\n",
+            "--space policy_kwargs: ",
+        ),
         ("learning_rate: {choice: [lin_3e-4, cos_1]}\n", "--space learning_rate: "),
-    ]:  # fmt: skip
+    ]:
         space.write_text(text)
-        assert main(["tune", "--env", "iarc_gym/Intercept-v0", "--space", str(space),
-                     "--out", str(tmp_path / "t")]) == 2  # fmt: skip
+        assert (
+            main(
+                [
+                    "tune",
+                    "--env",
+                    "iarc_gym/Intercept-v0",
+                    "--space",
+                    str(space),
+                    "--out",
+                    str(tmp_path / "t"),
+                ]
+            )
+            == 2
+        )
         err = capsys.readouterr().err.strip()
         assert err.startswith(f"iarc-gym tune: error: {msg}") and "\n" not in err, err
     assert not marker.exists() and not (tmp_path / "t").exists()
@@ -122,18 +142,45 @@ def test_bad_tune_arguments_exit_2(tmp_path, capsys):
     pytest.importorskip("ray")
     bad = tmp_path / "space.yml"
     bad.write_text("learning_rate: {normal: [0, 1]}\n")
-    assert main(["tune", "--env", "iarc_gym/Intercept-v0", "--space", str(bad),
-                 "--out", str(tmp_path / "t")]) == 2  # fmt: skip
+    assert (
+        main(
+            [
+                "tune",
+                "--env",
+                "iarc_gym/Intercept-v0",
+                "--space",
+                str(bad),
+                "--out",
+                str(tmp_path / "t"),
+            ]
+        )
+        == 2
+    )
     assert "learning_rate" in capsys.readouterr().err
     assert main(["tune", "--env", "iarc_gym/Nope-v0", "--out", str(tmp_path / "t")]) == 2
     assert "no entry for iarc_gym/Nope-v0" in capsys.readouterr().err
-    assert main(["tune", "--env", "iarc_gym/Intercept-v0", "--grace", "5", "--evals", "2",
-                 "--out", str(tmp_path / "t")]) == 2  # fmt: skip
+    assert (
+        main(
+            [
+                "tune",
+                "--env",
+                "iarc_gym/Intercept-v0",
+                "--grace",
+                "5",
+                "--evals",
+                "2",
+                "--out",
+                str(tmp_path / "t"),
+            ]
+        )
+        == 2
+    )
     assert "grace" in capsys.readouterr().err
 
 
-def test_a_small_search_writes_its_table_and_ships_its_best_trial(tmp_path, ray_session,
-                                                                  monkeypatch):  # fmt: skip
+def test_a_small_search_writes_its_table_and_ships_its_best_trial(
+    tmp_path, ray_session, monkeypatch
+):
     from iarc_gym.agents.learned import file_sha256
 
     hp = tmp_path / "hp.yml"
@@ -143,9 +190,28 @@ def test_a_small_search_writes_its_table_and_ships_its_best_trial(tmp_path, ray_
         "learning_rate: {loguniform: [1.0e-4, 1.0e-3]}\ngamma: {choice: [0.9, 0.99]}\n"
     )
     out = tmp_path / "t"
-    args = ["tune", "--env", "iarc_gym/Intercept-v0", "--hyperparams", str(hp), "--space",
-            str(space), "--samples", "3", "--steps", "256", "--evals", "2", "--grace", "1",
-            "--eval-episodes", "1", "--out", str(out), "--quiet"]  # fmt: skip
+    args = [
+        "tune",
+        "--env",
+        "iarc_gym/Intercept-v0",
+        "--hyperparams",
+        str(hp),
+        "--space",
+        str(space),
+        "--samples",
+        "3",
+        "--steps",
+        "256",
+        "--evals",
+        "2",
+        "--grace",
+        "1",
+        "--eval-episodes",
+        "1",
+        "--out",
+        str(out),
+        "--quiet",
+    ]
     assert main(args) == 0
     M.check_manifest(out)  # the run's manifest lists what it left
     with open(out / "results.csv", newline="") as f:
@@ -191,19 +257,40 @@ def test_a_search_killed_mid_way_resumes_and_finishes(tmp_path, ray_session):
     hp = tmp_path / "hp.yml"
     hp.write_text(HP)
     out = tmp_path / "t"
-    args = ["tune", "--env", "iarc_gym/Intercept-v0", "--hyperparams", str(hp), "--samples",
-            "2", "--steps", "8192", "--evals", "4", "--grace", "4", "--eval-episodes", "1",
-            "--out", str(out), "--quiet"]  # fmt: skip
-    proc = subprocess.Popen([sys.executable, "-m", "iarc_gym.cli", *args, "--workers", "2"],
-                            start_new_session=True, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)  # fmt: skip
+    args = [
+        "tune",
+        "--env",
+        "iarc_gym/Intercept-v0",
+        "--hyperparams",
+        str(hp),
+        "--samples",
+        "2",
+        "--steps",
+        "8192",
+        "--evals",
+        "4",
+        "--grace",
+        "4",
+        "--eval-episodes",
+        "1",
+        "--out",
+        str(out),
+        "--quiet",
+    ]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "iarc_gym.cli", *args, "--workers", "2"],
+        start_new_session=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     try:
         deadline = time.monotonic() + 600
         while True:  # until a trial has reported an evaluation with its checkpoint
             assert proc.poll() is None, "the search ended before it was killed"
             assert time.monotonic() < deadline, "no checkpoint in 600 s"
-            done = json.loads((out / M.MANIFEST).read_text()) if (out / M.MANIFEST).is_file() \
-                else {}  # fmt: skip
+            done = (
+                json.loads((out / M.MANIFEST).read_text()) if (out / M.MANIFEST).is_file() else {}
+            )
             if done.get("checkpoints"):
                 try:
                     M.check_manifest(out)
@@ -249,9 +336,19 @@ def test_best_is_never_copied_from_an_unverified_checkpoint(tmp_path):
                 shutil.copytree(src, dest)
 
         df = pd.DataFrame({METRIC: [ret - 1, ret], "timesteps": [128, 256], "finished": [0, 1]})
-        results.append(type("R", (), {"metrics_dataframe": df, "metrics": {"trial_id": str(i)},
-                                      "config": {"gamma": 0.9}, "error": None,
-                                      "checkpoint": Ckpt()})())  # fmt: skip
+        results.append(
+            type(
+                "R",
+                (),
+                {
+                    "metrics_dataframe": df,
+                    "metrics": {"trial_id": str(i)},
+                    "config": {"gamma": 0.9},
+                    "error": None,
+                    "checkpoint": Ckpt(),
+                },
+            )()
+        )
     M.write_manifest(out, ["trials/_trial_0/checkpoint_000001/model.zip"])
     search = {"env_id": "E", "algo": "ppo", "samples": 2, "steps": 256, "grace": 1, "evals": 1}
     best = _write_results(results, out, search)

@@ -89,8 +89,21 @@ async def stream_until(setter, setpoint, done, what, timeout=WAIT_S):
 
 def raw_item(mission_raw, seq, lat, lon, alt, hold=0.0):
     """A NAV_WAYPOINT for MissionRaw (frame GLOBAL_RELATIVE_ALT_INT)."""
-    return mission_raw.MissionItem(seq, 6, 16, int(seq == 0), 1, hold, 0.5, 0.0, float("nan"),
-                                   round(lat * 1e7), round(lon * 1e7), alt, 0)  # fmt: skip
+    return mission_raw.MissionItem(
+        seq,
+        6,
+        16,
+        int(seq == 0),
+        1,
+        hold,
+        0.5,
+        0.0,
+        float("nan"),
+        round(lat * 1e7),
+        round(lon * 1e7),
+        alt,
+        0,
+    )
 
 
 def speed_item(mission_raw, seq, speed):
@@ -101,8 +114,22 @@ def speed_item(mission_raw, seq, speed):
 def item(mission, lat, lon, alt, speed):
     nan = float("nan")
     cls = mission.MissionItem
-    return cls(lat, lon, alt, speed, True, nan, nan, cls.CameraAction.NONE, nan, nan, 0.5, nan,
-               nan, cls.VehicleAction.NONE)  # fmt: skip
+    return cls(
+        lat,
+        lon,
+        alt,
+        speed,
+        True,
+        nan,
+        nan,
+        cls.CameraAction.NONE,
+        nan,
+        nan,
+        0.5,
+        nan,
+        nan,
+        cls.VehicleAction.NONE,
+    )
 
 
 async def telemetry_state(drone, step, landed):
@@ -140,8 +167,7 @@ async def fly(url: str, ardupilot: bool, module: str) -> None:
         q = await first(tel.attitude_quaternion())
         home = await first(tel.home())
         report("quaternion", w=q.w, x=q.x, y=q.y, z=q.z)
-        report("home", lat=home.latitude_deg, lon=home.longitude_deg,
-               alt=home.absolute_altitude_m)  # fmt: skip
+        report("home", lat=home.latitude_deg, lon=home.longitude_deg, alt=home.absolute_altitude_m)
         await telemetry_state(drone, "on_ground", "ON_GROUND")
         latest = Latest(drone)
 
@@ -178,8 +204,12 @@ async def fly(url: str, ardupilot: bool, module: str) -> None:
         north = offboard.VelocityNedYaw(1.0, 0.0, 0.0, 90.0)
         await stream_until(off.set_velocity_ned, north, moving(1.0, 0.0), "1 m/s north")
         pv, hd = latest.pv, latest.heading
-        report("velocity_ned", vn=pv.velocity.north_m_s, ve=pv.velocity.east_m_s,
-               heading=hd.heading_deg)  # fmt: skip
+        report(
+            "velocity_ned",
+            vn=pv.velocity.north_m_s,
+            ve=pv.velocity.east_m_s,
+            heading=hd.heading_deg,
+        )
         body = offboard.VelocityBodyYawspeed(1.0, 0.0, 0.0, 0.0)  # forward, the nose east
         await stream_until(off.set_velocity_body, body, moving(0.0, 1.0), "1 m/s forward")
         pv = latest.pv
@@ -204,31 +234,43 @@ async def fly(url: str, ardupilot: bool, module: str) -> None:
         here = await first(tel.position())
         dlat = 3.0 / 111_320.0  # 3 m north
         dlon = 3.0 / (111_320.0 * math.cos(math.radians(here.latitude_deg)))
-        wps = [(here.latitude_deg + dlat, here.longitude_deg),
-               (here.latitude_deg + dlat, here.longitude_deg + dlon)]  # fmt: skip
+        wps = [
+            (here.latitude_deg + dlat, here.longitude_deg),
+            (here.latitude_deg + dlat, here.longitude_deg + dlon),
+        ]
         if ardupilot:  # MAVSDK's own advice: MissionRaw, with ArduPilot's home as item 0
             raw = drone.mission_raw
             items = [raw_item(mission_raw, 0, here.latitude_deg, here.longitude_deg, 0.0, 0.0)]
             items.append(speed_item(mission_raw, 1, MISSION_SPEED))
-            items += [raw_item(mission_raw, i + 2, lat, lon, TAKEOFF_M)
-                      for i, (lat, lon) in enumerate(wps)]  # fmt: skip
+            items += [
+                raw_item(mission_raw, i + 2, lat, lon, TAKEOFF_M)
+                for i, (lat, lon) in enumerate(wps)
+            ]
             await raw.upload_mission(items)
             report("mission_uploaded", items=len(items))
             await raw.start_mission()
             prog = await first(raw.mission_progress(), lambda m: m.current == m.total, 2 * WAIT_S)
             finished = await raw.is_mission_finished()
         else:
-            plan = mission.MissionPlan([item(mission, lat, lon, TAKEOFF_M, MISSION_SPEED)
-                                        for lat, lon in wps])  # fmt: skip
+            plan = mission.MissionPlan(
+                [item(mission, lat, lon, TAKEOFF_M, MISSION_SPEED) for lat, lon in wps]
+            )
             await drone.mission.upload_mission(plan)
             report("mission_uploaded", items=len(plan.mission_items))
             await drone.mission.start_mission()
-            prog = await first(drone.mission.mission_progress(), lambda m: m.current == m.total,
-                               2 * WAIT_S)  # fmt: skip
+            prog = await first(
+                drone.mission.mission_progress(), lambda m: m.current == m.total, 2 * WAIT_S
+            )
             finished = await drone.mission.is_mission_finished()
         pv = await first(tel.position_velocity_ned())
-        report("mission", current=prog.current, total=prog.total, finished=finished,
-               n=pv.position.north_m, e=pv.position.east_m)  # fmt: skip
+        report(
+            "mission",
+            current=prog.current,
+            total=prog.total,
+            finished=finished,
+            n=pv.position.north_m,
+            e=pv.position.east_m,
+        )
 
         await drone.action.land()
         await first(tel.armed(), lambda a: not a, 2 * WAIT_S)
