@@ -1,10 +1,10 @@
 """The code is in ruff format's style (docs/architecture.md, "Conventions").
 
 ``ruff format --check`` passes only because what it skips is not checked, so the skips
-are counted: a trailing ``fmt: skip`` comment is for a data table laid out as rows or for
-a kernel's unpacking of a packed tuple, and there are at most ``LIMIT`` of them in the
-package, its tests and its scripts. ``fmt: off`` / ``fmt: on`` regions are not used (they
-would hide any number of lines from the count).
+are counted: a trailing skip comment (``SKIP``) is for a data table laid out as rows or
+for a kernel's unpacking of a packed tuple, and there are at most ``LIMIT`` of them in the
+package, its tests and its scripts. Off/on regions (``OFF_ON``) are not used (they would
+hide any number of lines from the count).
 """
 
 from __future__ import annotations
