@@ -46,8 +46,12 @@ def test_tutorial_runs(script, tmp_path):
     env = {**os.environ, "IARC_GYM_TUTORIAL_SMALL": "1", "MPLBACKEND": "Agg"}
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT), env.get("PYTHONPATH")]))
     run = subprocess.run(
-        [sys.executable, str(script)], cwd=tmp_path, env=env, capture_output=True, text=True,
+        [sys.executable, str(script)],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
         timeout=TIMEOUT_S,
-    )  # fmt: skip
+    )
     assert run.returncode == 0, f"{script.name} failed:\n{run.stdout[-4000:]}\n{run.stderr[-4000:]}"
     assert run.stdout.strip(), f"{script.name} printed nothing"

@@ -13,10 +13,23 @@ from iarc_gym.cli import main as iarc_gym_cli
 # iarc-gym benchmark --env Mission7a-Herd1-v0 --policies planner,random \
 #     --seed-set eval --episodes 8 --out results/herd1
 rc = iarc_gym_cli(
-    ["benchmark", "--env", "Mission7a-Herd1-v0", "--policies", "planner,random",
-     "--seed-set", "eval", "--episodes", "8", "--out", "results/herd1",
-     "--backend", "serial", "--quiet"]
-)  # fmt: skip
+    [
+        "benchmark",
+        "--env",
+        "Mission7a-Herd1-v0",
+        "--policies",
+        "planner,random",
+        "--seed-set",
+        "eval",
+        "--episodes",
+        "8",
+        "--out",
+        "results/herd1",
+        "--backend",
+        "serial",
+        "--quiet",
+    ]
+)
 assert rc == 0
 out = Path("results/herd1")
 print(sorted(p.name for p in out.iterdir()))

@@ -12,9 +12,19 @@ from iarc_gym.cli import main as iarc_gym_cli
 # iarc-gym league --policies planner,hover,greedy_touch --seed-set dev --seeds 2 \
 #     --out results/league
 rc = iarc_gym_cli(
-    ["league", "--policies", "planner,hover,greedy_touch", "--seed-set", "dev",
-     "--seeds", "2", "--out", "results/league", "--quiet"]
-)  # fmt: skip
+    [
+        "league",
+        "--policies",
+        "planner,hover,greedy_touch",
+        "--seed-set",
+        "dev",
+        "--seeds",
+        "2",
+        "--out",
+        "results/league",
+        "--quiet",
+    ]
+)
 assert rc == 0
 print(Path("results/league.md").read_text())
 # --8<-- [end:run]
@@ -22,9 +32,11 @@ print(Path("results/league.md").read_text())
 # --8<-- [start:read]
 league = json.loads(Path("results/league.json").read_text())
 for rank, s in enumerate(league["standings"], 1):
-    print(f"{rank} {s['policy']:13s} rating {s['rating']:.0f}  "
-          f"{s['wins']}-{s['draws']}-{s['losses']}  win rate {s['win_rate']:.2f} "
-          f"[{s['win_rate_low']:.2f}, {s['win_rate_high']:.2f}]")  # fmt: skip
+    print(
+        f"{rank} {s['policy']:13s} rating {s['rating']:.0f}  "
+        f"{s['wins']}-{s['draws']}-{s['losses']}  win rate {s['win_rate']:.2f} "
+        f"[{s['win_rate_low']:.2f}, {s['win_rate_high']:.2f}]"
+    )
 
 with open("results/league.csv", newline="") as f:
     matches = list(csv.DictReader(f))
@@ -32,6 +44,8 @@ with open("results/league.csv", newline="") as f:
 assert len(matches) == 3 * 2 * 2
 for m in matches[:4]:
     winner = {"a": m["a"], "b": m["b"]}.get(m["winner"], "draw")
-    print(f"seed {m['seed']}: {m['a']} ({m['a_side']}) {float(m['a_score']):.0f} vs "
-          f"{m['b']} {float(m['b_score']):.0f} -> {winner}")  # fmt: skip
+    print(
+        f"seed {m['seed']}: {m['a']} ({m['a_side']}) {float(m['a_score']):.0f} vs "
+        f"{m['b']} {float(m['b_score']):.0f} -> {winner}"
+    )
 # --8<-- [end:read]

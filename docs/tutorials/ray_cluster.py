@@ -16,8 +16,20 @@ SMALL = os.environ.get("IARC_GYM_TUTORIAL_SMALL") == "1"  # the tests' small bud
 # --8<-- [start:benchmark]
 # iarc-gym benchmark --backend ray --workers 2 --env Mission7a-Herd1-v0 \
 #     --policies planner,hover --seed-set dev --episodes 8 --chunk-size 4 --out results/ray
-common = ["benchmark", "--env", "Mission7a-Herd1-v0", "--policies", "planner,hover",
-          "--seed-set", "dev", "--episodes", "8", "--chunk-size", "4", "--quiet"]  # fmt: skip
+common = [
+    "benchmark",
+    "--env",
+    "Mission7a-Herd1-v0",
+    "--policies",
+    "planner,hover",
+    "--seed-set",
+    "dev",
+    "--episodes",
+    "8",
+    "--chunk-size",
+    "4",
+    "--quiet",
+]
 assert iarc_gym_cli([*common, "--backend", "ray", "--workers", "2", "--out", "results/ray"]) == 0
 assert iarc_gym_cli([*common, "--backend", "serial", "--out", "results/serial"]) == 0
 
@@ -35,13 +47,36 @@ print(Path("results/ray/summary.md").read_text())
 # --8<-- [start:tune]
 # iarc-gym tune --algo ppo --env iarc_gym/Intercept-v0 --samples 8 --steps 200000 \
 #     --evals 10 --grace 3 --out runs/tune_ppo
-small = ["--samples", "2", "--steps", "512", "--evals", "2", "--grace", "1",
-         "--eval-episodes", "1", "--n-envs", "2", "--workers", "2"]  # fmt: skip
+small = [
+    "--samples",
+    "2",
+    "--steps",
+    "512",
+    "--evals",
+    "2",
+    "--grace",
+    "1",
+    "--eval-episodes",
+    "1",
+    "--n-envs",
+    "2",
+    "--workers",
+    "2",
+]
 full = ["--samples", "8", "--steps", "200000", "--evals", "10", "--grace", "3"]
 rc = iarc_gym_cli(
-    ["tune", "--algo", "ppo", "--env", "iarc_gym/Intercept-v0", "--out", "runs/tune_ppo",
-     "--quiet", *(small if SMALL else full)]
-)  # fmt: skip
+    [
+        "tune",
+        "--algo",
+        "ppo",
+        "--env",
+        "iarc_gym/Intercept-v0",
+        "--out",
+        "runs/tune_ppo",
+        "--quiet",
+        *(small if SMALL else full),
+    ]
+)
 assert rc == 0
 print(Path("runs/tune_ppo/results.md").read_text())
 print(sorted(os.listdir("runs/tune_ppo/best")))  # model.zip, card.json: ship or load it

@@ -22,9 +22,19 @@ small = ["--steps", "256", "--n-envs", "2", "--eval-episodes", "1", "--quiet"] i
 if SMALL:  # short episodes, so the evaluations during training are short too
     small += ["--env-kwargs", "max_episode_steps=20"]
 rc = iarc_gym_cli(
-    ["train", "--algo", "ppo", "--env", "iarc_gym/Intercept-v0", "--seed", "0",
-     "--out", "runs/ppo_intercept", *small]
-)  # fmt: skip
+    [
+        "train",
+        "--algo",
+        "ppo",
+        "--env",
+        "iarc_gym/Intercept-v0",
+        "--seed",
+        "0",
+        "--out",
+        "runs/ppo_intercept",
+        *small,
+    ]
+)
 assert rc == 0
 print(sorted(os.listdir("runs/ppo_intercept")))  # model.zip, card.json, curve.png, ...
 # --8<-- [end:train]
@@ -33,9 +43,17 @@ print(sorted(os.listdir("runs/ppo_intercept")))  # model.zip, card.json, curve.p
 # iarc-gym train --backend native --env iarc_gym/Mission7a-Herd1-v0 --out runs/herd1
 small = ["--steps", "2048", "--n-envs", "64", "--eval-episodes", "1", "--quiet"] if SMALL else []
 rc = iarc_gym_cli(
-    ["train", "--backend", "native", "--env", "iarc_gym/Mission7a-Herd1-v0",
-     "--out", "runs/herd1", *small]
-)  # fmt: skip
+    [
+        "train",
+        "--backend",
+        "native",
+        "--env",
+        "iarc_gym/Mission7a-Herd1-v0",
+        "--out",
+        "runs/herd1",
+        *small,
+    ]
+)
 assert rc == 0
 # --8<-- [end:native]
 
@@ -78,9 +96,23 @@ env.close()
 from iarc_gym.training.train import HYPERPARAMS_DIR  # noqa: E402  (the repository's hyperparams/)
 
 hyperparams = HYPERPARAMS_DIR / "ppo.yml"
-zoo = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "iarc_gym/Intercept-v0",
-       "--gym-packages", "iarc_gym", "--conf-file", str(hyperparams), "-f", "logs",
-       "--seed", "0"]  # fmt: skip
+zoo = [
+    sys.executable,
+    "-m",
+    "rl_zoo3.train",
+    "--algo",
+    "ppo",
+    "--env",
+    "iarc_gym/Intercept-v0",
+    "--gym-packages",
+    "iarc_gym",
+    "--conf-file",
+    str(hyperparams),
+    "-f",
+    "logs",
+    "--seed",
+    "0",
+]
 if SMALL:
     zoo += ["-n", "256", "--eval-freq", "-1", "--hyperparams", "n_envs:2"]
 subprocess.run(zoo, check=True)
