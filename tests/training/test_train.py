@@ -217,38 +217,21 @@ def test_hyperparameters_that_do_not_build_a_model_are_refused_before_the_run(tm
     from iarc_gym.cli import main
 
     hp = tmp_path / "hp.yml"
+    argv = [
+        "train",
+        "--env",
+        "iarc_gym/Intercept-v0",
+        "--hyperparams",
+        str(hp),
+        "--out",
+        str(tmp_path / "out"),
+    ]
     hp.write_text("iarc_gym/Intercept-v0:\n  n_envs: 2\n  policy_kwargs: {bogus_key: 1}\n")
-    assert (
-        main(
-            [
-                "train",
-                "--env",
-                "iarc_gym/Intercept-v0",
-                "--hyperparams",
-                str(hp),
-                "--out",
-                str(tmp_path / "out"),
-            ]
-        )
-        == 2
-    )
+    assert main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert "do not build a ppo model" in err and "bogus_key" in err and "\n" not in err
     hp.write_text("iarc_gym/Intercept-v0:\n  n_envs: 2\n  n_stepz: 64\n")
-    assert (
-        main(
-            [
-                "train",
-                "--env",
-                "iarc_gym/Intercept-v0",
-                "--hyperparams",
-                str(hp),
-                "--out",
-                str(tmp_path / "out"),
-            ]
-        )
-        == 2
-    )
+    assert main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert err == (
         f"iarc-gym train: error: {hp}: iarc_gym/Intercept-v0: n_stepz: ppo takes "
