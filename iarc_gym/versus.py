@@ -100,6 +100,7 @@ def run_versus(
     blue: str,
     red: str,
     episodes: int = 10,
+    *,
     seed: int = 0,
     parallel: int = 64,
     rules=None,

@@ -282,6 +282,7 @@ def league_markdown(
     table: list[Standing],
     wins: np.ndarray,
     matches: list[LeagueMatch],
+    *,
     settings: dict,
 ) -> str:
     """The league's page: the standings, then each pair's record."""
@@ -352,7 +353,7 @@ def write_league(
     prefix.parent.mkdir(parents=True, exist_ok=True)
     table, wins = standings(policies, matches)
     md = prefix.with_suffix(".md")
-    md.write_text(league_markdown(policies, table, wins, matches, settings))
+    md.write_text(league_markdown(policies, table, wins, matches, settings=settings))
     cs = prefix.with_suffix(".csv")
     with cs.open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=[k for k in LeagueMatch.__dataclass_fields__])

@@ -258,7 +258,7 @@ def mission7a_episodes(
             rules = rung(env_id).rules(rules)
         return no_uav_episodes(seeds, rules=rules, batch=batch, on_row=on_row, progress=progress)
 
-    def make_row(seed, info, i, u, steps, lat, end):
+    def make_row(seed, info, i, u, *, steps, lat, end):
         return _row(policy, seed, info, i, u.world_state(int(i)), steps, lat, end)
 
     kw = dict(rules=rules, uav_model=uav_model)
@@ -333,7 +333,8 @@ def _run(
     **kw,
 ):
     """One episode per seed of ``policy`` on ``env_id``, ``batch`` worlds at a time; each
-    finished episode becomes ``make_row(seed, info, i, venv, steps, latencies, end)``.
+    finished episode becomes
+    ``make_row(seed, info, i, venv, steps=steps, lat=latencies, end=end)``.
     ``policy`` may be a model file (``.zip``) when ``trust`` is true."""
     from .. import agents
 
@@ -363,7 +364,13 @@ def _run(
             for i in np.flatnonzero(running & (te | tr)):
                 end = "terminated" if te[i] else "truncated"
                 got[i] = r = make_row(
-                    chunk[i], info, i, venv.unwrapped, int(steps[i]), lat[: steps[i]], end
+                    chunk[i],
+                    info,
+                    i,
+                    venv.unwrapped,
+                    steps=int(steps[i]),
+                    lat=lat[: steps[i]],
+                    end=end,
                 )
                 running[i] = False
                 if on_row is not None:
@@ -395,7 +402,7 @@ def intercept_episodes(
     motion with ``"random"``); returns the rows in seed order."""
     from ..sim.intercept import Outcome
 
-    def make_row(seed, info, i, u, steps, lat, end):
+    def make_row(seed, info, i, u, *, steps, lat, end):
         mean, p99 = _latency(lat)
         ttc = float(info["time_to_contact"][i])
         return InterceptRow(

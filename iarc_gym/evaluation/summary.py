@@ -60,6 +60,7 @@ PAIRED = ("herded", "lost", "score", "faults")
 def summarize(
     rows: list[dict],
     baseline: str | None = None,
+    *,
     seed: int = 0,
     metrics: tuple[str, ...] = METRICS,
     paired: tuple[str, ...] = PAIRED,

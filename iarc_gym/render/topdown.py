@@ -76,6 +76,7 @@ def render_topdown(
     state: dict,
     rules: MissionRules,
     uav_radius: float = 0.3,
+    *,
     size: int = 512,
     legend: bool = False,
 ) -> np.ndarray:

@@ -124,7 +124,7 @@ def _fit(policy, obs, act, p, rng, torch, masks=None):
 
 
 def behaviour_clone(
-    model, venv, expert_name: str, params: ImitationParams | None = None, seed: int = 0
+    model, venv, expert_name: str, params: ImitationParams | None = None, *, seed: int = 0
 ):
     """Fit ``model``'s actor to the expert ``expert_name`` on ``venv`` (an SB3 ``VecEnv``
     of the suite: Box actions, or Discrete ones with ``action_masks()`` for a MaskablePPO

@@ -31,13 +31,13 @@ def test_every_failure_counts_as_the_time_limit():
 
 def test_compare_hand_computed():
     ok, hit = Outcome.RENDEZVOUS, Outcome.OBSTACLE
-    c = compare([ok, ok, hit], [10.0, 20.0, 5.0], [ok, hit, ok], [8.0, 4.0, 30.0], 100.0)
+    c = compare([ok, ok, hit], [10.0, 20.0, 5.0], [ok, hit, ok], [8.0, 4.0, 30.0], limit=100.0)
     # censored: a = 10, 20, 100; b = 8, 100, 30: (a - b) / a = 20%, -400%, 70%
     assert c["gain"] == pytest.approx((20.0 - 400.0 + 70.0) / 3)
     assert c["mean_ratio"] == pytest.approx(100.0 * (1.0 - 138.0 / 130.0))
     assert c["faster"] == pytest.approx(200.0 / 3)
     assert c["n_both"] == 1 and c["gain_both"] == pytest.approx(20.0)
-    none = compare([hit], [1.0], [ok], [2.0], 100.0)
+    none = compare([hit], [1.0], [ok], [2.0], limit=100.0)
     assert none["n_both"] == 0 and np.isnan(none["gain_both"])
 
 

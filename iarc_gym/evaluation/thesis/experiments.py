@@ -143,7 +143,7 @@ def censored_times(outcome, time, limit: float) -> np.ndarray:
     return np.where(outcome == Outcome.RENDEZVOUS, np.asarray(time, np.float64), float(limit))
 
 
-def compare(out_a, t_a, out_b, t_b, limit: float) -> dict:
+def compare(out_a, t_a, out_b, t_b, *, limit: float) -> dict:
     """How much faster law b is than law a over paired runs (outcomes and times (n,)).
 
     Returns a dict: ``gain``, the thesis' percent difference (t_a - t_b) / t_a x 100

@@ -108,7 +108,7 @@ def _facts(res: dict) -> _Facts:
     n = len(mc["seeds"])
     cmp = {
         (a, b): compare(
-            runs[a]["outcome"], runs[a]["time"], runs[b]["outcome"], runs[b]["time"], lim
+            runs[a]["outcome"], runs[a]["time"], runs[b]["outcome"], runs[b]["time"], limit=lim
         )
         for a, b, _ in PAIRS
     }
@@ -118,7 +118,9 @@ def _facts(res: dict) -> _Facts:
     if "mc2" in res:
         r2 = res["mc2"]["laws"]
         cmp2 = {
-            (a, b): compare(r2[a]["outcome"], r2[a]["time"], r2[b]["outcome"], r2[b]["time"], lim)
+            (a, b): compare(
+                r2[a]["outcome"], r2[a]["time"], r2[b]["outcome"], r2[b]["time"], limit=lim
+            )
             for a, b, _ in PAIRS
         }
         hits2 = {law: int((r2[law]["outcome"] == Outcome.OBSTACLE).sum()) for law in MC_LAWS}
@@ -486,7 +488,7 @@ def _sweep_new_law(cfg: ThesisConfig, sw: dict | None) -> str:
     lim, gains, hits = cfg.time_limit, {}, 0
     for c, v in sw["cells"]:
         a, b = sw["mc"][(c, v, "pf")], sw["mc"][(c, v, NEW_LAW)]
-        gains[(c, v)] = compare(a["outcome"], a["time"], b["outcome"], b["time"], lim)["gain"]
+        gains[(c, v)] = compare(a["outcome"], a["time"], b["outcome"], b["time"], limit=lim)["gain"]
         hits += int((b["outcome"] == Outcome.OBSTACLE).sum())
     low = [
         f"{g:.1f}% at a {v:g} m/s target and a {c:g} m/s cap"
@@ -531,7 +533,7 @@ def _sweep_lines(cfg: ThesisConfig, sw: dict) -> list:
     for c, v in sw["cells"]:
         r = {law: sw["mc"][(c, v, law)] for law in MC_LAWS}
         cmp = [
-            compare(r[a]["outcome"], r[a]["time"], r[b]["outcome"], r[b]["time"], lim)
+            compare(r[a]["outcome"], r[a]["time"], r[b]["outcome"], r[b]["time"], limit=lim)
             for a, b, _ in PAIRS
         ]
         hits = " / ".join(str(int((r[x]["outcome"] == Outcome.OBSTACLE).sum())) for x in MC_LAWS)
