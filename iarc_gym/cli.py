@@ -220,11 +220,9 @@ def build_parser() -> argparse.ArgumentParser:
     from iarc_gym.mavlink.cli import add_parsers as add_mavlink
 
     add_mavlink(sub)
-    from iarc_gym.training.train import add_parser as add_train
-    from iarc_gym.training.tune import add_parser as add_tune
+    from iarc_gym.training.cli import add_parsers as add_training
 
-    add_train(sub)
-    add_tune(sub)
+    add_training(sub)
     return ap
 
 
