@@ -32,6 +32,7 @@ from pathlib import Path
 
 from ..checks import UsageError, arg_count, arg_out
 from ..envs.ladder import rung, rung_names
+from .arguments import DEFAULT_EPISODES, _check, _settings
 
 __all__ = ["add_parser", "cmd_benchmark", "UsageError"]
 
@@ -45,8 +46,6 @@ ENVS = (
 )
 """``--env`` choices: the suite's envs and the ladder's rungs (:mod:`iarc_gym.envs.ladder`)."""
 
-DEFAULT_EPISODES = 100
-"""Episodes per policy of a named seed set without ``--episodes``."""
 
 MAX_BATCH = 4096
 """The most worlds stepped at once (``--batch``)."""
@@ -144,114 +143,6 @@ def add_parser(sub) -> None:
     b.set_defaults(func=cmd_benchmark)
 
 
-def _settings(args) -> dict:
-    """The settings a benchmark folder holds (``config.json``, and every chunk's hash)."""
-    sset = args.seed_set.settings()
-    out = {"env": args.env, **sset, "uav_model": args.uav_model, "obs_mode": args.obs_mode}
-    if args.env == "Intercept-v0":
-        out["layout"] = args.layout
-    else:
-        out["rules"] = args.rules
-    if args.env == "mission7b_v0":
-        out["opponent"] = args.opponent
-        del out["obs_mode"]
-    if args.env == "X8Velocity-v0":
-        out = {"env": args.env, **sset}
-    return out
-
-
-def _check(args) -> tuple[list[str], list[int], Path]:
-    from .. import agents
-    from ..vehicle import uav_model_names
-    from .run import NO_UAV
-
-    policies = [p for p in args.policies.split(",") if p]
-    twice = sorted({p for p in policies if policies.count(p) > 1})
-    if twice:
-        raise UsageError(f"--policies names {', '.join(twice)} more than once")
-    no_uav = args.env in ("Mission7a-v0", *rung_names("Mission7a"))
-    valid = agents.names() + ([NO_UAV] if no_uav else [])
-    files = [p for p in policies if p not in valid and p.endswith(".zip") and Path(p).is_file()]
-    if files and not args.trust_model:
-        from ..agents.learned import TRUST_HINT
-
-        raise UsageError(f"refusing to load {files[0]}: {TRUST_HINT}")
-    unknown = [p for p in policies if p not in valid and p not in files]
-    if not policies or unknown:
-        raise UsageError(
-            f"unknown policy {', '.join(unknown) or '(none)'}; valid policies: {', '.join(valid)}"
-        )
-    if args.baseline is not None and args.baseline not in policies:
-        raise UsageError(f"--baseline {args.baseline} is not among --policies")
-    if args.uav_model not in uav_model_names():
-        raise UsageError(
-            f"unknown --uav-model {args.uav_model}; valid: {', '.join(uav_model_names())}"
-        )
-    if args.env == "mission7b_v0" and args.opponent not in agents.names():
-        raise UsageError(
-            f"unknown --opponent {args.opponent}; valid policies: {', '.join(agents.names())}"
-        )
-    if args.env == "X8Velocity-v0" and (
-        args.obs_mode != "truth" or args.uav_model != "kinematic" or args.rules != "firmware"
-    ):
-        raise UsageError("X8Velocity-v0 flies the X8 itself: no --rules, --uav-model or --obs-mode")
-    if (
-        args.env in ("mission7b_v0", "Mission7aMacro-v0", *rung_names("Mission7aMacro"))
-        and args.obs_mode != "truth"
-    ):
-        raise UsageError(f"{args.env} is benchmarked with obs_mode truth")
-    if args.env == "Intercept-v0":
-        from ..sim.intercept import LAYOUTS
-
-        if args.layout not in LAYOUTS:
-            raise UsageError(f"unknown --layout {args.layout}; valid: {', '.join(LAYOUTS)}")
-    if args.backend == "serial" and args.workers not in (None, 1):
-        raise UsageError("--workers needs --backend processes or ray")
-    if args.ray_address is not None and args.backend != "ray":
-        raise UsageError("--ray-address needs --backend ray")
-    if args.backend == "ray":
-        import importlib.util
-
-        from .backends import RAY_HINT, _parse_address
-
-        if importlib.util.find_spec("ray") is None:
-            raise UsageError(RAY_HINT)
-        address = args.ray_address or os.environ.get("RAY_ADDRESS")
-        if address and address != "auto":
-            try:
-                _parse_address(address)
-            except ValueError as e:
-                raise UsageError(str(e)) from None
-        if address and args.workers is not None:
-            raise UsageError("--workers sizes a local Ray; a cluster's size is its own")
-    sset = args.seed_set
-    n = args.episodes if args.episodes is not None else None if not sset.named else DEFAULT_EPISODES
-    if n is not None and n > sset.size:
-        raise UsageError(
-            f"--episodes {n} is more than the {sset.size} seeds of --seed-set {sset.name}"
-        )
-    seeds = sset.seeds(n)
-    out = Path(args.out)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        probe = out / ".write-test"
-        probe.write_text("")
-        probe.unlink()
-    except OSError as e:
-        raise UsageError(f"cannot write to --out {out}: {e.strerror or e}") from None
-    cfg = out / "config.json"
-    if cfg.exists():
-        try:
-            old = json.loads(cfg.read_text())
-        except (OSError, ValueError):
-            raise UsageError(f"{cfg} is not a benchmark's settings file") from None
-        if old != _settings(args):
-            raise UsageError(
-                f"{out} holds a benchmark with other settings ({old}); use another --out"
-            )
-    return policies, seeds, out
-
-
 def _job(args):
     """The :class:`~iarc_gym.evaluation.run.EpisodeJob` of ``args``."""
     from .run import EpisodeJob
@@ -343,10 +234,55 @@ def _fail(message: str, status: int) -> int:
 
 
 def cmd_benchmark(args) -> int:
-    from .backends import ChunkStore, plan_chunks, run_chunks
+    """``iarc-gym benchmark``: the arguments checked, the chunks already stored kept
+    (:func:`_open_store`), the rest run (:func:`_run_all`), then ``episodes.csv``, the
+    summary and its figures written from every stored row of this run's policies and
+    seeds (docs/benchmark.md)."""
+    from .backends import plan_chunks
+    from .summary import replace_text, summarize, write_summary
 
     policies, seeds, out = _check(args)  # UsageError: one line, status 2 (iarc_gym.cli)
     job = _job(args)
+    store, stored, status = _open_store(args, out, job, policies)
+    if status is not None:
+        return status
+    stats, fmt, plot = _reporting(args)
+    replace_text(out / "config.json", json.dumps(_settings(args), indent=2) + "\n")
+    done = {(r["policy"], int(r["seed"])) for r in stored}
+    chunks = plan_chunks(policies, seeds, args.chunk_size, done)
+    t0 = time.monotonic()
+    written, status = _run_all(args, job, chunks, store)
+    if status is not None:
+        return status
+    rows, status = _final_rows(store, policies, seeds)
+    if status is not None:
+        return status
+    path = out / "episodes.csv"
+    _write_csv(path, job.fields, rows)
+    summary = summarize(rows, baseline=args.baseline or policies[0], **stats)
+    summary["settings"] = _settings(args)
+    summary["seeds"] = args.seed_set.describe(len(seeds))
+    files = write_summary(summary, out, _title(args), fmt) + plot(rows, out)
+    if not args.quiet:
+        print((out / "summary.md").read_text())
+    took = time.monotonic() - t0
+    print(
+        f"ran {written} episodes in {took:.1f} s ({written / max(took, 1e-9):.2f} "
+        f"episodes/s); {len(stored)} rows were stored already"
+    )
+    print(
+        f"wrote {path} and {', '.join(p.name for p in files)} in {out}; seed set "
+        f"{summary['seeds']['text']}"
+    )
+    return 0
+
+
+def _open_store(args, out: Path, job, policies: list[str]):
+    """(the chunk store of ``out``, its rows that match their hashes, None), the chunks
+    that do not discarded and named on stderr; or (None, None, exit status) for two
+    matching chunks that hold the same episode."""
+    from .backends import ChunkStore
+
     store = ChunkStore(
         out / "chunks",
         job.fields,
@@ -358,7 +294,7 @@ def cmd_benchmark(args) -> int:
     try:
         stored, rejected = store.load(policies)
     except ValueError as e:  # a (policy, seed) in two chunks that match their hashes
-        return _fail(f"{e}; use another --out", 2)
+        return None, None, _fail(f"{e}; use another --out", 2)
     _report(rejected)
     for name, _ in rejected:
         store.discard(name)
@@ -368,17 +304,19 @@ def cmd_benchmark(args) -> int:
             "(FIRST-LAST.csv): ignored",
             file=sys.stderr,
         )
+    return store, stored, None
+
+
+def _run_all(args, job, chunks, store) -> tuple[int, int | None]:
+    """Run ``chunks`` on ``args.backend`` into ``store``, under a progress bar: (the rows
+    written, None), or (the rows written, exit status) after a failure named on
+    stderr."""
     from tqdm import tqdm
 
-    from .summary import replace_text, summarize, write_summary
+    from .backends import run_chunks
 
-    stats, fmt, plot = _reporting(args)
-    replace_text(out / "config.json", json.dumps(_settings(args), indent=2) + "\n")
-    done = {(r["policy"], int(r["seed"])) for r in stored}
-    chunks = plan_chunks(policies, seeds, args.chunk_size, done)
     total = sum(len(c.seeds) for c in chunks)
     written = 0
-    t0 = time.monotonic()
     with tqdm(
         total=total,
         desc=f"benchmark ({args.backend})",
@@ -402,38 +340,29 @@ def cmd_benchmark(args) -> int:
             bar.update(max(total - bar.n, 0.0))  # the sum of the fractions, rounded
         except ConnectionError as e:
             bar.close()
-            return _fail(str(e), 1)
+            return written, _fail(str(e), 1)
         except OSError as e:  # the disk is full, OUT was removed
             bar.close()
-            return _fail(f"cannot write the chunks under {store.root}: {e.strerror or e}", 1)
+            return written, _fail(
+                f"cannot write the chunks under {store.root}: {e.strerror or e}", 1
+            )
         except (TypeError, ValueError) as e:  # a policy for another env
             bar.close()
-            return _fail(str(e), 2)
+            return written, _fail(str(e), 2)
+    return written, None
+
+
+def _final_rows(store, policies: list[str], seeds: list[int]):
+    """(the stored rows of ``policies`` on ``seeds``, in policy then seed order, None),
+    or (None, exit status) when a chunk file changed during the run."""
     rank = {p: i for i, p in enumerate(policies)}
     wanted = set(seeds)
     rows, late = store.load(policies)
     if late:  # changed while this run ran: never summarised
         _report(late)
-        return _fail("chunk files changed during the run; run the command again", 1)
+        return None, _fail("chunk files changed during the run; run the command again", 1)
     rows = sorted(
         (r for r in rows if r["policy"] in rank and int(r["seed"]) in wanted),
         key=lambda r: (rank[r["policy"]], int(r["seed"])),
     )
-    path = out / "episodes.csv"
-    _write_csv(path, job.fields, rows)
-    summary = summarize(rows, baseline=args.baseline or policies[0], **stats)
-    summary["settings"] = _settings(args)
-    summary["seeds"] = args.seed_set.describe(len(seeds))
-    files = write_summary(summary, out, _title(args), fmt) + plot(rows, out)
-    if not args.quiet:
-        print((out / "summary.md").read_text())
-    took = time.monotonic() - t0
-    print(
-        f"ran {written} episodes in {took:.1f} s ({written / max(took, 1e-9):.2f} "
-        f"episodes/s); {len(stored)} rows were stored already"
-    )
-    print(
-        f"wrote {path} and {', '.join(p.name for p in files)} in {out}; seed set "
-        f"{summary['seeds']['text']}"
-    )
-    return 0
+    return rows, None

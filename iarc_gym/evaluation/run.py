@@ -1,4 +1,5 @@
-"""Episodes into rows: each policy flies the same seeds in a batched vector env.
+"""Episodes into rows: each policy flies the same seeds in a batched vector env (the
+rows: :mod:`iarc_gym.evaluation.rows`; the X8 flights: :mod:`iarc_gym.evaluation.x8`).
 
 :func:`mission7a_episodes` runs one policy on Mission7a-v0 over a list of seeds, ``batch``
 worlds at a time (world i of a batch starts from its seed exactly as a single env
@@ -21,13 +22,28 @@ from __future__ import annotations
 import time
 import typing
 from collections.abc import Callable, Iterable
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass, fields
 
 import gymnasium as gym
 import numpy as np
 
 from ..envs.ladder import rung_names
-from ..sim import Edge, Fault
+from .rows import (  # noqa: F401  (the rows, importable from here as before)
+    INTERCEPT_ROW_FIELDS,
+    MATCH_ROW_FIELDS,
+    NO_UAV,
+    ROW_FIELDS,
+    SUCCESS_HERDED,
+    X8_ROW_FIELDS,
+    EpisodeRow,
+    InterceptRow,
+    MatchRow,
+    X8Row,
+    _latency,
+    _no_uav_row,
+    _row,
+)
+from .x8 import X8Protocol, x8_episodes
 
 __all__ = [
     "EpisodeJob",
@@ -46,9 +62,6 @@ __all__ = [
     "mission7b_matches",
     "x8_episodes",
 ]
-
-SUCCESS_HERDED = 4
-"""The time-to figure of a row is the time at which this many targets were herded."""
 
 
 PROGRESS_INTERVAL = 0.25
@@ -95,77 +108,8 @@ def _horizon(u) -> int | None:
     return max(1, int(round(limit / dt)))
 
 
-@dataclass(frozen=True)
-class EpisodeRow:
-    """One episode of one policy (SI units; times in s, latencies in ms).
-
-    ``faults_<kind>`` is 1 when a fault of that kind happened (``Fault``); ``time_to_4``
-    is the time of the fourth target out through the green line (NaN when fewer);
-    ``herded_times`` the times of every target out through it, ';'-separated.
-    """
-
-    policy: str
-    seed: int
-    herded: int
-    lost: int
-    score: float
-    faults: int
-    faults_obstacle: int
-    faults_ceiling: int
-    faults_arena: int
-    touches: int
-    blocks: int
-    time_to_4: float
-    time: float
-    steps: int
-    end: str
-    latency_mean_ms: float
-    latency_p99_ms: float
-    herded_times: str
-
-    def as_dict(self) -> dict:
-        return asdict(self)
-
-
-ROW_FIELDS = [f.name for f in fields(EpisodeRow)]
-"""The columns of ``episodes.csv``, in order."""
-
-
-def _row(
-    policy: str, seed: int, info: dict, i: int, ws: dict, steps: int, lat: list, end: str
-) -> EpisodeRow:
-    flags = int(ws["uav_fault_flags"])
-    out = (ws["target_exit_edge"] == int(Edge.NORTH)) & ~ws["target_in_play"]
-    times = np.sort(ws["target_exit_time"][out])
-    mean, p99 = _latency(lat)
-    return EpisodeRow(
-        policy=policy,
-        seed=int(seed),
-        herded=int(info["herded"][i]),
-        lost=int(info["lost"][i]),
-        score=float(info["score"][i]),
-        faults=int(info["faults"][i]),
-        faults_obstacle=int(bool(flags & Fault.OBSTACLE)),
-        faults_ceiling=int(bool(flags & Fault.CEILING)),
-        faults_arena=int(bool(flags & Fault.OUT_OF_ARENA)),
-        touches=int(info["touches"][i]),
-        blocks=int(info["blocks"][i]),
-        time_to_4=float(times[SUCCESS_HERDED - 1]) if len(times) >= SUCCESS_HERDED else np.nan,
-        time=round(float(info["time"][i]), 6),
-        steps=steps,
-        end=end,
-        latency_mean_ms=mean,
-        latency_p99_ms=p99,
-        herded_times=";".join(f"{t:.1f}" for t in times),
-    )
-
-
 NO_UAV_DT = 0.1
 """The step of the arena without a UAV, s (Mission7a-v0's default)."""
-
-NO_UAV = "no_uav"
-"""The reference "policy" of an arena without a UAV: the targets and obstacles alone, on
-the same seeds (what the targets do by themselves)."""
 
 
 def no_uav_episodes(
@@ -198,30 +142,7 @@ def no_uav_episodes(
             credit.step(np.full(len(chunk), steps), ~w.done)
         st = w.state
         for i, seed in enumerate(chunk):
-            out = (st.target_exit_edge[i] == int(Edge.NORTH)) & ~st.target_in_play[i]
-            times = np.sort(st.target_exit_time[i][out])
-            r = EpisodeRow(
-                policy=NO_UAV,
-                seed=seed,
-                herded=int(st.herded[i, 0]),
-                lost=int(st.lost[i, 0]),
-                score=float(st.score[i, 0]),
-                faults=0,
-                faults_obstacle=0,
-                faults_ceiling=0,
-                faults_arena=0,
-                touches=0,
-                blocks=0,
-                time_to_4=float(times[SUCCESS_HERDED - 1])
-                if len(times) >= SUCCESS_HERDED
-                else np.nan,
-                time=round(float(st.time[i]), 6),
-                steps=steps,
-                end="terminated" if st.terminated[i] else "truncated",
-                latency_mean_ms=0.0,
-                latency_p99_ms=0.0,
-                herded_times=";".join(f"{t:.1f}" for t in times),
-            )
+            r = _no_uav_row(st, i, seed, steps)
             rows.append(r)
             if on_row is not None:
                 on_row(r)
@@ -267,35 +188,6 @@ def mission7a_episodes(
     elif obs_mode != "truth":
         raise ValueError(f"{env_id} is benchmarked with obs_mode truth")
     return _run(env_id, policy, seeds, make_row, batch, on_row, progress, trust, **kw)
-
-
-@dataclass(frozen=True)
-class InterceptRow:
-    """One Intercept-v0 episode of one policy (SI units; latencies in ms).
-
-    ``success`` is 1 for a rendezvous; ``outcome`` the
-    :class:`~iarc_gym.sim.intercept.Outcome` name; ``time_to_contact`` is NaN without a
-    target contact; ``min_clearance`` the smallest gap to an obstacle's surface (inf
-    without obstacles).
-    """
-
-    policy: str
-    seed: int
-    success: int
-    outcome: str
-    time_to_contact: float
-    path_length: float
-    min_clearance: float
-    time: float
-    steps: int
-    latency_mean_ms: float
-    latency_p99_ms: float
-
-    def as_dict(self) -> dict:
-        return asdict(self)
-
-
-INTERCEPT_ROW_FIELDS = [f.name for f in fields(InterceptRow)]
 
 
 OBS_KWARGS = ("obs_frame",)
@@ -381,11 +273,6 @@ def _run(
     return rows
 
 
-def _latency(lat) -> tuple[float, float]:
-    ms = np.asarray(lat) * 1e3
-    return (float(ms.mean()), float(np.percentile(ms, 99))) if ms.size else (0.0, 0.0)
-
-
 def intercept_episodes(
     policy: str,
     seeds: Iterable[int],
@@ -425,32 +312,6 @@ def intercept_episodes(
     return _run(
         "iarc_gym/Intercept-v0", policy, seeds, make_row, batch, on_row, progress, trust, **kw
     )
-
-
-@dataclass(frozen=True)
-class MatchRow:
-    """One Mission 7b match of ``policy`` against ``opponent`` (sides swapped from match
-    to match): ``result`` win, loss or draw by score; ``side`` the policy's agent."""
-
-    policy: str
-    opponent: str
-    seed: int
-    side: str
-    result: str
-    win: int
-    score: float
-    opponent_score: float
-    herded: int
-    lost: int
-    faults: int
-    opponent_faults: int
-    time: float
-
-    def as_dict(self) -> dict:
-        return asdict(self)
-
-
-MATCH_ROW_FIELDS = [f.name for f in fields(MatchRow)]
 
 
 def mission7b_matches(
@@ -510,141 +371,6 @@ def mission7b_matches(
         trust=trust,
         first_match=first_match,
     )
-    return rows
-
-
-@dataclass(frozen=True)
-class X8Protocol:
-    """The X8Velocity-v0 benchmark's flight, the same for every policy and seed.
-
-    From the env's disturbed start (its seed), the setpoint is zero for ``settle`` s, then
-    zero for ``hold`` s (the hover hold: how far the X8 drifts from where it was), then a
-    step of ``step_speed`` m/s along world x for ``step`` s. Times in s.
-    """
-
-    settle: float = 3.0
-    hold: float = 10.0
-    step: float = 5.0
-    step_speed: float = 1.0
-    tail: float = 2.0
-    """the step's last seconds over which its steady error is averaged."""
-
-
-@dataclass(frozen=True)
-class X8Row:
-    """One X8Velocity-v0 flight of :class:`X8Protocol` (m, s, m/s; latencies in ms).
-
-    ``hover_drift`` is the largest distance from the position at the end of ``settle``
-    during ``hold`` (``hover_drift_xy`` and ``hover_drift_z`` its parts); ``rise_time``
-    the time from 10% to 90% of the step's speed; ``overshoot`` the peak x speed over the
-    step's speed, minus 1; ``step_error`` the mean speed error over the step's ``tail``;
-    ``failed`` 1 when the flight ended early (tilt, crash, out of the box).
-    """
-
-    policy: str
-    seed: int
-    failed: int
-    hover_drift: float
-    hover_drift_xy: float
-    hover_drift_z: float
-    rise_time: float
-    overshoot: float
-    step_error: float
-    latency_mean_ms: float
-    latency_p99_ms: float
-
-    def as_dict(self) -> dict:
-        return asdict(self)
-
-
-X8_ROW_FIELDS = [f.name for f in fields(X8Row)]
-
-
-def x8_episodes(
-    policy: str,
-    seeds: Iterable[int],
-    *,
-    protocol: X8Protocol | None = None,
-    batch: int = 32,
-    on_row: Callable[[X8Row], None] | None = None,
-    progress: Callable[[float], None] | None = None,
-    trust: bool = False,
-) -> list[X8Row]:
-    """Fly ``policy`` through :class:`X8Protocol` on X8Velocity-v0 (attitude actions),
-    one flight per seed, ``batch`` at a time; the setpoint is the protocol's, written
-    into the task before every observation. Returns the rows in seed order."""
-    from .. import agents
-    from ..envs.x8_velocity import X8VelocityVectorEnv
-
-    pr = protocol or X8Protocol()
-    seeds = [int(s) for s in seeds]
-    pkw = {"trust": True} if trust and policy not in agents.names() else {}
-    rows: list[X8Row] = []
-    total = pr.settle + pr.hold + pr.step
-    for start in range(0, len(seeds), batch):
-        chunk = seeds[start : start + batch]
-        n = len(chunk)
-        venv = X8VelocityVectorEnv(num_envs=n, episode_seconds=total + 1.0)
-        task = venv.task
-        act = agents.make(policy, venv, **pkw)
-        venv.reset(seed=chunk)
-        dt, steps = task.dt, int(round(total / task.dt))
-        alive = np.ones(n, np.bool_)
-        anchor = task.pos.copy()
-        drift = np.zeros((n, 3))  # xy, z, 3d
-        vx, err, lat = [], [], []
-        for k in range(steps):
-            t = k * dt
-            task.v_ref[:] = 0.0
-            if t >= pr.settle + pr.hold - 1e-9:
-                task.v_ref[:, 0] = pr.step_speed
-            task.next_setpoint[:] = task.time + task.setpoint_period  # no draws
-            obs = task.observe()
-            t0 = time.perf_counter()
-            a = act(obs)
-            lat.append((time.perf_counter() - t0) / n)
-            task.set_actions(a)
-            task.step(alive)
-            alive &= ~task.terminated()
-            t1 = t + dt
-            if abs(t1 - pr.settle) < dt / 2:
-                anchor = task.pos.copy()
-            if pr.settle < t1 <= pr.settle + pr.hold + 1e-9:
-                d = task.pos - anchor
-                drift[:, 0] = np.maximum(drift[:, 0], np.hypot(d[:, 0], d[:, 1]))
-                drift[:, 1] = np.maximum(drift[:, 1], np.abs(d[:, 2]))
-                drift[:, 2] = np.maximum(drift[:, 2], np.linalg.norm(d, axis=1))
-            if t1 > pr.settle + pr.hold + 1e-9:
-                vx.append(task.vel[:, 0].copy())
-                if t1 > total - pr.tail - 1e-9:
-                    err.append(np.linalg.norm(task.vel - task.v_ref, axis=1))
-        venv.close()
-        vx, err = np.array(vx), np.array(err).mean(axis=0)
-        mean, p99 = _latency(lat)
-        for i, seed in enumerate(chunk):
-            v = vx[:, i] / pr.step_speed
-            lo, hi = np.argmax(v >= 0.1), np.argmax(v >= 0.9)
-            rise = (hi - lo) * dt if (v >= 0.9).any() and (v >= 0.1).any() else np.nan
-            failed = not alive[i]
-            nan = np.nan
-            r = X8Row(
-                policy=policy,
-                seed=seed,
-                failed=int(failed),
-                hover_drift=nan if failed else float(drift[i, 2]),
-                hover_drift_xy=nan if failed else float(drift[i, 0]),
-                hover_drift_z=nan if failed else float(drift[i, 1]),
-                rise_time=nan if failed else float(rise),
-                overshoot=nan if failed else float(v.max() - 1.0),
-                step_error=nan if failed else float(err[i]),
-                latency_mean_ms=mean,
-                latency_p99_ms=p99,
-            )
-            rows.append(r)
-            if on_row is not None:
-                on_row(r)
-            if progress is not None:
-                progress(1)
     return rows
 
 

@@ -201,22 +201,11 @@ def tune_hyperparams(
     ``OUT`` that holds a search resumes it, after its manifest matched
     (:func:`~iarc_gym.training.manifest.check_manifest`; ``ValueError`` otherwise, before
     Ray reads anything) unless ``trust``."""
-    from ..checks import check_int
-    from .hyperparams import MAX_STEPS
     from .manifest import EXPERIMENT, check_manifest, restore_files
 
-    for name, v, hi in (
-        ("samples", samples, MAX_SAMPLES),
-        ("steps", steps, MAX_STEPS),
-        ("evals", evals, MAX_EVALS),
-        ("grace", grace, MAX_EVALS),
-        ("eval_episodes", eval_episodes, MAX_EPISODES),
-    ):
-        check_int(name, v, 1, hi)
-    if grace > evals:
-        raise ValueError(f"grace ({grace}) must not exceed evals ({evals})")
-    if algo not in DEFAULT_SPACES:
-        raise ValueError(f"algo must be one of {', '.join(DEFAULT_SPACES)}, got {algo!r}")
+    _check_counts(
+        algo, samples=samples, steps=steps, evals=evals, grace=grace, episodes=eval_episodes
+    )
     space = DEFAULT_SPACES[algo] if space is None else space
     param_space = parse_space(space)
     out = Path(out).resolve()
@@ -231,10 +220,9 @@ def tune_hyperparams(
             "it or choose another --out"
         )
     from ray import tune
-    from ray.tune.schedulers import ASHAScheduler
 
     from ..evaluation.backends import connect_ray, disconnect_ray
-    from .manifest import ManifestCallback, write_manifest
+    from .manifest import write_manifest
 
     out.mkdir(parents=True, exist_ok=True)
     ray, started = connect_ray(workers, address)
@@ -253,32 +241,20 @@ def tune_hyperparams(
             ),
             {"cpu": cpus_per_trial},
         )
-        scheduler = ASHAScheduler(
-            time_attr="training_iteration", max_t=evals + 1, grace_period=grace, reduction_factor=3
-        )
-        run_config = tune.RunConfig(
-            name=EXPERIMENT,
-            storage_path=str(out),
-            verbose=verbose,
-            checkpoint_config=tune.CheckpointConfig(
-                num_to_keep=2, checkpoint_score_attribute="training_iteration"
-            ),
-            callbacks=[ManifestCallback()],
-        )
         if resume:
             if unverified:  # checkpoints the manifest does not vouch for: never best/
                 write_manifest(out, unverified)
             tuner = _restore(tune, path, trainable)
         else:
-            tuner = tune.Tuner(
+            tuner = _new_tuner(
                 trainable,
-                param_space=param_space,
-                run_config=run_config,
-                tune_config=tune.TuneConfig(
-                    metric=METRIC, mode="max", scheduler=scheduler, num_samples=samples
-                ),
+                param_space,
+                out,
+                samples=samples,
+                evals=evals,
+                grace=grace,
+                verbose=verbose,
             )
-            write_manifest(out)  # the tuner.pkl the constructor wrote
         try:
             grid = tuner.fit()
         finally:
@@ -300,6 +276,60 @@ def tune_hyperparams(
     finally:
         if started:
             disconnect_ray(ray)
+
+
+def _check_counts(algo: str, *, samples, steps, evals, grace, episodes) -> None:
+    """``ValueError`` (or ``TypeError``) for a count of :func:`tune_hyperparams` out of its
+    bounds, ``grace`` over ``evals``, or an algorithm without a search space."""
+    from ..checks import check_int
+    from .hyperparams import MAX_STEPS
+
+    for name, v, hi in (
+        ("samples", samples, MAX_SAMPLES),
+        ("steps", steps, MAX_STEPS),
+        ("evals", evals, MAX_EVALS),
+        ("grace", grace, MAX_EVALS),
+        ("eval_episodes", episodes, MAX_EPISODES),
+    ):
+        check_int(name, v, 1, hi)
+    if grace > evals:
+        raise ValueError(f"grace ({grace}) must not exceed evals ({evals})")
+    if algo not in DEFAULT_SPACES:
+        raise ValueError(f"algo must be one of {', '.join(DEFAULT_SPACES)}, got {algo!r}")
+
+
+def _new_tuner(trainable, param_space, out: Path, *, samples, evals, grace, verbose):
+    """A fresh Tune experiment in ``out``: ``samples`` trials of ``param_space`` under
+    ASHA (``evals`` evaluations and the final report, ``grace`` before it may stop one,
+    reduction factor 3), keeping each trial's two latest checkpoints, its manifest
+    written as the constructor left it."""
+    from ray import tune
+    from ray.tune.schedulers import ASHAScheduler
+
+    from .manifest import EXPERIMENT, ManifestCallback, write_manifest
+
+    scheduler = ASHAScheduler(
+        time_attr="training_iteration", max_t=evals + 1, grace_period=grace, reduction_factor=3
+    )
+    run_config = tune.RunConfig(
+        name=EXPERIMENT,
+        storage_path=str(out),
+        verbose=verbose,
+        checkpoint_config=tune.CheckpointConfig(
+            num_to_keep=2, checkpoint_score_attribute="training_iteration"
+        ),
+        callbacks=[ManifestCallback()],
+    )
+    tuner = tune.Tuner(
+        trainable,
+        param_space=param_space,
+        run_config=run_config,
+        tune_config=tune.TuneConfig(
+            metric=METRIC, mode="max", scheduler=scheduler, num_samples=samples
+        ),
+    )
+    write_manifest(out)  # the tuner.pkl the constructor wrote
+    return tuner
 
 
 def _restore(tune, path: Path, trainable):
@@ -326,8 +356,38 @@ def _write_results(grid, out: Path, search: dict[str, Any]) -> Path:
     """``results.csv``, ``results.md`` and ``best/`` from Tune's result grid; ``best/`` is
     the best finished trial whose checkpoint the manifest vouches for
     (:func:`~iarc_gym.training.manifest.unverified_files`)."""
-    from .manifest import unverified_files
+    rows = _trial_rows(grid)
+    if not rows:
+        raise NoResults(
+            f"no trial reported a result (see {out / 'trials'}); the same "
+            "command resumes the search"
+        )
+    rows.sort(key=lambda x: (not x["_finished"], -x["last_return"]))
+    _write_tables(rows, out, search)
+    best = _best(rows, out)
+    if best is None:
+        raise NoResults("no trial finished; raise --samples, --grace or --steps")
+    ckpt = best["_result"].checkpoint
+    dest = out / "best"
+    shutil.rmtree(dest, ignore_errors=True)
+    ckpt.to_directory(str(dest))
+    card = json.loads((dest / "card.json").read_text())
+    card["tune"] = {
+        **search,
+        "trial": best["trial"],
+        "config": best["_result"].config,
+        "last_return": best["last_return"],
+        "trials": len(rows),
+        "scheduler": "ASHA (reduction factor 3)",
+    }
+    (dest / "card.json").write_text(json.dumps(card, indent=2, default=str) + "\n")
+    return dest
 
+
+def _trial_rows(grid) -> list[dict[str, Any]]:
+    """One row per trial of the grid that reported a result: its values, evaluations,
+    steps, last and best return, whether ASHA stopped it, its error; ``_result`` and
+    ``_finished`` (not written) keep Tune's result and whether the trial finished."""
     rows = []
     for r in grid:
         df = r.metrics_dataframe
@@ -348,12 +408,11 @@ def _write_results(grid, out: Path, search: dict[str, Any]) -> Path:
                 "_finished": finished,
             }
         )
-    if not rows:
-        raise NoResults(
-            f"no trial reported a result (see {out / 'trials'}); the same "
-            "command resumes the search"
-        )
-    rows.sort(key=lambda x: (not x["_finished"], -x["last_return"]))
+    return rows
+
+
+def _write_tables(rows: list[dict[str, Any]], out: Path, search: dict[str, Any]) -> None:
+    """``out/results.csv`` and ``out/results.md``: the trial rows, best first."""
     fields = [k for k in rows[0] if not k.startswith("_")]
     with (out / "results.csv").open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=fields, extrasaction="ignore")
@@ -373,6 +432,13 @@ def _write_results(grid, out: Path, search: dict[str, Any]) -> Path:
     ]
     lines += ["| " + " | ".join(cell(r[k]) for k in fields) + " |" for r in rows]
     (out / "results.md").write_text("\n".join(lines) + "\n")
+
+
+def _best(rows: list[dict[str, Any]], out: Path) -> dict[str, Any] | None:
+    """The first finished row whose checkpoint the manifest of ``out`` vouches for (a
+    checkpoint outside ``out``, a cluster's storage, is Tune's own), or None."""
+    from .manifest import unverified_files
+
     doubtful = unverified_files(out)
 
     def vouched(row) -> bool:
@@ -385,21 +451,4 @@ def _write_results(grid, out: Path, search: dict[str, Any]) -> Path:
             return True
         return not any(u.startswith(rel + "/") for u in doubtful)
 
-    best = next((r for r in rows if r["_finished"] and vouched(r)), None)
-    if best is None:
-        raise NoResults("no trial finished; raise --samples, --grace or --steps")
-    ckpt = best["_result"].checkpoint
-    dest = out / "best"
-    shutil.rmtree(dest, ignore_errors=True)
-    ckpt.to_directory(str(dest))
-    card = json.loads((dest / "card.json").read_text())
-    card["tune"] = {
-        **search,
-        "trial": best["trial"],
-        "config": best["_result"].config,
-        "last_return": best["last_return"],
-        "trials": len(rows),
-        "scheduler": "ASHA (reduction factor 3)",
-    }
-    (dest / "card.json").write_text(json.dumps(card, indent=2, default=str) + "\n")
-    return dest
+    return next((r for r in rows if r["_finished"] and vouched(r)), None)
