@@ -212,7 +212,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.set_defaults(func=cmd_reproduce_thesis)
     from iarc_gym.evaluation.cli import add_parser as add_benchmark
     from iarc_gym.evaluation.league import add_parser as add_league
-    from iarc_gym.versus import add_parser as add_versus
+    from iarc_gym.versus.cli import add_parser as add_versus
 
     add_versus(sub)
     add_league(sub)

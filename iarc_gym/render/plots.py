@@ -64,13 +64,34 @@ def thesis_figures(res: dict, out_dir) -> list[Path]:
     """Write the grid, Monte Carlo and failure-scenario figures; returns their paths."""
     plt = _plt()
     out_dir = Path(out_dir)
-    written = []
     g = res["grid"]
-    laws = list(g["laws"])
-    four = ("pf", "pf_scaled", "pfpn_unscaled", "pfpn")
-    drawn = (*four, "pfpn_safe")
-    dt = res["config"].dt
+    mc, lim = res["mc"], res["config"].time_limit
+    t = mc["censored"]  # {law: (n,) time to rendezvous, failures at the limit}
+    return [
+        _grid_paths(plt, g, out_dir),
+        _grid_energy(plt, g, res["config"].dt, out_dir),
+        _mc_scatter(plt, t, lim, out_dir),
+        _mc_improvement(plt, t, out_dir),
+        _mc_density(plt, mc, t, lim, out_dir),
+        _failure_paths(plt, res["failures"], out_dir),
+    ]
 
+
+_FOUR = ("pf", "pf_scaled", "pfpn_unscaled", "pfpn")
+"""The four variants of the thesis' grid figures."""
+
+
+def _save(plt, fig, path: Path) -> Path:
+    """Write ``fig`` to ``path`` and close it."""
+    fig.savefig(path, dpi=_DPI, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+def _grid_paths(plt, g: dict, out_dir: Path) -> Path:
+    """``grid_paths.png``: the grid49 paths of the four variants and pfpn_safe."""
+    laws = list(g["laws"])
+    drawn = (*_FOUR, "pfpn_safe")
     fig, ax = plt.subplots(figsize=(6, 5.5))
     _obstacles(ax, g["obstacles"])
     _paths(ax, g, laws, only=drawn)
@@ -81,10 +102,14 @@ def thesis_figures(res: dict, out_dir) -> list[Path]:
     ax.set_ylabel("y (m)")
     ax.set_title("grid49: the four variants and pfpn_safe (* = contact)")
     ax.legend(fontsize=7, loc="lower left")
-    written.append(out_dir / "grid_paths.png")
-    fig.savefig(written[-1], dpi=_DPI, bbox_inches="tight")
-    plt.close(fig)
+    return _save(plt, fig, out_dir / "grid_paths.png")
 
+
+def _grid_energy(plt, g: dict, dt: float, out_dir: Path) -> Path:
+    """``grid_energy.png``: the artificial potential U_art of the four variants over
+    time (``dt`` s a step), and a zoom on the end."""
+    laws = list(g["laws"])
+    four = _FOUR
     fig, axs = plt.subplots(1, 2, figsize=(9, 3.5))
     e = g["energy"]
     t = np.arange(e.shape[0]) * dt
@@ -104,14 +129,13 @@ def thesis_figures(res: dict, out_dir) -> list[Path]:
         ax.set_xlabel("time (s)")
     axs[0].set_ylabel("U_art")
     axs[0].legend(fontsize=7)
-    written.append(out_dir / "grid_energy.png")
-    fig.savefig(written[-1], dpi=_DPI, bbox_inches="tight")
-    plt.close(fig)
+    return _save(plt, fig, out_dir / "grid_energy.png")
 
-    mc, lim = res["mc"], res["config"].time_limit
-    t = mc["censored"]  # {law: (n,) time to rendezvous, failures at the limit}
+
+def _mc_scatter(plt, t: dict, lim: float, out_dir: Path) -> Path:
+    """``mc_scatter.png``: each Monte Carlo world's time to contact, pfpn and pfpn_safe
+    against pf (failures at ``lim`` s)."""
     t_pf = t["pf"]
-
     fig, ax = plt.subplots(figsize=(4.5, 4.5))
     for law, marker in (("pfpn", "o"), ("pfpn_safe", "x")):
         ax.scatter(t_pf, t[law], s=6, marker=marker, color=_COLOURS[law], label=law, lw=0.6)
@@ -122,10 +146,12 @@ def thesis_figures(res: dict, out_dir) -> list[Path]:
         f"Monte Carlo (failures at {lim:.0f} s): below the line, faster than pf", fontsize=8
     )
     ax.legend(fontsize=7)
-    written.append(out_dir / "mc_scatter.png")
-    fig.savefig(written[-1], dpi=_DPI, bbox_inches="tight")
-    plt.close(fig)
+    return _save(plt, fig, out_dir / "mc_scatter.png")
 
+
+def _mc_improvement(plt, t: dict, out_dir: Path) -> Path:
+    """``mc_improvement.png``: the histogram of (pf - law) / pf, %, per world."""
+    t_pf = t["pf"]
     fig, ax = plt.subplots(figsize=(5, 3.5))
     bins = np.linspace(-50, 80, 53)
     for law in ("pfpn", "pfpn_safe"):
@@ -135,10 +161,12 @@ def thesis_figures(res: dict, out_dir) -> list[Path]:
     ax.set_xlabel("(pf - law) / pf x 100 (%), failures counted (clipped to the axis)")
     ax.set_ylabel("runs")
     ax.legend(fontsize=7)
-    written.append(out_dir / "mc_improvement.png")
-    fig.savefig(written[-1], dpi=_DPI, bbox_inches="tight")
-    plt.close(fig)
+    return _save(plt, fig, out_dir / "mc_improvement.png")
 
+
+def _mc_density(plt, mc: dict, t: dict, lim: float, out_dir: Path) -> Path:
+    """``mc_density.png``: the mean time to contact of each law against obstacle
+    density."""
     dens = np.unique(mc["density"])
     fig, ax = plt.subplots(figsize=(5, 3.5))
     for law in t:
@@ -147,11 +175,11 @@ def thesis_figures(res: dict, out_dir) -> list[Path]:
     ax.set_xlabel("obstacle density (1/m^2)")
     ax.set_ylabel(f"mean time to contact (s), failures at {lim:.0f} s")
     ax.legend(fontsize=7)
-    written.append(out_dir / "mc_density.png")
-    fig.savefig(written[-1], dpi=_DPI, bbox_inches="tight")
-    plt.close(fig)
+    return _save(plt, fig, out_dir / "mc_density.png")
 
-    fails = res["failures"]
+
+def _failure_paths(plt, fails: dict, out_dir: Path) -> Path:
+    """``failure_paths.png``: every law's path in each named failure scenario."""
     fig, axs = plt.subplots(2, 3, figsize=(10, 7))
     for ax, (name, f) in zip(axs.ravel(), fails.items(), strict=False):
         _obstacles(ax, f["obstacles"])
@@ -160,7 +188,4 @@ def thesis_figures(res: dict, out_dir) -> list[Path]:
         ax.set_title(name, fontsize=9)
         ax.tick_params(labelsize=7)
     axs.ravel()[0].legend(fontsize=6, loc="upper left")
-    written.append(out_dir / "failure_paths.png")
-    fig.savefig(written[-1], dpi=_DPI, bbox_inches="tight")
-    plt.close(fig)
-    return written
+    return _save(plt, fig, out_dir / "failure_paths.png")

@@ -85,12 +85,11 @@ def render_topdown(
     With ``legend`` the arena is drawn smaller, above a strip that names the colours
     (module docstring); without, it fills the image.
     """
-    cv2 = _cv2()
+    _cv2()  # without OpenCV, its ImportError comes first
     if size < 64:
         raise ValueError(f"size must be >= 64 px, got {size}")
     h = rules.half_size
     margin = 0.06 * size
-    font = cv2.FONT_HERSHEY_SIMPLEX
     fs = size / 1100.0
     n_uav = np.asarray(state["uav_pos"]).reshape(-1, 3).shape[0]
     items = _legend_items(n_uav) if legend else []
@@ -105,6 +104,21 @@ def render_topdown(
 
     img = np.empty((size, size, 3), np.uint8)
     img[:] = _BG
+    _draw_arena(img, px, rules, size)
+    _draw_targets(img, px, state, rules, scale)
+    _draw_obstacles(img, px, state, rules, scale)
+    _draw_uavs(img, px, state, max(3, int(round(uav_radius * scale))), size, fs)
+    _draw_header(img, state, margin, fs)
+    if legend:
+        _draw_legend(img, items, size, margin, lfs)
+    return img
+
+
+def _draw_arena(img, px, rules: MissionRules, size: int) -> None:
+    """The grid lines and the edges: green (north), red (south), white (east, west);
+    ``px(x, y)`` is the pixel of a point of the arena, m."""
+    cv2 = _cv2()
+    h = rules.half_size
     lines = int(round(rules.arena_size / rules.grid_spacing))
     for i in range(lines + 1):
         c = -h + i * rules.grid_spacing
@@ -116,6 +130,11 @@ def render_topdown(
     cv2.line(img, px(-h, -h), px(-h, h), _WHITE, thick)
     cv2.line(img, px(h, -h), px(h, h), _WHITE, thick)
 
+
+def _draw_targets(img, px, state: dict, rules: MissionRules, scale: float) -> None:
+    """Each target in play, coloured by its mode, with an arrow along its heading
+    (``scale`` px/m)."""
+    cv2 = _cv2()
     r_t = max(2, int(round(rules.target_radius * scale)))
     for j in range(len(state["target_pos"])):
         if not state["target_in_play"][j]:
@@ -127,6 +146,9 @@ def render_topdown(
         tip = (x + 0.45 * np.cos(hd), y + 0.45 * np.sin(hd))
         cv2.arrowedLine(img, px(x, y), px(*tip), _TEXT, 1, cv2.LINE_AA, tipLength=0.35)
 
+
+def _draw_obstacles(img, px, state: dict, rules: MissionRules, scale: float) -> None:
+    """Each obstacle, its ring's width growing with its pole's height."""
     r_o = max(2, int(round(rules.obstacle_radius * scale)))
     for o in range(len(state["obstacle_pos"])):
         x, y = state["obstacle_pos"][o]
@@ -134,8 +156,12 @@ def render_topdown(
         ring = 1 + int(round(3 * pole / max(rules.pole_height_max, 1e-9)))
         _obstacle(img, px(x, y), r_o, ring)
 
+
+def _draw_uavs(img, px, state: dict, r_u: int, size: int, fs: float) -> None:
+    """Each UAV (``r_u`` px) in its side's colour, with its altitude, m, beside it."""
+    cv2 = _cv2()
+    font = cv2.FONT_HERSHEY_SIMPLEX
     upos = np.asarray(state["uav_pos"]).reshape(-1, 3)
-    r_u = max(3, int(round(uav_radius * scale)))
     for k in range(upos.shape[0]):
         x, y, z = upos[k]
         col = _UAV[k % 2]
@@ -143,6 +169,12 @@ def render_topdown(
         _uav(img, c, r_u, col, 1 + size // 400)
         cv2.putText(img, f"{z:.2f} m", (c[0] + r_u + 2, c[1] - r_u), font, fs, col, 1, cv2.LINE_AA)
 
+
+def _draw_header(img, state: dict, margin: float, fs: float) -> None:
+    """The header: the time, the score, the targets herded and out through the other
+    edges (one per side in Mission 7b)."""
+    cv2 = _cv2()
+    font = cv2.FONT_HERSHEY_SIMPLEX
     score = state["score"]
     score_txt = (
         f"{float(score):+.0f}"
@@ -155,9 +187,6 @@ def render_topdown(
         f"t {float(state['time']):6.1f} s   score {score_txt}   herded {herded}  other edges {lost}"
     )
     cv2.putText(img, text, (int(margin), int(margin * 0.7)), font, fs * 1.2, _TEXT, 1, cv2.LINE_AA)
-    if legend:
-        _draw_legend(img, items, size, margin, lfs)
-    return img
 
 
 def _obstacle(img, c, r, ring) -> None:

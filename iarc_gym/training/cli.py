@@ -164,7 +164,8 @@ def _dry_run(
     import warnings
 
     from ..agents.learned import _algo_class
-    from .train import SELF_PLAY_ID, _check_fits
+    from .start import _check_fits
+    from .train import SELF_PLAY_ID
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # SB3's notes on batch sizes come with the run
@@ -307,7 +308,8 @@ def _check_sb3_args(args):
     import iarc_gym  # noqa: F401  (registers the ids)
 
     from ..checks import UsageError
-    from .train import SELF_PLAY_ID, _load_init, read_hyperparams
+    from .start import _load_init
+    from .train import SELF_PLAY_ID, read_hyperparams
 
     try:
         kw = parse_env_kwargs(args.env_kwargs)

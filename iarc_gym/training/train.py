@@ -26,16 +26,17 @@ from __future__ import annotations
 
 import json
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from ..agents.learned import file_sha256
 from ..seeds import EVAL_SEED_BASE, SET_SIZE
 from .cli import (  # noqa: F401  (the command line's names, importable from here as before)
+    _BC_FIELDS,
     BACKENDS,
     NATIVE_MAX_ENVS,
+    _cmd_native,
     _dry_run,
     cmd_train,
     parse_env_kwargs,
@@ -44,6 +45,14 @@ from .cli import add_train_parser as add_parser
 from .hyperparams import MAX_ENVS, MAX_STEPS, Hyperparams, load_yaml, parse_hyperparams
 from .machine import machine_fields, parameters_sha256
 from .outputs import _after_eval, _checkpoints, _curve, _obs_normalization
+from .start import (  # noqa: F401  (importable from here as before)
+    _actor_parameters,
+    _check_fits,
+    _clone,
+    _load_init,
+    _start_from,
+    _warm_critic,
+)
 
 __all__ = [
     "TRAIN_SEED_BASE",
@@ -166,47 +175,21 @@ def train(
     ``overrides`` replace entries of the hyperparameter file's (a tuner's trial);
     ``on_eval(model, steps, mean_return)`` is called after each evaluation during
     training (``n_evals`` of them)."""
-    spec, n_envs, steps, (eval_episodes, n_evals, torch_threads) = _checked(
+    run = _checked(
         env_id,
         algo,
         seed=seed,
         hyperparams=hyperparams,
         overrides=overrides,
-        n_envs=n_envs,
-        steps=steps,
-        counts=(eval_episodes, n_evals, torch_threads),
+        counts=(n_envs, steps, eval_episodes, n_evals, torch_threads),
         starts=(bc, init, critic_warmup),
+        env_kwargs=env_kwargs,
+        out=out,
     )
-    kwargs = {**spec.algo_kwargs, "policy_kwargs": spec.policy_kwargs}
-    env_kwargs = {**spec.env_kwargs, **dict(env_kwargs or {})}
-    if bc and spec.residual is not None:
-        raise ValueError(
-            f"bc clones {bc}'s whole action, but the hyperparameters wrap {env_id} in a "
-            f"residual on {spec.residual['base']}: use a hyperparameter file without env_wrapper"
-        )
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-
-    import torch
-
-    from ..agents.learned import _algo_class
-
-    torch.set_num_threads(torch_threads)
-    first = TRAIN_SEED_BASE + 100_000 * seed
-    assert not (EVAL_SEED_BASE <= first < EVAL_SEED_BASE + SET_SIZE)
-    normalize = None if bc or init else spec.normalize  # a clone brings its own statistics
-    venv, eval_env = _worlds(
-        env_id, spec, n_envs, first, min(eval_episodes, 16), env_kwargs, normalize
-    )
-    model = _algo_class(algo)(
-        spec.policy,
-        venv,
-        seed=seed,
-        device="cpu",
-        tensorboard_log=_tensorboard(out),
-        verbose=0,
-        **kwargs,
-    )
+    run.out.mkdir(parents=True, exist_ok=True)
+    assert not (EVAL_SEED_BASE <= run.first < EVAL_SEED_BASE + SET_SIZE)
+    normalize = None if bc or init else run.spec.normalize  # a clone brings its own statistics
+    model, venv, eval_env = _model(run, normalize)
     t0 = time.perf_counter()
     imitation = started_from = None
     if bc:
@@ -215,64 +198,63 @@ def train(
         venv, eval_env, started_from = _start_from(model, venv, eval_env, init, trust, algo, env_id)
     if critic_warmup:
         _warm_critic(model, critic_warmup, progress)
-    ckpt_card = {
-        "algorithm": algo,
-        "env_id": env_id,
-        "env_kwargs": env_kwargs,
-        "policy": spec.policy,
-        "residual": spec.residual,
-        "seed": seed,
-    }
-    callbacks = _callbacks(
-        algo,
-        eval_env,
-        out,
-        every=(steps, n_evals, venv.num_envs),
-        ckpt_card=ckpt_card,
-        eval_episodes=eval_episodes,
-        on_eval=on_eval,
-    )
-    if steps > 0:
+    callbacks = _callbacks(run, eval_env, venv.num_envs, on_eval)
+    if run.steps > 0:
         model.learn(
-            steps, callback=callbacks, progress_bar=progress, reset_num_timesteps=not critic_warmup
+            run.steps,
+            callback=callbacks,
+            progress_bar=progress,
+            reset_num_timesteps=not critic_warmup,
         )
     wall = time.perf_counter() - t0
-    path = out / "model.zip"
+    path = run.out / "model.zip"
     model.tensorboard_log = None  # the file keeps no path of the machine it was made on
     model.save(path)
-    card = {
-        "algorithm": algo,
-        "env_id": env_id,
-        "env_kwargs": env_kwargs,
-        "policy": spec.policy,
-        "hyperparams": {k: v for k, v in spec.raw.items()},
-        "residual": spec.residual,
-        "obs_normalization": _obs_normalization(venv),
-        "imitation": imitation,
-        "init": started_from,
-        "critic_warmup_steps": critic_warmup,
-        "n_envs": n_envs,
-        "steps": steps,
-        "seed": seed,
-        **_seeds_and_checks(first, n_envs, eval_episodes, wall, path),
-        # the machine and libraries: what a retrain reproduces (docs/training.md, "Cards
-        # and what a retrain reproduces")
-        **machine_fields(torch_threads, sb3_contrib=algo == "maskable_ppo"),
-    }
-    (out / "card.json").write_text(json.dumps(card, indent=2) + "\n")
-    _curve(out, imitation)
+    _write_card(run, venv, path, wall, (imitation, started_from, critic_warmup))
+    _curve(run.out, imitation)
     return path
 
 
-def _checked(env_id, algo, *, seed, hyperparams, overrides, n_envs, steps, counts, starts):
-    """The checked arguments of :func:`train`: (the hyperparameters, the worlds, the
-    steps, the checked ``counts``), the worlds and steps the file's unless given;
-    ``ValueError`` (or ``TypeError``) naming a bad one. ``counts`` are the evaluation
-    episodes, the evaluations and the torch threads; ``starts`` are ``bc``, ``init`` and
-    ``critic_warmup``."""
+@dataclass(frozen=True)
+class _Setup:
+    """A run's checked settings (:func:`train`): its env and algorithm, hyperparameters,
+    seed, worlds, steps, evaluations (episodes each, and how many), torch threads, env
+    keywords (the file's with the caller's over them), output folder and first training
+    seed."""
+
+    env_id: str
+    algo: str
+    spec: Hyperparams
+    seed: int
+    n_envs: int
+    steps: int
+    eval_episodes: int
+    n_evals: int
+    torch_threads: int
+    env_kwargs: dict[str, Any]
+    out: Path
+    first: int
+
+    def ckpt_card(self) -> dict[str, Any]:
+        """What every checkpoint's card says of the run."""
+        return {
+            "algorithm": self.algo,
+            "env_id": self.env_id,
+            "env_kwargs": self.env_kwargs,
+            "policy": self.spec.policy,
+            "residual": self.spec.residual,
+            "seed": self.seed,
+        }
+
+
+def _checked(env_id, algo, *, seed, hyperparams, overrides, counts, starts, env_kwargs, out):
+    """The checked arguments of :func:`train` as its :class:`_Setup`, the worlds and steps
+    the file's unless given; ``ValueError`` (or ``TypeError``) naming a bad one.
+    ``counts`` are the worlds, the steps, the evaluation episodes, the evaluations and the
+    torch threads; ``starts`` are ``bc``, ``init`` and ``critic_warmup``."""
     from ..checks import check_int
 
-    eval_episodes, n_evals, torch_threads = counts
+    n_envs, steps, eval_episodes, n_evals, torch_threads = counts
     bc, init, critic_warmup = starts
     if algo not in ("ppo", "sac", "maskable_ppo"):
         raise ValueError(f"algo must be ppo, sac or maskable_ppo, got {algo!r}")
@@ -281,11 +263,9 @@ def _checked(env_id, algo, *, seed, hyperparams, overrides, n_envs, steps, count
     spec = read_hyperparams(algo, env_id, hyperparams, overrides)
     n_envs = spec.n_envs if n_envs is None else check_int("n_envs", n_envs, 1, MAX_ENVS)
     steps = spec.n_timesteps if steps is None else check_int("steps", steps, 0, MAX_STEPS)
-    counts = (
-        check_int("eval_episodes", eval_episodes, 1, MAX_EPISODES),
-        check_int("n_evals", n_evals, 1, 10_000),
-        check_int("torch_threads", torch_threads, 1, 1024),
-    )
+    eval_episodes = check_int("eval_episodes", eval_episodes, 1, MAX_EPISODES)
+    n_evals = check_int("n_evals", n_evals, 1, 10_000)
+    torch_threads = check_int("torch_threads", torch_threads, 1, 1024)
     if bc and init:
         raise ValueError("bc and init both give the starting network: pass one")
     if isinstance(critic_warmup, bool) or not isinstance(critic_warmup, int) or critic_warmup < 0:
@@ -294,7 +274,81 @@ def _checked(env_id, algo, *, seed, hyperparams, overrides, n_envs, steps, count
         raise ValueError("critic_warmup is for the actor-critic PPO algorithms, not sac")
     if steps < (0 if bc or init else 1):
         raise ValueError(f"steps must be >= {0 if bc or init else 1}, got {steps}")
-    return spec, n_envs, steps, counts
+    if bc and spec.residual is not None:
+        raise ValueError(
+            f"bc clones {bc}'s whole action, but the hyperparameters wrap {env_id} in a "
+            f"residual on {spec.residual['base']}: use a hyperparameter file without env_wrapper"
+        )
+    return _Setup(
+        env_id,
+        algo,
+        spec,
+        seed,
+        n_envs,
+        steps,
+        eval_episodes,
+        n_evals,
+        torch_threads,
+        {**spec.env_kwargs, **dict(env_kwargs or {})},
+        Path(out),
+        TRAIN_SEED_BASE + 100_000 * seed,
+    )
+
+
+def _model(run: _Setup, normalize):
+    """(the untrained SB3 model, its training VecEnv, the evaluation VecEnv) of a run:
+    torch on its threads, the worlds of :func:`_worlds` (``normalize``: VecNormalize's
+    keywords, or None), the model seeded with the hyperparameters' policy and keywords."""
+    import torch
+
+    from ..agents.learned import _algo_class
+
+    spec = run.spec
+    torch.set_num_threads(run.torch_threads)
+    venv, eval_env = _worlds(
+        run.env_id,
+        spec,
+        run.n_envs,
+        run.first,
+        min(run.eval_episodes, 16),
+        run.env_kwargs,
+        normalize,
+    )
+    kwargs = {**spec.algo_kwargs, "policy_kwargs": spec.policy_kwargs}
+    model = _algo_class(run.algo)(
+        spec.policy,
+        venv,
+        seed=run.seed,
+        device="cpu",
+        tensorboard_log=_tensorboard(run.out),
+        verbose=0,
+        **kwargs,
+    )
+    return model, venv, eval_env
+
+
+def _write_card(run: _Setup, venv, path: Path, wall: float, starts) -> None:
+    """``card.json`` beside the model ``path``: the run's settings, hyperparameters,
+    observation statistics, how it started (``starts``: the cloning's report, the
+    ``init`` entry, the critic's warm-up steps), seeds, wall time (s), hashes, machine."""
+    imitation, started_from, critic_warmup = starts
+    card = {
+        **{k: v for k, v in run.ckpt_card().items() if k not in ("residual", "seed")},
+        "hyperparams": {k: v for k, v in run.spec.raw.items()},
+        "residual": run.spec.residual,
+        "obs_normalization": _obs_normalization(venv),
+        "imitation": imitation,
+        "init": started_from,
+        "critic_warmup_steps": critic_warmup,
+        "n_envs": run.n_envs,
+        "steps": run.steps,
+        "seed": run.seed,
+        **_seeds_and_checks(run.first, run.n_envs, run.eval_episodes, wall, path),
+        # the machine and libraries: what a retrain reproduces (docs/training.md, "Cards
+        # and what a retrain reproduces")
+        **machine_fields(run.torch_threads, sb3_contrib=run.algo == "maskable_ppo"),
+    }
+    (run.out / "card.json").write_text(json.dumps(card, indent=2) + "\n")
 
 
 def _worlds(env_id, spec, n_envs, first, n_eval, env_kwargs, normalize):
@@ -325,53 +379,24 @@ def _tensorboard(out: Path) -> str | None:
     return str(out / "tb")
 
 
-def _clone(model, venv, eval_env, bc, bc_params, seed):
-    """Clone ``model``'s actor from the expert ``bc`` (:func:`~iarc_gym.training.
-    imitation.behaviour_clone`); returns (the training VecEnv with the clone's frozen
-    observation statistics, the evaluation VecEnv with the same, the card's
-    ``imitation`` entry)."""
-    from stable_baselines3.common.vec_env import VecNormalize
-
-    from .imitation import behaviour_clone
-
-    venv, imitation = behaviour_clone(model, venv, bc, bc_params, seed=seed)
-    eval_env = VecNormalize(
-        eval_env, training=False, norm_obs=True, norm_reward=False, clip_obs=venv.clip_obs
-    )
-    eval_env.obs_rms = venv.obs_rms.copy()
-    model.set_env(venv)
-    return venv, eval_env, imitation
-
-
-def _warm_critic(model, steps: int, progress: bool) -> None:
-    """Train ``model``'s value network alone for ``steps`` env steps, its actor frozen
-    (docs/training.md, "Fine-tuning a policy")."""
-    actor = _actor_parameters(model.policy)
-    for prm in actor:
-        prm.requires_grad_(False)
-    model.learn(steps, progress_bar=progress)
-    for prm in actor:
-        prm.requires_grad_(True)
-
-
-def _callbacks(algo, eval_env, out, *, every, ckpt_card, eval_episodes, on_eval):
-    """The run's SB3 callbacks: a checkpoint every fifth of the steps, and ``n_evals``
+def _callbacks(run: _Setup, eval_env, n_slots: int, on_eval):
+    """The run's SB3 callbacks: a checkpoint every fifth of the steps, and its
     evaluations on ``eval_env`` into ``out/eval`` (each handed to ``on_eval`` when
-    given); ``every`` is (steps, evaluations, worlds)."""
+    given); ``n_slots`` is the worlds of the training VecEnv."""
     from stable_baselines3.common.callbacks import CallbackList
 
-    steps, n_evals, n_slots = every
-    if algo == "maskable_ppo":
+    steps, out = run.steps, run.out
+    if run.algo == "maskable_ppo":
         from sb3_contrib.common.maskable.callbacks import MaskableEvalCallback as Eval
     else:
         from stable_baselines3.common.callbacks import EvalCallback as Eval
     return CallbackList(
         [
-            _checkpoints(max(1, steps // 5 // n_slots), out / "checkpoints", ckpt_card),
+            _checkpoints(max(1, steps // 5 // n_slots), out / "checkpoints", run.ckpt_card()),
             Eval(
                 eval_env,
-                n_eval_episodes=eval_episodes,
-                eval_freq=max(1, steps // n_evals // n_slots),
+                n_eval_episodes=run.eval_episodes,
+                eval_freq=max(1, steps // run.n_evals // n_slots),
                 log_path=str(out / "eval"),
                 deterministic=True,
                 verbose=0,
@@ -395,82 +420,3 @@ def _seeds_and_checks(first: int, n_envs: int, eval_episodes: int, wall: float, 
         "sha256": file_sha256(path),
         "parameters_sha256": parameters_sha256(path),
     }
-
-
-def _start_from(model, venv, eval_env, init, trust, algo, env_id):
-    """Give ``model`` the networks of the policy ``init`` and the envs its frozen
-    observation statistics; returns (venv, eval_env, the card's ``init`` entry)."""
-    from stable_baselines3.common.vec_env import VecNormalize
-
-    from ..agents.learned import shipped_names
-
-    start, card = _load_init(init, trust, algo, env_id)
-    _check_fits(model, start, env_id, str(init))
-    stats = card.get("obs_normalization")
-    if stats:
-        envs = []
-        for env in (venv, eval_env):
-            norm = VecNormalize(
-                env,
-                training=False,
-                norm_obs=True,
-                norm_reward=False,
-                clip_obs=stats["clip"],
-                epsilon=stats["epsilon"],
-            )
-            norm.obs_rms.mean = np.asarray(stats["mean"], np.float64)
-            norm.obs_rms.var = np.asarray(stats["var"], np.float64)
-            envs.append(norm)
-        venv, eval_env = envs
-    model.set_env(venv)
-    name = str(init) if str(init) in shipped_names() else Path(init).name
-    return venv, eval_env, {"policy": name, "sha256": card.get("sha256")}
-
-
-def _load_init(init, trust, algo, env_id):
-    """(model, card) of the policy ``init``; ``ValueError`` unless it is ``algo`` on
-    ``env_id`` and no residual."""
-    from ..agents.learned import load_model
-
-    start, card = load_model(init, trust=trust)
-    if card.get("algorithm") != algo or card.get("env_id", env_id) != env_id:
-        raise ValueError(
-            f"init {init!r} is {card.get('algorithm')} on {card.get('env_id')}; "
-            f"this run trains {algo} on {env_id}"
-        )
-    if card.get("residual"):
-        raise ValueError(f"init {init!r} is a residual policy; fine-tune it with its own wrapper")
-    return start, card
-
-
-def _actor_parameters(policy) -> list:
-    """The parameters of an SB3 actor-critic policy's actor: its latent network, its
-    action head and (a Gaussian policy) its log standard deviation."""
-    import torch
-
-    out = list(policy.mlp_extractor.policy_net.parameters()) + list(policy.action_net.parameters())
-    log_std = getattr(policy, "log_std", None)
-    return out + ([log_std] if isinstance(log_std, torch.nn.Parameter) else [])
-
-
-def _check_fits(model, start, env_id: str, name: str) -> None:
-    """``ValueError`` unless the ``init`` model ``start`` (the policy ``name``) reads the
-    observation and gives the action of ``model``, with the same networks."""
-    have, want = start.observation_space.shape, model.observation_space.shape
-    if have != want:
-        raise ValueError(
-            f"--init {name} reads observations of shape {have}; {env_id} with "
-            f"these env keyword arguments gives {want}"
-        )
-    if start.action_space != model.action_space:
-        raise ValueError(
-            f"--init {name} acts in {start.action_space}; this run's action "
-            f"space is {model.action_space}"
-        )
-    try:
-        model.policy.load_state_dict(start.policy.state_dict())
-    except RuntimeError as e:
-        detail = " ".join(str(e).split())[:300]
-        raise ValueError(
-            f"--init {name} has another network than the hyperparameters' policy_kwargs ({detail})"
-        ) from None

@@ -201,14 +201,61 @@ def tune_hyperparams(
     ``OUT`` that holds a search resumes it, after its manifest matched
     (:func:`~iarc_gym.training.manifest.check_manifest`; ``ValueError`` otherwise, before
     Ray reads anything) unless ``trust``."""
-    from .manifest import EXPERIMENT, check_manifest, restore_files
-
     _check_counts(
         algo, samples=samples, steps=steps, evals=evals, grace=grace, episodes=eval_episodes
     )
     space = DEFAULT_SPACES[algo] if space is None else space
     param_space = parse_space(space)
+    search = dict(
+        env_id=env_id,
+        algo=algo,
+        samples=samples,
+        steps=steps,
+        evals=evals,
+        grace=grace,
+        seed=seed,
+        space=space,
+    )
     out = Path(out).resolve()
+    path, resume, unverified = _prior(out, trust)
+    from ray import tune
+
+    from ..evaluation.backends import connect_ray, disconnect_ray
+    from .manifest import write_manifest
+
+    out.mkdir(parents=True, exist_ok=True)
+    ray, started = connect_ray(workers, address)
+    try:
+        trainable = _trainable(
+            search,
+            n_envs=n_envs,
+            hyperparams=hyperparams,
+            episodes=eval_episodes,
+            cpus=cpus_per_trial,
+        )
+        if resume:
+            if unverified:  # checkpoints the manifest does not vouch for: never best/
+                write_manifest(out, unverified)
+            tuner = _restore(tune, path, trainable)
+        else:
+            tuner = _new_tuner(trainable, param_space, out, search, verbose)
+        try:
+            grid = tuner.fit()
+        finally:
+            write_manifest(out)  # the state Ray saved last, also after a failure
+        return _write_results(grid, out, search)
+    finally:
+        if started:
+            disconnect_ray(ray)
+
+
+def _prior(out: Path, trust: bool) -> tuple[Path, bool, list[str]]:
+    """(the experiment folder of ``out``, whether it holds a search to resume, the files
+    its manifest does not vouch for); the manifest is checked (unless ``trust``) before
+    Ray reads any file of it, and ``ValueError`` for an experiment's files without its
+    ``tuner.pkl``."""
+    from .manifest import EXPERIMENT, check_manifest, restore_files
+
     path = out / EXPERIMENT
     resume = (path / "tuner.pkl").is_file()
     unverified: list[str] = []
@@ -219,63 +266,28 @@ def tune_hyperparams(
             f"{path} holds files of a Tune experiment but no tuner.pkl; remove "
             "it or choose another --out"
         )
+    return path, resume, unverified
+
+
+def _trainable(search: dict[str, Any], *, n_envs, hyperparams, episodes, cpus):
+    """Tune's trainable of the search: :func:`_trial` with the search's env, algorithm,
+    steps, seed and evaluations, on ``cpus`` CPUs a trial."""
     from ray import tune
 
-    from ..evaluation.backends import connect_ray, disconnect_ray
-    from .manifest import write_manifest
-
-    out.mkdir(parents=True, exist_ok=True)
-    ray, started = connect_ray(workers, address)
-    try:
-        trainable = tune.with_resources(
-            tune.with_parameters(
-                _trial,
-                env_id=env_id,
-                algo=algo,
-                steps=steps,
-                seed=seed,
-                n_envs=n_envs,
-                hyperparams=hyperparams,
-                eval_episodes=eval_episodes,
-                evals=evals,
-            ),
-            {"cpu": cpus_per_trial},
-        )
-        if resume:
-            if unverified:  # checkpoints the manifest does not vouch for: never best/
-                write_manifest(out, unverified)
-            tuner = _restore(tune, path, trainable)
-        else:
-            tuner = _new_tuner(
-                trainable,
-                param_space,
-                out,
-                samples=samples,
-                evals=evals,
-                grace=grace,
-                verbose=verbose,
-            )
-        try:
-            grid = tuner.fit()
-        finally:
-            write_manifest(out)  # the state Ray saved last, also after a failure
-        return _write_results(
-            grid,
-            out,
-            dict(
-                env_id=env_id,
-                algo=algo,
-                samples=samples,
-                steps=steps,
-                evals=evals,
-                grace=grace,
-                seed=seed,
-                space=space,
-            ),
-        )
-    finally:
-        if started:
-            disconnect_ray(ray)
+    return tune.with_resources(
+        tune.with_parameters(
+            _trial,
+            env_id=search["env_id"],
+            algo=search["algo"],
+            steps=search["steps"],
+            seed=search["seed"],
+            n_envs=n_envs,
+            hyperparams=hyperparams,
+            eval_episodes=episodes,
+            evals=search["evals"],
+        ),
+        {"cpu": cpus},
+    )
 
 
 def _check_counts(algo: str, *, samples, steps, evals, grace, episodes) -> None:
@@ -298,16 +310,17 @@ def _check_counts(algo: str, *, samples, steps, evals, grace, episodes) -> None:
         raise ValueError(f"algo must be one of {', '.join(DEFAULT_SPACES)}, got {algo!r}")
 
 
-def _new_tuner(trainable, param_space, out: Path, *, samples, evals, grace, verbose):
-    """A fresh Tune experiment in ``out``: ``samples`` trials of ``param_space`` under
-    ASHA (``evals`` evaluations and the final report, ``grace`` before it may stop one,
-    reduction factor 3), keeping each trial's two latest checkpoints, its manifest
-    written as the constructor left it."""
+def _new_tuner(trainable, param_space, out: Path, search: dict[str, Any], verbose: int):
+    """A fresh Tune experiment in ``out``: the search's ``samples`` trials of
+    ``param_space`` under ASHA (its ``evals`` evaluations and the final report, ``grace``
+    before it may stop one, reduction factor 3), keeping each trial's two latest
+    checkpoints, its manifest written as the constructor left it."""
     from ray import tune
     from ray.tune.schedulers import ASHAScheduler
 
     from .manifest import EXPERIMENT, ManifestCallback, write_manifest
 
+    samples, evals, grace = search["samples"], search["evals"], search["grace"]
     scheduler = ASHAScheduler(
         time_attr="training_iteration", max_t=evals + 1, grace_period=grace, reduction_factor=3
     )

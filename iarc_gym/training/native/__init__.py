@@ -28,7 +28,15 @@ holds one entry per env id, read as plain data). Same seed, same machine, same t
 count: the same parameters, bit for bit.
 """
 
-from .loop import _check_spaces, _gae, _make_vec, _update, evaluate_native, train_native  # noqa: F401  (the names of the former module)
+from .loop import (  # noqa: F401  (the names of the former module)
+    _bar,
+    _check_spaces,
+    _gae,
+    _make_vec,
+    _update,
+    evaluate_native,
+    train_native,
+)
 from .model import ActorCritic, RunningStats, _logp, _norm, _torch  # noqa: F401
 from .params import (  # noqa: F401
     ACTIVATIONS,

@@ -125,33 +125,68 @@ def train_native(
     run = _start(env_id, env_kwargs, p, seed)
     buf = _Buffers(p.n_steps, p.n_envs, run.n_obs, run.n_act)
     iterations = max(1, -(-p.n_timesteps // p.batch_size))
-    eval_every = max(1, iterations // max(1, n_evals))
-    log: dict[str, list] = {
-        k: [] for k in ("timesteps", "wall_s", "results", "ep_lengths", "herded", "ep_rew_mean")
-    }
-    bar = _bar(iterations * p.batch_size, progress)
-    t0 = time.perf_counter()
+    save = _saver(
+        run,
+        seed=seed,
+        threads=threads,
+        first=first,
+        hyperparams_entry=hyperparams_entry,
+        eval_seed=eval_seed,
+        eval_episodes=eval_episodes,
+    )
+    log = _loop(
+        run,
+        buf,
+        out,
+        save,
+        iterations=iterations,
+        eval_every=max(1, iterations // max(1, n_evals)),
+        progress=progress,
+        first=first,
+        evals=(eval_episodes, eval_seed),
+    )
+    wall = log["wall_s"][-1]
+    path = save(out / "model.zip", iterations * p.batch_size, wall)
+    run.env.close()
+    _curves(out)
+    return path
+
+
+def _saver(run: _Run, **meta):
+    """``save(path, steps, wall)``: the run's policy and card at ``path`` (:func:`_save`),
+    after ``steps`` env steps and ``wall`` s; ``meta`` is the card's seeds, threads and
+    hyperparameter entry."""
 
     def save(path: Path, steps: int, wall: float) -> Path:
         return _save(
             run.net,
             run.stats,
-            p,
+            run.p,
             run.env,
-            env_id,
-            env_kwargs,
+            run.env_id,
+            run.env_kwargs,
             path,
-            seed=seed,
             steps=steps,
             wall=wall,
-            threads=threads,
-            first=first,
             env_time=run.env_time,
-            hyperparams_entry=hyperparams_entry,
-            eval_seed=eval_seed,
-            eval_episodes=eval_episodes,
+            **meta,
         )
 
+    return save
+
+
+def _loop(run: _Run, buf, out: Path, save, *, iterations, eval_every, progress, first, evals):
+    """The run's ``iterations`` from the worlds' reset (world i from seed ``first + i``),
+    with an evaluation (``evals``: its episodes and first seed) and a checkpoint every
+    ``eval_every`` of them and after the last; returns the evaluations' log (the wall
+    time without the evaluations' own)."""
+    p = run.p
+    eval_episodes, eval_seed = evals
+    log: dict[str, list] = {
+        k: [] for k in ("timesteps", "wall_s", "results", "ep_lengths", "herded", "ep_rew_mean")
+    }
+    bar = _bar(iterations * p.batch_size, progress)
+    t0 = time.perf_counter()
     run.obs, _ = run.env.reset(seed=[first + i for i in range(p.n_envs)])
     try:
         for it in range(iterations):
@@ -172,11 +207,7 @@ def train_native(
     finally:
         if bar is not None:
             bar.close()
-    wall = log["wall_s"][-1]
-    path = save(out / "model.zip", iterations * p.batch_size, wall)
-    run.env.close()
-    _curves(out)
-    return path
+    return log
 
 
 @dataclass
