@@ -36,12 +36,13 @@ from __future__ import annotations
 import csv
 import json
 import math
-import os
 import shutil
-import sys
 import tempfile
 from pathlib import Path
 from typing import Any
+
+from .tune_cli import add_tune_parser as add_parser
+from .tune_cli import check_space_values, cmd_tune  # noqa: F401  (importable from here as before)
 
 __all__ = ["DEFAULT_SPACES", "SAMPLERS", "parse_space", "tune_hyperparams", "add_parser"]
 
@@ -200,25 +201,61 @@ def tune_hyperparams(
     ``OUT`` that holds a search resumes it, after its manifest matched
     (:func:`~iarc_gym.training.manifest.check_manifest`; ``ValueError`` otherwise, before
     Ray reads anything) unless ``trust``."""
-    from ..checks import check_int
-    from .hyperparams import MAX_STEPS
-    from .manifest import EXPERIMENT, check_manifest, restore_files
-
-    for name, v, hi in (
-        ("samples", samples, MAX_SAMPLES),
-        ("steps", steps, MAX_STEPS),
-        ("evals", evals, MAX_EVALS),
-        ("grace", grace, MAX_EVALS),
-        ("eval_episodes", eval_episodes, MAX_EPISODES),
-    ):
-        check_int(name, v, 1, hi)
-    if grace > evals:
-        raise ValueError(f"grace ({grace}) must not exceed evals ({evals})")
-    if algo not in DEFAULT_SPACES:
-        raise ValueError(f"algo must be one of {', '.join(DEFAULT_SPACES)}, got {algo!r}")
+    _check_counts(
+        algo, samples=samples, steps=steps, evals=evals, grace=grace, episodes=eval_episodes
+    )
     space = DEFAULT_SPACES[algo] if space is None else space
     param_space = parse_space(space)
+    search = dict(
+        env_id=env_id,
+        algo=algo,
+        samples=samples,
+        steps=steps,
+        evals=evals,
+        grace=grace,
+        seed=seed,
+        space=space,
+    )
     out = Path(out).resolve()
+    path, resume, unverified = _prior(out, trust)
+    from ray import tune
+
+    from ..evaluation.backends import connect_ray, disconnect_ray
+    from .manifest import write_manifest
+
+    out.mkdir(parents=True, exist_ok=True)
+    ray, started = connect_ray(workers, address)
+    try:
+        trainable = _trainable(
+            search,
+            n_envs=n_envs,
+            hyperparams=hyperparams,
+            episodes=eval_episodes,
+            cpus=cpus_per_trial,
+        )
+        if resume:
+            if unverified:  # checkpoints the manifest does not vouch for: never best/
+                write_manifest(out, unverified)
+            tuner = _restore(tune, path, trainable)
+        else:
+            tuner = _new_tuner(trainable, param_space, out, search, verbose)
+        try:
+            grid = tuner.fit()
+        finally:
+            write_manifest(out)  # the state Ray saved last, also after a failure
+        return _write_results(grid, out, search)
+    finally:
+        if started:
+            disconnect_ray(ray)
+
+
+def _prior(out: Path, trust: bool) -> tuple[Path, bool, list[str]]:
+    """(the experiment folder of ``out``, whether it holds a search to resume, the files
+    its manifest does not vouch for); the manifest is checked (unless ``trust``) before
+    Ray reads any file of it, and ``ValueError`` for an experiment's files without its
+    ``tuner.pkl``."""
+    from .manifest import EXPERIMENT, check_manifest, restore_files
+
     path = out / EXPERIMENT
     resume = (path / "tuner.pkl").is_file()
     unverified: list[str] = []
@@ -229,76 +266,83 @@ def tune_hyperparams(
             f"{path} holds files of a Tune experiment but no tuner.pkl; remove "
             "it or choose another --out"
         )
+    return path, resume, unverified
+
+
+def _trainable(search: dict[str, Any], *, n_envs, hyperparams, episodes, cpus):
+    """Tune's trainable of the search: :func:`_trial` with the search's env, algorithm,
+    steps, seed and evaluations, on ``cpus`` CPUs a trial."""
+    from ray import tune
+
+    return tune.with_resources(
+        tune.with_parameters(
+            _trial,
+            env_id=search["env_id"],
+            algo=search["algo"],
+            steps=search["steps"],
+            seed=search["seed"],
+            n_envs=n_envs,
+            hyperparams=hyperparams,
+            eval_episodes=episodes,
+            evals=search["evals"],
+        ),
+        {"cpu": cpus},
+    )
+
+
+def _check_counts(algo: str, *, samples, steps, evals, grace, episodes) -> None:
+    """``ValueError`` (or ``TypeError``) for a count of :func:`tune_hyperparams` out of its
+    bounds, ``grace`` over ``evals``, or an algorithm without a search space."""
+    from ..checks import check_int
+    from .hyperparams import MAX_STEPS
+
+    for name, v, hi in (
+        ("samples", samples, MAX_SAMPLES),
+        ("steps", steps, MAX_STEPS),
+        ("evals", evals, MAX_EVALS),
+        ("grace", grace, MAX_EVALS),
+        ("eval_episodes", episodes, MAX_EPISODES),
+    ):
+        check_int(name, v, 1, hi)
+    if grace > evals:
+        raise ValueError(f"grace ({grace}) must not exceed evals ({evals})")
+    if algo not in DEFAULT_SPACES:
+        raise ValueError(f"algo must be one of {', '.join(DEFAULT_SPACES)}, got {algo!r}")
+
+
+def _new_tuner(trainable, param_space, out: Path, search: dict[str, Any], verbose: int):
+    """A fresh Tune experiment in ``out``: the search's ``samples`` trials of
+    ``param_space`` under ASHA (its ``evals`` evaluations and the final report, ``grace``
+    before it may stop one, reduction factor 3), keeping each trial's two latest
+    checkpoints, its manifest written as the constructor left it."""
     from ray import tune
     from ray.tune.schedulers import ASHAScheduler
 
-    from ..evaluation.backends import connect_ray, disconnect_ray
-    from .manifest import ManifestCallback, write_manifest
+    from .manifest import EXPERIMENT, ManifestCallback, write_manifest
 
-    out.mkdir(parents=True, exist_ok=True)
-    ray, started = connect_ray(workers, address)
-    try:
-        trainable = tune.with_resources(
-            tune.with_parameters(
-                _trial,
-                env_id=env_id,
-                algo=algo,
-                steps=steps,
-                seed=seed,
-                n_envs=n_envs,
-                hyperparams=hyperparams,
-                eval_episodes=eval_episodes,
-                evals=evals,
-            ),
-            {"cpu": cpus_per_trial},
-        )
-        scheduler = ASHAScheduler(
-            time_attr="training_iteration", max_t=evals + 1, grace_period=grace, reduction_factor=3
-        )
-        run_config = tune.RunConfig(
-            name=EXPERIMENT,
-            storage_path=str(out),
-            verbose=verbose,
-            checkpoint_config=tune.CheckpointConfig(
-                num_to_keep=2, checkpoint_score_attribute="training_iteration"
-            ),
-            callbacks=[ManifestCallback()],
-        )
-        if resume:
-            if unverified:  # checkpoints the manifest does not vouch for: never best/
-                write_manifest(out, unverified)
-            tuner = _restore(tune, path, trainable)
-        else:
-            tuner = tune.Tuner(
-                trainable,
-                param_space=param_space,
-                run_config=run_config,
-                tune_config=tune.TuneConfig(
-                    metric=METRIC, mode="max", scheduler=scheduler, num_samples=samples
-                ),
-            )
-            write_manifest(out)  # the tuner.pkl the constructor wrote
-        try:
-            grid = tuner.fit()
-        finally:
-            write_manifest(out)  # the state Ray saved last, also after a failure
-        return _write_results(
-            grid,
-            out,
-            dict(
-                env_id=env_id,
-                algo=algo,
-                samples=samples,
-                steps=steps,
-                evals=evals,
-                grace=grace,
-                seed=seed,
-                space=space,
-            ),
-        )
-    finally:
-        if started:
-            disconnect_ray(ray)
+    samples, evals, grace = search["samples"], search["evals"], search["grace"]
+    scheduler = ASHAScheduler(
+        time_attr="training_iteration", max_t=evals + 1, grace_period=grace, reduction_factor=3
+    )
+    run_config = tune.RunConfig(
+        name=EXPERIMENT,
+        storage_path=str(out),
+        verbose=verbose,
+        checkpoint_config=tune.CheckpointConfig(
+            num_to_keep=2, checkpoint_score_attribute="training_iteration"
+        ),
+        callbacks=[ManifestCallback()],
+    )
+    tuner = tune.Tuner(
+        trainable,
+        param_space=param_space,
+        run_config=run_config,
+        tune_config=tune.TuneConfig(
+            metric=METRIC, mode="max", scheduler=scheduler, num_samples=samples
+        ),
+    )
+    write_manifest(out)  # the tuner.pkl the constructor wrote
+    return tuner
 
 
 def _restore(tune, path: Path, trainable):
@@ -325,8 +369,38 @@ def _write_results(grid, out: Path, search: dict[str, Any]) -> Path:
     """``results.csv``, ``results.md`` and ``best/`` from Tune's result grid; ``best/`` is
     the best finished trial whose checkpoint the manifest vouches for
     (:func:`~iarc_gym.training.manifest.unverified_files`)."""
-    from .manifest import unverified_files
+    rows = _trial_rows(grid)
+    if not rows:
+        raise NoResults(
+            f"no trial reported a result (see {out / 'trials'}); the same "
+            "command resumes the search"
+        )
+    rows.sort(key=lambda x: (not x["_finished"], -x["last_return"]))
+    _write_tables(rows, out, search)
+    best = _best(rows, out)
+    if best is None:
+        raise NoResults("no trial finished; raise --samples, --grace or --steps")
+    ckpt = best["_result"].checkpoint
+    dest = out / "best"
+    shutil.rmtree(dest, ignore_errors=True)
+    ckpt.to_directory(str(dest))
+    card = json.loads((dest / "card.json").read_text())
+    card["tune"] = {
+        **search,
+        "trial": best["trial"],
+        "config": best["_result"].config,
+        "last_return": best["last_return"],
+        "trials": len(rows),
+        "scheduler": "ASHA (reduction factor 3)",
+    }
+    (dest / "card.json").write_text(json.dumps(card, indent=2, default=str) + "\n")
+    return dest
 
+
+def _trial_rows(grid) -> list[dict[str, Any]]:
+    """One row per trial of the grid that reported a result: its values, evaluations,
+    steps, last and best return, whether ASHA stopped it, its error; ``_result`` and
+    ``_finished`` (not written) keep Tune's result and whether the trial finished."""
     rows = []
     for r in grid:
         df = r.metrics_dataframe
@@ -347,12 +421,11 @@ def _write_results(grid, out: Path, search: dict[str, Any]) -> Path:
                 "_finished": finished,
             }
         )
-    if not rows:
-        raise NoResults(
-            f"no trial reported a result (see {out / 'trials'}); the same "
-            "command resumes the search"
-        )
-    rows.sort(key=lambda x: (not x["_finished"], -x["last_return"]))
+    return rows
+
+
+def _write_tables(rows: list[dict[str, Any]], out: Path, search: dict[str, Any]) -> None:
+    """``out/results.csv`` and ``out/results.md``: the trial rows, best first."""
     fields = [k for k in rows[0] if not k.startswith("_")]
     with (out / "results.csv").open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=fields, extrasaction="ignore")
@@ -372,6 +445,13 @@ def _write_results(grid, out: Path, search: dict[str, Any]) -> Path:
     ]
     lines += ["| " + " | ".join(cell(r[k]) for k in fields) + " |" for r in rows]
     (out / "results.md").write_text("\n".join(lines) + "\n")
+
+
+def _best(rows: list[dict[str, Any]], out: Path) -> dict[str, Any] | None:
+    """The first finished row whose checkpoint the manifest of ``out`` vouches for (a
+    checkpoint outside ``out``, a cluster's storage, is Tune's own), or None."""
+    from .manifest import unverified_files
+
     doubtful = unverified_files(out)
 
     def vouched(row) -> bool:
@@ -384,143 +464,4 @@ def _write_results(grid, out: Path, search: dict[str, Any]) -> Path:
             return True
         return not any(u.startswith(rel + "/") for u in doubtful)
 
-    best = next((r for r in rows if r["_finished"] and vouched(r)), None)
-    if best is None:
-        raise NoResults("no trial finished; raise --samples, --grace or --steps")
-    ckpt = best["_result"].checkpoint
-    dest = out / "best"
-    shutil.rmtree(dest, ignore_errors=True)
-    ckpt.to_directory(str(dest))
-    card = json.loads((dest / "card.json").read_text())
-    card["tune"] = {
-        **search,
-        "trial": best["trial"],
-        "config": best["_result"].config,
-        "last_return": best["last_return"],
-        "trials": len(rows),
-        "scheduler": "ASHA (reduction factor 3)",
-    }
-    (dest / "card.json").write_text(json.dumps(card, indent=2, default=str) + "\n")
-    return dest
-
-
-def add_parser(sub) -> None:
-    """Add the ``tune`` subcommand to an argparse subparsers object."""
-    from ..checks import arg_count, arg_number, arg_out
-    from .hyperparams import MAX_ENVS, MAX_STEPS
-
-    t = sub.add_parser("tune", help="Ray Tune over the training hyperparameters (ASHA)")
-    t.add_argument("--env", required=True, help="env id, e.g. iarc_gym/Intercept-v0")
-    t.add_argument("--algo", default="ppo", choices=sorted(DEFAULT_SPACES))
-    t.add_argument("--samples", type=arg_count(MAX_SAMPLES), default=8, help="trials")
-    t.add_argument(
-        "--steps", type=arg_count(MAX_STEPS), default=100_000, help="env steps per trial"
-    )
-    t.add_argument("--space", default=None, help="search space, YAML (module docstring)")
-    t.add_argument("--evals", type=arg_count(MAX_EVALS), default=10, help="evaluations per trial")
-    t.add_argument(
-        "--grace", type=arg_count(MAX_EVALS), default=3, help="evaluations before ASHA may stop one"
-    )
-    t.add_argument("--eval-episodes", type=arg_count(MAX_EPISODES), default=8)
-    t.add_argument(
-        "--seed", type=arg_count(99, 0), default=0, help="the training seed of every trial, 0-99"
-    )
-    t.add_argument(
-        "--n-envs", type=arg_count(MAX_ENVS), default=None, help="worlds (default: the file's)"
-    )
-    t.add_argument("--hyperparams", default=None, help="RL Zoo yml (default hyperparams/ALGO.yml)")
-    t.add_argument("--cpus-per-trial", type=arg_number(0.0, 1024.0, low_open=True), default=1.0)
-    t.add_argument(
-        "--workers", type=arg_count(1024), default=None, help="CPUs of a local Ray (default all)"
-    )
-    t.add_argument(
-        "--ray-address", default=None, help="a Ray cluster (default $RAY_ADDRESS, else a local Ray)"
-    )
-    t.add_argument(
-        "--trust-model",
-        action="store_true",
-        help="resume OUT even without a matching manifest.json (Ray unpickles "
-        "its files: they can run code)",
-    )
-    t.add_argument("--out", type=arg_out, required=True, help="output folder")
-    t.add_argument("--quiet", action="store_true", help="no trial table while it runs")
-    t.set_defaults(func=cmd_tune)
-
-
-def check_space_values(
-    algo: str, env_id: str, hyperparams: str | None, space: dict[str, Any]
-) -> None:
-    """Every value the search space ``space`` can give (a fixed value, each choice, the
-    bounds of a range) checked as an override of the hyperparameter file's entry
-    (:func:`~iarc_gym.training.train.read_hyperparams`); its ``ValueError`` names the
-    key."""
-    from .train import read_hyperparams
-
-    for name, spec in space.items():
-        values = [spec]
-        if isinstance(spec, dict) and len(spec) == 1 and next(iter(spec)) in SAMPLERS:
-            values = list(next(iter(spec.values())))
-        for v in values:
-            try:
-                read_hyperparams(algo, env_id, hyperparams, {name: v})
-            except ValueError as e:
-                raise ValueError(f"--space {name}: {e}") from None
-
-
-def cmd_tune(args) -> int:
-    import importlib.util
-
-    from ..checks import UsageError
-    from ..evaluation.backends import RAY_HINT
-    from .hyperparams import load_yaml
-    from .train import read_hyperparams
-
-    if importlib.util.find_spec("ray") is None:
-        raise UsageError(RAY_HINT)
-    try:
-        read_hyperparams(args.algo, args.env, args.hyperparams)
-        space = None
-        if args.space is not None:
-            try:
-                text = Path(args.space).read_text()
-            except (OSError, UnicodeDecodeError) as e:
-                raise ValueError(f"cannot read --space {args.space}: {e}") from None
-            space = load_yaml(text, f"--space {args.space}")
-        parse_space(DEFAULT_SPACES.get(args.algo, {}) if space is None else space)
-        check_space_values(
-            args.algo,
-            args.env,
-            args.hyperparams,
-            DEFAULT_SPACES[args.algo] if space is None else space,
-        )
-        if args.grace > args.evals:
-            raise ValueError(f"--grace ({args.grace}) must not exceed --evals ({args.evals})")
-        os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
-        best = tune_hyperparams(
-            args.env,
-            args.algo,
-            out=args.out,
-            samples=args.samples,
-            steps=args.steps,
-            space=space,
-            evals=args.evals,
-            grace=args.grace,
-            seed=args.seed,
-            n_envs=args.n_envs,
-            hyperparams=args.hyperparams,
-            eval_episodes=args.eval_episodes,
-            cpus_per_trial=args.cpus_per_trial,
-            address=args.ray_address,
-            workers=args.workers,
-            verbose=0 if args.quiet else 1,
-            trust=args.trust_model,
-        )
-    except ValueError as e:
-        raise UsageError(" ".join(str(e).split())) from None
-    except (ConnectionError, NoResults) as e:
-        print(f"iarc-gym tune: error: {e}", file=sys.stderr)
-        return 1
-    out = best.parent
-    print((out / "results.md").read_text())
-    print(f"wrote {out / 'results.csv'}, {out / 'results.md'} and the best policy in {best}")
-    return 0
+    return next((r for r in rows if r["_finished"] and vouched(r)), None)
