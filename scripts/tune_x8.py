@@ -1,24 +1,25 @@
 """Tune the X8 attitude gains by particle swarm optimisation on a step-response cost.
 
 The thesis (chapter 6) found its attitude gains by particle swarm optimisation; this
-script does the same for :class:`iarc_gym.vehicle.x8.X8Params`. A particle is a gain
+script does the same for :class:`iarc_gym.vehicle.x8.X8Gains`. A particle is a gain
 pair (kp, kd) for the roll/pitch loop, then for the yaw loop. Its cost is the
 integral of time times absolute error (ITAE, rad s^2) of a step of the reference on the
 full nonlinear plant with motor lag, plus a penalty of 10 per unit of overshoot beyond
 2% and a penalty of 2 per unit fraction of the time the mixer spends at a rotor-speed limit;
 the roll/pitch cost adds 100 per rad by which roll or pitch exceeds the pi/8 limit during a
 full-speed velocity reversal (+6 m/s, then -6 m/s), so the gains it finds keep the limit.
-The gains it prints are the committed defaults of ``X8Params``.
+The gains it prints are the committed defaults of ``X8Gains``.
 
 Run ``python scripts/tune_x8.py [--particles 24] [--iters 30] [--seed 0]
 [--plot baselines/x8/step_responses.png]``. It prints the best gains; copy them into
-``X8Params``. With matplotlib installed it also writes the attitude and velocity step
+``X8Gains``. With matplotlib installed it also writes the attitude and velocity step
 responses of the tuned gains to the PNG; without it, it says so and skips the plot.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 
 import numpy as np
@@ -128,18 +129,21 @@ def main() -> None:
     rng = np.random.default_rng(args.seed)
     base = X8Params()
 
+    def with_gains(p: X8Params, **gains: float) -> X8Params:
+        return X8Params(p.plant, dataclasses.replace(p.gains, **gains))
+
     def roll_cost(x):
-        p = base.replace(kp_roll_pitch=x[0], kd_roll_pitch=x[1])
+        p = with_gains(base, kp_roll_pitch=x[0], kd_roll_pitch=x[1])
         return step_cost(p, "roll") + 100.0 * tilt_excess(p)
 
     g_rp, c_rp = pso(roll_cost, [50, 10], [1500, 300], args.particles, args.iters, rng)
-    tuned = base.replace(kp_roll_pitch=g_rp[0], kd_roll_pitch=g_rp[1])
+    tuned = with_gains(base, kp_roll_pitch=g_rp[0], kd_roll_pitch=g_rp[1])
 
     def yaw_cost(x):
-        return step_cost(tuned.replace(kp_yaw=x[0], kd_yaw=x[1]), "yaw")
+        return step_cost(with_gains(tuned, kp_yaw=x[0], kd_yaw=x[1]), "yaw")
 
     g_y, c_y = pso(yaw_cost, [50, 10], [1500, 1000], args.particles, args.iters, rng)
-    tuned = tuned.replace(kp_yaw=g_y[0], kd_yaw=g_y[1])
+    tuned = with_gains(tuned, kp_yaw=g_y[0], kd_yaw=g_y[1])
     print(f"roll/pitch: kp={g_rp[0]:.1f} kd={g_rp[1]:.1f} (cost {c_rp:.4f})")
     print(f"yaw:        kp={g_y[0]:.1f} kd={g_y[1]:.1f} (cost {c_y:.4f})")
     print(f"defaults:   roll cost {step_cost(base, 'roll'):.4f}, yaw {step_cost(base, 'yaw'):.4f}")

@@ -10,7 +10,7 @@ from collections.abc import Callable
 
 from .base import UAVModel
 from .kinematic import KinematicParams, KinematicUAV
-from .x8 import X8Model, X8Params, X8State
+from .x8 import X8Gains, X8Model, X8Params, X8Plant, X8State
 
 __all__ = [
     "UAVModel",
@@ -18,6 +18,8 @@ __all__ = [
     "KinematicParams",
     "X8Model",
     "X8Params",
+    "X8Plant",
+    "X8Gains",
     "X8State",
     "make_uav_model",
     "register_uav_model",

@@ -32,8 +32,10 @@ Rotor numbering (body frame x forward, y left, z up; the X of eq. 2.3): 1 front 
 2 front left, 3 rear left, 4 rear right; 1 and 3 give positive yaw moment.
 
 All numbers come from a parameter record (``X8Params.record()`` in
-:mod:`iarc_gym.vehicle.x8`): a 1-element numpy structured array. Kernels index it [0]
-themselves, because numba's parallel kernels cannot take a record scalar argument.
+:mod:`iarc_gym.vehicle.x8`: the gains of :class:`~iarc_gym.vehicle.x8.X8Gains` and the
+plant constants of :class:`~iarc_gym.vehicle.x8.X8Plant` they invert): a 1-element
+numpy structured array. Kernels index it [0] themselves, because numba's parallel kernels
+cannot take a record scalar argument.
 
 Numba's on-disk cache does not follow calls across modules: after editing this file,
 delete ``iarc_gym/vehicle/__pycache__/x8.*.nbi`` and ``x8.*.nbc`` (or touch ``x8.py``)

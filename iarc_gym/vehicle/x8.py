@@ -38,8 +38,9 @@ soon as the thrust lifts it.
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass, fields
 from enum import IntEnum
 
 import numpy as np
@@ -49,7 +50,7 @@ from .._jit import serial_and_parallel
 from .base import UAVModel
 from .control import attitude_controller, velocity_controller, wrap_angle
 
-__all__ = ["X8Params", "X8Model", "X8State", "CommandMode", "hover_speed"]
+__all__ = ["X8Plant", "X8Gains", "X8Params", "X8Model", "X8State", "CommandMode", "hover_speed"]
 
 # ------------------------------------------------ public figures (docs/x8.md, "Parameters")
 _MASS = 2.56
@@ -80,32 +81,84 @@ MAX_RATE_HZ = 10_000.0
 this many substeps, so no option can stall a step."""
 
 
+def _check_fields(obj) -> None:
+    """Every field of the dataclass ``obj`` a finite positive number (``ValueError``)."""
+    cls = type(obj).__name__
+    for f in fields(obj):
+        v = getattr(obj, f.name)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise ValueError(f"{cls}.{f.name} must be a finite number, got {v!r}")
+        if v <= 0:
+            raise ValueError(f"{cls}.{f.name} must be positive, got {v!r}")
+
+
 @dataclass(frozen=True)
-class X8Params:
-    """Constants of the X8 plant and controller (SI units).
+class X8Plant:
+    """Constants of the X8 plant and its integration (SI units; docs/x8.md, "Plant").
 
     Attributes:
-        mass: kg, 3DR X8+ with battery (2.56).
-        gravity: m/s^2, standard gravity.
+        mass: kg, m of eq. 2.9: 3DR X8+ with battery (2.56).
+        gravity: m/s^2, g of eq. 2.9: standard gravity.
         arm_length: m, L of eq. 2.3, centre to each (effective) rotor: half the 0.35 m
             motor diagonal of ArduPilot SITL's comparable 3 kg frame.
-        jxx, jyy, jzz: kg m^2, Lee-Leok-McClamroch's (0.082, 0.0845, 0.1377) for 4.34 kg
-            and 0.315 m arms scaled by m L^2 (factor 0.182): 0.0149, 0.0154, 0.0251. (PX4
-            SIH's 1 kg quad, 0.025 / 0.030, is relatively heavier in inertia; the m L^2
-            scaling of a frame with measured values was preferred.)
-        k_f: N s^2, thrust coefficient of eq. 2.5, from the hover throttle: with thrust
-            at 45% of full in hover, 4 K_F w_max^2 = m g / 0.45, so K_F = 1.72e-5 and the
-            hover speed w_h = sqrt(m g / (4 K_F)) = 604 rad/s = 0.67 w_max.
-        k_m: N m s^2, rotor drag-torque coefficient of eq. 2.6, 0.02 m times K_F (PX4
-            SIH's torque-to-thrust ratio, 0.1 N m / 5 N).
+        jxx, jyy, jzz: kg m^2, J of eq. 2.8: Lee-Leok-McClamroch's (0.082, 0.0845,
+            0.1377) for 4.34 kg and 0.315 m arms scaled by m L^2 (factor 0.182): 0.0149,
+            0.0154, 0.0251. (PX4 SIH's 1 kg quad, 0.025 / 0.030, is relatively heavier in
+            inertia; the m L^2 scaling of a frame with measured values was preferred.)
+        k_f: N s^2, thrust coefficient K_F of eq. 2.5, from the hover throttle: with
+            thrust at 45% of full in hover, 4 K_F w_max^2 = m g / 0.45, so K_F = 1.72e-5
+            and the hover speed w_h = sqrt(m g / (4 K_F)) = 604 rad/s = 0.67 w_max.
+        k_m: N m s^2, rotor drag-torque coefficient K_M of eq. 2.6, 0.02 m times K_F
+            (PX4 SIH's torque-to-thrust ratio, 0.1 N m / 5 N).
         motor_time_constant: s, 1 / k_mo of eq. 2.7 (PX4 SIH's 0.05 s).
-        rotor_speed_max: rad/s, top rotor speed (900 rad/s, see ``_W_MAX``).
-        rotor_speed_min: rad/s, lowest speed the controller asks for in flight (idle
-            thrust 15% of full, the size of ArduPilot's default MOT_SPIN_MIN:
-            sqrt(0.15) w_max = 349 rad/s). The plant itself accepts 0 (motors stopped).
+        rotor_speed_max: rad/s, top rotor speed (900 rad/s, see ``_W_MAX``); open-loop
+            references are clipped to [0, rotor_speed_max].
         body_radius: m, radius of the contact cylinder: 0.35 m diagonal plus 10-inch
             propellers spans about 0.6 m (as the kinematic model).
-        rate_hz: Hz, integration rate, at least 200 (module docstring).
+        rate_hz: Hz, integration rate, in [200, ``MAX_RATE_HZ``] (module docstring).
+        euler_cos_min: floor of |cos(theta)| in the Euler-rate kinematics (eq. 2.10).
+    """
+
+    mass: float = _MASS
+    gravity: float = _G
+    arm_length: float = _ARM
+    jxx: float = _LEE_J[0] * _J_SCALE
+    jyy: float = _LEE_J[1] * _J_SCALE
+    jzz: float = _LEE_J[2] * _J_SCALE
+    k_f: float = _K_F
+    k_m: float = _KM_OVER_KF * _K_F
+    motor_time_constant: float = 0.05
+    rotor_speed_max: float = _W_MAX
+    body_radius: float = 0.3
+    rate_hz: float = 200.0
+    euler_cos_min: float = 1e-3
+
+    def __post_init__(self) -> None:
+        _check_fields(self)
+        if not 200.0 <= self.rate_hz <= MAX_RATE_HZ:
+            raise ValueError(
+                f"X8Plant.rate_hz must be in [200, {MAX_RATE_HZ:g}] Hz, got {self.rate_hz}"
+            )
+        if hover_speed(self) >= self.rotor_speed_max:
+            raise ValueError("X8Plant: the hover speed is beyond rotor_speed_max")
+
+    @property
+    def k_mo(self) -> float:
+        """1/s, motor-lag rate of eq. 2.7."""
+        return 1.0 / self.motor_time_constant
+
+    @property
+    def hover_speed(self) -> float:
+        """rad/s, w_h = sqrt(m g / (4 K_F)) (eq. 2.11)."""
+        return hover_speed(self)
+
+
+@dataclass(frozen=True)
+class X8Gains:
+    """Gains and limits of the X8's feedback-linearised controller (SI units; docs/x8.md,
+    "Controller" and "Gains").
+
+    Attributes:
         max_speed_xy: m/s, top horizontal command (the thesis' tuned X8: about 6 m/s).
         max_speed_z: m/s, top climb or descent command.
         tilt_max: rad, roll and pitch reference limit, pi/8 (thesis).
@@ -125,22 +178,11 @@ class X8Params:
             swarm's best with kp bounded at 1500 and time at a rotor limit penalised:
             kp 1500, kd 428.2.
         cos_tilt_floor: floor of cos(phi) cos(theta) in the collective term.
-        euler_cos_min: floor of |cos(theta)| in the Euler-rate kinematics (eq. 2.10).
+        rotor_speed_min: rad/s, lowest speed the controller asks for in flight (idle
+            thrust 15% of full, the size of ArduPilot's default MOT_SPIN_MIN:
+            sqrt(0.15) w_max = 349 rad/s). The plant itself accepts 0 (motors stopped).
     """
 
-    mass: float = _MASS
-    gravity: float = _G
-    arm_length: float = _ARM
-    jxx: float = _LEE_J[0] * _J_SCALE
-    jyy: float = _LEE_J[1] * _J_SCALE
-    jzz: float = _LEE_J[2] * _J_SCALE
-    k_f: float = _K_F
-    k_m: float = _KM_OVER_KF * _K_F
-    motor_time_constant: float = 0.05
-    rotor_speed_max: float = _W_MAX
-    rotor_speed_min: float = math.sqrt(0.15) * _W_MAX
-    body_radius: float = 0.3
-    rate_hz: float = 200.0
     max_speed_xy: float = 6.0
     max_speed_z: float = 2.0
     tilt_max: float = math.pi / 8
@@ -153,47 +195,72 @@ class X8Params:
     kp_yaw: float = 1500.0
     kd_yaw: float = 428.2
     cos_tilt_floor: float = 0.5
-    euler_cos_min: float = 1e-3
+    rotor_speed_min: float = math.sqrt(0.15) * _W_MAX
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ValueError(f"X8Params.{f.name} must be a finite number, got {v!r}")
-            if v <= 0:
-                raise ValueError(f"X8Params.{f.name} must be positive, got {v!r}")
-        if not 200.0 <= self.rate_hz <= MAX_RATE_HZ:
-            raise ValueError(
-                f"X8Params.rate_hz must be in [200, {MAX_RATE_HZ:g}] Hz, got {self.rate_hz}"
-            )
-        if self.rotor_speed_min >= self.rotor_speed_max:
-            raise ValueError("X8Params.rotor_speed_min must be below rotor_speed_max")
-        if hover_speed(self) >= self.rotor_speed_max:
-            raise ValueError("X8Params: the hover speed is beyond rotor_speed_max")
+        _check_fields(self)
         if not (0 < self.tilt_max < math.pi / 2 and self.cos_tilt_floor < 1):
-            raise ValueError("X8Params.tilt_max must be below pi/2, cos_tilt_floor below 1")
+            raise ValueError("X8Gains.tilt_max must be below pi/2, cos_tilt_floor below 1")
+
+
+_PLANT_FIELDS = tuple(f.name for f in fields(X8Plant))
+_GAIN_FIELDS = tuple(f.name for f in fields(X8Gains))
+
+
+@dataclass(frozen=True, init=False)
+class X8Params:
+    """The X8's plant (:class:`X8Plant`) and controller (:class:`X8Gains`) together.
+
+    ``X8Params(plant, gains)`` composes the two; ``X8Params(**changes)`` (or with both)
+    takes any field of either by name, e.g. ``X8Params(rate_hz=400.0, kp_yaw=1200.0)``,
+    and every field reads by name too (``params.mass``, ``params.kp_yaw``). Raises
+    ``ValueError`` on a bad value (each part checks its own; ``rotor_speed_min`` must be
+    below ``rotor_speed_max``) and ``TypeError`` on an unknown name.
+    """
+
+    plant: X8Plant
+    gains: X8Gains
+
+    def __init__(
+        self, plant: X8Plant | None = None, gains: X8Gains | None = None, **changes: float
+    ) -> None:
+        unknown = sorted(set(changes) - set(_PLANT_FIELDS) - set(_GAIN_FIELDS))
+        if unknown:
+            raise TypeError(f"X8Params has no field {', '.join(unknown)}")
+        plant = X8Plant() if plant is None else plant
+        gains = X8Gains() if gains is None else gains
+        if not isinstance(plant, X8Plant) or not isinstance(gains, X8Gains):
+            raise TypeError("X8Params takes an X8Plant and an X8Gains")
+        p_ch = {n: v for n, v in changes.items() if n in _PLANT_FIELDS}
+        g_ch = {n: v for n, v in changes.items() if n in _GAIN_FIELDS}
+        plant = dataclasses.replace(plant, **p_ch) if p_ch else plant
+        gains = dataclasses.replace(gains, **g_ch) if g_ch else gains
+        if gains.rotor_speed_min >= plant.rotor_speed_max:
+            raise ValueError("X8Params: rotor_speed_min must be below rotor_speed_max")
+        object.__setattr__(self, "plant", plant)
+        object.__setattr__(self, "gains", gains)
 
     @property
     def k_mo(self) -> float:
         """1/s, motor-lag rate of eq. 2.7."""
-        return 1.0 / self.motor_time_constant
+        return self.plant.k_mo
 
     @property
     def hover_speed(self) -> float:
         """rad/s, w_h = sqrt(m g / (4 K_F)) (eq. 2.11)."""
-        return hover_speed(self)
+        return self.plant.hover_speed
 
     def replace(self, **changes) -> X8Params:
-        """A copy with ``changes``."""
-        return X8Params(**{**asdict(self), **changes})
+        """A copy with ``changes`` (fields of either part, by name)."""
+        return X8Params(self.plant, self.gains, **changes)
 
     def record(self) -> np.ndarray:
-        """The 1-element numpy record the kernels read: every field plus the derived
-        ``k_mo``, ``w_hover`` and ``k_roll`` = L K_F / sqrt(2) (N m s^2, eq. 2.3)."""
-        vals = {f.name: float(getattr(self, f.name)) for f in fields(self)}
+        """The 1-element numpy record the kernels read: every field of both parts plus the
+        derived ``k_mo``, ``w_hover`` and ``k_roll`` = L K_F / sqrt(2) (N m s^2, eq. 2.3)."""
+        vals = {n: float(getattr(self, n)) for n in _PLANT_FIELDS + _GAIN_FIELDS}
         vals["k_mo"] = self.k_mo
         vals["w_hover"] = self.hover_speed
-        vals["k_roll"] = self.arm_length * self.k_f / math.sqrt(2.0)
+        vals["k_roll"] = self.plant.arm_length * self.plant.k_f / math.sqrt(2.0)
         dtype = np.dtype([(n, np.float64) for n in vals])
         rec = np.zeros(1, dtype)
         for n, v in vals.items():
@@ -201,7 +268,18 @@ class X8Params:
         return rec
 
 
-def hover_speed(params: X8Params) -> float:
+def _field_reader(part: str, name: str) -> property:
+    return property(lambda self: getattr(getattr(self, part), name), doc=f"``{part}.{name}``.")
+
+
+for _name in _PLANT_FIELDS:
+    setattr(X8Params, _name, _field_reader("plant", _name))
+for _name in _GAIN_FIELDS:
+    setattr(X8Params, _name, _field_reader("gains", _name))
+del _name
+
+
+def hover_speed(params: X8Plant | X8Params) -> float:
     """Rotor speed that holds the X8 level in hover, rad/s (eq. 2.11)."""
     return math.sqrt(params.mass * params.gravity / (4.0 * params.k_f))
 
@@ -388,7 +466,8 @@ def _view3(a: np.ndarray, name: str, width: int | None, lead: tuple[int, ...] | 
 
 
 class X8Model(UAVModel):
-    """The X8 plant and controller (module docstring) with :class:`X8Params`.
+    """The X8 plant and controller (module docstring) with :class:`X8Params` (an
+    :class:`X8Plant` and its :class:`X8Gains`).
 
     ``extra`` holds :class:`X8State` (11 columns). :meth:`step` follows world-frame
     velocity commands (optionally with a yaw-rate column); :meth:`step_attitude` and

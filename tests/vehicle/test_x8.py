@@ -10,7 +10,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import iarc_gym  # noqa: F401  (registers the envs)
-from iarc_gym.vehicle import X8Model, X8Params, X8State, make_uav_model
+from iarc_gym.vehicle import X8Gains, X8Model, X8Params, X8Plant, X8State, make_uav_model
 from iarc_gym.vehicle.x8 import hover_speed
 
 W = slice(int(X8State.W1), int(X8State.W1) + 4)
@@ -45,6 +45,30 @@ def test_params_derivation():
         X8Params(mass=float("nan"))
     with pytest.raises(ValueError):
         X8Params(rotor_speed_max=100.0)  # below the hover speed
+
+
+def test_params_compose_plant_and_gains():
+    p = X8Params(X8Plant(rate_hz=400.0), X8Gains(kp_yaw=1200.0))
+    assert p == X8Params(rate_hz=400.0, kp_yaw=1200.0)
+    assert p.plant == X8Plant(rate_hz=400.0) and p.gains == X8Gains(kp_yaw=1200.0)
+    assert (p.rate_hz, p.kp_yaw, p.mass) == (400.0, 1200.0, X8Plant().mass)
+    assert p.replace(mass=2.0).plant == X8Plant(rate_hz=400.0, mass=2.0)
+    # every field of either part reads by name, and the kernels' record has them all
+    rec = X8Params().record()[0]
+    for part in (X8Plant(), X8Gains()):
+        for name, value in vars(part).items():
+            assert getattr(X8Params(), name) == value == rec[name]
+    assert not set(vars(X8Plant())) & set(vars(X8Gains()))
+    with pytest.raises(TypeError, match="no field kp_roll"):
+        X8Params(kp_roll=1.0)
+    with pytest.raises(TypeError, match="X8Plant"):
+        X8Params(X8Gains())
+    with pytest.raises(ValueError, match="rotor_speed_min"):
+        X8Params(rotor_speed_min=X8Plant().rotor_speed_max)
+    with pytest.raises(ValueError, match=r"X8Gains\.kd_yaw"):
+        X8Gains(kd_yaw=0.0)
+    with pytest.raises(ValueError, match=r"X8Plant\.rate_hz"):
+        X8Plant(rate_hz=100.0)
 
 
 def test_registry_and_reset():
