@@ -137,7 +137,9 @@ def case_tick(args) -> dict:
     active = np.ones(n, np.bool_)
 
     def step(i):
-        uav.step(s.uav_pos, s.uav_vel, s.uav_extra, cmds[i & 15], s.uav_floor, active, dt)
+        uav.step(
+            s.uav_pos, s.uav_vel, s.uav_extra, cmds[i & 15], floor=s.uav_floor, active=active, dt=dt
+        )
         w.step(dt, active)
         done = w.done
         if done.any():

@@ -49,7 +49,7 @@ def attitude_step(params: X8Params, axis: str, size: float, duration: float):
     sat = 0
     w = slice(int(X8State.W1), int(X8State.W1) + 4)
     for i in range(n):
-        m.step_attitude(pos, vel, extra, cmd, floor, DT)
+        m.step_attitude(pos, vel, extra, cmd, floor=floor, dt=DT)
         y[i] = extra[0, col]
         ws = extra[0, w]
         if ws.max() > 0.999 * params.rotor_speed_max or ws.min() < 1.001 * params.rotor_speed_min:
@@ -67,7 +67,7 @@ def velocity_step(params: X8Params, vx: float, duration: float):
     v = np.empty(n)
     th = np.empty(n)
     for i in range(n):
-        m.step(pos, vel, extra, cmd, floor, None, DT)
+        m.step(pos, vel, extra, cmd, floor=floor, active=None, dt=DT)
         v[i] = vel[0, 0]
         th[i] = extra[0, X8State.THETA]
     return DT * np.arange(1, n + 1), v, th
@@ -83,7 +83,7 @@ def tilt_excess(params: X8Params) -> float:
     for vx in (params.max_speed_xy, -params.max_speed_xy):
         cmd = np.array([[vx, 0.0, 0.0]])
         for _ in range(int(round(2.0 / DT))):
-            m.step(pos, vel, extra, cmd, floor, None, DT)
+            m.step(pos, vel, extra, cmd, floor=floor, active=None, dt=DT)
             worst = max(worst, abs(extra[0, X8State.PHI]), abs(extra[0, X8State.THETA]))
     return max(0.0, worst - params.tilt_max) if np.isfinite(worst) else 1e3
 

@@ -88,10 +88,10 @@ class GuidancePolicy:
             v(obs, "uav_vel"),
             v(obs, "target_pos"),
             v(obs, "target_vel"),
-            o,
-            radii,
-            mask,
-            self.gp,
+            obstacles=o,
+            radii=radii,
+            mask=mask,
+            params=self.gp,
         )
 
     def _mission7a(self, obs):
@@ -110,4 +110,6 @@ class GuidancePolicy:
         aim[:, 2] += np.where(far | ~moving, gp.t_alt, 0.0)
         o = self.view.value(obs, "obstacle_pos")
         radii = np.full(o.shape[:-1], ru.obstacle_radius + self.uav.body_radius)
-        return reference_velocity(self.law, r, r_dot, aim, t_dot, o, radii, None, gp, aim=True)
+        return reference_velocity(
+            self.law, r, r_dot, aim, t_dot, obstacles=o, radii=radii, mask=None, params=gp, aim=True
+        )

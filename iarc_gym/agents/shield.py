@@ -87,5 +87,5 @@ class SafetyShield:
         v[:, 2] *= uav.max_speed_z
         o, radii, mask = self.view.intercept_obstacles(flat)
         r, r_dot = self.view.value(flat, "uav_pos"), self.view.value(flat, "uav_vel")
-        v = safety_filter(v, r, r_dot, o, radii, mask, self.params)
+        v = safety_filter(v, r, r_dot, o, radii=radii, mask=mask, params=self.params)
         return self.view.to_action(v).reshape(lead + (3,))

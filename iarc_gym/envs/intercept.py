@@ -382,7 +382,15 @@ class InterceptBatch(SeededWorlds):
         s, p, tp = self.state, self.params, self.task_params
         active = ~self.done if active is None else active & ~self.done
         np.copyto(self._prev, s.uav_pos[:, 0])
-        self.uav.step(s.uav_pos, s.uav_vel, s.uav_extra, self._cmd, s.uav_floor, active, self.dt)
+        self.uav.step(
+            s.uav_pos,
+            s.uav_vel,
+            s.uav_extra,
+            self._cmd,
+            floor=s.uav_floor,
+            active=active,
+            dt=self.dt,
+        )
         advance(s, self._prev, active, self.dt, p, self.uav.body_radius)
         out = s.outcome
         r = np.where(active, tp.time_penalty * self.dt, 0.0)

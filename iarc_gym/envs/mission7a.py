@@ -387,7 +387,13 @@ class Mission7Batch(SeededWorlds):
             held &= active[:, None]
             kept = (s.uav_pos[held], s.uav_extra[held]) if held.any() else None
             self.uav.step(
-                s.uav_pos, s.uav_vel, s.uav_extra, self._cmd, s.uav_floor, active, self.dt
+                s.uav_pos,
+                s.uav_vel,
+                s.uav_extra,
+                self._cmd,
+                floor=s.uav_floor,
+                active=active,
+                dt=self.dt,
             )
             if kept is not None:
                 s.uav_pos[held], s.uav_extra[held], s.uav_vel[held] = kept[0], kept[1], 0.0

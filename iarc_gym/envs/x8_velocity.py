@@ -203,7 +203,7 @@ class X8VelocityBatch(SeededWorlds):
             self.cmd[:] = 0.5 * (a + 1.0) * p.rotor_speed_max
             step = self.model.step_rotor_speeds
         vz_before = self.vel[:, 2].copy()
-        step(self.pos, self.vel, self.extra, self.cmd, self.floor, self.dt, active)
+        step(self.pos, self.vel, self.extra, self.cmd, floor=self.floor, dt=self.dt, active=active)
         self.time[active] += self.dt
         for i in np.flatnonzero(active & (self.time >= self.next_setpoint - 1e-9)):
             self._draw_setpoint(i)

@@ -41,7 +41,7 @@ def attractive_field(r, t, k_att: float) -> np.ndarray:
     return float(k_att) * (t - r)
 
 
-def attractive_field_velocity(r, t, t_dot, k_att: float, k_vel: float) -> np.ndarray:
+def attractive_field_velocity(r, t, t_dot, *, k_att: float, k_vel: float) -> np.ndarray:
     """The velocity-aware attractive field k_att (t - r) + k_vel t_dot, m/s (eq. 3.28).
 
     Its magnitude is the speed of the combined law (eq. 3.29). ``t_dot`` is the target's
@@ -162,8 +162,8 @@ def artificial_potential(
     t,
     t_dot,
     obstacles,
-    radii=None,
     *,
+    radii=None,
     k_att: float,
     k_vel: float,
     rho: float,

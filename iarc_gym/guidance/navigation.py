@@ -56,14 +56,14 @@ def normal_velocity(r, t, t_dot, eps: float = EPS) -> np.ndarray:
     return t_dot - (t_dot * b).sum(axis=-1, keepdims=True) * b
 
 
-def parallel_navigation_feasible(r, t, t_dot, speed, eps: float = EPS) -> np.ndarray:
+def parallel_navigation_feasible(r, t, t_dot, speed, *, eps: float = EPS) -> np.ndarray:
     """(...) bool: whether ``speed`` m/s can match the target's normal velocity,
     |v_N| <= speed (the square root of eq. 3.26 / 3.30 is real)."""
     vn = normal_velocity(r, t, t_dot, eps)
     return np.linalg.norm(vn, axis=-1) <= np.asarray(speed, np.float64)
 
 
-def parallel_navigation(r, t, t_dot, speed, eps: float = EPS) -> np.ndarray:
+def parallel_navigation(r, t, t_dot, speed, *, eps: float = EPS) -> np.ndarray:
     """Parallel navigation (constant-bearing pursuit) at ``speed`` m/s, (..., D) m/s.
 
     The thesis builds this as "proportional navigation" (eqs. 3.21-3.26, and 3.30 with
@@ -99,7 +99,7 @@ def parallel_navigation(r, t, t_dot, speed, eps: float = EPS) -> np.ndarray:
     return out
 
 
-def true_proportional_navigation(r, r_dot, t, t_dot, nav_gain: float, eps: float = EPS):
+def true_proportional_navigation(r, r_dot, t, t_dot, *, nav_gain: float, eps: float = EPS):
     """True proportional navigation: a = N V_c Omega x b, m/s^2, (..., D).
 
     The commanded acceleration normal to the line of sight is the navigation gain N
@@ -118,12 +118,12 @@ def true_proportional_navigation(r, r_dot, t, t_dot, nav_gain: float, eps: float
 
 
 def augmented_proportional_navigation(
-    r, r_dot, t, t_dot, t_ddot, nav_gain: float, eps: float = EPS
+    r, r_dot, t, t_dot, *, t_ddot, nav_gain: float, eps: float = EPS
 ):
     """Augmented proportional navigation, m/s^2: true PN plus (N / 2) times the target's
     acceleration ``t_ddot`` (..., D) m/s^2 normal to the line of sight."""
     t_ddot = as_finite("t_ddot (target acceleration)", t_ddot, 1)
-    a = true_proportional_navigation(r, r_dot, t, t_dot, nav_gain, eps)
+    a = true_proportional_navigation(r, r_dot, t, t_dot, nav_gain=nav_gain, eps=eps)
     _, _, b = line_of_sight(r, t, eps)
     an = t_ddot - (t_ddot * b).sum(axis=-1, keepdims=True) * b
     return a + 0.5 * float(nav_gain) * an

@@ -152,7 +152,7 @@ def artificial_target(r, t, t_alt: float, t_rho: float) -> np.ndarray:
 
 def attractive_speed(r, t, t_dot, p: GuidanceParams) -> np.ndarray:
     """min(|k_att (t - r) + k_vel t_dot|, speed_max), m/s, (...) (eq. 3.29, saturated)."""
-    v = attractive_field_velocity(r, t, t_dot, p.k_att, p.k_vel)
+    v = attractive_field_velocity(r, t, t_dot, k_att=p.k_att, k_vel=p.k_vel)
     return np.minimum(np.linalg.norm(v, axis=-1), p.speed_max)
 
 
@@ -179,14 +179,22 @@ def _repulsion(r, r_dot, obstacles, radii, mask, p, scaled):
     )
 
 
-def pfpn(r, r_dot, t, t_dot, obstacles=None, radii=None, mask=None, params=None, scaled=True):
+def pfpn(r, r_dot, t, t_dot, *, obstacles=None, radii=None, mask=None, params=None, scaled=True):
     """The combined PF-PN reference velocity, m/s (eq. 3.30 plus eq. 3.32, or 3.7 when
     ``scaled`` is false): parallel navigation at the saturated attractive speed, plus
     repulsion, shortened to ``speed_max``. In 3D it aims at the artificial target
     (eq. 3.33). See :func:`~iarc_gym.guidance.navigation.parallel_navigation` for the
     infeasible and on-target cases."""
     return reference_velocity(
-        "pfpn" if scaled else "pfpn_unscaled", r, r_dot, t, t_dot, obstacles, radii, mask, params
+        "pfpn" if scaled else "pfpn_unscaled",
+        r,
+        r_dot,
+        t,
+        t_dot,
+        obstacles=obstacles,
+        radii=radii,
+        mask=mask,
+        params=params,
     )
 
 
@@ -204,6 +212,7 @@ def reference_velocity(
     r_dot,
     t,
     t_dot,
+    *,
     obstacles=None,
     radii=None,
     mask=None,
@@ -243,16 +252,19 @@ def reference_velocity(
             if obstacles is None:
                 return v
             return clip_speed(
-                safety_filter(v, r, r_dot, obstacles, radii, mask, p.safety), p.speed_max
+                safety_filter(v, r, r_dot, obstacles, radii=radii, mask=mask, params=p.safety),
+                p.speed_max,
             )
         scaled = law == "pfpn"
     else:
         if law == "augmented_pn" and t_ddot is not None:
             from .navigation import augmented_proportional_navigation
 
-            acc = augmented_proportional_navigation(r, r_dot, aim, t_dot, t_ddot, p.nav_gain)
+            acc = augmented_proportional_navigation(
+                r, r_dot, aim, t_dot, t_ddot=t_ddot, nav_gain=p.nav_gain
+            )
         else:
-            acc = true_proportional_navigation(r, r_dot, aim, t_dot, p.nav_gain)
+            acc = true_proportional_navigation(r, r_dot, aim, t_dot, nav_gain=p.nav_gain)
         speed = attractive_speed(r, aim, t_dot, p)
         turned, n = unit(r_dot + acc * p.pn_dt, p.speed_eps)
         start = pursuit(r, aim, 1.0)
@@ -264,7 +276,7 @@ def reference_velocity(
     return clip_speed(att + rep, p.speed_max)
 
 
-def u_art(r, r_dot, t, t_dot, obstacles=None, radii=None, mask=None, params=None, scaled=True):
+def u_art(r, r_dot, t, t_dot, *, obstacles=None, radii=None, mask=None, params=None, scaled=True):
     """U_art (...) of the state (eq. 3.1 with 3.27 and 3.32, or 3.6 when not ``scaled``),
     measured to the target itself (not the artificial one)."""
     p = params or GuidanceParams()
@@ -276,7 +288,7 @@ def u_art(r, r_dot, t, t_dot, obstacles=None, radii=None, mask=None, params=None
         t,
         t_dot,
         obstacles,
-        radii,
+        radii=radii,
         k_att=p.k_att,
         k_vel=p.k_vel,
         rho=p.rho,

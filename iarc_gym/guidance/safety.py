@@ -333,7 +333,7 @@ def _params(params) -> SafetyParams:
     return p
 
 
-def velocity_obstacle(v, r, obstacles, radii=None, mask=None, params=None):
+def velocity_obstacle(v, r, obstacles, *, radii=None, mask=None, params=None):
     """``v`` (..., D) m/s turned out of the obstacles' velocity obstacles at its own speed
     (module docstring), and a (...) bool array, True where every edge was blocked (the
     command is then unchanged).
@@ -355,7 +355,7 @@ def velocity_obstacle(v, r, obstacles, radii=None, mask=None, params=None):
     return out, boxed.reshape(lead)
 
 
-def braking_barrier(v, r, r_dot, obstacles, radii=None, mask=None, params=None):
+def braking_barrier(v, r, r_dot, obstacles, *, radii=None, mask=None, params=None):
     """``v`` (..., D) m/s with its closing speed on each obstacle capped at what the
     lagging vehicle can still brake (module docstring); ``r_dot`` (..., D) is the UAV's
     present velocity, m/s; the other arguments as in :func:`velocity_obstacle`."""
@@ -385,8 +385,8 @@ def braking_barrier(v, r, r_dot, obstacles, radii=None, mask=None, params=None):
     return out
 
 
-def safety_filter(v, r, r_dot, obstacles, radii=None, mask=None, params=None):
+def safety_filter(v, r, r_dot, obstacles, *, radii=None, mask=None, params=None):
     """The whole filter, (..., D) m/s: :func:`velocity_obstacle`, then
     :func:`braking_barrier` (module docstring)."""
-    turned, _ = velocity_obstacle(v, r, obstacles, radii, mask, params)
-    return braking_barrier(turned, r, r_dot, obstacles, radii, mask, params)
+    turned, _ = velocity_obstacle(v, r, obstacles, radii=radii, mask=mask, params=params)
+    return braking_barrier(turned, r, r_dot, obstacles, radii=radii, mask=mask, params=params)

@@ -59,7 +59,7 @@ class _VehicleAsModel(UAVModel):
     def reset(self, mask, pos, vel, extra) -> None:
         pass
 
-    def step(self, pos, vel, extra, cmd_vel, floor, active, dt) -> None:
+    def step(self, pos, vel, extra, cmd_vel, *, floor, active, dt) -> None:
         self.env._fly(cmd_vel[0, 0], pos, vel, floor)
 
 

@@ -62,9 +62,9 @@ class FlightMixin:
             self._vel.copy(),
             self._extra.copy(),
             np.zeros((1, 1, 4)),
-            self._floor,
-            np.zeros(1, np.bool_),
-            self.p.physics_dt_s,
+            floor=self._floor,
+            active=np.zeros(1, np.bool_),
+            dt=self.p.physics_dt_s,
         )
 
     def _thrust_ratio(self) -> float:
@@ -221,7 +221,13 @@ class FlightMixin:
                     return
             self._cmd[0, 0] = att
             self.model.step_attitude(
-                self._pos, self._vel, self._extra, self._cmd, self._floor, dt, self._active
+                self._pos,
+                self._vel,
+                self._extra,
+                self._cmd,
+                floor=self._floor,
+                dt=dt,
+                active=self._active,
             )
             return
         cmd = self._velocity_command()
@@ -232,7 +238,15 @@ class FlightMixin:
                 return
         cmd = guard_velocity(cmd, self._pos[0, 0], self._vel[0, 0], self._lag, self.limits)
         self._cmd[0, 0] = cmd
-        self.model.step(self._pos, self._vel, self._extra, self._cmd, self._floor, self._active, dt)
+        self.model.step(
+            self._pos,
+            self._vel,
+            self._extra,
+            self._cmd,
+            floor=self._floor,
+            active=self._active,
+            dt=dt,
+        )
         self._detect_landing()
 
     def _detect_landing(self) -> None:

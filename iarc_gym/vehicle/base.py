@@ -63,6 +63,7 @@ class UAVModel(abc.ABC):
         vel: np.ndarray,
         extra: np.ndarray,
         cmd_vel: np.ndarray,
+        *,
         floor: np.ndarray,
         active: np.ndarray,
         dt: float,

@@ -223,7 +223,7 @@ def _refs_batch(vel, att, cmd, prm, out):
 _refs_serial, _refs_parallel = serial_and_parallel(_refs_batch)
 
 
-def rotor_refs(vel, attitude, cmd, prm, parallel_min_worlds: int = 256) -> np.ndarray:
+def rotor_refs(vel, attitude, cmd, prm, *, parallel_min_worlds: int = 256) -> np.ndarray:
     """The controller's rotor-speed references (B, K, 4) rad/s for one instant.
 
     Args:

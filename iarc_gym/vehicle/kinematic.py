@@ -111,7 +111,7 @@ class KinematicUAV(UAVModel):
     def __init__(self, params: KinematicParams | None = None) -> None:
         self.params = params or KinematicParams()
 
-    def step(self, pos, vel, extra, cmd_vel, floor, active, dt) -> None:
+    def step(self, pos, vel, extra, cmd_vel, *, floor, active, dt) -> None:
         p = self.params
         kernel = _step_parallel if pos.shape[0] >= 256 else _step_serial
         kernel(

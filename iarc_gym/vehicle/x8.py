@@ -534,21 +534,21 @@ class X8Model(UAVModel):
         kernel = _advance_parallel if lead[0] >= self.parallel_min_worlds else _advance_serial
         kernel(p3, v3, e3, c3, mode, fl, active, self._rec, n, h, decay)
 
-    def step(self, pos, vel, extra, cmd_vel, floor, active, dt) -> None:
+    def step(self, pos, vel, extra, cmd_vel, *, floor, active, dt) -> None:
         """Advance the worlds in ``active`` by ``dt`` s under velocity commands
         ``cmd_vel`` (B, K, 3) m/s world frame, or (B, K, 4) with a yaw-rate command,
         rad/s, last. The commands are used as given (the env's
         :meth:`command_from_action` bounds them). Raises ``ValueError`` on NaN or inf."""
         self._run(_VELOCITY, pos, vel, extra, cmd_vel, floor, active, dt, (3, 4))
 
-    def step_attitude(self, pos, vel, extra, cmd, floor, dt, active=None) -> None:
+    def step_attitude(self, pos, vel, extra, cmd, *, floor, dt, active=None) -> None:
         """Closed-loop inner loop only: ``cmd`` (B, K, 4) or (N, 4) = roll (rad), pitch
         (rad), yaw rate (rad/s), total thrust (N); roll and pitch are clipped to
         +-tilt_max and thrust to [0, 4 K_F w_max^2]. Shapes of the state as in
         :meth:`step`, or (N, 3) / (N, 11) with ``floor`` (N,)."""
         self._run(int(CommandMode.ATTITUDE), pos, vel, extra, cmd, floor, active, dt, (4,))
 
-    def step_rotor_speeds(self, pos, vel, extra, rotor_ref, floor, dt, active=None) -> None:
+    def step_rotor_speeds(self, pos, vel, extra, rotor_ref, *, floor, dt, active=None) -> None:
         """Open loop: the plant follows rotor-speed references ``rotor_ref`` (B, K, 4) or
         (N, 4) rad/s, clipped to [0, rotor_speed_max], through the motor lag."""
         self._run(

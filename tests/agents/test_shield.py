@@ -41,10 +41,10 @@ def test_pfpn_safe_is_the_shield_on_pfpn_s_attraction():
             v(o, "uav_vel"),
             v(o, "target_pos"),
             v(o, "target_vel"),
-            None,
-            None,
-            None,
-            safe.gp,
+            obstacles=None,
+            radii=None,
+            mask=None,
+            params=safe.gp,
         )
         a_att = view.to_action(att)[0]
         want = safe(obs)

@@ -49,7 +49,15 @@ class ReferenceBatch(Mission7Batch):
         held = (s.uav_faults >= self.rules.max_faults) & ~self.world.done[:, None]
         held &= active[:, None]
         pos, extra = s.uav_pos[held], s.uav_extra[held]
-        self.uav.step(s.uav_pos, s.uav_vel, s.uav_extra, self._cmd, s.uav_floor, active, self.dt)
+        self.uav.step(
+            s.uav_pos,
+            s.uav_vel,
+            s.uav_extra,
+            self._cmd,
+            floor=s.uav_floor,
+            active=active,
+            dt=self.dt,
+        )
         s.uav_pos[held], s.uav_extra[held], s.uav_vel[held] = pos, extra, 0.0
         self.world.step(self.dt, active)
         self._rewards(active)

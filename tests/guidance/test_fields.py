@@ -77,7 +77,7 @@ def test_potentials_hand_computed_and_batched():
     assert u == pytest.approx(0.5 * 3 * (1 / 1.5 - 0.5) ** 2)
     r = np.zeros((4, 5, 2))
     o = np.ones((4, 5, 3, 2)) * 10
-    u = artificial_potential(r, r + 1, r, o, 1.0, k_att=1.0, k_vel=1.0, rho=2.0, k_rep=1.0)
+    u = artificial_potential(r, r + 1, r, o, radii=1.0, k_att=1.0, k_vel=1.0, rho=2.0, k_rep=1.0)
     assert u.shape == (4, 5)
     np.testing.assert_allclose(u, 1.0)
 

@@ -68,20 +68,22 @@ def test_pursuit_ends_in_a_tail_chase():
 
 def test_true_pn_hand_computed_and_zero_on_collision_course():
     # r at origin still, target at (0, 10) moving +x at 1: LOS_dot = (1, 0), Vc = 0
-    a = true_proportional_navigation([0, 0], [0, 2], [0, 10], [1, 0], 4.0)
+    a = true_proportional_navigation([0, 0], [0, 2], [0, 10], [1, 0], nav_gain=4.0)
     # Vc = 2, normal LOS_dot = (1, 0), |LOS| = 10: a = 4 * 2 * (1, 0) / 10
     np.testing.assert_allclose(a, [0.8, 0.0])
     v = parallel_navigation([0, 0], [0, 10], [1, 0], 2.0)
     np.testing.assert_allclose(
-        true_proportional_navigation([0, 0], v, [0, 10], [1, 0], 4.0), [0, 0], atol=1e-12
+        true_proportional_navigation([0, 0], v, [0, 10], [1, 0], nav_gain=4.0), [0, 0], atol=1e-12
     )
     np.testing.assert_array_equal(
-        true_proportional_navigation([0, 0], [1, 0], [0, 0], [0, 0], 4), 0
+        true_proportional_navigation([0, 0], [1, 0], [0, 0], [0, 0], nav_gain=4), 0
     )
 
 
 def test_augmented_pn_adds_half_gain_target_acceleration_normal_to_los():
-    a = augmented_proportional_navigation([0, 0], [0, 2], [0, 10], [1, 0], [0.5, 3.0], 4.0)
+    a = augmented_proportional_navigation(
+        [0, 0], [0, 2], [0, 10], [1, 0], t_ddot=[0.5, 3.0], nav_gain=4.0
+    )
     np.testing.assert_allclose(a, [0.8 + 2 * 0.5, 0.0])
 
 

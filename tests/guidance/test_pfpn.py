@@ -47,7 +47,9 @@ def test_pfpn_never_nan_in_degenerate_cases():
     obstacles = np.array([[0.0, 0.0], [0.0, 5.0]])
     for r, rd, t, td in cases:
         for law in LAWS:
-            v = reference_velocity(law, r, rd, t, td, obstacles, 1.0, None, P)
+            v = reference_velocity(
+                law, r, rd, t, td, obstacles=obstacles, radii=1.0, mask=None, params=P
+            )
             assert np.isfinite(v).all()
             assert np.linalg.norm(v) <= P.speed_max + 1e-9
 
@@ -87,8 +89,20 @@ def test_laws_are_batched():
     r = rng.normal(size=(5, 3))
     o = rng.normal(size=(5, 4, 2)) * 3
     for law in LAWS:
-        v = reference_velocity(law, r, r * 0.1, r + 5, r * 0.2, o, 0.5, None, P)
-        one = reference_velocity(law, r[2], r[2] * 0.1, r[2] + 5, r[2] * 0.2, o[2], 0.5, None, P)
+        v = reference_velocity(
+            law, r, r * 0.1, r + 5, r * 0.2, obstacles=o, radii=0.5, mask=None, params=P
+        )
+        one = reference_velocity(
+            law,
+            r[2],
+            r[2] * 0.1,
+            r[2] + 5,
+            r[2] * 0.2,
+            obstacles=o[2],
+            radii=0.5,
+            mask=None,
+            params=P,
+        )
         assert v.shape == (5, 3)
         np.testing.assert_allclose(v[2], one)
 
@@ -103,7 +117,7 @@ def test_without_a_cap_and_with_k_vel_1_parallel_navigation_is_the_field_of_3_28
     assert (ahead > 0).all()
     np.testing.assert_allclose(
         pfpn(r, np.zeros_like(r), t, td, params=p),
-        attractive_field_velocity(r, t, td, 0.7, 1.0),
+        attractive_field_velocity(r, t, td, k_att=0.7, k_vel=1.0),
         rtol=1e-12,
         atol=1e-12,
     )
@@ -121,10 +135,14 @@ def test_pfpn_safe_is_pfpn_attraction_through_the_safety_filter():
     p = P.replace(speed_max=3.0, safety=SafetyParams(margin=0.4))
     aim = np.array(t)
     att = clip_speed(parallel_navigation(r, aim, td, attractive_speed(r, aim, td, p)), 3.0)
-    want = clip_speed(safety_filter(att, r, rd, o, 0.8, None, p.safety), 3.0)
-    got = reference_velocity("pfpn_safe", r, rd, t, td, o, 0.8, None, p, aim=True)
+    want = clip_speed(safety_filter(att, r, rd, o, radii=0.8, mask=None, params=p.safety), 3.0)
+    got = reference_velocity(
+        "pfpn_safe", r, rd, t, td, obstacles=o, radii=0.8, mask=None, params=p, aim=True
+    )
     np.testing.assert_array_equal(got, want)
-    free = reference_velocity("pfpn_safe", r, rd, t, td, None, None, None, p, aim=True)
+    free = reference_velocity(
+        "pfpn_safe", r, rd, t, td, obstacles=None, radii=None, mask=None, params=p, aim=True
+    )
     np.testing.assert_array_equal(free, att)
 
 
@@ -134,8 +152,8 @@ def test_pfpn_safe_turns_off_a_blocked_line_of_sight_where_pfpn_only_brakes():
     kw = dict(obstacles=o, radii=1.3, mask=None, params=p)
     safe = reference_velocity("pfpn_safe", [0, 0], [0, 3.0], [0, 20], [0, 0], **kw)
     plain = reference_velocity("pfpn", [0, 0], [0, 3.0], [0, 20], [0, 0], **kw)
-    turned, _ = velocity_obstacle([0.0, 3.0], [0, 0], o, 1.3, None, p.safety)
-    want = braking_barrier(turned, [0, 0], [0, 3.0], o, 1.3, None, p.safety)
+    turned, _ = velocity_obstacle([0.0, 3.0], [0, 0], o, radii=1.3, mask=None, params=p.safety)
+    want = braking_barrier(turned, [0, 0], [0, 3.0], o, radii=1.3, mask=None, params=p.safety)
     np.testing.assert_array_equal(safe, want)
     assert np.linalg.norm(turned) == pytest.approx(3.0)  # the turn keeps the speed
     assert safe[0] < -0.5  # to the left: counter-clockwise

@@ -82,7 +82,9 @@ def test_the_ceiling_brake_stops_a_climb_below_max_altitude_after_the_lag():
                 sp,
                 vel[:, 0],
             )
-            model.step(pos, vel, extra, v[:, None], np.zeros((1, 1)), np.ones(1, bool), 0.1)
+            model.step(
+                pos, vel, extra, v[:, None], floor=np.zeros((1, 1)), active=np.ones(1, bool), dt=0.1
+            )
             top = max(top, pos[0, 0, 2])
         if brake:
             assert top < 2.85

@@ -95,7 +95,7 @@ def _velocity_step(v_cmd, seconds=5.0, dt=0.02):
     cmd = np.array([[v_cmd, 0.0, 0.0]])
     t, v = [], []
     for i in range(int(round(seconds / dt))):
-        m.step(pos, vel, extra, cmd, np.zeros(1), None, dt)
+        m.step(pos, vel, extra, cmd, floor=np.zeros(1), active=None, dt=dt)
         t.append((i + 1) * dt)
         v.append(vel[0, 0])
     return np.array(t), np.array(v), pos
@@ -124,7 +124,7 @@ def test_attitude_step_response():
     dt = 0.005
     t, y = [], []
     for i in range(400):
-        m.step_attitude(pos, vel, extra, cmd, np.zeros(1), dt)
+        m.step_attitude(pos, vel, extra, cmd, floor=np.zeros(1), dt=dt)
         t.append((i + 1) * dt)
         y.append(extra[0, X8State.PHI])
         assert abs(extra[0, X8State.THETA]) < 1e-6 and abs(extra[0, X8State.PSI]) < 1e-6
@@ -143,7 +143,7 @@ def test_tilt_limited_under_aggressive_commands():
     for i in range(400):  # 20 s at 0.05 s, a new extreme command every 0.5 s
         if i % 10 == 0:
             cmd = rng.choice([-1.0, 1.0], (b, 3)) * (P.max_speed_xy, P.max_speed_xy, 0.0)
-        m.step(pos, vel, extra, cmd, floor, None, 0.05)
+        m.step(pos, vel, extra, cmd, floor=floor, active=None, dt=0.05)
         worst = max(worst, np.abs(extra[:, X8State.PHI : X8State.THETA + 1]).max())
     assert worst <= TILT + TILT_TOL
     assert worst > TILT - 0.05  # the commands did drive it to the limit
@@ -159,7 +159,15 @@ def test_full_yaw_turn_tracked():
     unwrapped, prev, worst_lag = 0.0, 0.0, 0.0
     for i in range(int(12.0 / dt)):
         r_cmd = rate if i * dt < 8.0 else 0.0
-        m.step(pos, vel, extra, np.array([[0.0, 0.0, 0.0, r_cmd]]), np.zeros(1), None, dt)
+        m.step(
+            pos,
+            vel,
+            extra,
+            np.array([[0.0, 0.0, 0.0, r_cmd]]),
+            floor=np.zeros(1),
+            active=None,
+            dt=dt,
+        )
         psi = extra[0, X8State.PSI]
         unwrapped += wrap_angle(psi - prev)
         prev = psi

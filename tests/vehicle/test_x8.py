@@ -22,7 +22,15 @@ def fly(model, cmd_fn, seconds, dt=0.1, altitude=2.0, record=None):
     pos, vel, extra = model.initial_state(1, altitude)
     floor = np.zeros(1)
     for i in range(int(round(seconds / dt))):
-        model.step(pos, vel, extra, np.asarray(cmd_fn(i * dt), float)[None], floor, None, dt)
+        model.step(
+            pos,
+            vel,
+            extra,
+            np.asarray(cmd_fn(i * dt), float)[None],
+            floor=floor,
+            active=None,
+            dt=dt,
+        )
         if record is not None:
             record(pos, vel, extra)
     return pos, vel, extra
@@ -124,7 +132,7 @@ def test_free_fall_at_g():
     floor = np.zeros(1)
     dt, t = 0.05, 0.0
     for _ in range(10):
-        m.step_rotor_speeds(pos, vel, extra, np.zeros((1, 4)), floor, dt)
+        m.step_rotor_speeds(pos, vel, extra, np.zeros((1, 4)), floor=floor, dt=dt)
         t += dt
     g = m.params.gravity
     assert vel[0, 2] == pytest.approx(-g * t, rel=1e-9)
@@ -140,7 +148,7 @@ def test_rests_on_floor_without_sinking_or_drifting():
     floor = np.full(1, 0.0)
     for cmd in ((0.0, 0.0, 0.0), (0.0, 0.0, -2.0)):
         for _ in range(50):
-            m.step(pos, vel, extra, np.array([cmd]), floor, None, 0.1)
+            m.step(pos, vel, extra, np.array([cmd]), floor=floor, active=None, dt=0.1)
             assert pos[0, 2] >= floor[0]
         assert pos[0, 2] == pytest.approx(0.0, abs=1e-9)
         assert np.array_equal(pos[0, :2], (1.0, -2.0))
@@ -152,11 +160,11 @@ def test_lands_and_takes_off():
     pos, vel, extra = m.initial_state(1, 1.0)
     floor = np.full(1, 0.2)  # a robot's top plate under the UAV
     for _ in range(40):
-        m.step(pos, vel, extra, np.array([[0.0, 0.0, -1.0]]), floor, None, 0.1)
+        m.step(pos, vel, extra, np.array([[0.0, 0.0, -1.0]]), floor=floor, active=None, dt=0.1)
         assert pos[0, 2] >= 0.2
     assert pos[0, 2] == 0.2 and np.all(vel == 0.0)
     for _ in range(20):
-        m.step(pos, vel, extra, np.array([[0.0, 0.0, 1.0]]), floor, None, 0.1)
+        m.step(pos, vel, extra, np.array([[0.0, 0.0, 1.0]]), floor=floor, active=None, dt=0.1)
     assert pos[0, 2] > 1.0 and vel[0, 2] == pytest.approx(1.0, rel=0.05)
 
 
@@ -166,7 +174,7 @@ def test_open_loop_roll_sign():
     pos, vel, extra = m.initial_state(1, 5.0)
     wh = hover_speed(m.params)
     ref = np.array([[wh - 5, wh + 5, wh + 5, wh - 5]])
-    m.step_rotor_speeds(pos, vel, extra, ref, np.zeros(1), 0.1)
+    m.step_rotor_speeds(pos, vel, extra, ref, floor=np.zeros(1), dt=0.1)
     assert extra[0, X8State.P] > 0 and extra[0, X8State.PHI] > 0
     assert abs(extra[0, X8State.Q]) < 1e-9
 
@@ -177,8 +185,8 @@ def test_euler_singularity_guarded():
     extra[:, X8State.THETA] = (math.pi / 2, -math.pi / 2 + 1e-9)
     extra[:, X8State.Q] = 0.3
     extra[:, X8State.R] = 0.5
-    m.step_rotor_speeds(pos, vel, extra, np.full((2, 4), 600.0), np.zeros(2), 0.1)
-    m.step(pos, vel, extra, np.zeros((2, 3)), np.zeros(2), None, 0.1)
+    m.step_rotor_speeds(pos, vel, extra, np.full((2, 4), 600.0), floor=np.zeros(2), dt=0.1)
+    m.step(pos, vel, extra, np.zeros((2, 3)), floor=np.zeros(2), active=None, dt=0.1)
     assert np.isfinite(pos).all() and np.isfinite(vel).all() and np.isfinite(extra).all()
 
 
@@ -192,11 +200,11 @@ def test_non_finite_commands_rejected(bad):
     cmd4 = np.zeros((2, 4))
     cmd4[0, 1] = bad
     with pytest.raises(ValueError, match="NaN or inf"):
-        m.step(pos, vel, extra, cmd3, np.zeros(2), None, 0.1)
+        m.step(pos, vel, extra, cmd3, floor=np.zeros(2), active=None, dt=0.1)
     with pytest.raises(ValueError, match="NaN or inf"):
-        m.step_attitude(pos, vel, extra, cmd4, np.zeros(2), 0.1)
+        m.step_attitude(pos, vel, extra, cmd4, floor=np.zeros(2), dt=0.1)
     with pytest.raises(ValueError, match="NaN or inf"):
-        m.step_rotor_speeds(pos, vel, extra, cmd4, np.zeros(2), 0.1)
+        m.step_rotor_speeds(pos, vel, extra, cmd4, floor=np.zeros(2), dt=0.1)
     for a, b in zip(before, (pos, vel, extra), strict=True):
         assert np.array_equal(a, b)
 
@@ -223,7 +231,7 @@ def test_parallel_equals_serial_and_batch_equals_singles():
         m = X8Model(parallel_min_worlds=threshold)
         s = (pos.copy(), vel.copy(), extra.copy())
         for _ in range(5):
-            m.step(*s, cmd, floor, active, 0.1)
+            m.step(*s, cmd, floor=floor, active=active, dt=0.1)
         runs.append(s)
     for a, c in zip(*runs, strict=True):
         assert np.array_equal(a, c)
@@ -232,7 +240,7 @@ def test_parallel_equals_serial_and_batch_equals_singles():
     for i in (1, 50, 299):
         s = (pos[i : i + 1].copy(), vel[i : i + 1].copy(), extra[i : i + 1].copy())
         for _ in range(5):
-            m.step(*s, cmd[i : i + 1], floor[i : i + 1], active[i : i + 1], 0.1)
+            m.step(*s, cmd[i : i + 1], floor=floor[i : i + 1], active=active[i : i + 1], dt=0.1)
         for a, c in zip(s, runs[0], strict=True):
             assert np.array_equal(a[0], c[i])
 

@@ -247,10 +247,10 @@ def _record(batch: _Batch, task, r: dict) -> None:
                 s.uav_vel[i, 0],
                 s.target_pos[i],
                 s.target_vel[i],
-                s.obstacle_pos[i, :m],
-                s.obstacle_radius[i, :m] + radius,
-                None,
-                p,
+                obstacles=s.obstacle_pos[i, :m],
+                radii=s.obstacle_radius[i, :m] + radius,
+                mask=None,
+                params=p,
                 scaled=law in ("pf_scaled", "pfpn"),
             )
     r["energy"].append(e)
