@@ -52,6 +52,40 @@ __all__ = ["MissionRules", "PRESETS", "get_rules", "preset_names"]
 _BOOL_FIELDS = ("instant_turns", "uav_collision_is_fault", "fault_ends_match")
 _INT_FIELDS = ("n_targets", "n_obstacles", "max_faults", "success_herded", "contact_iterations")
 
+_POSITIVE = (
+    "arena_size",
+    "grid_spacing",
+    "time_limit",
+    "target_start_radius",
+    "obstacle_circle_radius",
+    "target_radius",
+    "target_height",
+    "noise_period",
+    "wheelbase",
+    "reverse_period",
+    "obstacle_radius",
+    "ceiling",
+)
+"""Fields that must be > 0."""
+_NON_NEGATIVE = (
+    "target_speed",
+    "noise_duration",
+    "reverse_angle",
+    "reverse_duration",
+    "touch_angle",
+    "touch_duration",
+    "obstacle_speed",
+    "pole_height_min",
+    "pole_height_max",
+    "exit_margin",
+    "outside_time_allowed",
+    "uav_start_inset",
+    "uav_collision_height",
+    "touch_tolerance",
+    "contact_tolerance",
+)
+"""Fields that must be >= 0."""
+
 _INT_BOUNDS = (
     ("n_targets", 1, 64),
     ("n_obstacles", 0, 32),
@@ -185,37 +219,13 @@ class MissionRules:
     """The preset this value came from (informational)."""
 
     def __post_init__(self) -> None:
-        positive = (
-            "arena_size",
-            "grid_spacing",
-            "time_limit",
-            "target_start_radius",
-            "obstacle_circle_radius",
-            "target_radius",
-            "target_height",
-            "noise_period",
-            "wheelbase",
-            "reverse_period",
-            "obstacle_radius",
-            "ceiling",
-        )
-        non_negative = (
-            "target_speed",
-            "noise_duration",
-            "reverse_angle",
-            "reverse_duration",
-            "touch_angle",
-            "touch_duration",
-            "obstacle_speed",
-            "pole_height_min",
-            "pole_height_max",
-            "exit_margin",
-            "outside_time_allowed",
-            "uav_start_inset",
-            "uav_collision_height",
-            "touch_tolerance",
-            "contact_tolerance",
-        )
+        self._check_types()
+        self._check_ranges()
+        self._check_pairs()
+        self._check_consistency()
+
+    def _check_types(self) -> None:
+        """Every field of its type (``TypeError``) and every number finite (``ValueError``)."""
         for f in fields(self):
             v = getattr(self, f.name)
             if f.name == "name":
@@ -236,16 +246,22 @@ class MissionRules:
                 raise TypeError(f"MissionRules.{f.name} must be a number, got {type(v).__name__}")
             if not math.isfinite(float(v)):
                 raise ValueError(f"MissionRules.{f.name} must be finite, got {v}")
-        for name in positive:
+
+    def _check_ranges(self) -> None:
+        """Every number in its range on its own (``ValueError``)."""
+        for name in _POSITIVE:
             if getattr(self, name) <= 0:
                 raise ValueError(f"MissionRules.{name} must be > 0, got {getattr(self, name)}")
-        for name in non_negative:
+        for name in _NON_NEGATIVE:
             if getattr(self, name) < 0:
                 raise ValueError(f"MissionRules.{name} must be >= 0, got {getattr(self, name)}")
         for name, lo, hi in _INT_BOUNDS:
             v = getattr(self, name)
             if not lo <= v <= hi:
                 raise ValueError(f"MissionRules.{name} must be in [{lo}, {hi}], got {v}")
+
+    def _check_pairs(self) -> None:
+        """The bounds of each range in order, and what ``instant_turns`` needs (``ValueError``)."""
         if self.noise_wheel_offset_min > self.noise_wheel_offset_max:
             raise ValueError(
                 "MissionRules.noise_wheel_offset_min must be <= noise_wheel_offset_max, got "
@@ -272,7 +288,6 @@ class MissionRules:
             for name in ("reverse_duration", "touch_duration"):
                 if getattr(self, name) <= 0:
                     raise ValueError(f"MissionRules.{name} must be > 0 unless instant_turns is set")
-        self._check_consistency()
 
     def _check_consistency(self) -> None:
         """Reject values that are valid one by one but not together (``ValueError``

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -249,9 +250,9 @@ class GreedyPlanner(VelocityPolicy):
             val(obs, "uav_pos"),
             val(obs, "target_pos"),
             lay.slice(obs, "target_heading").astype(np.float64),
-            lay.slice(obs, "target_in_play") > 0.5,
-            lay.slice(obs, "target_seen") > 0.5,
-            last,
+            play=lay.slice(obs, "target_in_play") > 0.5,
+            seen=lay.slice(obs, "target_seen") > 0.5,
+            target=last,
         )
         c = np.ascontiguousarray
         return (
@@ -271,8 +272,20 @@ class GreedyPlanner(VelocityPolicy):
         none) and ``self.blocking`` (n,) bool whether it is a block (else a touch).
 
         The numpy form of :meth:`command` (the readable reference the kernels are held
-        to); it keeps the same memory, so a planner runs one or the other."""
-        lay, ru, p, sp = self.view.layout, self.rules, self.p, self.p.skills
+        to); it keeps the same memory, so a planner runs one or the other. Its steps:
+        what is known of the targets (:meth:`_ref_targets`), what working on each would
+        cost (:meth:`_ref_costs`), the choice (:meth:`_ref_choose`), the skill's command
+        (:meth:`_ref_skill`) and the safety filter (:meth:`_ref_safe`)."""
+        t = self._ref_targets(obs)
+        c = self._ref_costs(obs, t)
+        j, have = self._ref_choose(obs, t, c, force)
+        cmd = self._ref_skill(t, c, j, have)
+        return self._ref_safe(obs, t, cmd)
+
+    def _ref_targets(self, obs: np.ndarray) -> SimpleNamespace:
+        """What the UAV knows of the targets: from the observation, or with the camera the
+        memory's beliefs (the timer and modes of its firmware model)."""
+        lay, ru = self.view.layout, self.rules
         val = self.view.value
         n = obs.shape[0]
         uav = val(obs, "uav_pos")
@@ -283,17 +296,43 @@ class GreedyPlanner(VelocityPolicy):
         rev_in = val(obs, "target_reverse_in")
         elapsed = ru.time_limit - val(obs, "time_left")[:, :1]
         known = play
+        age = None
         if self.camera:  # the camera sees no timer or mode: the memory's firmware model
             rev_in = np.broadcast_to(
                 ru.reverse_period - np.mod(elapsed, ru.reverse_period), rev_in.shape
             )
             last = self._target if self._target.shape == (n,) else None
             tp, th, known, mode = self.memory.update(
-                elapsed[:, 0], uav, tp, th, play, lay.slice(obs, "target_seen") > 0.5, last
+                elapsed[:, 0],
+                uav,
+                tp,
+                th,
+                play=play,
+                seen=lay.slice(obs, "target_seen") > 0.5,
+                target=last,
             )
             play = self.memory.alive.copy()  # beliefs: tracks and remembered targets
             age = self.memory.age
-        obst = val(obs, "obstacle_pos")
+        return SimpleNamespace(
+            n=n,
+            uav=uav,
+            tp=tp,
+            th=th,
+            play=play,
+            mode=mode,
+            rev_in=rev_in,
+            elapsed=elapsed,
+            known=known,
+            age=age,
+            obst=val(obs, "obstacle_pos"),
+        )
+
+    def _ref_costs(self, obs: np.ndarray, t: SimpleNamespace) -> SimpleNamespace:
+        """Each target's cost (s, less the bonuses; inf: not a candidate), whether it is
+        worked on by a block, and what the skills need to fly it."""
+        ru, p, sp = self.rules, self.p, self.p.skills
+        uav, tp, th, play, rev_in = t.uav, t.tp, t.th, t.play, t.rev_in
+        known, mode, obst = t.known, t.mode, t.obst
         half, v_t = ru.half_size, ru.target_speed
         moving = known & (mode <= TargetMode.NOISE)
         t_vel = np.where(moving[..., None], v_t * th, 0.0)
@@ -344,15 +383,32 @@ class GreedyPlanner(VelocityPolicy):
         cost = travel + fix + p.north_weight * (half - tp[..., 1])
         cost = cost - p.urgent_bonus * urgent - p.herd_bonus * herd_now
         if self.camera:  # an old belief may be wrong: the fresh ones first
-            cost = cost + p.camera_age_weight * np.minimum(age, p.camera_age_cap)
+            cost = cost + p.camera_age_weight * np.minimum(t.age, p.camera_age_cap)
+        return SimpleNamespace(
+            cost=cost,
+            need=need,
+            urgent=urgent,
+            moving=moving,
+            t_vel=t_vel,
+            dist=dist,
+            head=head,
+            spot=spot,
+            use_block=use_block,
+        )
+
+    def _ref_choose(self, obs, t: SimpleNamespace, c: SimpleNamespace, force) -> tuple:
+        """(j, have): the target each world works on and whether it has one. The target
+        worked on keeps a bonus, and stays a candidate while it spins; sets ``self.cost``,
+        ``self.target``."""
+        p, n, known = self.p, t.n, t.known
         idx = np.arange(n)
-        prev = self._remember(n, lay.slice(obs, "time_left")[:, 0])
+        prev = self._remember(n, self.view.layout.slice(obs, "time_left")[:, 0])
         kept = prev >= 0
         # the target being worked on stays one while it spins (a touch, a block's reversal)
-        held = np.zeros_like(play)
+        held = np.zeros_like(t.play)
         held[idx[kept], prev[kept]] = True
-        cand = need | (urgent & known) | (held & known & ~moving)
-        cost = np.where(cand, cost, np.inf)
+        cand = c.need | (c.urgent & known) | (held & known & ~c.moving)
+        cost = np.where(cand, c.cost, np.inf)
         cost[idx[kept], prev[kept]] -= p.commit_bonus
         self.cost = cost.copy()
         if force is not None:
@@ -362,33 +418,46 @@ class GreedyPlanner(VelocityPolicy):
         have = cost[idx, j] < np.inf
         self._target = np.where(have, j, -1)
         self.target = self._target.copy()
-        cmd = np.zeros((n, 3))
-        spinning = ~moving[idx, j]
+        return j, have
+
+    def _ref_skill(self, t: SimpleNamespace, c: SimpleNamespace, j, have) -> np.ndarray:
+        """(n, 3) m/s: each world's skill toward its target (touch or block), or with none
+        a hold over the targets in play (with the camera: a look or the search loop);
+        sets ``self.blocking``."""
+        ru, p, sp = self.rules, self.p, self.p.skills
+        uav, tp, play, dist, half = t.uav, t.tp, t.play, c.dist, ru.half_size
+        idx = np.arange(t.n)
+        cmd = np.zeros((t.n, 3))
+        spinning = ~c.moving[idx, j]
         body = self.view.uav_model.body_radius
         if ru.instant_turns:  # no spin to see: on the plate means touched, so climb off it
             on_plate = (uav[:, 2] <= ru.target_height + ru.touch_tolerance) & (
                 dist[idx, j] < ru.target_radius + body
             )
             spinning = spinning | on_plate
-        tj, vj = tp[idx, j], t_vel[idx, j]
-        blk = have & use_block[idx, j]
+        tj, vj = tp[idx, j], c.t_vel[idx, j]
+        blk = have & c.use_block[idx, j]
         self.blocking = blk
         tch = have & ~blk
         if tch.any():
-            cmd[tch] = touch(uav[tch], tj[tch], vj[tch], spinning[tch], ru.target_height, sp)
+            cmd[tch] = touch(
+                uav[tch], tj[tch], vj[tch], spinning[tch], plate_height=ru.target_height, p=sp
+            )
         if self.camera:  # to a target not seen lately: over it at cruise height, to find it
-            look = have & (age[idx, j] > p.camera_stale_s)
+            look = have & (t.age[idx, j] > p.camera_stale_s)
             if look.any():
                 cmd[look, 2] = hold(uav[look], tj[look], sp)[:, 2]
         if blk.any():
-            rev = mode[idx, j][blk] == TargetMode.REVERSE
-            cmd[blk] = block(uav[blk], tj[blk], head[idx, j][blk], spot[idx, j][blk], rev, sp)
+            rev = t.mode[idx, j][blk] == TargetMode.REVERSE
+            cmd[blk] = block(
+                uav[blk], tj[blk], c.head[idx, j][blk], c.spot[idx, j][blk], reversing=rev, p=sp
+            )
         idle = ~have
         if idle.any():
             if self.camera:  # look at a track of unknown heading, else search the loop
-                k = (elapsed[idle, 0] // p.search_dwell).astype(np.int64) % len(SEARCH_LOOP)
+                k = (t.elapsed[idle, 0] // p.search_dwell).astype(np.int64) % len(SEARCH_LOOP)
                 point = SEARCH_LOOP[k] * half
-                unk = play[idle] & ~known[idle]
+                unk = play[idle] & ~t.known[idle]
                 du = np.where(unk, dist[idle], np.inf)
                 ju = np.argmin(du, axis=1)
                 look = np.isfinite(du[np.arange(len(ju)), ju])
@@ -398,13 +467,22 @@ class GreedyPlanner(VelocityPolicy):
                 point = (tp[idle] * w[..., None]).sum(1) / np.maximum(w.sum(1), 1)[:, None]
             inner = half - p.idle_inset
             cmd[idle] = hold(uav[idle], np.clip(point, -inner, inner), sp)
+        return cmd
+
+    def _ref_safe(self, obs: np.ndarray, t: SimpleNamespace, cmd: np.ndarray) -> np.ndarray:
+        """``cmd`` through the safety filter: obstacles (and in Mission 7b the other UAV),
+        poles, arena and ceiling."""
+        lay, ru, sp, val = self.view.layout, self.rules, self.p.skills, self.view.value
+        obst = t.obst
+        body = self.view.uav_model.body_radius
         ob_vel = obstacle_velocity(obst, ru.obstacle_speed)
         reach = np.full(obst.shape[1], ru.obstacle_radius + body)
         if "opponent_pos" in lay:  # Mission 7b: the other UAV is an obstacle too
             obst = np.concatenate([obst, val(obs, "opponent_pos")[:, None, :2]], axis=1)
             ob_vel = np.concatenate([ob_vel, val(obs, "opponent_vel")[:, None, :2]], axis=1)
             reach = np.append(reach, 2.0 * body)
-        return safe(cmd, uav, obst, ob_vel, reach, half, sp, val(obs, "uav_vel"))
+        uav_vel = val(obs, "uav_vel")
+        return safe(cmd, t.uav, obst, ob_vel, reach=reach, half=ru.half_size, p=sp, uav_vel=uav_vel)
 
     def _remember(self, n: int, time_left: np.ndarray) -> np.ndarray:
         """(n,) the target each world worked on at the last call (-1: none, or forgotten)."""
