@@ -2,17 +2,21 @@
 
 Every import in every module, lazy ones inside functions included, is read with ``ast``;
 an import from one unit (a subpackage or a top-level module) into another must point to
-a lower layer. So there is no import cycle between units and no upward import.
+a lower layer. So there is no import cycle between units and no upward import. The
+page's table of what each unit imports is compared with the imports found, both ways.
 """
 
 from __future__ import annotations
 
 import ast
+import re
+from collections import defaultdict
 from pathlib import Path
 
 import pytest
 
 PKG = Path(__file__).resolve().parents[1] / "iarc_gym"
+ARCHITECTURE = PKG.parent / "docs" / "architecture.md"
 
 LAYERS = [
     {"_jit", "rules", "layout", "checks"},
@@ -83,3 +87,47 @@ def test_imports_point_down(path):
         if u != me and u != "__init__" and RANK[u] >= RANK[me]
     ]
     assert not bad, f"{path.relative_to(PKG)} ({me}) imports upward or sideways: {bad}"
+
+
+def documented_imports() -> dict[str, set[str]]:
+    """The table "| unit | imports |" of docs/architecture.md: unit -> the units it lists
+    (the names in backticks of each column; ``iarc_gym`` is the package's ``__init__``)."""
+    text = ARCHITECTURE.read_text()
+    start = text.index("| unit | imports |")
+    table = {}
+    for row in text[start:].splitlines()[2:]:
+        if not row.startswith("|"):
+            break
+        _, units, deps, _ = row.split("|")
+        names = [re.findall(r"`([^`]+)`", col) for col in (units, deps)]
+        units, deps = ([("__init__" if n == "iarc_gym" else n) for n in c] for c in names)
+        for u in units:
+            table[u] = set(deps) - {u} if len(units) > 1 else set(deps)
+    return table
+
+
+def actual_imports() -> dict[str, set[str]]:
+    """unit -> the other units its modules import."""
+    out = defaultdict(set)
+    for path in PKG.rglob("*.py"):
+        me = unit_of(path.relative_to(PKG).with_suffix("").parts)
+        out[me] |= {u for u, _ in imports(path) if u != me}
+    return out
+
+
+def test_documented_imports_are_the_imports():
+    documented, actual = documented_imports(), actual_imports()
+    assert set(documented) == set(RANK) | {"__init__"}, "every unit has a row"
+    for unit in documented:
+        missing = actual[unit] - documented[unit]
+        stale = documented[unit] - actual[unit]
+        assert not missing, f"docs/architecture.md: {unit} also imports {sorted(missing)}"
+        assert not stale, f"docs/architecture.md: {unit} no longer imports {sorted(stale)}"
+
+
+def test_documented_imports_point_down():
+    for unit, deps in documented_imports().items():
+        if unit != "__init__":
+            up = {d for d in deps if d == "__init__" or RANK[d] >= RANK[unit]}
+            up.discard("__init__")  # the package, imported only to register the env ids
+            assert not up, f"docs/architecture.md: {unit} is documented to import {sorted(up)}"

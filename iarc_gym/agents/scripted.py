@@ -195,7 +195,7 @@ class X8VelocityPD:
             raise TypeError(f"x8_pd drives X8Velocity-v0; {type(u).__name__} is another env")
         if task.action_mode != "attitude":
             raise ValueError(f"x8_pd needs action_mode='attitude', got {task.action_mode!r}")
-        self.layout, self.x8 = task.layout, task.params
+        self.layout, self.x8 = task.layout, task.params.plant
         self.thrust_max = float(task.thrust_max)
         self.p = params or X8VelocityPDParams()
 
