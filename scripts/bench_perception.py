@@ -108,12 +108,16 @@ def bench_detect(args, rules) -> dict:
             tp = fp = full_hit = n_full = 0
             for uav, vel, yaw, tpos, tdir, opos, poles in scenes:
                 pose = cam.pose(uav, (0.0, 0.0, yaw))
-                img = ren.render(pose, tpos, tdir, np.ones(len(tpos), bool), opos, poles)
+                img = ren.render(
+                    pose, tpos, tdir, np.ones(len(tpos), bool), obstacle_pos=opos, pole_height=poles
+                )
                 d = degraders[cond]
                 if d:
                     img = d.apply(img, noise_rng, obs.image_velocity(pose, vel))
                 found = det.detect(img, pose)
-                full, centre = target_visibility(cam, pose, tpos, np.ones(len(tpos), bool), rules)
+                full, centre = target_visibility(
+                    cam, pose, tpos, np.ones(len(tpos), bool), rules=rules
+                )
                 pairs = match(found.world, tpos, args.det_gate)
                 tp += sum(1 for _, j, _ in pairs if centre[j])
                 fp += len(found) - len(pairs)
@@ -198,10 +202,10 @@ def bench_track(args, rules) -> dict:
                 frame = ob.last
                 ts = frame.tracks
                 g_whole, g_centre = target_visibility(
-                    ob.camera, frame.pose, ws["target_pos"], ws["target_in_play"], rules
+                    ob.camera, frame.pose, ws["target_pos"], ws["target_in_play"], rules=rules
                 )
                 h_whole, h_centre = target_visibility(
-                    ob.camera, frame.pose, ts.pos, ts.confirmed, rules
+                    ob.camera, frame.pose, ts.pos, ts.confirmed, rules=rules
                 )
                 for view, gmask, hmask in (
                     ("centre", g_centre, h_centre),
@@ -265,7 +269,15 @@ def bench_speed(args, rules) -> dict:
             tpos = tpos + 0.033 * (k // len(scenes)) * tdir
             t0 = time.perf_counter()
             pose = cam.pose(uav, (0.0, 0.0, yaw))
-            img = ren.render(pose, tpos, tdir, np.ones(len(tpos), bool), opos, poles, out=buf)
+            img = ren.render(
+                pose,
+                tpos,
+                tdir,
+                np.ones(len(tpos), bool),
+                obstacle_pos=opos,
+                pole_height=poles,
+                out=buf,
+            )
             t1 = time.perf_counter()
             d = det.detect(img, pose)
             t2 = time.perf_counter()

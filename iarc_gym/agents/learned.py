@@ -489,9 +489,8 @@ class LearnedPolicy:
         if self.base is not None:
             from .residual import combine
 
-            act = combine(
-                self.base(obs.reshape(len(o), -1)), act, self.scale, self._low, self._high
-            )
+            base = self.base(obs.reshape(len(o), -1))
+            act = combine(base, act, scale=self.scale, low=self._low, high=self._high)
         if self.shield is not None:
             act = self.shield(obs.reshape(len(o), -1), act)
         return act[0] if single else act

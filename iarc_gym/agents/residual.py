@@ -41,7 +41,12 @@ def check_residual(base: Any, scale: Any) -> tuple[str, float]:
 
 
 def combine(
-    base_action: np.ndarray, residual: np.ndarray, scale: float, low: np.ndarray, high: np.ndarray
+    base_action: np.ndarray,
+    residual: np.ndarray,
+    *,
+    scale: float,
+    low: np.ndarray,
+    high: np.ndarray,
 ) -> np.ndarray:
     """``clip(base_action + scale * clip(residual, -1, 1), low, high)`` as float32;
     ``ValueError`` if the residual holds NaN or inf (the world is not stepped)."""
@@ -77,7 +82,7 @@ class ResidualAction(gym.Wrapper):
     def step(self, action):
         if self._obs is None:
             raise RuntimeError("reset must be called before step")
-        a = combine(self.base(self._obs), action, self.scale, self._low, self._high)
+        a = combine(self.base(self._obs), action, scale=self.scale, low=self._low, high=self._high)
         obs, reward, terminated, truncated, info = self.env.step(a)
         self._obs = obs
         return obs, reward, terminated, truncated, info
@@ -115,7 +120,9 @@ def _residual_vec_env() -> type:
         def step_async(self, actions: np.ndarray) -> None:
             if self._obs is None:
                 raise RuntimeError("reset must be called before step")
-            a = combine(self.base(self._obs), actions, self.scale, self._low, self._high)
+            a = combine(
+                self.base(self._obs), actions, scale=self.scale, low=self._low, high=self._high
+            )
             self.venv.step_async(a)
 
         def step_wait(self):

@@ -391,7 +391,7 @@ class InterceptBatch(SeededWorlds):
             active=active,
             dt=self.dt,
         )
-        advance(s, self._prev, active, self.dt, p, self.uav.body_radius)
+        advance(s, self._prev, active, self.dt, p=p, uav_radius=self.uav.body_radius)
         out = s.outcome
         r = np.where(active, tp.time_penalty * self.dt, 0.0)
         r += np.where(active & (out == Outcome.RENDEZVOUS), tp.success_reward, 0.0)

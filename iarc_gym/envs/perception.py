@@ -93,14 +93,13 @@ class PerceptionView:
     def _frame_args(self, i: int):
         c = self.scene.camera_inputs(i, self.agent)
         pose = self.observers[i].camera.pose(c["uav_pos"], c["euler"])
-        args = (
-            c["target_pos"],
-            c["target_dir"],
-            c["target_in_play"],
-            c["obstacle_pos"],
-            c["pole_height"],
+        args = (c["target_pos"], c["target_dir"], c["target_in_play"])
+        kw = dict(
+            obstacle_pos=c["obstacle_pos"],
+            pole_height=c["pole_height"],
+            obstacle_radius=c.get("obstacle_radius"),
+            pole_radius=c.get("pole_radius"),
         )
-        kw = dict(obstacle_radius=c.get("obstacle_radius"), pole_radius=c.get("pole_radius"))
         return pose, args, c["uav_vel"], kw
 
     def fill(self, i: int, base_obs: np.ndarray, dt: float, out: np.ndarray) -> np.ndarray:
@@ -110,12 +109,12 @@ class PerceptionView:
         out[: self.base_size] = base_obs
         out[self.base_size :] = 0.0
         pose, args, vel, kw = self._frame_args(i)
-        frame = self.observers[i].step(pose, *args, dt, vel, **kw)
+        frame = self.observers[i].step(pose, *args, dt=dt, uav_vel=vel, **kw)
         self.scene.fill_tracks(out, self.layout, frame.tracks, self.params, self.agent)
         return out
 
     def image(self, i: int) -> np.ndarray:
         """World i's camera image at ``camera_size``, uint8 (H, W, 3) RGB (a new array)."""
         pose, args, vel, kw = self._frame_args(i)
-        img = self.observers[i].image(pose, *args, vel, **kw)
+        img = self.observers[i].image(pose, *args, uav_vel=vel, **kw)
         return self.po.resize_image(img, self.camera_size)

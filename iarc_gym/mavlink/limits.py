@@ -236,7 +236,7 @@ def param_range(personality, name: str, limits: VehicleLimits) -> tuple[float, f
 
 
 def param_problem(
-    personality, name: str, value: float, integer: bool, limits: VehicleLimits
+    personality, name: str, value: float, integer: bool, *, limits: VehicleLimits
 ) -> str | None:
     """Why ``value`` may not be written to parameter ``name`` (not finite, not a whole
     number for an integer parameter, outside :func:`param_range`), or None."""
@@ -313,7 +313,7 @@ def _toward_limit(dist: float, speed: float, lag_s: float, limits: VehicleLimits
     return min(limits.guard_gain * d, math.sqrt(2.0 * limits.brake_accel * d))
 
 
-def guard_velocity(cmd, pos_enu, vel_enu, lag_s, limits: VehicleLimits) -> np.ndarray:
+def guard_velocity(cmd, pos_enu, vel_enu, lag_s, *, limits: VehicleLimits) -> np.ndarray:
     """The velocity command ``cmd`` (vx, vy, vz, yaw rate; m/s, rad/s, ENU) after the
     last-line clamp: the horizontal speed at most ``max_speed_xy`` and the vertical at
     most ``max_speed_z``, then on each axis the speed toward each bound of the envelope
@@ -337,7 +337,7 @@ def guard_velocity(cmd, pos_enu, vel_enu, lag_s, limits: VehicleLimits) -> np.nd
     return c
 
 
-def attitude_headed_out(pos_enu, vel_enu, accel_enu, lag_s, limits: VehicleLimits) -> str | None:
+def attitude_headed_out(pos_enu, vel_enu, accel_enu, lag_s, *, limits: VehicleLimits) -> str | None:
     """Why an attitude target must be dropped now, or None: on some axis the stopping
     point (:func:`stopping_distance`) of the velocity the vehicle reaches
     ``guard_lookahead_s`` s later at acceleration ``accel_enu`` (m/s^2, what the

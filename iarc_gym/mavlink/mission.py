@@ -268,7 +268,7 @@ class MissionStore:
             items = [home] + items[1:] if items else [home]
         return items
 
-    def on_request(self, peer, seq: int, mission_type: int, home, as_int: bool = True) -> list:
+    def on_request(self, peer, seq: int, mission_type: int, home, *, as_int: bool = True) -> list:
         """MISSION_REQUEST_INT (or MISSION_REQUEST with ``as_int=False``): one item."""
         if mission_type not in self.plans:
             return [self._ack(peer, UNSUPPORTED, mission_type)]

@@ -243,7 +243,7 @@ class RealVehicleEnv(TaskEnv):
                 f"{tp.shape} and {th.shape}"
             )
         for j in range(n):
-            self.task.world.place_target(0, j, tp[j, 0], tp[j, 1], th[j])
+            self.task.world.place_target(0, j, tp[j, 0], tp[j, 1], heading=th[j])
         if "target_in_play" in data:
             s.target_in_play[0] = np.asarray(data["target_in_play"], np.bool_).reshape(n)
         if "obstacle_pos" in data:

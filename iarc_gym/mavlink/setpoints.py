@@ -189,6 +189,7 @@ def local_ned_target(
     autopilot: Autopilot,
     frame: int,
     type_mask: int,
+    *,
     xyz,
     vxyz,
     axyz,
@@ -259,6 +260,7 @@ def global_int_target(
     autopilot: Autopilot,
     frame: int,
     type_mask: int,
+    *,
     lat_int: int,
     lon_int: int,
     alt: float,
@@ -313,6 +315,7 @@ _RATES_IGNORE, _THRUST_IGNORE, _ATTITUDE_IGNORE = 0b111, 1 << 6, 1 << 7
 def attitude_target(
     autopilot: Autopilot,
     type_mask: int,
+    *,
     q,
     body_rates,
     thrust: float,
@@ -372,7 +375,7 @@ def _wrap(a: float) -> float:
 
 
 def guidance_velocity(
-    target: Target, pos_enu, vel_enu, yaw_enu: float, hold_enu, lim: GuidanceLimits
+    target: Target, pos_enu, vel_enu, yaw_enu: float, *, hold_enu, lim: GuidanceLimits
 ) -> np.ndarray:
     """(4,) ENU velocity (m/s) and yaw rate (rad/s) that fly ``target`` from position
     ``pos_enu``, velocity ``vel_enu`` and heading ``yaw_enu``; an axis without any target

@@ -133,8 +133,8 @@ class FlightMixin:
             pos,
             self.velocity_enu,
             float(self._extra[0, 0, X8State.PSI]),
-            self._hold,
-            self._guidance_limits(),
+            hold_enu=self._hold,
+            lim=self._guidance_limits(),
         )
 
     def _climb(self, pos: np.ndarray, out: np.ndarray, then: str | None) -> np.ndarray:
@@ -236,7 +236,7 @@ class FlightMixin:
                 self.flying = True
             else:
                 return
-        cmd = guard_velocity(cmd, self._pos[0, 0], self._vel[0, 0], self._lag, self.limits)
+        cmd = guard_velocity(cmd, self._pos[0, 0], self._vel[0, 0], self._lag, limits=self.limits)
         self._cmd[0, 0] = cmd
         self.model.step(
             self._pos,

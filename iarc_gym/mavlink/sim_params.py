@@ -62,7 +62,7 @@ class ParamsMixin:
         ptype = self.param_table[pid][1]
         value = param_from_wire(m.param_value, ptype, self.personality)
         integer = ptype != MAV_PARAM_TYPE_REAL32
-        why = param_problem(self.personality, pid, value, integer, self.limits)
+        why = param_problem(self.personality, pid, value, integer, limits=self.limits)
         if why:
             self._text(why)
             self._send_param(self._param_names.index(pid))

@@ -68,13 +68,13 @@ class SetpointsMixin:
                 self.personality,
                 m.coordinate_frame,
                 m.type_mask,
-                (m.x, m.y, m.z),
-                (m.vx, m.vy, m.vz),
-                (m.afx, m.afy, m.afz),
-                m.yaw,
-                m.yaw_rate,
-                self.position_enu,
-                yaw,
+                xyz=(m.x, m.y, m.z),
+                vxyz=(m.vx, m.vy, m.vz),
+                axyz=(m.afx, m.afy, m.afz),
+                yaw=m.yaw,
+                yaw_rate=m.yaw_rate,
+                pos_enu=self.position_enu,
+                yaw_enu=yaw,
             )
         except SetpointError as e:
             self._drop_setpoint(str(e))
@@ -93,15 +93,15 @@ class SetpointsMixin:
                 self.personality,
                 m.coordinate_frame,
                 m.type_mask,
-                m.lat_int,
-                m.lon_int,
-                m.alt,
-                (m.vx, m.vy, m.vz),
-                (m.afx, m.afy, m.afz),
-                m.yaw,
-                m.yaw_rate,
-                self.origin,
-                self.p.home_alt_m + float(self._home_enu[2]),
+                lat_int=m.lat_int,
+                lon_int=m.lon_int,
+                alt=m.alt,
+                vxyz=(m.vx, m.vy, m.vz),
+                axyz=(m.afx, m.afy, m.afz),
+                yaw=m.yaw,
+                yaw_rate=m.yaw_rate,
+                origin=self.origin,
+                home_alt_m=self.p.home_alt_m + float(self._home_enu[2]),
             )
         except SetpointError as e:
             self._drop_setpoint(str(e))
@@ -159,12 +159,12 @@ class SetpointsMixin:
             att = attitude_target(
                 self.personality,
                 m.type_mask,
-                m.q,
-                (m.body_roll_rate, m.body_pitch_rate, m.body_yaw_rate),
-                m.thrust,
-                bool(int(self.param("GUID_OPTIONS")) & 8) if ardu else True,
-                up,
-                dn,
+                q=m.q,
+                body_rates=(m.body_roll_rate, m.body_pitch_rate, m.body_yaw_rate),
+                thrust=m.thrust,
+                use_thrust=bool(int(self.param("GUID_OPTIONS")) & 8) if ardu else True,
+                speed_up=up,
+                speed_down=dn,
             )
         except SetpointError as e:
             self._drop_setpoint(str(e))
@@ -216,7 +216,9 @@ class SetpointsMixin:
             ]
         )
         acc = up * float(att[3]) / xp.mass - np.array([0.0, 0.0, xp.gravity])
-        why = attitude_headed_out(self._pos[0, 0], self._vel[0, 0], acc, self._lag, self.limits)
+        why = attitude_headed_out(
+            self._pos[0, 0], self._vel[0, 0], acc, self._lag, limits=self.limits
+        )
         if why is None:
             return False
         self._att = None

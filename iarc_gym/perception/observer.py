@@ -137,6 +137,7 @@ class PerceptionObserver:
         target_pos,
         target_dir,
         target_in_play,
+        *,
         obstacle_pos,
         pole_height,
         uav_vel=(0.0, 0.0, 0.0),
@@ -152,8 +153,8 @@ class PerceptionObserver:
             target_pos,
             target_dir,
             target_in_play,
-            obstacle_pos,
-            pole_height,
+            obstacle_pos=obstacle_pos,
+            pole_height=pole_height,
             out=self._buf,
             obstacle_radius=obstacle_radius,
             pole_radius=pole_radius,
@@ -183,6 +184,7 @@ class PerceptionObserver:
         target_pos,
         target_dir,
         target_in_play,
+        *,
         obstacle_pos,
         pole_height,
         dt: float,
@@ -197,11 +199,11 @@ class PerceptionObserver:
             target_pos,
             target_dir,
             target_in_play,
-            obstacle_pos,
-            pole_height,
-            uav_vel,
-            obstacle_radius,
-            pole_radius,
+            obstacle_pos=obstacle_pos,
+            pole_height=pole_height,
+            uav_vel=uav_vel,
+            obstacle_radius=obstacle_radius,
+            pole_radius=pole_radius,
         )
         det = self.detector.detect(img, pose)
         self.track(det, pose, dt)
@@ -219,7 +221,7 @@ class PerceptionObserver:
     def predicted_in_view(self, pose: CameraPose) -> np.ndarray:
         """(S,) bool: tracks whose predicted top rim lies wholly inside the image."""
         tr = self.tracker
-        full, _ = target_visibility(self.camera, pose, tr.x[:, :2], tr.alive, self.rules)
+        full, _ = target_visibility(self.camera, pose, tr.x[:, :2], tr.alive, rules=self.rules)
         return full
 
 

@@ -196,6 +196,7 @@ class SceneRenderer:
         target_pos,
         target_dir,
         target_in_play,
+        *,
         obstacle_pos,
         pole_height,
         out: np.ndarray | None = None,
@@ -469,7 +470,7 @@ def _clip_near(pc: np.ndarray, near: float) -> np.ndarray:
 
 
 def target_visibility(
-    camera: Camera, pose: CameraPose, target_pos, target_in_play, rules: MissionRules
+    camera: Camera, pose: CameraPose, target_pos, target_in_play, *, rules: MissionRules
 ) -> tuple[np.ndarray, np.ndarray]:
     """Which targets the camera sees: (full, centre), (N,) bool each.
 

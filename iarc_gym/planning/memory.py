@@ -98,7 +98,7 @@ class TargetMemory:
         self.unseen_in_view[rows] = 0.0
         self.age[rows] = np.inf
 
-    def update(self, elapsed, uav, pos, head, play, seen, target=None):
+    def update(self, elapsed, uav, pos, head, *, play, seen, target=None):
         """Fold in one step.
 
         Args:

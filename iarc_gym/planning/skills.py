@@ -112,7 +112,7 @@ def _altitude(uav: np.ndarray, z: np.ndarray, p: SkillParams) -> np.ndarray:
     return np.clip(p.altitude_gain * (z - uav[:, 2]), -p.descend_speed, p.climb_speed)
 
 
-def touch(uav, t_pos, t_vel, spinning, plate_height, p: SkillParams) -> np.ndarray:
+def touch(uav, t_pos, t_vel, spinning, *, plate_height, p: SkillParams) -> np.ndarray:
     """(n, 3) the top-touch command: aim ahead of the target, descend onto its plate when
     over it and it drives, climb to ``clear_altitude`` above the plate while it spins."""
     d = np.linalg.norm(t_pos - uav[:, :2], axis=1)
@@ -126,7 +126,7 @@ def touch(uav, t_pos, t_vel, spinning, plate_height, p: SkillParams) -> np.ndarr
     return v
 
 
-def block(uav, t_pos, t_head, spot, reversing, p: SkillParams) -> np.ndarray:
+def block(uav, t_pos, t_head, spot, *, reversing, p: SkillParams) -> np.ndarray:
     """(n, 3) the block command: over ``spot`` (n, 2) on the target's path (heading
     ``t_head``), down to the floor, and still there (the target comes to it: its bumper
     starts a reversal); up again once the target reverses."""
@@ -150,7 +150,9 @@ def hold(uav, point, p: SkillParams) -> np.ndarray:
     return v
 
 
-def safe(v, uav, obstacles, obstacle_vel, reach, half, p: SkillParams, uav_vel=None) -> np.ndarray:
+def safe(
+    v, uav, obstacles, obstacle_vel, *, reach, half, p: SkillParams, uav_vel=None
+) -> np.ndarray:
     """``v`` (n, 3) filtered. Obstacles (n, M, 2), moving at ``obstacle_vel`` (n, M, 2):
     the speed closing on each is capped at what can still be braked, at ``brake_accel``,
     before the gap between the surfaces (``reach``, a number or (M,): the sum of the

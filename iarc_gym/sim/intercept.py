@@ -432,7 +432,7 @@ _advance_serial, _advance_parallel = serial_and_parallel(_advance_batch)
 
 
 def advance(
-    state: InterceptState, prev_uav: np.ndarray, active, dt, p: InterceptParams, uav_radius
+    state: InterceptState, prev_uav: np.ndarray, active, dt, *, p: InterceptParams, uav_radius
 ):
     """Advance the targets and referee every world in ``active`` (see the module
     docstring); ``prev_uav`` (B, 3) is the UAV's position before its own step."""

@@ -100,7 +100,7 @@ class WorldState:
 
     @classmethod
     def allocate(
-        cls, n_worlds: int, n_targets: int, n_obstacles: int, n_uavs: int, extra_size: int = 0
+        cls, n_worlds: int, n_targets: int, n_obstacles: int, n_uavs: int, *, extra_size: int = 0
     ) -> WorldState:
         """Zeroed arrays for ``n_worlds`` worlds (call the world's reset before use)."""
         b, n, m, k = n_worlds, n_targets, n_obstacles, n_uavs

@@ -285,7 +285,11 @@ class World:
         self.params = self.rules.kernel_params()
         self.uav_radius = float(uav_radius)
         self.state = WorldState.allocate(
-            int(n_worlds), self.rules.n_targets, self.rules.n_obstacles, n_uavs, extra_size
+            int(n_worlds),
+            self.rules.n_targets,
+            self.rules.n_obstacles,
+            n_uavs,
+            extra_size=extra_size,
         )
         self._packed: tuple | None = None
         self._all: np.ndarray | None = None
@@ -360,7 +364,7 @@ class World:
         kernel = _step_parallel if n >= PARALLEL_THRESHOLD else _step_serial
         kernel(float(dt), self.uav_radius, self.params, active, self.packed)
 
-    def place_target(self, b: int, j: int, x: float, y: float, heading: float) -> None:
+    def place_target(self, b: int, j: int, x: float, y: float, *, heading: float) -> None:
         """Put target j of world b at (x, y) m with ``heading`` rad (for scenarios and
         tests; keeps ``target_dir`` consistent with the heading)."""
         self.state.target_pos[b, j] = (x, y)

@@ -110,7 +110,7 @@ class ResidualParallel:
         for a, r in actions.items():
             space = self.env.action_space(a)
             base = np.asarray(self.base[a](self._obs[a][None]), np.float64).reshape(-1)
-            acts[a] = combine(base, np.asarray(r), self.scale, space.low, space.high)
+            acts[a] = combine(base, np.asarray(r), scale=self.scale, low=space.low, high=space.high)
         out = self.env.step(acts)
         self._obs = out[0]
         return out

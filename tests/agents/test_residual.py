@@ -18,11 +18,11 @@ from iarc_gym.agents.residual import ResidualAction, combine
 def test_combine_adds_the_scaled_clipped_residual_and_clips_to_the_box():
     low, high = -np.ones(3), np.ones(3)
     base = np.array([0.2, -0.9, 0.5])
-    out = combine(base, np.array([1.0, -5.0, 0.4]), 0.5, low, high)
+    out = combine(base, np.array([1.0, -5.0, 0.4]), scale=0.5, low=low, high=high)
     np.testing.assert_allclose(out, [0.7, -1.0, 0.7], atol=1e-7)
     assert out.dtype == np.float32
     with pytest.raises(ValueError, match="NaN or inf"):
-        combine(base, np.array([np.nan, 0, 0]), 0.5, low, high)
+        combine(base, np.array([np.nan, 0, 0]), scale=0.5, low=low, high=high)
 
 
 def test_a_zero_residual_flies_exactly_the_base_policy():

@@ -243,10 +243,10 @@ def test_an_episode_is_a_success_at_90_percent_of_its_targets_herded(env_id, n):
     env.reset(seed=0)
     w = env.unwrapped.task.world
     for j in range(n - 1):
-        w.place_target(0, j, -4.0 + 0.5 * j, 9.99, math.pi / 2)
+        w.place_target(0, j, -4.0 + 0.5 * j, 9.99, heading=math.pi / 2)
     _, _, te, _, info = env.step(np.zeros(3, np.float32))
     assert info["herded"] == n - 1 and not info["is_success"] and not te
-    w.place_target(0, n - 1, 4.0, 9.99, math.pi / 2)
+    w.place_target(0, n - 1, 4.0, 9.99, heading=math.pi / 2)
     _, r, te, _, info = env.step(np.zeros(3, np.float32))
     assert info["herded"] == n and info["is_success"] and r == pytest.approx(2.0)
     assert te == (n == env.unwrapped.rules.n_targets)  # no target left in play

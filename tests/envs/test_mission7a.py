@@ -118,8 +118,8 @@ def test_reward_is_score_change_over_1000_and_info_reports_it():
     env = gym.make(ENV_ID)
     env.reset(seed=0)
     u = env.unwrapped
-    u.task.world.place_target(0, 0, 0.0, 9.99, math.pi / 2)
-    u.task.world.place_target(0, 1, 9.99, 0.0, 0.0)
+    u.task.world.place_target(0, 0, 0.0, 9.99, heading=math.pi / 2)
+    u.task.world.place_target(0, 1, 9.99, 0.0, heading=0.0)
     _, r, te, tr, info = env.step(np.zeros(3, np.float32))
     assert r == pytest.approx((2000 - 1000) / 1000)
     assert info["score"] == 1000.0 and info["herded"] == 1 and info["lost"] == 1
@@ -268,9 +268,9 @@ def test_success_needs_four_targets_across_the_green_line():
     env.reset(seed=0)
     w = env.unwrapped.task.world
     for j in range(3):
-        w.place_target(0, j, -3.0 + j, 9.99, math.pi / 2)
+        w.place_target(0, j, -3.0 + j, 9.99, heading=math.pi / 2)
     _, _, _, _, info = env.step(np.zeros(3, np.float32))
     assert info["herded"] == 3 and not info["is_success"]
-    w.place_target(0, 3, 3.0, 9.99, math.pi / 2)
+    w.place_target(0, 3, 3.0, 9.99, heading=math.pi / 2)
     _, r, _, _, info = env.step(np.zeros(3, np.float32))
     assert info["herded"] == 4 and info["is_success"] and r == pytest.approx(2.0)

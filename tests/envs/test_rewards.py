@@ -94,7 +94,7 @@ def test_touch_term_pays_each_top_touch():
     env = gym.make("iarc_gym/Mission7a-v0", shaping={"touch": 0.5})
     env.reset(seed=0)
     u = env.unwrapped
-    u.task.world.place_target(0, 0, 0.0, -9.0, 0.0)  # under the UAV at (0, -9)
+    u.task.world.place_target(0, 0, 0.0, -9.0, heading=0.0)  # under the UAV at (0, -9)
     u.task.state.uav_pos[0, 0, 2] = 0.12
     _, r, _, _, info = env.step(np.zeros(3, np.float32))
     assert info["touches"] == 1 and info["reward_shaping"] == pytest.approx(0.5)

@@ -93,9 +93,9 @@ def test_every_parameter_has_a_finite_range_holding_its_default(personality):
         assert r is not None and all(math.isfinite(v) for v in r), name
         assert r[0] <= value <= r[1], (name, value, r)
         integer = ptype != MAV_PARAM_TYPE_REAL32
-        assert param_problem(personality, name, value, integer, lim) is None
+        assert param_problem(personality, name, value, integer, limits=lim) is None
         for bad in (math.nan, math.inf, -math.inf, 1e38, r[1] + 1.0, r[0] - 1.0):
-            assert param_problem(personality, name, bad, integer, lim) is not None
+            assert param_problem(personality, name, bad, integer, limits=lim) is not None
     alt = "RTL_ALT" if personality == "arducopter" else "RTL_RETURN_ALT"
     top = param_range(personality, alt, lim)[1]
     assert top == (300.0 if personality == "arducopter" else 3.0)  # the ceiling
@@ -104,15 +104,15 @@ def test_every_parameter_has_a_finite_range_holding_its_default(personality):
 def test_guard_stops_at_a_bound_and_lets_the_vehicle_back():
     lim = VehicleLimits()
     lag = np.array([0.5, 0.5, 1 / 3])
-    c = guard_velocity([0.0, 0.0, 50.0, 0.0], [0, 0, 0.0], np.zeros(3), lag, lim)
+    c = guard_velocity([0.0, 0.0, 50.0, 0.0], [0, 0, 0.0], np.zeros(3), lag, limits=lim)
     assert c[2] == pytest.approx(lim.max_speed_z)  # far from the ceiling: the top speed
-    c = guard_velocity([0.0, 0.0, 3.0, 0.0], [0, 0, 2.99], [0, 0, 0.5], lag, lim)
+    c = guard_velocity([0.0, 0.0, 3.0, 0.0], [0, 0, 2.99], [0, 0, 0.5], lag, limits=lim)
     assert 0.0 <= c[2] < 0.02  # at the ceiling: almost nothing up
-    c = guard_velocity([0.0, 0.0, -1.0, 0.0], [0, 0, 3.5], np.zeros(3), lag, lim)
+    c = guard_velocity([0.0, 0.0, -1.0, 0.0], [0, 0, 3.5], np.zeros(3), lag, limits=lim)
     assert c[2] == -1.0  # above it: down is allowed
-    c = guard_velocity([9.0, 0.0, 0.0, 0.2], [11.5, 0, 1.0], np.zeros(3), lag, lim)
+    c = guard_velocity([9.0, 0.0, 0.0, 0.2], [11.5, 0, 1.0], np.zeros(3), lag, limits=lim)
     assert c[0] == 0.0 and c[3] == 0.2  # beyond the fence: not further out
-    c = guard_velocity([-9.0, 0.0, 0.0, 0.0], [11.5, 0, 1.0], np.zeros(3), lag, lim)
+    c = guard_velocity([-9.0, 0.0, 0.0, 0.0], [11.5, 0, 1.0], np.zeros(3), lag, limits=lim)
     assert c[0] == -6.0  # back in at the top horizontal speed
 
 

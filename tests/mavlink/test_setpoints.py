@@ -40,7 +40,18 @@ def local(
     here=(0.0, 0.0, 0.0),
     heading=math.pi / 2,
 ):
-    return local_ned_target(ap, frame, mask, p, v, a, yaw, rate, here, heading)
+    return local_ned_target(
+        ap,
+        frame,
+        mask,
+        xyz=p,
+        vxyz=v,
+        axyz=a,
+        yaw=yaw,
+        yaw_rate=rate,
+        pos_enu=here,
+        yaw_enu=heading,
+    )
 
 
 @pytest.mark.parametrize("ap", [ARDU, PX4])
@@ -109,69 +120,179 @@ def test_global_int_relative_and_amsl():
             ap,
             6,
             POS_ONLY,
-            round(lat * 1e7),
-            round(lon * 1e7),
-            2.0,
-            (0, 0, 0),
-            (0, 0, 0),
-            0,
-            0,
-            o,
-            100.0,
+            lat_int=round(lat * 1e7),
+            lon_int=round(lon * 1e7),
+            alt=2.0,
+            vxyz=(0, 0, 0),
+            axyz=(0, 0, 0),
+            yaw=0,
+            yaw_rate=0,
+            origin=o,
+            home_alt_m=100.0,
         )
         np.testing.assert_allclose(t.pos, (-3.0, 4.0, 2.0), atol=0.02)
         t = global_int_target(
             ap,
             5,
             POS_ONLY,
-            round(lat * 1e7),
-            round(lon * 1e7),
-            102.5,
-            (0, 0, 0),
-            (0, 0, 0),
-            0,
-            0,
-            o,
-            100.0,
+            lat_int=round(lat * 1e7),
+            lon_int=round(lon * 1e7),
+            alt=102.5,
+            vxyz=(0, 0, 0),
+            axyz=(0, 0, 0),
+            yaw=0,
+            yaw_rate=0,
+            origin=o,
+            home_alt_m=100.0,
         )
         assert t.pos[2] == pytest.approx(2.5)
         with pytest.raises(SetpointError, match="terrain"):
-            global_int_target(ap, 11, POS_ONLY, 0, 0, 1, NAN3, NAN3, 0, 0, o, 100.0)
+            global_int_target(
+                ap,
+                11,
+                POS_ONLY,
+                lat_int=0,
+                lon_int=0,
+                alt=1,
+                vxyz=NAN3,
+                axyz=NAN3,
+                yaw=0,
+                yaw_rate=0,
+                origin=o,
+                home_alt_m=100.0,
+            )
     with pytest.raises(SetpointError, match="unsupported"):
-        global_int_target(PX4, 3, POS_ONLY, 0, 0, 1, NAN3, NAN3, 0, 0, o, 100.0)  # PX4: INT only
+        global_int_target(
+            PX4,
+            3,
+            POS_ONLY,
+            lat_int=0,
+            lon_int=0,
+            alt=1,
+            vxyz=NAN3,
+            axyz=NAN3,
+            yaw=0,
+            yaw_rate=0,
+            origin=o,
+            home_alt_m=100.0,
+        )  # PX4: INT only
     with pytest.raises(SetpointError, match="range"):
-        global_int_target(ARDU, 6, POS_ONLY, 2**31 - 1, 0, 1, NAN3, NAN3, 0, 0, o, 100.0)
+        global_int_target(
+            ARDU,
+            6,
+            POS_ONLY,
+            lat_int=2**31 - 1,
+            lon_int=0,
+            alt=1,
+            vxyz=NAN3,
+            axyz=NAN3,
+            yaw=0,
+            yaw_rate=0,
+            origin=o,
+            home_alt_m=100.0,
+        )
 
 
 def test_attitude_target_thrust_and_climb_rate():
     q = quaternion_from_euler(0.1, -0.2, 0.0)  # roll right, pitch down (nose forward)
-    t = attitude_target(PX4, 0b111, q, (0, 0, 0), 0.6, True, 2.5, 1.5)
+    t = attitude_target(
+        PX4,
+        0b111,
+        q=q,
+        body_rates=(0, 0, 0),
+        thrust=0.6,
+        use_thrust=True,
+        speed_up=2.5,
+        speed_down=1.5,
+    )
     assert (t.roll, t.pitch) == pytest.approx((0.1, 0.2)) and t.thrust == 0.6
     assert t.yaw == pytest.approx(math.pi / 2)  # NED yaw 0 (north) is ENU pi/2
-    a = attitude_target(ARDU, 0b111, q, (0, 0, 0), 1.0, False, 2.5, 1.5)
+    a = attitude_target(
+        ARDU,
+        0b111,
+        q=q,
+        body_rates=(0, 0, 0),
+        thrust=1.0,
+        use_thrust=False,
+        speed_up=2.5,
+        speed_down=1.5,
+    )
     assert math.isnan(a.thrust) and a.climb_rate == pytest.approx(2.5)
-    a = attitude_target(ARDU, 0b111, q, (0, 0, 0), 0.25, False, 2.5, 1.5)
+    a = attitude_target(
+        ARDU,
+        0b111,
+        q=q,
+        body_rates=(0, 0, 0),
+        thrust=0.25,
+        use_thrust=False,
+        speed_up=2.5,
+        speed_down=1.5,
+    )
     assert a.climb_rate == pytest.approx(-0.75)
-    assert attitude_target(ARDU, 0b111, q, (0, 0, 0), 0.7, True, 2.5, 1.5).thrust == 0.7
+    assert (
+        attitude_target(
+            ARDU,
+            0b111,
+            q=q,
+            body_rates=(0, 0, 0),
+            thrust=0.7,
+            use_thrust=True,
+            speed_up=2.5,
+            speed_down=1.5,
+        ).thrust
+        == 0.7
+    )
     with pytest.raises(SetpointError, match="unit length"):
-        attitude_target(ARDU, 0b111, 2 * q, (0, 0, 0), 0.5, False, 2.5, 1.5)
+        attitude_target(
+            ARDU,
+            0b111,
+            q=2 * q,
+            body_rates=(0, 0, 0),
+            thrust=0.5,
+            use_thrust=False,
+            speed_up=2.5,
+            speed_down=1.5,
+        )
     with pytest.raises(SetpointError, match="body-rate"):
-        attitude_target(PX4, 0b10000000, q, (0, 0, 1.0), 0.5, True, 2.5, 1.5)
+        attitude_target(
+            PX4,
+            0b10000000,
+            q=q,
+            body_rates=(0, 0, 1.0),
+            thrust=0.5,
+            use_thrust=True,
+            speed_up=2.5,
+            speed_down=1.5,
+        )
     with pytest.raises(SetpointError):
-        attitude_target(PX4, 0b111, (math.nan, 0, 0, 0), (0, 0, 0), 0.5, True, 2.5, 1.5)
+        attitude_target(
+            PX4,
+            0b111,
+            q=(math.nan, 0, 0, 0),
+            body_rates=(0, 0, 0),
+            thrust=0.5,
+            use_thrust=True,
+            speed_up=2.5,
+            speed_down=1.5,
+        )
 
 
 def test_guidance_follows_position_velocity_and_acceleration():
     here, v0 = np.zeros(3), np.zeros(3)
-    cmd = guidance_velocity(Target(pos=(10.0, 0.0, 0.0)), here, v0, 0.0, here, LIM)
+    cmd = guidance_velocity(Target(pos=(10.0, 0.0, 0.0)), here, v0, 0.0, hold_enu=here, lim=LIM)
     assert cmd[0] == pytest.approx(5.0) and cmd[1] == 0  # saturated at speed_xy
-    cmd = guidance_velocity(Target(pos=(0.0, 0.0, 10.0)), here, v0, 0.0, here, LIM)
+    cmd = guidance_velocity(Target(pos=(0.0, 0.0, 10.0)), here, v0, 0.0, hold_enu=here, lim=LIM)
     assert cmd[2] == pytest.approx(2.5)  # climb limit
-    cmd = guidance_velocity(Target(vel=(1.0, 0.0, -0.5)), here, v0, 0.0, here, LIM)
+    cmd = guidance_velocity(Target(vel=(1.0, 0.0, -0.5)), here, v0, 0.0, hold_enu=here, lim=LIM)
     np.testing.assert_allclose(cmd, (1.0, 0.0, -0.5, 0.0))
     cmd = guidance_velocity(
-        Target(acc=(1.0, math.nan, math.nan)), here, np.array([0.5, 0, 0]), 0.0, here, LIM
+        Target(acc=(1.0, math.nan, math.nan)),
+        here,
+        np.array([0.5, 0, 0]),
+        0.0,
+        hold_enu=here,
+        lim=LIM,
     )
     assert cmd[0] == pytest.approx(0.5 + 1.0 / LIM.vel_gain)
-    cmd = guidance_velocity(Target(yaw=1.0), here, v0, 0.0, here, LIM)
+    cmd = guidance_velocity(Target(yaw=1.0), here, v0, 0.0, hold_enu=here, lim=LIM)
     assert cmd[3] == pytest.approx(LIM.yaw_rate_max)

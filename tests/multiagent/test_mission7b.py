@@ -142,7 +142,7 @@ def test_rewards_per_side_and_zero_sum():
         env = mission7b_v0.parallel_env(zero_sum=zero_sum)
         env.reset(seed=0)
         w = env.core.batch.world
-        w.place_target(0, 0, 0.0, 9.99, math.pi / 2)  # uav_0's green line
+        w.place_target(0, 0, 0.0, 9.99, heading=math.pi / 2)  # uav_0's green line
         _, rew, _, _, infos = env.step({a: np.zeros(3, np.float32) for a in AGENTS})
         if zero_sum:
             assert rew["uav_0"] == pytest.approx(3.0) and rew["uav_1"] == pytest.approx(-3.0)
@@ -223,7 +223,7 @@ def test_a_uav_that_faults_leaves_and_the_other_plays_on_and_scores():
     assert infos["uav_1"]["left"] and not infos["uav_0"]["left"]
     held = s.uav_pos[0, 1].copy()
     w = env.core.batch.world
-    w.place_target(0, 0, 0.0, 9.99, math.pi / 2)  # out through uav_0's green line
+    w.place_target(0, 0, 0.0, 9.99, heading=math.pi / 2)  # out through uav_0's green line
     obs, rew, te, tr, infos = env.step({"uav_0": np.zeros(3, np.float32)})
     assert set(obs) == set(rew) == set(te) == set(tr) == set(infos) == {"uav_0"}
     assert rew["uav_0"] == pytest.approx(2.0) and infos["uav_0"]["herded"] == 1
@@ -312,7 +312,7 @@ def test_batched_matches_follow_the_leave_rule():
     assert m.left().tolist() == [[False, True], [False, False]]
     assert m.rewards()[0, 1] == pytest.approx(-11.0) and m.rewards()[0, 0] == pytest.approx(11.0)
     assert not m.terminated().any()
-    m.batch.world.place_target(0, 0, 0.0, 9.99, math.pi / 2)
+    m.batch.world.place_target(0, 0, 0.0, 9.99, heading=math.pi / 2)
     m.set_actions(np.ones((2, 2, 3)))
     m.step()
     # the seat that left: zero reward (not minus the other's), a finite observation

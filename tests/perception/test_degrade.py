@@ -20,7 +20,12 @@ def scene():
     tpos = np.array([[0.3, 0.2], [0.9, 0.5], [-0.2, -0.3]])
     tdir = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0]])
     img = SceneRenderer(RULES, cam).render(
-        pose, tpos, tdir, np.ones(3, bool), np.array([[5.0, 5.0]]), np.array([1.0])
+        pose,
+        tpos,
+        tdir,
+        np.ones(3, bool),
+        obstacle_pos=np.array([[5.0, 5.0]]),
+        pole_height=np.array([1.0]),
     )
     return cam, pose, tpos, img
 

@@ -31,7 +31,9 @@ def render(ren, pose, tpos, obstacles=FAR_OBSTACLES, poles=POLES):
     tpos = np.asarray(tpos, float).reshape(-1, 2)
     ang = np.arange(len(tpos)) * 0.7
     tdir = np.stack([np.cos(ang), np.sin(ang)], -1)
-    return ren.render(pose, tpos, tdir, np.ones(len(tpos), bool), obstacles, poles)
+    return ren.render(
+        pose, tpos, tdir, np.ones(len(tpos), bool), obstacle_pos=obstacles, pole_height=poles
+    )
 
 
 def random_scene(rng, z):
@@ -69,7 +71,7 @@ def test_clean_frames_give_every_visible_target_within_3_cm(kit):
             uav, yaw, tpos = random_scene(rng, z)
             pose = cam.pose(uav, [0.0, 0.0, yaw])
             d = det.detect(render(ren, pose, tpos), pose)
-            full, centre = target_visibility(cam, pose, tpos, np.ones(10, bool), RULES)
+            full, centre = target_visibility(cam, pose, tpos, np.ones(10, bool), rules=RULES)
             n_vis += int(full.sum())
             for j in np.flatnonzero(full):
                 err = np.min(np.hypot(*(d.world - tpos[j]).T)) if len(d) else np.inf
@@ -86,7 +88,7 @@ def test_tilted_camera_still_finds_targets(kit):
     for euler in ([0.15, 0.0, 0.3], [0.0, -0.2, -1.0], [0.1, 0.12, 2.0]):
         pose = cam.pose([0.1, 0.0, 1.8], euler)
         d = det.detect(render(ren, pose, tpos), pose)
-        full, _ = target_visibility(cam, pose, tpos, np.ones(3, bool), RULES)
+        full, _ = target_visibility(cam, pose, tpos, np.ones(3, bool), rules=RULES)
         for j in np.flatnonzero(full):
             assert np.min(np.hypot(*(d.world - tpos[j]).T)) < 0.05
 

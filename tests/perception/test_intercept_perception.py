@@ -218,15 +218,10 @@ def test_renderer_default_radii_are_the_rules():
     cam = Camera()
     r = SceneRenderer(rules, cam)
     pose = cam.pose((0.3, 0.1, 1.5), (0.05, -0.04, 0.3))
-    args = (
-        np.array([[0.2, 0.4]]),
-        np.array([[1.0, 0.0]]),
-        np.array([True]),
-        np.array([[-0.3, 0.0], [0.6, -0.5]]),
-        np.array([1.0, 2.5]),
-    )
-    default = r.render(pose, *args)
-    same = r.render(pose, *args, obstacle_radius=np.full(2, rules.obstacle_radius))
+    args = (np.array([[0.2, 0.4]]), np.array([[1.0, 0.0]]), np.array([True]))
+    kw = dict(obstacle_pos=np.array([[-0.3, 0.0], [0.6, -0.5]]), pole_height=np.array([1.0, 2.5]))
+    default = r.render(pose, *args, **kw)
+    same = r.render(pose, *args, **kw, obstacle_radius=np.full(2, rules.obstacle_radius))
     np.testing.assert_array_equal(default, same)
-    wide = r.render(pose, *args, obstacle_radius=np.full(2, 0.5), pole_radius=np.full(2, 0.5))
+    wide = r.render(pose, *args, **kw, obstacle_radius=np.full(2, 0.5), pole_radius=np.full(2, 0.5))
     assert not np.array_equal(default, wide)

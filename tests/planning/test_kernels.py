@@ -207,13 +207,15 @@ def test_the_macro_skills_kernel_equals_the_numpy_skills():
     want = np.zeros((b, 3))
     for k, f in enumerate(
         (
-            lambda s: touch(uav[s], tp[s], tvel[s], spinning[s], rules.target_height, sp),
-            lambda s: block(uav[s], tp[s], head[s], spot[s], rev[s], sp),
+            lambda s: touch(
+                uav[s], tp[s], tvel[s], spinning[s], plate_height=rules.target_height, p=sp
+            ),
+            lambda s: block(uav[s], tp[s], head[s], spot[s], reversing=rev[s], p=sp),
             lambda s: hold(uav[s], anchor[s], sp),
         )
     ):
         want[kind == k] = f(kind == k)
-    want = safe(want, uav, obst, ovel, reach, rules.half_size, sp, uvel)
+    want = safe(want, uav, obst, ovel, reach=reach, half=rules.half_size, p=sp, uav_vel=uvel)
     for par in (False, True):
         got = np.empty((b, 3))
         skills_kernel(par)(

@@ -17,13 +17,19 @@ def _seen(mem, t, pos, head, uav=HIGH, target=None):
     pos = np.asarray(pos, float).reshape(1, 1, 2)
     head = np.asarray(head, float).reshape(1, 1, 2)
     one = np.ones((1, 1), bool)
-    return mem.update(np.array([t]), uav, pos, head, one, one, target)
+    return mem.update(np.array([t]), uav, pos, head, play=one, seen=one, target=target)
 
 
 def _unseen(mem, t, uav=HIGH, target=None):
     z = np.zeros((1, 1, 2))
     return mem.update(
-        np.array([t]), uav, z, z, np.ones((1, 1), bool), np.zeros((1, 1), bool), target
+        np.array([t]),
+        uav,
+        z,
+        z,
+        play=np.ones((1, 1), bool),
+        seen=np.zeros((1, 1), bool),
+        target=target,
     )
 
 
@@ -89,8 +95,8 @@ def test_a_new_episode_forgets():
         HIGH,
         np.full((1, 1, 2), 3.0),
         np.zeros((1, 1, 2)),
-        np.ones((1, 1), bool),
-        np.zeros((1, 1), bool),
+        play=np.ones((1, 1), bool),
+        seen=np.zeros((1, 1), bool),
     )
     assert not known[0, 0]  # the clock went back: the old heading is forgotten
     np.testing.assert_allclose(pos[0, 0], [3.0, 3.0])  # the tracker's position instead
@@ -105,11 +111,16 @@ def test_the_beliefs_stay_in_the_arena(n):
         np.tile(HIGH, (n, 1)),
         np.full((n, 1, 2), 9.9),
         np.tile([[[1.0, 0.0]]], (n, 1, 1)),
-        one,
-        one,
+        play=one,
+        seen=one,
     )
     pos, *_ = mem.update(
-        np.full(n, 15.0), np.tile(HIGH, (n, 1)), np.zeros((n, 1, 2)), np.zeros((n, 1, 2)), one, ~one
+        np.full(n, 15.0),
+        np.tile(HIGH, (n, 1)),
+        np.zeros((n, 1, 2)),
+        np.zeros((n, 1, 2)),
+        play=one,
+        seen=~one,
     )
     assert (np.abs(pos) <= RULES.half_size).all()
 
@@ -120,7 +131,7 @@ def _step(mem, t, tracks, uav=HIGH, target=None):
     play, seen = np.zeros((1, 2), bool), np.zeros((1, 2), bool)
     for j, (p, h, s) in tracks.items():
         pos[0, j], head[0, j], play[0, j], seen[0, j] = p, h, True, s
-    return mem.update(np.array([t]), uav, pos, head, play, seen, target)
+    return mem.update(np.array([t]), uav, pos, head, play=play, seen=seen, target=target)
 
 
 def test_a_target_whose_track_ended_is_remembered_and_its_next_track_takes_it_over():

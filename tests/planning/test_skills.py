@@ -15,7 +15,7 @@ def test_closing_speed_on_an_obstacle_is_capped_by_the_braking_distance():
     uav = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, 1.0], [0.0, 0.0, 1.0]])
     obst = np.array([[[2.0, 0.0]], [[REACH + P.min_gap + 0.01, 0.0]], [[0.6, 0.0]]])
     v = np.tile([[4.0, 1.0, 0.0]], (3, 1))
-    out = safe(v, uav, obst, np.zeros_like(obst), REACH, 10.0, P)
+    out = safe(v, uav, obst, np.zeros_like(obst), reach=REACH, half=10.0, p=P)
     gap = obst[:, 0, 0] - REACH - P.min_gap
     allowed = np.minimum(np.sqrt(2 * P.brake_accel * np.maximum(gap, 0)), P.gap_gain * gap)
     assert out[0, 0] <= allowed[0] + 1e-12 and out[1, 0] <= allowed[1] + 1e-12
@@ -27,14 +27,20 @@ def test_a_moving_obstacle_is_judged_by_the_relative_speed():
     uav = np.array([[0.0, 0.0, 1.0]])
     obst = np.array([[[1.0, 0.0]]])
     towards = np.array([[[-1.0, 0.0]]])  # it comes at 1 m/s: the UAV must back off
-    out = safe(np.zeros((1, 3)), uav, obst, towards, REACH, 10.0, P)
+    out = safe(np.zeros((1, 3)), uav, obst, towards, reach=REACH, half=10.0, p=P)
     assert out[0, 0] < -0.5
 
 
 def test_arena_edges_and_ceiling():
     uav = np.array([[9.5, -9.5, 2.5]])
     out = safe(
-        np.array([[3.0, -3.0, 1.0]]), uav, np.zeros((1, 0, 2)), np.zeros((1, 0, 2)), REACH, 10.0, P
+        np.array([[3.0, -3.0, 1.0]]),
+        uav,
+        np.zeros((1, 0, 2)),
+        np.zeros((1, 0, 2)),
+        reach=REACH,
+        half=10.0,
+        p=P,
     )
     assert out[0, 0] < 0 < out[0, 1] and out[0, 2] < 0
 
@@ -43,13 +49,18 @@ def test_touch_descends_only_over_a_driving_target_and_block_lands_ahead():
     uav = np.array([[0.0, 0.0, 0.6], [0.0, 0.0, 0.6], [3.0, 0.0, 1.0]])
     tp = np.array([[0.05, 0.0], [0.05, 0.0], [0.0, 0.0]])
     tv = np.zeros((3, 2))
-    v = touch(uav, tp, tv, np.array([False, True, False]), 0.1, P)
+    v = touch(uav, tp, tv, np.array([False, True, False]), plate_height=0.1, p=P)
     assert v[0, 2] == -P.descend_speed and v[1, 2] > -P.descend_speed  # spinning: no descent
     assert v[2, 0] < 0  # far: flies toward it
     head = np.array([[0.0, 1.0]])
     spot = np.array([[0.0, P.block_ahead]])
     b = block(
-        np.array([[0.0, P.block_ahead, 1.0]]), np.zeros((1, 2)), head, spot, np.array([False]), P
+        np.array([[0.0, P.block_ahead, 1.0]]),
+        np.zeros((1, 2)),
+        head,
+        spot,
+        reversing=np.array([False]),
+        p=P,
     )
     assert b[0, 2] == -P.descend_speed  # over the spot ahead of it: down to the floor
 
@@ -77,10 +88,10 @@ def test_the_ceiling_brake_stops_a_climb_below_max_altitude_after_the_lag():
                 pos[:, 0],
                 np.full((1, 1, 2), 50.0),
                 np.zeros((1, 1, 2)),
-                0.5,
-                10.0,
-                sp,
-                vel[:, 0],
+                reach=0.5,
+                half=10.0,
+                p=sp,
+                uav_vel=vel[:, 0],
             )
             model.step(
                 pos, vel, extra, v[:, None], floor=np.zeros((1, 1)), active=np.ones(1, bool), dt=0.1
@@ -129,7 +140,7 @@ def test_the_obstacle_caps_are_the_braking_barrier_of_the_formula():
     uvel = rng.normal(0, 2, (n, 3))
     reach = rng.uniform(0.3, 0.6, m)
     for vel in (uvel, None):
-        got = safe(v, uav, obst, ovel, reach, 100.0, P, vel)
+        got = safe(v, uav, obst, ovel, reach=reach, half=100.0, p=P, uav_vel=vel)
         want = _numpy_obstacle_caps(v, uav, obst, ovel, reach, P, vel)
         np.testing.assert_allclose(got[:, :2], want[:, :2], rtol=0, atol=1e-12)
         assert (np.abs(got[:, :2] - v[:, :2]).max(axis=1) > 1e-3).sum() > 50  # it caps

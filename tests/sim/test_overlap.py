@@ -43,7 +43,7 @@ def reversing_target_beside_stopped_obstacle(uav=False):
     s.obstacle_pos[0, 0] = (0.0, 0.0)
     s.obstacle_heading[0, 0] = 0.0
     s.obstacle_stopped[0, 0] = not uav
-    w.place_target(0, 0, reach, 0.0, 0.3)
+    w.place_target(0, 0, reach, 0.0, heading=0.3)
     s.target_mode[0, 0] = TargetMode.REVERSE
     s.target_maneuver_left[0, 0] = 2.0
     s.target_turn_rate[0, 0] = -r.reverse_angle / r.reverse_duration
@@ -103,7 +103,7 @@ def dense_cluster(seed, n_worlds=8):
         s.obstacle_heading[b] = rng.uniform(-np.pi, np.pi, m)
         s.obstacle_stopped[b] = rng.random(m) < 0.5
         for j in range(n):
-            w.place_target(b, j, *pts[m + j], rng.uniform(-np.pi, np.pi))
+            w.place_target(b, j, *pts[m + j], heading=rng.uniform(-np.pi, np.pi))
     rev = rng.random((n_worlds, n)) < 0.3
     s.target_mode[rev] = TargetMode.REVERSE
     s.target_maneuver_left[rev] = r.reverse_duration

@@ -30,7 +30,7 @@ def quiet_rules(**changes):
 
 
 def place_target(w, j, x, y, heading, b=0):
-    w.place_target(b, j, x, y, heading)
+    w.place_target(b, j, x, y, heading=heading)
 
 
 def run(w, seconds, dt=0.01, record=None):

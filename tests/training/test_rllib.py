@@ -148,7 +148,9 @@ def test_a_residual_7b_env_acts_on_its_base_policy(rllib):
         acts = {}
         for a, o in obs_p.items():
             space = plain.action_space(a)
-            acts[a] = combine(base[a](o[None]).reshape(-1), r, 0.5, space.low, space.high)
+            acts[a] = combine(
+                base[a](o[None]).reshape(-1), r, scale=0.5, low=space.low, high=space.high
+            )
         obs_p, *_ = plain.step(acts)
     for a in obs_p:
         np.testing.assert_array_equal(obs_w[a], obs_p[a])
