@@ -382,8 +382,16 @@ class InterceptBatch(SeededWorlds):
         s, p, tp = self.state, self.params, self.task_params
         active = ~self.done if active is None else active & ~self.done
         np.copyto(self._prev, s.uav_pos[:, 0])
-        self.uav.step(s.uav_pos, s.uav_vel, s.uav_extra, self._cmd, s.uav_floor, active, self.dt)
-        advance(s, self._prev, active, self.dt, p, self.uav.body_radius)
+        self.uav.step(
+            s.uav_pos,
+            s.uav_vel,
+            s.uav_extra,
+            self._cmd,
+            floor=s.uav_floor,
+            active=active,
+            dt=self.dt,
+        )
+        advance(s, self._prev, active, self.dt, p=p, uav_radius=self.uav.body_radius)
         out = s.outcome
         r = np.where(active, tp.time_penalty * self.dt, 0.0)
         r += np.where(active & (out == Outcome.RENDEZVOUS), tp.success_reward, 0.0)

@@ -62,9 +62,9 @@ class FlightMixin:
             self._vel.copy(),
             self._extra.copy(),
             np.zeros((1, 1, 4)),
-            self._floor,
-            np.zeros(1, np.bool_),
-            self.p.physics_dt_s,
+            floor=self._floor,
+            active=np.zeros(1, np.bool_),
+            dt=self.p.physics_dt_s,
         )
 
     def _thrust_ratio(self) -> float:
@@ -133,8 +133,8 @@ class FlightMixin:
             pos,
             self.velocity_enu,
             float(self._extra[0, 0, X8State.PSI]),
-            self._hold,
-            self._guidance_limits(),
+            hold_enu=self._hold,
+            lim=self._guidance_limits(),
         )
 
     def _climb(self, pos: np.ndarray, out: np.ndarray, then: str | None) -> np.ndarray:
@@ -221,7 +221,13 @@ class FlightMixin:
                     return
             self._cmd[0, 0] = att
             self.model.step_attitude(
-                self._pos, self._vel, self._extra, self._cmd, self._floor, dt, self._active
+                self._pos,
+                self._vel,
+                self._extra,
+                self._cmd,
+                floor=self._floor,
+                dt=dt,
+                active=self._active,
             )
             return
         cmd = self._velocity_command()
@@ -230,9 +236,17 @@ class FlightMixin:
                 self.flying = True
             else:
                 return
-        cmd = guard_velocity(cmd, self._pos[0, 0], self._vel[0, 0], self._lag, self.limits)
+        cmd = guard_velocity(cmd, self._pos[0, 0], self._vel[0, 0], self._lag, limits=self.limits)
         self._cmd[0, 0] = cmd
-        self.model.step(self._pos, self._vel, self._extra, self._cmd, self._floor, self._active, dt)
+        self.model.step(
+            self._pos,
+            self._vel,
+            self._extra,
+            self._cmd,
+            floor=self._floor,
+            active=self._active,
+            dt=dt,
+        )
         self._detect_landing()
 
     def _detect_landing(self) -> None:

@@ -39,7 +39,6 @@ soon as the thrust lifts it.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
 from enum import IntEnum
 
 import numpy as np
@@ -48,162 +47,9 @@ from numba import njit, prange
 from .._jit import serial_and_parallel
 from .base import UAVModel
 from .control import attitude_controller, velocity_controller, wrap_angle
+from .x8_params import X8Gains, X8Params, X8Plant, hover_speed
 
-__all__ = ["X8Params", "X8Model", "X8State", "CommandMode", "hover_speed"]
-
-# ------------------------------------------------ public figures (docs/x8.md, "Parameters")
-_MASS = 2.56
-"""kg: 3DR X8+ with battery."""
-_G = 9.80665
-"""m/s^2: standard gravity."""
-_ARM = 0.35 / 2.0
-"""m: centre-to-rotor distance, half the 0.35 m motor diagonal of ArduPilot SITL's
-default 3 kg multicopter (the comparable public frame closest in mass)."""
-_HOVER_THRUST = 0.45
-"""ArduPilot's X8 hover throttle, read as the fraction of full thrust used in hover
-(ArduPilot's throttle is linearised to thrust)."""
-_W_MAX = 900.0
-"""rad/s (8,600 rpm): top rotor speed, what a 10-inch propeller on a 4-cell battery
-reaches under load; chosen, not published."""
-_LEE_M, _LEE_ARM, _LEE_J = 4.34, 0.315, (0.082, 0.0845, 0.1377)
-"""Lee, Leok and McClamroch's quad: kg, m, kg m^2."""
-_J_SCALE = (_MASS / _LEE_M) * (_ARM / _LEE_ARM) ** 2
-"""Inertia scales as m L^2 between similar frames: 0.182."""
-_K_F = _MASS * _G / (4.0 * _HOVER_THRUST * _W_MAX**2)
-"""N s^2: 4 K_F w_max^2 = m g / 0.45, so w_h = sqrt(0.45) w_max = 604 rad/s (eq. 2.11)."""
-_KM_OVER_KF = 0.1 / 5.0
-"""m: ratio of rotor drag torque to thrust, PX4 SIH's default 0.1 N m over 5 N."""
-
-
-MAX_RATE_HZ = 10_000.0
-"""Upper bound of the integration rate, Hz: with ``dt`` at most 1 s, a step runs at most
-this many substeps, so no option can stall a step."""
-
-
-@dataclass(frozen=True)
-class X8Params:
-    """Constants of the X8 plant and controller (SI units).
-
-    Attributes:
-        mass: kg, 3DR X8+ with battery (2.56).
-        gravity: m/s^2, standard gravity.
-        arm_length: m, L of eq. 2.3, centre to each (effective) rotor: half the 0.35 m
-            motor diagonal of ArduPilot SITL's comparable 3 kg frame.
-        jxx, jyy, jzz: kg m^2, Lee-Leok-McClamroch's (0.082, 0.0845, 0.1377) for 4.34 kg
-            and 0.315 m arms scaled by m L^2 (factor 0.182): 0.0149, 0.0154, 0.0251. (PX4
-            SIH's 1 kg quad, 0.025 / 0.030, is relatively heavier in inertia; the m L^2
-            scaling of a frame with measured values was preferred.)
-        k_f: N s^2, thrust coefficient of eq. 2.5, from the hover throttle: with thrust
-            at 45% of full in hover, 4 K_F w_max^2 = m g / 0.45, so K_F = 1.72e-5 and the
-            hover speed w_h = sqrt(m g / (4 K_F)) = 604 rad/s = 0.67 w_max.
-        k_m: N m s^2, rotor drag-torque coefficient of eq. 2.6, 0.02 m times K_F (PX4
-            SIH's torque-to-thrust ratio, 0.1 N m / 5 N).
-        motor_time_constant: s, 1 / k_mo of eq. 2.7 (PX4 SIH's 0.05 s).
-        rotor_speed_max: rad/s, top rotor speed (900 rad/s, see ``_W_MAX``).
-        rotor_speed_min: rad/s, lowest speed the controller asks for in flight (idle
-            thrust 15% of full, the size of ArduPilot's default MOT_SPIN_MIN:
-            sqrt(0.15) w_max = 349 rad/s). The plant itself accepts 0 (motors stopped).
-        body_radius: m, radius of the contact cylinder: 0.35 m diagonal plus 10-inch
-            propellers spans about 0.6 m (as the kinematic model).
-        rate_hz: Hz, integration rate, at least 200 (module docstring).
-        max_speed_xy: m/s, top horizontal command (the thesis' tuned X8: about 6 m/s).
-        max_speed_z: m/s, top climb or descent command.
-        tilt_max: rad, roll and pitch reference limit, pi/8 (thesis).
-        yaw_step_max: rad, largest yaw step given to the attitude loop, pi/8 (thesis).
-        accel_z_max: m/s^2, bound on the vertical acceleration the velocity loop asks.
-        kp_vel_xy, kp_vel_z: 1/s, P gains of the velocity loop (eq. 2.28); 2 1/s keeps
-            the velocity loop about five times slower than the attitude loop (1 m/s step:
-            rise to 90% in 0.9 s, 1% overshoot).
-        kp_roll_pitch: (rad/s of rotor speed) per rad; kd_roll_pitch: per rad/s; PD gains
-            of the roll and pitch loops (eq. 2.21), as found by ``scripts/tune_x8.py``
-            (particle swarm, 24 particles, 30 iterations, seed 0) on the ITAE of a 0.3 rad
-            step of the full plant with motor lag, overshoot beyond 2% penalised, and
-            excursions beyond the pi/8 tilt limit during a full-speed velocity reversal
-            penalised: kp 887.5, kd 161.9. With b = sqrt(2) w_h L K_F / Jxx = 0.172
-            (eq. 2.18) the lag-free poles have natural frequency 12 rad/s and damping 1.1.
-        kp_yaw, kd_yaw: the same for yaw (b = 2 w_h K_M / Jzz = 0.0166, eq. 2.20), the
-            swarm's best with kp bounded at 1500 and time at a rotor limit penalised:
-            kp 1500, kd 428.2.
-        cos_tilt_floor: floor of cos(phi) cos(theta) in the collective term.
-        euler_cos_min: floor of |cos(theta)| in the Euler-rate kinematics (eq. 2.10).
-    """
-
-    mass: float = _MASS
-    gravity: float = _G
-    arm_length: float = _ARM
-    jxx: float = _LEE_J[0] * _J_SCALE
-    jyy: float = _LEE_J[1] * _J_SCALE
-    jzz: float = _LEE_J[2] * _J_SCALE
-    k_f: float = _K_F
-    k_m: float = _KM_OVER_KF * _K_F
-    motor_time_constant: float = 0.05
-    rotor_speed_max: float = _W_MAX
-    rotor_speed_min: float = math.sqrt(0.15) * _W_MAX
-    body_radius: float = 0.3
-    rate_hz: float = 200.0
-    max_speed_xy: float = 6.0
-    max_speed_z: float = 2.0
-    tilt_max: float = math.pi / 8
-    yaw_step_max: float = math.pi / 8
-    accel_z_max: float = 4.0
-    kp_vel_xy: float = 2.0
-    kp_vel_z: float = 3.0
-    kp_roll_pitch: float = 887.5
-    kd_roll_pitch: float = 161.9
-    kp_yaw: float = 1500.0
-    kd_yaw: float = 428.2
-    cos_tilt_floor: float = 0.5
-    euler_cos_min: float = 1e-3
-
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ValueError(f"X8Params.{f.name} must be a finite number, got {v!r}")
-            if v <= 0:
-                raise ValueError(f"X8Params.{f.name} must be positive, got {v!r}")
-        if not 200.0 <= self.rate_hz <= MAX_RATE_HZ:
-            raise ValueError(
-                f"X8Params.rate_hz must be in [200, {MAX_RATE_HZ:g}] Hz, got {self.rate_hz}"
-            )
-        if self.rotor_speed_min >= self.rotor_speed_max:
-            raise ValueError("X8Params.rotor_speed_min must be below rotor_speed_max")
-        if hover_speed(self) >= self.rotor_speed_max:
-            raise ValueError("X8Params: the hover speed is beyond rotor_speed_max")
-        if not (0 < self.tilt_max < math.pi / 2 and self.cos_tilt_floor < 1):
-            raise ValueError("X8Params.tilt_max must be below pi/2, cos_tilt_floor below 1")
-
-    @property
-    def k_mo(self) -> float:
-        """1/s, motor-lag rate of eq. 2.7."""
-        return 1.0 / self.motor_time_constant
-
-    @property
-    def hover_speed(self) -> float:
-        """rad/s, w_h = sqrt(m g / (4 K_F)) (eq. 2.11)."""
-        return hover_speed(self)
-
-    def replace(self, **changes) -> X8Params:
-        """A copy with ``changes``."""
-        return X8Params(**{**asdict(self), **changes})
-
-    def record(self) -> np.ndarray:
-        """The 1-element numpy record the kernels read: every field plus the derived
-        ``k_mo``, ``w_hover`` and ``k_roll`` = L K_F / sqrt(2) (N m s^2, eq. 2.3)."""
-        vals = {f.name: float(getattr(self, f.name)) for f in fields(self)}
-        vals["k_mo"] = self.k_mo
-        vals["w_hover"] = self.hover_speed
-        vals["k_roll"] = self.arm_length * self.k_f / math.sqrt(2.0)
-        dtype = np.dtype([(n, np.float64) for n in vals])
-        rec = np.zeros(1, dtype)
-        for n, v in vals.items():
-            rec[n] = v
-        return rec
-
-
-def hover_speed(params: X8Params) -> float:
-    """Rotor speed that holds the X8 level in hover, rad/s (eq. 2.11)."""
-    return math.sqrt(params.mass * params.gravity / (4.0 * params.k_f))
+__all__ = ["X8Plant", "X8Gains", "X8Params", "X8Model", "X8State", "CommandMode", "hover_speed"]
 
 
 class X8State(IntEnum):
@@ -388,7 +234,8 @@ def _view3(a: np.ndarray, name: str, width: int | None, lead: tuple[int, ...] | 
 
 
 class X8Model(UAVModel):
-    """The X8 plant and controller (module docstring) with :class:`X8Params`.
+    """The X8 plant and controller (module docstring) with :class:`X8Params` (an
+    :class:`X8Plant` and its :class:`X8Gains`).
 
     ``extra`` holds :class:`X8State` (11 columns). :meth:`step` follows world-frame
     velocity commands (optionally with a yaw-rate column); :meth:`step_attitude` and
@@ -455,21 +302,21 @@ class X8Model(UAVModel):
         kernel = _advance_parallel if lead[0] >= self.parallel_min_worlds else _advance_serial
         kernel(p3, v3, e3, c3, mode, fl, active, self._rec, n, h, decay)
 
-    def step(self, pos, vel, extra, cmd_vel, floor, active, dt) -> None:
+    def step(self, pos, vel, extra, cmd_vel, *, floor, active, dt) -> None:
         """Advance the worlds in ``active`` by ``dt`` s under velocity commands
         ``cmd_vel`` (B, K, 3) m/s world frame, or (B, K, 4) with a yaw-rate command,
         rad/s, last. The commands are used as given (the env's
         :meth:`command_from_action` bounds them). Raises ``ValueError`` on NaN or inf."""
         self._run(_VELOCITY, pos, vel, extra, cmd_vel, floor, active, dt, (3, 4))
 
-    def step_attitude(self, pos, vel, extra, cmd, floor, dt, active=None) -> None:
+    def step_attitude(self, pos, vel, extra, cmd, *, floor, dt, active=None) -> None:
         """Closed-loop inner loop only: ``cmd`` (B, K, 4) or (N, 4) = roll (rad), pitch
         (rad), yaw rate (rad/s), total thrust (N); roll and pitch are clipped to
         +-tilt_max and thrust to [0, 4 K_F w_max^2]. Shapes of the state as in
         :meth:`step`, or (N, 3) / (N, 11) with ``floor`` (N,)."""
         self._run(int(CommandMode.ATTITUDE), pos, vel, extra, cmd, floor, active, dt, (4,))
 
-    def step_rotor_speeds(self, pos, vel, extra, rotor_ref, floor, dt, active=None) -> None:
+    def step_rotor_speeds(self, pos, vel, extra, rotor_ref, *, floor, dt, active=None) -> None:
         """Open loop: the plant follows rotor-speed references ``rotor_ref`` (B, K, 4) or
         (N, 4) rad/s, clipped to [0, rotor_speed_max], through the motor lag."""
         self._run(

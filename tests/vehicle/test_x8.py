@@ -10,7 +10,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import iarc_gym  # noqa: F401  (registers the envs)
-from iarc_gym.vehicle import X8Model, X8Params, X8State, make_uav_model
+from iarc_gym.vehicle import X8Gains, X8Model, X8Params, X8Plant, X8State, make_uav_model
 from iarc_gym.vehicle.x8 import hover_speed
 
 W = slice(int(X8State.W1), int(X8State.W1) + 4)
@@ -22,7 +22,15 @@ def fly(model, cmd_fn, seconds, dt=0.1, altitude=2.0, record=None):
     pos, vel, extra = model.initial_state(1, altitude)
     floor = np.zeros(1)
     for i in range(int(round(seconds / dt))):
-        model.step(pos, vel, extra, np.asarray(cmd_fn(i * dt), float)[None], floor, None, dt)
+        model.step(
+            pos,
+            vel,
+            extra,
+            np.asarray(cmd_fn(i * dt), float)[None],
+            floor=floor,
+            active=None,
+            dt=dt,
+        )
         if record is not None:
             record(pos, vel, extra)
     return pos, vel, extra
@@ -45,6 +53,30 @@ def test_params_derivation():
         X8Params(mass=float("nan"))
     with pytest.raises(ValueError):
         X8Params(rotor_speed_max=100.0)  # below the hover speed
+
+
+def test_params_compose_plant_and_gains():
+    p = X8Params(X8Plant(rate_hz=400.0), X8Gains(kp_yaw=1200.0))
+    assert p == X8Params(rate_hz=400.0, kp_yaw=1200.0)
+    assert p.plant == X8Plant(rate_hz=400.0) and p.gains == X8Gains(kp_yaw=1200.0)
+    assert (p.rate_hz, p.kp_yaw, p.mass) == (400.0, 1200.0, X8Plant().mass)
+    assert p.replace(mass=2.0).plant == X8Plant(rate_hz=400.0, mass=2.0)
+    # every field of either part reads by name, and the kernels' record has them all
+    rec = X8Params().record()[0]
+    for part in (X8Plant(), X8Gains()):
+        for name, value in vars(part).items():
+            assert getattr(X8Params(), name) == value == rec[name]
+    assert not set(vars(X8Plant())) & set(vars(X8Gains()))
+    with pytest.raises(TypeError, match="no field kp_roll"):
+        X8Params(kp_roll=1.0)
+    with pytest.raises(TypeError, match="X8Plant"):
+        X8Params(X8Gains())
+    with pytest.raises(ValueError, match="rotor_speed_min"):
+        X8Params(rotor_speed_min=X8Plant().rotor_speed_max)
+    with pytest.raises(ValueError, match=r"X8Gains\.kd_yaw"):
+        X8Gains(kd_yaw=0.0)
+    with pytest.raises(ValueError, match=r"X8Plant\.rate_hz"):
+        X8Plant(rate_hz=100.0)
 
 
 def test_registry_and_reset():
@@ -100,7 +132,7 @@ def test_free_fall_at_g():
     floor = np.zeros(1)
     dt, t = 0.05, 0.0
     for _ in range(10):
-        m.step_rotor_speeds(pos, vel, extra, np.zeros((1, 4)), floor, dt)
+        m.step_rotor_speeds(pos, vel, extra, np.zeros((1, 4)), floor=floor, dt=dt)
         t += dt
     g = m.params.gravity
     assert vel[0, 2] == pytest.approx(-g * t, rel=1e-9)
@@ -116,7 +148,7 @@ def test_rests_on_floor_without_sinking_or_drifting():
     floor = np.full(1, 0.0)
     for cmd in ((0.0, 0.0, 0.0), (0.0, 0.0, -2.0)):
         for _ in range(50):
-            m.step(pos, vel, extra, np.array([cmd]), floor, None, 0.1)
+            m.step(pos, vel, extra, np.array([cmd]), floor=floor, active=None, dt=0.1)
             assert pos[0, 2] >= floor[0]
         assert pos[0, 2] == pytest.approx(0.0, abs=1e-9)
         assert np.array_equal(pos[0, :2], (1.0, -2.0))
@@ -128,11 +160,11 @@ def test_lands_and_takes_off():
     pos, vel, extra = m.initial_state(1, 1.0)
     floor = np.full(1, 0.2)  # a robot's top plate under the UAV
     for _ in range(40):
-        m.step(pos, vel, extra, np.array([[0.0, 0.0, -1.0]]), floor, None, 0.1)
+        m.step(pos, vel, extra, np.array([[0.0, 0.0, -1.0]]), floor=floor, active=None, dt=0.1)
         assert pos[0, 2] >= 0.2
     assert pos[0, 2] == 0.2 and np.all(vel == 0.0)
     for _ in range(20):
-        m.step(pos, vel, extra, np.array([[0.0, 0.0, 1.0]]), floor, None, 0.1)
+        m.step(pos, vel, extra, np.array([[0.0, 0.0, 1.0]]), floor=floor, active=None, dt=0.1)
     assert pos[0, 2] > 1.0 and vel[0, 2] == pytest.approx(1.0, rel=0.05)
 
 
@@ -142,7 +174,7 @@ def test_open_loop_roll_sign():
     pos, vel, extra = m.initial_state(1, 5.0)
     wh = hover_speed(m.params)
     ref = np.array([[wh - 5, wh + 5, wh + 5, wh - 5]])
-    m.step_rotor_speeds(pos, vel, extra, ref, np.zeros(1), 0.1)
+    m.step_rotor_speeds(pos, vel, extra, ref, floor=np.zeros(1), dt=0.1)
     assert extra[0, X8State.P] > 0 and extra[0, X8State.PHI] > 0
     assert abs(extra[0, X8State.Q]) < 1e-9
 
@@ -153,8 +185,8 @@ def test_euler_singularity_guarded():
     extra[:, X8State.THETA] = (math.pi / 2, -math.pi / 2 + 1e-9)
     extra[:, X8State.Q] = 0.3
     extra[:, X8State.R] = 0.5
-    m.step_rotor_speeds(pos, vel, extra, np.full((2, 4), 600.0), np.zeros(2), 0.1)
-    m.step(pos, vel, extra, np.zeros((2, 3)), np.zeros(2), None, 0.1)
+    m.step_rotor_speeds(pos, vel, extra, np.full((2, 4), 600.0), floor=np.zeros(2), dt=0.1)
+    m.step(pos, vel, extra, np.zeros((2, 3)), floor=np.zeros(2), active=None, dt=0.1)
     assert np.isfinite(pos).all() and np.isfinite(vel).all() and np.isfinite(extra).all()
 
 
@@ -168,11 +200,11 @@ def test_non_finite_commands_rejected(bad):
     cmd4 = np.zeros((2, 4))
     cmd4[0, 1] = bad
     with pytest.raises(ValueError, match="NaN or inf"):
-        m.step(pos, vel, extra, cmd3, np.zeros(2), None, 0.1)
+        m.step(pos, vel, extra, cmd3, floor=np.zeros(2), active=None, dt=0.1)
     with pytest.raises(ValueError, match="NaN or inf"):
-        m.step_attitude(pos, vel, extra, cmd4, np.zeros(2), 0.1)
+        m.step_attitude(pos, vel, extra, cmd4, floor=np.zeros(2), dt=0.1)
     with pytest.raises(ValueError, match="NaN or inf"):
-        m.step_rotor_speeds(pos, vel, extra, cmd4, np.zeros(2), 0.1)
+        m.step_rotor_speeds(pos, vel, extra, cmd4, floor=np.zeros(2), dt=0.1)
     for a, b in zip(before, (pos, vel, extra), strict=True):
         assert np.array_equal(a, b)
 
@@ -199,7 +231,7 @@ def test_parallel_equals_serial_and_batch_equals_singles():
         m = X8Model(parallel_min_worlds=threshold)
         s = (pos.copy(), vel.copy(), extra.copy())
         for _ in range(5):
-            m.step(*s, cmd, floor, active, 0.1)
+            m.step(*s, cmd, floor=floor, active=active, dt=0.1)
         runs.append(s)
     for a, c in zip(*runs, strict=True):
         assert np.array_equal(a, c)
@@ -208,7 +240,7 @@ def test_parallel_equals_serial_and_batch_equals_singles():
     for i in (1, 50, 299):
         s = (pos[i : i + 1].copy(), vel[i : i + 1].copy(), extra[i : i + 1].copy())
         for _ in range(5):
-            m.step(*s, cmd[i : i + 1], floor[i : i + 1], active[i : i + 1], 0.1)
+            m.step(*s, cmd[i : i + 1], floor=floor[i : i + 1], active=active[i : i + 1], dt=0.1)
         for a, c in zip(s, runs[0], strict=True):
             assert np.array_equal(a[0], c[i])
 
