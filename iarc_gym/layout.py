@@ -8,9 +8,12 @@ that none of them holds an offset of its own:
 
 - ``layout.slice(obs, name)``: field ``name`` of observations of any leading shape;
 - ``layout.value(obs, name)``: the same field in physical units (times its scale);
+- ``layout.put(out, name, value)``: its inverse, a field in physical units written
+  (over its scale) into observations;
 - ``layout.unpack(obs)``: every field by name (the ``obs_format="dict"`` form);
-- ``layout.offset(name)`` / ``layout.offsets(names)``: where fields start, for the
-  compiled kernels that fill observations.
+- ``layout.offset(name)`` / ``layout.offsets(names)`` and ``layout.scales(names)``:
+  where fields start and what they are divided by, for the compiled kernels that fill
+  observations.
 """
 
 from __future__ import annotations
@@ -112,6 +115,66 @@ class ObsLayout:
         array([1.5])
         """
         return self.slice(obs, name).astype(np.float64) * np.asarray(self.field(name).scale)
+
+    def put(self, out: np.ndarray, name: str, value, *, clip: bool = False) -> np.ndarray:
+        """Write field ``name`` of flat observations ``out`` (..., size) in place from
+        ``value`` in physical units, divided by the field's scale: the inverse of
+        :meth:`value`. Returns ``out``.
+
+        ``value`` has the field's shape, with the leading shape of ``out`` or none (one
+        value for every row); a number fills the whole field. The division is done in
+        ``value``'s floating precision (float64 for integers and booleans), and with
+        ``clip=True`` the result is clipped to the field's bounds before it is stored.
+        ``KeyError`` listing the fields for an unknown ``name``, ``ValueError`` naming the
+        field for a shape that does not fit (nothing is written then).
+
+        >>> layout = ObsLayout([ObsField("pos", (2,), -1.0, 1.0, "x, y over 10 m", 10.0),
+        ...                     ObsField("alt", (1,), 0.0, 1.0, "altitude over 3 m", 3.0)])
+        >>> obs = np.zeros((2, layout.size), np.float32)
+        >>> _ = layout.put(obs, "pos", [[5.0, -2.5], [1.0, 2.0]])
+        >>> _ = layout.put(obs, "alt", [4.5], clip=True)
+        >>> obs
+        array([[ 0.5 , -0.25,  1.  ],
+               [ 0.1 ,  0.2 ,  1.  ]], dtype=float32)
+        >>> layout.value(obs, "pos")[0]
+        array([ 5. , -2.5])
+        """
+        f = self.field(name)
+        sl, shape = self._slices[name]
+        if not isinstance(out, np.ndarray) or out.shape[-1:] != (self.size,):
+            got = getattr(out, "shape", type(out).__name__)
+            raise ValueError(f"observation has shape {got}; expected (..., {self.size})")
+        v = np.asarray(value)
+        if v.dtype.kind != "f":
+            v = v.astype(np.float64)
+        lead = out.shape[:-1]
+        if v.ndim and v.shape not in (shape, lead + shape):
+            raise ValueError(
+                f"field {name!r} takes values of shape {shape} or {lead + shape}, got {v.shape}"
+            )
+        v = v / np.asarray(f.scale, v.dtype)
+        if clip:
+            v = np.clip(v, f.low, f.high)
+        out[..., sl] = np.broadcast_to(v, lead + shape).reshape(lead + (f.size,))
+        return out
+
+    def scales(self, names) -> np.ndarray:
+        """(n, 3) float64: the scale of each field of ``names`` for its last axis, one row
+        per name, padded by repeating a single number (for compiled kernels, which divide
+        by them as :meth:`put` does).
+
+        >>> ObsLayout([ObsField("pos", (3,), -1.0, 1.0, "x, y, z", (10.0, 10.0, 3.0)),
+        ...            ObsField("t", (1,), 0.0, 1.0, "time over 60 s", 60.0)]).scales(["t", "pos"])
+        array([[60., 60., 60.],
+               [10., 10.,  3.]])
+        """
+        rows = []
+        for n in names:
+            s = np.ravel(np.asarray(self.field(n).scale, np.float64))
+            if s.size not in (1, 3):
+                raise ValueError(f"field {n!r} has {s.size} scales; kernels take 1 or 3")
+            rows.append(np.broadcast_to(s, (3,)) if s.size == 1 else s)
+        return np.array(rows, np.float64).reshape(len(rows), 3)
 
     def unpack(self, obs: np.ndarray) -> dict[str, np.ndarray]:
         """All fields of ``obs`` by name."""

@@ -546,27 +546,25 @@ class InterceptScene:
         :func:`~iarc_gym.envs.perception.perception_layout`. Without one: position and
         velocity 0, seen 0, age and sigma 1.
         """
-        tp = self.batch.task_params
-        view = {name: layout.slice(out, name) for name in layout.names}
-        pos, vel = view["target_pos"], view["target_vel"]
+        put = layout.put
         if not bool(tracks.confirmed[0]):
-            pos[:] = 0.0
-            vel[:] = 0.0
-            view["target_seen"][:] = 0.0
-            view["target_age"][:] = 1.0
-            view["target_sigma"][:] = 1.0
+            put(out, "target_pos", 0.0)
+            put(out, "target_vel", 0.0)
+            put(out, "target_seen", 0.0)
+            put(out, "target_age", 1.0)
+            put(out, "target_sigma", 1.0)
             return
+        # in the observation's float32, as the observation holds them
+        pos = np.empty(3, out.dtype)
         pos[:2] = tracks.pos[0] + self.centre
         pos[2] = self.batch.params.target_height
-        pos /= tp.pos_scale
+        vel = np.zeros(3, out.dtype)
         vel[:2] = tracks.vel[0]
-        vel[2] = 0.0
-        vel /= tp.vel_scale
-        np.clip(pos, -tp.obs_bound, tp.obs_bound, out=pos)
-        np.clip(vel, -tp.obs_bound, tp.obs_bound, out=vel)
-        view["target_seen"][:] = float(tracks.seen[0])
-        view["target_age"][:] = min(float(tracks.unseen_s[0]) / params.age_scale_s, 1.0)
-        view["target_sigma"][:] = min(float(tracks.pos_sigma[0]) / params.sigma_scale_m, 1.0)
+        put(out, "target_pos", pos, clip=True)
+        put(out, "target_vel", vel, clip=True)
+        put(out, "target_seen", float(tracks.seen[0]))
+        put(out, "target_age", min(float(tracks.unseen_s[0]) / params.age_scale_s, 1.0))
+        put(out, "target_sigma", min(float(tracks.pos_sigma[0]) / params.sigma_scale_m, 1.0))
 
 
 class InterceptEnv(TaskEnv):

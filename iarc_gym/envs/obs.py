@@ -279,22 +279,19 @@ def fill_perception_targets(
     n = rules.n_targets
     sg = -1.0 if side == 1 else 1.0
     ok = tracks.confirmed[:n]
-    pos = np.where(ok[:, None], sg * tracks.pos[:n] / rules.half_size, 0.0)
-    # slices of a contiguous 1-D array are views: writing them fills obs
-    view = {name: layout.slice(obs, name) for name in layout.names}
-    b = layout.field("target_pos").high
-    view["target_pos"][:] = np.clip(pos, -b, b)
+    put = layout.put
+    put(obs, "target_pos", np.where(ok[:, None], sg * tracks.pos[:n], 0.0), clip=True)
     speed = np.hypot(tracks.vel[:n, 0], tracks.vel[:n, 1])
     moving = ok & (speed >= params.heading_min_speed)
     head = sg * tracks.vel[:n] / np.where(speed > 0, speed, 1.0)[:, None]
-    view["target_heading"][:] = np.where(moving[:, None], head, 0.0)
-    view["target_in_play"][:] = ok
-    view["target_mode"][:] = 0.0
-    view["target_reverse_in"][:] = 0.0
-    view["target_seen"][:] = ok & tracks.seen[:n]
-    view["target_age"][:] = np.where(ok, np.minimum(tracks.unseen_s[:n] / params.age_scale_s, 1), 1)
+    put(obs, "target_heading", np.where(moving[:, None], head, 0.0))
+    put(obs, "target_in_play", ok)
+    put(obs, "target_mode", 0.0)
+    put(obs, "target_reverse_in", 0.0)
+    put(obs, "target_seen", ok & tracks.seen[:n])
+    put(obs, "target_age", np.where(ok, np.minimum(tracks.unseen_s[:n] / params.age_scale_s, 1), 1))
     sig = np.minimum(tracks.pos_sigma[:n] / params.sigma_scale_m, 1.0)
-    view["target_sigma"][:] = np.where(ok, sig, 1.0)
+    put(obs, "target_sigma", np.where(ok, sig, 1.0))
 
 
 OBS_FRAMES = ("goal", "relative")

@@ -251,18 +251,17 @@ class X8VelocityBatch(SeededWorlds):
         e, lay = self.extra, self.layout
         w1 = int(X8State.W1)
         fields = dict(
-            vel=self.vel / self.max_setpoint_xy,
-            v_ref=self.v_ref / self.max_setpoint_xy,
+            vel=self.vel,
+            v_ref=self.v_ref,
             roll_pitch=e[:, X8State.PHI : X8State.THETA + 1],
             yaw=np.stack([np.cos(e[:, X8State.PSI]), np.sin(e[:, X8State.PSI])], axis=1),
-            body_rates=e[:, X8State.P : X8State.R + 1] / math.pi,
+            body_rates=e[:, X8State.P : X8State.R + 1],
             rotor_speeds=2.0 * e[:, w1 : w1 + 4] / self.params.rotor_speed_max - 1.0,
-            altitude=self.pos[:, 2:3] / self.start_altitude,
-            setpoint_in=((self.next_setpoint - self.time) / self.setpoint_period)[:, None],
+            altitude=self.pos[:, 2:3],
+            setpoint_in=(self.next_setpoint - self.time)[:, None],
         )
         for name, v in fields.items():
-            o = lay.offset(name)
-            out[:, o : o + v.shape[1]] = v
+            lay.put(out, name, v)
         np.clip(out, -OBS_BOUND, OBS_BOUND, out=out)
         return out
 

@@ -61,7 +61,7 @@ from pettingzoo.utils.wrappers import OrderEnforcingWrapper
 from ..checks import check_actions, check_int, check_kwargs, check_number, check_seed
 from ..envs.faces import Observation
 from ..envs.mission7a import Mission7Batch
-from ..envs.obs import POS_BOUND, mission7a_layout, opponent_fields
+from ..envs.obs import mission7a_layout, opponent_fields
 from ..layout import ObsLayout
 from ..rules import MissionRules, get_rules
 from ..vehicle import UAVModel
@@ -170,7 +170,6 @@ class Mission7bMatches:
         self.num_matches = self.n_worlds = n
         self._obs7a = np.zeros((n, self.batch.layout.size), np.float32)
         self._obs = np.zeros((2, n, self.layout.size), np.float32)
-        self._opp = self.layout.offset("opponent_pos")
         self._steps = np.zeros(n, np.int64)
         self._prev_latch = np.zeros((n, 2), np.bool_)
         self._rewards = np.zeros((n, 2))
@@ -264,18 +263,17 @@ class Mission7bMatches:
         or into a buffer of the task's that the next call overwrites)."""
         if out is None:
             out = self._obs
-        s, h, c, o = self.batch.state, self.rules.half_size, self.rules.ceiling, self._opp
-        vxy, vz = self.uav.max_speed_xy, self.uav.max_speed_z
+        s, put = self.batch.state, self.layout.put
         n7a = self.batch.layout.size
         for k in range(2):
             out[k, :, :n7a] = self.batch.observe(self._obs7a, k=k, side=k)
-            q, sg = 1 - k, (-1.0 if k == 1 else 1.0)
-            opp = out[k, :, o : o + 6]
-            opp[:, 0:2] = sg * s.uav_pos[:, q, :2] / h
-            opp[:, 2] = s.uav_pos[:, q, 2] / c
-            opp[:, 3:5] = sg * s.uav_vel[:, q, :2] / vxy
-            opp[:, 5] = s.uav_vel[:, q, 2] / vz
-            np.clip(opp, -POS_BOUND, POS_BOUND, out=opp)
+            q = 1 - k
+            pos, vel = s.uav_pos[:, q].copy(), s.uav_vel[:, q].copy()
+            if k == 1:  # uav_1 sees the world turned by pi
+                pos[:, :2] *= -1.0
+                vel[:, :2] *= -1.0
+            put(out[k], "opponent_pos", pos, clip=True)
+            put(out[k], "opponent_vel", vel, clip=True)
         return out
 
     def info_arrays(self, agent: int = 0) -> dict[str, np.ndarray]:
