@@ -39,10 +39,9 @@ def test_every_registered_id_has_a_generated_page():
         assert f'"{env_id}"' in page.example or f"import {env_id}" in page.example
     assert len({p.slug for p in pages.values()}) == len(pages)
     # every keyword the env accepts is in its table, those it hands on included
-    from iarc_gym.multiagent.mission7b_v0 import Mission7bMatches, Mission7bParallelEnv
+    from iarc_gym.multiagent.mission7b_v0 import Mission7bParallelEnv
 
-    valid = ["render_mode", "render_size", *Mission7bParallelEnv._FACE, *Mission7bMatches._KWARGS]
-    for name in valid:
+    for name in inspect.signature(Mission7bParallelEnv).parameters:
         assert f"| `{name}` |" in pages["mission7b_v0"].markdown, name
     for env_id in _registered():
         cls = gen._describe(env_id)[0]

@@ -55,8 +55,6 @@ OBS_FORMATS = ("flat", "dict")
 OBS_MODES = ("truth", "perception", "camera")
 """``obs_mode``: ground-truth targets, targets from the camera's tracker, or the image."""
 
-_OBS_KWARGS = ("obs_format", "obs_mode", "camera_size", "perception", "degradations")
-
 
 class Observation:
     """How a face turns a task into observations, for each of its agents.
@@ -70,7 +68,14 @@ class Observation:
             observations into this object's buffer while it steps (one agent; not with
             "camera"); the face that asks must not change the state between a step and
             :meth:`get`.
+
+    Its keyword parameters (but ``bind``) are the observation options of every face
+    (:func:`~iarc_gym.envs.task.keyword_parameters`); those in :attr:`scene_kwargs` need a
+    task with a camera scene.
     """
+
+    hidden_kwargs = ("bind",)
+    scene_kwargs = ("obs_mode", "camera_size", "perception", "degradations")
 
     def __init__(
         self,
@@ -166,17 +171,27 @@ def info_row(info: dict[str, np.ndarray], i: int) -> dict[str, Any]:
     return {k: (v[i].item() if np.ndim(v) == 1 else np.array(v[i])) for k, v in info.items()}
 
 
+_OBS_KWARGS = tuple(keyword_names(Observation))
+"""The observation options every face takes (:class:`Observation`'s keywords)."""
+
+
 def _face_kwargs(cls) -> dict[str, Any]:
     """The face's own keywords and defaults for its task class: no perception options
     for a task without a camera scene (``scene = None`` on the class), no render size for
     one that draws nothing."""
     out = dict(cls._face_defaults)
     if getattr(cls.task_class, "scene", "") is None:
-        for k in _OBS_KWARGS[1:]:
+        for k in Observation.scene_kwargs:
             del out[k]
     if not cls.task_class.render_modes:
         del out["render_size"]
     return out
+
+
+def _lead_parameters(init) -> list[inspect.Parameter]:
+    """The named parameters of a face's ``__init__(self, ..., **kwargs)``, without self."""
+    params = list(inspect.signature(init).parameters.values())[1:]
+    return [p for p in params if p.kind != inspect.Parameter.VAR_KEYWORD]
 
 
 def _face_signature(cls, lead: list[inspect.Parameter]) -> inspect.Signature:
@@ -185,6 +200,15 @@ def _face_signature(cls, lead: list[inspect.Parameter]) -> inspect.Signature:
     own = [inspect.Parameter(n, kw, default=d) for n, d in _face_kwargs(cls).items()]
     task = [p.replace(kind=kw) for p in keyword_parameters(cls.task_class)]
     return inspect.Signature(lead + task + own)
+
+
+def face_init(init):
+    """Mark a face's ``__init__(self, <lead parameters>, **kwargs)`` that hands its
+    keywords to :meth:`_Face._build`: a class with a ``task_class`` whose constructor is
+    such an ``__init__`` (its own or inherited) shows the full signature, the lead
+    parameters, the task's keywords, then the face's (``inspect.signature``, ``help()``)."""
+    init.face_init = True
+    return init
 
 
 class _Face:
@@ -210,19 +234,23 @@ class _Face:
 
     task_class: type | None = None
     _face_defaults = dict(
-        obs_format="flat",
-        obs_mode="truth",
-        camera_size=None,
-        perception=None,
-        degradations=None,
-        render_size=512,
+        {p.name: p.default for p in keyword_parameters(Observation)}, render_size=512
     )
 
-    def _build(self, n: int, render_mode, kwargs: dict, lead=("render_mode",)) -> None:
+    def __init_subclass__(cls, **kw) -> None:
+        super().__init_subclass__(**kw)
+        if cls.task_class is not None and getattr(cls.__init__, "face_init", False):
+            cls.__signature__ = _face_signature(cls, _lead_parameters(cls.__init__))
+
+    def _build(self, n: int, render_mode, kwargs: dict) -> None:
+        """Check ``kwargs`` (the task's and the face's keywords), build the task of ``n``
+        worlds from them and the face's :class:`Observation`; error messages name the
+        face by its ``metadata["name"]`` or class name."""
         if self.task_class is None:
             raise TypeError(f"{type(self).__name__} has no task_class")
+        lead = [p.name for p in _lead_parameters(type(self).__init__)]
         valid = keyword_names(self.task_class) + list(_face_kwargs(type(self)))
-        check_kwargs(type(self).__name__, kwargs, list(lead) + valid)
+        check_kwargs(self.metadata.get("name", type(self).__name__), kwargs, lead + valid)
         face = {k: kwargs.pop(k, d) for k, d in self._face_defaults.items()}
         self.task = task = self.task_class(n, **kwargs)
         modes = list(task.render_modes)
@@ -253,14 +281,7 @@ class TaskEnv(_Face, gym.Env):
 
     metadata: dict[str, Any] = {"render_modes": [], "render_fps": 10}
 
-    def __init_subclass__(cls, **kw) -> None:
-        super().__init_subclass__(**kw)
-        if cls.task_class is not None and "__init__" not in cls.__dict__:
-            p = inspect.Parameter(
-                "render_mode", inspect.Parameter.POSITIONAL_OR_KEYWORD, default=None
-            )
-            cls.__signature__ = _face_signature(cls, [p])
-
+    @face_init
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
         self._build(1, render_mode, kwargs)
         self.observation_space = self.obs.space
@@ -336,16 +357,7 @@ class TaskVectorEnv(_Face, VectorEnv):
         _Face._face_defaults, max_episode_steps=None, autoreset_mode=AutoresetMode.NEXT_STEP
     )
 
-    def __init_subclass__(cls, **kw) -> None:
-        super().__init_subclass__(**kw)
-        if cls.task_class is not None:
-            pk = inspect.Parameter.POSITIONAL_OR_KEYWORD
-            lead = [
-                inspect.Parameter("num_envs", pk, default=1),
-                inspect.Parameter("render_mode", pk, default=None),
-            ]
-            cls.__signature__ = _face_signature(cls, lead)
-
+    @face_init
     def __init__(self, num_envs: int = 1, render_mode: str | None = None, **kwargs: Any) -> None:
         n = check_int("num_envs", num_envs, 1, 1 << 20)
         steps = kwargs.pop("max_episode_steps", None)
@@ -358,7 +370,7 @@ class TaskVectorEnv(_Face, VectorEnv):
             ) from None
         if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
             raise ValueError(f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {mode!r}")
-        self._build(n, render_mode, kwargs, ("num_envs", "render_mode"))
+        self._build(n, render_mode, kwargs)
         self.num_envs = n
         self.autoreset_mode = mode
         self.metadata["autoreset_mode"] = mode

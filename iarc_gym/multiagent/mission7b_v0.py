@@ -58,8 +58,8 @@ from pettingzoo import ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec_wrapper
 from pettingzoo.utils.wrappers import OrderEnforcingWrapper
 
-from ..checks import check_actions, check_int, check_kwargs, check_number, check_seed
-from ..envs.faces import Observation
+from ..checks import check_actions, check_int, check_number, check_seed
+from ..envs.faces import _Face, face_init
 from ..envs.mission7a import Mission7Batch
 from ..envs.obs import mission7a_layout, opponent_fields
 from ..layout import ObsLayout
@@ -297,8 +297,11 @@ class Mission7bMatches:
         return self.batch.render(index, size)
 
 
-class Mission7bParallelEnv(ParallelEnv):
-    """The Mission 7b parallel env (module docstring)."""
+class Mission7bParallelEnv(_Face, ParallelEnv):
+    """The Mission 7b parallel env (module docstring). Its keywords are the face's
+    (:class:`~iarc_gym.envs.faces._Face`: ``obs_format``, ``obs_mode``, ``camera_size``,
+    ``perception``, ``degradations``, ``render_size``) and :class:`Mission7bMatches`',
+    built and checked by the same code as the Gymnasium faces'."""
 
     metadata = {
         "name": "mission7b_v0",
@@ -306,38 +309,13 @@ class Mission7bParallelEnv(ParallelEnv):
         "render_fps": 10,
         "is_parallelizable": True,
     }
-    _FACE = ("obs_format", "obs_mode", "camera_size", "perception", "degradations")
+    task_class = Mission7bMatches
 
-    def __init__(
-        self,
-        render_mode: str | None = None,
-        *,
-        obs_format: str = "flat",
-        render_size: int = 512,
-        obs_mode: str = "truth",
-        camera_size: tuple[int, int] | None = None,
-        perception=None,
-        degradations: dict[str, int] | None = None,
-        **kwargs: Any,
-    ) -> None:
-        valid = ["render_mode", "render_size", *self._FACE, *Mission7bMatches._KWARGS]
-        check_kwargs("mission7b_v0", kwargs, valid)
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"render_mode must be None or one of "
-                f"{self.metadata['render_modes']}, got {render_mode!r}"
-            )
-        self.core = Mission7bMatches(1, **kwargs)
-        self.obs = Observation(
-            self.core, obs_format, obs_mode, camera_size, perception, degradations
-        )
-        self.render_mode = render_mode
-        self.render_size = check_int("render_size", render_size, 16, 4096)
-        self.obs_format, self.obs_mode = obs_format, obs_mode
-        self.rules, self.uav_model, self.dt = self.core.rules, self.core.uav, self.core.dt
-        self.layout = self.obs.layout
+    @face_init
+    def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
+        self._build(1, render_mode, kwargs)
+        self.core = self.task
         self.perception = self.obs.views
-        self.metadata = dict(self.metadata, render_fps=round(1.0 / self.core.dt))
         self.possible_agents = list(AGENTS)
         self.agents: list[str] = []
         self._obs_spaces = {a: self.obs.space for a in AGENTS}
@@ -448,19 +426,6 @@ class Mission7bParallelEnv(ParallelEnv):
             a: {key: val[0].item() for key, val in d.items()}
             for a, d in zip(AGENTS, self.core.infos(), strict=True)
         }
-
-
-Mission7bMatches._KWARGS = [
-    "rules",
-    "dt",
-    "uav_model",
-    "shaping",
-    "zero_sum",
-    "uav_collision",
-    "collision_penalty",
-    "max_cycles",
-    "on_fault",
-]
 
 
 class Mission7bAEC(parallel_to_aec_wrapper):

@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from ..checks import check_actions, check_int, check_kwargs, resolve_seeds
+from ..envs.task import keyword_names
 from .mission7b_v0 import AGENTS, Mission7bMatches
 
 try:
@@ -45,7 +46,8 @@ __all__ = ["SelfPlayVecEnv"]
 
 class SelfPlayVecEnv(VecEnv):
     """N Mission 7b matches as 2N SB3 environments (module docstring); ``kwargs`` are
-    :class:`Mission7bMatches`' (``zero_sum`` defaults to True; ``_KWARGS`` lists them).
+    :class:`Mission7bMatches`' (``zero_sum`` defaults to True;
+    :func:`~iarc_gym.envs.task.keyword_names` lists them).
     Match i is seeded with ``seed + i`` at the first reset, and its generator goes on
     from there."""
 
@@ -58,7 +60,7 @@ class SelfPlayVecEnv(VecEnv):
         **kwargs: Any,
     ) -> None:
         n = check_int("num_matches", num_matches, 1, 1 << 16)
-        check_kwargs("SelfPlayVecEnv", kwargs, list(Mission7bMatches._KWARGS))
+        check_kwargs("SelfPlayVecEnv", kwargs, keyword_names(Mission7bMatches))
         kwargs.setdefault("zero_sum", True)
         self.task = Mission7bMatches(n, **kwargs)
         t = self.task

@@ -395,3 +395,52 @@ def test_supersuit_parameter_sharing_ppo_trains():
     model = PPO("MlpPolicy", venv, n_steps=64, batch_size=64, n_epochs=1, verbose=0, device="cpu")
     model.learn(300)
     assert model.num_timesteps >= 256
+
+
+def test_the_parallel_env_takes_exactly_the_declared_keywords():
+    """The face's keywords and Mission7bMatches' (declared once, in its constructor) are
+    the env's signature and all it accepts; an unknown one is named with the valid ones."""
+    import inspect
+
+    from iarc_gym.envs.faces import _OBS_KWARGS
+    from iarc_gym.envs.task import keyword_names
+    from iarc_gym.rules import get_rules
+
+    declared = ["render_mode", *keyword_names(Mission7bMatches), *_OBS_KWARGS, "render_size"]
+    sig = inspect.signature(mission7b_v0.Mission7bParallelEnv)
+    assert list(sig.parameters) == declared
+    given = dict(
+        render_mode="rgb_array",
+        rules="thesis",
+        dt=0.05,
+        uav_model="x8",
+        shaping=True,
+        zero_sum=True,
+        uav_collision="penalty",
+        collision_penalty=2.0,
+        max_cycles=7,
+        on_fault="end",
+        obs_format="dict",
+        obs_mode="truth",
+        camera_size=None,
+        perception=None,
+        degradations=None,
+        render_size=64,
+    )
+    assert sorted(given) == sorted(declared)  # every declared keyword is given
+    env = mission7b_v0.parallel_env(**given)
+    core = env.core
+    thesis = get_rules("thesis").replace(uav_collision_is_fault=False, fault_ends_match=True)
+    assert core.dt == 0.05 and core.rules == thesis and core.uav.name == "x8"
+    assert core.zero_sum and core.uav_collision == "penalty" and core.collision_penalty == 2.0
+    assert core.max_cycles == 7 and core.on_fault == "end"
+    assert env.obs_format == "dict" and env.render_size == 64
+    env.reset(seed=0)
+    assert env.render().shape == (64, 64, 3)
+    with pytest.raises(TypeError, match=r"mission7b_v0 got unknown keyword argument\(s\) 'bogus'"):
+        mission7b_v0.parallel_env(bogus=1)
+    with pytest.raises(TypeError, match=r"valid keyword arguments: render_mode, rules, dt.*"):
+        mission7b_v0.parallel_env(num_envs=2)  # a vector face's keyword is not the env's
+    for make in (mission7b_v0.env, mission7b_v0.raw_env):
+        with pytest.raises(TypeError, match="'shaping_gamma'"):
+            make(shaping_gamma=0.9)  # Mission7Batch's, not Mission7bMatches'
