@@ -16,7 +16,9 @@ An env module declares ``class XEnv(TaskEnv): task_class = XTask`` (and the same
   of a real numeric dtype (float or int; a ``Discrete`` space's integers, integral floats
   too): None, bool, complex, str or object is a ``TypeError`` naming it, any other
   shape, NaN or inf a ``ValueError``, and nothing is stepped
-  (:func:`~iarc_gym.checks.check_space_actions`);
+  (:func:`~iarc_gym.checks.check_space_actions`). This is the only check: the task gets
+  float64 (int64 for ``Discrete``) actions of its batched shape and does not check them
+  again;
 - observations (:class:`Observation`): flat or dict, truth, perception or camera;
 - auto-reset: ``AutoresetMode.NEXT_STEP`` (Gymnasium's default: the step after a world's
   episode ended resets it, with reward 0, its action ignored, neither terminated nor
@@ -313,10 +315,10 @@ class TaskEnv(_Face, gym.Env):
             raise RuntimeError("the episode has ended; call reset()")
         task = self.task
         if self._box_shape is not None:
-            a = check_actions(action, self._box_shape, finite=False)
+            a = check_actions(action, self._box_shape)
         else:
-            a = check_space_actions(action, self.action_space)
-        task.set_actions(a[None])  # the task checks the values
+            a = check_space_actions(action, self.action_space, finite=True)
+        task.set_actions(a[None])  # checked: the task does not check again
         task.step(self._all)
         self._on_step()
         te = bool(task.terminated()[0]) or self._halted()
@@ -410,10 +412,18 @@ class TaskVectorEnv(_Face, VectorEnv):
     def step(self, actions):
         if not self._started:
             raise RuntimeError("call reset() before step()")
-        task = self.task
-        task.set_actions(
-            check_space_actions(actions, self.single_action_space, (self.num_envs,), "actions")
+        space = self.single_action_space
+        return self.step_checked(
+            check_space_actions(actions, space, (self.num_envs,), "actions", finite=True)
         )
+
+    def step_checked(self, actions: np.ndarray):
+        """:meth:`step` with ``actions`` a face over this env has already checked
+        (:func:`~iarc_gym.checks.check_space_actions`, ``finite=True``): no check again."""
+        if not self._started:
+            raise RuntimeError("call reset() before step()")
+        task = self.task
+        task.set_actions(actions)
         resetting = self._autoreset.copy()
         active = ~resetting
         task.step(active)

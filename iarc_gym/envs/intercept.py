@@ -33,7 +33,7 @@ from gymnasium import spaces
 from numba import prange
 
 from .._jit import serial_and_parallel
-from ..checks import check_actions, check_dt, check_int, check_number, check_params
+from ..checks import check_dt, check_int, check_number, check_params
 from ..layout import ObsField, ObsLayout
 from ..rules import MissionRules
 from ..sim.intercept import (
@@ -371,11 +371,10 @@ class InterceptBatch(SeededWorlds):
         self._phi[mask] = -self.task_params.approach_weight
 
     def set_actions(self, actions) -> None:
-        """Check ``actions`` (B, 3) and turn them into velocity commands (see
-        :meth:`~iarc_gym.vehicle.UAVModel.command_from_action`); ``ValueError`` on any other
-        shape or NaN/inf, leaving the world unchanged."""
-        a = check_actions(actions, (self.n_worlds, 3), finite=False)
-        self.uav.command_from_action(a.reshape(self.n_worlds, 1, 3), out=self._cmd)  # NaN: raises
+        """Turn ``actions`` (B, 3), as the face checked them, into velocity commands (see
+        :meth:`~iarc_gym.vehicle.UAVModel.command_from_action`)."""
+        a = np.asarray(actions, np.float64)
+        self.uav.command_from_action(a.reshape(self.n_worlds, 1, 3), out=self._cmd)
 
     def step(self, active: np.ndarray | None = None) -> None:
         """Advance the worlds in ``active`` (all running ones when None) by dt."""

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
-from ..checks import check_actions, check_dt, check_number
+from ..checks import check_dt, check_number
 from ..rules import MissionRules, get_rules
 from ..sim import World
 from ..sim.world import PARALLEL_THRESHOLD
@@ -347,17 +347,11 @@ class Mission7Batch(SeededWorlds):
         return ok
 
     def set_actions(self, actions) -> None:
-        """Check ``actions`` ((B, 3), or (B, K, 3) with K > 1; world-frame velocity
-        commands in [-1, 1]) and turn them into the commands of the next :meth:`step`.
-
-        ``ValueError`` for any other shape or NaN/inf; nothing is changed then. Finite
-        values outside [-1, 1] are clipped.
+        """Turn ``actions`` ((B, 3), or (B, K, 3) with K > 1; world-frame velocity commands
+        in [-1, 1]), as the face checked them, into the commands of the next :meth:`step`.
+        Finite values outside [-1, 1] are clipped.
         """
-        a = actions
-        if not (type(a) is np.ndarray and a.dtype == np.float64 and a.shape == self._action_shape):
-            a = check_actions(actions, self._action_shape, finite=False)
-        # (a float64 array of that shape is what the check would return: the faces' own)
-        a = a.reshape(self._actions_3d)
+        a = np.asarray(actions, np.float64).reshape(self._actions_3d)
         if self._veh[0] == kernels.VEHICLE_OTHER or (
             actions_to_commands(a, self._vmax_xy, self._vmax_z, self._cmd) >= 0
         ):  # the model's own method (for NaN/inf: its ValueError, nothing changed)

@@ -46,6 +46,8 @@ class SB3VecEnv(VecEnv):
         if getattr(venv, "autoreset_mode", None) != AutoresetMode.SAME_STEP:
             raise ValueError("SB3VecEnv needs a vector env with autoreset_mode=SAME_STEP")
         self.venv = venv
+        # the actions are checked in step_async: a face of the suite does not check again
+        self._step = getattr(venv, "step_checked", venv.step)
         self.render_mode = venv.render_mode
         super().__init__(venv.num_envs, venv.single_observation_space, venv.single_action_space)
         self.layout, self.rules, self.uav_model = venv.layout, venv.rules, venv.uav_model
@@ -80,13 +82,15 @@ class SB3VecEnv(VecEnv):
         """Keep ``actions`` ((num_envs, *action shape), a real numeric dtype) for
         :meth:`step_wait`, checked now: a ``TypeError`` or ``ValueError`` as the vector
         env's (:func:`~iarc_gym.checks.check_space_actions`), and nothing is kept."""
-        self._actions = check_space_actions(actions, self.action_space, (self.num_envs,), "actions")
+        n = self.num_envs
+        space = self.action_space
+        self._actions = check_space_actions(actions, space, (n,), "actions", finite=True)
 
     def step_wait(self):
         if self._actions is None:
             raise RuntimeError("step_async must be called before step_wait")
         actions, self._actions = self._actions, None
-        obs, rewards, terminated, truncated, info = self.venv.step(actions)
+        obs, rewards, terminated, truncated, info = self._step(actions)
         dones = terminated | truncated
         self._returns += rewards
         self._lengths += 1

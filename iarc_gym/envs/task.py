@@ -59,9 +59,10 @@ class Task(Protocol):
         generators; the other worlds are unchanged."""
 
     def set_actions(self, actions: np.ndarray) -> None:
-        """Check ``actions`` ((B, *action_shape); (B, A, *action_shape) when A > 1) and keep
-        them for the next :meth:`step`; ``ValueError`` with nothing changed when they are
-        not of that shape or hold NaN or inf."""
+        """Keep ``actions`` ((B, *action_shape); (B, A, *action_shape) when A > 1) for the
+        next :meth:`step`. The face has checked them (:func:`~iarc_gym.checks.check_actions`:
+        float64 of that shape, finite; int64 for a ``Discrete`` space): the task does not
+        check them again."""
 
     def step(self, active: np.ndarray) -> None:
         """Advance the worlds where ``active`` (B,) is true by ``dt``; the others are left

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
-from ..checks import check_actions, check_dt, check_int, check_number
+from ..checks import check_dt, check_int, check_number
 from ..layout import ObsField, ObsLayout
 from ..vehicle.x8 import X8Model, X8Params, X8State, hover_speed
 from .faces import TaskEnv, TaskVectorEnv
@@ -184,9 +184,9 @@ class X8VelocityBatch(SeededWorlds):
             flag[mask] = False
 
     def set_actions(self, actions) -> None:
-        """Check ``actions`` (N, 4) (``ValueError`` for any other shape or NaN/inf, nothing
-        changed) and keep them, clipped to [-1, 1], for the next :meth:`step`."""
-        self._a[:] = np.clip(check_actions(actions, (self.n, 4)), -1.0, 1.0)
+        """Keep ``actions`` (N, 4), as the face checked them, clipped to [-1, 1], for the
+        next :meth:`step`."""
+        self._a[:] = np.clip(actions, -1.0, 1.0)
 
     def step(self, active: np.ndarray | None = None) -> None:
         """Advance the worlds in ``active`` (all when None) by ``dt`` with the actions of

@@ -217,7 +217,14 @@ class Mission7bMatches:
                 axis=1,
             )
         else:
-            a = check_actions(actions, (n, 2, 3)).copy()
+            a = check_actions(actions, (n, 2, 3))
+        self.set_checked_actions(a)
+
+    def set_checked_actions(self, actions: np.ndarray) -> None:
+        """:meth:`set_actions` of (N, 2, 3) own-frame actions a face has already checked
+        (:meth:`check_action` of each agent's, or :func:`~iarc_gym.checks.check_actions`):
+        no check again."""
+        a = np.array(actions, np.float64)
         a[:, 1, :2] *= -1.0  # uav_1 acts in the frame turned by pi
         self.batch.set_actions(a)
 
@@ -323,7 +330,7 @@ class Mission7bParallelEnv(_Face, ParallelEnv):
         self.state_space = self.core.layout.box()
         self._np_random = None
         self._one = np.ones(1, np.bool_)
-        self._rest = np.zeros((1, 3))  # the ignored action of an agent that has left
+        self._rest = np.zeros(3)  # the ignored action of an agent that has left
 
     def observation_space(self, agent: str) -> spaces.Space:
         return self._obs_spaces[self._check_agent(agent)]
@@ -364,11 +371,9 @@ class Mission7bParallelEnv(_Face, ParallelEnv):
         missing = [a for a in live if a not in actions]
         if missing:
             raise ValueError(f"missing action for agent(s) {missing}")
-        checked = {
-            a: self.core.check_action(a, actions[a])[None] if a in live else self._rest
-            for a in AGENTS
-        }
-        self.core.set_actions(checked)
+        check = self.core.check_action
+        checked = [check(a, actions[a]) if a in live else self._rest for a in AGENTS]
+        self.core.set_checked_actions(np.stack(checked)[None])
         self.core.step(self._one)
         obs = self._observations(self.core.dt)
         te = bool(self.core.terminated()[0])

@@ -118,13 +118,13 @@ class SelfPlayVecEnv(VecEnv):
             raise RuntimeError("step_async must be called before step_wait")
         n, ms, ks = self.num_matches, self._match, self._seat
         a, self._actions = self._actions, None
-        if a.shape != (self.num_envs, 3):
-            raise ValueError(f"actions must have shape ({self.num_envs}, 3), got {a.shape}")
         both = np.zeros((n, 2, 3), np.float32)
-        both[ms, ks] = a
+        both[ms, ks] = a  # checked by step_async
         if self.opponent is not None:
             both[ms, 1 - ks] = self.opponent(self._opp_obs)
-        self.task.set_actions(both)
+            if not np.isfinite(both).all():
+                raise ValueError("the opponent's actions contain NaN or inf; nothing was stepped")
+        self.task.set_checked_actions(both)
         self.task.step()
         rewards = self.task.rewards()[ms, ks].astype(np.float32)
         te, tr = self.task.terminated(), self.task.truncated()
