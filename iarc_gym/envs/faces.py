@@ -49,7 +49,7 @@ from ..checks import (
     resolve_seeds,
 )
 from .perception import PerceptionView
-from .task import keyword_names, keyword_parameters
+from .task import keyword_names, keyword_parameters, optional
 
 __all__ = ["TaskEnv", "TaskVectorEnv", "Observation", "OBS_FORMATS", "OBS_MODES"]
 
@@ -179,13 +179,13 @@ _OBS_KWARGS = tuple(keyword_names(Observation))
 
 def _face_kwargs(cls) -> dict[str, Any]:
     """The face's own keywords and defaults for its task class: no perception options
-    for a task without a camera scene (``scene = None`` on the class), no render size for
-    one that draws nothing."""
+    for a task without a camera scene (its class's ``scene`` None or not declared), no
+    render size for one that draws nothing (:data:`~iarc_gym.envs.task.OPTIONAL`)."""
     out = dict(cls._face_defaults)
-    if getattr(cls.task_class, "scene", "") is None:
+    if optional(cls.task_class, "scene") is None:
         for k in Observation.scene_kwargs:
             del out[k]
-    if not cls.task_class.render_modes:
+    if not optional(cls.task_class, "render_modes"):
         del out["render_size"]
     return out
 
@@ -255,7 +255,7 @@ class _Face:
         check_kwargs(self.metadata.get("name", type(self).__name__), kwargs, lead + valid)
         face = {k: kwargs.pop(k, d) for k, d in self._face_defaults.items()}
         self.task = task = self.task_class(n, **kwargs)
-        modes = list(task.render_modes)
+        modes = list(optional(task, "render_modes"))
         if render_mode is not None and render_mode not in modes:
             raise ValueError(f"render_mode must be None or one of {modes}, got {render_mode!r}")
         self.render_mode = render_mode

@@ -30,6 +30,7 @@ from ..vehicle import UAVModel
 from .faces import TaskEnv, TaskVectorEnv
 from .mission7a import Mission7Batch
 from .obs import relative_order
+from .task import Task
 
 __all__ = ["MacroParams", "MacroBatch", "Mission7aMacroEnv", "Mission7aMacroVectorEnv"]
 
@@ -63,12 +64,11 @@ class MacroParams:
             check_number("MacroParams.replan", self.replan, 0.0, 600.0, low_open=True)
 
 
-class MacroBatch:
+class MacroBatch(Task):
     """B Mission 7a worlds, one skill per decision (a :class:`~iarc_gym.envs.task.Task`;
     the module docstring of :class:`Mission7aMacroEnv` for the arguments)."""
 
     render_modes = ("rgb_array",)
-    scene = None
     n_agents = 1
 
     def __init__(

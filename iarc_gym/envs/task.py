@@ -24,7 +24,15 @@ from gymnasium.utils import seeding
 from ..checks import check_seed
 from ..layout import ObsLayout
 
-__all__ = ["Task", "SceneAdapter", "SeededWorlds", "keyword_names", "keyword_parameters"]
+__all__ = [
+    "OPTIONAL",
+    "Task",
+    "SceneAdapter",
+    "SeededWorlds",
+    "keyword_names",
+    "keyword_parameters",
+    "optional",
+]
 
 
 @runtime_checkable
@@ -38,8 +46,17 @@ class Task(Protocol):
         layout: the :class:`~iarc_gym.layout.ObsLayout` of one agent's flat observation.
         action_space: one agent's action in one world.
         rngs: one ``numpy.random.Generator`` per world; a world draws only from its own.
-        render_modes: the render modes the task can draw (``()`` for none).
-        scene: a :class:`SceneAdapter` for ``obs_mode="perception"`` / ``"camera"``, or None.
+
+    Optional members (:data:`OPTIONAL` holds their defaults; a task that subclasses
+    :class:`Task` inherits them, and the faces read a task that declares neither as
+    having them):
+
+        render_modes: the render modes the task can draw; ``()`` (the default): none, and
+            then it needs no ``render(index, size)``.
+        scene: a :class:`SceneAdapter` for ``obs_mode="perception"`` / ``"camera"``, or
+            None (the default: truth observations only). A task that builds its adapter
+            per instance names the adapter's class on its class, so that the faces offer
+            the perception keywords.
     """
 
     n_worlds: int
@@ -48,8 +65,8 @@ class Task(Protocol):
     layout: ObsLayout
     action_space: spaces.Box
     rngs: list
-    render_modes: tuple
-    scene: Any
+    render_modes: tuple = ()
+    scene: Any = None
 
     def seed(self, index: int, seed: int | None) -> None:
         """Give world ``index`` a fresh generator seeded with ``seed`` (None: entropy)."""
@@ -88,6 +105,16 @@ class Task(Protocol):
 
     def world_state(self, index: int) -> dict[str, Any]:
         """World ``index``'s full state as named numpy arrays (copies, SI units)."""
+
+
+OPTIONAL: dict[str, Any] = {"render_modes": (), "scene": None}
+"""The optional members of :class:`Task` and their defaults."""
+
+
+def optional(task, name: str):
+    """Member ``name`` of :data:`OPTIONAL` of ``task`` (an instance or a class), or its
+    default where the task does not declare it."""
+    return getattr(task, name, OPTIONAL[name])
 
 
 class SceneAdapter(Protocol):

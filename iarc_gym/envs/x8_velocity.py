@@ -16,7 +16,7 @@ from ..checks import check_dt, check_int, check_number
 from ..layout import ObsField, ObsLayout
 from ..vehicle.x8 import X8Model, X8Params, X8State, hover_speed
 from .faces import TaskEnv, TaskVectorEnv
-from .task import SeededWorlds
+from .task import SeededWorlds, Task
 
 __all__ = [
     "X8VelocityEnv",
@@ -74,14 +74,13 @@ def x8_velocity_layout(
     )  # fmt: skip
 
 
-class X8VelocityBatch(SeededWorlds):
+class X8VelocityBatch(SeededWorlds, Task):
     """N X8 velocity-tracking tasks stepped together (a :class:`~iarc_gym.envs.task.Task`
     over one batched X8 plant; arguments as the env's table). Per-world randomness comes
     from ``rngs[i]`` (starting state and setpoints)."""
 
     n_agents = 1
     render_modes = ("rgb_array",)
-    scene = None
 
     def __init__(
         self,

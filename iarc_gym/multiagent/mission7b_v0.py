@@ -60,8 +60,9 @@ from pettingzoo.utils.wrappers import OrderEnforcingWrapper
 
 from ..checks import check_actions, check_int, check_number, check_seed
 from ..envs.faces import _Face, face_init
-from ..envs.mission7a import Mission7Batch
+from ..envs.mission7a import Mission7Batch, Mission7Scene
 from ..envs.obs import mission7a_layout, opponent_fields
+from ..envs.task import Task
 from ..layout import ObsLayout
 from ..rules import MissionRules, get_rules
 from ..vehicle import UAVModel
@@ -102,7 +103,7 @@ def mission7b_layout(rules, uav_model) -> ObsLayout:
     return mission7a_layout(rules, uav_model).extend(opponent_fields(rules, uav_model))
 
 
-class Mission7bMatches:
+class Mission7bMatches(Task):
     """N Mission 7b matches stepped together (a :class:`~iarc_gym.envs.task.Task` with two
     agents: actions (N, 2, 3), observations (2, N, size), rewards (N, 2)).
 
@@ -126,6 +127,7 @@ class Mission7bMatches:
 
     n_agents = 2
     render_modes = ("rgb_array", "human")
+    scene = Mission7Scene  # each task has its batch's (Task.scene)
 
     def __init__(
         self,
