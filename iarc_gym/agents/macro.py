@@ -62,7 +62,10 @@ class MacroPlanner:
         if int(np.prod(lead)) != b:
             raise ValueError(f"obs has {int(np.prod(lead))} rows; the env has {b} worlds")
         s = self.task.inner.state
-        fill_mission_obs(self._goal, self._offsets, s, 0, 0, self.task.rules, self.task.uav_model)
+        t = self.task
+        fill_mission_obs(
+            self._goal, self._offsets, s, k=0, side=0, rules=t.rules, uav_model=t.uav_model
+        )
         self.planner.command(self._goal)
         j, blk = self.planner.target, self.planner.blocking
         slot = np.argmax(relative_order(s, 0) == np.maximum(j, 0)[:, None], axis=1)

@@ -226,7 +226,7 @@ class InterceptScene:
             pole_radius=radius,
         )
 
-    def fill_tracks(self, out, layout, tracks, params, agent: int) -> None:
+    def fill_tracks(self, out, layout, tracks, *, params, agent: int) -> None:
         """Overwrite the one-target fields of ``out`` (layout.size,) with tracker slot 0.
 
         With a confirmed track: ``target_pos`` (x, y, plate height) over ``pos_scale`` m,

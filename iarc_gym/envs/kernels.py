@@ -89,7 +89,7 @@ _TASK_FIELDS = (
 
 
 def task_params(
-    rules, uav_model, weights: dict, gamma: float, score_scale: float, obs_bound: float
+    rules, uav_model, *, weights: dict, gamma: float, score_scale: float, obs_bound: float
 ) -> np.ndarray:
     """The task's numbers as a one-element numpy record for the kernels: the reward
     ``score_scale`` (reward per point), the shaping weights (0 for a term not in use) and

@@ -153,8 +153,8 @@ class Mission7Scene:
             pole_height=s.pole_height[i],
         )
 
-    def fill_tracks(self, out, layout, tracks, params, agent: int) -> None:
-        fill_perception_targets(out, layout, tracks, self.rules, params, side=agent)
+    def fill_tracks(self, out, layout, tracks, *, params, agent: int) -> None:
+        fill_perception_targets(out, layout, tracks, rules=self.rules, params=params, side=agent)
 
 
 class Mission7Batch(SeededWorlds, Task):
@@ -244,7 +244,12 @@ class Mission7Batch(SeededWorlds, Task):
             self._info_i,
         )
         self._tp = kernels.task_params(
-            self.rules, self.uav, self.shaping, self.shaping_gamma, SCORE_SCALE, POS_BOUND
+            self.rules,
+            self.uav,
+            weights=self.shaping,
+            gamma=self.shaping_gamma,
+            score_scale=SCORE_SCALE,
+            obs_bound=POS_BOUND,
         )
         self._veh, self._x8rec = kernels.vehicle_params(self.uav, self.dt)
         self._fused = kernels.fused_step(b >= PARALLEL_THRESHOLD)
@@ -394,9 +399,18 @@ class Mission7Batch(SeededWorlds, Task):
         side = k if side is None else side
         if self.obs_frame == "relative":
             return fill_relative_obs(
-                out, self.layout, self.state, k, side, self.rules, self.uav, self._relative_args
+                out,
+                self.layout,
+                self.state,
+                k=k,
+                side=side,
+                rules=self.rules,
+                uav_model=self.uav,
+                args=self._relative_args,
             )
-        fill_mission_obs(out, self._offsets, self.state, k, side, self.rules, self.uav)
+        fill_mission_obs(
+            out, self._offsets, self.state, k=k, side=side, rules=self.rules, uav_model=self.uav
+        )
         return out
 
     def rewards(self) -> np.ndarray:

@@ -231,7 +231,7 @@ _fill_serial, _fill_parallel = serial_and_parallel(_fill_batch)
 
 
 def fill_mission_obs(
-    out: np.ndarray, offsets: np.ndarray, state, k: int, side: int, rules, uav_model
+    out: np.ndarray, offsets: np.ndarray, state, *, k: int, side: int, rules, uav_model
 ) -> None:
     """Fill ``out`` (B, size) float32 with UAV k's observations, seen from ``side``'s
     goal-oriented frame; ``offsets`` = ``layout.offsets(KERNEL_FIELDS)``."""
@@ -261,7 +261,7 @@ def fill_mission_obs(
 
 
 def fill_perception_targets(
-    obs: np.ndarray, layout: ObsLayout, tracks, rules, params, side: int = 0
+    obs: np.ndarray, layout: ObsLayout, tracks, *, rules, params, side: int = 0
 ) -> None:
     """Overwrite the target fields of one flat observation ``obs`` (layout.size,) with the
     confirmed tracks, in side's goal-oriented frame (turned by pi for side 1), in place.
@@ -556,6 +556,7 @@ def fill_relative_obs(
     out: np.ndarray,
     layout: ObsLayout,
     state,
+    *,
     k: int,
     side: int,
     rules,

@@ -111,7 +111,7 @@ class PerceptionView:
         out[self.base_size :] = 0.0
         pose, args, vel, kw = self._frame_args(i)
         frame = self.observers[i].step(pose, *args, dt, vel, **kw)
-        self.scene.fill_tracks(out, self.layout, frame.tracks, self.params, self.agent)
+        self.scene.fill_tracks(out, self.layout, frame.tracks, params=self.params, agent=self.agent)
         return out
 
     def image(self, i: int) -> np.ndarray:

@@ -105,8 +105,12 @@ class ReferenceBatch(Mission7Batch):
             out = np.empty((self.n_worlds, self.layout.size), np.float32)
         side = k if side is None else side
         if self.obs_frame == "relative":
-            return fill_relative_obs(out, self.layout, self.state, k, side, self.rules, self.uav)
-        fill_mission_obs(out, self._offsets, self.state, k, side, self.rules, self.uav)
+            return fill_relative_obs(
+                out, self.layout, self.state, k=k, side=side, rules=self.rules, uav_model=self.uav
+            )
+        fill_mission_obs(
+            out, self._offsets, self.state, k=k, side=side, rules=self.rules, uav_model=self.uav
+        )
         return out
 
     def info_arrays(self, agent: int = 0) -> dict[str, np.ndarray]:
