@@ -19,7 +19,13 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from ..envs.obs import KERNEL_FIELDS, fill_mission_obs, mission7a_layout, relative_order
+from ..envs.obs import (
+    KERNEL_FIELDS,
+    fill_mission_obs,
+    mission7a_layout,
+    mission_scales,
+    relative_order,
+)
 from ..planning.strategies import GreedyPlanner, PlannerParams
 
 __all__ = ["MacroPlanner", "macro_task"]
@@ -51,6 +57,7 @@ class MacroPlanner:
         inner = task.inner
         self.layout = mission7a_layout(inner.rules, inner.uav)
         self._offsets = self.layout.offsets(KERNEL_FIELDS)
+        self._scales = mission_scales(self.layout)
         face = SimpleNamespace(layout=self.layout, uav_model=inner.uav, rules=inner.rules)
         self.planner = GreedyPlanner(face, params)
         self._goal = np.empty((task.n_worlds, self.layout.size), np.float32)
@@ -62,10 +69,7 @@ class MacroPlanner:
         if int(np.prod(lead)) != b:
             raise ValueError(f"obs has {int(np.prod(lead))} rows; the env has {b} worlds")
         s = self.task.inner.state
-        t = self.task
-        fill_mission_obs(
-            self._goal, self._offsets, s, k=0, side=0, rules=t.rules, uav_model=t.uav_model
-        )
+        fill_mission_obs(self._goal, self._offsets, s, k=0, side=0, scales=self._scales)
         self.planner.command(self._goal)
         j, blk = self.planner.target, self.planner.blocking
         slot = np.argmax(relative_order(s, 0) == np.maximum(j, 0)[:, None], axis=1)

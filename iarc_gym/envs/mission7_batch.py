@@ -29,6 +29,7 @@ from .obs import (
     fill_perception_targets,
     fill_relative_obs,
     mission7a_layout,
+    mission_scales,
     relative_args,
     relative_layout,
 )
@@ -210,9 +211,10 @@ class Mission7Batch(SeededWorlds, Task):
         if obs_frame == "goal":
             self.layout = mission7a_layout(self.rules, self.uav)
             self._offsets = self.layout.offsets(KERNEL_FIELDS)
+            self._scales = mission_scales(self.layout)
         else:
             self.layout = relative_layout(self.rules, self.uav)
-            self._relative_args = relative_args(self.layout, self.rules, self.uav)
+            self._relative_args = relative_args(self.layout)
         self.action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
         # the camera writes its tracks into the goal frame's target fields
         self.scene = Mission7Scene(self) if obs_frame == "goal" else None
@@ -399,18 +401,9 @@ class Mission7Batch(SeededWorlds, Task):
         side = k if side is None else side
         if self.obs_frame == "relative":
             return fill_relative_obs(
-                out,
-                self.layout,
-                self.state,
-                k=k,
-                side=side,
-                rules=self.rules,
-                uav_model=self.uav,
-                args=self._relative_args,
+                out, self.layout, self.state, k=k, side=side, args=self._relative_args
             )
-        fill_mission_obs(
-            out, self._offsets, self.state, k=k, side=side, rules=self.rules, uav_model=self.uav
-        )
+        fill_mission_obs(out, self._offsets, self.state, k=k, side=side, scales=self._scales)
         return out
 
     def rewards(self) -> np.ndarray:

@@ -35,6 +35,7 @@ __all__ = [
     "RELATIVE_FIELDS",
     "fill_relative_one",
     "relative_args",
+    "mission_scales",
 ]
 
 POS_BOUND = 2.0
@@ -230,11 +231,30 @@ def _fill_batch(
 _fill_serial, _fill_parallel = serial_and_parallel(_fill_batch)
 
 
+def mission_scales(layout: ObsLayout) -> tuple[float, ...]:
+    """The numbers :func:`fill_goal_obs` divides by, from the fields of ``layout``
+    (:func:`mission7a_layout`): the half size and the ceiling (m), the top horizontal
+    speed and climb rate (m/s), the reversal period and the time limit (s), then the bound
+    of its normalised values."""
+    f = layout.field
+    pos, vel = np.ravel(f("uav_pos").scale), np.ravel(f("uav_vel").scale)
+    return (
+        float(pos[0]),
+        float(pos[2]),
+        float(vel[0]),
+        float(vel[2]),
+        float(f("target_reverse_in").scale),
+        float(f("time_left").scale),
+        float(f("uav_pos").high),
+    )
+
+
 def fill_mission_obs(
-    out: np.ndarray, offsets: np.ndarray, state, *, k: int, side: int, rules, uav_model
+    out: np.ndarray, offsets: np.ndarray, state, *, k: int, side: int, scales: tuple
 ) -> None:
     """Fill ``out`` (B, size) float32 with UAV k's observations, seen from ``side``'s
-    goal-oriented frame; ``offsets`` = ``layout.offsets(KERNEL_FIELDS)``."""
+    goal-oriented frame; ``offsets`` = ``layout.offsets(KERNEL_FIELDS)``, ``scales`` =
+    :func:`mission_scales` of the layout."""
     kernel = _fill_parallel if out.shape[0] >= 256 else _fill_serial
     kernel(
         k,
@@ -250,13 +270,7 @@ def fill_mission_obs(
         state.obstacle_pos,
         state.uav_pos,
         state.uav_vel,
-        rules.half_size,
-        rules.ceiling,
-        uav_model.max_speed_xy,
-        uav_model.max_speed_z,
-        rules.reverse_period,
-        rules.time_limit,
-        POS_BOUND,
+        *scales,
     )
 
 
@@ -526,30 +540,33 @@ def _relative_batch(
 _relative_serial, _relative_parallel = serial_and_parallel(_relative_batch)
 
 
-def _relative_scales(rules, uav_model) -> np.ndarray:
-    """The scales :func:`fill_relative_one` reads, in its order (m, m/s, s)."""
+def _relative_scales(layout: ObsLayout) -> np.ndarray:
+    """The scales :func:`fill_relative_one` reads, in its order (m, m/s, s), and the
+    bound of its positions, from the fields of ``layout`` (:func:`relative_layout`)."""
+    f = layout.field
+    vel = np.ravel(f("uav_vel").scale)
     return np.array(
         [
-            rules.half_size,
-            rules.arena_size,
-            rules.ceiling,
-            uav_model.max_speed_xy,
-            uav_model.max_speed_z,
-            rules.time_limit,
-            rules.reverse_period,
-            rules.noise_period,
-            rules.reverse_duration,
-            POS_BOUND,
-        ]
+            f("target_rel").scale,  # the half size
+            f("target_dist").scale,  # the arena size
+            f("pole_height").scale,  # the ceiling
+            vel[0],  # the top horizontal speed
+            vel[2],  # the top climb rate
+            f("time_left").scale,
+            f("target_reverse_in").scale,
+            f("target_noise_in").scale,
+            f("target_turn_left").scale,  # the reversal's duration
+            f("target_rel").high,
+        ],
+        np.float64,
     )
 
 
-def relative_args(layout: ObsLayout, rules, uav_model) -> tuple[np.ndarray, np.ndarray]:
+def relative_args(layout: ObsLayout) -> tuple[np.ndarray, np.ndarray]:
     """(offsets of :data:`RELATIVE_FIELDS` in ``layout``, the scales of
-    :func:`fill_relative_one`): what :func:`fill_relative_obs` reads of the layout, the
-    rules and the vehicle, to be computed once per env."""
-    off = np.array([layout.offset(f) for f in RELATIVE_FIELDS], np.int64)
-    return off, _relative_scales(rules, uav_model)
+    :func:`fill_relative_one`): what :func:`fill_relative_obs` reads of the layout, to
+    be computed once per env."""
+    return layout.offsets(RELATIVE_FIELDS), _relative_scales(layout)
 
 
 def fill_relative_obs(
@@ -559,16 +576,14 @@ def fill_relative_obs(
     *,
     k: int,
     side: int,
-    rules,
-    uav_model,
     args: tuple | None = None,
 ) -> np.ndarray:
     """UAV k's :func:`relative_layout` observation of every world into ``out`` (B, size)
     float32, in side's goal frame (turned by pi for side 1), compiled
     (:func:`fill_relative_one`); returns ``out``. ``args``: :func:`relative_args` of the
-    layout, the rules and the vehicle (computed here when None)."""
+    layout (computed here when None)."""
     s = state
-    off, scales = args if args is not None else relative_args(layout, rules, uav_model)
+    off, scales = args if args is not None else relative_args(layout)
     order = np.empty(s.target_in_play.shape, np.int64)
     kernel = _relative_parallel if out.shape[0] >= 256 else _relative_serial
     kernel(

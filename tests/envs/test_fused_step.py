@@ -16,7 +16,7 @@ from gymnasium.vector import AutoresetMode
 import iarc_gym.multiagent.mission7b_v0 as m7b
 from iarc_gym.envs.faces import TaskEnv, TaskVectorEnv
 from iarc_gym.envs.mission7a import Mission7aEnv, Mission7aVectorEnv, Mission7Batch
-from iarc_gym.envs.obs import fill_mission_obs, fill_relative_obs
+from iarc_gym.envs.obs import fill_mission_obs, fill_relative_obs, mission_scales
 from iarc_gym.rules import PRESETS
 from iarc_gym.sim.world import PARALLEL_THRESHOLD
 
@@ -105,12 +105,9 @@ class ReferenceBatch(Mission7Batch):
             out = np.empty((self.n_worlds, self.layout.size), np.float32)
         side = k if side is None else side
         if self.obs_frame == "relative":
-            return fill_relative_obs(
-                out, self.layout, self.state, k=k, side=side, rules=self.rules, uav_model=self.uav
-            )
-        fill_mission_obs(
-            out, self._offsets, self.state, k=k, side=side, rules=self.rules, uav_model=self.uav
-        )
+            return fill_relative_obs(out, self.layout, self.state, k=k, side=side)
+        scales = mission_scales(self.layout)
+        fill_mission_obs(out, self._offsets, self.state, k=k, side=side, scales=scales)
         return out
 
     def info_arrays(self, agent: int = 0) -> dict[str, np.ndarray]:
