@@ -13,7 +13,7 @@ over worlds, so one source serves a batch of one and a batch of thousands
 3. the rewards of every side (docs/rewards.md): the score change over 1000 and the
    shaping terms ``fault``, ``forfeit``, ``progress`` and ``proximity`` (potential-based,
    :func:`potential`) and ``touch``;
-4. UAV 0's goal-frame observation (:func:`~iarc_gym.envs.obs.fill_goal_obs`) into the
+4. UAV 0's goal-frame observation (:func:`~iarc_gym.envs.obs_kernels.fill_goal_obs`) into the
    buffer a face has bound (``obs_k`` = 0; -1: none);
 5. the info of every UAV (:func:`fill_info`).
 
@@ -37,7 +37,7 @@ from ..vehicle.kinematic import _step_one as kinematic_step_one
 from ..vehicle.x8 import _VELOCITY as X8_VELOCITY
 from ..vehicle.x8 import X8Model, X8Params
 from ..vehicle.x8 import _advance_one as x8_advance_one
-from .obs import fill_goal_obs
+from .obs_kernels import fill_goal_obs
 
 __all__ = [
     "VEHICLE_OTHER",
