@@ -133,3 +133,75 @@ def test_the_x8_fill_agrees_with_its_layout():
     _near(lay, obs, "vel", task.vel)
     _near(lay, obs, "v_ref", task.v_ref)
     _near(lay, obs, "altitude", task.pos[:, 2:3])
+
+
+def test_the_relative_fill_agrees_with_its_layout():
+    task = Mission7Batch(2, obs_frame="relative")
+    obs = _run(task)
+    s, lay = task.state, task.layout
+    _near(lay, obs, "uav_pos", s.uav_pos[:, 0])
+    _near(lay, obs, "uav_vel", s.uav_vel[:, 0])
+    _near(lay, obs, "time_left", (task.rules.time_limit - s.time)[:, None])
+    _near(lay, obs, "pole_height", s.pole_height)
+    # slot 0 is the nearest target in play, at its horizontal distance over the arena size
+    assert s.target_in_play.any(axis=1).all()
+    dist = np.hypot(*np.moveaxis(s.target_pos - s.uav_pos[:, :1, :2], -1, 0))
+    nearest = np.where(s.target_in_play, dist, np.inf).min(axis=1)
+    np.testing.assert_allclose(lay.value(obs, "target_dist")[:, 0], nearest, rtol=1e-6)
+
+
+def _tracks(n, rng):
+    from types import SimpleNamespace
+
+    confirmed = np.zeros(n, np.bool_)
+    confirmed[: n // 2 + 1] = True
+    return SimpleNamespace(
+        confirmed=confirmed,
+        seen=rng.uniform(size=n) < 0.5,
+        pos=rng.uniform(-8, 8, (n, 2)),
+        vel=rng.uniform(-0.5, 0.5, (n, 2)),
+        unseen_s=rng.uniform(0, 20, n),
+        pos_sigma=rng.uniform(0, 2, n),
+    )
+
+
+@pytest.mark.parametrize("side", [0, 1])
+def test_the_mission7_track_fill_agrees_with_its_layout(side):
+    from iarc_gym.envs.perception import perception_layout
+    from iarc_gym.perception import PerceptionParams
+
+    task = Mission7Batch(1)
+    lay = perception_layout(task.layout, task.scene.n_slots)
+    obs = np.full(lay.size, 9.0, np.float32)
+    tracks = _tracks(task.rules.n_targets, np.random.default_rng(side))
+    task.scene.fill_tracks(obs, lay, tracks, params=PerceptionParams(), agent=side)
+    sg = -1.0 if side == 1 else 1.0
+    ok = tracks.confirmed
+    _near(lay, obs, "target_pos", np.where(ok[:, None], sg * tracks.pos, 0.0))
+    np.testing.assert_array_equal(lay.value(obs, "target_in_play"), ok)
+    np.testing.assert_array_equal(lay.value(obs, "target_mode"), 0.0)
+    np.testing.assert_array_equal(lay.value(obs, "target_seen"), ok & tracks.seen)
+    age = np.where(ok, np.minimum(tracks.unseen_s / PerceptionParams().age_scale_s, 1), 1)
+    _near(lay, obs, "target_age", age)
+
+
+def test_the_intercept_track_fill_agrees_with_its_layout():
+    from iarc_gym.envs.perception import perception_layout
+    from iarc_gym.perception import PerceptionParams
+
+    task = InterceptBatch(1)
+    task.seed(0, 0)
+    task.reset(np.ones(1, np.bool_))
+    scene = task.scene
+    lay = perception_layout(task.layout, scene.n_slots)
+    obs = np.full(lay.size, 9.0, np.float32)
+    tracks = _tracks(1, np.random.default_rng(0))
+    tracks.confirmed[:] = True
+    scene.fill_tracks(obs, lay, tracks, params=PerceptionParams(), agent=0)
+    want = [*(tracks.pos[0] + scene.centre), task.params.target_height]
+    _near(lay, obs, "target_pos", want)
+    _near(lay, obs, "target_vel", [*tracks.vel[0], 0.0])
+    tracks.confirmed[:] = False
+    scene.fill_tracks(obs, lay, tracks, params=PerceptionParams(), agent=0)
+    np.testing.assert_array_equal(lay.value(obs, "target_pos"), 0.0)
+    np.testing.assert_array_equal(lay.value(obs, "target_age"), 1.0)
