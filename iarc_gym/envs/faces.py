@@ -3,11 +3,13 @@
 An env module declares ``class XEnv(TaskEnv): task_class = XTask`` (and the same with
 :class:`TaskVectorEnv`); everything else a face does is written here once:
 
-- keyword arguments: the task's own, plus the face's (``render_mode``, ``obs_format``,
-  ``obs_mode``, ``camera_size``, ``perception``, ``degradations``, ``render_size``; the
-  vector env adds ``num_envs``, ``max_episode_steps`` and ``autoreset_mode``); an unknown
-  one is a ``TypeError`` that lists the valid ones, and ``inspect.signature`` /
-  ``help()`` show them all;
+- keyword arguments: the task's own (its constructor's, declared nowhere else:
+  :func:`~iarc_gym.envs.task.keyword_parameters`), plus the face's (``render_mode``,
+  :class:`Observation`'s ``obs_format``, ``obs_mode``, ``camera_size``, ``perception``,
+  ``degradations``, and ``render_size``; the vector env adds ``num_envs``,
+  ``max_episode_steps`` and ``autoreset_mode``); an unknown one is a ``TypeError`` that
+  lists the valid ones, and ``inspect.signature`` / ``help()`` show them all. The
+  PettingZoo env of Mission 7b is built by the same :meth:`_Face._build`;
 - seeding (``reset(seed=s)``; the vector env takes an int s, giving world i the seed
   s + i, or a list of seeds), ``reset(options={"reset_mask": mask})``, and a clear error
   for unknown options, ``seed=True``, integer masks, ``step`` before ``reset`` or after
