@@ -84,6 +84,7 @@ class Observation:
     def __init__(
         self,
         task,
+        *,
         obs_format: str = "flat",
         obs_mode: str = "truth",
         camera_size=None,
@@ -110,7 +111,14 @@ class Observation:
         self.views: list[PerceptionView] = []
         if obs_mode != "truth":
             self.views = [
-                PerceptionView(task, obs_mode, camera_size, perception, degradations, agent=k)
+                PerceptionView(
+                    task,
+                    obs_mode,
+                    camera_size=camera_size,
+                    params=perception,
+                    degradations=degradations,
+                    agent=k,
+                )
                 for k in range(a)
             ]
         self.layout = self.views[0].layout if obs_mode == "perception" else task.layout

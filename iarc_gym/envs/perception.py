@@ -57,7 +57,7 @@ class PerceptionView:
     """
 
     def __init__(
-        self, task, mode: str, camera_size=None, params=None, degradations=None, agent: int = 0
+        self, task, mode: str, *, camera_size=None, params=None, degradations=None, agent: int = 0
     ) -> None:
         from ..perception import observer as po
 
