@@ -260,7 +260,12 @@ class _Face:
         face by its ``metadata["name"]`` or class name."""
         if self.task_class is None:
             raise TypeError(f"{type(self).__name__} has no task_class")
-        lead = [p.name for p in _lead_parameters(type(self).__init__)]
+        init = next(
+            k.__dict__["__init__"]
+            for k in type(self).__mro__
+            if getattr(k.__dict__.get("__init__"), "face_init", False)
+        )
+        lead = [p.name for p in _lead_parameters(init)]
         valid = keyword_names(self.task_class) + list(_face_kwargs(type(self)))
         check_kwargs(self.metadata.get("name", type(self).__name__), kwargs, lead + valid)
         face = {k: kwargs.pop(k, d) for k, d in self._face_defaults.items()}
