@@ -257,12 +257,12 @@ def _observe_and_info(
             opos,
             upos,
             uvel,
-            tp.half_size,
-            tp.ceiling,
-            tp.vmax_xy,
-            tp.vmax_z,
-            tp.reverse_period,
-            tp.time_limit,
+            tp.obs_half,
+            tp.obs_ceiling,
+            tp.obs_vmax_xy,
+            tp.obs_vmax_z,
+            tp.obs_reverse_period,
+            tp.obs_time_limit,
             tp.obs_bound,
         )
     for k in range(upos.shape[1]):

@@ -24,7 +24,6 @@ from . import kernels
 from .obs import (
     KERNEL_FIELDS,
     OBS_FRAMES,
-    POS_BOUND,
     fill_mission_obs,
     fill_perception_targets,
     fill_relative_obs,
@@ -247,11 +246,10 @@ class Mission7Batch(SeededWorlds, Task):
         )
         self._tp = kernels.task_params(
             self.rules,
-            self.uav,
             weights=self.shaping,
             gamma=self.shaping_gamma,
             score_scale=SCORE_SCALE,
-            obs_bound=POS_BOUND,
+            obs_scales=mission_scales(self.layout),
         )
         self._veh, self._x8rec = kernels.vehicle_params(self.uav, self.dt)
         self._fused = kernels.fused_step(b >= PARALLEL_THRESHOLD)

@@ -45,11 +45,12 @@ _TASK_FIELDS = (
     "forfeit_points",
     "half_size",
     "arena_size",
-    "ceiling",
-    "vmax_xy",
-    "vmax_z",
-    "reverse_period",
-    "time_limit",
+    "obs_half",
+    "obs_ceiling",
+    "obs_vmax_xy",
+    "obs_vmax_z",
+    "obs_reverse_period",
+    "obs_time_limit",
     "obs_bound",
     "success_herded",
     "max_faults",
@@ -57,12 +58,14 @@ _TASK_FIELDS = (
 
 
 def task_params(
-    rules, uav_model, *, weights: dict, gamma: float, score_scale: float, obs_bound: float
+    rules, *, weights: dict, gamma: float, score_scale: float, obs_scales: tuple
 ) -> np.ndarray:
     """The task's numbers as a one-element numpy record for the kernels: the reward
     ``score_scale`` (reward per point), the shaping weights (0 for a term not in use) and
-    ``gamma``, the forfeit per target in play (-points_other x score_scale), and the
-    scales of the observation (docs/rewards.md; :mod:`iarc_gym.envs.obs`)."""
+    ``gamma``, the forfeit per target in play (-points_other x score_scale), the rules'
+    sizes the potentials divide by (docs/rewards.md), and ``obs_scales``, the scales and
+    bound of the observation (:func:`~iarc_gym.envs.obs.mission_scales` of its layout)."""
+    half, ceiling, vmax_xy, vmax_z, reverse_period, time_limit, bound = obs_scales
     w = {
         k: float(weights.get(k, 0.0))
         for k in ("fault", "forfeit", "progress", "proximity", "touch")
@@ -80,12 +83,13 @@ def task_params(
         forfeit_points=-rules.points_other * score_scale,
         half_size=rules.half_size,
         arena_size=rules.arena_size,
-        ceiling=rules.ceiling,
-        vmax_xy=uav_model.max_speed_xy,
-        vmax_z=uav_model.max_speed_z,
-        reverse_period=rules.reverse_period,
-        time_limit=rules.time_limit,
-        obs_bound=obs_bound,
+        obs_half=half,
+        obs_ceiling=ceiling,
+        obs_vmax_xy=vmax_xy,
+        obs_vmax_z=vmax_z,
+        obs_reverse_period=reverse_period,
+        obs_time_limit=time_limit,
+        obs_bound=bound,
         success_herded=rules.success_herded,
         max_faults=rules.max_faults,
     )
