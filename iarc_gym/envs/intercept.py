@@ -51,6 +51,7 @@ from .intercept_obs import (
     _observe_parallel,
     _observe_serial,
     intercept_layout,
+    intercept_scales,
 )
 from .task import SeededWorlds, Task
 
@@ -67,6 +68,7 @@ __all__ = [
     "FAILURE_SCENARIOS",
     "Scenario",
     "intercept_layout",
+    "intercept_scales",
     "scenario",
 ]
 
@@ -168,6 +170,7 @@ class InterceptBatch(SeededWorlds, Task):
         self.state = InterceptState(b, m, self.uav.extra_size)
         self.layout = intercept_layout(self.task_params, self.params)
         self._offsets = self.layout.offsets(OBS_FIELDS)
+        self._scales = intercept_scales(self.layout)
         self.action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
         self.scene = InterceptScene(self)
         self._init_rngs(b)
@@ -295,10 +298,7 @@ class InterceptBatch(SeededWorlds, Task):
             s.n_obstacles,
             s.time,
             int(tp.n_observed),
-            tp.pos_scale,
-            tp.vel_scale,
-            self.params.time_limit,
-            tp.obs_bound,
+            *self._scales,
             np.ascontiguousarray(active, np.bool_),
         )
         return out

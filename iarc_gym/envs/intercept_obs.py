@@ -26,6 +26,7 @@ __all__ = [
     "InterceptTaskParams",
     "OBS_FIELDS",
     "intercept_layout",
+    "intercept_scales",
     "FLOOR_MARGIN",
     "OBSTACLE_TOP_MARGIN",
 ]
@@ -104,6 +105,14 @@ def intercept_layout(
             ObsField("time", (1,), 0.0, 1.0, "time over time_limit", tl),
         ]
     )  # fmt: skip
+
+
+def intercept_scales(layout: ObsLayout) -> tuple[float, float, float, float]:
+    """What the observation kernel divides by, from the fields of ``layout``
+    (:func:`intercept_layout`): the position scale (m), the velocity scale (m/s), the time
+    limit (s), then the bound of its values."""
+    f = layout.field
+    return f("uav_pos").scale, f("uav_vel").scale, f("time").scale, f("uav_pos").high
 
 
 def _observe_batch(
