@@ -11,9 +11,9 @@ that none of them holds an offset of its own:
 - ``layout.put(out, name, value)``: its inverse, a field in physical units written
   (over its scale) into observations;
 - ``layout.unpack(obs)``: every field by name (the ``obs_format="dict"`` form);
-- ``layout.offset(name)`` / ``layout.offsets(names)`` and ``layout.scales(names)``:
-  where fields start and what they are divided by, for the compiled kernels that fill
-  observations.
+- ``layout.offset(name)`` / ``layout.offsets(names)``: where fields start, for the
+  compiled kernels that fill observations (which take their scales from
+  ``layout.field(name).scale``).
 """
 
 from __future__ import annotations
@@ -157,24 +157,6 @@ class ObsLayout:
             v = np.clip(v, f.low, f.high)
         out[..., sl] = np.broadcast_to(v, lead + shape).reshape(lead + (f.size,))
         return out
-
-    def scales(self, names) -> np.ndarray:
-        """(n, 3) float64: the scale of each field of ``names`` for its last axis, one row
-        per name, padded by repeating a single number (for compiled kernels, which divide
-        by them as :meth:`put` does).
-
-        >>> ObsLayout([ObsField("pos", (3,), -1.0, 1.0, "x, y, z", (10.0, 10.0, 3.0)),
-        ...            ObsField("t", (1,), 0.0, 1.0, "time over 60 s", 60.0)]).scales(["t", "pos"])
-        array([[60., 60., 60.],
-               [10., 10.,  3.]])
-        """
-        rows = []
-        for n in names:
-            s = np.ravel(np.asarray(self.field(n).scale, np.float64))
-            if s.size not in (1, 3):
-                raise ValueError(f"field {n!r} has {s.size} scales; kernels take 1 or 3")
-            rows.append(np.broadcast_to(s, (3,)) if s.size == 1 else s)
-        return np.array(rows, np.float64).reshape(len(rows), 3)
 
     def unpack(self, obs: np.ndarray) -> dict[str, np.ndarray]:
         """All fields of ``obs`` by name."""

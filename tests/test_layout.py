@@ -66,12 +66,6 @@ def test_put_refuses_an_unknown_field_by_name_and_a_wrong_shape():
     np.testing.assert_array_equal(obs, 0.0)  # nothing written
 
 
-def test_scales_gives_each_fields_last_axis_scale():
-    np.testing.assert_array_equal(LAYOUT.scales(["grid", "pos"]), [[4, 4, 4], [10, 10, 3]])
-    with pytest.raises(KeyError, match="nope"):
-        LAYOUT.scales(["nope"])
-
-
 def _run(task, steps=5):
     task.seed(0, 1)
     task.seed(1, 2)
@@ -92,8 +86,9 @@ def _near(layout, obs, name, want):
     np.testing.assert_allclose(layout.value(obs, name), want, rtol=1e-6, atol=1e-6 * s.max())
 
 
-def test_the_mission7_fill_agrees_with_its_layout():
-    task = Mission7Batch(2)
+@pytest.mark.parametrize("kw", [{}, {"rules": "thesis", "uav_model": "x8"}])
+def test_the_mission7_fill_agrees_with_its_layout(kw):
+    task = Mission7Batch(2, **kw)
     obs = _run(task)
     s, lay = task.state, task.layout
     _near(lay, obs, "uav_pos", s.uav_pos[:, 0])
@@ -135,8 +130,9 @@ def test_the_x8_fill_agrees_with_its_layout():
     _near(lay, obs, "altitude", task.pos[:, 2:3])
 
 
-def test_the_relative_fill_agrees_with_its_layout():
-    task = Mission7Batch(2, obs_frame="relative")
+@pytest.mark.parametrize("kw", [{}, {"rules": "thesis", "uav_model": "x8"}])
+def test_the_relative_fill_agrees_with_its_layout(kw):
+    task = Mission7Batch(2, obs_frame="relative", **kw)
     obs = _run(task)
     s, lay = task.state, task.layout
     _near(lay, obs, "uav_pos", s.uav_pos[:, 0])
