@@ -3,11 +3,13 @@
 An env module declares ``class XEnv(TaskEnv): task_class = XTask`` (and the same with
 :class:`TaskVectorEnv`); everything else a face does is written here once:
 
-- keyword arguments: the task's own, plus the face's (``render_mode``, ``obs_format``,
-  ``obs_mode``, ``camera_size``, ``perception``, ``degradations``, ``render_size``; the
-  vector env adds ``num_envs``, ``max_episode_steps`` and ``autoreset_mode``); an unknown
-  one is a ``TypeError`` that lists the valid ones, and ``inspect.signature`` /
-  ``help()`` show them all;
+- keyword arguments: the task's own (its constructor's, declared nowhere else:
+  :func:`~iarc_gym.envs.task.keyword_parameters`), plus the face's (``render_mode``,
+  :class:`Observation`'s ``obs_format``, ``obs_mode``, ``camera_size``, ``perception``,
+  ``degradations``, and ``render_size``; the vector env adds ``num_envs``,
+  ``max_episode_steps`` and ``autoreset_mode``); an unknown one is a ``TypeError`` that
+  lists the valid ones, and ``inspect.signature`` / ``help()`` show them all. The
+  PettingZoo env of Mission 7b is built by the same :meth:`_Face._build`;
 - seeding (``reset(seed=s)``; the vector env takes an int s, giving world i the seed
   s + i, or a list of seeds), ``reset(options={"reset_mask": mask})``, and a clear error
   for unknown options, ``seed=True``, integer masks, ``step`` before ``reset`` or after
@@ -16,7 +18,9 @@ An env module declares ``class XEnv(TaskEnv): task_class = XTask`` (and the same
   of a real numeric dtype (float or int; a ``Discrete`` space's integers, integral floats
   too): None, bool, complex, str or object is a ``TypeError`` naming it, any other
   shape, NaN or inf a ``ValueError``, and nothing is stepped
-  (:func:`~iarc_gym.checks.check_space_actions`);
+  (:func:`~iarc_gym.checks.check_space_actions`). This is the only check: the task gets
+  float64 (int64 for ``Discrete``) actions of its batched shape and does not check them
+  again;
 - observations (:class:`Observation`): flat or dict, truth, perception or camera;
 - auto-reset: ``AutoresetMode.NEXT_STEP`` (Gymnasium's default: the step after a world's
   episode ended resets it, with reward 0, its action ignored, neither terminated nor
@@ -47,15 +51,13 @@ from ..checks import (
     resolve_seeds,
 )
 from .perception import PerceptionView
-from .task import keyword_names, keyword_parameters
+from .task import keyword_names, keyword_parameters, optional
 
 __all__ = ["TaskEnv", "TaskVectorEnv", "Observation", "OBS_FORMATS", "OBS_MODES"]
 
 OBS_FORMATS = ("flat", "dict")
 OBS_MODES = ("truth", "perception", "camera")
 """``obs_mode``: ground-truth targets, targets from the camera's tracker, or the image."""
-
-_OBS_KWARGS = ("obs_format", "obs_mode", "camera_size", "perception", "degradations")
 
 
 class Observation:
@@ -70,11 +72,19 @@ class Observation:
             observations into this object's buffer while it steps (one agent; not with
             "camera"); the face that asks must not change the state between a step and
             :meth:`get`.
+
+    Its keyword parameters (but ``bind``) are the observation options of every face
+    (:func:`~iarc_gym.envs.task.keyword_parameters`); those in :attr:`scene_kwargs` need a
+    task with a camera scene.
     """
+
+    hidden_kwargs = ("bind",)
+    scene_kwargs = ("obs_mode", "camera_size", "perception", "degradations")
 
     def __init__(
         self,
         task,
+        *,
         obs_format: str = "flat",
         obs_mode: str = "truth",
         camera_size=None,
@@ -101,7 +111,14 @@ class Observation:
         self.views: list[PerceptionView] = []
         if obs_mode != "truth":
             self.views = [
-                PerceptionView(task, obs_mode, camera_size, perception, degradations, agent=k)
+                PerceptionView(
+                    task,
+                    obs_mode,
+                    camera_size=camera_size,
+                    params=perception,
+                    degradations=degradations,
+                    agent=k,
+                )
                 for k in range(a)
             ]
         self.layout = self.views[0].layout if obs_mode == "perception" else task.layout
@@ -166,17 +183,27 @@ def info_row(info: dict[str, np.ndarray], i: int) -> dict[str, Any]:
     return {k: (v[i].item() if np.ndim(v) == 1 else np.array(v[i])) for k, v in info.items()}
 
 
+_OBS_KWARGS = tuple(keyword_names(Observation))
+"""The observation options every face takes (:class:`Observation`'s keywords)."""
+
+
 def _face_kwargs(cls) -> dict[str, Any]:
     """The face's own keywords and defaults for its task class: no perception options
-    for a task without a camera scene (``scene = None`` on the class), no render size for
-    one that draws nothing."""
+    for a task without a camera scene (its class's ``scene`` None or not declared), no
+    render size for one that draws nothing (:data:`~iarc_gym.envs.task.OPTIONAL`)."""
     out = dict(cls._face_defaults)
-    if getattr(cls.task_class, "scene", "") is None:
-        for k in _OBS_KWARGS[1:]:
+    if optional(cls.task_class, "scene") is None:
+        for k in Observation.scene_kwargs:
             del out[k]
-    if not cls.task_class.render_modes:
+    if not optional(cls.task_class, "render_modes"):
         del out["render_size"]
     return out
+
+
+def _lead_parameters(init) -> list[inspect.Parameter]:
+    """The named parameters of a face's ``__init__(self, ..., **kwargs)``, without self."""
+    params = list(inspect.signature(init).parameters.values())[1:]
+    return [p for p in params if p.kind != inspect.Parameter.VAR_KEYWORD]
 
 
 def _face_signature(cls, lead: list[inspect.Parameter]) -> inspect.Signature:
@@ -185,6 +212,15 @@ def _face_signature(cls, lead: list[inspect.Parameter]) -> inspect.Signature:
     own = [inspect.Parameter(n, kw, default=d) for n, d in _face_kwargs(cls).items()]
     task = [p.replace(kind=kw) for p in keyword_parameters(cls.task_class)]
     return inspect.Signature(lead + task + own)
+
+
+def face_init(init):
+    """Mark a face's ``__init__(self, <lead parameters>, **kwargs)`` that hands its
+    keywords to :meth:`_Face._build`: a class with a ``task_class`` whose constructor is
+    such an ``__init__`` (its own or inherited) shows the full signature, the lead
+    parameters, the task's keywords, then the face's (``inspect.signature``, ``help()``)."""
+    init.face_init = True
+    return init
 
 
 class _Face:
@@ -210,22 +246,31 @@ class _Face:
 
     task_class: type | None = None
     _face_defaults = dict(
-        obs_format="flat",
-        obs_mode="truth",
-        camera_size=None,
-        perception=None,
-        degradations=None,
-        render_size=512,
+        {p.name: p.default for p in keyword_parameters(Observation)}, render_size=512
     )
 
-    def _build(self, n: int, render_mode, kwargs: dict, lead=("render_mode",)) -> None:
+    def __init_subclass__(cls, **kw) -> None:
+        super().__init_subclass__(**kw)
+        if cls.task_class is not None and getattr(cls.__init__, "face_init", False):
+            cls.__signature__ = _face_signature(cls, _lead_parameters(cls.__init__))
+
+    def _build(self, n: int, render_mode, kwargs: dict) -> None:
+        """Check ``kwargs`` (the task's and the face's keywords), build the task of ``n``
+        worlds from them and the face's :class:`Observation`; error messages name the
+        face by its ``metadata["name"]`` or class name."""
         if self.task_class is None:
             raise TypeError(f"{type(self).__name__} has no task_class")
+        init = next(
+            k.__dict__["__init__"]
+            for k in type(self).__mro__
+            if getattr(k.__dict__.get("__init__"), "face_init", False)
+        )
+        lead = [p.name for p in _lead_parameters(init)]
         valid = keyword_names(self.task_class) + list(_face_kwargs(type(self)))
-        check_kwargs(type(self).__name__, kwargs, list(lead) + valid)
+        check_kwargs(self.metadata.get("name", type(self).__name__), kwargs, lead + valid)
         face = {k: kwargs.pop(k, d) for k, d in self._face_defaults.items()}
         self.task = task = self.task_class(n, **kwargs)
-        modes = list(task.render_modes)
+        modes = list(optional(task, "render_modes"))
         if render_mode is not None and render_mode not in modes:
             raise ValueError(f"render_mode must be None or one of {modes}, got {render_mode!r}")
         self.render_mode = render_mode
@@ -253,14 +298,7 @@ class TaskEnv(_Face, gym.Env):
 
     metadata: dict[str, Any] = {"render_modes": [], "render_fps": 10}
 
-    def __init_subclass__(cls, **kw) -> None:
-        super().__init_subclass__(**kw)
-        if cls.task_class is not None and "__init__" not in cls.__dict__:
-            p = inspect.Parameter(
-                "render_mode", inspect.Parameter.POSITIONAL_OR_KEYWORD, default=None
-            )
-            cls.__signature__ = _face_signature(cls, [p])
-
+    @face_init
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
         self._build(1, render_mode, kwargs)
         self.observation_space = self.obs.space
@@ -292,10 +330,10 @@ class TaskEnv(_Face, gym.Env):
             raise RuntimeError("the episode has ended; call reset()")
         task = self.task
         if self._box_shape is not None:
-            a = check_actions(action, self._box_shape, finite=False)
+            a = check_actions(action, self._box_shape)
         else:
-            a = check_space_actions(action, self.action_space)
-        task.set_actions(a[None])  # the task checks the values
+            a = check_space_actions(action, self.action_space, finite=True)
+        task.set_actions(a[None])  # checked: the task does not check again
         task.step(self._all)
         self._on_step()
         te = bool(task.terminated()[0]) or self._halted()
@@ -336,16 +374,7 @@ class TaskVectorEnv(_Face, VectorEnv):
         _Face._face_defaults, max_episode_steps=None, autoreset_mode=AutoresetMode.NEXT_STEP
     )
 
-    def __init_subclass__(cls, **kw) -> None:
-        super().__init_subclass__(**kw)
-        if cls.task_class is not None:
-            pk = inspect.Parameter.POSITIONAL_OR_KEYWORD
-            lead = [
-                inspect.Parameter("num_envs", pk, default=1),
-                inspect.Parameter("render_mode", pk, default=None),
-            ]
-            cls.__signature__ = _face_signature(cls, lead)
-
+    @face_init
     def __init__(self, num_envs: int = 1, render_mode: str | None = None, **kwargs: Any) -> None:
         n = check_int("num_envs", num_envs, 1, 1 << 20)
         steps = kwargs.pop("max_episode_steps", None)
@@ -358,7 +387,7 @@ class TaskVectorEnv(_Face, VectorEnv):
             ) from None
         if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
             raise ValueError(f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {mode!r}")
-        self._build(n, render_mode, kwargs, ("num_envs", "render_mode"))
+        self._build(n, render_mode, kwargs)
         self.num_envs = n
         self.autoreset_mode = mode
         self.metadata["autoreset_mode"] = mode
@@ -398,10 +427,18 @@ class TaskVectorEnv(_Face, VectorEnv):
     def step(self, actions):
         if not self._started:
             raise RuntimeError("call reset() before step()")
-        task = self.task
-        task.set_actions(
-            check_space_actions(actions, self.single_action_space, (self.num_envs,), "actions")
+        space = self.single_action_space
+        return self.step_checked(
+            check_space_actions(actions, space, (self.num_envs,), "actions", finite=True)
         )
+
+    def step_checked(self, actions: np.ndarray):
+        """:meth:`step` with ``actions`` a face over this env has already checked
+        (:func:`~iarc_gym.checks.check_space_actions`, ``finite=True``): no check again."""
+        if not self._started:
+            raise RuntimeError("call reset() before step()")
+        task = self.task
+        task.set_actions(actions)
         resetting = self._autoreset.copy()
         active = ~resetting
         task.step(active)

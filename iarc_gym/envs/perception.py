@@ -57,7 +57,7 @@ class PerceptionView:
     """
 
     def __init__(
-        self, task, mode: str, camera_size=None, params=None, degradations=None, agent: int = 0
+        self, task, mode: str, *, camera_size=None, params=None, degradations=None, agent: int = 0
     ) -> None:
         from ..perception import observer as po
 
@@ -110,7 +110,7 @@ class PerceptionView:
         out[self.base_size :] = 0.0
         pose, args, vel, kw = self._frame_args(i)
         frame = self.observers[i].step(pose, *args, dt=dt, uav_vel=vel, **kw)
-        self.scene.fill_tracks(out, self.layout, frame.tracks, self.params, self.agent)
+        self.scene.fill_tracks(out, self.layout, frame.tracks, params=self.params, agent=self.agent)
         return out
 
     def image(self, i: int) -> np.ndarray:

@@ -24,7 +24,15 @@ from gymnasium.utils import seeding
 from ..checks import check_seed
 from ..layout import ObsLayout
 
-__all__ = ["Task", "SceneAdapter", "SeededWorlds", "keyword_names", "keyword_parameters"]
+__all__ = [
+    "OPTIONAL",
+    "Task",
+    "SceneAdapter",
+    "SeededWorlds",
+    "keyword_names",
+    "keyword_parameters",
+    "optional",
+]
 
 
 @runtime_checkable
@@ -38,8 +46,17 @@ class Task(Protocol):
         layout: the :class:`~iarc_gym.layout.ObsLayout` of one agent's flat observation.
         action_space: one agent's action in one world.
         rngs: one ``numpy.random.Generator`` per world; a world draws only from its own.
-        render_modes: the render modes the task can draw (``()`` for none).
-        scene: a :class:`SceneAdapter` for ``obs_mode="perception"`` / ``"camera"``, or None.
+
+    Optional members (:data:`OPTIONAL` holds their defaults; a task that subclasses
+    :class:`Task` inherits them, and the faces read a task that declares neither as
+    having them):
+
+        render_modes: the render modes the task can draw; ``()`` (the default): none, and
+            then it needs no ``render(index, size)``.
+        scene: a :class:`SceneAdapter` for ``obs_mode="perception"`` / ``"camera"``, or
+            None (the default: truth observations only). A task that builds its adapter
+            per instance names the adapter's class on its class, so that the faces offer
+            the perception keywords.
     """
 
     n_worlds: int
@@ -48,8 +65,8 @@ class Task(Protocol):
     layout: ObsLayout
     action_space: spaces.Box
     rngs: list
-    render_modes: tuple
-    scene: Any
+    render_modes: tuple = ()
+    scene: Any = None
 
     def seed(self, index: int, seed: int | None) -> None:
         """Give world ``index`` a fresh generator seeded with ``seed`` (None: entropy)."""
@@ -59,9 +76,10 @@ class Task(Protocol):
         generators; the other worlds are unchanged."""
 
     def set_actions(self, actions: np.ndarray) -> None:
-        """Check ``actions`` ((B, *action_shape); (B, A, *action_shape) when A > 1) and keep
-        them for the next :meth:`step`; ``ValueError`` with nothing changed when they are
-        not of that shape or hold NaN or inf."""
+        """Keep ``actions`` ((B, *action_shape); (B, A, *action_shape) when A > 1) for the
+        next :meth:`step`. The face has checked them (:func:`~iarc_gym.checks.check_actions`:
+        float64 of that shape, finite; int64 for a ``Discrete`` space): the task does not
+        check them again."""
 
     def step(self, active: np.ndarray) -> None:
         """Advance the worlds where ``active`` (B,) is true by ``dt``; the others are left
@@ -89,6 +107,16 @@ class Task(Protocol):
         """World ``index``'s full state as named numpy arrays (copies, SI units)."""
 
 
+OPTIONAL: dict[str, Any] = {"render_modes": (), "scene": None}
+"""The optional members of :class:`Task` and their defaults."""
+
+
+def optional(task, name: str):
+    """Member ``name`` of :data:`OPTIONAL` of ``task`` (an instance or a class), or its
+    default where the task does not declare it."""
+    return getattr(task, name, OPTIONAL[name])
+
+
 class SceneAdapter(Protocol):
     """What the perception view needs of a task (see :mod:`iarc_gym.envs.perception`).
 
@@ -107,7 +135,7 @@ class SceneAdapter(Protocol):
 
     def camera_inputs(self, index: int, agent: int) -> dict[str, Any]: ...
 
-    def fill_tracks(self, out, layout, tracks, params, agent: int) -> None: ...
+    def fill_tracks(self, out, layout, tracks, *, params, agent: int) -> None: ...
 
 
 class SeededWorlds:

@@ -12,11 +12,11 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
-from ..checks import check_actions, check_dt, check_int, check_number
+from ..checks import check_dt, check_int, check_number
 from ..layout import ObsField, ObsLayout
 from ..vehicle.x8 import X8Model, X8Params, X8State, hover_speed
 from .faces import TaskEnv, TaskVectorEnv
-from .task import SeededWorlds
+from .task import SeededWorlds, Task
 
 __all__ = [
     "X8VelocityEnv",
@@ -74,14 +74,13 @@ def x8_velocity_layout(
     )  # fmt: skip
 
 
-class X8VelocityBatch(SeededWorlds):
+class X8VelocityBatch(SeededWorlds, Task):
     """N X8 velocity-tracking tasks stepped together (a :class:`~iarc_gym.envs.task.Task`
     over one batched X8 plant; arguments as the env's table). Per-world randomness comes
     from ``rngs[i]`` (starting state and setpoints)."""
 
     n_agents = 1
     render_modes = ("rgb_array",)
-    scene = None
 
     def __init__(
         self,
@@ -184,9 +183,9 @@ class X8VelocityBatch(SeededWorlds):
             flag[mask] = False
 
     def set_actions(self, actions) -> None:
-        """Check ``actions`` (N, 4) (``ValueError`` for any other shape or NaN/inf, nothing
-        changed) and keep them, clipped to [-1, 1], for the next :meth:`step`."""
-        self._a[:] = np.clip(check_actions(actions, (self.n, 4)), -1.0, 1.0)
+        """Keep ``actions`` (N, 4), as the face checked them, clipped to [-1, 1], for the
+        next :meth:`step`."""
+        self._a[:] = np.clip(actions, -1.0, 1.0)
 
     def step(self, active: np.ndarray | None = None) -> None:
         """Advance the worlds in ``active`` (all when None) by ``dt`` with the actions of
@@ -251,18 +250,17 @@ class X8VelocityBatch(SeededWorlds):
         e, lay = self.extra, self.layout
         w1 = int(X8State.W1)
         fields = dict(
-            vel=self.vel / self.max_setpoint_xy,
-            v_ref=self.v_ref / self.max_setpoint_xy,
+            vel=self.vel,
+            v_ref=self.v_ref,
             roll_pitch=e[:, X8State.PHI : X8State.THETA + 1],
             yaw=np.stack([np.cos(e[:, X8State.PSI]), np.sin(e[:, X8State.PSI])], axis=1),
-            body_rates=e[:, X8State.P : X8State.R + 1] / math.pi,
+            body_rates=e[:, X8State.P : X8State.R + 1],
             rotor_speeds=2.0 * e[:, w1 : w1 + 4] / self.params.rotor_speed_max - 1.0,
-            altitude=self.pos[:, 2:3] / self.start_altitude,
-            setpoint_in=((self.next_setpoint - self.time) / self.setpoint_period)[:, None],
+            altitude=self.pos[:, 2:3],
+            setpoint_in=(self.next_setpoint - self.time)[:, None],
         )
         for name, v in fields.items():
-            o = lay.offset(name)
-            out[:, o : o + v.shape[1]] = v
+            lay.put(out, name, v)
         np.clip(out, -OBS_BOUND, OBS_BOUND, out=out)
         return out
 

@@ -58,10 +58,11 @@ from pettingzoo import ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec_wrapper
 from pettingzoo.utils.wrappers import OrderEnforcingWrapper
 
-from ..checks import check_actions, check_int, check_kwargs, check_number, check_seed
-from ..envs.faces import Observation
-from ..envs.mission7a import Mission7Batch
-from ..envs.obs import POS_BOUND, mission7a_layout, opponent_fields
+from ..checks import check_actions, check_int, check_number, check_seed
+from ..envs.faces import _Face, face_init
+from ..envs.mission7a import Mission7Batch, Mission7Scene
+from ..envs.obs import mission7a_layout, opponent_fields
+from ..envs.task import Task
 from ..layout import ObsLayout
 from ..rules import MissionRules, get_rules
 from ..vehicle import UAVModel
@@ -102,7 +103,7 @@ def mission7b_layout(rules, uav_model) -> ObsLayout:
     return mission7a_layout(rules, uav_model).extend(opponent_fields(rules, uav_model))
 
 
-class Mission7bMatches:
+class Mission7bMatches(Task):
     """N Mission 7b matches stepped together (a :class:`~iarc_gym.envs.task.Task` with two
     agents: actions (N, 2, 3), observations (2, N, size), rewards (N, 2)).
 
@@ -126,6 +127,7 @@ class Mission7bMatches:
 
     n_agents = 2
     render_modes = ("rgb_array", "human")
+    scene = Mission7Scene  # each task has its batch's (Task.scene)
 
     def __init__(
         self,
@@ -170,7 +172,6 @@ class Mission7bMatches:
         self.num_matches = self.n_worlds = n
         self._obs7a = np.zeros((n, self.batch.layout.size), np.float32)
         self._obs = np.zeros((2, n, self.layout.size), np.float32)
-        self._opp = self.layout.offset("opponent_pos")
         self._steps = np.zeros(n, np.int64)
         self._prev_latch = np.zeros((n, 2), np.bool_)
         self._rewards = np.zeros((n, 2))
@@ -218,7 +219,14 @@ class Mission7bMatches:
                 axis=1,
             )
         else:
-            a = check_actions(actions, (n, 2, 3)).copy()
+            a = check_actions(actions, (n, 2, 3))
+        self.set_checked_actions(a)
+
+    def set_checked_actions(self, actions: np.ndarray) -> None:
+        """:meth:`set_actions` of (N, 2, 3) own-frame actions a face has already checked
+        (:meth:`check_action` of each agent's, or :func:`~iarc_gym.checks.check_actions`):
+        no check again."""
+        a = np.array(actions, np.float64)
         a[:, 1, :2] *= -1.0  # uav_1 acts in the frame turned by pi
         self.batch.set_actions(a)
 
@@ -264,18 +272,17 @@ class Mission7bMatches:
         or into a buffer of the task's that the next call overwrites)."""
         if out is None:
             out = self._obs
-        s, h, c, o = self.batch.state, self.rules.half_size, self.rules.ceiling, self._opp
-        vxy, vz = self.uav.max_speed_xy, self.uav.max_speed_z
+        s, put = self.batch.state, self.layout.put
         n7a = self.batch.layout.size
         for k in range(2):
             out[k, :, :n7a] = self.batch.observe(self._obs7a, k=k, side=k)
-            q, sg = 1 - k, (-1.0 if k == 1 else 1.0)
-            opp = out[k, :, o : o + 6]
-            opp[:, 0:2] = sg * s.uav_pos[:, q, :2] / h
-            opp[:, 2] = s.uav_pos[:, q, 2] / c
-            opp[:, 3:5] = sg * s.uav_vel[:, q, :2] / vxy
-            opp[:, 5] = s.uav_vel[:, q, 2] / vz
-            np.clip(opp, -POS_BOUND, POS_BOUND, out=opp)
+            q = 1 - k
+            pos, vel = s.uav_pos[:, q].copy(), s.uav_vel[:, q].copy()
+            if k == 1:  # uav_1 sees the world turned by pi
+                pos[:, :2] *= -1.0
+                vel[:, :2] *= -1.0
+            put(out[k], "opponent_pos", pos, clip=True)
+            put(out[k], "opponent_vel", vel, clip=True)
         return out
 
     def info_arrays(self, agent: int = 0) -> dict[str, np.ndarray]:
@@ -299,8 +306,11 @@ class Mission7bMatches:
         return self.batch.render(index, size)
 
 
-class Mission7bParallelEnv(ParallelEnv):
-    """The Mission 7b parallel env (module docstring)."""
+class Mission7bParallelEnv(_Face, ParallelEnv):
+    """The Mission 7b parallel env (module docstring). Its keywords are the face's
+    (:class:`~iarc_gym.envs.faces._Face`: ``obs_format``, ``obs_mode``, ``camera_size``,
+    ``perception``, ``degradations``, ``render_size``) and :class:`Mission7bMatches`',
+    built and checked by the same code as the Gymnasium faces'."""
 
     metadata = {
         "name": "mission7b_v0",
@@ -308,38 +318,13 @@ class Mission7bParallelEnv(ParallelEnv):
         "render_fps": 10,
         "is_parallelizable": True,
     }
-    _FACE = ("obs_format", "obs_mode", "camera_size", "perception", "degradations")
+    task_class = Mission7bMatches
 
-    def __init__(
-        self,
-        render_mode: str | None = None,
-        *,
-        obs_format: str = "flat",
-        render_size: int = 512,
-        obs_mode: str = "truth",
-        camera_size: tuple[int, int] | None = None,
-        perception=None,
-        degradations: dict[str, int] | None = None,
-        **kwargs: Any,
-    ) -> None:
-        valid = ["render_mode", "render_size", *self._FACE, *Mission7bMatches._KWARGS]
-        check_kwargs("mission7b_v0", kwargs, valid)
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"render_mode must be None or one of "
-                f"{self.metadata['render_modes']}, got {render_mode!r}"
-            )
-        self.core = Mission7bMatches(1, **kwargs)
-        self.obs = Observation(
-            self.core, obs_format, obs_mode, camera_size, perception, degradations
-        )
-        self.render_mode = render_mode
-        self.render_size = check_int("render_size", render_size, 16, 4096)
-        self.obs_format, self.obs_mode = obs_format, obs_mode
-        self.rules, self.uav_model, self.dt = self.core.rules, self.core.uav, self.core.dt
-        self.layout = self.obs.layout
+    @face_init
+    def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
+        self._build(1, render_mode, kwargs)
+        self.core = self.task
         self.perception = self.obs.views
-        self.metadata = dict(self.metadata, render_fps=round(1.0 / self.core.dt))
         self.possible_agents = list(AGENTS)
         self.agents: list[str] = []
         self._obs_spaces = {a: self.obs.space for a in AGENTS}
@@ -347,7 +332,7 @@ class Mission7bParallelEnv(ParallelEnv):
         self.state_space = self.core.layout.box()
         self._np_random = None
         self._one = np.ones(1, np.bool_)
-        self._rest = np.zeros((1, 3))  # the ignored action of an agent that has left
+        self._rest = np.zeros(3)  # the ignored action of an agent that has left
 
     def observation_space(self, agent: str) -> spaces.Space:
         return self._obs_spaces[self._check_agent(agent)]
@@ -388,11 +373,9 @@ class Mission7bParallelEnv(ParallelEnv):
         missing = [a for a in live if a not in actions]
         if missing:
             raise ValueError(f"missing action for agent(s) {missing}")
-        checked = {
-            a: self.core.check_action(a, actions[a])[None] if a in live else self._rest
-            for a in AGENTS
-        }
-        self.core.set_actions(checked)
+        check = self.core.check_action
+        checked = [check(a, actions[a]) if a in live else self._rest for a in AGENTS]
+        self.core.set_checked_actions(np.stack(checked)[None])
         self.core.step(self._one)
         obs = self._observations(self.core.dt)
         te = bool(self.core.terminated()[0])
@@ -450,19 +433,6 @@ class Mission7bParallelEnv(ParallelEnv):
             a: {key: val[0].item() for key, val in d.items()}
             for a, d in zip(AGENTS, self.core.infos(), strict=True)
         }
-
-
-Mission7bMatches._KWARGS = [
-    "rules",
-    "dt",
-    "uav_model",
-    "shaping",
-    "zero_sum",
-    "uav_collision",
-    "collision_penalty",
-    "max_cycles",
-    "on_fault",
-]
 
 
 class Mission7bAEC(parallel_to_aec_wrapper):
