@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..checks import check_actions
 from .rows import X8Row, _latency
 
 
@@ -91,7 +92,8 @@ def _fly(task, act, pr: X8Protocol) -> dict:
         t0 = time.perf_counter()
         a = act(obs)
         lat.append((time.perf_counter() - t0) / n)
-        task.set_actions(a)
+        # the policy's output, checked as a face checks it: the task takes checked actions
+        task.set_actions(check_actions(a, (n, *task.action_space.shape), "the policy's actions"))
         task.step(alive)
         alive &= ~task.terminated()
         t1 = t + dt
