@@ -83,7 +83,6 @@ class GuidancePolicy:
         r = v(obs, "uav_pos")
         o, radii, mask = self.view.intercept_obstacles(obs)
         return reference_velocity(
-            self.law,
             r,
             v(obs, "uav_vel"),
             v(obs, "target_pos"),
@@ -92,6 +91,7 @@ class GuidancePolicy:
             radii=radii,
             mask=mask,
             params=self.gp,
+            law=self.law,
         )
 
     def _mission7a(self, obs):
@@ -111,5 +111,14 @@ class GuidancePolicy:
         o = self.view.value(obs, "obstacle_pos")
         radii = np.full(o.shape[:-1], ru.obstacle_radius + self.uav.body_radius)
         return reference_velocity(
-            self.law, r, r_dot, aim, t_dot, obstacles=o, radii=radii, mask=None, params=gp, aim=True
+            r,
+            r_dot,
+            aim,
+            t_dot,
+            obstacles=o,
+            radii=radii,
+            mask=None,
+            params=gp,
+            aim=True,
+            law=self.law,
         )

@@ -186,7 +186,6 @@ def pfpn(r, r_dot, t, t_dot, *, obstacles=None, radii=None, mask=None, params=No
     (eq. 3.33). See :func:`~iarc_gym.guidance.navigation.parallel_navigation` for the
     infeasible and on-target cases."""
     return reference_velocity(
-        "pfpn" if scaled else "pfpn_unscaled",
         r,
         r_dot,
         t,
@@ -195,6 +194,7 @@ def pfpn(r, r_dot, t, t_dot, *, obstacles=None, radii=None, mask=None, params=No
         radii=radii,
         mask=mask,
         params=params,
+        law="pfpn" if scaled else "pfpn_unscaled",
     )
 
 
@@ -207,12 +207,12 @@ def _aim(r, t, p):
 
 
 def reference_velocity(
-    law: str,
     r,
     r_dot,
     t,
     t_dot,
     *,
+    law: str,
     obstacles=None,
     radii=None,
     mask=None,
@@ -224,6 +224,8 @@ def reference_velocity(
     see the module docstring).
 
     Args:
+        law: the guidance law, a name of :data:`LAWS` (keyword-only, like every
+            argument after the four vectors).
         r, r_dot: UAV position (..., D) m and velocity (..., D) m/s.
         t, t_dot: target position (..., D) m (in 3D its top) and velocity m/s.
         obstacles: (..., M, D) or (..., M, 2) centres, m, or None.

@@ -36,7 +36,6 @@ def test_pfpn_safe_is_the_shield_on_pfpn_s_attraction():
         o = obs[None].astype(np.float64)
         v = view.value
         att = reference_velocity(
-            "pfpn_safe",
             v(o, "uav_pos"),
             v(o, "uav_vel"),
             v(o, "target_pos"),
@@ -45,6 +44,7 @@ def test_pfpn_safe_is_the_shield_on_pfpn_s_attraction():
             radii=None,
             mask=None,
             params=safe.gp,
+            law="pfpn_safe",
         )
         a_att = view.to_action(att)[0]
         want = safe(obs)

@@ -48,7 +48,7 @@ def test_pfpn_never_nan_in_degenerate_cases():
     for r, rd, t, td in cases:
         for law in LAWS:
             v = reference_velocity(
-                law, r, rd, t, td, obstacles=obstacles, radii=1.0, mask=None, params=P
+                r, rd, t, td, obstacles=obstacles, radii=1.0, mask=None, params=P, law=law
             )
             assert np.isfinite(v).all()
             assert np.linalg.norm(v) <= P.speed_max + 1e-9
@@ -90,10 +90,9 @@ def test_laws_are_batched():
     o = rng.normal(size=(5, 4, 2)) * 3
     for law in LAWS:
         v = reference_velocity(
-            law, r, r * 0.1, r + 5, r * 0.2, obstacles=o, radii=0.5, mask=None, params=P
+            r, r * 0.1, r + 5, r * 0.2, obstacles=o, radii=0.5, mask=None, params=P, law=law
         )
         one = reference_velocity(
-            law,
             r[2],
             r[2] * 0.1,
             r[2] + 5,
@@ -102,6 +101,7 @@ def test_laws_are_batched():
             radii=0.5,
             mask=None,
             params=P,
+            law=law,
         )
         assert v.shape == (5, 3)
         np.testing.assert_allclose(v[2], one)
@@ -137,11 +137,11 @@ def test_pfpn_safe_is_pfpn_attraction_through_the_safety_filter():
     att = clip_speed(parallel_navigation(r, aim, td, attractive_speed(r, aim, td, p)), 3.0)
     want = clip_speed(safety_filter(att, r, rd, o, radii=0.8, mask=None, params=p.safety), 3.0)
     got = reference_velocity(
-        "pfpn_safe", r, rd, t, td, obstacles=o, radii=0.8, mask=None, params=p, aim=True
+        r, rd, t, td, obstacles=o, radii=0.8, mask=None, params=p, aim=True, law="pfpn_safe"
     )
     np.testing.assert_array_equal(got, want)
     free = reference_velocity(
-        "pfpn_safe", r, rd, t, td, obstacles=None, radii=None, mask=None, params=p, aim=True
+        r, rd, t, td, obstacles=None, radii=None, mask=None, params=p, aim=True, law="pfpn_safe"
     )
     np.testing.assert_array_equal(free, att)
 
@@ -150,8 +150,8 @@ def test_pfpn_safe_turns_off_a_blocked_line_of_sight_where_pfpn_only_brakes():
     p = GuidanceParams()
     o = np.array([[0.0, 4.0]])
     kw = dict(obstacles=o, radii=1.3, mask=None, params=p)
-    safe = reference_velocity("pfpn_safe", [0, 0], [0, 3.0], [0, 20], [0, 0], **kw)
-    plain = reference_velocity("pfpn", [0, 0], [0, 3.0], [0, 20], [0, 0], **kw)
+    safe = reference_velocity([0, 0], [0, 3.0], [0, 20], [0, 0], **kw, law="pfpn_safe")
+    plain = reference_velocity([0, 0], [0, 3.0], [0, 20], [0, 0], **kw, law="pfpn")
     turned, _ = velocity_obstacle([0.0, 3.0], [0, 0], o, radii=1.3, mask=None, params=p.safety)
     want = braking_barrier(turned, [0, 0], [0, 3.0], o, radii=1.3, mask=None, params=p.safety)
     np.testing.assert_array_equal(safe, want)
@@ -167,7 +167,7 @@ def test_u_art_decreases_on_a_straight_approach():
 
 def test_bad_input():
     with pytest.raises(ValueError, match="unknown guidance law 'nope'; valid laws: khatib"):
-        reference_velocity("nope", [0, 0], [0, 0], [1, 1], [0, 0])
+        reference_velocity([0, 0], [0, 0], [1, 1], [0, 0], law="nope")
     with pytest.raises(ValueError, match="r_dot"):
         pfpn([0, 0], [np.inf, 0], [1, 1], [0, 0])
     with pytest.raises(ValueError, match="k_att"):
