@@ -29,7 +29,7 @@ LAYERS = [
     {"multiagent"},
     {"agents"},
     {"mavlink"},
-    {"versus"},
+    {"versus", "demo"},
     {"evaluation"},
     {"training"},
     {"cli"},
