@@ -58,6 +58,7 @@ class ObsLayout:
         self.fields = list(fields)
         self._slices: dict[str, tuple[slice, tuple[int, ...]]] = {}
         self._by_name: dict[str, ObsField] = {}
+        self._scale_cache: dict = {}
         start = 0
         for f in self.fields:
             if f.name in self._slices:
@@ -139,24 +140,40 @@ class ObsLayout:
         >>> layout.value(obs, "pos")[0]
         array([ 5. , -2.5])
         """
-        f = self.field(name)
-        sl, shape = self._slices[name]
+        try:
+            sl, shape = self._slices[name]
+        except KeyError:
+            self.field(name)  # the KeyError that lists the fields
+            raise
+        f = self._by_name[name]
         if not isinstance(out, np.ndarray) or out.shape[-1:] != (self.size,):
             got = getattr(out, "shape", type(out).__name__)
             raise ValueError(f"observation has shape {got}; expected (..., {self.size})")
         v = np.asarray(value)
         if v.dtype.kind != "f":
             v = v.astype(np.float64)
-        lead = out.shape[:-1]
-        if v.ndim and v.shape not in (shape, lead + shape):
+        if v.ndim and v.shape != shape and v.shape != out.shape[:-1] + shape:
             raise ValueError(
-                f"field {name!r} takes values of shape {shape} or {lead + shape}, got {v.shape}"
+                f"field {name!r} takes values of shape {shape} or "
+                f"{out.shape[:-1] + shape}, got {v.shape}"
             )
-        v = v / np.asarray(f.scale, v.dtype)
-        if clip:
-            v = np.clip(v, f.low, f.high)
-        out[..., sl] = np.broadcast_to(v, lead + shape).reshape(lead + (f.size,))
+        v = v / self._scales(name, v.dtype)
+        if clip:  # np.clip's values, without its dispatch (put runs on every step)
+            w = v if v.ndim else None
+            v = np.minimum(np.maximum(v, f.low, out=w), f.high, out=w)
+        # (..., *shape) -> (..., size); numpy broadcasts a value without the leading shape
+        size = sl.stop - sl.start
+        out[..., sl] = v.reshape(v.shape[: v.ndim - len(shape)] + (size,)) if v.ndim else v
         return out
+
+    def _scales(self, name: str, dtype) -> np.ndarray:
+        """Field ``name``'s scale as an array of ``dtype`` (cached: :meth:`put` runs on
+        every step of the faces that fill through it)."""
+        key = (name, np.dtype(dtype))
+        s = self._scale_cache.get(key)
+        if s is None:
+            s = self._scale_cache[key] = np.asarray(self._by_name[name].scale, dtype)
+        return s
 
     def unpack(self, obs: np.ndarray) -> dict[str, np.ndarray]:
         """All fields of ``obs`` by name."""

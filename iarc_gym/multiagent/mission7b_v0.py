@@ -82,6 +82,9 @@ __all__ = [
 AGENTS = ("uav_0", "uav_1")
 """Agent names; index k is side k (green line y = +10 for 0, y = -10 for 1)."""
 
+_TURNED = np.array([-1.0, -1.0, 1.0])
+"""The world turned by pi about the vertical, as uav_1 sees it (x and y negated)."""
+
 COLLISION_MODES = ("end", "penalty")
 """``uav_collision="end"``: a UAV-UAV collision is a fault of both (at the rules'
 ``max_faults`` of 1 both leave, which ends the match);
@@ -277,10 +280,9 @@ class Mission7bMatches(Task):
         for k in range(2):
             out[k, :, :n7a] = self.batch.observe(self._obs7a, k=k, side=k)
             q = 1 - k
-            pos, vel = s.uav_pos[:, q].copy(), s.uav_vel[:, q].copy()
+            pos, vel = s.uav_pos[:, q], s.uav_vel[:, q]
             if k == 1:  # uav_1 sees the world turned by pi
-                pos[:, :2] *= -1.0
-                vel[:, :2] *= -1.0
+                pos, vel = pos * _TURNED, vel * _TURNED
             put(out[k], "opponent_pos", pos, clip=True)
             put(out[k], "opponent_vel", vel, clip=True)
         return out
