@@ -203,9 +203,21 @@ def check_actions(
     if a.shape != tuple(shape):
         raise ValueError(f"{who} has shape {a.shape}; expected {tuple(shape)}")
     a = np.asarray(a, dtype=np.float64)
-    if finite and not np.isfinite(a).all():
+    if finite and not all_finite(a):
         raise ValueError(f"{who} contains NaN or inf; nothing was stepped")
     return a
+
+
+_FEW = 16
+"""Up to this many values, :func:`all_finite` reads them as Python floats (a single
+env's action: a quarter of numpy's ``isfinite(...).all()`` time)."""
+
+
+def all_finite(a: np.ndarray) -> bool:
+    """Whether every value of the float array ``a`` is finite (no NaN, no inf)."""
+    if a.size <= _FEW:
+        return all(map(math.isfinite, a.ravel().tolist()))
+    return bool(np.isfinite(a).all())
 
 
 def _shown(values: np.ndarray, most: int = 5) -> str:

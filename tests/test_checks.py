@@ -103,3 +103,16 @@ def test_an_output_file_is_named_and_not_a_folder(tmp_path):
     for bad in ("", "  ", str(tmp_path), str(tmp_path / "new") + "/"):
         with pytest.raises(argparse.ArgumentTypeError):
             arg_file(bad)
+
+
+@pytest.mark.parametrize("size", [1, 3, 16, 17, 3072])
+def test_all_finite_finds_every_nan_and_inf_at_every_size(size):
+    from iarc_gym.checks import all_finite
+
+    a = np.full(size, 1e308)  # large but finite: no sum may overflow into a false alarm
+    assert all_finite(a) and all_finite(a.reshape(size, 1))
+    for bad in (np.nan, np.inf, -np.inf):
+        for at in {0, size // 2, size - 1}:
+            b = a.copy()
+            b[at] = bad
+            assert not all_finite(b) and not all_finite(b.reshape(size, 1))
