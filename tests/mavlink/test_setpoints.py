@@ -115,82 +115,24 @@ def test_bad_numbers_in_used_fields_are_refused(ap, bad):
 def test_global_int_relative_and_amsl():
     o = GeoOrigin(31.0, -97.0, 100.0)
     lat, lon, _ = o.to_geodetic((4.0, -3.0, 0.0))  # 4 m north, 3 m west
+    at = dict(lat_int=round(lat * 1e7), lon_int=round(lon * 1e7), vxyz=(0, 0, 0), axyz=(0, 0, 0))
+    unused = dict(vxyz=NAN3, axyz=NAN3, alt=1)  # velocity and acceleration are not read
+    rest = dict(yaw=0, yaw_rate=0, origin=o, home_alt_m=100.0)
+
+    def target(ap, frame, **kw):
+        return global_int_target(ap, frame, POS_ONLY, **kw, **rest)
+
     for ap in (ARDU, PX4):
-        t = global_int_target(
-            ap,
-            6,
-            POS_ONLY,
-            lat_int=round(lat * 1e7),
-            lon_int=round(lon * 1e7),
-            alt=2.0,
-            vxyz=(0, 0, 0),
-            axyz=(0, 0, 0),
-            yaw=0,
-            yaw_rate=0,
-            origin=o,
-            home_alt_m=100.0,
-        )
+        t = target(ap, 6, alt=2.0, **at)  # relative to home
         np.testing.assert_allclose(t.pos, (-3.0, 4.0, 2.0), atol=0.02)
-        t = global_int_target(
-            ap,
-            5,
-            POS_ONLY,
-            lat_int=round(lat * 1e7),
-            lon_int=round(lon * 1e7),
-            alt=102.5,
-            vxyz=(0, 0, 0),
-            axyz=(0, 0, 0),
-            yaw=0,
-            yaw_rate=0,
-            origin=o,
-            home_alt_m=100.0,
-        )
+        t = target(ap, 5, alt=102.5, **at)  # above mean sea level
         assert t.pos[2] == pytest.approx(2.5)
         with pytest.raises(SetpointError, match="terrain"):
-            global_int_target(
-                ap,
-                11,
-                POS_ONLY,
-                lat_int=0,
-                lon_int=0,
-                alt=1,
-                vxyz=NAN3,
-                axyz=NAN3,
-                yaw=0,
-                yaw_rate=0,
-                origin=o,
-                home_alt_m=100.0,
-            )
+            target(ap, 11, lat_int=0, lon_int=0, **unused)
     with pytest.raises(SetpointError, match="unsupported"):
-        global_int_target(
-            PX4,
-            3,
-            POS_ONLY,
-            lat_int=0,
-            lon_int=0,
-            alt=1,
-            vxyz=NAN3,
-            axyz=NAN3,
-            yaw=0,
-            yaw_rate=0,
-            origin=o,
-            home_alt_m=100.0,
-        )  # PX4: INT only
+        target(PX4, 3, lat_int=0, lon_int=0, **unused)  # PX4: INT only
     with pytest.raises(SetpointError, match="range"):
-        global_int_target(
-            ARDU,
-            6,
-            POS_ONLY,
-            lat_int=2**31 - 1,
-            lon_int=0,
-            alt=1,
-            vxyz=NAN3,
-            axyz=NAN3,
-            yaw=0,
-            yaw_rate=0,
-            origin=o,
-            home_alt_m=100.0,
-        )
+        target(ARDU, 6, lat_int=2**31 - 1, lon_int=0, **unused)
 
 
 def test_attitude_target_thrust_and_climb_rate():
