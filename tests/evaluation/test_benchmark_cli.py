@@ -11,6 +11,11 @@ import pytest
 from iarc_gym.cli import main
 
 
+def bench(command: str, out, *extra: str) -> int:
+    """``iarc-gym benchmark COMMAND --out OUT EXTRA...`` (COMMAND split at spaces)."""
+    return main(["benchmark", *command.split(), "--out", str(out), *extra])
+
+
 def read(path):
     with open(path, newline="") as f:
         return list(csv.DictReader(f))
@@ -63,64 +68,15 @@ def test_bad_arguments_exit_2_with_one_line_before_anything_runs(tmp_path, capsy
     blocker.write_text("")
     assert main(["benchmark", "--policies", "hover", "--out", str(blocker / "x")]) == 2
     assert "is a file, so" in capsys.readouterr().err
-    assert (
-        main(
-            [
-                "benchmark",
-                "--policies",
-                "hover",
-                "--episodes",
-                "1",
-                "--seed-set",
-                "dev",
-                "--out",
-                str(out),
-                "--quiet",
-            ]
-        )
-        == 0
-    )
-    assert (
-        main(
-            [
-                "benchmark",
-                "--policies",
-                "hover",
-                "--episodes",
-                "1",
-                "--seed-set",
-                "dev",
-                "--rules",
-                "thesis",
-                "--out",
-                str(out),
-                "--quiet",
-            ]
-        )
-        == 2
-    )
+    assert bench("--policies hover --episodes 1 --seed-set dev", out, "--quiet") == 0
+    assert bench("--policies hover --episodes 1 --seed-set dev --rules thesis", out, "--quiet") == 2
     assert "other settings" in capsys.readouterr().err
 
 
 def test_benchmark_on_intercept(tmp_path):
     out = tmp_path / "i"
     assert (
-        main(
-            [
-                "benchmark",
-                "--env",
-                "Intercept-v0",
-                "--policies",
-                "pf,pfpn",
-                "--episodes",
-                "2",
-                "--seed-set",
-                "dev",
-                "--out",
-                str(out),
-                "--quiet",
-            ]
-        )
+        bench("--env Intercept-v0 --policies pf,pfpn --episodes 2 --seed-set dev", out, "--quiet")
         == 0
     )
     rows = read(out / "episodes.csv")
@@ -129,22 +85,7 @@ def test_benchmark_on_intercept(tmp_path):
     assert summary["settings"]["layout"] == "random"
     assert "success" in summary["policies"]["pfpn"]
     assert (out / "time_to_contact.png").stat().st_size > 0
-    assert (
-        main(
-            [
-                "benchmark",
-                "--env",
-                "Intercept-v0",
-                "--policies",
-                "pf",
-                "--layout",
-                "nope",
-                "--out",
-                str(tmp_path / "j"),
-            ]
-        )
-        == 2
-    )
+    assert bench("--env Intercept-v0 --policies pf --layout nope", tmp_path / "j") == 2
 
 
 def test_benchmark_on_mission7b_plays_matches_against_the_opponent(tmp_path):
@@ -178,21 +119,8 @@ def test_benchmark_on_mission7b_plays_matches_against_the_opponent(tmp_path):
 def test_benchmark_on_x8_velocity_measures_the_hover_hold_and_a_step(tmp_path, capsys):
     out = tmp_path / "x8"
     assert (
-        main(
-            [
-                "benchmark",
-                "--env",
-                "X8Velocity-v0",
-                "--policies",
-                "x8_pd,hover",
-                "--episodes",
-                "2",
-                "--seed-set",
-                "dev",
-                "--out",
-                str(out),
-                "--quiet",
-            ]
+        bench(
+            "--env X8Velocity-v0 --policies x8_pd,hover --episodes 2 --seed-set dev", out, "--quiet"
         )
         == 0
     )
@@ -201,41 +129,16 @@ def test_benchmark_on_x8_velocity_measures_the_hover_hold_and_a_step(tmp_path, c
     assert float(rows["x8_pd"]["step_error"]) < 0.05 < float(rows["hover"]["step_error"])
     assert "hover drift, cm" in (out / "summary.md").read_text()
     assert (
-        main(
-            [
-                "benchmark",
-                "--env",
-                "X8Velocity-v0",
-                "--policies",
-                "pfpn",
-                "--episodes",
-                "1",
-                "--seed-set",
-                "dev",
-                "--out",
-                str(tmp_path / "y"),
-                "--quiet",
-            ]
+        bench(
+            "--env X8Velocity-v0 --policies pfpn --episodes 1 --seed-set dev",
+            tmp_path / "y",
+            "--quiet",
         )
         == 2
     )
     assert "pfpn" in capsys.readouterr().err
     assert (
-        main(
-            [
-                "benchmark",
-                "--env",
-                "X8Velocity-v0",
-                "--policies",
-                "x8_pd",
-                "--rules",
-                "thesis",
-                "--out",
-                str(tmp_path / "z"),
-                "--quiet",
-            ]
-        )
-        == 2
+        bench("--env X8Velocity-v0 --policies x8_pd --rules thesis", tmp_path / "z", "--quiet") == 2
     )
 
 
@@ -264,21 +167,10 @@ def test_a_model_file_is_benchmarked_only_with_trust_model(tmp_path, capsys, tin
 def test_benchmark_on_the_macro_env_plays_the_same_arenas(tmp_path):
     out = tmp_path / "macro"
     assert (
-        main(
-            [
-                "benchmark",
-                "--env",
-                "Mission7aMacro-v0",
-                "--policies",
-                "planner_macro",
-                "--episodes",
-                "1",
-                "--seed-set",
-                "dev",
-                "--out",
-                str(out),
-                "--quiet",
-            ]
+        bench(
+            "--env Mission7aMacro-v0 --policies planner_macro --episodes 1 --seed-set dev",
+            out,
+            "--quiet",
         )
         == 0
     )
@@ -286,19 +178,10 @@ def test_benchmark_on_the_macro_env_plays_the_same_arenas(tmp_path):
     assert row["policy"] == "planner_macro" and row["seed"] == "0" and float(row["time"]) > 0
     assert int(row["herded"]) > 0 and int(row["touches"]) > 0 and int(row["blocks"]) > 0
     assert (
-        main(
-            [
-                "benchmark",
-                "--env",
-                "Mission7aMacro-v0",
-                "--policies",
-                "random",
-                "--obs-mode",
-                "perception",
-                "--out",
-                str(tmp_path / "p"),
-                "--quiet",
-            ]
+        bench(
+            "--env Mission7aMacro-v0 --policies random --obs-mode perception",
+            tmp_path / "p",
+            "--quiet",
         )
         == 2
     )
@@ -597,18 +480,9 @@ def test_benchmark_takes_the_ladders_ids(tmp_path, capsys):
     assert [r["herded"] for r in rows[:2]] == ["1", "1"]
     assert json.loads((out / "config.json").read_text())["env"] == "Mission7a-Herd1-v0"
     assert (
-        main(
-            [
-                "benchmark",
-                "--env",
-                "Mission7aMacro-Herd1-v0",
-                "--policies",
-                "planner_macro",
-                "--obs-mode",
-                "perception",
-                "--out",
-                str(tmp_path / "m"),
-            ]
+        bench(
+            "--env Mission7aMacro-Herd1-v0 --policies planner_macro --obs-mode perception",
+            tmp_path / "m",
         )
         == 2
     )
@@ -616,18 +490,5 @@ def test_benchmark_takes_the_ladders_ids(tmp_path, capsys):
     assert err[-1] == (
         "iarc-gym benchmark: error: Mission7aMacro-Herd1-v0 is benchmarked with obs_mode truth"
     )
-    assert (
-        main(
-            [
-                "benchmark",
-                "--env",
-                "Mission7aMacro-Herd1-v0",
-                "--policies",
-                "no_uav",
-                "--out",
-                str(tmp_path / "n"),
-            ]
-        )
-        == 2
-    )
+    assert bench("--env Mission7aMacro-Herd1-v0 --policies no_uav", tmp_path / "n") == 2
     assert "unknown policy no_uav" in capsys.readouterr().err

@@ -136,87 +136,34 @@ def test_global_int_relative_and_amsl():
 
 
 def test_attitude_target_thrust_and_climb_rate():
+    def target(ap, mask, *, q, thrust, use_thrust, body_rates=(0, 0, 0)):
+        # climb rates: thrust 1 is 2.5 m/s up, thrust 0 is 1.5 m/s down
+        return attitude_target(
+            ap,
+            mask,
+            q=q,
+            body_rates=body_rates,
+            thrust=thrust,
+            use_thrust=use_thrust,
+            speed_up=2.5,
+            speed_down=1.5,
+        )
+
     q = quaternion_from_euler(0.1, -0.2, 0.0)  # roll right, pitch down (nose forward)
-    t = attitude_target(
-        PX4,
-        0b111,
-        q=q,
-        body_rates=(0, 0, 0),
-        thrust=0.6,
-        use_thrust=True,
-        speed_up=2.5,
-        speed_down=1.5,
-    )
+    t = target(PX4, 0b111, q=q, thrust=0.6, use_thrust=True)
     assert (t.roll, t.pitch) == pytest.approx((0.1, 0.2)) and t.thrust == 0.6
     assert t.yaw == pytest.approx(math.pi / 2)  # NED yaw 0 (north) is ENU pi/2
-    a = attitude_target(
-        ARDU,
-        0b111,
-        q=q,
-        body_rates=(0, 0, 0),
-        thrust=1.0,
-        use_thrust=False,
-        speed_up=2.5,
-        speed_down=1.5,
-    )
+    a = target(ARDU, 0b111, q=q, thrust=1.0, use_thrust=False)
     assert math.isnan(a.thrust) and a.climb_rate == pytest.approx(2.5)
-    a = attitude_target(
-        ARDU,
-        0b111,
-        q=q,
-        body_rates=(0, 0, 0),
-        thrust=0.25,
-        use_thrust=False,
-        speed_up=2.5,
-        speed_down=1.5,
-    )
+    a = target(ARDU, 0b111, q=q, thrust=0.25, use_thrust=False)
     assert a.climb_rate == pytest.approx(-0.75)
-    assert (
-        attitude_target(
-            ARDU,
-            0b111,
-            q=q,
-            body_rates=(0, 0, 0),
-            thrust=0.7,
-            use_thrust=True,
-            speed_up=2.5,
-            speed_down=1.5,
-        ).thrust
-        == 0.7
-    )
+    assert target(ARDU, 0b111, q=q, thrust=0.7, use_thrust=True).thrust == 0.7
     with pytest.raises(SetpointError, match="unit length"):
-        attitude_target(
-            ARDU,
-            0b111,
-            q=2 * q,
-            body_rates=(0, 0, 0),
-            thrust=0.5,
-            use_thrust=False,
-            speed_up=2.5,
-            speed_down=1.5,
-        )
+        target(ARDU, 0b111, q=2 * q, thrust=0.5, use_thrust=False)
     with pytest.raises(SetpointError, match="body-rate"):
-        attitude_target(
-            PX4,
-            0b10000000,
-            q=q,
-            body_rates=(0, 0, 1.0),
-            thrust=0.5,
-            use_thrust=True,
-            speed_up=2.5,
-            speed_down=1.5,
-        )
+        target(PX4, 0b10000000, q=q, thrust=0.5, use_thrust=True, body_rates=(0, 0, 1.0))
     with pytest.raises(SetpointError):
-        attitude_target(
-            PX4,
-            0b111,
-            q=(math.nan, 0, 0, 0),
-            body_rates=(0, 0, 0),
-            thrust=0.5,
-            use_thrust=True,
-            speed_up=2.5,
-            speed_down=1.5,
-        )
+        target(PX4, 0b111, q=(math.nan, 0, 0, 0), thrust=0.5, use_thrust=True)
 
 
 def test_guidance_follows_position_velocity_and_acceleration():
